@@ -18,7 +18,7 @@ CFLAGS  ?= -O2 -g
 ALL_CFLAGS := $(STD) $(WARN) $(CFLAGS) $(PKG_CFLAGS) -MMD -MP
 SAN     := -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all
 SAN_CFLAGS := $(STD) $(WARN) -O1 -g $(SAN) $(PKG_CFLAGS) -MMD -MP
-LDLIBS  := $(PKG_LIBS) -lm
+LDLIBS  := $(PKG_LIBS) -lm -pthread
 
 ENGINE_SRC := $(wildcard engine/*.c)
 TEST_SRC   := $(wildcard tests/*.c)
@@ -28,6 +28,9 @@ ENGINE_OBJ     := $(ENGINE_SRC:%.c=$(BUILD)/obj/%.o)
 ENGINE_SAN_OBJ := $(ENGINE_SRC:%.c=$(BUILD)/san/%.o)
 TEST_SAN_OBJ   := $(TEST_SRC:%.c=$(BUILD)/san/%.o)
 TEST_OBJ       := $(TEST_SRC:%.c=$(BUILD)/obj/%.o)
+# server modules the suites call directly (the rest of server/ is tested through the CLI)
+TEST_SAN_OBJ   += $(BUILD)/san/server/gaps.o $(BUILD)/san/server/export.o
+TEST_OBJ       += $(BUILD)/obj/server/gaps.o $(BUILD)/obj/server/export.o
 
 .PHONY: all run test valgrind bench deps clean
 all: $(BUILD)/shoal $(BUILD)/libshoal_engine.a
@@ -46,7 +49,7 @@ $(BUILD)/san/%.o: %.c
 $(BUILD)/libshoal_engine.a: $(ENGINE_OBJ)
 	$(AR) rcs $@ $^
 
-$(BUILD)/shoal: $(BUILD)/obj/server/shoal.o $(BUILD)/obj/server/export.o $(BUILD)/libshoal_engine.a
+$(BUILD)/shoal: $(BUILD)/obj/server/shoal.o $(BUILD)/obj/server/export.o $(BUILD)/obj/server/gaps.o $(BUILD)/libshoal_engine.a
 	$(CC) $(CFLAGS) -o $@ $^ $(LDLIBS)
 
 # The test binary is built with the sanitizers; build/shoal (plain) is what the CLI

@@ -1,21 +1,173 @@
 /* SPDX-License-Identifier: MIT
- * group.c — group execution, first stage (see group.h): each vehicle's plan legs as a
- * sliding window of guidance waypoints, the 6-DOF model with its autopilot, a
- * side-scan over hidden objects and the achieved-coverage maps. */
+ * group.c — group execution (see group.h): per vehicle the 6-DOF model, autopilot,
+ * guidance over a sliding window of its route, navigation estimate, side-scan and
+ * camera; the acoustic net with the RHAB buoy and the radio to the operator post; the
+ * leader's plan changes (documentation, lost vehicles, operator commands); faults,
+ * events, telemetry frames and the run's figures. */
 #include "group.h"
 
 #include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "guidance.h"
 #include "rng.h"
-#include "sensors.h"
 
 #define MAX_MAP_BYTES (512L << 20) /* all coverage maps together */
-#define SLIDE_AT (GDN_MAX_WP - 64)   /* leg index at which the window moves on */
-#define START_SPACING_M 10           /* vehicles start this far apart beside the launch */
-#define COLLISION_M 2
+#define SLIDE_AT (GDN_MAX_WP - 64)   /* window index at which the window moves on */
+#define RECOVERY_SPACING_M 10        /* recovery stations this far apart */
+#define NB_MAX_AGE_S 60              /* older news of a neighbour is not extrapolated */
+#define MAX_CONTACTS 1024            /* distinct contacts the leader keeps */
+#define SAME_CONTACT_M 25            /* reports closer than this are one contact */
+#define CAMERA_MAX_ALT_M 6           /* the camera sees the floor from below this */
+#define THREAT_PERIOD_S 1.0
+#define PLAN_REPEATS_CMD 3           /* a relayed command goes out this many cycles */
+
+enum { MSG_STATUS = 1, MSG_PLAN, MSG_CONTACT, MSG_CMD, MSG_FIX, MSG_RELAY };
+
+/* Wire formats: floats, because a 1 kbit/s modem is the bottleneck (seed 000 eq. 2.38
+ * charges every byte). */
+typedef struct st_msg {
+    float x, y, z, vn, ve, tau;
+    int16_t rev, cmd_seq;
+    uint8_t fault, mode;
+} st_msg;
+typedef struct plan_msg {
+    int16_t rev;
+} plan_msg;
+typedef struct contact_msg {
+    float x, y, tau;
+} contact_msg;
+typedef struct cmd_msg {
+    int16_t seq;
+    uint8_t kind;
+    int8_t vehicle;
+} cmd_msg;
+typedef struct fix_msg {
+    float sigma;
+} fix_msg;
+typedef struct relay_msg { /* a status as the buoy forwards it to the post */
+    st_msg st;
+    float t_tx;
+    int8_t vehicle;
+} relay_msg;
+
+enum { FAULT_THRUSTER = 1, FAULT_BATTERY = 2, FAULT_NAV = 4, FAULT_COMMS = 8 };
+
+/* A route waypoint: where, at what plan time, on which of the vehicle's legs. */
+typedef struct rwp {
+    double x, y, z, t;
+    int lg;       /* index into the vehicle's leg table */
+    int lane_end; /* reaching it completes a lane */
+} rwp;
+
+/* The vehicle's legs, kept to align a changed plan with the one being flown. */
+typedef struct rleg {
+    double x0, y0, x1, y1;
+    pln_leg_kind kind;
+    int area;
+    int first_wp, n_wp; /* its waypoints in the route */
+    int orphan;         /* handed over from a lost vehicle */
+    int done;
+} rleg;
+
+typedef struct gveh {
+    veh_state s;
+    ctl_autopilot a;
+    gdn_state gs;
+    gdn_def gd;
+    env en;
+    nav_state ns;
+    thr_state ts;
+    veh_cmd cmd;
+    rwp *wp;
+    int n_wp, cap_wp, base; /* base: route index of gd.wp[0] */
+    rleg *lg;
+    int n_lg, cap_lg;
+    const msn_hydrology *water;
+    double end_dx, end_dy;  /* recovery station offset */
+    grp_mode mode, mode_before_hold;
+    int faults;             /* FAULT_* */
+    double comms_until;
+    double energy_wh, battery_wh;
+    double tau;
+    double lead_tau, lead_t, lead_heard;
+    int lead_fault;
+    int comm_ok;
+    int plan_rev, cmd_seq;
+    double nb_t[PLN_MAX_VEHICLES], nb_pos[PLN_MAX_VEHICLES][3], nb_vel[PLN_MAX_VEHICLES][3];
+    double next_status, next_threat;
+    double launch_t;
+    int surfaced;
+    int hold_idx;
+    double speed_cmd;
+} gveh;
+
+struct grp_sim {
+    const msn_mission *m;
+    const veh_model *vm;
+    const ctl_autopilot_def *ap;
+    grp_def d;
+    pln_plan *plan;
+    int plan_rev, rev_for[PLN_MAX_VEHICLES];
+    int formation;
+    int nv;
+    gveh v[PLN_MAX_VEHICLES];
+    rwp *wp_pool, *tmp_wp;
+    rleg *lg_pool, *tmp_lg;
+    int cap_wp, cap_lg;
+    int sidescan;
+    sns_sonar sonar;
+    sns_map map[MSN_MAX_AREAS];
+    uint8_t *map_buf;
+    char found[SNS_MAX_OBJECTS], documented[SNS_MAX_OBJECTS];
+    com_net ac, ra;
+    double rhab_x, rhab_y, fix_sent[PLN_MAX_VEHICLES];
+    /* the leader's picture */
+    int rep_rev[PLN_MAX_VEHICLES], rep_cmd[PLN_MAX_VEHICLES];
+    double rep_tau[PLN_MAX_VEHICLES], rep_t[PLN_MAX_VEHICLES], heard_any;
+    int handled[PLN_MAX_VEHICLES];
+    int n_contacts;
+    double cx[MAX_CONTACTS], cy[MAX_CONTACTS];
+    int cmd_seq, cmd_kind, cmd_vehicle, cmd_repeats;
+    /* the post's picture */
+    double post_pos[PLN_MAX_VEHICLES][3], post_t[PLN_MAX_VEHICLES];
+    int post_cmd_seq;
+    /* clock and figures */
+    double t, t_max, next_frame;
+    int next_fault;
+    int ended;
+    char close[PLN_MAX_VEHICLES][PLN_MAX_VEHICLES];
+    double xte_sq, nav_sq, contact_sq;
+    long xte_n, nav_n, contact_n;
+    int area_lanes[MSN_MAX_AREAS], area_done[MSN_MAX_AREAS];
+    grp_summary sum;
+    grp_frame frame;
+};
+
+static const char *const EVENT_NAMES[GRP_EV_COUNT] = {
+    "detection", "documented", "comm_loss", "comm_restore", "threat", "surface", "dive", "lane_done",
+    "area_done", "fault", "replan", "collision", "floor_contact", "command", "recovered", "finished"};
+static const char *const MODE_NAMES[] = {"survey", "hold", "return", "adrift", "avoid", "done", "deck"};
+static const char *const FAULT_NAMES[] = {"thruster", "comms", "nav", "battery"};
+static const char *const CMD_NAMES[] = {"abort", "hold", "resume", "return"};
+
+const char *grp_event_name(grp_event_kind k) { return k >= 0 && k < GRP_EV_COUNT ? EVENT_NAMES[k] : "?"; }
+const char *grp_mode_name(grp_mode m) { return m >= 0 && m <= GRP_MODE_DECK ? MODE_NAMES[m] : "?"; }
+
+/* In the water: launched and not yet recovered. */
+static int in_water(grp_mode m) { return m != GRP_MODE_DONE && m != GRP_MODE_DECK; }
+const char *grp_fault_name(grp_fault_kind k) { return k >= 0 && k <= GRP_FAULT_BATTERY ? FAULT_NAMES[k] : "?"; }
+
+int grp_fault_from_name(const char *name)
+{
+    for (int i = 0; i <= GRP_FAULT_BATTERY; i++)
+        if (!strcmp(name, FAULT_NAMES[i]))
+            return i;
+    return -1;
+}
 
 grp_def grp_def_default(uint64_t seed)
 {
@@ -27,86 +179,241 @@ grp_def grp_def_default(uint64_t seed)
     d.false_per_km2 = 0.5;
     d.nav = nav_def_default();
     d.nav.seed = seed;
-    d.acoustic_fix_s = 600;
+    d.acoustic_fix_s = 120;
+    d.acoustic = com_def_acoustic();
+    d.acoustic.slot_s = 4;
+    d.radio = com_def_radio();
+    d.comm_timeout_s = 120;
+    d.threat = thr_def_default();
+    d.comms_fault_s = 900;
+    d.launch_interval_s = 60;
     return d;
 }
 
-typedef struct route {
-    int n;          /* waypoints */
-    double end_dx, end_dy; /* the last waypoint's offset: recovery stations side by side */
-    int *pt;        /* plan point index of each */
-    int *leg;       /* plan leg it ends */
-} route;
+static void emit(grp_sim *g, grp_event_kind kind, int k, int other, double value, const char *fmt, ...)
+    __attribute__((format(printf, 6, 7)));
 
-typedef struct work {
-    route r[PLN_MAX_VEHICLES];
-    int *pt_buf, *leg_buf;
-    gdn_def gd[PLN_MAX_VEHICLES];
-    int base[PLN_MAX_VEHICLES]; /* route index of gd.wp[0] */
-    sns_sonar sonar;
-    sns_map map[MSN_MAX_AREAS];
-    uint8_t *map_buf;
-} work;
+static void emit(grp_sim *g, grp_event_kind kind, int k, int other, double value, const char *fmt, ...)
+{
+    if (!g->d.on_event)
+        return;
+    grp_event ev;
+    memset(&ev, 0, sizeof ev);
+    ev.t_s = g->t;
+    ev.kind = kind;
+    ev.vehicle = k;
+    ev.other = other;
+    ev.value = value;
+    if (k >= 0) {
+        ev.x_m = g->v[k].ns.x;
+        ev.y_m = g->v[k].ns.y;
+    }
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(ev.text, sizeof ev.text, fmt, ap);
+    va_end(ap);
+    g->d.on_event(g->d.ctx, &ev);
+}
 
-/* Flattens vehicle k's legs into one waypoint list, dropping a leg's first point where
- * it repeats the previous leg's last. */
-static void flatten(const pln_plan *p, int k, route *r)
+/* ---- routes ------------------------------------------------------------------ */
+
+/* Vehicle k's legs of plan p as a route and a leg table, dropping a leg's first point
+ * where it repeats the previous leg's last; plan time is spread along each leg by
+ * length. SHL_ERANGE when the buffers are too small. */
+static shl_code flatten(const pln_plan *p, int k, rwp *wp, int cap_wp, int *n_wp, rleg *lg, int cap_lg, int *n_lg,
+                        shl_err *e)
 {
     const pln_vehicle *v = &p->vehicles[k];
-    r->n = 0;
+    int n = 0, nl = 0;
+    if (v->n_legs > cap_lg)
+        return shl_fail(e, SHL_ERANGE, "plan", "vehicle %d has more than %d legs", k + 1, cap_lg);
     for (int i = v->first_leg; i < v->first_leg + v->n_legs; i++) {
         const pln_leg *l = &p->legs[i];
+        rleg *r = &lg[nl];
+        memset(r, 0, sizeof *r);
+        r->x0 = p->px[l->first];
+        r->y0 = p->py[l->first];
+        r->x1 = p->px[l->first + l->n - 1];
+        r->y1 = p->py[l->first + l->n - 1];
+        r->kind = l->kind;
+        r->area = l->area;
+        r->first_wp = n;
+        double len = 0, total = 0;
+        for (int j = 1; j < l->n; j++)
+            total += hypot(p->px[l->first + j] - p->px[l->first + j - 1], p->py[l->first + j] - p->py[l->first + j - 1]);
         for (int j = 0; j < l->n; j++) {
             int q = l->first + j;
-            if (r->n > 0) {
-                int last = r->pt[r->n - 1];
-                if (hypot(p->px[q] - p->px[last], p->py[q] - p->py[last]) < 10 * GDN_MIN_LEG_M)
-                    continue; /* it ends the leg before, whose properties it keeps */
-            }
-            r->pt[r->n] = q;
-            r->leg[r->n++] = i;
+            if (j > 0)
+                len += hypot(p->px[q] - p->px[q - 1], p->py[q] - p->py[q - 1]);
+            if (n > 0 && hypot(p->px[q] - wp[n - 1].x, p->py[q] - wp[n - 1].y) < 10 * GDN_MIN_LEG_M)
+                continue; /* it ends the leg before, whose properties it keeps */
+            if (n == cap_wp)
+                return shl_fail(e, SHL_ERANGE, "plan", "vehicle %d's route has more than %d points", k + 1, cap_wp);
+            wp[n] = (rwp){p->px[q], p->py[q], p->pz[q],
+                          l->t_start_s + (total > 0 ? len / total : 1) * (l->t_end_s - l->t_start_s), nl,
+                          l->kind == PLN_LANE && j == l->n - 1};
+            n++;
         }
+        r->n_wp = n - r->first_wp;
+        nl++;
     }
+    *n_wp = n;
+    *n_lg = nl;
+    return SHL_OK;
 }
 
-/* Loads the window of route r starting at index b into gd. */
-static shl_code load_window(const msn_mission *m, const pln_plan *p, const route *r, int b, gdn_def *gd, shl_err *e)
+static void set_water(grp_sim *g, gveh *v, const msn_hydrology *h)
 {
-    gd->n = r->n - b < GDN_MAX_WP ? r->n - b : GDN_MAX_WP;
-    for (int i = 0; i < gd->n; i++) {
-        gdn_waypoint *w = &gd->wp[i];
-        int q = r->pt[b + i];
-        const pln_leg *l = &p->legs[r->leg[b + i]];
-        memset(w, 0, sizeof *w);
-        w->x_m = p->px[q] + (b + i == r->n - 1 ? r->end_dx : 0);
-        w->y_m = p->py[q] + (b + i == r->n - 1 ? r->end_dy : 0);
-        w->vert = GDN_DEPTH;
-        w->depth_m = p->pz[q];
-        w->speed_mps = m->fleet.cruise_speed_mps;
-        /* the waypoint that ends a lane makes the leg into it a lane */
-        w->action = (l->kind == PLN_LANE && q == l->first + l->n - 1) ? GDN_LANE : GDN_PASS;
-    }
-    return gdn_def_check(gd, e);
-}
-
-/* The hydrology under a waypoint: its area's, or the transit's. */
-static const msn_hydrology *water_at(const msn_mission *m, const pln_plan *p, const route *r, int idx)
-{
-    int a = p->legs[r->leg[idx]].area;
-    return a >= 0 && a < m->n_areas ? &m->areas[a].hydrology : &m->transit;
-}
-
-static shl_code set_water(env *en, const msn_hydrology *h, double dt, shl_err *e)
-{
+    if (v->water == h)
+        return;
+    v->water = h;
     env_def ed = env_def_default();
     ed.floor_m = h->depth_m;
     ed.n_layers = h->n_layers;
     memcpy(ed.layers, h->current, sizeof ed.layers);
-    return env_init(en, &ed, dt, e);
+    shl_err e;
+    /* the mission's hydrology was validated when parsed */
+    (void)env_init(&v->en, &ed, g->d.dt_s, &e);
 }
 
-/* Places each object class's expected count uniformly over its areas. */
-static shl_code place_objects(const msn_mission *m, rng *g, sns_object *obj, int *n, shl_err *e)
+static const msn_hydrology *water_of(const grp_sim *g, const gveh *v, int idx)
+{
+    int a = v->lg[v->wp[idx < v->n_wp ? idx : v->n_wp - 1].lg].area;
+    return a >= 0 && a < g->m->n_areas ? &g->m->areas[a].hydrology : &g->m->transit;
+}
+
+/* Loads the guidance window at route index b; the leg into wp[b] starts from wp[b − 1]
+ * when there is one, so a vehicle put back on a lane rejoins the lane's line. */
+static void load_window(grp_sim *g, gveh *v, int b)
+{
+    if (b < 1)
+        b = 1;
+    if (b > v->n_wp - 1)
+        b = v->n_wp - 1;
+    int from = b - 1;
+    v->base = from;
+    gdn_def *gd = &v->gd;
+    gd->n = v->n_wp - from < GDN_MAX_WP ? v->n_wp - from : GDN_MAX_WP;
+    for (int i = 0; i < gd->n; i++) {
+        gdn_waypoint *w = &gd->wp[i];
+        const rwp *r = &v->wp[from + i];
+        int last = from + i == v->n_wp - 1;
+        memset(w, 0, sizeof *w);
+        w->x_m = r->x + (last ? v->end_dx : 0);
+        w->y_m = r->y + (last ? v->end_dy : 0);
+        w->vert = GDN_DEPTH;
+        w->depth_m = r->z;
+        w->speed_mps = g->m->fleet.cruise_speed_mps;
+        w->action = r->lane_end ? GDN_LANE : GDN_PASS;
+    }
+    gdn_init(&v->gs);
+    v->gs.leg = 1;
+    v->gs.started = 1;
+    v->gs.origin_x_m = gd->wp[0].x_m;
+    v->gs.origin_y_m = gd->wp[0].y_m;
+}
+
+/* The route index the vehicle is heading for. */
+static int route_at(const gveh *v) { return v->base + v->gs.leg; }
+
+/* Plan progress: plan time at the vehicle's place between the waypoints it flies. */
+static double progress(const gveh *v)
+{
+    int i = route_at(v);
+    if (i <= 0 || i >= v->n_wp)
+        return v->wp[i <= 0 ? 0 : v->n_wp - 1].t;
+    const rwp *a = &v->wp[i - 1], *b = &v->wp[i];
+    double len = hypot(b->x - a->x, b->y - a->y);
+    double f = len > 0 ? 1 - v->gs.along_remaining_m / len : 1;
+    f = f < 0 ? 0 : f > 1 ? 1 : f;
+    return a->t + f * (b->t - a->t);
+}
+
+static int same_leg(const rleg *a, const rleg *b)
+{
+    return a->kind == b->kind && hypot(a->x0 - b->x0, a->y0 - b->y0) < 0.5 && hypot(a->x1 - b->x1, a->y1 - b->y1) < 0.5;
+}
+
+/* Vehicle k takes its legs from the leader's current plan: the new legs are aligned
+ * with the old in order (a plan change inserts legs, or drops the tail), flags carry
+ * over, and the vehicle keeps its place on the leg it was flying — or, when that leg
+ * is gone, goes on with the first new leg after the last one kept. */
+static shl_code adopt(grp_sim *g, int k, int orphan_new_lanes, shl_err *e)
+{
+    gveh *v = &g->v[k];
+    int n_wp, n_lg;
+    shl_code rc = flatten(g->plan, k, g->tmp_wp, v->cap_wp, &n_wp, g->tmp_lg, v->cap_lg, &n_lg, e);
+    if (rc)
+        return rc;
+    if (n_wp < 2)
+        return shl_fail(e, SHL_EINVAL, "plan", "vehicle %d has fewer than two waypoints after the change", k + 1);
+    int at = route_at(v);
+    if (at >= v->n_wp)
+        at = v->n_wp - 1;
+    int cur = v->wp[at].lg, into = at - v->lg[cur].first_wp;
+    int new_at = -1, i = 0, last_kept_new = -1;
+    for (int j = 0; j < n_lg; j++) {
+        rleg *nl = &g->tmp_lg[j];
+        int match = -1;
+        for (int la = i; la < v->n_lg && la < i + 8 && match < 0; la++)
+            if (same_leg(&v->lg[la], nl))
+                match = la;
+        if (match >= 0) {
+            nl->orphan = v->lg[match].orphan;
+            nl->done = v->lg[match].done;
+            if (match <= cur)
+                last_kept_new = j;
+            if (match == cur)
+                new_at = nl->first_wp + (into < nl->n_wp ? into : nl->n_wp - 1);
+            i = match + 1;
+        } else {
+            nl->orphan = orphan_new_lanes && nl->kind == PLN_LANE;
+        }
+    }
+    if (new_at < 0) {
+        int j = last_kept_new + 1 < n_lg ? last_kept_new + 1 : n_lg - 1;
+        new_at = g->tmp_lg[j].first_wp;
+    }
+    memcpy(v->wp, g->tmp_wp, sizeof(rwp) * (size_t)n_wp);
+    memcpy(v->lg, g->tmp_lg, sizeof(rleg) * (size_t)n_lg);
+    v->n_wp = n_wp;
+    v->n_lg = n_lg;
+    if (v->mode == GRP_MODE_SURVEY || v->mode == GRP_MODE_AVOID)
+        load_window(g, v, new_at);
+    else
+        v->hold_idx = new_at;
+    return SHL_OK;
+}
+
+/* A straight route home: from where the vehicle believes it is to its recovery station
+ * (exclusion zones are not avoided on this leg). */
+static void route_home(grp_sim *g, int k)
+{
+    gveh *v = &g->v[k];
+    const rwp *end = &v->wp[v->n_wp - 1];
+    rwp home = *end;
+    rleg *l = &v->lg[0];
+    memset(l, 0, sizeof *l);
+    l->kind = PLN_TRANSIT;
+    l->area = -1;
+    l->x0 = v->ns.x;
+    l->y0 = v->ns.y;
+    l->x1 = home.x;
+    l->y1 = home.y;
+    l->n_wp = 2;
+    v->wp[0] = (rwp){v->ns.x, v->ns.y, g->m->transit.depth_m > 0 ? fmin(home.z, v->s.eta[2]) : home.z, g->t, 0, 0};
+    home.lg = 0;
+    home.lane_end = 0;
+    v->wp[1] = home;
+    v->n_wp = 2;
+    v->n_lg = 1;
+    v->mode = GRP_MODE_RETURN;
+    load_window(g, v, 1);
+}
+
+/* ---- setup --------------------------------------------------------------------- */
+
+static shl_code place_objects(const msn_mission *m, rng *r, sns_object *obj, int *n, shl_err *e)
 {
     *n = 0;
     for (int o = 0; o < m->n_objects; o++) {
@@ -115,8 +422,9 @@ static shl_code place_objects(const msn_mission *m, rng *g, sns_object *obj, int
             if (*n == SNS_MAX_OBJECTS)
                 return shl_fail(e, SHL_ERANGE, "objects", "more than %d objects expected", SNS_MAX_OBJECTS);
             int na = ob->n_areas ? ob->n_areas : m->n_areas;
-            int pick = (int)(rng_uniform(g) * na);
-            int a = ob->n_areas ? ob->area[pick < na ? pick : na - 1] : (pick < na ? pick : na - 1);
+            int pick = (int)(rng_uniform(r) * na);
+            pick = pick < na ? pick : na - 1;
+            int a = ob->n_areas ? ob->area[pick] : pick;
             const ply_polygon *poly = &m->areas[a].poly;
             double x0 = INFINITY, y0 = INFINITY, x1 = -INFINITY, y1 = -INFINITY;
             for (int i = 0; i < poly->ring_start[1]; i++) { /* the shell */
@@ -126,8 +434,8 @@ static shl_code place_objects(const msn_mission *m, rng *g, sns_object *obj, int
             double x, y;
             int tries = 0;
             do {
-                x = x0 + (x1 - x0) * rng_uniform(g);
-                y = y0 + (y1 - y0) * rng_uniform(g);
+                x = x0 + (x1 - x0) * rng_uniform(r);
+                y = y0 + (y1 - y0) * rng_uniform(r);
             } while (!ply_contains(poly, x, y) && ++tries < 100000);
             obj[*n] = (sns_object){x, y, m->areas[a].hydrology.depth_m, o, ob->detectability};
             (*n)++;
@@ -136,7 +444,7 @@ static shl_code place_objects(const msn_mission *m, rng *g, sns_object *obj, int
     return SHL_OK;
 }
 
-static shl_code check_def(const grp_def *d, shl_err *e)
+static shl_code check_def(const grp_def *d, int nv, shl_err *e)
 {
     if (!(d->dt_s > 0 && d->dt_s <= 0.1))
         return shl_fail(e, SHL_EINVAL, "dt_s", "the step must be in (0, 0.1] s");
@@ -148,15 +456,38 @@ static shl_code check_def(const grp_def *d, shl_err *e)
         return shl_fail(e, SHL_EINVAL, "acoustic_fix_s", "must be in [0, 1e6] s (0: no fixes)");
     if (!(d->map_cell_m >= 0 && d->map_cell_m <= 1000))
         return shl_fail(e, SHL_EINVAL, "map_cell_m", "must be in [0, 1000] m (0: from the spacing)");
+    if (!(d->comm_timeout_s > 0 && d->comm_timeout_s <= 1e5))
+        return shl_fail(e, SHL_EINVAL, "comm_timeout_s", "must be in (0, 1e5] s");
+    if (!(d->comms_fault_s >= 0 && d->comms_fault_s <= 1e6))
+        return shl_fail(e, SHL_EINVAL, "comms_fault_s", "must be in [0, 1e6] s");
+    if (!(d->frame_hz >= 0 && d->frame_hz <= 1 / d->dt_s))
+        return shl_fail(e, SHL_EINVAL, "frame_hz", "must be in [0, 1/dt] frames per simulated second");
+    if (!(d->launch_interval_s >= 0 && d->launch_interval_s <= 3600))
+        return shl_fail(e, SHL_EINVAL, "launch_interval_s", "must be in [0, 3600] s");
+    if (d->n_faults < 0 || d->n_faults > GRP_MAX_FAULTS)
+        return shl_fail(e, SHL_EINVAL, "faults", "at most %d faults", GRP_MAX_FAULTS);
+    for (int i = 0; i < d->n_faults; i++) {
+        const grp_fault *f = &d->faults[i];
+        if (f->kind < GRP_FAULT_THRUSTER || f->kind > GRP_FAULT_BATTERY)
+            return shl_fail(e, SHL_EINVAL, "faults", "fault %d: unknown kind", i + 1);
+        if (f->vehicle < 0 || f->vehicle >= nv)
+            return shl_fail(e, SHL_EINVAL, "faults", "fault %d: vehicle %d is not in the plan (1..%d)", i + 1,
+                            f->vehicle + 1, nv);
+        if (!(f->t_s >= 0 && f->t_s <= 1e7))
+            return shl_fail(e, SHL_EINVAL, "faults", "fault %d: time must be in [0, 1e7] s", i + 1);
+        if (i > 0 && f->t_s < d->faults[i - 1].t_s)
+            return shl_fail(e, SHL_EINVAL, "faults", "faults must be in time order");
+    }
     return SHL_OK;
 }
 
-static shl_code setup_maps(const msn_mission *m, const pln_plan *p, const grp_def *d, work *w, shl_err *e)
+static shl_code setup_maps(grp_sim *g, const pln_plan *p, shl_err *e)
 {
+    const msn_mission *m = g->m;
     double cell[MSN_MAX_AREAS];
     long total = 0;
     for (int a = 0; a < m->n_areas; a++) {
-        cell[a] = d->map_cell_m;
+        cell[a] = g->d.map_cell_m;
         for (int i = 0; i < p->n_areas && !(cell[a] > 0); i++)
             if (p->areas[i].area == a)
                 cell[a] = 0.25 * p->areas[i].line_spacing_m;
@@ -168,228 +499,996 @@ static shl_code setup_maps(const msn_mission *m, const pln_plan *p, const grp_de
                             MAX_MAP_BYTES >> 20);
         total += b;
     }
-    w->map_buf = malloc((size_t)(total > 0 ? total : 1));
-    if (!w->map_buf)
+    g->map_buf = malloc((size_t)(total > 0 ? total : 1));
+    if (!g->map_buf)
         return shl_fail(e, SHL_ENOMEM, "group", "out of memory for the coverage maps");
     long off = 0;
     for (int a = 0; a < m->n_areas; a++) {
-        sns_map_init(&w->map[a], &m->areas[a].poly, cell[a], w->map_buf + off);
+        sns_map_init(&g->map[a], &m->areas[a].poly, cell[a], g->map_buf + off);
         off += sns_map_bytes(&m->areas[a].poly, cell[a]);
     }
     return SHL_OK;
 }
 
-static void free_work(work *w)
+void grp_destroy(grp_sim *g)
 {
-    if (!w)
+    if (!g)
         return;
-    free(w->pt_buf);
-    free(w->leg_buf);
-    free(w->map_buf);
-    free(w);
+    free(g->plan);
+    free(g->wp_pool);
+    free(g->tmp_wp);
+    free(g->lg_pool);
+    free(g->tmp_lg);
+    free(g->map_buf);
+    free(g);
+}
+
+static shl_code init_vehicle(grp_sim *g, int k, shl_err *e)
+{
+    gveh *v = &g->v[k];
+    int nv = g->nv;
+    shl_code rc = flatten(g->plan, k, v->wp, v->cap_wp, &v->n_wp, v->lg, v->cap_lg, &v->n_lg, e);
+    if (rc)
+        return rc;
+    if (v->n_wp < 2)
+        return shl_fail(e, SHL_EINVAL, "plan", "vehicle %d has fewer than two waypoints", k + 1);
+    const rwp *w0 = &v->wp[0], *w1 = &v->wp[1];
+    double psi = atan2(w1->y - w0->y, w1->x - w0->x);
+    /* launched one after the other from the launch point, as from one boat */
+    v->s = veh_state_at_rest(w0->z > 1 ? w0->z : 1, psi);
+    v->s.eta[0] = w0->x;
+    v->s.eta[1] = w0->y;
+    /* recovered side by side: two vehicles back at once must not meet */
+    double side = RECOVERY_SPACING_M * (k - 0.5 * (nv - 1));
+    const rwp *wa = &v->wp[v->n_wp - 2], *wb = &v->wp[v->n_wp - 1];
+    double psi_end = atan2(wb->y - wa->y, wb->x - wa->x);
+    v->end_dx = -side * sin(psi_end);
+    v->end_dy = side * cos(psi_end);
+    ctl_autopilot_init(&v->a);
+    gdn_def *gd = &v->gd;
+    memset(gd, 0, sizeof *gd);
+    gd->accept_radius_m = 3;
+    gd->lookahead_m = 10;
+    gd->ilos_gain = 0.25 * g->m->fleet.cruise_speed_mps;
+    gd->max_yint = 60;
+    gd->surface_depth_m = 0.35;
+    load_window(g, v, 1);
+    /* from the start position, not from the first waypoint */
+    v->gs.leg = 0;
+    v->gs.started = 0;
+    nav_def nd = g->d.nav;
+    nd.seed = g->d.nav.seed * 0x9e3779b97f4a7c15ULL + (uint64_t)k + 1;
+    if ((rc = nav_init(&v->ns, &nd, v->s.eta[0], v->s.eta[1], v->s.eta[2], e)))
+        return rc;
+    v->water = NULL;
+    set_water(g, v, water_of(g, v, 1));
+    thr_init(&v->ts);
+    v->mode = GRP_MODE_DECK;
+    v->launch_t = k * g->d.launch_interval_s;
+    v->battery_wh = g->m->fleet.endurance_wh;
+    v->comm_ok = 1;
+    v->lead_heard = 0;
+    v->lead_t = -INFINITY;
+    for (int j = 0; j < PLN_MAX_VEHICLES; j++)
+        v->nb_t[j] = -INFINITY;
+    /* statuses go out in each node's slot: queue them just before */
+    v->next_status = 0;
+    v->next_threat = THREAT_PERIOD_S * k / (nv + 1.0);
+    v->surfaced = v->s.eta[2] < 1;
+    v->speed_cmd = g->m->fleet.cruise_speed_mps;
+    return SHL_OK;
+}
+
+grp_sim *grp_create(const msn_mission *m, const pln_plan *p, const veh_model *vm, const ctl_autopilot_def *ap,
+                    const grp_def *d, shl_err *e)
+{
+    int nv = p->n_vehicles;
+    if (nv < 1 || nv > SNS_MAX_VEHICLES || nv + 1 > COM_MAX_NODES) {
+        shl_fail(e, SHL_ERANGE, "vehicles", "a run flies 1 to %d vehicles, the plan has %d", SNS_MAX_VEHICLES, nv);
+        return NULL;
+    }
+    if (check_def(d, nv, e))
+        return NULL;
+    grp_sim *g = calloc(1, sizeof *g);
+    if (!g) {
+        shl_fail(e, SHL_ENOMEM, "group", "out of memory");
+        return NULL;
+    }
+    g->m = m;
+    g->vm = vm;
+    g->ap = ap;
+    g->d = *d;
+    g->nv = nv;
+    g->plan = malloc(sizeof *g->plan);
+    /* a vehicle's route can grow by a lost vehicle's share or documentation patterns */
+    g->cap_wp = p->n_points + 8192 < PLN_MAX_POINTS ? p->n_points + 8192 : PLN_MAX_POINTS;
+    g->cap_lg = p->n_legs + 1024 < PLN_MAX_LEGS ? p->n_legs + 1024 : PLN_MAX_LEGS;
+    g->wp_pool = malloc(sizeof(rwp) * (size_t)g->cap_wp * (size_t)nv);
+    g->tmp_wp = malloc(sizeof(rwp) * (size_t)g->cap_wp);
+    g->lg_pool = malloc(sizeof(rleg) * (size_t)g->cap_lg * (size_t)nv);
+    g->tmp_lg = malloc(sizeof(rleg) * (size_t)g->cap_lg);
+    if (!g->plan || !g->wp_pool || !g->tmp_wp || !g->lg_pool || !g->tmp_lg) {
+        grp_destroy(g);
+        shl_fail(e, SHL_ENOMEM, "group", "out of memory for the routes");
+        return NULL;
+    }
+    memcpy(g->plan, p, sizeof *p);
+    g->formation = m->fleet.formation != MSN_PARTITION && nv > 1;
+    rng r;
+    rng_seed(&r, d->seed, 0x67727075ULL);
+    sns_object obj[SNS_MAX_OBJECTS];
+    int n_obj = 0;
+    g->sidescan = m->req.sensor == MSN_SIDESCAN;
+    com_def ac = d->acoustic, ra = d->radio;
+    ac.seed = d->seed * 31 + 1;
+    ra.seed = d->seed * 31 + 2;
+    ac.n_slots = nv + 1;
+    shl_code rc;
+    if ((rc = place_objects(m, &r, obj, &n_obj, e)) ||
+        (rc = sns_sonar_init(&g->sonar, &m->req, obj, n_obj, g->sidescan ? d->false_per_km2 : 0, d->seed, e)) ||
+        (rc = setup_maps(g, p, e)) || (rc = com_init(&g->ac, &ac, nv + 1, e)) || (rc = com_init(&g->ra, &ra, 2, e))) {
+        grp_destroy(g);
+        return NULL;
+    }
+    for (int k = 0; k < nv; k++) {
+        gveh *v = &g->v[k];
+        v->wp = g->wp_pool + (size_t)g->cap_wp * (size_t)k;
+        v->lg = g->lg_pool + (size_t)g->cap_lg * (size_t)k;
+        v->cap_wp = g->cap_wp;
+        v->cap_lg = g->cap_lg;
+        if (init_vehicle(g, k, e)) {
+            grp_destroy(g);
+            return NULL;
+        }
+        for (int i = 0; i < v->n_lg; i++)
+            if (v->lg[i].kind == PLN_LANE) {
+                g->sum.lanes_total++;
+                if (v->lg[i].area >= 0 && v->lg[i].area < MSN_MAX_AREAS)
+                    g->area_lanes[v->lg[i].area]++;
+            }
+        g->post_t[k] = -INFINITY;
+        g->rep_t[k] = -INFINITY;
+    }
+    g->rhab_x = m->launch_x;
+    g->rhab_y = m->launch_y;
+    for (int k = 0; k < nv; k++)
+        g->fix_sent[k] = -INFINITY;
+    g->t_max = d->max_time_factor * p->duration_s + 600;
+    g->sum.min_separation_m = INFINITY;
+    g->sum.objects_placed = n_obj;
+    g->sum.n_vehicles = nv;
+    double expect = 0, count = 0;
+    for (int i = 0; i < p->n_areas; i++) {
+        const pln_area_summary *as = &p->areas[i];
+        for (int j = 0; j < as->n_objects; j++) {
+            const msn_object *ob = &m->objects[as->object[j]];
+            /* an object class spread over several areas is counted there by share */
+            double share = ob->n_areas ? 1.0 / ob->n_areas : 1.0 / (m->n_areas > 0 ? m->n_areas : 1);
+            expect += as->object_pod[j] * ob->expected_count * share;
+            count += ob->expected_count * share;
+        }
+    }
+    g->sum.pod_expected = count > 0 ? expect / count : NAN;
+    return g;
+}
+
+/* ---- the leader's plan changes --------------------------------------------------- */
+
+static shl_code lose_vehicle(grp_sim *g, int j, const char *why, shl_err *e)
+{
+    if (g->handled[j] || g->plan->lost[j])
+        return SHL_OK;
+    g->handled[j] = 1;
+    int alive = 0;
+    for (int k = 0; k < g->nv; k++)
+        alive += k != j && !g->plan->lost[k] && !g->handled[k];
+    int orphaned = 0;
+    const gveh *v = &g->v[j];
+    for (int i = 0; i < v->n_lg; i++)
+        orphaned += v->lg[i].kind == PLN_LANE && !v->lg[i].done;
+    g->sum.lanes_orphaned += orphaned;
+    if (!alive) {
+        emit(g, GRP_EV_REPLAN, j, 0, orphaned, "vehicle %d %s: no vehicle left to take over %d lanes", j + 1, why,
+             orphaned);
+        return SHL_OK;
+    }
+    /* the vehicle's own progress, as it last reported, aged to now */
+    double tau = j == 0 ? g->v[0].tau : g->rep_tau[j] + (isfinite(g->rep_t[j]) ? g->t - g->rep_t[j] : 0);
+    shl_code rc = pln_replan_lost(g->m, g->plan, j, tau, e);
+    if (rc)
+        return rc;
+    g->plan_rev++;
+    g->sum.replans++;
+    for (int k = 0; k < g->nv; k++)
+        if (k != j && !g->handled[k])
+            g->rev_for[k] = g->plan_rev;
+    emit(g, GRP_EV_REPLAN, j, g->plan_rev, orphaned, "vehicle %d %s: %d lanes replanned onto %d vehicles", j + 1, why,
+         orphaned, alive);
+    /* the leader changes its own route at once */
+    if (j != 0 && !g->handled[0]) {
+        if ((rc = adopt(g, 0, 1, e)))
+            return rc;
+        g->v[0].plan_rev = g->plan_rev;
+    }
+    return SHL_OK;
+}
+
+static shl_code document_contact(grp_sim *g, int k, double x, double y, double tau, shl_err *e)
+{
+    for (int i = 0; i < g->n_contacts; i++)
+        if (hypot(g->cx[i] - x, g->cy[i] - y) < SAME_CONTACT_M)
+            return SHL_OK; /* seen before: one documentation is enough */
+    if (g->n_contacts == MAX_CONTACTS || g->handled[k] || g->plan->lost[k])
+        return SHL_OK;
+    g->cx[g->n_contacts] = x;
+    g->cy[g->n_contacts++] = y;
+    shl_err e2;
+    if (pln_insert_document(g->m, g->plan, k, x, y, tau, &e2) != SHL_OK) {
+        emit(g, GRP_EV_REPLAN, k, -1, 0, "contact at (%.0f, %.0f) not documented: %s", x, y, e2.msg);
+        return SHL_OK;
+    }
+    g->plan_rev++;
+    g->rev_for[k] = g->plan_rev;
+    emit(g, GRP_EV_REPLAN, k, g->plan_rev, 0, "documentation of the contact at (%.0f, %.0f) added", x, y);
+    if (k == 0) {
+        shl_code rc = adopt(g, 0, 0, e);
+        g->v[0].plan_rev = g->plan_rev;
+        return rc;
+    }
+    return SHL_OK;
+}
+
+/* ---- commands ------------------------------------------------------------------ */
+
+static void apply_command(grp_sim *g, int k, int kind, int target, shl_err *e, shl_code *rc)
+{
+    gveh *v = &g->v[k];
+    if (v->mode == GRP_MODE_DONE || v->mode == GRP_MODE_ADRIFT)
+        return;
+    if (v->mode == GRP_MODE_DECK) {
+        if (kind == GRP_CMD_ABORT || (kind == GRP_CMD_RETURN && target == k))
+            v->mode = GRP_MODE_DONE; /* never launched */
+        return;
+    }
+    switch (kind) {
+    case GRP_CMD_ABORT:
+        if (v->mode != GRP_MODE_RETURN)
+            route_home(g, k);
+        break;
+    case GRP_CMD_HOLD:
+        if (v->mode == GRP_MODE_SURVEY || v->mode == GRP_MODE_AVOID) {
+            v->hold_idx = route_at(v);
+            v->mode_before_hold = v->mode;
+            v->mode = GRP_MODE_HOLD;
+            gdn_def *gd = &v->gd;
+            gd->n = 1;
+            memset(&gd->wp[0], 0, sizeof gd->wp[0]);
+            gd->wp[0].x_m = v->ns.x;
+            gd->wp[0].y_m = v->ns.y;
+            gd->wp[0].depth_m = v->s.eta[2] > 1 ? v->s.eta[2] : 1;
+            gd->wp[0].speed_mps = g->m->fleet.cruise_speed_mps;
+            gd->wp[0].action = GDN_LOITER;
+            gd->wp[0].loiter_radius_m = fmax(20, 2 * g->plan->turn_radius_m);
+            gd->wp[0].hold_s = 1e7;
+            gdn_init(&v->gs);
+        }
+        break;
+    case GRP_CMD_RESUME:
+        if (v->mode == GRP_MODE_HOLD) {
+            v->mode = GRP_MODE_SURVEY;
+            load_window(g, v, v->hold_idx);
+        }
+        break;
+    case GRP_CMD_RETURN:
+        if (target == k && v->mode != GRP_MODE_RETURN) {
+            if (k == 0 && !*rc)
+                *rc = lose_vehicle(g, 0, "called home by the operator", e);
+            route_home(g, k);
+        }
+        break;
+    }
+}
+
+shl_code grp_command(grp_sim *g, grp_command_kind kind, int vehicle, shl_err *e)
+{
+    if (kind < GRP_CMD_ABORT || kind > GRP_CMD_RETURN)
+        return shl_fail(e, SHL_EINVAL, "command", "unknown command");
+    if (kind == GRP_CMD_RETURN && (vehicle < 0 || vehicle >= g->nv))
+        return shl_fail(e, SHL_EINVAL, "vehicle", "vehicle %d is not in the run (1..%d)", vehicle + 1, g->nv);
+    cmd_msg c = {(int16_t)++g->post_cmd_seq, (uint8_t)kind, (int8_t)vehicle};
+    if (g->d.comms_off)
+        return shl_fail(e, SHL_ESTATE, "command", "the run has no communication links");
+    return com_send(&g->ra, 1, 0, MSG_CMD, &c, sizeof c, g->t, e);
+}
+
+/* The leader has a new operator command: it acts and relays it. */
+static void leader_command(grp_sim *g, const cmd_msg *c, shl_err *e, shl_code *rc)
+{
+    g->cmd_seq++;
+    g->cmd_kind = c->kind;
+    g->cmd_vehicle = c->vehicle;
+    g->cmd_repeats = PLAN_REPEATS_CMD;
+    emit(g, GRP_EV_COMMAND, 0, c->kind, c->vehicle, "operator command \"%s\"%s reached the leader",
+         CMD_NAMES[c->kind <= GRP_CMD_RETURN ? c->kind : 0], c->kind == GRP_CMD_RETURN ? " (one vehicle)" : "");
+    if (c->kind == GRP_CMD_RETURN && c->vehicle > 0 && !*rc)
+        *rc = lose_vehicle(g, c->vehicle, "called home by the operator", e);
+    g->v[0].cmd_seq = g->cmd_seq;
+    apply_command(g, 0, c->kind, c->vehicle, e, rc);
+}
+
+/* ---- messages -------------------------------------------------------------------- */
+
+static void send(grp_sim *g, com_net *c, int src, int dst, int type, const void *pl, int bytes)
+{
+    shl_err e;
+    /* a full queue drops the message and counts it; the protocol repeats what matters */
+    (void)com_send(c, src, dst, type, pl, bytes, g->t, &e);
+}
+
+static st_msg status_of(const grp_sim *g, const gveh *v)
+{
+    st_msg s;
+    memset(&s, 0, sizeof s);
+    double psi = v->s.eta[5] + v->ns.psi_err, u = v->s.nu[0];
+    s.x = (float)v->ns.x;
+    s.y = (float)v->ns.y;
+    s.z = (float)v->ns.z;
+    s.vn = (float)(u * cos(psi));
+    s.ve = (float)(u * sin(psi));
+    s.tau = (float)v->tau;
+    s.rev = (int16_t)v->plan_rev;
+    s.cmd_seq = (int16_t)v->cmd_seq;
+    s.fault = (uint8_t)v->faults;
+    s.mode = (uint8_t)v->mode;
+    (void)g;
+    return s;
+}
+
+static void queue_traffic(grp_sim *g)
+{
+    int nv = g->nv;
+    double cycle = g->ac.def.slot_s * g->ac.def.n_slots;
+    for (int k = 0; k < nv; k++) {
+        gveh *v = &g->v[k];
+        if (g->t < v->next_status || !in_water(v->mode))
+            continue;
+        /* once a cycle, just before the node's slot opens */
+        double slot_start = floor(g->t / cycle) * cycle + k * g->ac.def.slot_s;
+        if (slot_start < g->t)
+            slot_start += cycle;
+        v->next_status = slot_start + 0.5 * g->ac.def.slot_s;
+        st_msg s = status_of(g, v);
+        send(g, &g->ac, k, COM_BROADCAST, MSG_STATUS, &s, sizeof s);
+        if (k != 0 || g->handled[0])
+            continue;
+        /* the leader repeats plan changes until each vehicle's status shows them */
+        for (int j = 1; j < nv; j++)
+            if (g->rev_for[j] > g->rep_rev[j] && !g->handled[j] && g->ac.q_len[0] < COM_QUEUE - 2) {
+                plan_msg pm = {(int16_t)g->rev_for[j]};
+                send(g, &g->ac, 0, j, MSG_PLAN, &pm, sizeof pm);
+            }
+        if (g->cmd_repeats > 0) {
+            g->cmd_repeats--;
+            cmd_msg c = {(int16_t)g->cmd_seq, (uint8_t)g->cmd_kind, (int8_t)g->cmd_vehicle};
+            send(g, &g->ac, 0, COM_BROADCAST, MSG_CMD, &c, sizeof c);
+        }
+    }
+}
+
+static int nv_rhab(const grp_sim *g) { return g->nv; }
+
+static void on_status(grp_sim *g, int k, const com_msg *msg, shl_err *e, shl_code *rc)
+{
+    st_msg s;
+    memcpy(&s, msg->payload, sizeof s);
+    int j = msg->src;
+    if (k == nv_rhab(g)) {
+        /* the buoy: USBL on the ping, relay to the post */
+        if (g->d.acoustic_fix_s > 0 && g->t - g->fix_sent[j] >= g->d.acoustic_fix_s) {
+            const gveh *v = &g->v[j];
+            double slant = sqrt(pow(v->s.eta[0] - g->rhab_x, 2) + pow(v->s.eta[1] - g->rhab_y, 2) + pow(v->s.eta[2], 2));
+            fix_msg f = {(float)(g->d.nav.acoustic_sigma_m + 0.005 * slant)};
+            send(g, &g->ac, k, j, MSG_FIX, &f, sizeof f);
+            g->fix_sent[j] = g->t;
+        }
+        relay_msg r = {s, (float)msg->t_tx, (int8_t)j};
+        send(g, &g->ra, 0, 1, MSG_RELAY, &r, sizeof r);
+        return;
+    }
+    gveh *v = &g->v[k];
+    v->nb_t[j] = msg->t_tx;
+    v->nb_pos[j][0] = s.x;
+    v->nb_pos[j][1] = s.y;
+    v->nb_pos[j][2] = s.z;
+    v->nb_vel[j][0] = s.vn;
+    v->nb_vel[j][1] = s.ve;
+    v->nb_vel[j][2] = 0;
+    if (j == 0) {
+        v->lead_tau = s.tau;
+        v->lead_t = msg->t_tx;
+        v->lead_heard = g->t;
+        v->lead_fault = s.fault & (FAULT_THRUSTER | FAULT_BATTERY);
+    }
+    if (k == 0) {
+        g->heard_any = g->t;
+        g->rep_rev[j] = s.rev;
+        g->rep_cmd[j] = s.cmd_seq;
+        g->rep_tau[j] = s.tau;
+        g->rep_t[j] = msg->t_tx;
+        if ((s.fault & (FAULT_THRUSTER | FAULT_BATTERY)) && !g->handled[j] && !*rc)
+            *rc = lose_vehicle(g, j, s.fault & FAULT_THRUSTER ? "lost its thruster" : "is short of battery", e);
+        if (s.mode == GRP_MODE_RETURN && !(s.fault & (FAULT_THRUSTER | FAULT_BATTERY)) && !g->handled[j] && !*rc &&
+            g->cmd_kind == GRP_CMD_RETURN && g->cmd_vehicle == j)
+            *rc = lose_vehicle(g, j, "called home by the operator", e);
+    }
+}
+
+static void deliver(grp_sim *g, shl_err *e, shl_code *rc)
+{
+    com_msg msg;
+    for (int k = 0; k <= g->nv; k++)
+        while (com_receive(&g->ac, k, &msg)) {
+            gveh *v = k < g->nv ? &g->v[k] : NULL;
+            switch (msg.type) {
+            case MSG_STATUS:
+                on_status(g, k, &msg, e, rc);
+                break;
+            case MSG_PLAN: {
+                plan_msg pm;
+                memcpy(&pm, msg.payload, sizeof pm);
+                if (v && pm.rev > v->plan_rev && !*rc) {
+                    *rc = adopt(g, k, 1, e);
+                    v->plan_rev = g->plan_rev;
+                }
+                break;
+            }
+            case MSG_CONTACT:
+                if (k == 0 && !*rc) {
+                    contact_msg c;
+                    memcpy(&c, msg.payload, sizeof c);
+                    *rc = document_contact(g, msg.src, c.x, c.y, c.tau + (g->t - msg.t_tx), e);
+                }
+                break;
+            case MSG_CMD: {
+                cmd_msg c;
+                memcpy(&c, msg.payload, sizeof c);
+                if (k == 0 && msg.src == g->nv)
+                    leader_command(g, &c, e, rc);
+                else if (v && k != 0 && c.seq > v->cmd_seq) {
+                    v->cmd_seq = c.seq;
+                    apply_command(g, k, c.kind, c.vehicle, e, rc);
+                }
+                break;
+            }
+            case MSG_FIX:
+                if (v) {
+                    fix_msg f;
+                    memcpy(&f, msg.payload, sizeof f);
+                    /* the buoy measured the position when the ping left; the vehicle
+                     * carries it forward by its own dead reckoning since, whose error
+                     * over those seconds is negligible beside σ */
+                    nav_fix(&g->d.nav, &v->ns, v->s.eta[0], v->s.eta[1], f.sigma);
+                    g->sum.fixes++;
+                }
+                break;
+            }
+        }
+    while (com_receive(&g->ra, 0, &msg)) /* the buoy hears the post */
+        if (msg.type == MSG_CMD)
+            send(g, &g->ac, g->nv, 0, MSG_CMD, msg.payload, msg.bytes);
+    while (com_receive(&g->ra, 1, &msg)) /* the post hears the buoy */
+        if (msg.type == MSG_RELAY) {
+            relay_msg r;
+            memcpy(&r, msg.payload, sizeof r);
+            int j = r.vehicle;
+            if (j >= 0 && j < g->nv && r.t_tx >= g->post_t[j]) {
+                g->post_pos[j][0] = r.st.x;
+                g->post_pos[j][1] = r.st.y;
+                g->post_pos[j][2] = r.st.z;
+                g->post_t[j] = r.t_tx;
+            }
+        }
+}
+
+static void step_links(grp_sim *g, shl_err *e, shl_code *rc)
+{
+    if (g->d.comms_off)
+        return;
+    int nv = g->nv;
+    double pos[COM_MAX_NODES][3];
+    int surf[COM_MAX_NODES];
+    for (int k = 0; k < nv; k++) {
+        gveh *v = &g->v[k];
+        memcpy(pos[k], v->s.eta, sizeof pos[k]);
+        surf[k] = v->s.eta[2] < 1;
+        int silent = g->t < v->comms_until || !in_water(v->mode);
+        if (silent != g->ac.blackout[k])
+            com_set_blackout(&g->ac, k, silent);
+    }
+    pos[nv][0] = g->rhab_x;
+    pos[nv][1] = g->rhab_y;
+    pos[nv][2] = 0;
+    surf[nv] = 1;
+    queue_traffic(g);
+    com_step(&g->ac, g->t, (const double(*)[3])pos, surf);
+    double rpos[2][3] = {{g->rhab_x, g->rhab_y, 0}, {g->m->launch_x, g->m->launch_y, 0}};
+    int rsurf[2] = {1, 1};
+    com_step(&g->ra, g->t, (const double(*)[3])rpos, rsurf);
+    deliver(g, e, rc);
+}
+
+/* ---- faults ------------------------------------------------------------------- */
+
+static void inject(grp_sim *g, const grp_fault *f, shl_err *e, shl_code *rc)
+{
+    gveh *v = &g->v[f->vehicle];
+    int k = f->vehicle;
+    g->sum.faults++;
+    if (v->mode == GRP_MODE_DONE) {
+        emit(g, GRP_EV_FAULT, k, f->kind, 0, "%s fault on vehicle %d after its recovery: no effect", grp_fault_name(f->kind),
+             k + 1);
+        return;
+    }
+    switch (f->kind) {
+    case GRP_FAULT_THRUSTER:
+        v->faults |= FAULT_THRUSTER;
+        v->mode = GRP_MODE_ADRIFT;
+        emit(g, GRP_EV_FAULT, k, f->kind, 0, "vehicle %d: thruster failed, adrift", k + 1);
+        break;
+    case GRP_FAULT_BATTERY: {
+        v->faults |= FAULT_BATTERY;
+        const rwp *home = &v->wp[v->n_wp - 1];
+        double dist = hypot(home->x - v->ns.x, home->y - v->ns.y);
+        double need = dist / g->m->fleet.cruise_speed_mps * g->plan->cruise_power_w / 3600;
+        double keep = need + g->m->req.energy_reserve * g->m->fleet.endurance_wh;
+        if (keep < v->battery_wh)
+            v->battery_wh = keep;
+        emit(g, GRP_EV_FAULT, k, f->kind, v->battery_wh, "vehicle %d: battery down to %.0f Wh, returning", k + 1,
+             v->battery_wh);
+        route_home(g, k);
+        break;
+    }
+    case GRP_FAULT_COMMS:
+        v->faults |= FAULT_COMMS;
+        v->comms_until = g->t + g->d.comms_fault_s;
+        emit(g, GRP_EV_FAULT, k, f->kind, g->d.comms_fault_s, "vehicle %d: modem silent for %.0f s", k + 1,
+             g->d.comms_fault_s);
+        break;
+    case GRP_FAULT_NAV:
+        v->faults |= FAULT_NAV;
+        emit(g, GRP_EV_FAULT, k, f->kind, 0, "vehicle %d: DVL lost bottom lock, dead reckoning on water-track", k + 1);
+        break;
+    }
+    /* the leader knows its own fault at once; the others' it hears */
+    if (k == 0 && (f->kind == GRP_FAULT_THRUSTER || f->kind == GRP_FAULT_BATTERY) && !*rc)
+        *rc = lose_vehicle(g, 0, f->kind == GRP_FAULT_THRUSTER ? "lost its thruster" : "is short of battery", e);
+    if (g->d.comms_off && k != 0 && (f->kind == GRP_FAULT_THRUSTER || f->kind == GRP_FAULT_BATTERY))
+        emit(g, GRP_EV_REPLAN, k, -1, 0, "no link to tell the leader: vehicle %d's lanes stay unflown", k + 1);
+}
+
+/* ---- one vehicle, one step ---------------------------------------------------------- */
+
+static void vehicle_done(grp_sim *g, int k)
+{
+    gveh *v = &g->v[k];
+    v->mode = GRP_MODE_DONE;
+    emit(g, GRP_EV_RECOVERED, k, 0, v->energy_wh, "vehicle %d recovered after %.1f km, %.0f Wh", k + 1,
+         g->sum.distance_m[k] / 1000, v->energy_wh);
+}
+
+static void reached(grp_sim *g, int k, int idx)
+{
+    gveh *v = &g->v[k];
+    if (idx < 0 || idx >= v->n_wp || !v->wp[idx].lane_end || v->mode == GRP_MODE_RETURN)
+        return;
+    rleg *l = &v->lg[v->wp[idx].lg];
+    if (l->done)
+        return;
+    l->done = 1;
+    g->sum.lanes_done++;
+    g->sum.lanes_recovered += l->orphan;
+    if (l->area >= 0 && l->area < MSN_MAX_AREAS) {
+        emit(g, GRP_EV_LANE_DONE, k, l->area, 0, "lane in %s done", g->m->areas[l->area].name);
+        if (++g->area_done[l->area] == g->area_lanes[l->area])
+            emit(g, GRP_EV_AREA_DONE, k, l->area, 0, "area %s swept", g->m->areas[l->area].name);
+    }
+}
+
+static void sense(grp_sim *g, int k, double ds, double alt)
+{
+    gveh *v = &g->v[k];
+    const veh_state *s = &v->s;
+    int idx = route_at(v);
+    const rleg *l = &v->lg[v->wp[idx < v->n_wp ? idx : v->n_wp - 1].lg];
+    if (g->sidescan && alt >= g->sonar.alt_min_m && alt <= g->sonar.alt_max_m && v->mode != GRP_MODE_RETURN) {
+        if (l->area >= 0 && l->kind != PLN_DOCUMENT)
+            sns_map_mark(&g->map[l->area], s->eta[0], s->eta[1], s->eta[5], 0.5 * g->m->req.nadir_gap_m,
+                         g->m->req.range_m);
+        sns_contact c[8];
+        int nc = sns_sonar_step(&g->sonar, k, s->eta[0], s->eta[1], s->eta[5], alt, ds, v->ns.x - s->eta[0],
+                                v->ns.y - s->eta[1], g->t, c, 8);
+        for (int i = 0; i < nc; i++) {
+            double err = 0;
+            if (c[i].object >= 0) {
+                const sns_object *o = &g->sonar.obj[c[i].object];
+                err = hypot(c[i].x_est - o->x, c[i].y_est - o->y);
+                g->contact_sq += err * err;
+                g->contact_n++;
+                g->found[c[i].object] = 1;
+            } else {
+                g->sum.false_alarms++;
+            }
+            emit(g, GRP_EV_DETECTION, k, c[i].object, err, "contact at (%.0f, %.0f)", c[i].x_est, c[i].y_est);
+            if (g->m->req.document_contacts && !g->d.comms_off) {
+                contact_msg cm = {(float)c[i].x_est, (float)c[i].y_est, (float)v->tau};
+                if (k == 0) {
+                    shl_err e;
+                    (void)document_contact(g, 0, c[i].x_est, c[i].y_est, v->tau, &e);
+                } else {
+                    send(g, &g->ac, k, 0, MSG_CONTACT, &cm, sizeof cm);
+                }
+            }
+        }
+    }
+    /* the camera over a documentation pattern */
+    if (l->kind == PLN_DOCUMENT && alt > 0 && alt < CAMERA_MAX_ALT_M) {
+        double ha = alt * tan(0.5 * g->m->req.camera_fov_deg[1] * M_PI / 180);
+        double hc = alt * tan(0.5 * g->m->req.camera_fov_deg[0] * M_PI / 180);
+        double cp = cos(s->eta[5]), sp = sin(s->eta[5]);
+        for (int i = 0; i < g->sonar.n_objects; i++) {
+            if (!g->found[i] || g->documented[i])
+                continue;
+            double dx = g->sonar.obj[i].x - s->eta[0], dy = g->sonar.obj[i].y - s->eta[1];
+            double along = cp * dx + sp * dy, across = -sp * dx + cp * dy;
+            if (fabs(along) <= ha && fabs(across) <= hc) {
+                g->documented[i] = 1;
+                g->sum.contacts_documented++;
+                emit(g, GRP_EV_DOCUMENTED, k, i, alt, "object documented from %.1f m", alt);
+            }
+        }
+    }
+}
+
+static void set_speed(grp_sim *g, gveh *v, int k, ctl_setpoint *sp)
+{
+    double cruise = g->m->fleet.cruise_speed_mps;
+    v->speed_cmd = cruise;
+    if (k == 0 || !g->formation || v->mode != GRP_MODE_SURVEY || !v->comm_ok || v->lead_fault || !isfinite(v->lead_t))
+        return;
+    int idx = route_at(v);
+    pln_leg_kind kind = v->lg[v->wp[idx < v->n_wp ? idx : v->n_wp - 1].lg].kind;
+    if (kind != PLN_LANE && kind != PLN_TURN)
+        return;
+    /* keep place along the lane: the leader's plan progress, aged by the delay */
+    double lag = v->lead_tau + (g->t - v->lead_t) - v->tau;
+    double f = 0.02 * lag;
+    f = f < -0.3 ? -0.3 : f > 0.25 ? 0.25 : f;
+    v->speed_cmd = cruise * (1 + f);
+    sp->speed_mps = v->speed_cmd;
+}
+
+static void threat_step(grp_sim *g, gveh *v, int k, const ctl_measure *me, ctl_setpoint *sp)
+{
+    if (!g->d.threat_rules)
+        return;
+    if (g->t >= v->next_threat) {
+        v->next_threat += THREAT_PERIOD_S;
+        double nb[PLN_MAX_VEHICLES][3], nbv[PLN_MAX_VEHICLES][3];
+        int n = 0;
+        for (int j = 0; j < g->nv; j++) {
+            double age = g->t - v->nb_t[j];
+            if (j == k || !(age <= NB_MAX_AGE_S))
+                continue;
+            for (int c = 0; c < 3; c++) {
+                nb[n][c] = v->nb_pos[j][c] + v->nb_vel[j][c] * age;
+                nbv[n][c] = v->nb_vel[j][c];
+            }
+            n++;
+        }
+        double psi = v->s.eta[5] + v->ns.psi_err, u = v->s.nu[0];
+        double pos[3] = {v->ns.x, v->ns.y, v->ns.z}, vel[3] = {u * cos(psi), u * sin(psi), 0};
+        thr_update(&g->d.threat, &v->ts, g->d.threat_rules, pos, vel, n, (const double(*)[3])nb,
+                   (const double(*)[3])nbv, v->en.def.floor_m, 0, NULL);
+        if (v->ts.changed)
+            emit(g, GRP_EV_THREAT, k, v->ts.level, v->ts.level_value, "threat %s", thr_level_name(v->ts.level));
+        if (v->mode == GRP_MODE_SURVEY && v->ts.level == THR_CRITICAL)
+            v->mode = GRP_MODE_AVOID;
+        else if (v->mode == GRP_MODE_AVOID && v->ts.level < THR_HIGH) {
+            v->mode = GRP_MODE_SURVEY;
+            load_window(g, v, route_at(v));
+        }
+    }
+    if (v->mode == GRP_MODE_AVOID)
+        thr_emergency(&v->ts, me, 0.6 * g->m->fleet.cruise_speed_mps, 2.0, sp);
+}
+
+static void step_vehicle(grp_sim *g, int k)
+{
+    gveh *v = &g->v[k];
+    const double dt = g->d.dt_s;
+    veh_loads L;
+    double nu_r[6];
+    veh_water_relative(&v->en, &v->s, nu_r);
+    if (v->mode != GRP_MODE_ADRIFT) {
+        ctl_measure me = ctl_measure_from_state(&v->s, nu_r, v->en.def.floor_m);
+        me.psi = ctl_wrap(me.psi + v->ns.psi_err); /* the compass, as guidance sees it */
+        ctl_setpoint sp;
+        int before = route_at(v), done_before = v->gs.legs_done;
+        gdn_step(&v->gd, &v->gs, v->ns.x, v->ns.y, v->s.eta[5] + v->ns.psi_err, v->ns.z, dt, &sp);
+        if (v->mode != GRP_MODE_HOLD && v->gs.legs_done > done_before)
+            reached(g, k, before);
+        if (v->mode != GRP_MODE_HOLD && v->gs.phase == GDN_DONE && v->base + v->gd.n == v->n_wp) {
+            vehicle_done(g, k);
+            return;
+        }
+        if (v->mode != GRP_MODE_HOLD && v->gs.leg >= SLIDE_AT && v->base + v->gd.n < v->n_wp)
+            load_window(g, v, route_at(v));
+        if (v->mode != GRP_MODE_HOLD)
+            set_water(g, v, water_of(g, v, route_at(v)));
+        v->tau = v->mode == GRP_MODE_SURVEY ? progress(v) : v->tau;
+        set_speed(g, v, k, &sp);
+        threat_step(g, v, k, &me, &sp);
+        ctl_autopilot_step(g->ap, &v->a, &me, &sp, dt, &v->cmd);
+    } else {
+        memset(&v->cmd, 0, sizeof v->cmd);
+        v->cmd.mode = VEH_CMD_RPM;
+    }
+    double x0 = v->s.eta[0], y0 = v->s.eta[1];
+    veh_step_loads(g->vm, &v->en, &v->cmd, dt, &v->s, &L);
+    env_step(&v->en);
+    double ds = hypot(v->s.eta[0] - x0, v->s.eta[1] - y0);
+    g->sum.distance_m[k] += ds;
+    /* propulsive power T·u_r over the planner's efficiency, so the run and the plan
+     * count energy alike (the model's shaft torque carries the roll-fitted K_prop and
+     * would put 85 W on a REMUS shaft) */
+    double e_wh = (fmax(0, L.thrust_N * L.nu_r[0]) / PLN_PROP_EFFICIENCY + g->m->fleet.hotel_w +
+                   g->m->fleet.payload_w) * dt / 3600;
+    v->energy_wh += e_wh;
+    v->battery_wh -= e_wh;
+    if (v->battery_wh <= 0 && v->mode != GRP_MODE_ADRIFT) {
+        v->battery_wh = 0;
+        v->mode = GRP_MODE_ADRIFT;
+            emit(g, GRP_EV_FAULT, k, GRP_FAULT_BATTERY, 0, "vehicle %d: battery empty, adrift", k + 1);
+    }
+    double alt = v->en.def.floor_m - v->s.eta[2], psi = v->s.eta[5];
+    double wn = cos(psi) * nu_r[0] - sin(psi) * nu_r[1], we = sin(psi) * nu_r[0] + cos(psi) * nu_r[1];
+    nav_predict(&g->d.nav, &v->ns, (v->s.eta[0] - x0) / dt, (v->s.eta[1] - y0) / dt, wn, we, psi,
+                (v->faults & FAULT_NAV) ? INFINITY : alt, v->s.eta[2], dt);
+    int at_surface = v->s.eta[2] < GDN_SURFACE_DEPTH_M;
+    if (at_surface && v->ns.t - v->ns.last_fix_t >= 1)
+        nav_fix(&g->d.nav, &v->ns, v->s.eta[0], v->s.eta[1], g->d.nav.gnss_sigma_m);
+    double ne = nav_error(&v->ns, v->s.eta[0], v->s.eta[1]);
+    g->nav_sq += ne * ne;
+    g->nav_n++;
+    g->sum.nav_error_max_m = fmax(g->sum.nav_error_max_m, ne);
+    int surfaced = v->s.eta[2] < 1;
+    if (surfaced != v->surfaced) {
+        v->surfaced = surfaced;
+        emit(g, surfaced ? GRP_EV_SURFACE : GRP_EV_DIVE, k, 0, v->s.eta[2], surfaced ? "at the surface" : "dived");
+    }
+    if (v->s.events & VEH_EV_BOTTOM) {
+        g->sum.floor_contacts++;
+        emit(g, GRP_EV_FLOOR_CONTACT, k, 0, v->s.eta[2], "touched the sea floor at %.1f m", v->s.eta[2]);
+    }
+    if (v->mode != GRP_MODE_ADRIFT)
+        sense(g, k, ds, alt);
+    if (v->mode == GRP_MODE_SURVEY && v->gd.wp[v->gs.leg].action == GDN_LANE && v->gs.phase == GDN_TRANSIT) {
+        g->xte_sq += v->gs.cross_track_m * v->gs.cross_track_m;
+        g->xte_n++;
+        g->sum.lane_xte_max_m = fmax(g->sum.lane_xte_max_m, fabs(v->gs.cross_track_m));
+    }
+}
+
+/* ---- the group, one step ----------------------------------------------------------- */
+
+static void fill_frame(const grp_sim *g, grp_frame *f)
+{
+    memset(f, 0, sizeof *f);
+    f->t_s = g->t;
+    f->n = g->nv;
+    f->rhab_x = g->rhab_x;
+    f->rhab_y = g->rhab_y;
+    double seen = 0, total = 0;
+    for (int a = 0; a < g->m->n_areas; a++) {
+        seen += sns_map_fraction(&g->map[a]) * g->m->areas[a].area_m2;
+        total += g->m->areas[a].area_m2;
+    }
+    f->coverage_fraction = total > 0 ? seen / total : 0;
+    for (int k = 0; k < g->nv; k++) {
+        const gveh *v = &g->v[k];
+        grp_vehicle_frame *o = &f->v[k];
+        o->x = v->s.eta[0];
+        o->y = v->s.eta[1];
+        o->z = v->s.eta[2];
+        o->est_x = v->ns.x;
+        o->est_y = v->ns.y;
+        o->est_z = v->ns.z;
+        o->roll = v->s.eta[3];
+        o->pitch = v->s.eta[4];
+        o->yaw = v->s.eta[5];
+        o->u = v->s.nu[0];
+        o->v = v->s.nu[1];
+        o->w = v->s.nu[2];
+        o->rpm = v->s.omega_radps * 60 / (2 * M_PI);
+        o->rudder_rad = v->s.delta[0];
+        o->stern_rad = v->s.delta[1];
+        o->battery_wh = v->battery_wh;
+        o->energy_wh = v->energy_wh;
+        o->mode = v->mode;
+        o->comm_ok = v->comm_ok;
+        o->leader_age_s = k == 0 ? 0 : isfinite(v->lead_t) ? g->t - v->lead_t : INFINITY;
+        o->threat = v->ts.level;
+        o->threat_value = v->ts.level_value;
+        o->tau_s = v->tau;
+        o->post_x = g->post_pos[k][0];
+        o->post_y = g->post_pos[k][1];
+        o->post_z = g->post_pos[k][2];
+        o->post_age_s = isfinite(g->post_t[k]) ? g->t - g->post_t[k] : INFINITY;
+        double sx = 0, sy = 0;
+        double R[9];
+        veh_rotation(v->s.eta[3], v->s.eta[4], v->s.eta[5], R);
+        sx = R[0] * v->s.nu[0] + R[1] * v->s.nu[1] + R[2] * v->s.nu[2];
+        sy = R[3] * v->s.nu[0] + R[4] * v->s.nu[1] + R[5] * v->s.nu[2];
+        o->speed_over_ground = hypot(sx, sy);
+        for (int j = 0; j < g->nv; j++) {
+            const double *a = v->s.eta, *b = g->v[j].s.eta;
+            o->neighbour_m[j] = (float)sqrt((a[0] - b[0]) * (a[0] - b[0]) + (a[1] - b[1]) * (a[1] - b[1]) +
+                                            (a[2] - b[2]) * (a[2] - b[2]));
+        }
+    }
+}
+
+static void step_comm_state(grp_sim *g)
+{
+    for (int k = 0; k < g->nv; k++) {
+        gveh *v = &g->v[k];
+        if (!in_water(v->mode))
+            continue;
+        double heard = k == 0 ? (g->nv > 1 ? g->heard_any : g->t) : v->lead_heard;
+        int ok = !g->d.comms_off && g->t - heard <= g->d.comm_timeout_s;
+        if (g->d.comms_off && g->nv == 1)
+            ok = 1;
+        if (ok != v->comm_ok) {
+            v->comm_ok = ok;
+            emit(g, ok ? GRP_EV_COMM_RESTORE : GRP_EV_COMM_LOSS, k, 0, g->t - heard,
+                 ok ? "link to the %s restored" : "no news of the %s for %.0f s: flying its last orders",
+                 k == 0 ? "group" : "leader", g->t - heard);
+        }
+        if (!ok && k != 0 && g->formation && v->mode == GRP_MODE_SURVEY)
+            g->sum.fallback_s[k] += g->d.dt_s;
+    }
+}
+
+static void check_separation(grp_sim *g)
+{
+    int nv = g->nv;
+    for (int i = 0; i < nv; i++)
+        for (int j = i + 1; j < nv; j++) {
+            if (!in_water(g->v[i].mode) || !in_water(g->v[j].mode))
+                continue;
+            const double *a = g->v[i].s.eta, *b = g->v[j].s.eta;
+            double dx = a[0] - b[0], dy = a[1] - b[1], dz = a[2] - b[2];
+            double dd = sqrt(dx * dx + dy * dy + dz * dz);
+            if (dd < g->sum.min_separation_m)
+                g->sum.min_separation_m = dd;
+            if (dd < GRP_COLLISION_M && !g->close[i][j]) {
+                g->close[i][j] = 1; /* one collision per pair that met */
+                g->sum.collisions++;
+                emit(g, GRP_EV_COLLISION, i, j, dd, "vehicles %d and %d within %.1f m", i + 1, j + 1, dd);
+            }
+        }
+}
+
+static void move_buoy(grp_sim *g)
+{
+    /* the buoy keeps station over the leader (the vehicle still working if the leader
+     * is out), at a surface craft's 2 m/s */
+    int k = 0;
+    while (k < g->nv - 1 && (g->v[k].mode == GRP_MODE_DONE || g->v[k].mode == GRP_MODE_ADRIFT))
+        k++;
+    double dx = g->v[k].s.eta[0] - g->rhab_x, dy = g->v[k].s.eta[1] - g->rhab_y, d = hypot(dx, dy);
+    double step = 2.0 * g->d.dt_s;
+    if (d > step) {
+        g->rhab_x += dx / d * step;
+        g->rhab_y += dy / d * step;
+    }
+}
+
+int grp_advance(grp_sim *g, double t_s, shl_err *e)
+{
+    shl_code rc = SHL_OK;
+    while (!g->ended && g->t < t_s) {
+        while (g->next_fault < g->d.n_faults && g->d.faults[g->next_fault].t_s <= g->t)
+            inject(g, &g->d.faults[g->next_fault++], e, &rc);
+        for (int k = 0; k < g->nv; k++) {
+            gveh *v = &g->v[k];
+            if (v->mode == GRP_MODE_DECK && g->t >= v->launch_t) {
+                v->mode = GRP_MODE_SURVEY;
+                v->lead_heard = g->t; /* its orders are fresh */
+            }
+            if (in_water(v->mode))
+                step_vehicle(g, k);
+        }
+        move_buoy(g);
+        step_links(g, e, &rc);
+        step_comm_state(g);
+        check_separation(g);
+        if (rc)
+            return -1;
+        g->t += g->d.dt_s;
+        g->sum.steps++;
+        if (g->d.on_frame && g->d.frame_hz > 0 && g->t >= g->next_frame) {
+            g->next_frame += 1 / g->d.frame_hz;
+            fill_frame(g, &g->frame);
+            g->d.on_frame(g->d.ctx, &g->frame);
+        }
+        int out = 0;
+        for (int k = 0; k < g->nv; k++)
+            out += g->v[k].mode == GRP_MODE_DONE || g->v[k].mode == GRP_MODE_ADRIFT;
+        if (out == g->nv || g->t >= g->t_max) {
+            g->ended = 1;
+            emit(g, GRP_EV_FINISHED, -1, out == g->nv, g->t,
+                 out == g->nv ? "run complete" : "time limit reached with vehicles still out");
+        }
+    }
+    return g->ended ? 0 : 1;
+}
+
+double grp_time(const grp_sim *g) { return g->t; }
+double grp_time_limit(const grp_sim *g) { return g->t_max; }
+const pln_plan *grp_plan(const grp_sim *g) { return g->plan; }
+const sns_map *grp_map(const grp_sim *g, int a) { return a >= 0 && a < g->m->n_areas ? &g->map[a] : NULL; }
+void grp_frame_now(const grp_sim *g, grp_frame *out) { fill_frame(g, out); }
+
+void grp_summarize(const grp_sim *g, grp_summary *out)
+{
+    *out = g->sum;
+    out->duration_s = g->t;
+    int done = 0, adrift = 0;
+    for (int k = 0; k < g->nv; k++) {
+        done += g->v[k].mode == GRP_MODE_DONE;
+        adrift += g->v[k].mode == GRP_MODE_ADRIFT;
+        out->energy_wh[k] = g->v[k].energy_wh;
+    }
+    out->vehicles_recovered = done;
+    out->vehicles_adrift = adrift;
+    out->finished = g->ended && done + adrift == g->nv;
+    double seen = 0, total = 0;
+    for (int a = 0; a < g->m->n_areas; a++) {
+        out->area_coverage[a] = sns_map_fraction(&g->map[a]);
+        seen += out->area_coverage[a] * g->m->areas[a].area_m2;
+        total += g->m->areas[a].area_m2;
+    }
+    out->coverage_fraction = total > 0 ? seen / total : 0;
+    out->contacts_detected = 0;
+    for (int i = 0; i < out->objects_placed; i++)
+        out->contacts_detected += g->found[i];
+    out->pod_achieved = out->objects_placed ? (double)out->contacts_detected / out->objects_placed : NAN;
+    out->lane_xte_rms_m = g->xte_n ? sqrt(g->xte_sq / g->xte_n) : NAN;
+    out->nav_error_rms_m = g->nav_n ? sqrt(g->nav_sq / g->nav_n) : NAN;
+    out->contact_error_rms_m = g->contact_n ? sqrt(g->contact_sq / g->contact_n) : NAN;
+    const com_stats *a = &g->ac.stats, *r = &g->ra.stats;
+    out->messages_transmitted = a->sent + r->sent;
+    out->messages_delivered = a->delivered + r->delivered;
+    out->messages_lost = a->lost_range + a->lost_noise + a->lost_duplex + a->lost_blackout + r->lost_range +
+                         r->lost_noise + r->lost_duplex + r->lost_blackout;
+    out->messages_sent = out->messages_delivered + out->messages_lost;
 }
 
 shl_code grp_run(const msn_mission *m, const pln_plan *p, const veh_model *vm, const ctl_autopilot_def *ap,
                  const grp_def *d, grp_summary *out, shl_err *e)
 {
-    shl_code rc = check_def(d, e);
-    if (rc)
-        return rc;
-    int nv = p->n_vehicles;
-    if (nv < 1 || nv > SNS_MAX_VEHICLES)
-        return shl_fail(e, SHL_ERANGE, "vehicles", "a run flies 1 to %d vehicles, the plan has %d", SNS_MAX_VEHICLES, nv);
-    work *w = calloc(1, sizeof *w);
-    if (!w)
-        return shl_fail(e, SHL_ENOMEM, "group", "out of memory");
-    w->pt_buf = malloc(sizeof(int) * (size_t)(p->n_points + 1));
-    w->leg_buf = malloc(sizeof(int) * (size_t)(p->n_points + 1));
-    if (!w->pt_buf || !w->leg_buf) {
-        free_work(w);
-        return shl_fail(e, SHL_ENOMEM, "group", "out of memory");
+    grp_sim *g = grp_create(m, p, vm, ap, d, e);
+    if (!g)
+        return e->code ? e->code : SHL_EINVAL;
+    int r;
+    while ((r = grp_advance(g, g->t + 3600, e)) == 1)
+        ;
+    if (r < 0) {
+        grp_destroy(g);
+        return e->code ? e->code : SHL_EINVAL;
     }
-    int used = 0;
-    for (int k = 0; k < nv; k++) {
-        w->r[k].pt = w->pt_buf + used;
-        w->r[k].leg = w->leg_buf + used;
-        flatten(p, k, &w->r[k]);
-        used += w->r[k].n;
-        if (w->r[k].n < 2) {
-            free_work(w);
-            return shl_fail(e, SHL_EINVAL, "plan", "vehicle %d has fewer than two waypoints", k + 1);
-        }
-    }
-    rng g;
-    rng_seed(&g, d->seed, 0x67727075ULL);
-    sns_object obj[SNS_MAX_OBJECTS];
-    int n_obj = 0;
-    int sidescan = m->req.sensor == MSN_SIDESCAN;
-    if ((rc = place_objects(m, &g, obj, &n_obj, e)) ||
-        (sidescan && (rc = sns_sonar_init(&w->sonar, &m->req, obj, n_obj, d->false_per_km2, d->seed, e))) ||
-        (rc = setup_maps(m, p, d, w, e))) {
-        free_work(w);
-        return rc;
-    }
-
-    veh_state s[PLN_MAX_VEHICLES];
-    ctl_autopilot a[PLN_MAX_VEHICLES];
-    gdn_state gs[PLN_MAX_VEHICLES];
-    env en[PLN_MAX_VEHICLES];
-    nav_state ns[PLN_MAX_VEHICLES];
-    nav_def nd = d->nav;
-    int water[PLN_MAX_VEHICLES], done[PLN_MAX_VEHICLES] = {0};
-    for (int k = 0; k < nv; k++) {
-        const route *r = &w->r[k];
-        int q0 = r->pt[0], q1 = r->pt[1];
-        double psi = atan2(p->py[q1] - p->py[q0], p->px[q1] - p->px[q0]);
-        s[k] = veh_state_at_rest(p->pz[q0] > 1 ? p->pz[q0] : 1, psi);
-        /* side by side at the launch, not all on one point */
-        double side = START_SPACING_M * (k - 0.5 * (nv - 1));
-        s[k].eta[0] = p->px[q0] - side * sin(psi);
-        s[k].eta[1] = p->py[q0] + side * cos(psi);
-        /* recovered side by side as well: two vehicles back at once must not meet */
-        int qa = r->pt[r->n - 2], qb = r->pt[r->n - 1];
-        double psi_end = atan2(p->py[qb] - p->py[qa], p->px[qb] - p->px[qa]);
-        w->r[k].end_dx = -side * sin(psi_end);
-        w->r[k].end_dy = side * cos(psi_end);
-        ctl_autopilot_init(&a[k]);
-        gdn_init(&gs[k]);
-        w->base[k] = 1;
-        gdn_def *gd = &w->gd[k];
-        memset(gd, 0, sizeof *gd);
-        gd->accept_radius_m = 3;
-        gd->lookahead_m = 10;
-        gd->ilos_gain = 0.25 * m->fleet.cruise_speed_mps;
-        gd->max_yint = 60;
-        gd->surface_depth_m = 0.35;
-        water[k] = 1;
-        nd.seed = d->nav.seed * 0x9e3779b97f4a7c15ULL + (uint64_t)k + 1;
-        if ((rc = nav_init(&ns[k], &nd, s[k].eta[0], s[k].eta[1], s[k].eta[2], e)) ||
-            (rc = load_window(m, p, r, 1, gd, e)) || (rc = set_water(&en[k], water_at(m, p, r, 1), d->dt_s, e))) {
-            free_work(w);
-            return rc;
-        }
-    }
-
-    memset(out, 0, sizeof *out);
-    out->min_separation_m = INFINITY;
-    char found[SNS_MAX_OBJECTS] = {0}, close[PLN_MAX_VEHICLES][PLN_MAX_VEHICLES] = {{0}};
-    double t_max = d->max_time_factor * p->duration_s + 600, t = 0, xte_sq = 0;
-    long xte_n = 0, nav_n = 0, contact_n = 0;
-    double nav_sq = 0, contact_sq = 0;
-    int n_done = 0;
-    const double gap_half = 0.5 * m->req.nadir_gap_m, range = m->req.range_m;
-    while (n_done < nv && t < t_max) {
-        for (int k = 0; k < nv; k++) {
-            if (done[k])
-                continue;
-            const route *r = &w->r[k];
-            gdn_def *gd = &w->gd[k];
-            veh_loads L;
-            veh_eval(vm, &en[k], &s[k], &L, NULL);
-            ctl_measure me = ctl_measure_from_state(&s[k], L.nu_r, en[k].def.floor_m);
-            me.psi = ctl_wrap(me.psi + ns[k].psi_err); /* the compass, as guidance sees it */
-            ctl_setpoint sp;
-            /* guidance steers on the estimate (and the heading the compass gives) */
-            gdn_step(gd, &gs[k], ns[k].x, ns[k].y, s[k].eta[5] + ns[k].psi_err, ns[k].z, d->dt_s, &sp);
-            int at = w->base[k] + gs[k].leg;
-            if (gs[k].phase == GDN_DONE && w->base[k] + gd->n == r->n) {
-                done[k] = 1;
-                n_done++;
-                continue;
-            }
-            if (gs[k].leg >= SLIDE_AT && w->base[k] + gd->n < r->n) {
-                int shift = gs[k].leg - 1;
-                w->base[k] += shift;
-                gs[k].leg -= shift;
-                if ((rc = load_window(m, p, r, w->base[k], gd, e))) {
-                    free_work(w);
-                    return rc;
-                }
-            }
-            if (at != water[k] && water_at(m, p, r, at) != water_at(m, p, r, water[k])) {
-                if ((rc = set_water(&en[k], water_at(m, p, r, at), d->dt_s, e))) {
-                    free_work(w);
-                    return rc;
-                }
-            }
-            water[k] = at;
-            veh_cmd cmd;
-            ctl_autopilot_step(ap, &a[k], &me, &sp, d->dt_s, &cmd);
-            double x0 = s[k].eta[0], y0 = s[k].eta[1];
-            veh_step(vm, &en[k], &cmd, d->dt_s, &s[k]);
-            env_step(&en[k]);
-            double ds = hypot(s[k].eta[0] - x0, s[k].eta[1] - y0);
-            out->distance_m[k] += ds;
-            double alt = en[k].def.floor_m - s[k].eta[2], psi = s[k].eta[5];
-            double wn = cos(psi) * L.nu_r[0] - sin(psi) * L.nu_r[1], we = sin(psi) * L.nu_r[0] + cos(psi) * L.nu_r[1];
-            nav_predict(&nd, &ns[k], (s[k].eta[0] - x0) / d->dt_s, (s[k].eta[1] - y0) / d->dt_s, wn, we, psi, alt,
-                        s[k].eta[2], d->dt_s);
-            if (s[k].eta[2] < GDN_SURFACE_DEPTH_M && ns[k].t - ns[k].last_fix_t >= 1)
-                nav_fix(&nd, &ns[k], s[k].eta[0], s[k].eta[1], nd.gnss_sigma_m);
-            else if (d->acoustic_fix_s > 0 && ns[k].t - ns[k].last_fix_t >= d->acoustic_fix_s)
-                nav_fix(&nd, &ns[k], s[k].eta[0], s[k].eta[1], nd.acoustic_sigma_m);
-            double ne = nav_error(&ns[k], s[k].eta[0], s[k].eta[1]);
-            nav_sq += ne * ne;
-            nav_n++;
-            out->nav_error_max_m = fmax(out->nav_error_max_m, ne);
-            /* what the sonar sees: only in its altitude band, over the area being flown */
-            int area = p->legs[r->leg[at < r->n ? at : r->n - 1]].area;
-            if (sidescan && alt >= w->sonar.alt_min_m && alt <= w->sonar.alt_max_m) {
-                if (area >= 0)
-                    sns_map_mark(&w->map[area], s[k].eta[0], s[k].eta[1], s[k].eta[5], gap_half, range);
-                sns_contact c[8];
-                int nc = sns_sonar_step(&w->sonar, k, s[k].eta[0], s[k].eta[1], s[k].eta[5], alt, ds,
-                                        ns[k].x - s[k].eta[0], ns[k].y - s[k].eta[1], t, c, 8);
-                for (int i = 0; i < nc; i++) {
-                    if (c[i].object >= 0) {
-                        found[c[i].object] = 1;
-                        const sns_object *o = &w->sonar.obj[c[i].object];
-                        double ce = hypot(c[i].x_est - o->x, c[i].y_est - o->y);
-                        contact_sq += ce * ce;
-                        contact_n++;
-                    } else
-                        out->false_alarms++;
-                }
-            }
-            if (gd->wp[gs[k].leg].action == GDN_LANE && gs[k].phase == GDN_TRANSIT) {
-                xte_sq += gs[k].cross_track_m * gs[k].cross_track_m;
-                xte_n++;
-                out->lane_xte_max_m = fmax(out->lane_xte_max_m, fabs(gs[k].cross_track_m));
-            }
-        }
-        /* a vehicle back at its last waypoint is recovered: out of the water */
-        for (int i = 0; i < nv; i++)
-            for (int j = i + 1; j < nv; j++) {
-                if (done[i] || done[j])
-                    continue;
-                double dx = s[i].eta[0] - s[j].eta[0], dy = s[i].eta[1] - s[j].eta[1], dz = s[i].eta[2] - s[j].eta[2];
-                double dd = sqrt(dx * dx + dy * dy + dz * dz);
-                if (dd < out->min_separation_m)
-                    out->min_separation_m = dd;
-                if (dd < COLLISION_M && !close[i][j]) {
-                    close[i][j] = 1; /* one collision per pair that met */
-                    out->collisions++;
-                }
-            }
-        t += d->dt_s;
-        out->steps++;
-    }
-    out->duration_s = t;
-    out->finished = n_done == nv;
-    double seen = 0, total = 0;
-    for (int a_ = 0; a_ < m->n_areas; a_++) {
-        out->area_coverage[a_] = sns_map_fraction(&w->map[a_]);
-        seen += out->area_coverage[a_] * m->areas[a_].area_m2;
-        total += m->areas[a_].area_m2;
-    }
-    out->coverage_fraction = total > 0 ? seen / total : 0;
-    out->objects_placed = n_obj;
-    for (int i = 0; i < n_obj; i++)
-        out->contacts_detected += found[i];
-    out->pod_achieved = n_obj ? (double)out->contacts_detected / n_obj : NAN;
-    out->lane_xte_rms_m = xte_n ? sqrt(xte_sq / xte_n) : NAN;
-    out->nav_error_rms_m = nav_n ? sqrt(nav_sq / nav_n) : NAN;
-    out->contact_error_rms_m = contact_n ? sqrt(contact_sq / contact_n) : NAN;
-    free_work(w);
+    grp_summarize(g, out);
+    grp_destroy(g);
     return SHL_OK;
 }

@@ -1,73 +1,244 @@
 /* SPDX-License-Identifier: MIT
- * group.h — group execution, first stage (seed 000 Fig. 2.17; issue 5): the vehicles of
- * a plan fly their legs with the full 6-DOF model (vehicle.h), the executive autopilot
- * (control.h) and ILOS guidance (guidance.h), while a side-scan (sensors.h) looks for
- * objects placed per the mission and hidden from the planner, and a coverage map per
- * area records what the swaths actually saw along the true tracks.
+ * group.h — group execution (seed 000 Fig. 2.17; issue 5): the vehicles of a plan fly
+ * their legs with the full 6-DOF model (vehicle.h), the executive autopilot (control.h)
+ * and ILOS guidance (guidance.h) on their navigation estimates (nav.h), talk over the
+ * message-level links of comms.h, search with the side-scan of sensors.h over objects
+ * placed per the mission and hidden from the planner, and keep a coverage map per area
+ * of what the swaths actually saw along the true tracks.
  *
- * Guidance steers on each vehicle's navigation estimate (nav.h: DVL and heading dead
- * reckoning, GNSS at the surface, acoustic fixes every acoustic_fix_s), so drift
- * moves the true track — and the coverage map, built from the true track, shows it.
- * Contacts are reported where the vehicle believes it saw them.
+ * What each vehicle knows comes over the links, never from the truth:
+ *  - Acoustic net (MM-4-13): the vehicles and the RHAB buoy (MM-3) share one half-duplex
+ *    modem channel with a slot schedule (node i talks in slot i of n + 1). Every vehicle
+ *    broadcasts a status (estimated position, velocity, plan progress, faults) once a
+ *    cycle; the leader adds plan changes and relayed operator commands; followers
+ *    report contacts to the leader.
+ *  - The RHAB buoy sits at the surface over the leader with GNSS; it tracks each vehicle
+ *    by USBL when that vehicle's status reaches it, and sends it a position fix at most
+ *    every acoustic_fix_s (σ = nav.acoustic_sigma_m + 0.5 % of the slant range).
+ *  - Radio (MM-2): the operator post at the launch point and the buoy. The buoy relays
+ *    every status it hears, so the post shows each vehicle as last reported with its
+ *    age (seed 000 eq. 2.37); operator commands go post → buoy → leader → vehicles.
  *
- * Not yet in this stage, and stated so that no figure is read as more than it is:
- * there are no messages (comms.h is not wired in: acoustic fixes arrive on a fixed
- * schedule), formation keeping and the threat identifier are off (each vehicle flies
- * its own legs on the plan's clock), and there are no faults.
+ * Formation keeping: on the lanes of a formation sweep each follower holds its lane by
+ * ILOS and its place along it by matching its plan progress τ (plan time at its
+ * position) to the leader's, as last received and aged by the message's delay: a
+ * follower 10 s behind the leader's schedule speeds up by 20 %. Without news of the
+ * leader for comm_timeout_s the follower falls back to its last orders (the plan on
+ * its own clock); the run reports the time so spent. Partition plans fly each vehicle
+ * on its own clock.
  *
- * A vehicle's legs are flattened into one waypoint list; guidance holds GDN_MAX_WP of
- * them at a time, and the window slides forward as legs are reached, so plans of any
- * length are flown.
+ * Threat identifier (threat.h, MM-4-15/16): with rules given, each vehicle rates its
+ * neighbours (as last reported, extrapolated) and the sea floor once a second and flies
+ * thr_emergency while the level is critical. Collisions are judged on the truth.
  *
- * Ownership: grp_run allocates its working set (about 1 MB plus the coverage maps)
- * once before the step loop and frees it before returning; nothing is allocated while
- * stepping. Deterministic for a seed. */
+ * Plan changes: a contact with requirements.document_contacts set is reported to the
+ * leader, which inserts a camera pattern into the finder's plan (pln_insert_document)
+ * and sends it the change; the camera documents the object if it passes within its
+ * footprint at documentation altitude. A thruster or battery fault takes a vehicle out
+ * of the work; the leader, told by the vehicle's status, replans its remaining lanes
+ * onto the others (pln_replan_lost) and sends each the change. A vehicle adopts a change
+ * when the message arrives (the leader repeats it every cycle until the vehicle's
+ * status shows it), keeping its place on the legs it was flying.
+ *
+ * Faults: thruster (the shaft stops; the vehicle drifts), battery (the charge falls to
+ * what the return to the launch needs plus the reserve: the vehicle goes home),
+ * comms (the vehicle's modem is silent for comms_fault_s), nav (the DVL loses bottom
+ * lock for good: water-track dead reckoning between fixes).
+ *
+ * Energy: the propulsive power T·u_r of the model's thrust through the water over
+ * PLN_PROP_EFFICIENCY (as the planner counts it), plus the fleet's hotel and payload.
+ *
+ * Ownership and rules: grp_create allocates everything (the plan copy, routes, coverage
+ * maps) and grp_destroy frees it. Stepping allocates nothing except on a plan change
+ * (pln_replan_lost / pln_insert_document take one plan-sized scratch copy). Not thread
+ * safe: the caller serialises grp_advance, grp_command and the readers. Deterministic
+ * for a seed. Callbacks are called from inside grp_advance and must not call back into
+ * the run. */
 #ifndef SHOAL_ENGINE_GROUP_H
 #define SHOAL_ENGINE_GROUP_H
 
 #include <stdint.h>
 
+#include "comms.h"
 #include "control.h"
+#include "fuzzy.h"
 #include "mission.h"
 #include "nav.h"
 #include "plan.h"
+#include "sensors.h"
 #include "shl.h"
+#include "threat.h"
 #include "vehicle.h"
 
+#define GRP_MAX_FAULTS 32
+#define GRP_COLLISION_M 2.0      /* closer than this (centre to centre) is a collision */
+
+typedef enum grp_fault_kind { GRP_FAULT_THRUSTER = 0, GRP_FAULT_COMMS, GRP_FAULT_NAV, GRP_FAULT_BATTERY } grp_fault_kind;
+
+typedef struct grp_fault {
+    grp_fault_kind kind;
+    int vehicle;   /* 0-based (vehicle 0 is the leader) */
+    double t_s;
+} grp_fault;
+
+typedef enum grp_event_kind {
+    GRP_EV_DETECTION = 0, GRP_EV_DOCUMENTED, GRP_EV_COMM_LOSS, GRP_EV_COMM_RESTORE, GRP_EV_THREAT,
+    GRP_EV_SURFACE, GRP_EV_DIVE, GRP_EV_LANE_DONE, GRP_EV_AREA_DONE, GRP_EV_FAULT, GRP_EV_REPLAN,
+    GRP_EV_COLLISION, GRP_EV_FLOOR_CONTACT, GRP_EV_COMMAND, GRP_EV_RECOVERED, GRP_EV_FINISHED,
+    GRP_EV_COUNT
+} grp_event_kind;
+
+typedef struct grp_event {
+    double t_s;
+    grp_event_kind kind;
+    int vehicle;      /* 0-based; −1 for the group */
+    int other;        /* DETECTION: the object's index (−1: a false alarm, known only to
+                       * the simulation); COLLISION: the other vehicle; THREAT: the level;
+                       * LANE_DONE / AREA_DONE: the area; COMMAND: the command */
+    double x_m, y_m;  /* where it happened, as the vehicle believes (NED) */
+    double value;     /* DETECTION: reported position error, m; THREAT: the value */
+    char text[112];
+} grp_event;
+
+typedef enum grp_mode {
+    GRP_MODE_SURVEY = 0, GRP_MODE_HOLD, GRP_MODE_RETURN, GRP_MODE_ADRIFT, GRP_MODE_AVOID, GRP_MODE_DONE,
+    GRP_MODE_DECK /* not launched yet */
+} grp_mode;
+
+/** Operator commands (seed 000 MM-1 → MM-2/3): they reach the leader after the links'
+ *  delays and the leader relays them; a vehicle acts when it hears it. */
+typedef enum grp_command_kind {
+    GRP_CMD_ABORT = 0, /* every vehicle straight back to the launch */
+    GRP_CMD_HOLD,      /* circle where it is */
+    GRP_CMD_RESUME,    /* back to the plan after HOLD */
+    GRP_CMD_RETURN     /* one vehicle goes home; the leader replans its lanes */
+} grp_command_kind;
+
+/** One vehicle in a telemetry frame: truth and estimate (NED m, depth positive down),
+ *  attitude (rad), body velocities (m/s), and what the operator post last heard. */
+typedef struct grp_vehicle_frame {
+    double x, y, z, est_x, est_y, est_z;
+    double roll, pitch, yaw;
+    double u, v, w, speed_over_ground;
+    double rpm, rudder_rad, stern_rad;
+    double battery_wh, energy_wh;
+    grp_mode mode;
+    int comm_ok;               /* heard from the leader within comm_timeout_s */
+    double leader_age_s;       /* age of the leader's last status (INFINITY: never) */
+    thr_level threat;
+    double threat_value;
+    double tau_s;              /* plan progress */
+    double post_x, post_y, post_z, post_age_s; /* as the operator post knows it */
+    float neighbour_m[PLN_MAX_VEHICLES]; /* true distance to each vehicle */
+} grp_vehicle_frame;
+
+typedef struct grp_frame {
+    double t_s;
+    int n;
+    grp_vehicle_frame v[PLN_MAX_VEHICLES];
+    double rhab_x, rhab_y;
+    double coverage_fraction;
+} grp_frame;
+
+typedef void (*grp_event_fn)(void *ctx, const grp_event *ev);
+typedef void (*grp_frame_fn)(void *ctx, const grp_frame *fr);
+
 typedef struct grp_def {
-    uint64_t seed;            /* object placement and detection draws */
+    uint64_t seed;            /* object placement, detection, comms and navigation draws */
     double dt_s;              /* physics and control step, (0, 0.1]; 0.02 is usual */
     double max_time_factor;   /* stop at this × the plan's duration (+ 600 s); ≥ 1 */
     double false_per_km2;     /* side-scan false alarms per km² swept, ≥ 0 */
     double map_cell_m;        /* coverage grid; 0: a quarter of the line spacing */
     nav_def nav;              /* per vehicle; its seed is mixed with the vehicle number */
-    double acoustic_fix_s;    /* an acoustic position fix this often; 0: none */
+    double acoustic_fix_s;    /* at most one USBL fix per vehicle this often; 0: none */
+    com_def acoustic, radio;  /* seeds are mixed with the run's */
+    double comm_timeout_s;    /* no news of the leader this long: fall back */
+    int comms_off;            /* no acoustic or radio traffic at all */
+    const fz_system *threat_rules; /* NULL: no threat identifier */
+    thr_def threat;
+    double comms_fault_s;     /* a comms fault silences the modem this long */
+    double launch_interval_s; /* vehicle k goes into the water at k × this, from the
+                               * launch point, as from one boat */
+    int n_faults;
+    grp_fault faults[GRP_MAX_FAULTS];
+    double frame_hz;          /* telemetry frames per simulated second; 0: none */
+    grp_frame_fn on_frame;
+    grp_event_fn on_event;
+    void *ctx;
 } grp_def;
 
 /** dt 0.02 s, time factor 1.5, 0.5 false alarms per km², grid from the spacing, the
- *  nav_def_default suite with an acoustic fix every 600 s. */
+ *  nav_def_default suite, USBL fixes at most every 120 s, the default acoustic modem
+ *  with 4 s slots and the default radio, a 120 s leader timeout, threat defaults
+ *  (rules NULL), comms faults of 900 s, launches 60 s apart, no faults, no callbacks. */
 grp_def grp_def_default(uint64_t seed);
 
 typedef struct grp_summary {
-    double duration_s;        /* until every vehicle reached its last waypoint */
-    int finished;             /* 1 when all did before the time limit */
+    double duration_s;        /* until every vehicle was recovered or adrift */
+    int finished;             /* 1 when all were, before the time limit */
+    int vehicles_recovered, vehicles_adrift;
     double coverage_fraction; /* seen share of the areas' surface, area-weighted */
     double area_coverage[MSN_MAX_AREAS];
-    int objects_placed, contacts_detected, false_alarms;
+    int objects_placed, contacts_detected, contacts_documented, false_alarms;
     double pod_achieved;      /* detected / placed; NAN with nothing placed */
+    double pod_expected;      /* the planner's Σ pod·count / Σ count */
     double min_separation_m;  /* closest approach of any two vehicles; INFINITY alone */
-    int collisions;           /* pairs of vehicles that came within 2 m */
-    double lane_xte_rms_m;    /* cross-track error on the lanes, all vehicles */
-    double lane_xte_max_m;
+    int collisions;           /* pairs of vehicles that came within GRP_COLLISION_M */
+    int floor_contacts;
+    double lane_xte_rms_m, lane_xte_max_m; /* on the lanes, measured on the estimate */
+    int n_vehicles;
     double distance_m[PLN_MAX_VEHICLES]; /* flown over the ground (true track) */
+    double energy_wh[PLN_MAX_VEHICLES];  /* electrical, per vehicle */
+    double fallback_s[PLN_MAX_VEHICLES]; /* flown on its own clock for lack of the leader */
     double nav_error_rms_m, nav_error_max_m; /* estimate against truth, all vehicles */
     double contact_error_rms_m; /* reported contact position against the object's */
+    /* both links, counted per addressed receiver (a broadcast to five is five): sent =
+     * delivered + lost; transmitted counts each time a modem talked */
+    long messages_sent, messages_delivered, messages_lost, messages_transmitted;
+    long fixes;               /* USBL fixes applied */
+    int faults, replans, lanes_orphaned, lanes_recovered;
+    int lanes_total, lanes_done;
     long steps;
 } grp_summary;
 
-/** Flies plan p (of mission m, for vehicle model vm with autopilot ap) per d. SHL_EINVAL
- *  names the bad field of d; SHL_ERANGE when the plan has more vehicles than the
- *  sensors track or more objects are expected than can be placed; SHL_ENOMEM. */
+typedef struct grp_sim grp_sim;
+
+/** Prepares a run of plan p (of mission m, for vehicle model vm with autopilot ap) per
+ *  d; m, vm, ap and d->threat_rules are borrowed and must outlive the run. NULL with e
+ *  set: SHL_EINVAL names the bad field of d; SHL_ERANGE when the plan has more vehicles
+ *  than the sensors track or more objects are expected than can be placed; SHL_ENOMEM. */
+grp_sim *grp_create(const msn_mission *m, const pln_plan *p, const veh_model *vm, const ctl_autopilot_def *ap,
+                    const grp_def *d, shl_err *e);
+void grp_destroy(grp_sim *g);
+
+/** Runs until simulated time t_s, the end of the run or a failure; returns 1 while the
+ *  run goes on, 0 when it has ended, −1 with e set when a plan change failed. */
+int grp_advance(grp_sim *g, double t_s, shl_err *e);
+double grp_time(const grp_sim *g);
+/** The time limit of the run, s. */
+double grp_time_limit(const grp_sim *g);
+
+/** An operator command from the post, sent now (vehicle: 0-based for RETURN, else
+ *  ignored). SHL_EINVAL for a bad kind or vehicle, SHL_ERANGE when the post's radio
+ *  queue is full. */
+shl_code grp_command(grp_sim *g, grp_command_kind kind, int vehicle, shl_err *e);
+
+/** The figures so far (final once grp_advance has returned 0). */
+void grp_summarize(const grp_sim *g, grp_summary *out);
+/** The latest telemetry frame (the same as on_frame would get now). */
+void grp_frame_now(const grp_sim *g, grp_frame *out);
+/** The plan as it stands after the run's changes (the leader's copy). */
+const pln_plan *grp_plan(const grp_sim *g);
+/** Achieved coverage of area a (NULL when out of range). */
+const sns_map *grp_map(const grp_sim *g, int a);
+
+const char *grp_event_name(grp_event_kind k);
+const char *grp_mode_name(grp_mode m);
+const char *grp_fault_name(grp_fault_kind k);
+/** "thruster", "comms", "nav", "battery" → kind; −1 if unknown. */
+int grp_fault_from_name(const char *name);
+
+/** grp_create, grp_advance to the end, grp_summarize, grp_destroy. */
 shl_code grp_run(const msn_mission *m, const pln_plan *p, const veh_model *vm, const ctl_autopilot_def *ap,
                  const grp_def *d, grp_summary *out, shl_err *e);
 

@@ -650,7 +650,7 @@ shl_code pln_plan_mission(const msn_mission *m, const veh_model *vm, pln_plan *o
         as->coverage_factor = W / sp;
         double one = sidescan ? det_pod_sidescan(rq->law, rq->range_m, rq->nadir_gap_m, sp, 1.0)
                               : det_pod(rq->law, W / sp);
-        as->pod_expected = 1 - pow(1 - one, looks);
+        as->pod_interior = 1 - pow(1 - one, looks);
         as->lanes = cp->n_lanes;
         as->cells = cp->n_cells;
         as->coverage_m = cp->lane_length_m;
@@ -670,7 +670,7 @@ shl_code pln_plan_mission(const msn_mission *m, const veh_model *vm, pln_plan *o
                                     : det_pod(rq->law, det_sweep_width(rq, ob) / sp);
             double pod = 1 - pow(1 - one_o, looks);
             as->object[as->n_objects] = o;
-            as->object_pod[as->n_objects++] = pod;
+            as->object_pod_interior[as->n_objects++] = pod;
         }
         int formation = fl->formation != MSN_PARTITION && !column && nv > 1;
         /* a fleet larger than one formation flies as sub-groups of at most
@@ -758,6 +758,22 @@ shl_code pln_plan_mission(const msn_mission *m, const veh_model *vm, pln_plan *o
     free(cp);
     if (b.failed)
         return SHL_ERANGE;
+    /* what the lanes as laid deliver, edges included */
+    for (int i = 0; i < out->n_areas; i++) {
+        pln_area_summary *as = &out->areas[i];
+        double laid = pln_laid_pod(m, out, as->area, 1.0);
+        as->pod_expected = isfinite(laid) ? laid : as->pod_interior;
+        for (int q = 0; q < as->n_objects; q++) {
+            double lo = pln_laid_pod(m, out, as->area, m->objects[as->object[q]].detectability);
+            as->object_pod[q] = isfinite(lo) ? lo : as->object_pod_interior[q];
+        }
+        if (as->pod_expected < rq->pod - 0.005) {
+            char w[160];
+            snprintf(w, sizeof w, "%s: pod %.3f as laid (%.3f between lanes): the edge strips see fewer swaths",
+                     m->areas[as->area].name, as->pod_expected, as->pod_interior);
+            warn(out, w);
+        }
+    }
     /* an object class counted once, at the weakest pod among the areas it may be in
      * (conservative: where it lies is not known); independent objects multiply */
     for (int o = 0; o < m->n_objects; o++) {
@@ -853,6 +869,74 @@ static shl_code rebuild_end(const msn_mission *m, pln_plan *plan, pln_plan *src,
         return SHL_ENOMEM;
     retime(m, plan);
     return SHL_OK;
+}
+
+/* The radical inverse of i in base b: the Halton sequence's coordinate. */
+static double halton(unsigned i, unsigned b)
+{
+    double f = 1, r = 0;
+    while (i > 0) {
+        f /= b;
+        r += f * (i % b);
+        i /= b;
+    }
+    return r;
+}
+
+double pln_laid_pod(const msn_mission *m, const pln_plan *p, int a, double detectability)
+{
+    const msn_requirements *rq = &m->req;
+    const ply_polygon *poly = &m->areas[a].poly;
+    int sidescan = rq->sensor == MSN_SIDESCAN;
+    double R, g;
+    if (sidescan) {
+        R = det_sidescan_range(rq->range_m, rq->nadir_gap_m, detectability);
+        g = rq->nadir_gap_m;
+    } else {
+        msn_object o;
+        memset(&o, 0, sizeof o);
+        o.detectability = detectability;
+        R = 0.5 * det_sweep_width(rq, &o);
+        g = 0;
+    }
+    double x0 = INFINITY, y0 = INFINITY, x1 = -INFINITY, y1 = -INFINITY;
+    for (int i = 0; i < poly->ring_start[1]; i++) {
+        x0 = fmin(x0, poly->pts[i].x), x1 = fmax(x1, poly->pts[i].x);
+        y0 = fmin(y0, poly->pts[i].y), y1 = fmax(y1, poly->pts[i].y);
+    }
+    double sum = 0;
+    int n = 0, lanes = 0;
+    for (int i = 0; i < p->n_legs; i++)
+        lanes += p->legs[i].kind == PLN_LANE && p->legs[i].area == a;
+    if (!lanes)
+        return NAN;
+    for (unsigned i = 1; n < PLN_POD_SAMPLES && i < 64u * PLN_POD_SAMPLES; i++) {
+        double x = x0 + (x1 - x0) * halton(i, 2), y = y0 + (y1 - y0) * halton(i, 3);
+        if (!ply_contains(poly, x, y))
+            continue;
+        double miss = 1;
+        for (int l = 0; l < p->n_legs; l++) {
+            const pln_leg *lg = &p->legs[l];
+            if (lg->kind != PLN_LANE || lg->area != a)
+                continue;
+            int q0 = lg->first, q1 = lg->first + lg->n - 1;
+            double ux = p->px[q1] - p->px[q0], uy = p->py[q1] - p->py[q0], len = hypot(ux, uy);
+            if (!(len > 0))
+                continue;
+            ux /= len;
+            uy /= len;
+            double dx = x - p->px[q0], dy = y - p->py[q0];
+            double along = dx * ux + dy * uy;
+            if (along < 0 || along > len)
+                continue; /* a side-scan sees only abeam */
+            double across = fabs(dx * uy - dy * ux);
+            if (across <= R)
+                miss *= 1 - det_lateral_range(rq->law, R, g, across);
+        }
+        sum += 1 - miss;
+        n++;
+    }
+    return n ? sum / n : NAN;
 }
 
 shl_code pln_replan_lost(const msn_mission *m, pln_plan *plan, int lost, double t_now, shl_err *e)

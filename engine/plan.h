@@ -48,6 +48,7 @@
 #define PLN_FORMATION_MAX 4 /* vehicles in one formation: within acoustic-modem range of its leader */
 #define PLN_PROP_EFFICIENCY 0.5
 #define PLN_MAX_WARNINGS 16
+#define PLN_POD_SAMPLES 4096 /* points per area for the pod as laid */
 
 typedef enum pln_leg_kind { PLN_TRANSIT = 0, PLN_LANE, PLN_TURN, PLN_DOCUMENT } pln_leg_kind;
 
@@ -71,7 +72,12 @@ typedef struct pln_vehicle {
 
 typedef struct pln_area_summary {
     int area;            /* mission index, in the order flown */
-    double sweep_angle_rad, line_spacing_m, pod_expected, coverage_factor;
+    double sweep_angle_rad, line_spacing_m, coverage_factor;
+    /* pod_expected is the lanes as laid: the lateral-range curve summed over every lane
+     * near each point of the area, averaged over the area (pln_laid_pod), so the edge
+     * strips, which fewer swaths reach, count; pod_interior is the figure between
+     * parallel lanes far from the edges, which the spacing was chosen by */
+    double pod_expected, pod_interior;
     int lanes, cells;
     double coverage_m;       /* Σ lane lengths */
     double path_m;           /* one vehicle flying it all: lanes, turns, links between cells */
@@ -79,7 +85,8 @@ typedef struct pln_area_summary {
     double formation_makespan_m, partition_makespan_m; /* the two ways of sharing it */
     int n_objects;           /* object classes expected here */
     int object[MSN_MAX_OBJECTS];        /* their indices in the mission */
-    double object_pod[MSN_MAX_OBJECTS]; /* pod of each at this spacing */
+    double object_pod[MSN_MAX_OBJECTS]; /* pod of each, as laid */
+    double object_pod_interior[MSN_MAX_OBJECTS];
 } pln_area_summary;
 
 typedef struct pln_plan {
@@ -128,6 +135,14 @@ double pln_cruise_power(const veh_model *vm, double speed_mps, double hotel_w, d
 double pln_turn_radius(const veh_model *vm, double speed_mps);
 
 const char *pln_leg_kind_name(pln_leg_kind k);
+
+/** The pod of an object of the given detectability over area a (a mission index) for
+ *  the lanes of plan p as laid: at PLN_POD_SAMPLES quasi-random points of the area
+ *  (a Halton sequence: deterministic, no aliasing with the lanes), 1 − Π over the lane
+ *  legs of that area abeam of the point of (1 − p(x)), p the lateral-range curve of
+ *  the requirements at the object's range (detect.h), averaged. NAN when the area has
+ *  no lanes. */
+double pln_laid_pod(const msn_mission *m, const pln_plan *p, int a, double detectability);
 
 /** Replans after vehicle `lost` stops at t_now (s from the start): its lanes not yet
  *  finished go, in its order, to whichever remaining vehicle reaches each soonest,

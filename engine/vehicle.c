@@ -795,12 +795,17 @@ static void unpack(const double *y, veh_state *s)
 
 void veh_step(const veh_model *m, const env *en, const veh_cmd *cmd, double dt, veh_state *s)
 {
+    veh_step_loads(m, en, cmd, dt, s, NULL);
+}
+
+void veh_step_loads(const veh_model *m, const env *en, const veh_cmd *cmd, double dt, veh_state *s, veh_loads *L)
+{
     held h;
     update_inputs(m, cmd, dt, s, &h);
     double y0[NSTATE], y[NSTATE], k1[NSTATE], k2[NSTATE], k3[NSTATE], k4[NSTATE];
     pack(s, y0);
     double z_before = y0[2];
-    deriv(m, en, &h, y0, k1, NULL);
+    deriv(m, en, &h, y0, k1, L);
     for (int i = 0; i < NSTATE; i++)
         y[i] = y0[i] + 0.5 * dt * k1[i];
     deriv(m, en, &h, y, k2, NULL);
@@ -838,6 +843,17 @@ void veh_step(const veh_model *m, const env *en, const veh_cmd *cmd, double dt, 
         s->events |= VEH_EV_SURFACE;
     unpack(y, s);
     s->t_s += dt;
+}
+
+void veh_water_relative(const env *en, const veh_state *s, double nu_r[6])
+{
+    double R[9], vn[3], an[3];
+    veh_rotation_q(s->q, R);
+    env_water_velocity(en, s->eta[2], 0, vn, an);
+    for (int i = 0; i < 3; i++)
+        nu_r[i] = s->nu[i] - (R[i] * vn[0] + R[3 + i] * vn[1] + R[6 + i] * vn[2]);
+    for (int i = 3; i < 6; i++)
+        nu_r[i] = s->nu[i];
 }
 
 void veh_eval(const veh_model *m, const env *en, const veh_state *s, veh_loads *L,

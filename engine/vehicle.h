@@ -231,6 +231,16 @@ void veh_state_set_attitude(veh_state *s, double phi, double theta, double psi);
 void veh_step(const veh_model *m, const env *en, const veh_cmd *cmd, double dt_s,
               veh_state *s);
 
+/** veh_step that also fills L (when not NULL) with the loads of its first stage: the
+ *  state at the start of the step under the inputs just updated — what a caller that
+ *  needs thrust every step gets without a fifth evaluation. */
+void veh_step_loads(const veh_model *m, const env *en, const veh_cmd *cmd, double dt_s, veh_state *s,
+                    veh_loads *L);
+
+/** Velocity through the water in body axes (the current, waves included, taken out of
+ *  the linear part; the vertical rate of the point is not counted). */
+void veh_water_relative(const env *en, const veh_state *s, double nu_r[6]);
+
 /** Evaluates the loads and the accelerations for state s without stepping. */
 void veh_eval(const veh_model *m, const env *en, const veh_state *s, veh_loads *loads,
               double nu_dot[6]);

@@ -110,6 +110,7 @@ json_t *exp_plan_json(const msn_mission *m, const pln_plan *p)
         json_object_set_new(ja, "cells", json_integer(a->cells));
         json_object_set_new(ja, "coverage_factor", num(a->coverage_factor));
         json_object_set_new(ja, "pod_expected", num(a->pod_expected));
+        json_object_set_new(ja, "pod_interior", num(a->pod_interior));
         json_object_set_new(ja, "coverage_length_m", num(a->coverage_m));
         json_object_set_new(ja, "path_length_m", num(a->path_m));
         json_object_set_new(ja, "lower_bound_m", num(a->lower_bound_m));
@@ -121,6 +122,7 @@ json_t *exp_plan_json(const msn_mission *m, const pln_plan *p)
             json_t *jo = json_object();
             json_object_set_new(jo, "class", json_string(m->objects[a->object[o]].cls));
             json_object_set_new(jo, "pod", num(a->object_pod[o]));
+            json_object_set_new(jo, "pod_interior", num(a->object_pod_interior[o]));
             json_array_append_new(objs, jo);
         }
         json_object_set_new(ja, "objects", objs);
@@ -131,6 +133,9 @@ json_t *exp_plan_json(const msn_mission *m, const pln_plan *p)
     return root;
 }
 
+/* Ring r closed, walked backwards: (north, east) → (lon, lat) is a reflection, so the
+ * normalised rings (shell counter-clockwise in x, y) come out with the shell
+ * counter-clockwise in lon/lat, RFC 7946's right-hand rule. */
 static json_t *ring_coords(const msn_mission *m, const ply_polygon *p, int r)
 {
     json_t *ring = json_array();
@@ -138,7 +143,8 @@ static json_t *ring_coords(const msn_mission *m, const ply_polygon *p, int r)
     const ply_pt *q = p->pts + p->ring_start[r];
     for (int i = 0; i <= n; i++) {
         double lon, lat;
-        to_lonlat(m, q[i % n].x, q[i % n].y, &lon, &lat);
+        const ply_pt *v = &q[(n - i) % n];
+        to_lonlat(m, v->x, v->y, &lon, &lat);
         json_t *c = json_array();
         json_array_append_new(c, json_real(round(lon * 1e7) / 1e7));
         json_array_append_new(c, json_real(round(lat * 1e7) / 1e7));
@@ -147,15 +153,21 @@ static json_t *ring_coords(const msn_mission *m, const ply_polygon *p, int r)
     return ring;
 }
 
-static json_t *polygon_feature(const msn_mission *m, const ply_polygon *p, const char *role, const char *name)
+json_t *exp_polygon_geometry(const msn_mission *m, const ply_polygon *p)
 {
-    json_t *f = json_object(), *g = json_object(), *coords = json_array(), *pr = json_object();
+    json_t *g = json_object(), *coords = json_array();
     for (int r = 0; r < p->n_rings; r++)
         json_array_append_new(coords, ring_coords(m, p, r));
     json_object_set_new(g, "type", json_string("Polygon"));
     json_object_set_new(g, "coordinates", coords);
+    return g;
+}
+
+static json_t *polygon_feature(const msn_mission *m, const ply_polygon *p, const char *role, const char *name)
+{
+    json_t *f = json_object(), *pr = json_object();
     json_object_set_new(f, "type", json_string("Feature"));
-    json_object_set_new(f, "geometry", g);
+    json_object_set_new(f, "geometry", exp_polygon_geometry(m, p));
     json_object_set_new(pr, "role", json_string(role));
     if (name)
         json_object_set_new(pr, "name", json_string(name));

@@ -21,6 +21,11 @@ json_t *exp_plan_json(const msn_mission *m, const pln_plan *p);
  *  vehicle, kind and times. */
 json_t *exp_plan_geojson(const msn_mission *m, const pln_plan *p);
 
+/** A GeoJSON Polygon geometry of p (NED in m's frame, normalised): closed rings of
+ *  [lon, lat] in degrees rounded to 1e-7° (about 1 cm), shell first, wound by RFC 7946's
+ *  right-hand rule (shell counter-clockwise), as mission documents take them. */
+json_t *exp_polygon_geometry(const msn_mission *m, const ply_polygon *p);
+
 /** KML 2.2 document with a folder per vehicle. */
 char *exp_plan_kml(const msn_mission *m, const pln_plan *p);
 

@@ -16,6 +16,8 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <pthread.h>
+#include <time.h>
 #include <unistd.h>
 
 #include "../engine/env.h"
@@ -26,7 +28,10 @@
 #include "../engine/vfile.h"
 #include "../engine/mission.h"
 #include "../engine/plan.h"
+#include "../engine/group.h"
+#include "../engine/geo.h"
 #include "export.h"
+#include "gaps.h"
 
 #define D2R (M_PI / 180.0)
 #define EXIT_USAGE 2
@@ -778,12 +783,117 @@ static int write_json(const char *path, json_t *j)
     return rc;
 }
 
+/* Reads a mission document, or a plan JSON carrying its mission (`shoal plan` output),
+ * with its areas replaced by a gap set (`shoal run --gaps`) when areas_path is given;
+ * loads its vehicle (and autopilot when ap is given) and plans it. The planner is
+ * deterministic, so a plan file's legs are rebuilt exactly; a mismatch with the file's
+ * summary is reported. Returns 0, or the exit code after printing the problems; *doc
+ * gets the mission document (as planned) when asked for. */
+static int load_mission_and_plan(const char *cmd, const char *path, const char *areas_path, msn_mission *m,
+                                 veh_model *vm, ctl_autopilot_def *ap, pln_plan *p, json_t **doc)
+{
+    size_t len = 0;
+    char *text = read_file(path, MSN_MAX_BYTES + (size_t)PLN_MAX_POINTS * 160, &len);
+    if (!text) {
+        fprintf(stderr, "shoal: %s: cannot read %s%s\n", cmd, path, errno == EFBIG ? " (too large)" : "");
+        return EXIT_USAGE;
+    }
+    json_t *root = json_loadb(text, len, JSON_REJECT_DUPLICATES, NULL);
+    json_t *mission = root ? json_object_get(root, "mission") : NULL;
+    const char *prefix = mission ? "mission." : "";
+    double file_duration = NAN;
+    if (mission) {
+        json_t *sum = json_object_get(root, "summary");
+        json_t *dur = sum ? json_object_get(sum, "duration_s") : NULL;
+        if (json_is_number(dur))
+            file_duration = json_number_value(dur);
+        json_incref(mission);
+    } else if (root && json_object_get(root, "vehicles")) {
+        fprintf(stderr, "shoal: %s: %s is a plan without its mission (plans written by `shoal plan` carry one)\n", cmd,
+                path);
+        free(text);
+        json_decref(root);
+        return EXIT_USAGE;
+    } else if (root && len <= MSN_MAX_BYTES) {
+        mission = json_incref(root);
+    }
+    json_decref(root);
+    if (mission && areas_path) {
+        size_t glen = 0;
+        char *gtext = read_file(areas_path, MSN_MAX_BYTES, &glen);
+        json_t *gaps = gtext ? json_loadb(gtext, glen, JSON_REJECT_DUPLICATES, NULL) : NULL;
+        free(gtext);
+        shl_err e;
+        shl_err_clear(&e);
+        json_t *spliced = gaps ? gap_splice(mission, gaps, &e) : NULL;
+        json_decref(gaps);
+        if (!spliced) {
+            fprintf(stderr, "shoal: %s: --areas %s: %s%s%s\n", cmd, areas_path, gaps ? e.field : "",
+                    gaps && e.field[0] ? ": " : "", gaps ? e.msg : "cannot read it as JSON");
+            free(text);
+            json_decref(mission);
+            return EXIT_USAGE;
+        }
+        json_decref(mission);
+        mission = spliced;
+        file_duration = NAN; /* another area set, another plan */
+    }
+    /* the parser reads text: give it the (spliced) mission, or the raw bytes when they
+     * are not JSON so its errors say where */
+    char *mtext = mission ? json_dumps(mission, JSON_COMPACT) : text;
+    size_t mlen = mission ? (mtext ? strlen(mtext) : 0) : len;
+    if (!mtext || mlen > MSN_MAX_BYTES) {
+        fprintf(stderr, "shoal: %s: %s: %slarger than %u bytes\n", cmd, path, prefix, (unsigned)MSN_MAX_BYTES);
+        if (mtext != text)
+            free(mtext);
+        free(text);
+        json_decref(mission);
+        return EXIT_USAGE;
+    }
+    msn_errors errs;
+    int bad = msn_parse(mtext, mlen, m, &errs) != SHL_OK;
+    if (bad) {
+        for (int i = 0; i < errs.n; i++)
+            fprintf(stderr, "%s%s%s%s\n", prefix, errs.err[i].field, errs.err[i].field[0] ? ": " : "", errs.err[i].msg);
+        if (errs.truncated)
+            fprintf(stderr, "(more problems not shown)\n");
+    }
+    if (mtext != text)
+        free(mtext);
+    free(text);
+    if (doc && !bad)
+        *doc = json_incref(mission);
+    json_decref(mission);
+    if (bad)
+        return EXIT_USAGE;
+    vfile_info info;
+    load_vehicle(m->fleet.vehicle, vm, &info);
+    if (ap)
+        load_autopilot(m->fleet.vehicle, vm, ap);
+    shl_err e;
+    shl_err_clear(&e);
+    if (pln_plan_mission(m, vm, p, &e) != SHL_OK) {
+        fprintf(stderr, "%s: %s\n", e.field, e.msg);
+        if (doc) {
+            json_decref(*doc);
+            *doc = NULL;
+        }
+        return EXIT_USAGE;
+    }
+    if (isfinite(file_duration) && fabs(file_duration - p->duration_s) > 1)
+        fprintf(stderr, "shoal: %s: note: %s was planned to %.0f s, this build plans %.0f s; flying this build's plan\n",
+                cmd, path, file_duration, p->duration_s);
+    return 0;
+}
+
 static void usage_plan(FILE *f)
 {
-    fprintf(f, "usage: shoal plan MISSION.json [--out PLAN.json] [--geojson F] [--kml F] [--csv F] [--qgc PREFIX]\n"
+    fprintf(f, "usage: shoal plan MISSION.json [--areas GAPS.geojson] [--out PLAN.json] [--geojson F] [--kml F] [--csv F]\n"
+               "                  [--qgc PREFIX]\n"
                "  Validates the mission set and runs the global and local planners. Without --out the\n"
                "  plan JSON goes to stdout. --qgc writes PREFIX-N.plan (QGroundControl) per vehicle.\n"
-               "  An invalid mission exits with code 2 and one line per problem on stderr.\n");
+               "  An invalid mission exits with code 2 and one line per problem on stderr. --areas\n"
+               "  replaces the mission's areas by a gap set (`shoal run --gaps`): the repair plan.\n");
 }
 
 static int cmd_plan(int argc, char **argv)
@@ -793,6 +903,7 @@ static int cmd_plan(int argc, char **argv)
         return argc < 3 ? EXIT_USAGE : 0;
     }
     const char *mission_path = argv[2], *out = "-", *geojson = NULL, *kml = NULL, *csv = NULL, *qgc = NULL;
+    const char *areas = NULL;
     for (int i = 3; i < argc; i++) {
         const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
         if (!v)
@@ -808,43 +919,32 @@ static int cmd_plan(int argc, char **argv)
             csv = v;
         else if (!strcmp(a, "--qgc"))
             qgc = v;
+        else if (!strcmp(a, "--areas"))
+            areas = v;
         else
             die_usage("plan: unknown option \"%s\" (shoal plan --help)", a);
     }
-    size_t len = 0;
-    char *text = read_file(mission_path, MSN_MAX_BYTES, &len);
-    if (!text)
-        die_usage("plan: cannot read %s", mission_path);
     msn_mission *m = malloc(sizeof *m);
     pln_plan *p = malloc(sizeof *p);
-    msn_errors errs;
+    static veh_model vm;
+    json_t *doc = NULL;
     if (!m || !p) {
         fprintf(stderr, "shoal: plan: out of memory\n");
         return 1;
     }
-    if (msn_parse(text, len, m, &errs) != SHL_OK) {
-        for (int i = 0; i < errs.n; i++)
-            fprintf(stderr, "%s%s%s\n", errs.err[i].field, errs.err[i].field[0] ? ": " : "", errs.err[i].msg);
-        if (errs.truncated)
-            fprintf(stderr, "(more problems not shown)\n");
-        free(text);
+    int prc = load_mission_and_plan("plan", mission_path, areas, m, &vm, NULL, p, &doc);
+    if (prc) {
         free(m);
         free(p);
-        return EXIT_USAGE;
+        return prc;
     }
-    free(text);
-    static veh_model vm;
-    vfile_info info;
-    load_vehicle(m->fleet.vehicle, &vm, &info);
-    shl_err e;
-    shl_err_clear(&e);
-    if (pln_plan_mission(m, &vm, p, &e) != SHL_OK) {
-        fprintf(stderr, "%s: %s\n", e.field, e.msg);
-        free(m);
-        free(p);
-        return EXIT_USAGE;
-    }
-    int rc = write_json(out, exp_plan_json(m, p));
+    json_t *pj = exp_plan_json(m, p);
+    /* the mission rides along, so that `shoal run PLAN.json` is self-contained */
+    if (pj && doc)
+        json_object_set_new(pj, "mission", doc);
+    else
+        json_decref(doc);
+    int rc = write_json(out, pj);
     if (!rc && geojson)
         rc = write_json(geojson, exp_plan_geojson(m, p));
     if (!rc && kml) {
@@ -862,6 +962,549 @@ static int cmd_plan(int argc, char **argv)
         snprintf(path, sizeof path, "%s-%d.plan", qgc, k);
         rc = write_json(path, exp_plan_qgc(m, p, k));
     }
+    free(m);
+    free(p);
+    return rc;
+}
+
+/* The parts of the areas the run's swaths did not see, as a new area set (gaps.h). */
+static int write_gaps(const char *path, const msn_mission *m, const grp_sim *g, double min_m2)
+{
+    sns_map maps[MSN_MAX_AREAS];
+    for (int a = 0; a < m->n_areas; a++)
+        maps[a] = *grp_map(g, a);
+    shl_err e;
+    shl_err_clear(&e);
+    json_t *j = gap_geojson(m, maps, m->n_areas, min_m2, &e);
+    if (!j) {
+        fprintf(stderr, "shoal: run: --gaps: %s%s%s\n", e.field, e.field[0] ? ": " : "", e.msg);
+        return 1;
+    }
+    return write_json(path, j);
+}
+
+/* ---- shoal run / shoal montecarlo ------------------------------------------------ */
+
+static void usage_run(FILE *f)
+{
+    fprintf(f,
+            "usage: shoal run PLAN.json --seed S [--summary] [--csv FILE] [--events FILE.jsonl] [--rate HZ]\n"
+            "                 [--faults SPEC] [--pace K] [--dt S] [--comms-off] [--no-threat]\n"
+            "                 [--gaps FILE.geojson [--gaps-min-m2 A]]\n"
+            "  Flies the plan (a `shoal plan` output, or a mission document, which is planned first) with\n"
+            "  the whole group: 6-DOF vehicles, autopilots, guidance on navigation estimates, acoustic\n"
+            "  and radio links, side-scan and camera, faults. --summary prints the summary JSON on\n"
+            "  stdout; --csv writes telemetry (one row per vehicle and frame) at --rate frames per\n"
+            "  simulated second (default 1); --events writes one JSON event per line. SPEC is a\n"
+            "  comma-separated list of KIND:VEHICLE@T_S, KIND thruster|comms|nav|battery, VEHICLE\n"
+            "  1-based (1 is the leader), e.g. thruster:2@1800,comms:1@600. --pace K runs at K times\n"
+            "  real time (default: as fast as it goes). --gaps writes the parts of the areas the\n"
+            "  swaths did not see (patches under A m², default 200, left out) as GeoJSON whose\n"
+            "  features are mission areas: splice them into the mission and plan the repair.\n");
+}
+
+typedef struct run_out {
+    FILE *csv, *events;
+    const msn_mission *m;
+} run_out;
+
+static void lonlat(const msn_mission *m, double x, double y, double *lon, double *lat)
+{
+    double ned[3] = {x, y, 0}, h;
+    geo_from_ned(&m->frame, ned, lat, lon, &h);
+    *lon /= D2R;
+    *lat /= D2R;
+}
+
+static void on_frame(void *ctx, const grp_frame *fr)
+{
+    run_out *o = ctx;
+    if (!o->csv)
+        return;
+    for (int k = 0; k < fr->n; k++) {
+        const grp_vehicle_frame *v = &fr->v[k];
+        double lon, lat, elon, elat;
+        lonlat(o->m, v->x, v->y, &lon, &lat);
+        lonlat(o->m, v->est_x, v->est_y, &elon, &elat);
+        double nearest = INFINITY;
+        for (int j = 0; j < fr->n; j++)
+            if (j != k && v->neighbour_m[j] < nearest)
+                nearest = v->neighbour_m[j];
+        fprintf(o->csv,
+                "%.2f,%d,%.8f,%.8f,%.3f,%.8f,%.8f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.1f,%.2f,%.2f,%.2f,%.2f,%s,%d,%.1f,%s,%.3f,%.1f\n",
+                fr->t_s, k + 1, lon, lat, v->z, elon, elat, v->est_z, v->roll / D2R, v->pitch / D2R,
+                fmod(v->yaw / D2R + 720, 360), v->u, v->v, v->w, v->speed_over_ground, v->rpm, v->rudder_rad / D2R,
+                v->stern_rad / D2R, v->battery_wh, v->energy_wh, grp_mode_name(v->mode), v->comm_ok,
+                isfinite(v->leader_age_s) ? v->leader_age_s : -1, thr_level_name(v->threat), v->threat_value,
+                isfinite(nearest) ? nearest : -1);
+    }
+}
+
+static void on_event(void *ctx, const grp_event *ev)
+{
+    run_out *o = ctx;
+    if (!o->events)
+        return;
+    double lon, lat;
+    lonlat(o->m, ev->x_m, ev->y_m, &lon, &lat);
+    json_t *j = json_pack("{s:f,s:s,s:i,s:i,s:f,s:f,s:f,s:s}", "t_s", ev->t_s, "kind", grp_event_name(ev->kind),
+                          "vehicle", ev->vehicle >= 0 ? ev->vehicle + 1 : 0, "other", ev->other, "lon", lon, "lat", lat,
+                          "value", isfinite(ev->value) ? ev->value : 0.0, "text", ev->text);
+    char *t = j ? json_dumps(j, JSON_COMPACT | JSON_REAL_PRECISION(10)) : NULL;
+    if (t)
+        fprintf(o->events, "%s\n", t);
+    free(t);
+    json_decref(j);
+}
+
+/* "thruster:2@1800,comms:1@600" → faults in time order */
+static void parse_faults(const char *spec, int nv, grp_def *d)
+{
+    if (strlen(spec) > 1024)
+        die_usage("--faults: specification too long");
+    char buf[1100];
+    snprintf(buf, sizeof buf, "%s", spec);
+    char *save = NULL;
+    d->n_faults = 0;
+    for (char *tok = strtok_r(buf, ",", &save); tok; tok = strtok_r(NULL, ",", &save)) {
+        if (d->n_faults == GRP_MAX_FAULTS)
+            die_usage("--faults: at most %d faults", GRP_MAX_FAULTS);
+        char *colon = strchr(tok, ':'), *at = colon ? strchr(colon, '@') : NULL;
+        if (!colon || !at)
+            die_usage("--faults: \"%s\" is not KIND:VEHICLE@T_S (e.g. thruster:2@1800)", tok);
+        *colon = *at = '\0';
+        int kind = grp_fault_from_name(tok);
+        if (kind < 0)
+            die_usage("--faults: unknown fault \"%s\" (thruster, comms, nav, battery)", tok);
+        grp_fault *f = &d->faults[d->n_faults++];
+        f->kind = (grp_fault_kind)kind;
+        f->vehicle = (int)parse_num("--faults vehicle", colon + 1, 1, nv) - 1;
+        f->t_s = parse_num("--faults time", at + 1, 0, 1e7);
+    }
+    /* in time order, stable */
+    for (int i = 1; i < d->n_faults; i++)
+        for (int j = i; j > 0 && d->faults[j].t_s < d->faults[j - 1].t_s; j--) {
+            grp_fault t = d->faults[j];
+            d->faults[j] = d->faults[j - 1];
+            d->faults[j - 1] = t;
+        }
+}
+
+static json_t *per_vehicle(const double *v, int n)
+{
+    json_t *a = json_array();
+    for (int k = 0; k < n; k++)
+        json_array_append_new(a, num_or_null(v[k]));
+    return a;
+}
+
+static json_t *summary_json(const msn_mission *m, const pln_plan *p, const grp_summary *s, double wall_s, uint64_t seed)
+{
+    json_t *j = json_object();
+    json_object_set_new(j, "seed", json_integer((json_int_t)seed));
+    json_object_set_new(j, "duration_s", json_real(s->duration_s));
+    json_object_set_new(j, "planned_duration_s", json_real(p->duration_s));
+    json_object_set_new(j, "finished", json_boolean(s->finished));
+    json_object_set_new(j, "vehicles_recovered", json_integer(s->vehicles_recovered));
+    json_object_set_new(j, "vehicles_adrift", json_integer(s->vehicles_adrift));
+    json_object_set_new(j, "coverage_fraction", json_real(s->coverage_fraction));
+    json_t *ac = json_object();
+    for (int a = 0; a < m->n_areas; a++)
+        json_object_set_new(ac, m->areas[a].name, json_real(s->area_coverage[a]));
+    json_object_set_new(j, "area_coverage", ac);
+    json_object_set_new(j, "objects_placed", json_integer(s->objects_placed));
+    json_object_set_new(j, "contacts_detected", json_integer(s->contacts_detected));
+    json_object_set_new(j, "contacts_documented", json_integer(s->contacts_documented));
+    json_object_set_new(j, "false_alarms", json_integer(s->false_alarms));
+    json_object_set_new(j, "pod_achieved", num_or_null(s->pod_achieved));
+    json_object_set_new(j, "pod_expected", num_or_null(s->pod_expected));
+    json_object_set_new(j, "min_separation_m", num_or_null(s->min_separation_m));
+    json_object_set_new(j, "collisions", json_integer(s->collisions));
+    json_object_set_new(j, "floor_contacts", json_integer(s->floor_contacts));
+    json_object_set_new(j, "energy_wh", per_vehicle(s->energy_wh, s->n_vehicles));
+    double planned[PLN_MAX_VEHICLES];
+    for (int k = 0; k < p->n_vehicles; k++)
+        planned[k] = p->vehicles[k].energy_wh;
+    json_object_set_new(j, "planned_energy_wh", per_vehicle(planned, p->n_vehicles));
+    json_object_set_new(j, "distance_m", per_vehicle(s->distance_m, s->n_vehicles));
+    json_object_set_new(j, "fallback_s", per_vehicle(s->fallback_s, s->n_vehicles));
+    json_object_set_new(j, "nav_error_rms_m", num_or_null(s->nav_error_rms_m));
+    json_object_set_new(j, "nav_error_max_m", num_or_null(s->nav_error_max_m));
+    json_object_set_new(j, "contact_error_rms_m", num_or_null(s->contact_error_rms_m));
+    json_object_set_new(j, "lane_xte_rms_m", num_or_null(s->lane_xte_rms_m));
+    json_object_set_new(j, "lane_xte_max_m", num_or_null(s->lane_xte_max_m));
+    json_object_set_new(j, "messages_sent", json_integer(s->messages_sent));
+    json_object_set_new(j, "messages_delivered", json_integer(s->messages_delivered));
+    json_object_set_new(j, "messages_lost", json_integer(s->messages_lost));
+    json_object_set_new(j, "messages_transmitted", json_integer(s->messages_transmitted));
+    json_object_set_new(j, "usbl_fixes", json_integer(s->fixes));
+    json_object_set_new(j, "faults", json_integer(s->faults));
+    json_object_set_new(j, "replans", json_integer(s->replans));
+    json_object_set_new(j, "lanes_total", json_integer(s->lanes_total));
+    json_object_set_new(j, "lanes_done", json_integer(s->lanes_done));
+    json_object_set_new(j, "lanes_orphaned", json_integer(s->lanes_orphaned));
+    json_object_set_new(j, "lanes_recovered", json_integer(s->lanes_recovered));
+    json_object_set_new(j, "steps", json_integer(s->steps));
+    json_object_set_new(j, "real_time_factor", wall_s > 0 ? json_real(s->duration_s / wall_s) : json_null());
+    return j;
+}
+
+static double wall_now(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return ts.tv_sec + 1e-9 * ts.tv_nsec;
+}
+
+typedef struct run_opts {
+    uint64_t seed;
+    double dt, rate, pace;
+    int comms_off, no_threat, summary;
+    const char *csv, *events, *faults, *gaps;
+    double gaps_min_m2;
+} run_opts;
+
+static const char *run_value(int argc, char **argv, int *i)
+{
+    if (*i + 1 >= argc)
+        die_usage("run: %s needs a value", argv[*i]);
+    return argv[++*i];
+}
+
+static int cmd_run(int argc, char **argv)
+{
+    if (argc < 3 || !strcmp(argv[2], "--help") || !strcmp(argv[2], "-h")) {
+        usage_run(argc < 3 ? stderr : stdout);
+        return argc < 3 ? EXIT_USAGE : 0;
+    }
+    const char *path = argv[2];
+    run_opts o = {.seed = 1, .dt = 0.02, .rate = 1, .gaps_min_m2 = 200};
+    int have_seed = 0;
+    for (int i = 3; i < argc; i++) {
+        const char *a = argv[i];
+        if (!strcmp(a, "--seed")) {
+            o.seed = (uint64_t)parse_num("--seed", run_value(argc, argv, &i), 0, 9007199254740991.0);
+            have_seed = 1;
+        } else if (!strcmp(a, "--summary"))
+            o.summary = 1;
+        else if (!strcmp(a, "--comms-off"))
+            o.comms_off = 1;
+        else if (!strcmp(a, "--no-threat"))
+            o.no_threat = 1;
+        else if (!strcmp(a, "--csv"))
+            o.csv = run_value(argc, argv, &i);
+        else if (!strcmp(a, "--events"))
+            o.events = run_value(argc, argv, &i);
+        else if (!strcmp(a, "--faults"))
+            o.faults = run_value(argc, argv, &i);
+        else if (!strcmp(a, "--gaps"))
+            o.gaps = run_value(argc, argv, &i);
+        else if (!strcmp(a, "--gaps-min-m2"))
+            o.gaps_min_m2 = parse_num("--gaps-min-m2", run_value(argc, argv, &i), 0, 1e9);
+        else if (!strcmp(a, "--rate"))
+            o.rate = parse_num("--rate", run_value(argc, argv, &i), 0.001, 50);
+        else if (!strcmp(a, "--pace"))
+            o.pace = parse_num("--pace", run_value(argc, argv, &i), 0, 1e6);
+        else if (!strcmp(a, "--dt"))
+            o.dt = parse_num("--dt", run_value(argc, argv, &i), 0.001, 0.1);
+        else
+            die_usage("run: unknown option \"%s\" (shoal run --help)", a);
+    }
+    if (!have_seed)
+        die_usage("%s", "run: --seed S is required (runs are reproducible per seed)");
+    msn_mission *m = malloc(sizeof *m);
+    pln_plan *p = malloc(sizeof *p);
+    static veh_model vm;
+    static fz_system threat;
+    ctl_autopilot_def ap;
+    if (!m || !p) {
+        fprintf(stderr, "shoal: run: out of memory\n");
+        return 1;
+    }
+    int rc = load_mission_and_plan("run", path, NULL, m, &vm, &ap, p, NULL);
+    if (rc) {
+        free(m);
+        free(p);
+        return rc;
+    }
+    grp_def d = grp_def_default(o.seed);
+    d.dt_s = o.dt;
+    d.comms_off = o.comms_off;
+    if (!o.no_threat) {
+        load_rules("threat", &threat);
+        d.threat_rules = &threat;
+    }
+    if (o.faults)
+        parse_faults(o.faults, p->n_vehicles, &d);
+    run_out out = {NULL, NULL, m};
+    if (o.csv && !(out.csv = fopen(o.csv, "w")))
+        die_usage("run: cannot write %s: %s", o.csv, strerror(errno));
+    if (o.events && !(out.events = fopen(o.events, "w")))
+        die_usage("run: cannot write %s: %s", o.events, strerror(errno));
+    if (out.csv)
+        fprintf(out.csv, "t_s,vehicle,lon,lat,depth_m,est_lon,est_lat,est_depth_m,roll_deg,pitch_deg,yaw_deg,u_mps,v_mps,"
+                         "w_mps,sog_mps,rpm,rudder_deg,stern_deg,battery_wh,energy_wh,mode,comm_ok,leader_age_s,threat,"
+                         "threat_value,nearest_m\n");
+    d.frame_hz = out.csv ? o.rate : 0;
+    d.on_frame = on_frame;
+    d.on_event = on_event;
+    d.ctx = &out;
+    shl_err e;
+    shl_err_clear(&e);
+    grp_sim *g = grp_create(m, p, &vm, &ap, &d, &e);
+    if (!g) {
+        fprintf(stderr, "shoal: run: %s%s%s\n", e.field, e.field[0] ? ": " : "", e.msg);
+        return EXIT_USAGE;
+    }
+    double t0 = wall_now(), last_bar = t0;
+    int bar = isatty(STDERR_FILENO);
+    int r;
+    /* advance in slices: a simulated minute (or, when paced, a tenth of a wall second) */
+    while ((r = grp_advance(g, grp_time(g) + (o.pace > 0 ? 0.1 * o.pace : 60), &e)) == 1) {
+        double now = wall_now();
+        if (o.pace > 0) {
+            double ahead = grp_time(g) / o.pace - (now - t0);
+            if (ahead > 0) {
+                struct timespec ts = {(time_t)ahead, (long)((ahead - (time_t)ahead) * 1e9)};
+                nanosleep(&ts, NULL);
+            }
+        }
+        if (bar && now - t0 > 1 && now - last_bar >= 0.5) {
+            last_bar = now;
+            double f = fmin(1, grp_time(g) / p->duration_s);
+            int w = (int)(f * 40);
+            fprintf(stderr, "\r[%-40.*s] %5.1f h simulated, %.0fx real time ", w,
+                    "########################################", grp_time(g) / 3600, grp_time(g) / (now - t0));
+        }
+    }
+    double wall = wall_now() - t0;
+    if (bar && wall > 1)
+        fprintf(stderr, "\n");
+    if (r < 0) {
+        fprintf(stderr, "shoal: run: %s%s%s\n", e.field, e.field[0] ? ": " : "", e.msg);
+        grp_destroy(g);
+        return 1;
+    }
+    grp_summary s;
+    grp_summarize(g, &s);
+    rc = 0;
+    if (o.gaps)
+        rc = write_gaps(o.gaps, m, g, o.gaps_min_m2);
+    grp_destroy(g);
+    if (out.csv && fclose(out.csv))
+        rc = 1;
+    if (out.events && fclose(out.events))
+        rc = 1;
+    json_t *sj = summary_json(m, p, &s, wall, o.seed);
+    if (o.summary)
+        rc |= write_json("-", sj);
+    else {
+        json_decref(sj);
+        printf("%s: %s in %.2f h (plan %.2f h), coverage %.4f, %d of %d objects found, %d documented, %d false alarms, "
+               "min separation %.1f m, %d collisions, nav error rms %.1f m, %.0fx real time\n",
+               m->name, s.finished ? "finished" : "cut off", s.duration_s / 3600, p->duration_s / 3600, s.coverage_fraction,
+               s.contacts_detected, s.objects_placed, s.contacts_documented, s.false_alarms, s.min_separation_m,
+               s.collisions, s.nav_error_rms_m, wall > 0 ? s.duration_s / wall : 0);
+    }
+    free(m);
+    free(p);
+    return rc;
+}
+
+static void usage_montecarlo(FILE *f)
+{
+    fprintf(f, "usage: shoal montecarlo PLAN.json --runs N [--threads T] [--seed S] [--faults SPEC] [--comms-off]\n"
+               "  Flies the plan N times with seeds S, S+1, … (default 1) on T threads (default: every\n"
+               "  core) and prints, as JSON, the mean, p5 and p95 of the run's figures, and the pod the\n"
+               "  runs measured (objects found over objects placed, with its binomial standard error)\n"
+               "  beside the planner's pod_expected.\n");
+}
+
+typedef struct mc_job {
+    const msn_mission *m;
+    const pln_plan *p;
+    const veh_model *vm;
+    const ctl_autopilot_def *ap;
+    grp_def base;
+    int runs;
+    grp_summary *out;
+    int *status;
+    pthread_mutex_t lock;
+    int next, failed;
+    char why[512];
+} mc_job;
+
+static void *mc_worker(void *arg)
+{
+    mc_job *j = arg;
+    for (;;) {
+        pthread_mutex_lock(&j->lock);
+        int i = j->failed ? j->runs : j->next++;
+        pthread_mutex_unlock(&j->lock);
+        if (i >= j->runs)
+            return NULL;
+        grp_def d = j->base;
+        d.seed = j->base.seed + (uint64_t)i;
+        d.nav.seed = d.seed;
+        shl_err e;
+        shl_err_clear(&e);
+        if (grp_run(j->m, j->p, j->vm, j->ap, &d, &j->out[i], &e) != SHL_OK) {
+            pthread_mutex_lock(&j->lock);
+            j->failed = 1;
+            snprintf(j->why, sizeof j->why, "seed %llu: %s: %s", (unsigned long long)d.seed, e.field, e.msg);
+            pthread_mutex_unlock(&j->lock);
+        }
+    }
+}
+
+static double max_energy(const grp_summary *s)
+{
+    double mx = 0;
+    for (int k = 0; k < s->n_vehicles; k++)
+        mx = fmax(mx, s->energy_wh[k]);
+    return mx;
+}
+
+static int cmp_double(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return x < y ? -1 : x > y;
+}
+
+/* mean, p5, p95 of n values (NaNs left out) */
+static json_t *distribution(double *v, int n)
+{
+    int k = 0;
+    double sum = 0;
+    for (int i = 0; i < n; i++)
+        if (isfinite(v[i])) {
+            v[k++] = v[i];
+            sum += v[i];
+        }
+    if (!k)
+        return json_null();
+    qsort(v, (size_t)k, sizeof *v, cmp_double);
+    int i5 = (int)floor(0.05 * (k - 1) + 0.5), i95 = (int)floor(0.95 * (k - 1) + 0.5);
+    return json_pack("{s:f,s:f,s:f,s:f,s:f}", "mean", sum / k, "p5", v[i5], "p95", v[i95], "min", v[0], "max", v[k - 1]);
+}
+
+static int cmd_montecarlo(int argc, char **argv)
+{
+    if (argc < 3 || !strcmp(argv[2], "--help") || !strcmp(argv[2], "-h")) {
+        usage_montecarlo(argc < 3 ? stderr : stdout);
+        return argc < 3 ? EXIT_USAGE : 0;
+    }
+    const char *path = argv[2], *faults = NULL;
+    int runs = 0, threads = (int)sysconf(_SC_NPROCESSORS_ONLN), comms_off = 0;
+    uint64_t seed = 1;
+    for (int i = 3; i < argc; i++) {
+        const char *a = argv[i];
+        if (!strcmp(a, "--runs"))
+            runs = (int)parse_num("--runs", run_value(argc, argv, &i), 1, 100000);
+        else if (!strcmp(a, "--threads"))
+            threads = (int)parse_num("--threads", run_value(argc, argv, &i), 1, 256);
+        else if (!strcmp(a, "--seed"))
+            seed = (uint64_t)parse_num("--seed", run_value(argc, argv, &i), 0, 9007199254740991.0);
+        else if (!strcmp(a, "--faults"))
+            faults = run_value(argc, argv, &i);
+        else if (!strcmp(a, "--comms-off"))
+            comms_off = 1;
+        else
+            die_usage("montecarlo: unknown option \"%s\" (shoal montecarlo --help)", a);
+    }
+    if (!runs)
+        die_usage("%s", "montecarlo: --runs N is required");
+    if (threads < 1)
+        threads = 1;
+    if (threads > runs)
+        threads = runs;
+    msn_mission *m = malloc(sizeof *m);
+    pln_plan *p = malloc(sizeof *p);
+    static veh_model vm;
+    static fz_system threat;
+    ctl_autopilot_def ap;
+    mc_job *j = calloc(1, sizeof *j);
+    grp_summary *out = calloc((size_t)runs, sizeof *out);
+    pthread_t *th = calloc((size_t)threads, sizeof *th);
+    double *vals = calloc((size_t)runs, sizeof *vals);
+    if (!m || !p || !j || !out || !th || !vals) {
+        fprintf(stderr, "shoal: montecarlo: out of memory\n");
+        return 1;
+    }
+    int rc = load_mission_and_plan("montecarlo", path, NULL, m, &vm, &ap, p, NULL);
+    if (rc)
+        return rc;
+    load_rules("threat", &threat);
+    *j = (mc_job){.m = m, .p = p, .vm = &vm, .ap = &ap, .base = grp_def_default(seed), .runs = runs, .out = out};
+    j->base.threat_rules = &threat;
+    j->base.comms_off = comms_off;
+    if (faults)
+        parse_faults(faults, p->n_vehicles, &j->base);
+    pthread_mutex_init(&j->lock, NULL);
+    double t0 = wall_now();
+    int started = 0;
+    for (int i = 0; i < threads; i++)
+        if (pthread_create(&th[started], NULL, mc_worker, j) == 0)
+            started++;
+    if (!started)
+        mc_worker(j);
+    for (int i = 0; i < started; i++)
+        pthread_join(th[i], NULL);
+    double wall = wall_now() - t0;
+    pthread_mutex_destroy(&j->lock);
+    if (j->failed) {
+        fprintf(stderr, "shoal: montecarlo: %s\n", j->why);
+        return 1;
+    }
+    long placed = 0, found = 0, collisions = 0, finished = 0;
+    double sim = 0;
+    for (int i = 0; i < runs; i++) {
+        placed += out[i].objects_placed;
+        found += out[i].contacts_detected;
+        collisions += out[i].collisions;
+        finished += out[i].finished;
+        sim += out[i].duration_s;
+    }
+    json_t *r = json_object();
+    json_object_set_new(r, "mission", json_string(m->name));
+    json_object_set_new(r, "runs", json_integer(runs));
+    json_object_set_new(r, "threads", json_integer(started ? started : 1));
+    json_object_set_new(r, "first_seed", json_integer((json_int_t)seed));
+    json_object_set_new(r, "finished", json_integer(finished));
+    json_object_set_new(r, "collisions", json_integer(collisions));
+    double pod = placed ? (double)found / placed : NAN;
+    double se = placed ? sqrt(pod * (1 - pod) / placed) : NAN;
+    json_object_set_new(r, "objects_placed", json_integer(placed));
+    json_object_set_new(r, "objects_found", json_integer(found));
+    json_object_set_new(r, "pod_measured", num_or_null(pod));
+    json_object_set_new(r, "pod_standard_error", num_or_null(se));
+    json_object_set_new(r, "pod_expected", num_or_null(out[0].pod_expected));
+    json_object_set_new(r, "pod_z", num_or_null(se > 0 ? (pod - out[0].pod_expected) / se : NAN));
+#define DIST(name, expr)                                                                                               \
+    do {                                                                                                              \
+        for (int i = 0; i < runs; i++)                                                                               \
+            vals[i] = (expr);                                                                                        \
+        json_object_set_new(r, name, distribution(vals, runs));                                                      \
+    } while (0)
+    DIST("duration_s", out[i].duration_s);
+    DIST("coverage_fraction", out[i].coverage_fraction);
+    DIST("pod_achieved", out[i].pod_achieved);
+    DIST("contacts_detected", out[i].contacts_detected);
+    DIST("contacts_documented", out[i].contacts_documented);
+    DIST("false_alarms", out[i].false_alarms);
+    DIST("min_separation_m", out[i].min_separation_m);
+    DIST("nav_error_rms_m", out[i].nav_error_rms_m);
+    DIST("nav_error_max_m", out[i].nav_error_max_m);
+    DIST("messages_lost_share", out[i].messages_sent ? (double)out[i].messages_lost / out[i].messages_sent : NAN);
+    DIST("energy_wh_max", max_energy(&out[i]));
+#undef DIST
+    json_object_set_new(r, "wall_s", json_real(wall));
+    json_object_set_new(r, "real_time_factor", json_real(wall > 0 ? sim / wall : 0));
+    rc = write_json("-", r);
+    free(vals);
+    free(th);
+    free(out);
+    free(j);
     free(m);
     free(p);
     return rc;
@@ -931,6 +1574,8 @@ int main(int argc, char **argv)
                 "  sim        manoeuvring run of one vehicle (shoal sim --help)\n"
                 "  scenario   the seeds' control experiments (shoal scenario --help)\n"
                 "  plan       plan a search mission (shoal plan --help)\n"
+                "  run        fly a plan with the whole group (shoal run --help)\n"
+                "  montecarlo the run's figures over many seeds (shoal montecarlo --help)\n"
                 "  vehicles   list the vehicle files\n"
                 "  vehicle N  mass matrix and parameter counts of vehicle N\n");
         return argc < 2 ? EXIT_USAGE : 0;
@@ -943,6 +1588,10 @@ int main(int argc, char **argv)
         return cmd_scenario(argc, argv);
     if (!strcmp(argv[1], "plan"))
         return cmd_plan(argc, argv);
+    if (!strcmp(argv[1], "run"))
+        return cmd_run(argc, argv);
+    if (!strcmp(argv[1], "montecarlo"))
+        return cmd_montecarlo(argc, argv);
     if (!strcmp(argv[1], "vehicle")) {
         if (argc != 3)
             die_usage("%s", "vehicle: give one vehicle name");

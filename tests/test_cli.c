@@ -1,7 +1,9 @@
 /* SPDX-License-Identifier: MIT
  * test_cli.c — the real `shoal` binary ($SHOAL_BIN): exit codes, CSV, summary JSON and
- * bit-identical output for a seed. */
+ * bit-identical output for a seed; group runs with events, telemetry and faults, the
+ * Monte Carlo pod against the plan's, and the gap set planned as a repair. */
 #include <jansson.h>
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -173,6 +175,161 @@ START_TEST(vehicles_listed)
 }
 END_TEST
 
+/* ---- shoal run, shoal montecarlo, gap repair -------------------------------------- */
+
+static char tmpdir[64];
+
+static void make_tmpdir(void)
+{
+    snprintf(tmpdir, sizeof tmpdir, "/tmp/shoal-run-XXXXXX");
+    ck_assert_ptr_nonnull(mkdtemp(tmpdir));
+}
+
+static void remove_tmpdir(void)
+{
+    char cmd[128];
+    snprintf(cmd, sizeof cmd, "rm -rf %s", tmpdir);
+    ck_assert_int_eq(system(cmd), 0);
+}
+
+START_TEST(run_summary_events_csv)
+{
+    make_tmpdir();
+    char args[512];
+    snprintf(args, sizeof args,
+             "run tests/data/mc-box.json --seed 7 --summary --events %s/ev.jsonl --csv %s/t.csv --rate 0.2", tmpdir,
+             tmpdir);
+    json_t *j = summary_of(args);
+    static const char *const keys[] = {"duration_s", "coverage_fraction", "objects_placed", "contacts_detected",
+                                       "contacts_documented", "false_alarms", "pod_achieved", "min_separation_m",
+                                       "collisions", "energy_wh", "nav_error_rms_m", "messages_sent", "messages_lost",
+                                       "real_time_factor", "pod_expected", "lanes_done", "lanes_total"};
+    for (size_t i = 0; i < sizeof keys / sizeof keys[0]; i++)
+        ck_assert_msg(json_object_get(j, keys[i]) != NULL, "summary lacks %s", keys[i]);
+    ck_assert(json_is_true(json_object_get(j, "finished")));
+    ck_assert_int_eq(json_integer_value(json_object_get(j, "objects_placed")), 30);
+    ck_assert(json_real_value(json_object_get(j, "coverage_fraction")) > 0.97);
+    ck_assert_int_eq(json_array_size(json_object_get(j, "energy_wh")), 1);
+    double duration = json_real_value(json_object_get(j, "duration_s"));
+    /* events: one JSON object a line, the run's end last */
+    size_t len;
+    char path[128];
+    snprintf(path, sizeof path, "%s/ev.jsonl", tmpdir);
+    char *ev = tu_read_file(path, &len);
+    ck_assert_ptr_nonnull(ev);
+    int lines = 0, lanes = 0;
+    json_t *last = NULL;
+    for (char *line = strtok(ev, "\n"); line; line = strtok(NULL, "\n")) {
+        json_decref(last);
+        last = json_loads(line, 0, NULL);
+        ck_assert_msg(last != NULL, "not JSON: %s", line);
+        lanes += !strcmp(json_string_value(json_object_get(last, "kind")), "lane_done");
+        lines++;
+    }
+    ck_assert_str_eq(json_string_value(json_object_get(last, "kind")), "finished");
+    ck_assert_int_eq(lanes, json_integer_value(json_object_get(j, "lanes_done")));
+    json_decref(last);
+    free(ev);
+    /* telemetry: a row per vehicle every 5 simulated seconds */
+    snprintf(path, sizeof path, "%s/t.csv", tmpdir);
+    char *csv = tu_read_file(path, &len);
+    ck_assert_ptr_nonnull(csv);
+    ck_assert(strncmp(csv, "t_s,vehicle,lon,lat,depth_m,est_lon", 35) == 0);
+    int rows = -1;
+    for (char *c = csv; *c; c++)
+        rows += *c == '\n';
+    ck_assert_msg(abs(rows - (int)(duration / 5)) <= 1, "%d rows in %.0f s", rows, duration);
+    free(csv);
+    /* the same seed from the plan file gives the same run */
+    char plan[160];
+    snprintf(plan, sizeof plan, "plan tests/data/mc-box.json --out %s/p.json", tmpdir);
+    ck_assert_int_eq(tu_run_shoal(plan, NULL, NULL), 0);
+    snprintf(args, sizeof args, "run %s/p.json --seed 7 --summary", tmpdir);
+    json_t *j2 = summary_of(args);
+    ck_assert(json_real_value(json_object_get(j2, "duration_s")) == duration);
+    ck_assert(json_integer_value(json_object_get(j2, "contacts_detected")) ==
+              json_integer_value(json_object_get(j, "contacts_detected")));
+    json_decref(j2);
+    json_decref(j);
+    remove_tmpdir();
+}
+END_TEST
+
+START_TEST(run_faults_and_bad_input)
+{
+    /* the only vehicle loses its thruster: nobody takes its lanes over, and the run
+     * says so */
+    json_t *j = summary_of("run tests/data/mc-box.json --seed 3 --faults thruster:1@300 --summary");
+    ck_assert_int_eq(json_integer_value(json_object_get(j, "faults")), 1);
+    ck_assert_int_eq(json_integer_value(json_object_get(j, "vehicles_adrift")), 1);
+    ck_assert(json_integer_value(json_object_get(j, "lanes_orphaned")) > 0);
+    ck_assert_int_eq(json_integer_value(json_object_get(j, "lanes_recovered")), 0);
+    ck_assert(json_real_value(json_object_get(j, "coverage_fraction")) < 0.9);
+    json_decref(j);
+    expect_usage_error("run tests/data/mc-box.json", "--seed S is required");
+    expect_usage_error("run tests/data/mc-box.json --seed 1 --faults warp:1@3", "unknown fault \"warp\"");
+    expect_usage_error("run tests/data/mc-box.json --seed 1 --faults thruster:2@3", "--faults vehicle");
+    expect_usage_error("run tests/data/mc-box.json --seed 1 --faults thruster:1", "KIND:VEHICLE@T_S");
+    expect_usage_error("run tests/data/mc-box.json --seed 1 --rate 0", "--rate");
+    expect_usage_error("run tests/data/nosuch.json --seed 1", "cannot read");
+    expect_usage_error("montecarlo tests/data/mc-box.json", "--runs N is required");
+}
+END_TEST
+
+START_TEST(montecarlo_pod_agrees_with_plan)
+{
+    /* 200 seeds of the small box (30 objects each): the pod the sonar delivers against
+     * the planner's pod for the lanes as laid, within three standard errors */
+    json_t *j = summary_of("montecarlo tests/data/mc-box.json --runs 200 --threads 2");
+    double pod = json_real_value(json_object_get(j, "pod_measured"));
+    double se = json_real_value(json_object_get(j, "pod_standard_error"));
+    double expect = json_real_value(json_object_get(j, "pod_expected"));
+    fprintf(stderr, "montecarlo box: pod %.4f ± %.4f measured over %lld objects, %.4f expected (z %.2f)\n", pod, se,
+            json_integer_value(json_object_get(j, "objects_placed")), expect,
+            json_real_value(json_object_get(j, "pod_z")));
+    ck_assert_int_eq(json_integer_value(json_object_get(j, "runs")), 200);
+    ck_assert_int_eq(json_integer_value(json_object_get(j, "finished")), 200);
+    ck_assert_int_eq(json_integer_value(json_object_get(j, "collisions")), 0);
+    ck_assert_int_eq(json_integer_value(json_object_get(j, "objects_placed")), 6000);
+    ck_assert(se > 0 && se < 0.01);
+    ck_assert_msg(fabs(pod - expect) < 3 * se, "pod %.4f against %.4f (se %.4f)", pod, expect, se);
+    json_t *cov = json_object_get(j, "coverage_fraction");
+    ck_assert(json_real_value(json_object_get(cov, "p5")) > 0.97);
+    json_decref(j);
+}
+END_TEST
+
+START_TEST(gaps_are_a_new_area_set)
+{
+    make_tmpdir();
+    char args[512];
+    /* no buoy, no DVL bottom lock on the follower: its lanes drift and leave gaps */
+    snprintf(args, sizeof args,
+             "run tests/data/mc-box.json --seed 3 --comms-off --faults nav:1@100 --gaps %s/gaps.json --summary", tmpdir);
+    json_t *j = summary_of(args);
+    double cov = json_real_value(json_object_get(j, "coverage_fraction"));
+    json_decref(j);
+    char path[128];
+    snprintf(path, sizeof path, "%s/gaps.json", tmpdir);
+    json_t *g = json_load_file(path, 0, NULL);
+    ck_assert_ptr_nonnull(g);
+    size_t n = json_array_size(json_object_get(g, "features"));
+    fprintf(stderr, "gaps: coverage %.4f, %zu gap areas\n", cov, n);
+    if (cov < 0.99)
+        ck_assert(n >= 1);
+    json_decref(g);
+    if (n >= 1) {
+        snprintf(args, sizeof args, "plan tests/data/mc-box.json --areas %s/gaps.json", tmpdir);
+        json_t *p = summary_of(args);
+        json_t *areas = json_object_get(json_object_get(p, "summary"), "areas");
+        ck_assert(json_array_size(areas) >= 1);
+        ck_assert(strstr(json_string_value(json_object_get(json_array_get(areas, 0), "name")), "-gap-"));
+        json_decref(p);
+    }
+    remove_tmpdir();
+}
+END_TEST
+
 Suite *suite_cli(void)
 {
     Suite *s = suite_create("cli");
@@ -186,5 +343,12 @@ Suite *suite_cli(void)
     tcase_add_test(tc, scenario_csv_has_the_mode);
     tcase_add_test(tc, vehicles_listed);
     suite_add_tcase(s, tc);
+    TCase *tr = tcase_create("shoal run");
+    tcase_set_timeout(tr, 600);
+    tcase_add_test(tr, run_summary_events_csv);
+    tcase_add_test(tr, run_faults_and_bad_input);
+    tcase_add_test(tr, montecarlo_pod_agrees_with_plan);
+    tcase_add_test(tr, gaps_are_a_new_area_set);
+    suite_add_tcase(s, tr);
     return s;
 }

@@ -1,8 +1,13 @@
 /* SPDX-License-Identifier: MIT
- * test_group.c — group execution, first stage: the example plans flown with the full
- * model, autopilot and guidance; the side-scan sees the placed objects and the coverage
- * maps what the swaths covered; runs repeat exactly for a seed. */
+ * test_group.c — group execution: the example plans flown with the full model,
+ * autopilot, guidance on navigation estimates, the acoustic net with the buoy and the
+ * radio to the post; the side-scan sees the placed objects, the camera documents them,
+ * the coverage maps what the swaths covered; faults are recovered by the leader's
+ * replanning, operator commands arrive after the links' delays, and runs repeat
+ * exactly for a seed. */
 #include <math.h>
+#include <stddef.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -15,12 +20,12 @@ typedef struct flown {
     pln_plan *p;
     veh_model *vm;
     ctl_autopilot_def ap;
+    fz_system *threat;
 } flown;
 
-static flown plan_of(const char *name)
+/* A mission file planned, with `count` vehicles (0: as the file says). */
+static flown plan_file(const char *path, int count)
 {
-    char path[256];
-    snprintf(path, sizeof path, "examples/missions/%s.json", name);
     size_t len;
     char *text = tu_read_file(path, &len);
     ck_assert_msg(text != NULL, "cannot read %s", path);
@@ -31,11 +36,21 @@ static flown plan_of(const char *name)
     msn_errors errs;
     ck_assert_int_eq(msn_parse(text, len, f.m, &errs), SHL_OK);
     free(text);
+    if (count)
+        f.m->fleet.count = count;
     f.vm = tu_load_model(f.m->fleet.vehicle);
     tu_load_autopilot(f.m->fleet.vehicle, f.vm, &f.ap);
     shl_err e;
     ck_assert_msg(pln_plan_mission(f.m, f.vm, f.p, &e) == SHL_OK, "%s: %s", e.field, e.msg);
+    f.threat = tu_load_rules("threat");
     return f;
+}
+
+static flown plan_of(const char *name)
+{
+    char path[256];
+    snprintf(path, sizeof path, "examples/missions/%s.json", name);
+    return plan_file(path, 0);
 }
 
 static void drop(flown *f)
@@ -43,6 +58,7 @@ static void drop(flown *f)
     free(f->m);
     free(f->p);
     free(f->vm);
+    free(f->threat);
 }
 
 static void report(const char *name, const flown *f, const grp_summary *s)
@@ -54,27 +70,105 @@ static void report(const char *name, const flown *f, const grp_summary *s)
             s->nav_error_max_m, s->contact_error_rms_m);
 }
 
+/* Events of a run, kept for the checks. */
+typedef struct run_log {
+    int n[GRP_EV_COUNT];
+    double first[GRP_EV_COUNT];
+    int first_vehicle[GRP_EV_COUNT];
+    uint64_t hash;
+    int frames;
+    int held; /* frames with a vehicle holding */
+    double min_age_ok; /* smallest leader age seen by a follower */
+} run_log;
+
+static void on_event(void *ctx, const grp_event *ev)
+{
+    run_log *l = ctx;
+    if (l->n[ev->kind]++ == 0) {
+        l->first[ev->kind] = ev->t_s;
+        l->first_vehicle[ev->kind] = ev->vehicle;
+    }
+    /* FNV-1a over what the event says */
+    const unsigned char *b = (const unsigned char *)ev;
+    for (size_t i = 0; i < offsetof(grp_event, text); i++)
+        l->hash = (l->hash ^ b[i]) * 0x100000001b3ULL;
+}
+
+static void on_frame(void *ctx, const grp_frame *fr)
+{
+    run_log *l = ctx;
+    l->frames++;
+    for (int k = 0; k < fr->n; k++)
+        l->held += fr->v[k].mode == GRP_MODE_HOLD;
+}
+
+static grp_def def_with_log(uint64_t seed, const flown *f, run_log *l)
+{
+    grp_def d = grp_def_default(seed);
+    d.threat_rules = f->threat;
+    memset(l, 0, sizeof *l);
+    l->hash = 0xcbf29ce484222325ULL;
+    d.on_event = on_event;
+    d.on_frame = on_frame;
+    d.ctx = l;
+    return d;
+}
+
 START_TEST(convex_flown_and_covered)
 {
     flown f = plan_of("convex");
-    grp_def d = grp_def_default(1);
+    run_log l, l2;
+    grp_def d = def_with_log(1, &f, &l);
+    d.frame_hz = 0.1;
     grp_summary *s = malloc(sizeof *s), *s2 = malloc(sizeof *s2);
     shl_err e;
     ck_assert_msg(grp_run(f.m, f.p, f.vm, &f.ap, &d, s, &e) == SHL_OK, "%s: %s", e.field, e.msg);
     report("convex", &f, s);
     ck_assert(s->finished);
-    /* flown on the plan's clock give or take the turns the vehicle really makes */
-    ck_assert(fabs(s->duration_s - f.p->duration_s) < 0.1 * f.p->duration_s);
-    /* lanes a little closer than the swath's edge: every part of the area seen */
+    ck_assert_int_eq(s->vehicles_recovered, 1);
+    /* flown on the plan's clock give or take the turns the vehicle really makes and the
+     * documentation patterns the contacts it really made added */
+    ck_assert_msg(fabs(s->duration_s - f.p->duration_s) < 0.15 * f.p->duration_s, "%.0f s against %.0f s",
+                  s->duration_s, f.p->duration_s);
     ck_assert_msg(s->coverage_fraction > 0.97, "coverage %.4f", s->coverage_fraction);
     ck_assert(s->lane_xte_rms_m < 1.0);
     ck_assert_int_eq(s->objects_placed, f.m->objects[0].expected_count);
-    /* the same seed, the same run */
-    ck_assert_int_eq(grp_run(f.m, f.p, f.vm, &f.ap, &d, s2, &e), SHL_OK);
+    ck_assert_int_eq(s->lanes_done, s->lanes_total);
+    /* documentation asked for: every contact gets a camera pattern through the planner */
+    ck_assert(s->contacts_detected > 0);
+    /* an object passed on several lanes is detected on each */
+    ck_assert(l.n[GRP_EV_DETECTION] >= s->contacts_detected + s->false_alarms);
+    ck_assert(l.n[GRP_EV_REPLAN] >= 1);
+    ck_assert_int_eq(l.n[GRP_EV_DOCUMENTED], s->contacts_documented);
+    ck_assert(s->contacts_documented >= 1);
+    ck_assert_int_eq(l.n[GRP_EV_RECOVERED], 1);
+    ck_assert_int_eq(l.n[GRP_EV_FINISHED], 1);
+    /* the buoy's USBL fixes kept the estimate near the truth */
+    ck_assert(s->fixes > 10);
+    ck_assert_msg(s->nav_error_rms_m < 10, "nav error %.1f m", s->nav_error_rms_m);
+    /* energy counted as the planner counts it, for the route really flown */
+    ck_assert_msg(fabs(s->energy_wh[0] - f.p->vehicles[0].energy_wh) < 0.25 * f.p->vehicles[0].energy_wh,
+                  "%.0f Wh against %.0f planned", s->energy_wh[0], f.p->vehicles[0].energy_wh);
+    /* a telemetry frame every ten simulated seconds */
+    ck_assert_msg(abs(l.frames - (int)(s->duration_s / 10)) <= 1, "%d frames in %.0f s", l.frames, s->duration_s);
+    /* the same seed, the same run: figures and every event */
+    grp_def d2 = def_with_log(1, &f, &l2);
+    d2.frame_hz = 0.1;
+    ck_assert_int_eq(grp_run(f.m, f.p, f.vm, &f.ap, &d2, s2, &e), SHL_OK);
     ck_assert(memcmp(s, s2, sizeof *s) == 0);
+    ck_assert(l.hash == l2.hash);
+    /* another seed, another run */
+    d2 = def_with_log(2, &f, &l2);
+    ck_assert_int_eq(grp_run(f.m, f.p, f.vm, &f.ap, &d2, s2, &e), SHL_OK);
+    ck_assert(l.hash != l2.hash);
     d.dt_s = 0.5;
     ck_assert_int_eq(grp_run(f.m, f.p, f.vm, &f.ap, &d, s2, &e), SHL_EINVAL);
     ck_assert_str_eq(e.field, "dt_s");
+    d.dt_s = 0.02;
+    d.n_faults = 1;
+    d.faults[0] = (grp_fault){GRP_FAULT_THRUSTER, 3, 100};
+    ck_assert_int_eq(grp_run(f.m, f.p, f.vm, &f.ap, &d, s2, &e), SHL_EINVAL);
+    ck_assert_str_eq(e.field, "faults");
     free(s);
     free(s2);
     drop(&f);
@@ -84,15 +178,128 @@ END_TEST
 START_TEST(two_vehicles_keep_apart)
 {
     flown f = plan_of("three-areas");
-    grp_def d = grp_def_default(2);
+    run_log l;
+    grp_def d = def_with_log(2, &f, &l);
     grp_summary *s = malloc(sizeof *s);
     shl_err e;
     ck_assert_msg(grp_run(f.m, f.p, f.vm, &f.ap, &d, s, &e) == SHL_OK, "%s: %s", e.field, e.msg);
     report("three-areas", &f, s);
     ck_assert(s->finished);
     ck_assert_int_eq(s->collisions, 0);
+    ck_assert_int_eq(l.n[GRP_EV_COLLISION], 0);
     ck_assert(s->coverage_fraction > 0.97);
+    ck_assert_int_eq(l.n[GRP_EV_AREA_DONE], f.m->n_areas);
+    /* the modem carried statuses both ways, and lost some */
+    ck_assert(s->messages_sent > 1000 && s->messages_lost > 0 && s->messages_lost < s->messages_sent / 4);
+    ck_assert_int_eq(s->messages_sent, s->messages_delivered + s->messages_lost);
     free(s);
+    drop(&f);
+}
+END_TEST
+
+/* The small Monte Carlo box with three vehicles: quick runs for the fault cases. */
+static flown box(int count) { return plan_file("tests/data/mc-box.json", count); }
+
+START_TEST(thruster_fault_recovers_lanes)
+{
+    flown f = box(3);
+    run_log l;
+    grp_def d = def_with_log(3, &f, &l);
+    d.n_faults = 1;
+    d.faults[0] = (grp_fault){GRP_FAULT_THRUSTER, 2, 300};
+    grp_summary *s = malloc(sizeof *s);
+    shl_err e;
+    ck_assert_msg(grp_run(f.m, f.p, f.vm, &f.ap, &d, s, &e) == SHL_OK, "%s: %s", e.field, e.msg);
+    report("box thruster:3@300", &f, s);
+    fprintf(stderr, "  lanes orphaned %d recovered %d, replans %d, replan at %.0f s\n", s->lanes_orphaned,
+            s->lanes_recovered, s->replans, l.first[GRP_EV_REPLAN]);
+    ck_assert(s->finished);
+    ck_assert_int_eq(s->vehicles_adrift, 1);
+    ck_assert_int_eq(s->vehicles_recovered, 2);
+    ck_assert_int_eq(l.n[GRP_EV_FAULT], 1);
+    ck_assert(s->lanes_orphaned > 0);
+    ck_assert_int_eq(s->lanes_recovered, s->lanes_orphaned);
+    /* the leader heard of it through the vehicle's next status: within a few cycles */
+    ck_assert(l.first[GRP_EV_REPLAN] > 300 && l.first[GRP_EV_REPLAN] < 300 + 4 * 4 * 4);
+    ck_assert_msg(s->coverage_fraction > 0.97, "coverage %.4f", s->coverage_fraction);
+    ck_assert_int_eq(s->collisions, 0);
+    free(s);
+    drop(&f);
+}
+END_TEST
+
+START_TEST(comms_lost_followers_fall_back)
+{
+    flown f = box(2);
+    run_log l;
+    grp_def d = def_with_log(4, &f, &l);
+    /* the leader's modem goes silent: the follower hears nothing and flies on its own */
+    d.n_faults = 1;
+    d.faults[0] = (grp_fault){GRP_FAULT_COMMS, 0, 200};
+    d.comms_fault_s = 400;
+    grp_summary *s = malloc(sizeof *s);
+    shl_err e;
+    ck_assert_msg(grp_run(f.m, f.p, f.vm, &f.ap, &d, s, &e) == SHL_OK, "%s: %s", e.field, e.msg);
+    report("box comms:1@200", &f, s);
+    ck_assert(s->finished);
+    ck_assert(l.n[GRP_EV_COMM_LOSS] >= 1);
+    ck_assert(l.first[GRP_EV_COMM_LOSS] >= 200 + d.comm_timeout_s - 30);
+    ck_assert(l.n[GRP_EV_COMM_RESTORE] >= 1);
+    ck_assert(l.first[GRP_EV_COMM_RESTORE] > 600);
+    ck_assert_msg(s->fallback_s[1] > 100 && s->fallback_s[1] < 500, "fell back %.0f s", s->fallback_s[1]);
+    ck_assert(s->coverage_fraction > 0.97);
+    /* no links at all: nothing sent, no fixes, the follower on its own clock throughout */
+    d = def_with_log(4, &f, &l);
+    d.comms_off = 1;
+    ck_assert_int_eq(grp_run(f.m, f.p, f.vm, &f.ap, &d, s, &e), SHL_OK);
+    ck_assert(s->finished);
+    ck_assert_int_eq(s->messages_sent, 0);
+    ck_assert_int_eq(s->fixes, 0);
+    ck_assert(s->fallback_s[1] > 0.5 * s->duration_s - d.comm_timeout_s);
+    ck_assert(s->coverage_fraction > 0.95);
+    free(s);
+    drop(&f);
+}
+END_TEST
+
+START_TEST(operator_commands_arrive_late)
+{
+    flown f = box(2);
+    run_log l;
+    grp_def d = def_with_log(5, &f, &l);
+    d.frame_hz = 1;
+    shl_err e;
+    grp_sim *g = grp_create(f.m, f.p, f.vm, &f.ap, &d, &e);
+    ck_assert_msg(g != NULL, "%s: %s", e.field, e.msg);
+    ck_assert_int_eq(grp_advance(g, 300, &e), 1);
+    ck_assert_int_eq(grp_command(g, GRP_CMD_HOLD, 0, &e), SHL_OK);
+    ck_assert_int_eq(grp_command(g, GRP_CMD_RETURN, 7, &e), SHL_EINVAL);
+    ck_assert_str_eq(e.field, "vehicle");
+    ck_assert_int_eq(grp_advance(g, 500, &e), 1);
+    /* radio to the buoy, then the buoy's slot on the acoustic net: never at once */
+    ck_assert_int_eq(l.n[GRP_EV_COMMAND], 1);
+    ck_assert(l.first[GRP_EV_COMMAND] > 300.3);
+    ck_assert(l.held > 0);
+    grp_frame fr;
+    grp_frame_now(g, &fr);
+    ck_assert_int_eq(fr.v[0].mode, GRP_MODE_HOLD);
+    ck_assert_int_eq(fr.v[1].mode, GRP_MODE_HOLD);
+    /* the post sees the vehicles as the buoy relayed them, with their age */
+    ck_assert(fr.v[1].post_age_s > 0 && fr.v[1].post_age_s < 60);
+    ck_assert(hypot(fr.v[1].post_x - fr.v[1].x, fr.v[1].post_y - fr.v[1].y) < 100);
+    ck_assert_int_eq(grp_command(g, GRP_CMD_ABORT, 0, &e), SHL_OK);
+    int r;
+    while ((r = grp_advance(g, grp_time(g) + 600, &e)) == 1)
+        ;
+    ck_assert_int_eq(r, 0);
+    grp_summary s;
+    grp_summarize(g, &s);
+    ck_assert(s.finished);
+    ck_assert_int_eq(s.vehicles_recovered, 2);
+    /* called home early: the sweep is unfinished */
+    ck_assert(s.lanes_done < s.lanes_total);
+    ck_assert(s.duration_s < f.p->duration_s);
+    grp_destroy(g);
     drop(&f);
 }
 END_TEST
@@ -101,9 +308,12 @@ Suite *suite_group(void)
 {
     Suite *s = suite_create("group");
     TCase *tc = tcase_create("group execution");
-    tcase_set_timeout(tc, 600);
+    tcase_set_timeout(tc, 900);
     tcase_add_test(tc, convex_flown_and_covered);
     tcase_add_test(tc, two_vehicles_keep_apart);
+    tcase_add_test(tc, thruster_fault_recovers_lanes);
+    tcase_add_test(tc, comms_lost_followers_fall_back);
+    tcase_add_test(tc, operator_commands_arrive_late);
     suite_add_tcase(s, tc);
     return s;
 }

@@ -115,8 +115,11 @@ START_TEST(convex_example)
     /* spacing meets the pod by the sonar's own curve (exponential law: one unit of
      * coverage per pass inside the 50 m swath, 10 m nadir gap), lanes spread evenly */
     ck_assert(a->line_spacing_m <= r.p->spacing_m + 1e-9);
-    ck_assert_double_eq_tol(a->pod_expected, det_pod_sidescan(MSN_LAW_EXPONENTIAL, 50, 10, a->line_spacing_m, 1), 1e-12);
-    ck_assert(a->pod_expected >= 0.9 - 1e-9);
+    ck_assert_double_eq_tol(a->pod_interior, det_pod_sidescan(MSN_LAW_EXPONENTIAL, 50, 10, a->line_spacing_m, 1), 1e-12);
+    ck_assert(a->pod_interior >= 0.9 - 1e-9);
+    /* as laid the edge strips, reached by fewer swaths, pull the area's pod down a little */
+    ck_assert_msg(a->pod_expected < a->pod_interior && a->pod_expected > a->pod_interior - 0.05, "laid %.4f interior %.4f",
+                  a->pod_expected, a->pod_interior);
     /* cruise power of remus100 at 1.5 m/s: 1.62 × 1.5² N × 1.5 m/s / 0.5 + 15 + 20 W */
     ck_assert_double_eq_tol(r.p->cruise_power_w, 1.62 * 2.25 * 1.5 / 0.5 + 35, 1e-6);
     ck_assert(r.p->turn_radius_m > 2 && r.p->turn_radius_m < 20);
@@ -235,8 +238,10 @@ START_TEST(column_gives_repeated_looks)
     look.pod = 1 - sqrt(1 - 0.9);
     ck_assert_double_eq_tol(p->spacing_m, det_spacing_sidescan(&look, 1), 1e-9);
     double one = det_pod_sidescan(m->req.law, 50, 10, p->areas[0].line_spacing_m, 1);
-    ck_assert_double_eq_tol(p->areas[0].pod_expected, 1 - (1 - one) * (1 - one), 1e-12);
-    ck_assert(p->areas[0].pod_expected >= 0.9);
+    ck_assert_double_eq_tol(p->areas[0].pod_interior, 1 - (1 - one) * (1 - one), 1e-12);
+    ck_assert(p->areas[0].pod_interior >= 0.9);
+    /* both vehicles' lanes count as laid: two looks at every point */
+    ck_assert(p->areas[0].pod_expected > 1 - (1 - one) && p->areas[0].pod_expected <= p->areas[0].pod_interior + 1e-9);
     int lanes[2] = {0, 0};
     for (int k = 0; k < 2; k++)
         for (int i = p->vehicles[k].first_leg; i < p->vehicles[k].first_leg + p->vehicles[k].n_legs; i++)

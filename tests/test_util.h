@@ -50,5 +50,6 @@ Suite *suite_comms(void);
 Suite *suite_nav(void);
 Suite *suite_sensors(void);
 Suite *suite_group(void);
+Suite *suite_gaps(void);
 
 #endif
