@@ -29,8 +29,8 @@ ENGINE_SAN_OBJ := $(ENGINE_SRC:%.c=$(BUILD)/san/%.o)
 TEST_SAN_OBJ   := $(TEST_SRC:%.c=$(BUILD)/san/%.o)
 TEST_OBJ       := $(TEST_SRC:%.c=$(BUILD)/obj/%.o)
 # server modules the suites call directly (the rest of server/ is tested through the CLI)
-TEST_SAN_OBJ   += $(BUILD)/san/server/gaps.o $(BUILD)/san/server/export.o
-TEST_OBJ       += $(BUILD)/obj/server/gaps.o $(BUILD)/obj/server/export.o
+TEST_SAN_OBJ   += $(BUILD)/san/server/gaps.o $(BUILD)/san/server/export.o $(BUILD)/san/server/runner.o
+TEST_OBJ       += $(BUILD)/obj/server/gaps.o $(BUILD)/obj/server/export.o $(BUILD)/obj/server/runner.o
 
 .PHONY: all run test valgrind bench deps clean
 all: $(BUILD)/shoal $(BUILD)/libshoal_engine.a
@@ -49,7 +49,7 @@ $(BUILD)/san/%.o: %.c
 $(BUILD)/libshoal_engine.a: $(ENGINE_OBJ)
 	$(AR) rcs $@ $^
 
-$(BUILD)/shoal: $(BUILD)/obj/server/shoal.o $(BUILD)/obj/server/export.o $(BUILD)/obj/server/gaps.o $(BUILD)/libshoal_engine.a
+$(BUILD)/shoal: $(BUILD)/obj/server/shoal.o $(BUILD)/obj/server/export.o $(BUILD)/obj/server/gaps.o $(BUILD)/obj/server/runner.o $(BUILD)/libshoal_engine.a
 	$(CC) $(CFLAGS) -o $@ $^ $(LDLIBS)
 
 # The test binary is built with the sanitizers; build/shoal (plain) is what the CLI

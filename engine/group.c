@@ -245,8 +245,14 @@ static shl_code flatten(const pln_plan *p, int k, rwp *wp, int cap_wp, int *n_wp
             int q = l->first + j;
             if (j > 0)
                 len += hypot(p->px[q] - p->px[q - 1], p->py[q] - p->py[q - 1]);
-            if (n > 0 && hypot(p->px[q] - wp[n - 1].x, p->py[q] - wp[n - 1].y) < 10 * GDN_MIN_LEG_M)
-                continue; /* it ends the leg before, whose properties it keeps */
+            if (n > 0 && hypot(p->px[q] - wp[n - 1].x, p->py[q] - wp[n - 1].y) < 10 * GDN_MIN_LEG_M) {
+                /* it ends the leg before, whose properties it keeps — but a vehicle
+                 * arriving to survey must be at the survey depth when the lane starts,
+                 * not dive along the lane with the sonar out of its altitude band */
+                if (l->kind != PLN_TRANSIT && lg[wp[n - 1].lg].kind == PLN_TRANSIT)
+                    wp[n - 1].z = p->pz[q];
+                continue;
+            }
             if (n == cap_wp)
                 return shl_fail(e, SHL_ERANGE, "plan", "vehicle %d's route has more than %d points", k + 1, cap_wp);
             wp[n] = (rwp){p->px[q], p->py[q], p->pz[q],
@@ -1332,6 +1338,10 @@ static void fill_frame(const grp_sim *g, grp_frame *f)
         o->speed_over_ground = hypot(sx, sy);
         for (int j = 0; j < g->nv; j++) {
             const double *a = v->s.eta, *b = g->v[j].s.eta;
+            if (!in_water(v->mode) || !in_water(g->v[j].mode)) {
+                o->neighbour_m[j] = INFINITY; /* on deck or recovered */
+                continue;
+            }
             o->neighbour_m[j] = (float)sqrt((a[0] - b[0]) * (a[0] - b[0]) + (a[1] - b[1]) * (a[1] - b[1]) +
                                             (a[2] - b[2]) * (a[2] - b[2]));
         }

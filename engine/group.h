@@ -129,7 +129,8 @@ typedef struct grp_vehicle_frame {
     double threat_value;
     double tau_s;              /* plan progress */
     double post_x, post_y, post_z, post_age_s; /* as the operator post knows it */
-    float neighbour_m[PLN_MAX_VEHICLES]; /* true distance to each vehicle */
+    float neighbour_m[PLN_MAX_VEHICLES]; /* true distance to each vehicle in the water
+                                          * (INFINITY when either is not) */
 } grp_vehicle_frame;
 
 typedef struct grp_frame {

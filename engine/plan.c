@@ -389,12 +389,21 @@ static void add_transit(builder *b, ply_pt from, ply_pt to, double depth)
 /* A turn from the end of one lane (flown along ha) to the start of the next (along
  * hb): the Dubins path for the turning radius, sampled every 15° of arc so that the
  * guidance flies the turn the plan costed. */
-static void add_turn(builder *b, int area, ply_pt a, double ha, ply_pt c, double hb, double r, double depth)
+static void add_turn(builder *b, int area, ply_pt a, double ha, ply_pt c, double hb, double r, double depth,
+                     double ext)
 {
+    /* ext: run on past the lane's end (and in before the next lane) this much, so that
+     * a group's turns side by side are nested instead of sharing one crossing line */
+    ply_pt a2 = {a.x + ext * cos(ha), a.y + ext * sin(ha)}, c2 = {c.x - ext * cos(hb), c.y - ext * sin(hb)};
     cov_dubins db;
-    double len = cov_dubins_path(a, ha, c, hb, r, &db);
-    ply_pt pts[PLN_TURN_POINTS];
-    int n = cov_dubins_sample(&db, M_PI / 12, pts, PLN_TURN_POINTS);
+    double len = cov_dubins_path(a2, ha, c2, hb, r, &db) + 2 * ext;
+    ply_pt pts[PLN_TURN_POINTS + 2];
+    int n = 0;
+    if (ext > 0)
+        pts[n++] = a;
+    n += cov_dubins_sample(&db, M_PI / 12, pts + n, PLN_TURN_POINTS);
+    if (ext > 0)
+        pts[n++] = c;
     add_leg(b, PLN_TURN, area, pts, n, depth, len);
 }
 
@@ -709,8 +718,8 @@ shl_code pln_plan_mission(const msn_mission *m, const veh_model *vm, pln_plan *o
                 if (formation) {
                     /* the abreast group reverses at each end of its sweep, so its slots
                      * mirror: the vehicle outside on one sweep is outside in the turn
-                     * and on the next, and the group's turns are concentric instead of
-                     * crossing (same-size turns side by side share a line) */
+                     * and on the next, and with the outer turns run out farther the
+                     * group's turns nest instead of crossing */
                     int gj = block_n - j * gsize < gsize ? block_n - j * gsize : gsize;
                     int slot = j % 2 ? gj - 1 - kk : kk;
                     if (slot < 0 || slot >= gj)
@@ -742,7 +751,15 @@ shl_code pln_plan_mission(const msn_mission *m, const veh_model *vm, pln_plan *o
                     b.p->legs[b.p->n_legs - 1].vehicle = k;
                     b.p->legs[b.p->n_legs - 1].area = started ? ai : -1;
                 } else {
-                    add_turn(&b, ai, pos[k], hdg[k], L.a, lane_heading(L.a, L.b), r, depth);
+                    /* in formation the group turns together: the turn across more
+                     * lanes runs out farther, PLN_TURN_NEST_M per lane pair, so the
+                     * crossings are nested (no vehicle crosses another's path) */
+                    double ext = 0;
+                    if (formation && prev_li >= 0) {
+                        int crossed = abs(li - prev_li);
+                        ext = PLN_TURN_NEST_M * ((crossed - 1) / 2);
+                    }
+                    add_turn(&b, ai, pos[k], hdg[k], L.a, lane_heading(L.a, L.b), r, depth, ext);
                     b.p->legs[b.p->n_legs - 1].vehicle = k;
                 }
                 ply_pt seg[2] = {L.a, L.b};

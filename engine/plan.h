@@ -13,9 +13,9 @@
  *     shortest path on the visibility graph of their (slightly inflated) vertices.
  *  4. Each area's coverage (coverage.h), shared among the vehicles as a formation sweep
  *     (line abreast / echelon: sweep j of the group flies lanes jn … jn + n − 1, the
- *     slots mirrored on every other sweep so that the group's turns nest) or a
- *     partition into contiguous lane groups of the least makespan; the cost of both is
- *     reported. A fleet larger than
+ *     slots mirrored on every other sweep and each outer turn run out PLN_TURN_NEST_M
+ *     farther, so that the group's turns nest) or a partition into contiguous lane
+ *     groups of the least makespan; the cost of both is reported. A fleet larger than
  *     PLN_FORMATION_MAX flies as sub-groups, each sweeping its own block of lanes. A
  *     column flies every lane with every vehicle, in line astern: n independent looks,
  *     so the spacing is set for the per-look pod 1 − (1 − pod)^(1/n). Echelon is swept
@@ -49,6 +49,7 @@
 #define PLN_PROP_EFFICIENCY 0.5
 #define PLN_MAX_WARNINGS 16
 #define PLN_POD_SAMPLES 4096 /* points per area for the pod as laid */
+#define PLN_TURN_NEST_M 12    /* a formation's turns: each outer turn runs out this much farther */
 
 typedef enum pln_leg_kind { PLN_TRANSIT = 0, PLN_LANE, PLN_TURN, PLN_DOCUMENT } pln_leg_kind;
 

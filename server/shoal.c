@@ -32,6 +32,7 @@
 #include "../engine/geo.h"
 #include "export.h"
 #include "gaps.h"
+#include "runner.h"
 
 #define D2R (M_PI / 180.0)
 #define EXIT_USAGE 2
@@ -1256,41 +1257,40 @@ static int cmd_run(int argc, char **argv)
         fprintf(stderr, "shoal: run: %s%s%s\n", e.field, e.field[0] ? ": " : "", e.msg);
         return EXIT_USAGE;
     }
-    double t0 = wall_now(), last_bar = t0;
-    int bar = isatty(STDERR_FILENO);
-    int r;
-    /* advance in slices: a simulated minute (or, when paced, a tenth of a wall second) */
-    while ((r = grp_advance(g, grp_time(g) + (o.pace > 0 ? 0.1 * o.pace : 60), &e)) == 1) {
-        double now = wall_now();
-        if (o.pace > 0) {
-            double ahead = grp_time(g) / o.pace - (now - t0);
-            if (ahead > 0) {
-                struct timespec ts = {(time_t)ahead, (long)((ahead - (time_t)ahead) * 1e9)};
-                nanosleep(&ts, NULL);
-            }
-        }
-        if (bar && now - t0 > 1 && now - last_bar >= 0.5) {
-            last_bar = now;
-            double f = fmin(1, grp_time(g) / p->duration_s);
-            int w = (int)(f * 40);
-            fprintf(stderr, "\r[%-40.*s] %5.1f h simulated, %.0fx real time ", w,
-                    "########################################", grp_time(g) / 3600, grp_time(g) / (now - t0));
-        }
-    }
-    double wall = wall_now() - t0;
-    if (bar && wall > 1)
-        fprintf(stderr, "\n");
-    if (r < 0) {
-        fprintf(stderr, "shoal: run: %s%s%s\n", e.field, e.field[0] ? ": " : "", e.msg);
+    run_ctl *run = run_start(g, o.pace, &e);
+    if (!run) {
+        fprintf(stderr, "shoal: run: %s\n", e.msg);
         grp_destroy(g);
         return 1;
     }
+    double t0 = wall_now();
+    int bar = isatty(STDERR_FILENO);
+    run_state st;
+    while ((st = run_get_state(run)) == RUN_RUNNING) {
+        struct timespec ts = {0, 200000000L};
+        nanosleep(&ts, NULL);
+        double now = wall_now(), t = run_sim_time(run);
+        if (bar && now - t0 > 1) {
+            int w = (int)(fmin(1, t / p->duration_s) * 40);
+            fprintf(stderr, "\r[%-40.*s] %5.1f h simulated, %.0fx real time ", w,
+                    "########################################", t / 3600, t / (now - t0));
+        }
+    }
+    double wall = run_wall_s(run);
+    if (bar && wall_now() - t0 > 1)
+        fprintf(stderr, "\n");
+    if (st == RUN_FAILED) {
+        run_error(run, &e);
+        fprintf(stderr, "shoal: run: %s%s%s\n", e.field, e.field[0] ? ": " : "", e.msg);
+        run_free(run);
+        return 1;
+    }
     grp_summary s;
-    grp_summarize(g, &s);
+    run_snapshot(run, NULL, &s);
     rc = 0;
     if (o.gaps)
         rc = write_gaps(o.gaps, m, g, o.gaps_min_m2);
-    grp_destroy(g);
+    run_free(run);
     if (out.csv && fclose(out.csv))
         rc = 1;
     if (out.events && fclose(out.events))

@@ -197,6 +197,27 @@ START_TEST(two_vehicles_keep_apart)
 }
 END_TEST
 
+START_TEST(six_vehicles_no_collision)
+{
+    /* the largest example: six vehicles in two formations over 20 km² with shoals */
+    flown f = plan_of("holes-20km2");
+    run_log l;
+    grp_def d = def_with_log(1, &f, &l);
+    grp_summary *s = malloc(sizeof *s);
+    shl_err e;
+    ck_assert_msg(grp_run(f.m, f.p, f.vm, &f.ap, &d, s, &e) == SHL_OK, "%s: %s", e.field, e.msg);
+    report("holes-20km2", &f, s);
+    ck_assert(s->finished);
+    ck_assert_int_eq(s->vehicles_recovered, 6);
+    ck_assert_int_eq(s->collisions, 0);
+    ck_assert_msg(s->min_separation_m > 3 * GRP_COLLISION_M, "min separation %.1f m", s->min_separation_m);
+    ck_assert(s->coverage_fraction > 0.97);
+    ck_assert_int_eq(s->floor_contacts, 0);
+    free(s);
+    drop(&f);
+}
+END_TEST
+
 /* The small Monte Carlo box with three vehicles: quick runs for the fault cases. */
 static flown box(int count) { return plan_file("tests/data/mc-box.json", count); }
 
@@ -311,6 +332,7 @@ Suite *suite_group(void)
     tcase_set_timeout(tc, 900);
     tcase_add_test(tc, convex_flown_and_covered);
     tcase_add_test(tc, two_vehicles_keep_apart);
+    tcase_add_test(tc, six_vehicles_no_collision);
     tcase_add_test(tc, thruster_fault_recovers_lanes);
     tcase_add_test(tc, comms_lost_followers_fall_back);
     tcase_add_test(tc, operator_commands_arrive_late);
