@@ -174,6 +174,25 @@ out:
 /* Group execution of the example plans, full physics for every vehicle, one core: the
  * real-time factor (simulated / wall time) for 1, 2, 6 and 12 vehicles. Issue 5's target:
  * ≥ 2000× for 6 vehicles. */
+static fz_system threat_rules;
+
+static int load_threat_rules(void)
+{
+    static char buf[FZ_MAX_BYTES + 1];
+    FILE *f = fopen("engine/fuzzy/threat.fz", "rb");
+    size_t n = f ? fread(buf, 1, FZ_MAX_BYTES, f) : 0;
+    if (f)
+        fclose(f);
+    shl_err e;
+    if (!f || fz_parse(buf, n, &threat_rules, &e) != SHL_OK) {
+        fprintf(stderr, "bench: cannot load engine/fuzzy/threat.fz\n");
+        return -1;
+    }
+    return 0;
+}
+
+/* Group execution with everything on (comms, buoy, threat identifier, documentation
+ * replans): the issue's target is a 6-vehicle mission at ≥ 2,000× real time. */
 static int bench_group(const char *vtext, size_t vlen)
 {
     static const char *const names[] = {"convex", "three-areas", "holes-20km2", "holes-20km2"};
@@ -184,12 +203,15 @@ static int bench_group(const char *vtext, size_t vlen)
     ctl_autopilot_def ap;
     shl_err e;
     int rc = -1;
+    if (load_threat_rules() < 0)
+        goto out;
     if (vfile_parse_autopilot(vtext, vlen, &model.def, &ap, &e) != SHL_OK) {
         fprintf(stderr, "bench: autopilot: %s\n", e.msg);
         goto out;
     }
-    printf("\ngroup execution, first stage (navigation estimate, no comms; one core)\n");
-    printf("%-16s %8s %12s %10s %10s\n", "mission", "vehicles", "simulated", "wall", "x real time");
+    printf("\ngroup execution (6-DOF, autopilot, guidance on the estimate, acoustic net + buoy + radio, threat\n"
+           "identifier, side-scan, documentation replans; seed 1; one core)\n");
+    printf("%-16s %8s %12s %10s %12s  %s\n", "mission", "vehicles", "simulated", "wall", "x real time", "messages");
     for (int i = 0; i < 4; i++) {
         char path[128];
         snprintf(path, sizeof path, "examples/missions/%s.json", names[i]);
@@ -206,6 +228,7 @@ static int bench_group(const char *vtext, size_t vlen)
             goto out;
         }
         grp_def d = grp_def_default(1);
+        d.threat_rules = &threat_rules;
         grp_summary s;
         double t0 = now_s();
         if (grp_run(m, p, &model, &ap, &d, &s, &e) != SHL_OK) {
@@ -213,8 +236,10 @@ static int bench_group(const char *vtext, size_t vlen)
             goto out;
         }
         double wall = now_s() - t0;
-        printf("%-16s %8d %10.1f h %8.2f s %10.0f%s\n", names[i], p->n_vehicles, s.duration_s / 3600, wall,
-               s.duration_s / wall, p->n_vehicles == 6 ? (s.duration_s / wall >= 2000 ? "  met (target 2000x)" : "  MISSED (target 2000x)") : "");
+        printf("%-16s %8d %10.1f h %8.2f s %12.0f  %ld sent, %ld lost%s\n", names[i], p->n_vehicles, s.duration_s / 3600,
+               wall, s.duration_s / wall, s.messages_sent, s.messages_lost,
+               p->n_vehicles == 6 ? (s.duration_s / wall >= 2000 ? "  met (target 2000x)" : "  MISSED (target 2000x)")
+                                  : "");
     }
     rc = 0;
 out:

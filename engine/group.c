@@ -424,6 +424,19 @@ static shl_code place_objects(const msn_mission *m, rng *r, sns_object *obj, int
     *n = 0;
     for (int o = 0; o < m->n_objects; o++) {
         const msn_object *ob = &m->objects[o];
+        if (ob->n_truth > 0) {
+            /* ground truth given: exactly there */
+            for (int c = 0; c < ob->n_truth; c++) {
+                if (*n == SNS_MAX_OBJECTS)
+                    return shl_fail(e, SHL_ERANGE, "objects", "more than %d objects placed", SNS_MAX_OBJECTS);
+                double depth = m->transit.depth_m;
+                for (int a = 0; a < m->n_areas; a++)
+                    if (ply_contains(&m->areas[a].poly, ob->truth_x[c], ob->truth_y[c]))
+                        depth = m->areas[a].hydrology.depth_m;
+                obj[(*n)++] = (sns_object){ob->truth_x[c], ob->truth_y[c], depth, o, ob->detectability};
+            }
+            continue;
+        }
         for (int c = 0; c < ob->expected_count; c++) {
             if (*n == SNS_MAX_OBJECTS)
                 return shl_fail(e, SHL_ERANGE, "objects", "more than %d objects expected", SNS_MAX_OBJECTS);

@@ -28,7 +28,9 @@
  *     [still water]; sound_speed_mps [1500, or the profile's mean over the column];
  *     sound_speed_profile [{depth_m, speed_mps}…]; sea_state [0] 0..9; bottom ["unknown"]
  *   objects R: 1..MSN_MAX_OBJECTS {class R, size_m R [l, w, h], expected_count R,
- *     areas [all], detectability [1] (0, 2]}
+ *     areas [all], detectability [1] (0, 2], truth [none]: 1..MSN_MAX_TRUTH [lon, lat]
+ *     inside the object's areas — where a simulated run places them; the planner
+ *     never reads them}
  *   requirements R: sensor R, range_m R, altitude_m R (below every area's depth), pod R
  *     (0, 1), overlap R [0, 1), document_contacts R, energy_reserve R [0, 1),
  *     max_duration_h [0 = none], pod_law [exponential], nadir_gap_m [2·altitude for
@@ -762,6 +764,38 @@ static void parse_exclusions(ctx *c, json_t *root)
     m->n_exclusions = n;
 }
 
+/* An object class's ground-truth positions: each inside one of its areas. */
+static void parse_truth(ctx *c, json_t *obj, const char *op, msn_object *o)
+{
+    const msn_mission *m = c->m;
+    json_t *arr = get_array(c, obj, op, "truth", 1, MSN_MAX_TRUTH, 0);
+    int n = arr ? (int)json_array_size(arr) : 0;
+    char p[128], ep[160], why[96];
+    path_key(p, sizeof p, op, "truth");
+    for (int k = 0; k < n; k++) {
+        path_idx(ep, sizeof ep, p, k);
+        double lon, lat, x, y;
+        if (read_position(json_array_get(arr, k), &lon, &lat, why, sizeof why) != 0) {
+            problem(c, ep, "%s", why);
+            continue;
+        }
+        to_ned(c, lat, lon, &x, &y);
+        int inside = 0;
+        for (int a = 0; a < m->n_areas && !inside; a++) {
+            int allowed = o->n_areas == 0;
+            for (int q = 0; q < o->n_areas; q++)
+                allowed |= o->area[q] == a;
+            inside = allowed && ply_contains(&m->areas[a].poly, x, y);
+        }
+        if (!inside) {
+            problem(c, ep, "[%g, %g] is not inside any area the object may be in", lon, lat);
+            continue;
+        }
+        o->truth_x[o->n_truth] = x;
+        o->truth_y[o->n_truth++] = y;
+    }
+}
+
 static void parse_objects(ctx *c, json_t *root)
 {
     msn_mission *m = c->m;
@@ -778,7 +812,7 @@ static void parse_objects(ctx *c, json_t *root)
             continue;
         }
         static const char *const keys[] = {"class", "size_m", "expected_count", "areas", "detectability",
-                                           NULL};
+                                           "truth", NULL};
         check_keys(c, obj, op, keys);
         get_string(c, obj, op, "class", o->cls, sizeof o->cls, REQ);
         json_t *sz = get_array(c, obj, op, "size_m", 3, 3, REQ);
@@ -812,6 +846,7 @@ static void parse_objects(ctx *c, json_t *root)
             }
             o->area[o->n_areas++] = idx;
         }
+        parse_truth(c, obj, op, o);
     }
     m->n_objects = n;
 }

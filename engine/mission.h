@@ -28,6 +28,7 @@
 #define MSN_MAX_AREAS 32
 #define MSN_MAX_EXCLUSIONS 32
 #define MSN_MAX_OBJECTS 16
+#define MSN_MAX_TRUTH 64   /* ground-truth positions per object class */
 #define MSN_MAX_SSP 32
 #define MSN_MAX_ERRORS 32
 #define MSN_MAX_AREA_M2 1.0e9 /* 1000 km² per area */
@@ -63,6 +64,10 @@ typedef struct msn_object {
     int n_areas;             /* 0 = every area */
     int area[MSN_MAX_AREAS]; /* indices into msn_mission.areas */
     double detectability;    /* multiplies the sensor's sweep width; 1 when not given */
+    /* ground truth for simulation (hidden from the planner): where the objects really
+     * are; when given, a run places exactly these instead of expected_count at random */
+    int n_truth;
+    double truth_x[MSN_MAX_TRUTH], truth_y[MSN_MAX_TRUTH]; /* NED m */
 } msn_object;
 
 typedef enum msn_sensor { MSN_SIDESCAN = 0, MSN_CAMERA, MSN_MAGNETOMETER } msn_sensor;

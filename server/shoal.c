@@ -990,7 +990,7 @@ static void usage_run(FILE *f)
 {
     fprintf(f,
             "usage: shoal run PLAN.json --seed S [--summary] [--csv FILE] [--events FILE.jsonl] [--rate HZ]\n"
-            "                 [--faults SPEC] [--pace K] [--dt S] [--comms-off] [--no-threat]\n"
+            "                 [--faults SPEC] [--pace K] [--dt S] [--comms-off] [--no-threat] [--model-aided]\n"
             "                 [--gaps FILE.geojson [--gaps-min-m2 A]]\n"
             "  Flies the plan (a `shoal plan` output, or a mission document, which is planned first) with\n"
             "  the whole group: 6-DOF vehicles, autopilots, guidance on navigation estimates, acoustic\n"
@@ -999,9 +999,11 @@ static void usage_run(FILE *f)
             "  simulated second (default 1); --events writes one JSON event per line. SPEC is a\n"
             "  comma-separated list of KIND:VEHICLE@T_S, KIND thruster|comms|nav|battery, VEHICLE\n"
             "  1-based (1 is the leader), e.g. thruster:2@1800,comms:1@600. --pace K runs at K times\n"
-            "  real time (default: as fast as it goes). --gaps writes the parts of the areas the\n"
-            "  swaths did not see (patches under A m², default 200, left out) as GeoJSON whose\n"
-            "  features are mission areas: splice them into the mission and plan the repair.\n");
+            "  real time (default: as fast as it goes). --model-aided bridges lost DVL bottom lock\n"
+            "  with the vehicle model's speed and the current learned from fixes. --gaps writes the\n"
+            "  parts of the areas the swaths did not see (patches under A m², default 200, left\n"
+            "  out) as GeoJSON whose features are mission areas: `shoal plan MISSION --areas\n"
+            "  FILE` plans the repair.\n");
 }
 
 typedef struct run_out {
@@ -1160,7 +1162,7 @@ static double wall_now(void)
 typedef struct run_opts {
     uint64_t seed;
     double dt, rate, pace;
-    int comms_off, no_threat, summary;
+    int comms_off, no_threat, summary, model_aided;
     const char *csv, *events, *faults, *gaps;
     double gaps_min_m2;
 } run_opts;
@@ -1192,6 +1194,8 @@ static int cmd_run(int argc, char **argv)
             o.comms_off = 1;
         else if (!strcmp(a, "--no-threat"))
             o.no_threat = 1;
+        else if (!strcmp(a, "--model-aided"))
+            o.model_aided = 1;
         else if (!strcmp(a, "--csv"))
             o.csv = run_value(argc, argv, &i);
         else if (!strcmp(a, "--events"))
@@ -1231,6 +1235,7 @@ static int cmd_run(int argc, char **argv)
     grp_def d = grp_def_default(o.seed);
     d.dt_s = o.dt;
     d.comms_off = o.comms_off;
+    d.nav.model_aided = o.model_aided;
     if (!o.no_threat) {
         load_rules("threat", &threat);
         d.threat_rules = &threat;

@@ -283,6 +283,34 @@ START_TEST(comms_lost_followers_fall_back)
 }
 END_TEST
 
+START_TEST(ground_truth_objects_placed)
+{
+    flown f = box(1);
+    /* three objects where the mission says they are, under the first lane's swath */
+    msn_object *o = &f.m->objects[0];
+    const ply_polygon *a = &f.m->areas[0].poly;
+    double cx = 0, cy = 0;
+    for (int i = 0; i < a->ring_start[1]; i++) {
+        cx += a->pts[i].x / a->ring_start[1];
+        cy += a->pts[i].y / a->ring_start[1];
+    }
+    o->n_truth = 3;
+    for (int i = 0; i < 3; i++) {
+        o->truth_x[i] = cx + 20 * i;
+        o->truth_y[i] = cy - 15 * i;
+    }
+    run_log l;
+    grp_def d = def_with_log(6, &f, &l);
+    grp_summary *s = malloc(sizeof *s);
+    shl_err e;
+    ck_assert_msg(grp_run(f.m, f.p, f.vm, &f.ap, &d, s, &e) == SHL_OK, "%s: %s", e.field, e.msg);
+    ck_assert_int_eq(s->objects_placed, 3);
+    ck_assert(s->contacts_detected >= 2);
+    free(s);
+    drop(&f);
+}
+END_TEST
+
 START_TEST(operator_commands_arrive_late)
 {
     flown f = box(2);
@@ -336,6 +364,7 @@ Suite *suite_group(void)
     tcase_add_test(tc, thruster_fault_recovers_lanes);
     tcase_add_test(tc, comms_lost_followers_fall_back);
     tcase_add_test(tc, operator_commands_arrive_late);
+    tcase_add_test(tc, ground_truth_objects_placed);
     suite_add_tcase(s, tc);
     return s;
 }

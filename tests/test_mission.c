@@ -366,6 +366,7 @@ START_TEST(optional_fields_are_read)
     set(d, "areas.features[0].properties.priority", json_integer(7));
     set(d, "objects[0].detectability", json_real(0.5));
     set(d, "objects[0].areas", jv("[\"box\"]"));
+    set(d, "objects[0].truth", jv("[[-122.006, 36.943], [-122.005, 36.942, 0]]"));
     set(d, "fleet.hotel_w", json_real(8));
     msn_errors e;
     shl_code rc;
@@ -389,6 +390,10 @@ START_TEST(optional_fields_are_read)
     ck_assert_int_eq(m->areas[0].priority, 7);
     ck_assert_double_eq(m->objects[0].detectability, 0.5);
     ck_assert_int_eq(m->objects[0].n_areas, 1);
+    /* ground truth for the simulation, in the mission's NED frame */
+    ck_assert_int_eq(m->objects[0].n_truth, 2);
+    ck_assert(ply_contains(&m->areas[0].poly, m->objects[0].truth_x[1], m->objects[0].truth_y[1]));
+    ck_assert_double_eq_tol(m->objects[0].truth_x[0], (36.943 - 36.94) * 110950, 50);
     ck_assert_double_eq(m->fleet.hotel_w, 8);
     free(m);
 }
@@ -589,6 +594,12 @@ START_TEST(bad_values_name_the_field)
     d = base_doc();
     set(d, "requirements.camera_fov_deg", jv("[60]"));
     expect_one(d, "requirements.camera_fov_deg", "2 elements");
+    d = base_doc();
+    set(d, "objects[0].truth", jv("[[-122.006, 36.943], [-122.02, 36.943]]"));
+    expect_one(d, "objects[0].truth[1]", "not inside any area");
+    d = base_doc();
+    set(d, "objects[0].truth", jv("[[-122.006]]"));
+    expect_one(d, "objects[0].truth[0]", "[lon, lat]");
 
     d = base_doc();
     set(d, HYDRO ".depth_m", json_real(-3));

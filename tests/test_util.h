@@ -51,5 +51,6 @@ Suite *suite_nav(void);
 Suite *suite_sensors(void);
 Suite *suite_group(void);
 Suite *suite_gaps(void);
+Suite *suite_runner(void);
 
 #endif
