@@ -781,7 +781,8 @@ shl_code pln_plan_mission(const msn_mission *m, const veh_model *vm, pln_plan *o
         double laid = pln_laid_pod(m, out, as->area, 1.0);
         as->pod_expected = isfinite(laid) ? laid : as->pod_interior;
         for (int q = 0; q < as->n_objects; q++) {
-            double lo = pln_laid_pod(m, out, as->area, m->objects[as->object[q]].detectability);
+            double dq = m->objects[as->object[q]].detectability;
+            double lo = dq == 1.0 ? laid : pln_laid_pod(m, out, as->area, dq);
             as->object_pod[q] = isfinite(lo) ? lo : as->object_pod_interior[q];
         }
         if (as->pod_expected < rq->pod - 0.005) {
@@ -921,38 +922,53 @@ double pln_laid_pod(const msn_mission *m, const pln_plan *p, int a, double detec
         x0 = fmin(x0, poly->pts[i].x), x1 = fmax(x1, poly->pts[i].x);
         y0 = fmin(y0, poly->pts[i].y), y1 = fmax(y1, poly->pts[i].y);
     }
-    double sum = 0;
-    int n = 0, lanes = 0;
+    /* the area's lanes as origin, unit direction and length */
+    int lanes = 0;
     for (int i = 0; i < p->n_legs; i++)
         lanes += p->legs[i].kind == PLN_LANE && p->legs[i].area == a;
     if (!lanes)
         return NAN;
+    double *ln = malloc(sizeof(double) * 5 * (size_t)lanes);
+    if (!ln)
+        return NAN;
+    int nl = 0;
+    for (int l = 0; l < p->n_legs; l++) {
+        const pln_leg *lg = &p->legs[l];
+        if (lg->kind != PLN_LANE || lg->area != a)
+            continue;
+        int q0 = lg->first, q1 = lg->first + lg->n - 1;
+        double ux = p->px[q1] - p->px[q0], uy = p->py[q1] - p->py[q0], len = hypot(ux, uy);
+        if (!(len > 0))
+            continue;
+        double *o = ln + 5 * nl++;
+        o[0] = p->px[q0];
+        o[1] = p->py[q0];
+        o[2] = ux / len;
+        o[3] = uy / len;
+        o[4] = len;
+    }
+    double sum = 0;
+    int n = 0;
     for (unsigned i = 1; n < PLN_POD_SAMPLES && i < 64u * PLN_POD_SAMPLES; i++) {
         double x = x0 + (x1 - x0) * halton(i, 2), y = y0 + (y1 - y0) * halton(i, 3);
         if (!ply_contains(poly, x, y))
             continue;
         double miss = 1;
-        for (int l = 0; l < p->n_legs; l++) {
-            const pln_leg *lg = &p->legs[l];
-            if (lg->kind != PLN_LANE || lg->area != a)
+        for (int l = 0; l < nl; l++) {
+            const double *o = ln + 5 * l;
+            double dx = x - o[0], dy = y - o[1];
+            double across = fabs(dx * o[3] - dy * o[2]);
+            if (across > R)
                 continue;
-            int q0 = lg->first, q1 = lg->first + lg->n - 1;
-            double ux = p->px[q1] - p->px[q0], uy = p->py[q1] - p->py[q0], len = hypot(ux, uy);
-            if (!(len > 0))
-                continue;
-            ux /= len;
-            uy /= len;
-            double dx = x - p->px[q0], dy = y - p->py[q0];
-            double along = dx * ux + dy * uy;
-            if (along < 0 || along > len)
+            double along = dx * o[2] + dy * o[3];
+            if (along < 0 || along > o[4])
                 continue; /* a side-scan sees only abeam */
-            double across = fabs(dx * uy - dy * ux);
-            if (across <= R)
-                miss *= 1 - det_lateral_range(rq->law, R, g, across);
+            miss *= 1 - det_lateral_range(rq->law, R, g, across);
         }
         sum += 1 - miss;
         n++;
     }
+    free(ln);
     return n ? sum / n : NAN;
 }
 
