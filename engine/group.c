@@ -17,8 +17,13 @@
 
 #define MAX_MAP_BYTES (512L << 20) /* all coverage maps together */
 #define SLIDE_AT (GDN_MAX_WP - 64)   /* window index at which the window moves on */
-#define RECOVERY_SPACING_M 10        /* recovery stations this far apart */
+#define RECOVERY_SPACING_M 25        /* recovery stations this far apart */
 #define NB_MAX_AGE_S 60              /* older news of a neighbour is not extrapolated */
+#define RUN_IN_PER_M 8               /* run-in before a lane: 8 m along per m of descent (7°) */
+#define RUN_IN_MIN_M 30
+#define RUN_IN_MAX_M 300
+#define RUN_IN_CLEARANCE_M 6         /* above the transit's sea floor while descending to a lane */
+#define SHELF_M 150                  /* an area's edge slopes to the transit depth over this */
 #define MAX_CONTACTS 1024            /* distinct contacts the leader keeps */
 #define SAME_CONTACT_M 25            /* reports closer than this are one contact */
 #define CAMERA_MAX_ALT_M 6           /* the camera sees the floor from below this */
@@ -88,7 +93,7 @@ typedef struct gveh {
     int n_lg, cap_lg;
     const msn_hydrology *water;
     double end_dx, end_dy;  /* recovery station offset */
-    grp_mode mode, mode_before_hold;
+    grp_mode mode, mode_before_hold, mode_before_avoid;
     int faults;             /* FAULT_* */
     double comms_until;
     double energy_wh, battery_wh;
@@ -100,7 +105,7 @@ typedef struct gveh {
     double nb_t[PLN_MAX_VEHICLES], nb_pos[PLN_MAX_VEHICLES][3], nb_vel[PLN_MAX_VEHICLES][3];
     double next_status, next_threat;
     double launch_t;
-    int surfaced;
+    int surfaced, on_floor;
     int hold_idx;
     double speed_cmd;
 } gveh;
@@ -185,6 +190,8 @@ grp_def grp_def_default(uint64_t seed)
     d.radio = com_def_radio();
     d.comm_timeout_s = 120;
     d.threat = thr_def_default();
+    /* below the camera's 3 m documentation altitude, which is flown on purpose */
+    d.threat.floor_clearance_m = 1.0;
     d.comms_fault_s = 900;
     d.launch_interval_s = 60;
     return d;
@@ -220,8 +227,8 @@ static void emit(grp_sim *g, grp_event_kind kind, int k, int other, double value
 /* Vehicle k's legs of plan p as a route and a leg table, dropping a leg's first point
  * where it repeats the previous leg's last; plan time is spread along each leg by
  * length. SHL_ERANGE when the buffers are too small. */
-static shl_code flatten(const pln_plan *p, int k, rwp *wp, int cap_wp, int *n_wp, rleg *lg, int cap_lg, int *n_lg,
-                        shl_err *e)
+static shl_code flatten(const pln_plan *p, int k, double transit_floor_m, rwp *wp, int cap_wp, int *n_wp, rleg *lg,
+                        int cap_lg, int *n_lg, shl_err *e)
 {
     const pln_vehicle *v = &p->vehicles[k];
     int n = 0, nl = 0;
@@ -247,15 +254,40 @@ static shl_code flatten(const pln_plan *p, int k, rwp *wp, int cap_wp, int *n_wp
                 len += hypot(p->px[q] - p->px[q - 1], p->py[q] - p->py[q - 1]);
             if (n > 0 && hypot(p->px[q] - wp[n - 1].x, p->py[q] - wp[n - 1].y) < 10 * GDN_MIN_LEG_M) {
                 /* it ends the leg before, whose properties it keeps — but a vehicle
-                 * arriving to survey must be at the survey depth when the lane starts,
-                 * not dive along the lane with the sonar out of its altitude band */
-                if (l->kind != PLN_TRANSIT && lg[wp[n - 1].lg].kind == PLN_TRANSIT)
-                    wp[n - 1].z = p->pz[q];
+                 * arriving to survey should be at the survey depth when the lane
+                 * starts, not dive along the lane with the sonar out of its altitude
+                 * band: a run-in point on the transit, after which it descends (as far
+                 * as the transit's water allows) */
+                if (l->kind != PLN_TRANSIT && lg[wp[n - 1].lg].kind == PLN_TRANSIT && n >= 2 && n < cap_wp) {
+                    rwp *end = &wp[n - 1];
+                    const rwp *before = &wp[n - 2];
+                    double z = transit_floor_m > 0 ? fmin(p->pz[q], transit_floor_m - RUN_IN_CLEARANCE_M) : p->pz[q];
+                    double seg = hypot(end->x - before->x, end->y - before->y);
+                    double run = fmin(fmax(RUN_IN_PER_M * fabs(z - end->z), RUN_IN_MIN_M), RUN_IN_MAX_M);
+                    if (z > end->z && seg > 2 * run) {
+                        rwp at_lane = *end;
+                        double f = run / seg;
+                        end->x += (before->x - end->x) * f;
+                        end->y += (before->y - end->y) * f;
+                        end->t += (before->t - end->t) * f;
+                        at_lane.z = z;
+                        wp[n++] = at_lane;     /* still the transit's: the leg into it descends */
+                        lg[at_lane.lg].n_wp++;
+                        r->first_wp = n;       /* the lane's own points follow */
+                    } else if (z > end->z) {
+                        end->z = z; /* a short leg: descend along all of it */
+                    }
+                }
                 continue;
             }
             if (n == cap_wp)
                 return shl_fail(e, SHL_ERANGE, "plan", "vehicle %d's route has more than %d points", k + 1, cap_wp);
-            wp[n] = (rwp){p->px[q], p->py[q], p->pz[q],
+            /* a leg in the transit water stays clear of its floor, whatever the
+             * plan says (its depth is the transit's; a lane's area is deeper) */
+            double z = p->pz[q];
+            if (l->area < 0 && transit_floor_m > 0)
+                z = fmin(z, transit_floor_m - RUN_IN_CLEARANCE_M);
+            wp[n] = (rwp){p->px[q], p->py[q], z,
                           l->t_start_s + (total > 0 ? len / total : 1) * (l->t_end_s - l->t_start_s), nl,
                           l->kind == PLN_LANE && j == l->n - 1};
             n++;
@@ -266,6 +298,25 @@ static shl_code flatten(const pln_plan *p, int k, rwp *wp, int cap_wp, int *n_wp
     *n_wp = n;
     *n_lg = nl;
     return SHL_OK;
+}
+
+/* The sea floor under (x, y): an area's depth inside it; outside, the transit water's,
+ * sloping to the nearest area's depth within SHELF_M of its edge, so that the floor
+ * has no cliff where the hydrology changes (the missions give one depth per area). */
+static double floor_at(const msn_mission *m, double x, double y)
+{
+    double best_d = SHELF_M, floor = m->transit.depth_m;
+    for (int a = 0; a < m->n_areas; a++) {
+        const ply_polygon *p = &m->areas[a].poly;
+        if (ply_contains(p, x, y))
+            return m->areas[a].hydrology.depth_m;
+        double d = fabs(ply_boundary_distance(p, x, y));
+        if (d < best_d) {
+            best_d = d;
+            floor = m->transit.depth_m + (1 - d / SHELF_M) * (m->areas[a].hydrology.depth_m - m->transit.depth_m);
+        }
+    }
+    return floor;
 }
 
 static void set_water(grp_sim *g, gveh *v, const msn_hydrology *h)
@@ -280,6 +331,7 @@ static void set_water(grp_sim *g, gveh *v, const msn_hydrology *h)
     shl_err e;
     /* the mission's hydrology was validated when parsed */
     (void)env_init(&v->en, &ed, g->d.dt_s, &e);
+    v->en.def.floor_m = floor_at(g->m, v->s.eta[0], v->s.eta[1]);
 }
 
 static const msn_hydrology *water_of(const grp_sim *g, const gveh *v, int idx)
@@ -348,7 +400,7 @@ static shl_code adopt(grp_sim *g, int k, int orphan_new_lanes, shl_err *e)
 {
     gveh *v = &g->v[k];
     int n_wp, n_lg;
-    shl_code rc = flatten(g->plan, k, g->tmp_wp, v->cap_wp, &n_wp, g->tmp_lg, v->cap_lg, &n_lg, e);
+    shl_code rc = flatten(g->plan, k, g->m->transit.depth_m, g->tmp_wp, v->cap_wp, &n_wp, g->tmp_lg, v->cap_lg, &n_lg, e);
     if (rc)
         return rc;
     if (n_wp < 2)
@@ -546,7 +598,7 @@ static shl_code init_vehicle(grp_sim *g, int k, shl_err *e)
 {
     gveh *v = &g->v[k];
     int nv = g->nv;
-    shl_code rc = flatten(g->plan, k, v->wp, v->cap_wp, &v->n_wp, v->lg, v->cap_lg, &v->n_lg, e);
+    shl_code rc = flatten(g->plan, k, g->m->transit.depth_m, v->wp, v->cap_wp, &v->n_wp, v->lg, v->cap_lg, &v->n_lg, e);
     if (rc)
         return rc;
     if (v->n_wp < 2)
@@ -706,6 +758,8 @@ static shl_code lose_vehicle(grp_sim *g, int j, const char *why, shl_err *e)
     for (int i = 0; i < v->n_lg; i++)
         orphaned += v->lg[i].kind == PLN_LANE && !v->lg[i].done;
     g->sum.lanes_orphaned += orphaned;
+    if (!orphaned)
+        return SHL_OK; /* nothing of its work is left to hand over */
     if (!alive) {
         emit(g, GRP_EV_REPLAN, j, 0, orphaned, "vehicle %d %s: no vehicle left to take over %d lanes", j + 1, why,
              orphaned);
@@ -721,8 +775,15 @@ static shl_code lose_vehicle(grp_sim *g, int j, const char *why, shl_err *e)
     for (int k = 0; k < g->nv; k++)
         if (k != j && !g->handled[k])
             g->rev_for[k] = g->plan_rev;
-    emit(g, GRP_EV_REPLAN, j, g->plan_rev, orphaned, "vehicle %d %s: %d lanes replanned onto %d vehicles", j + 1, why,
-         orphaned, alive);
+    /* the others now have more to fly: the run's limit follows the new plan */
+    g->t_max = fmax(g->t_max, g->d.max_time_factor * g->plan->duration_s + 600);
+    if (g->plan->feasible)
+        emit(g, GRP_EV_REPLAN, j, g->plan_rev, orphaned, "vehicle %d %s: %d lanes replanned onto %d vehicles", j + 1,
+             why, orphaned, alive);
+    else
+        emit(g, GRP_EV_REPLAN, j, g->plan_rev, orphaned,
+             "vehicle %d %s: %d lanes replanned onto %d vehicles, beyond their budget by %.0f Wh / %.0f s", j + 1, why,
+             orphaned, alive, g->plan->shortfall_wh, g->plan->shortfall_s);
     /* the leader changes its own route at once */
     if (j != 0 && !g->handled[0]) {
         if ((rc = adopt(g, 0, 1, e)))
@@ -1036,6 +1097,32 @@ static void step_links(grp_sim *g, shl_err *e, shl_code *rc)
     deliver(g, e, rc);
 }
 
+/* Energy to get home from here at cruise, with a 20 % margin for currents and turns. */
+static double energy_home_wh(const grp_sim *g, const gveh *v)
+{
+    const rwp *home = &v->wp[v->n_wp - 1];
+    double dist = hypot(home->x + v->end_dx - v->ns.x, home->y + v->end_dy - v->ns.y);
+    return 1.2 * dist / g->m->fleet.cruise_speed_mps * g->plan->cruise_power_w / 3600;
+}
+
+/* Bingo: a vehicle whose charge is down to the way home plus the reserve goes home,
+ * whatever is left of its work (and says so in its status, so the leader replans it). */
+static void check_battery(grp_sim *g, int k, shl_err *e, shl_code *rc)
+{
+    gveh *v = &g->v[k];
+    if (v->mode != GRP_MODE_SURVEY && v->mode != GRP_MODE_HOLD && v->mode != GRP_MODE_AVOID)
+        return;
+    double reserve = g->m->req.energy_reserve * g->m->fleet.endurance_wh;
+    if (v->battery_wh > reserve + energy_home_wh(g, v))
+        return;
+    v->faults |= FAULT_BATTERY;
+    emit(g, GRP_EV_FAULT, k, GRP_FAULT_BATTERY, v->battery_wh, "vehicle %d: battery at %.0f Wh, the reserve and the way home: returning",
+         k + 1, v->battery_wh);
+    route_home(g, k);
+    if (k == 0 && !*rc)
+        *rc = lose_vehicle(g, 0, "is short of battery", e);
+}
+
 /* ---- faults ------------------------------------------------------------------- */
 
 static void inject(grp_sim *g, const grp_fault *f, shl_err *e, shl_code *rc)
@@ -1056,10 +1143,7 @@ static void inject(grp_sim *g, const grp_fault *f, shl_err *e, shl_code *rc)
         break;
     case GRP_FAULT_BATTERY: {
         v->faults |= FAULT_BATTERY;
-        const rwp *home = &v->wp[v->n_wp - 1];
-        double dist = hypot(home->x - v->ns.x, home->y - v->ns.y);
-        double need = dist / g->m->fleet.cruise_speed_mps * g->plan->cruise_power_w / 3600;
-        double keep = need + g->m->req.energy_reserve * g->m->fleet.endurance_wh;
+        double keep = energy_home_wh(g, v) + g->m->req.energy_reserve * g->m->fleet.endurance_wh;
         if (keep < v->battery_wh)
             v->battery_wh = keep;
         emit(g, GRP_EV_FAULT, k, f->kind, v->battery_wh, "vehicle %d: battery down to %.0f Wh, returning", k + 1,
@@ -1208,12 +1292,22 @@ static void threat_step(grp_sim *g, gveh *v, int k, const ctl_measure *me, ctl_s
         double pos[3] = {v->ns.x, v->ns.y, v->ns.z}, vel[3] = {u * cos(psi), u * sin(psi), 0};
         thr_update(&g->d.threat, &v->ts, g->d.threat_rules, pos, vel, n, (const double(*)[3])nb,
                    (const double(*)[3])nbv, v->en.def.floor_m, 0, NULL);
-        if (v->ts.changed)
-            emit(g, GRP_EV_THREAT, k, v->ts.level, v->ts.level_value, "threat %s", thr_level_name(v->ts.level));
-        if (v->mode == GRP_MODE_SURVEY && v->ts.level == THR_CRITICAL)
+        if (v->ts.changed) {
+            const thr_object *w = v->ts.worst >= 0 ? &v->ts.obj[v->ts.worst] : NULL;
+            if (!w)
+                emit(g, GRP_EV_THREAT, k, v->ts.level, v->ts.level_value, "threat %s", thr_level_name(v->ts.level));
+            else if (w->source == THR_FLOOR)
+                emit(g, GRP_EV_THREAT, k, v->ts.level, v->ts.level_value, "threat %s: the sea floor %.1f m below",
+                     thr_level_name(v->ts.level), w->distance_m);
+            else
+                emit(g, GRP_EV_THREAT, k, v->ts.level, v->ts.level_value, "threat %s: a vehicle %.1f m away, closing at %.2f m/s",
+                     thr_level_name(v->ts.level), w->distance_m, w->closing_mps);
+        }
+        if ((v->mode == GRP_MODE_SURVEY || v->mode == GRP_MODE_RETURN) && v->ts.level == THR_CRITICAL) {
+            v->mode_before_avoid = v->mode;
             v->mode = GRP_MODE_AVOID;
-        else if (v->mode == GRP_MODE_AVOID && v->ts.level < THR_HIGH) {
-            v->mode = GRP_MODE_SURVEY;
+        } else if (v->mode == GRP_MODE_AVOID && v->ts.level < THR_HIGH) {
+            v->mode = v->mode_before_avoid;
             load_window(g, v, route_at(v));
         }
     }
@@ -1285,10 +1379,14 @@ static void step_vehicle(grp_sim *g, int k)
         v->surfaced = surfaced;
         emit(g, surfaced ? GRP_EV_SURFACE : GRP_EV_DIVE, k, 0, v->s.eta[2], surfaced ? "at the surface" : "dived");
     }
-    if (v->s.events & VEH_EV_BOTTOM) {
+    /* a vehicle adrift resting on the floor is not news every time the floor under it
+     * changes */
+    int on_floor = (v->s.events & VEH_EV_BOTTOM) != 0 && v->mode != GRP_MODE_ADRIFT;
+    if (on_floor && !v->on_floor) { /* one contact per touch-down, not per step on it */
         g->sum.floor_contacts++;
         emit(g, GRP_EV_FLOOR_CONTACT, k, 0, v->s.eta[2], "touched the sea floor at %.1f m", v->s.eta[2]);
     }
+    v->on_floor = on_floor;
     if (v->mode != GRP_MODE_ADRIFT)
         sense(g, k, ds, alt);
     if (v->mode == GRP_MODE_SURVEY && v->gd.wp[v->gs.leg].action == GDN_LANE && v->gs.phase == GDN_TRANSIT) {
@@ -1322,6 +1420,7 @@ static void fill_frame(const grp_sim *g, grp_frame *f)
         o->est_x = v->ns.x;
         o->est_y = v->ns.y;
         o->est_z = v->ns.z;
+        o->altitude_m = v->en.def.floor_m > 0 ? v->en.def.floor_m - v->s.eta[2] : NAN;
         o->roll = v->s.eta[3];
         o->pitch = v->s.eta[4];
         o->yaw = v->s.eta[5];
@@ -1423,8 +1522,13 @@ int grp_advance(grp_sim *g, double t_s, shl_err *e)
     while (!g->ended && g->t < t_s) {
         while (g->next_fault < g->d.n_faults && g->d.faults[g->next_fault].t_s <= g->t)
             inject(g, &g->d.faults[g->next_fault++], e, &rc);
+        int second = g->sum.steps % (long)(1 / g->d.dt_s + 0.5) == 0;
         for (int k = 0; k < g->nv; k++) {
             gveh *v = &g->v[k];
+            if (second) {
+                check_battery(g, k, e, &rc);
+                v->en.def.floor_m = floor_at(g->m, v->s.eta[0], v->s.eta[1]);
+            }
             if (v->mode == GRP_MODE_DECK && g->t >= v->launch_t) {
                 v->mode = GRP_MODE_SURVEY;
                 v->lead_heard = g->t; /* its orders are fresh */

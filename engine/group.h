@@ -118,6 +118,7 @@ typedef enum grp_command_kind {
  *  attitude (rad), body velocities (m/s), and what the operator post last heard. */
 typedef struct grp_vehicle_frame {
     double x, y, z, est_x, est_y, est_z;
+    double altitude_m;         /* above the sea floor (NAN: unknown) */
     double roll, pitch, yaw;
     double u, v, w, speed_over_ground;
     double rpm, rudder_rad, stern_rad;
@@ -170,8 +171,8 @@ typedef struct grp_def {
 
 /** dt 0.02 s, time factor 1.5, 0.5 false alarms per km², grid from the spacing, the
  *  nav_def_default suite, USBL fixes at most every 120 s, the default acoustic modem
- *  with 4 s slots and the default radio, a 120 s leader timeout, threat defaults
- *  (rules NULL), comms faults of 900 s, launches 60 s apart, no faults, no callbacks. */
+ *  with 4 s slots and the default radio, a 120 s leader timeout, threat defaults with a
+ *  1 m floor clearance (the camera flies at 3 m; rules NULL), comms faults of 900 s, launches 60 s apart, no faults, no callbacks. */
 grp_def grp_def_default(uint64_t seed);
 
 typedef struct grp_summary {

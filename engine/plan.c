@@ -342,6 +342,9 @@ typedef struct builder {
     int failed;
 } builder;
 
+/* Between areas the vehicles cross the transit water at 10 m, or half its depth. */
+#define PLN_TRANSIT_DEPTH(m) fmin(10.0, 0.5 * (m)->transit.depth_m)
+
 static void warn(pln_plan *p, const char *msg)
 {
     if (p->n_warnings < PLN_MAX_WARNINGS)
@@ -611,7 +614,7 @@ shl_code pln_plan_mission(const msn_mission *m, const veh_model *vm, pln_plan *o
     }
     out->turn_radius_m = r;
     out->cruise_power_w = pln_cruise_power(vm, U, fl->hotel_w, fl->payload_w);
-    double depth_transit = fmin(10.0, 0.5 * m->transit.depth_m);
+    double depth_transit = PLN_TRANSIT_DEPTH(m);
 
     int order[MSN_MAX_AREAS];
     order_areas(m, order);
@@ -995,10 +998,12 @@ shl_code pln_replan_lost(const msn_mission *m, pln_plan *plan, int lost, double 
      * in order, to whoever would reach them soonest; then each returns to the launch */
     double busy[PLN_MAX_VEHICLES];
     ply_pt pos[PLN_MAX_VEHICLES];
-    int last_work[PLN_MAX_VEHICLES];
+    int last_work[PLN_MAX_VEHICLES], at_area[PLN_MAX_VEHICLES];
+    double depth_transit = PLN_TRANSIT_DEPTH(m);
     for (int k = 0; k < src->n_vehicles; k++) {
         const pln_vehicle *v = &src->vehicles[k];
         last_work[k] = v->first_leg + v->n_legs - 1; /* the final return transit */
+        at_area[k] = last_work[k] > v->first_leg ? src->legs[last_work[k] - 1].area : -1;
         if (k == lost) {
             /* keep what it finished before now, then it is gone; the lane it was on is
              * handed over whole */
@@ -1031,9 +1036,15 @@ shl_code pln_replan_lost(const msn_mission *m, pln_plan *plan, int lost, double 
                 best = k;
             }
         }
-        add_transit(&b, pos[best], a, src->pz[l->first]);
-        if (!b.failed)
+        /* inside the lane's own area at its survey depth; from elsewhere across the
+         * transit water at the transit depth, as the planner flies between areas */
+        int same = at_area[best] == l->area;
+        add_transit(&b, pos[best], a, same ? src->pz[l->first] : depth_transit);
+        if (!b.failed) {
             plan->legs[plan->n_legs - 1].vehicle = best;
+            plan->legs[plan->n_legs - 1].area = same ? l->area : -1;
+        }
+        at_area[best] = l->area;
         ply_pt seg[2] = {a, z};
         int at = add_leg(&b, PLN_LANE, l->area, seg, 2, src->pz[l->first], l->length_m);
         if (at >= 0)
@@ -1044,7 +1055,7 @@ shl_code pln_replan_lost(const msn_mission *m, pln_plan *plan, int lost, double 
     for (int k = 0; k < src->n_vehicles && !b.failed; k++) {
         if (k == lost || src->lost[k])
             continue;
-        add_transit(&b, pos[k], (ply_pt){m->launch_x, m->launch_y}, src->pz[src->legs[last_work[k]].first]);
+        add_transit(&b, pos[k], (ply_pt){m->launch_x, m->launch_y}, depth_transit);
         if (!b.failed)
             plan->legs[plan->n_legs - 1].vehicle = k;
     }

@@ -152,9 +152,11 @@ void thr_emergency(const thr_state *s, const ctl_measure *own, double slow_mps, 
         else
             away = o->bearing_rad + 2 * M_PI / 3;
         sp->heading_rad = ctl_wrap(away);
+        sp->speed = CTL_SPEED;
+        sp->speed_mps = slow_mps;
     }
-    sp->speed = CTL_SPEED;
-    sp->speed_mps = slow_mps;
+    /* from the floor, climb at the speed already set: slowing down would take the
+     * authority from the planes the climb needs */
     sp->vertical = CTL_DEPTH;
     double z = own->z - climb_m;
     sp->depth_m = z < 1 ? 1 : z;

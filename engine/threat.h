@@ -10,7 +10,7 @@
  * caller flies the emergency manoeuvre thr_emergency returns: turn away (a threat dead
  * ahead is passed to starboard, as COLREG rule 14 has it, so two vehicles meeting head
  * on both turn the same way and pass port to port), slow down, and climb (for the sea
- * floor: climb only).
+ * floor: climb only, at the speed set, which keeps the planes' authority).
  *
  * Ownership: plain structs in caller storage; the rule base is borrowed. */
 #ifndef SHOAL_ENGINE_THREAT_H

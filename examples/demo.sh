@@ -28,4 +28,12 @@ echo "-- plan examples/missions/three-areas.json (two vehicles, three areas, a z
 $B plan examples/missions/three-areas.json --out /tmp/shoal-demo-plan.json
 python3 -c "import json; s=json.load(open('/tmp/shoal-demo-plan.json'))['summary']; print(json.dumps({k: s[k] for k in ('feasible', 'duration_s', 'coverage_length_m', 'transit_length_m', 'turns', 'energy_wh')}))" 2>/dev/null || head -c 400 /tmp/shoal-demo-plan.json
 echo
+echo "-- that plan flown by the group (6-DOF, acoustic net and buoy, side-scan, documentation), seed 1"
+$B run /tmp/shoal-demo-plan.json --seed 1
+echo
+echo "-- the same with vehicle 2's thruster failing at 5 h: the leader takes over its lanes"
+$B run /tmp/shoal-demo-plan.json --seed 1 --faults thruster:2@18000
+echo
 echo "Full runs as CSV: $B sim --vehicle scanner --rpm 1000 --rudder-deg 8 --csv run.csv"
+echo "Group runs with telemetry and events: $B run PLAN.json --seed 1 --csv t.csv --events e.jsonl"
+echo "Monte Carlo: $B montecarlo PLAN.json --runs 100"

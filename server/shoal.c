@@ -1034,8 +1034,8 @@ static void on_frame(void *ctx, const grp_frame *fr)
             if (j != k && v->neighbour_m[j] < nearest)
                 nearest = v->neighbour_m[j];
         fprintf(o->csv,
-                "%.2f,%d,%.8f,%.8f,%.3f,%.8f,%.8f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.1f,%.2f,%.2f,%.2f,%.2f,%s,%d,%.1f,%s,%.3f,%.1f\n",
-                fr->t_s, k + 1, lon, lat, v->z, elon, elat, v->est_z, v->roll / D2R, v->pitch / D2R,
+                "%.2f,%d,%.8f,%.8f,%.3f,%.8f,%.8f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.1f,%.2f,%.2f,%.2f,%.2f,%s,%d,%.1f,%s,%.3f,%.1f\n",
+                fr->t_s, k + 1, lon, lat, v->z, elon, elat, v->est_z, isfinite(v->altitude_m) ? v->altitude_m : -1, v->roll / D2R, v->pitch / D2R,
                 fmod(v->yaw / D2R + 720, 360), v->u, v->v, v->w, v->speed_over_ground, v->rpm, v->rudder_rad / D2R,
                 v->stern_rad / D2R, v->battery_wh, v->energy_wh, grp_mode_name(v->mode), v->comm_ok,
                 isfinite(v->leader_age_s) ? v->leader_age_s : -1, thr_level_name(v->threat), v->threat_value,
@@ -1248,7 +1248,7 @@ static int cmd_run(int argc, char **argv)
     if (o.events && !(out.events = fopen(o.events, "w")))
         die_usage("run: cannot write %s: %s", o.events, strerror(errno));
     if (out.csv)
-        fprintf(out.csv, "t_s,vehicle,lon,lat,depth_m,est_lon,est_lat,est_depth_m,roll_deg,pitch_deg,yaw_deg,u_mps,v_mps,"
+        fprintf(out.csv, "t_s,vehicle,lon,lat,depth_m,est_lon,est_lat,est_depth_m,altitude_m,roll_deg,pitch_deg,yaw_deg,u_mps,v_mps,"
                          "w_mps,sog_mps,rpm,rudder_deg,stern_deg,battery_wh,energy_wh,mode,comm_ok,leader_age_s,threat,"
                          "threat_value,nearest_m\n");
     d.frame_hz = out.csv ? o.rate : 0;

@@ -60,10 +60,11 @@ START_TEST(threat_levels)
     thr_update(&d, &f, rules, pos, sink, 0, NULL, NULL, 11.0, 0, NULL);
     ck_assert(f.level >= THR_HIGH && f.obj[f.worst].source == THR_FLOOR);
     ctl_measure me = {.psi = 0.3, .z = 10};
-    ctl_setpoint sp = {.heading_rad = 0.3};
+    ctl_setpoint sp = {.heading_rad = 0.3, .speed = CTL_SPEED, .speed_mps = 1.5};
     thr_emergency(&f, &me, 0.5, 3, &sp);
     ck_assert_double_eq_tol(sp.heading_rad, 0.3, 1e-12);
     ck_assert_double_eq_tol(sp.depth_m, 7, 1e-12);
+    ck_assert_double_eq_tol(sp.speed_mps, 1.5, 1e-12); /* speed kept for the planes */
     free(rules);
 }
 END_TEST
