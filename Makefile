@@ -11,14 +11,15 @@ BUILD   := build
 WARN    := -Wall -Wextra -Werror -Wshadow -Wstrict-prototypes -Wmissing-prototypes \
            -Wpointer-arith -Wformat=2
 STD     := -std=c11 -D_DEFAULT_SOURCE
-PKG_CFLAGS := $(shell pkg-config --cflags jansson 2>/dev/null)
+PKG_CFLAGS := $(shell pkg-config --cflags jansson libmicrohttpd sqlite3 libwebsockets 2>/dev/null)
 PKG_LIBS   := $(shell pkg-config --libs jansson 2>/dev/null)
+SRV_LIBS   := $(shell pkg-config --libs libmicrohttpd sqlite3 libwebsockets 2>/dev/null)
 CHECK_LIBS := $(shell pkg-config --libs check 2>/dev/null)
 CFLAGS  ?= -O2 -g
 ALL_CFLAGS := $(STD) $(WARN) $(CFLAGS) $(PKG_CFLAGS) -MMD -MP
 SAN     := -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all
 SAN_CFLAGS := $(STD) $(WARN) -O1 -g $(SAN) $(PKG_CFLAGS) -MMD -MP
-LDLIBS  := $(PKG_LIBS) -lm -pthread
+LDLIBS  := $(PKG_LIBS) -lm -pthread -lsqlite3
 
 ENGINE_SRC := $(wildcard engine/*.c)
 TEST_SRC   := $(wildcard tests/*.c)
@@ -29,11 +30,11 @@ ENGINE_SAN_OBJ := $(ENGINE_SRC:%.c=$(BUILD)/san/%.o)
 TEST_SAN_OBJ   := $(TEST_SRC:%.c=$(BUILD)/san/%.o)
 TEST_OBJ       := $(TEST_SRC:%.c=$(BUILD)/obj/%.o)
 # server modules the suites call directly (the rest of server/ is tested through the CLI)
-TEST_SAN_OBJ   += $(BUILD)/san/server/gaps.o $(BUILD)/san/server/export.o $(BUILD)/san/server/runner.o
-TEST_OBJ       += $(BUILD)/obj/server/gaps.o $(BUILD)/obj/server/export.o $(BUILD)/obj/server/runner.o
+TEST_SAN_OBJ   += $(BUILD)/san/server/gaps.o $(BUILD)/san/server/export.o $(BUILD)/san/server/runner.o $(BUILD)/san/server/relay.o $(BUILD)/san/server/db.o
+TEST_OBJ       += $(BUILD)/obj/server/gaps.o $(BUILD)/obj/server/export.o $(BUILD)/obj/server/runner.o $(BUILD)/obj/server/relay.o $(BUILD)/obj/server/db.o
 
 .PHONY: all run test valgrind bench deps clean
-all: $(BUILD)/shoal $(BUILD)/libshoal_engine.a
+all: $(BUILD)/shoal $(BUILD)/shoald $(BUILD)/libshoal_engine.a
 
 deps:
 	@bash deploy/install-deps.sh
@@ -49,7 +50,11 @@ $(BUILD)/san/%.o: %.c
 $(BUILD)/libshoal_engine.a: $(ENGINE_OBJ)
 	$(AR) rcs $@ $^
 
-$(BUILD)/shoal: $(BUILD)/obj/server/shoal.o $(BUILD)/obj/server/export.o $(BUILD)/obj/server/gaps.o $(BUILD)/obj/server/runner.o $(BUILD)/libshoal_engine.a
+SHOALD_OBJ := $(addprefix $(BUILD)/obj/server/,shoald.o api.o http.o hub.o runs.o db.o relay.o vdir.o export.o report.o runner.o)
+$(BUILD)/shoald: $(SHOALD_OBJ) $(BUILD)/libshoal_engine.a
+	$(CC) $(CFLAGS) -o $@ $^ $(SRV_LIBS) $(LDLIBS)
+
+$(BUILD)/shoal: $(BUILD)/obj/server/shoal.o $(BUILD)/obj/server/export.o $(BUILD)/obj/server/gaps.o $(BUILD)/obj/server/runner.o $(BUILD)/obj/server/report.o $(BUILD)/libshoal_engine.a
 	$(CC) $(CFLAGS) -o $@ $^ $(LDLIBS)
 
 # The test binary is built with the sanitizers; build/shoal (plain) is what the CLI

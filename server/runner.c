@@ -12,7 +12,7 @@
 #include <string.h>
 #include <time.h>
 
-#define SLICE_WALL_S 0.1   /* paced: the work between two looks at the clock */
+#define SLICE_WALL_S 0.01  /* paced: the work between two looks at the clock (frames go out this smoothly) */
 #define SLICE_FAST_SIM_S 60 /* unpaced: simulated seconds between two looks at the flags */
 
 struct run_ctl {

@@ -32,6 +32,7 @@
 #include "../engine/geo.h"
 #include "export.h"
 #include "gaps.h"
+#include "report.h"
 #include "runner.h"
 
 #define D2R (M_PI / 180.0)
@@ -1060,98 +1061,6 @@ static void on_event(void *ctx, const grp_event *ev)
     json_decref(j);
 }
 
-/* "thruster:2@1800,comms:1@600" → faults in time order */
-static void parse_faults(const char *spec, int nv, grp_def *d)
-{
-    if (strlen(spec) > 1024)
-        die_usage("--faults: specification too long");
-    char buf[1100];
-    snprintf(buf, sizeof buf, "%s", spec);
-    char *save = NULL;
-    d->n_faults = 0;
-    for (char *tok = strtok_r(buf, ",", &save); tok; tok = strtok_r(NULL, ",", &save)) {
-        if (d->n_faults == GRP_MAX_FAULTS)
-            die_usage("--faults: at most %d faults", GRP_MAX_FAULTS);
-        char *colon = strchr(tok, ':'), *at = colon ? strchr(colon, '@') : NULL;
-        if (!colon || !at)
-            die_usage("--faults: \"%s\" is not KIND:VEHICLE@T_S (e.g. thruster:2@1800)", tok);
-        *colon = *at = '\0';
-        int kind = grp_fault_from_name(tok);
-        if (kind < 0)
-            die_usage("--faults: unknown fault \"%s\" (thruster, comms, nav, battery)", tok);
-        grp_fault *f = &d->faults[d->n_faults++];
-        f->kind = (grp_fault_kind)kind;
-        f->vehicle = (int)parse_num("--faults vehicle", colon + 1, 1, nv) - 1;
-        f->t_s = parse_num("--faults time", at + 1, 0, 1e7);
-    }
-    /* in time order, stable */
-    for (int i = 1; i < d->n_faults; i++)
-        for (int j = i; j > 0 && d->faults[j].t_s < d->faults[j - 1].t_s; j--) {
-            grp_fault t = d->faults[j];
-            d->faults[j] = d->faults[j - 1];
-            d->faults[j - 1] = t;
-        }
-}
-
-static json_t *per_vehicle(const double *v, int n)
-{
-    json_t *a = json_array();
-    for (int k = 0; k < n; k++)
-        json_array_append_new(a, num_or_null(v[k]));
-    return a;
-}
-
-static json_t *summary_json(const msn_mission *m, const pln_plan *p, const grp_summary *s, double wall_s, uint64_t seed)
-{
-    json_t *j = json_object();
-    json_object_set_new(j, "seed", json_integer((json_int_t)seed));
-    json_object_set_new(j, "duration_s", json_real(s->duration_s));
-    json_object_set_new(j, "planned_duration_s", json_real(p->duration_s));
-    json_object_set_new(j, "finished", json_boolean(s->finished));
-    json_object_set_new(j, "vehicles_recovered", json_integer(s->vehicles_recovered));
-    json_object_set_new(j, "vehicles_adrift", json_integer(s->vehicles_adrift));
-    json_object_set_new(j, "coverage_fraction", json_real(s->coverage_fraction));
-    json_t *ac = json_object();
-    for (int a = 0; a < m->n_areas; a++)
-        json_object_set_new(ac, m->areas[a].name, json_real(s->area_coverage[a]));
-    json_object_set_new(j, "area_coverage", ac);
-    json_object_set_new(j, "objects_placed", json_integer(s->objects_placed));
-    json_object_set_new(j, "contacts_detected", json_integer(s->contacts_detected));
-    json_object_set_new(j, "contacts_documented", json_integer(s->contacts_documented));
-    json_object_set_new(j, "false_alarms", json_integer(s->false_alarms));
-    json_object_set_new(j, "pod_achieved", num_or_null(s->pod_achieved));
-    json_object_set_new(j, "pod_expected", num_or_null(s->pod_expected));
-    json_object_set_new(j, "min_separation_m", num_or_null(s->min_separation_m));
-    json_object_set_new(j, "collisions", json_integer(s->collisions));
-    json_object_set_new(j, "floor_contacts", json_integer(s->floor_contacts));
-    json_object_set_new(j, "energy_wh", per_vehicle(s->energy_wh, s->n_vehicles));
-    double planned[PLN_MAX_VEHICLES];
-    for (int k = 0; k < p->n_vehicles; k++)
-        planned[k] = p->vehicles[k].energy_wh;
-    json_object_set_new(j, "planned_energy_wh", per_vehicle(planned, p->n_vehicles));
-    json_object_set_new(j, "distance_m", per_vehicle(s->distance_m, s->n_vehicles));
-    json_object_set_new(j, "fallback_s", per_vehicle(s->fallback_s, s->n_vehicles));
-    json_object_set_new(j, "nav_error_rms_m", num_or_null(s->nav_error_rms_m));
-    json_object_set_new(j, "nav_error_max_m", num_or_null(s->nav_error_max_m));
-    json_object_set_new(j, "contact_error_rms_m", num_or_null(s->contact_error_rms_m));
-    json_object_set_new(j, "lane_xte_rms_m", num_or_null(s->lane_xte_rms_m));
-    json_object_set_new(j, "lane_xte_max_m", num_or_null(s->lane_xte_max_m));
-    json_object_set_new(j, "messages_sent", json_integer(s->messages_sent));
-    json_object_set_new(j, "messages_delivered", json_integer(s->messages_delivered));
-    json_object_set_new(j, "messages_lost", json_integer(s->messages_lost));
-    json_object_set_new(j, "messages_transmitted", json_integer(s->messages_transmitted));
-    json_object_set_new(j, "usbl_fixes", json_integer(s->fixes));
-    json_object_set_new(j, "faults", json_integer(s->faults));
-    json_object_set_new(j, "replans", json_integer(s->replans));
-    json_object_set_new(j, "lanes_total", json_integer(s->lanes_total));
-    json_object_set_new(j, "lanes_done", json_integer(s->lanes_done));
-    json_object_set_new(j, "lanes_orphaned", json_integer(s->lanes_orphaned));
-    json_object_set_new(j, "lanes_recovered", json_integer(s->lanes_recovered));
-    json_object_set_new(j, "steps", json_integer(s->steps));
-    json_object_set_new(j, "real_time_factor", wall_s > 0 ? json_real(s->duration_s / wall_s) : json_null());
-    return j;
-}
-
 static double wall_now(void)
 {
     struct timespec ts;
@@ -1240,8 +1149,9 @@ static int cmd_run(int argc, char **argv)
         load_rules("threat", &threat);
         d.threat_rules = &threat;
     }
-    if (o.faults)
-        parse_faults(o.faults, p->n_vehicles, &d);
+    shl_err fe;
+    if (o.faults && rep_parse_faults(o.faults, p->n_vehicles, &d, &fe))
+        die_usage("--faults: %s", fe.msg);
     run_out out = {NULL, NULL, m};
     if (o.csv && !(out.csv = fopen(o.csv, "w")))
         die_usage("run: cannot write %s: %s", o.csv, strerror(errno));
@@ -1300,7 +1210,7 @@ static int cmd_run(int argc, char **argv)
         rc = 1;
     if (out.events && fclose(out.events))
         rc = 1;
-    json_t *sj = summary_json(m, p, &s, wall, o.seed);
+    json_t *sj = rep_summary_json(m, p, &s, wall, o.seed);
     if (o.summary)
         rc |= write_json("-", sj);
     else {
@@ -1443,8 +1353,9 @@ static int cmd_montecarlo(int argc, char **argv)
     *j = (mc_job){.m = m, .p = p, .vm = &vm, .ap = &ap, .base = grp_def_default(seed), .runs = runs, .out = out};
     j->base.threat_rules = &threat;
     j->base.comms_off = comms_off;
-    if (faults)
-        parse_faults(faults, p->n_vehicles, &j->base);
+    shl_err fe;
+    if (faults && rep_parse_faults(faults, p->n_vehicles, &j->base, &fe))
+        die_usage("--faults: %s", fe.msg);
     pthread_mutex_init(&j->lock, NULL);
     double t0 = wall_now();
     int started = 0;

@@ -268,7 +268,7 @@ START_TEST(run_faults_and_bad_input)
     json_decref(j);
     expect_usage_error("run tests/data/mc-box.json", "--seed S is required");
     expect_usage_error("run tests/data/mc-box.json --seed 1 --faults warp:1@3", "unknown fault \"warp\"");
-    expect_usage_error("run tests/data/mc-box.json --seed 1 --faults thruster:2@3", "--faults vehicle");
+    expect_usage_error("run tests/data/mc-box.json --seed 1 --faults thruster:2@3", "vehicle must be 1..1");
     expect_usage_error("run tests/data/mc-box.json --seed 1 --faults thruster:1", "KIND:VEHICLE@T_S");
     expect_usage_error("run tests/data/mc-box.json --seed 1 --rate 0", "--rate");
     expect_usage_error("run tests/data/nosuch.json --seed 1", "cannot read");

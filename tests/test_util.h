@@ -52,5 +52,8 @@ Suite *suite_sensors(void);
 Suite *suite_group(void);
 Suite *suite_gaps(void);
 Suite *suite_runner(void);
+Suite *suite_relay(void);
+Suite *suite_db(void);
+Suite *suite_server(void);
 
 #endif

@@ -1,0 +1,68 @@
+/* SPDX-License-Identifier: MIT
+ * http.h — shoald's HTTP side on libmicrohttpd (SERVER-NOTES §1.2): an internal
+ * polling thread pool with epoll, connection and per-IP limits and a timeout; request
+ * bodies collected up to HTTP_MAX_BODY (413 beyond, checked on Content-Length before
+ * reading and again while reading, so chunked uploads are capped too); /api/… and
+ * /metrics handed to the API (api.h), everything else served from the web root.
+ *
+ * Static files: the path is already percent-decoded by MHD; a path with a NUL, a
+ * backslash, or a "." / ".." segment is refused (400), the file is opened with
+ * O_NOFOLLOW below a realpath-checked root (no symlink escapes), directories are not
+ * listed (their index.html is served, or 404), and responses carry a content type by
+ * extension, nosniff, a CSP, and caching (no-cache for HTML, an hour for assets).
+ *
+ * Ownership: http_start allocates; http_stop stops the daemon and frees. */
+#ifndef SHOAL_SERVER_HTTP_H
+#define SHOAL_SERVER_HTTP_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "../engine/shl.h"
+
+#define HTTP_MAX_BODY (4u << 20) /* documented request body limit: 4 MiB */
+
+typedef struct http_req {
+    const char *method;
+    const char *path;        /* decoded, without the query */
+    const char *body;        /* NUL-terminated copy, len bytes */
+    size_t len;
+    const char *content_type; /* NULL when absent */
+    void *conn;              /* for http_query / http_header */
+} http_req;
+
+typedef struct http_res {
+    unsigned status;
+    char *body;              /* malloc'd; the server frees it */
+    size_t len;
+    const char *content_type;
+    char location[128];      /* a Location header when not empty */
+    char allow[64];          /* an Allow header when not empty (405) */
+    char route[64];          /* the route template, for the metrics ("GET /api/missions/{id}") */
+} http_res;
+
+/** The request's query argument `key` (decoded), or NULL. */
+const char *http_query(const http_req *r, const char *key);
+/** A request header, or NULL. */
+const char *http_header(const http_req *r, const char *name);
+
+typedef void (*http_handler)(void *ctx, const http_req *req, http_res *res);
+
+/** Request counts and latencies by route and status for /metrics. */
+typedef struct http_metrics http_metrics;
+
+typedef struct http_server http_server;
+
+/** Serves on iface:port (NULL: every interface) with `threads` pool threads;
+ *  requests under /api/ and /metrics go to handler(ctx, …), the rest to the files of
+ *  web_root. */
+http_server *http_start(const char *iface, int port, int threads, const char *web_root, http_handler handler,
+                        void *ctx, shl_err *e);
+
+/** Prometheus text for the request metrics (appended to out, a malloc'd growing
+ *  buffer of *len bytes). */
+void http_metrics_text(http_server *s, char **out, size_t *len, size_t *cap);
+
+void http_stop(http_server *s);
+
+#endif

@@ -1,0 +1,61 @@
+/* SPDX-License-Identifier: MIT
+ * hub.h — the telemetry websocket (libwebsockets on its own port and its own service
+ * thread; SERVER-NOTES §1): watchers subscribe to a run or a relay and get its frames,
+ * events, status and summary as JSON text messages.
+ *
+ * Protocol (documented in the README and the OpenAPI description): the server sends
+ * {"type":"hello","server":"shoald","version":…} on connect; a client sends
+ * {"type":"subscribe","run":ID} or {"type":"subscribe","relay":"NAME"} (one topic at a
+ * time; subscribing again switches) and {"type":"unsubscribe"}; the server answers
+ * {"type":"subscribed",…} or {"type":"error","message":…}, then forwards every message
+ * published on the topic: type "frame", "event", "status" or "summary". The latest
+ * "status" of a topic is sent at once on subscribing, so a late watcher knows where
+ * the run stands.
+ *
+ * Back-pressure: each client has a bounded queue (HUB_CLIENT_QUEUE messages); when a
+ * client does not keep up, its oldest queued frames are dropped to make room (counted
+ * per client and in the totals) — the newest always get through, and neither the run
+ * nor the other clients wait. Events, status and summaries are never dropped for a
+ * frame: when the queue is full of them the oldest of any kind goes.
+ *
+ * Threads: hub_publish may be called from any thread (it copies the message into an
+ * inbox and wakes the service thread with lws_cancel_service, the only lws call other
+ * threads make); everything else lws happens on the service thread.
+ *
+ * Ownership: hub_start allocates; hub_stop stops the thread and frees everything. */
+#ifndef SHOAL_SERVER_HUB_H
+#define SHOAL_SERVER_HUB_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "../engine/shl.h"
+
+#define HUB_CLIENT_QUEUE 256   /* messages waiting per client */
+#define HUB_INBOX 8192         /* messages published and not yet fanned out */
+#define HUB_MAX_MESSAGE 65536  /* bytes of one outgoing message */
+#define HUB_MAX_INBOUND 4096   /* bytes of one client message */
+#define HUB_MAX_CLIENTS 4096
+#define HUB_TOPIC 48
+
+typedef struct hub hub;
+
+typedef struct hub_stats {
+    long clients;
+    uint64_t published, sent, dropped, inbox_dropped;
+} hub_stats;
+
+/** Listens on iface:port ("127.0.0.1", or NULL for every interface; port 0 picks a
+ *  free one, see hub_port) and starts the service thread. NULL with e set. */
+hub *hub_start(const char *iface, int port, shl_err *e);
+int hub_port(const hub *h);
+
+/** Queues a JSON text message for every watcher of topic ("run:12", "relay:boat") —
+ *  a copy is taken. kind_frame: the message is a frame (may be dropped for a slow
+ *  client); status messages also become the topic's latest status. */
+void hub_publish(hub *h, const char *topic, const char *json, size_t len, int kind_frame, int is_status);
+
+void hub_get_stats(hub *h, hub_stats *out);
+void hub_stop(hub *h);
+
+#endif

@@ -1,0 +1,51 @@
+/* SPDX-License-Identifier: MIT
+ * runs.h — the server's simulated runs: a pool of at most max_active runs flying at
+ * once, each on its own runner thread (runner.h), the rest queued in order. A run is
+ * built from its stored plan — the plan document carries its mission, which is parsed
+ * and planned again (the planner is deterministic) — and flown with the run's seed,
+ * pace and faults. While it flies, its frames go to the websocket hub at rate_hz per
+ * wall second and to the store down-sampled to one per vehicle every
+ * RM_STORE_EVERY_S simulated seconds; its events go to both, every one. When it ends
+ * its state and summary are stored and published.
+ *
+ * Threads: every function may be called from any thread. A monitor thread notices
+ * runs that ended and starts queued ones.
+ *
+ * Ownership: rm_create borrows db and hub (they must outlive it); rm_destroy stops
+ * the runs still flying (stored as 'interrupted': the server is going away) and frees
+ * everything. */
+#ifndef SHOAL_SERVER_RUNS_H
+#define SHOAL_SERVER_RUNS_H
+
+#include <jansson.h>
+#include <stdint.h>
+
+#include "../engine/shl.h"
+#include "db.h"
+#include "hub.h"
+
+#define RM_STORE_EVERY_S 10.0
+#define RM_MAX_RUNS 256 /* flying or queued at once */
+
+typedef struct rm rm;
+
+rm *rm_create(db *d, hub *h, const char *vehicle_dir, const char *rules_dir, int max_active, shl_err *e);
+
+/** Starts (or queues) stored run `id`, which must be 'queued'. SHL_ERANGE when too
+ *  many runs are waiting; SHL_EINVAL when its plan cannot be flown (the run is stored
+ *  as 'failed' with the reason). */
+shl_code rm_start(rm *r, int64_t id, shl_err *e);
+
+/** "pause", "resume" or "stop" a run that is flying (or, for stop, queued).
+ *  SHL_ENOTFOUND when the run is not active, SHL_EINVAL for another action. */
+shl_code rm_control(rm *r, int64_t id, const char *action, shl_err *e);
+
+/** The run's live figures as JSON (state, t_s, summary so far); NULL when not active. */
+json_t *rm_live(rm *r, int64_t id);
+
+/** Flying and queued runs. */
+void rm_counts(rm *r, int *active, int *queued);
+
+void rm_destroy(rm *r);
+
+#endif

@@ -1,0 +1,333 @@
+/* SPDX-License-Identifier: MIT
+ * shoald.c — the Shoal server: configuration (flags over environment over a config
+ * file over defaults), start-up of the store, the websocket hub, the run pool and the
+ * HTTP server, a demo mission on first start, and an orderly stop on SIGINT/SIGTERM
+ * (waited for in a signal thread: a handler could not wake the libraries' polls). */
+#include <errno.h>
+#include <jansson.h>
+#include <limits.h>
+#include <pthread.h>
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "../engine/mission.h"
+#include "api.h"
+#include "db.h"
+#include "http.h"
+#include "hub.h"
+#include "runs.h"
+#include "vdir.h"
+
+typedef struct config {
+    int port, ws_port, workers;
+    char bind[64], db[PATH_MAX], web_root[PATH_MAX], migrations[PATH_MAX], vehicles[PATH_MAX], rules[PATH_MAX];
+    char demo[PATH_MAX], log_level[16];
+} config;
+
+typedef struct option {
+    const char *flag, *env, *key, *help;
+    char type; /* 'i' integer, 's' string */
+    size_t off, size;
+} option;
+
+#define OPT_S(f, e, k, h, field) {f, e, k, h, 's', offsetof(config, field), sizeof(((config *)0)->field)}
+#define OPT_I(f, e, k, h, field) {f, e, k, h, 'i', offsetof(config, field), sizeof(int)}
+
+static const option OPTIONS[] = {
+    OPT_I("--port", "SHOAL_PORT", "port", "HTTP port (REST API and static files)", port),
+    OPT_I("--ws-port", "SHOAL_WS_PORT", "ws_port", "telemetry websocket port", ws_port),
+    OPT_S("--bind", "SHOAL_BIND", "bind", "address to listen on", bind),
+    OPT_S("--db", "SHOAL_DB", "db", "SQLite database file", db),
+    OPT_S("--web-root", "SHOAL_WEB_ROOT", "web_root", "directory of the static browser UI", web_root),
+    OPT_S("--migrations", "SHOAL_MIGRATIONS", "migrations", "directory of the schema migrations", migrations),
+    OPT_S("--vehicles", "SHOAL_VEHICLE_DIR", "vehicles", "directory of the vehicle files", vehicles),
+    OPT_S("--rules", "SHOAL_RULES_DIR", "rules", "directory of the fuzzy rule files", rules),
+    OPT_I("--workers", "SHOAL_WORKERS", "workers", "runs flying at once (the rest queue)", workers),
+    OPT_S("--demo", "SHOAL_DEMO", "demo", "mission loaded into an empty database (\"\": none)", demo),
+    OPT_S("--log-level", "SHOAL_LOG_LEVEL", "log_level", "error, warn, info or debug", log_level),
+};
+#define N_OPTIONS (sizeof OPTIONS / sizeof OPTIONS[0])
+
+static int log_rank(const char *l)
+{
+    return !strcmp(l, "error") ? 0 : !strcmp(l, "warn") ? 1 : !strcmp(l, "info") ? 2 : !strcmp(l, "debug") ? 3 : -1;
+}
+
+static config cfg;
+
+static void logf_(int rank, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
+
+static void logf_(int rank, const char *fmt, ...)
+{
+    if (rank > log_rank(cfg.log_level))
+        return;
+    static const char *const names[] = {"error", "warn", "info", "debug"};
+    time_t t = time(NULL);
+    struct tm tm;
+    gmtime_r(&t, &tm);
+    char ts[32];
+    strftime(ts, sizeof ts, "%Y-%m-%dT%H:%M:%SZ", &tm);
+    fprintf(stderr, "%s shoald %s: ", ts, names[rank]);
+    va_list ap;
+    va_start(ap, fmt);
+    vfprintf(stderr, fmt, ap);
+    va_end(ap);
+    fputc('\n', stderr);
+}
+
+static void usage(FILE *f)
+{
+    fprintf(f, "usage: shoald [options]\n"
+               "  Serves the Shoal REST API, the browser UI and the telemetry websocket. Every option\n"
+               "  can also come from its environment variable or from a config file (--config FILE or\n"
+               "  $SHOAL_CONFIG; lines `key = value`, # comments); flags win over the environment, which\n"
+               "  wins over the file.\n\n");
+    for (size_t i = 0; i < N_OPTIONS; i++)
+        fprintf(f, "  %-14s %-18s %-11s %s\n", OPTIONS[i].flag, OPTIONS[i].env, OPTIONS[i].key, OPTIONS[i].help);
+    fprintf(f, "  %-14s %-18s %-11s %s\n", "--config", "SHOAL_CONFIG", "", "config file");
+}
+
+static int set_option(const option *o, const char *value, const char *from)
+{
+    char *dst = (char *)&cfg + o->off;
+    if (o->type == 's') {
+        if (strlen(value) >= o->size) {
+            fprintf(stderr, "shoald: %s (%s): value too long\n", o->flag, from);
+            return -1;
+        }
+        memcpy(dst, value, strlen(value) + 1);
+        return 0;
+    }
+    char *end;
+    errno = 0;
+    long v = strtol(value, &end, 10);
+    if (errno || end == value || *end || v < 0 || v > 65535) {
+        fprintf(stderr, "shoald: %s (%s): expected an integer 0..65535, got \"%s\"\n", o->flag, from, value);
+        return -1;
+    }
+    *(int *)dst = (int)v;
+    return 0;
+}
+
+static int read_config_file(const char *path)
+{
+    FILE *f = fopen(path, "r");
+    if (!f) {
+        fprintf(stderr, "shoald: cannot read config file %s: %s\n", path, strerror(errno));
+        return -1;
+    }
+    char line[PATH_MAX + 64];
+    int n = 0, rc = 0;
+    while (fgets(line, sizeof line, f) && rc == 0) {
+        n++;
+        char *s = line + strspn(line, " \t");
+        if (*s == '#' || *s == '\n' || !*s)
+            continue;
+        char *eq = strchr(s, '=');
+        if (!eq) {
+            fprintf(stderr, "shoald: %s:%d: expected key = value\n", path, n);
+            rc = -1;
+            break;
+        }
+        char *k = s, *v = eq + 1;
+        *eq = '\0';
+        for (char *t = eq - 1; t >= k && (*t == ' ' || *t == '\t'); t--)
+            *t = '\0';
+        v += strspn(v, " \t");
+        v[strcspn(v, "\r\n")] = '\0';
+        for (char *t = v + strlen(v) - 1; t >= v && (*t == ' ' || *t == '\t'); t--)
+            *t = '\0';
+        const option *o = NULL;
+        for (size_t i = 0; i < N_OPTIONS && !o; i++)
+            if (!strcmp(OPTIONS[i].key, k))
+                o = &OPTIONS[i];
+        if (!o) {
+            fprintf(stderr, "shoald: %s:%d: unknown key \"%s\"\n", path, n, k);
+            rc = -1;
+        } else {
+            char from[PATH_MAX + 16];
+            snprintf(from, sizeof from, "%s:%d", path, n);
+            rc = set_option(o, v, from);
+        }
+    }
+    fclose(f);
+    return rc;
+}
+
+/* Beside the executable: build/shoald in a checkout → the checkout's directories. */
+static void default_paths(void)
+{
+    char exe[PATH_MAX] = ".";
+    ssize_t len = readlink("/proc/self/exe", exe, sizeof exe - 1);
+    if (len > 0) {
+        exe[len] = '\0';
+        char *slash = strrchr(exe, '/');
+        if (slash)
+            *slash = '\0';
+    }
+    char base[PATH_MAX];
+    snprintf(base, sizeof base, "%.*s/..", (int)(sizeof base - 8), exe);
+    cfg.port = 8080;
+    cfg.ws_port = 8081;
+    cfg.workers = 2;
+    snprintf(cfg.bind, sizeof cfg.bind, "127.0.0.1");
+    snprintf(cfg.db, sizeof cfg.db, "shoal.db");
+    snprintf(cfg.web_root, sizeof cfg.web_root, "%.*s/web", PATH_MAX - 8, base);
+    snprintf(cfg.migrations, sizeof cfg.migrations, "%.*s/migrations", PATH_MAX - 16, base);
+    snprintf(cfg.vehicles, sizeof cfg.vehicles, "%.*s/engine/vehicles", PATH_MAX - 24, base);
+    snprintf(cfg.rules, sizeof cfg.rules, "%.*s/engine/fuzzy", PATH_MAX - 24, base);
+    snprintf(cfg.demo, sizeof cfg.demo, "%.*s/examples/missions/three-areas.json", PATH_MAX - 48, base);
+    snprintf(cfg.log_level, sizeof cfg.log_level, "info");
+}
+
+static int configure(int argc, char **argv)
+{
+    default_paths();
+    const char *file = getenv("SHOAL_CONFIG");
+    for (int i = 1; i < argc; i++)
+        if (!strcmp(argv[i], "--config") && i + 1 < argc)
+            file = argv[i + 1];
+    if (file && *file && read_config_file(file))
+        return -1;
+    for (size_t i = 0; i < N_OPTIONS; i++) {
+        const char *v = getenv(OPTIONS[i].env);
+        if (v && *v && set_option(&OPTIONS[i], v, OPTIONS[i].env))
+            return -1;
+    }
+    for (int i = 1; i < argc; i++) {
+        if (!strcmp(argv[i], "--help") || !strcmp(argv[i], "-h")) {
+            usage(stdout);
+            exit(0);
+        }
+        if (!strcmp(argv[i], "--config")) {
+            i++;
+            continue;
+        }
+        const option *o = NULL;
+        for (size_t k = 0; k < N_OPTIONS && !o; k++)
+            if (!strcmp(OPTIONS[k].flag, argv[i]))
+                o = &OPTIONS[k];
+        if (!o) {
+            fprintf(stderr, "shoald: unknown option \"%s\" (shoald --help)\n", argv[i]);
+            return -1;
+        }
+        if (i + 1 >= argc) {
+            fprintf(stderr, "shoald: %s needs a value\n", argv[i]);
+            return -1;
+        }
+        if (set_option(o, argv[++i], o->flag))
+            return -1;
+    }
+    if (cfg.port < 1 || cfg.ws_port < 1 || cfg.port == cfg.ws_port) {
+        fprintf(stderr, "shoald: --port and --ws-port must be two different ports 1..65535\n");
+        return -1;
+    }
+    if (cfg.workers < 1 || cfg.workers > 64) {
+        fprintf(stderr, "shoald: --workers must be 1..64\n");
+        return -1;
+    }
+    if (log_rank(cfg.log_level) < 0) {
+        fprintf(stderr, "shoald: --log-level must be error, warn, info or debug\n");
+        return -1;
+    }
+    return 0;
+}
+
+/* An empty database gets the demo mission, so a first start has something to show. */
+static void load_demo(db *d)
+{
+    if (!cfg.demo[0])
+        return;
+    char *json = NULL;
+    int64_t total = 0;
+    shl_err e;
+    if (db_mission_list(d, 0, 1, &json, &total, &e) != SHL_OK || total > 0) {
+        free(json);
+        return;
+    }
+    free(json);
+    size_t len = 0;
+    char *text = vdir_read(cfg.demo, MSN_MAX_BYTES, &len, &e);
+    msn_mission *m = malloc(sizeof *m);
+    msn_errors errs;
+    int64_t id;
+    if (text && m && msn_parse(text, len, m, &errs) == SHL_OK && db_mission_create(d, m->name, text, &id, &e) == SHL_OK)
+        logf_(2, "loaded the demo mission \"%s\" as mission %lld", m->name, (long long)id);
+    else
+        logf_(1, "could not load the demo mission %s", cfg.demo);
+    free(m);
+    free(text);
+}
+
+int main(int argc, char **argv)
+{
+    if (configure(argc, argv))
+        return 2;
+    /* SIGPIPE from a watcher gone away must not kill the server; the others wait for
+     * the signal thread (blocked before any library starts a thread) */
+    signal(SIGPIPE, SIG_IGN);
+    sigset_t set;
+    sigemptyset(&set);
+    sigaddset(&set, SIGINT);
+    sigaddset(&set, SIGTERM);
+    pthread_sigmask(SIG_BLOCK, &set, NULL);
+    shl_err e;
+    shl_err_clear(&e);
+    db *d = db_open(cfg.db, cfg.migrations, &e);
+    if (!d) {
+        logf_(0, "database %s: %s%s%s", cfg.db, e.field, e.field[0] ? ": " : "", e.msg);
+        return 1;
+    }
+    int interrupted = db_runs_interrupted_at_open(d);
+    if (interrupted)
+        logf_(1, "%d run(s) were flying when the server last stopped: marked interrupted", interrupted);
+    load_demo(d);
+    const char *iface = strcmp(cfg.bind, "0.0.0.0") ? cfg.bind : NULL;
+    hub *h = hub_start(iface, cfg.ws_port, &e);
+    if (!h) {
+        logf_(0, "%s: %s", e.field, e.msg);
+        db_close(d);
+        return 1;
+    }
+    rm *runs = rm_create(d, h, cfg.vehicles, cfg.rules, cfg.workers, &e);
+    if (!runs) {
+        logf_(0, "%s: %s", e.field, e.msg);
+        hub_stop(h);
+        db_close(d);
+        return 1;
+    }
+    static api a;
+    a.d = d;
+    a.runs = runs;
+    a.h = h;
+    a.ws_port = hub_port(h);
+    snprintf(a.vehicle_dir, sizeof a.vehicle_dir, "%s", cfg.vehicles);
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    a.started = ts.tv_sec + 1e-9 * ts.tv_nsec;
+    http_server *hs = http_start(iface, cfg.port, 2, cfg.web_root, api_handle, &a, &e);
+    if (!hs) {
+        logf_(0, "%s: %s", e.field, e.msg);
+        rm_destroy(runs);
+        hub_stop(h);
+        db_close(d);
+        return 1;
+    }
+    a.http = hs;
+    logf_(2, "serving http://%s:%d/ (API under /api, websocket ws://%s:%d/, database %s)", cfg.bind, cfg.port,
+          cfg.bind, a.ws_port, cfg.db);
+    printf("shoald: http://%s:%d/\n", cfg.bind, cfg.port);
+    fflush(stdout);
+    int sig = 0;
+    sigwait(&set, &sig);
+    logf_(2, "signal %d: stopping", sig);
+    http_stop(hs);
+    rm_destroy(runs);
+    hub_stop(h);
+    db_close(d);
+    return 0;
+}

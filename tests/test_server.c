@@ -1,0 +1,696 @@
+/* SPDX-License-Identifier: MIT
+ * test_server.c — the real shoald ($SHOALD_BIN, default build/shoald) on free loopback
+ * ports with a database in a temp directory, driven over HTTP and a websocket (a
+ * small RFC 6455 client written here): the whole flow mission → plan → run → frames
+ * → summary, every error status, persistence across a restart and a kill, concurrent
+ * runs, a slow watcher beside a fast one, relayed NMEA, static files. */
+#define _GNU_SOURCE
+#include <arpa/inet.h>
+#include <errno.h>
+#include <fcntl.h>
+#include <jansson.h>
+#include <netinet/in.h>
+#include <netinet/tcp.h>
+#include <poll.h>
+#include <signal.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/socket.h>
+#include <sys/wait.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "test_util.h"
+
+typedef struct server {
+    pid_t pid;
+    int port, ws_port;
+    char dir[64];
+} server;
+
+static double now_s(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return ts.tv_sec + 1e-9 * ts.tv_nsec;
+}
+
+static int free_port(void)
+{
+    int fd = socket(AF_INET, SOCK_STREAM, 0);
+    struct sockaddr_in sa = {.sin_family = AF_INET, .sin_addr.s_addr = htonl(INADDR_LOOPBACK)};
+    ck_assert_int_eq(bind(fd, (struct sockaddr *)&sa, sizeof sa), 0);
+    socklen_t l = sizeof sa;
+    getsockname(fd, (struct sockaddr *)&sa, &l);
+    close(fd);
+    return ntohs(sa.sin_port);
+}
+
+static int connect_to(int port)
+{
+    int fd = socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
+    struct sockaddr_in sa = {.sin_family = AF_INET, .sin_port = htons((uint16_t)port),
+                             .sin_addr.s_addr = htonl(INADDR_LOOPBACK)};
+    if (connect(fd, (struct sockaddr *)&sa, sizeof sa) != 0) {
+        close(fd);
+        return -1;
+    }
+    return fd;
+}
+
+/* One HTTP/1.1 request with Connection: close; returns the status, *body malloc'd. */
+static int http(const server *s, const char *method, const char *path, const char *type, const char *body, size_t len,
+                const char *extra_headers, char **out)
+{
+    int fd = connect_to(s->port);
+    if (fd < 0)
+        return -1;
+    char head[1024];
+    int n = snprintf(head, sizeof head,
+                     "%s %s HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n%s%s%sContent-Length: %zu\r\n%s\r\n",
+                     method, path, type ? "Content-Type: " : "", type ? type : "", type ? "\r\n" : "", len,
+                     extra_headers ? extra_headers : "");
+    ck_assert(write(fd, head, (size_t)n) == n);
+    for (size_t off = 0; off < len;) {
+        ssize_t w = write(fd, body + off, len - off);
+        if (w <= 0)
+            break; /* the server may answer 413 and close early */
+        off += (size_t)w;
+    }
+    size_t cap = 65536, got = 0;
+    char *buf = malloc(cap);
+    for (;;) {
+        if (got + 4096 > cap)
+            buf = realloc(buf, cap *= 2);
+        ssize_t r = read(fd, buf + got, cap - got - 1);
+        if (r <= 0)
+            break;
+        got += (size_t)r;
+    }
+    close(fd);
+    buf[got] = '\0';
+    int status = 0;
+    sscanf(buf, "HTTP/1.1 %d", &status);
+    char *b = strstr(buf, "\r\n\r\n");
+    if (out)
+        *out = strdup(b ? b + 4 : "");
+    free(buf);
+    return status;
+}
+
+static json_t *http_json(const server *s, const char *method, const char *path, const char *body, int want)
+{
+    char *out = NULL;
+    int st = http(s, method, path, body ? "application/json" : NULL, body, body ? strlen(body) : 0, NULL, &out);
+    ck_assert_msg(st == want, "%s %s: %d, want %d: %.300s", method, path, st, want, out);
+    json_t *j = json_loads(out, 0, NULL);
+    ck_assert_msg(j != NULL, "%s %s: not JSON: %.200s", method, path, out);
+    free(out);
+    return j;
+}
+
+static void start(server *s, int fresh, const char *extra)
+{
+    if (fresh) {
+        snprintf(s->dir, sizeof s->dir, "/tmp/shoald-test-XXXXXX");
+        ck_assert_ptr_nonnull(mkdtemp(s->dir));
+        s->port = free_port();
+        s->ws_port = free_port();
+        while (s->ws_port == s->port)
+            s->ws_port = free_port();
+    }
+    const char *bin = getenv("SHOALD_BIN");
+    char cmd[1024];
+    snprintf(cmd, sizeof cmd, "exec %s --port %d --ws-port %d --db %s/shoal.db --log-level warn %s", bin ? bin : "build/shoald",
+             s->port, s->ws_port, s->dir, extra ? extra : "");
+    s->pid = fork();
+    ck_assert(s->pid >= 0);
+    if (s->pid == 0) {
+        int null = open("/dev/null", 1);
+        dup2(null, 1);
+        execl("/bin/sh", "sh", "-c", cmd, (char *)NULL);
+        _exit(127);
+    }
+    double t0 = now_s();
+    for (;;) {
+        char *out = NULL;
+        if (http(s, "GET", "/api/health", NULL, NULL, 0, NULL, &out) == 200) {
+            free(out);
+            break;
+        }
+        free(out);
+        int status;
+        ck_assert_msg(waitpid(s->pid, &status, WNOHANG) == 0, "shoald exited at start (%s)", cmd);
+        ck_assert_msg(now_s() - t0 < 20, "shoald did not answer within 20 s");
+        usleep(50000);
+    }
+}
+
+static void stop(server *s, int sig)
+{
+    kill(s->pid, sig);
+    int status;
+    waitpid(s->pid, &status, 0);
+    if (sig == SIGTERM)
+        ck_assert_msg(WIFEXITED(status) && WEXITSTATUS(status) == 0, "shoald did not stop cleanly (%d)", status);
+}
+
+static void cleanup(server *s)
+{
+    char cmd[128];
+    snprintf(cmd, sizeof cmd, "rm -rf %s", s->dir);
+    ck_assert_int_eq(system(cmd), 0);
+}
+
+/* ---- a websocket client ---------------------------------------------------------------- */
+
+typedef struct ws {
+    int fd;
+    char buf[1 << 20];
+    size_t len;
+} ws;
+
+static ws *ws_open(const server *s, int rcvbuf)
+{
+    ws *w = calloc(1, sizeof *w);
+    w->fd = socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
+    if (rcvbuf)
+        setsockopt(w->fd, SOL_SOCKET, SO_RCVBUF, &rcvbuf, sizeof rcvbuf);
+    struct sockaddr_in sa = {.sin_family = AF_INET, .sin_port = htons((uint16_t)s->ws_port),
+                             .sin_addr.s_addr = htonl(INADDR_LOOPBACK)};
+    ck_assert_int_eq(connect(w->fd, (struct sockaddr *)&sa, sizeof sa), 0);
+    const char *req = "GET / HTTP/1.1\r\nHost: 127.0.0.1\r\nUpgrade: websocket\r\nConnection: Upgrade\r\n"
+                      "Sec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\nSec-WebSocket-Version: 13\r\n\r\n";
+    ck_assert(write(w->fd, req, strlen(req)) == (ssize_t)strlen(req));
+    /* the 101 and its headers */
+    char head[2048];
+    size_t got = 0;
+    while (got < sizeof head - 1) {
+        ssize_t r = read(w->fd, head + got, 1);
+        ck_assert(r == 1);
+        got++;
+        if (got >= 4 && !memcmp(head + got - 4, "\r\n\r\n", 4))
+            break;
+    }
+    head[got] = '\0';
+    ck_assert_msg(strstr(head, " 101 ") != NULL, "no upgrade: %s", head);
+    /* RFC 6455's own example key and accept value */
+    ck_assert(strstr(head, "s3pPLMBiTxaQ9kYGzzhZRbK+xOo=") != NULL);
+    return w;
+}
+
+static void ws_send(ws *w, const char *text)
+{
+    size_t n = strlen(text);
+    unsigned char f[16 + 1024];
+    ck_assert(n < 1024);
+    int h = 0;
+    f[h++] = 0x81;
+    if (n < 126) {
+        f[h++] = (unsigned char)(0x80 | n);
+    } else {
+        f[h++] = 0x80 | 126;
+        f[h++] = (unsigned char)(n >> 8);
+        f[h++] = (unsigned char)n;
+    }
+    unsigned char mask[4] = {0x12, 0x34, 0x56, 0x78};
+    memcpy(f + h, mask, 4);
+    h += 4;
+    for (size_t i = 0; i < n; i++)
+        f[h + (int)i] = (unsigned char)text[i] ^ mask[i % 4];
+    ck_assert(write(w->fd, f, (size_t)h + n) == (ssize_t)((size_t)h + n));
+}
+
+/* The next text message (malloc'd), or NULL after timeout_s. */
+static char *ws_recv(ws *w, double timeout_s)
+{
+    double t0 = now_s();
+    for (;;) {
+        if (w->len >= 2) {
+            size_t n = w->buf[1] & 0x7f, h = 2;
+            if (n == 126 && w->len >= 4) {
+                n = ((size_t)(unsigned char)w->buf[2] << 8) | (unsigned char)w->buf[3];
+                h = 4;
+            } else if (n == 127 && w->len >= 10) {
+                n = 0;
+                for (int i = 0; i < 8; i++)
+                    n = (n << 8) | (unsigned char)w->buf[2 + i];
+                h = 10;
+            } else if (n >= 126) {
+                h = 0;
+            }
+            if (h && w->len >= h + n) {
+                int op = w->buf[0] & 0x0f;
+                char *m = strndup(w->buf + h, n);
+                memmove(w->buf, w->buf + h + n, w->len - h - n);
+                w->len -= h + n;
+                if (op == 1)
+                    return m;
+                free(m);
+                if (op == 8)
+                    return NULL;
+                continue; /* ping / pong */
+            }
+        }
+        double left = timeout_s - (now_s() - t0);
+        if (left <= 0)
+            return NULL;
+        struct pollfd p = {w->fd, POLLIN, 0};
+        if (poll(&p, 1, (int)(left * 1000) + 1) <= 0)
+            return NULL;
+        ssize_t r = read(w->fd, w->buf + w->len, sizeof w->buf - w->len);
+        if (r <= 0)
+            return NULL;
+        w->len += (size_t)r;
+    }
+}
+
+static void ws_close(ws *w)
+{
+    close(w->fd);
+    free(w);
+}
+
+static const char *type_of(json_t *j) { return json_string_value(json_object_get(j, "type")); }
+
+/* ---- fixtures ------------------------------------------------------------------------------ */
+
+static char *file_text(const char *path)
+{
+    size_t len;
+    char *t = tu_read_file(path, &len);
+    ck_assert_msg(t != NULL, "cannot read %s", path);
+    return t;
+}
+
+/* Stores a mission file, plans it; returns the plan id. */
+static int64_t mission_and_plan(const server *s, const char *path, int64_t *mission)
+{
+    char *doc = file_text(path);
+    json_t *m = http_json(s, "POST", "/api/missions", doc, 201);
+    free(doc);
+    int64_t mid = json_integer_value(json_object_get(m, "id"));
+    json_decref(m);
+    char url[128];
+    snprintf(url, sizeof url, "/api/missions/%lld/plans", (long long)mid);
+    json_t *p = http_json(s, "POST", url, NULL, 201);
+    ck_assert(json_is_true(json_object_get(json_object_get(p, "summary"), "feasible")));
+    int64_t pid = json_integer_value(json_object_get(p, "id"));
+    json_decref(p);
+    if (mission)
+        *mission = mid;
+    return pid;
+}
+
+static int64_t start_run(const server *s, int64_t plan, const char *params)
+{
+    char url[128];
+    snprintf(url, sizeof url, "/api/plans/%lld/runs", (long long)plan);
+    json_t *r = http_json(s, "POST", url, params, 201);
+    int64_t id = json_integer_value(json_object_get(r, "id"));
+    ck_assert_int_eq(json_integer_value(json_object_get(json_object_get(r, "ws"), "port")), s->ws_port);
+    json_decref(r);
+    return id;
+}
+
+static json_t *run_state(const server *s, int64_t id)
+{
+    char url[64];
+    snprintf(url, sizeof url, "/api/runs/%lld", (long long)id);
+    return http_json(s, "GET", url, NULL, 200);
+}
+
+static void wait_state(const server *s, int64_t id, const char *state, double timeout_s)
+{
+    double t0 = now_s();
+    for (;;) {
+        json_t *r = run_state(s, id);
+        int done = !strcmp(json_string_value(json_object_get(r, "state")), state);
+        json_decref(r);
+        if (done)
+            return;
+        ck_assert_msg(now_s() - t0 < timeout_s, "run %lld not %s within %.0f s", (long long)id, state, timeout_s);
+        usleep(100000);
+    }
+}
+
+/* ---- tests ---------------------------------------------------------------------------------- */
+
+START_TEST(mission_plan_run_frames_summary)
+{
+    server s;
+    start(&s, 1, "--demo ''");
+    int64_t mission;
+    int64_t plan = mission_and_plan(&s, "examples/missions/convex.json", &mission);
+    int64_t run = start_run(&s, plan, "{\"seed\": 4, \"time_scale\": 0, \"rate_hz\": 20}");
+    ws *w = ws_open(&s, 0);
+    char *m = ws_recv(w, 5);
+    json_t *j = json_loads(m, 0, NULL);
+    ck_assert_str_eq(type_of(j), "hello");
+    json_decref(j);
+    free(m);
+    char sub[64];
+    snprintf(sub, sizeof sub, "{\"type\":\"subscribe\",\"run\":%lld}", (long long)run);
+    ws_send(w, sub);
+    int frames = 0, events = 0, statuses = 0, subscribed = 0, summary = 0, vehicles = 0;
+    double last_t = -1;
+    while (!summary && (m = ws_recv(w, 60))) {
+        j = json_loads(m, 0, NULL);
+        ck_assert_msg(j != NULL, "not JSON: %.200s", m);
+        const char *t = type_of(j);
+        if (!strcmp(t, "frame")) {
+            frames++;
+            double ts = json_real_value(json_object_get(j, "t_s"));
+            ck_assert(ts >= last_t); /* in order */
+            last_t = ts;
+            vehicles = (int)json_array_size(json_object_get(j, "vehicles"));
+        } else if (!strcmp(t, "event")) {
+            events++;
+        } else if (!strcmp(t, "status")) {
+            statuses++;
+        } else if (!strcmp(t, "subscribed")) {
+            subscribed++;
+        } else if (!strcmp(t, "summary")) {
+            summary = 1;
+            json_t *sm = json_object_get(j, "summary");
+            ck_assert(json_is_true(json_object_get(sm, "finished")));
+            ck_assert(json_real_value(json_object_get(sm, "coverage_fraction")) > 0.97);
+        }
+        json_decref(j);
+        free(m);
+    }
+    ws_close(w);
+    fprintf(stderr, "server flow: %d frames, %d events, %d status messages over the websocket\n", frames, events,
+            statuses);
+    ck_assert_int_eq(subscribed, 1);
+    ck_assert(summary);
+    ck_assert(frames > 5 && events > 5 && statuses >= 1);
+    ck_assert_int_eq(vehicles, 1);
+    wait_state(&s, run, "finished", 10);
+    char url[128];
+    snprintf(url, sizeof url, "/api/runs/%lld/summary", (long long)run);
+    j = http_json(&s, "GET", url, NULL, 200);
+    ck_assert(json_is_true(json_object_get(j, "final")));
+    json_decref(j);
+    snprintf(url, sizeof url, "/api/runs/%lld/events?limit=5", (long long)run);
+    j = http_json(&s, "GET", url, NULL, 200);
+    ck_assert_int_eq(json_array_size(j), 5);
+    json_decref(j);
+    snprintf(url, sizeof url, "/api/runs/%lld/telemetry?vehicle=1&from=0&to=1000", (long long)run);
+    j = http_json(&s, "GET", url, NULL, 200);
+    /* stored down-sampled: one a vehicle every 10 simulated seconds */
+    ck_assert_msg(json_array_size(j) >= 99 && json_array_size(j) <= 101, "%zu rows", json_array_size(j));
+    json_decref(j);
+    static const char *const fmts[][2] = {{"geojson", "application/geo+json"},
+                                           {"kml", "application/vnd.google-earth.kml+xml"},
+                                           {"csv", "text/csv"},
+                                           {"qgc", "application/json"}};
+    for (int i = 0; i < 4; i++) {
+        snprintf(url, sizeof url, "/api/plans/%lld/export?format=%s", (long long)plan, fmts[i][0]);
+        char *out = NULL;
+        ck_assert_int_eq(http(&s, "GET", url, NULL, NULL, 0, NULL, &out), 200);
+        ck_assert(strlen(out) > 100);
+        free(out);
+    }
+    stop(&s, SIGTERM);
+    cleanup(&s);
+}
+END_TEST
+
+static void expect_error(const server *s, const char *method, const char *path, const char *type, const char *body,
+                         size_t len, const char *headers, int status, const char *field)
+{
+    char *out = NULL;
+    int st = http(s, method, path, type, body, len, headers, &out);
+    ck_assert_msg(st == status, "%s %s: %d, want %d: %.300s", method, path, st, status, out);
+    json_t *j = json_loads(out, 0, NULL);
+    ck_assert_msg(j != NULL, "%s %s: error body not JSON: %.200s", method, path, out);
+    json_t *err = json_object_get(j, "error");
+    ck_assert_ptr_nonnull(json_object_get(err, "code"));
+    ck_assert_ptr_nonnull(json_object_get(err, "message"));
+    if (field)
+        ck_assert_msg(!strcmp(json_string_value(json_object_get(err, "field")), field), "%s %s: field %s, want %s",
+                      method, path, json_string_value(json_object_get(err, "field")), field);
+    json_decref(j);
+    free(out);
+}
+
+START_TEST(every_error_status)
+{
+    server s;
+    start(&s, 1, "--demo ''");
+    int64_t mission;
+    int64_t plan = mission_and_plan(&s, "examples/missions/convex.json", &mission);
+    json_t *before = http_json(&s, "GET", "/api/missions", NULL, 200);
+    const char *J = "application/json";
+    expect_error(&s, "POST", "/api/missions", J, "{\"name\": ", 9, NULL, 400, "body");
+    expect_error(&s, "POST", "/api/missions", "text/plain", "{}", 2, NULL, 415, "Content-Type");
+    expect_error(&s, "POST", "/api/missions", J, "{\"name\": \"x\"}", 13, NULL, 422, NULL);
+    /* a 422 lists every problem, each with its field */
+    char *out = NULL;
+    ck_assert_int_eq(http(&s, "POST", "/api/missions", J, "{\"name\": \"x\"}", 13, NULL, &out), 422);
+    json_t *j = json_loads(out, 0, NULL);
+    ck_assert(json_array_size(json_object_get(j, "errors")) >= 3);
+    json_decref(j);
+    free(out);
+    char *doc = file_text("examples/missions/convex.json");
+    char *bad = strdup(doc);
+    char *veh = strstr(bad, "\"remus100\"");
+    ck_assert_ptr_nonnull(veh);
+    memcpy(veh, "\"nosuch00\"", 10);
+    expect_error(&s, "POST", "/api/missions", J, bad, strlen(bad), NULL, 422, "fleet.vehicle");
+    free(bad);
+    size_t big = (4u << 20) + 10;
+    char *huge = malloc(big);
+    memset(huge, ' ', big);
+    expect_error(&s, "POST", "/api/missions", J, huge, big, NULL, 413, "body");
+    free(huge);
+    expect_error(&s, "GET", "/api/missions/999", NULL, NULL, 0, NULL, 404, "id");
+    expect_error(&s, "GET", "/api/missions/abc", NULL, NULL, 0, NULL, 400, "id");
+    expect_error(&s, "GET", "/api/nosuch", NULL, NULL, 0, NULL, 404, "path");
+    expect_error(&s, "DELETE", "/api/health", NULL, NULL, 0, NULL, 405, "method");
+    /* a revision that moved on */
+    char url[128];
+    snprintf(url, sizeof url, "/api/missions/%lld", (long long)mission);
+    ck_assert_int_eq(http(&s, "PUT", url, J, doc, strlen(doc), "If-Match: 1\r\n", NULL), 200);
+    expect_error(&s, "PUT", url, J, doc, strlen(doc), "If-Match: 1\r\n", 409, "revision");
+    /* runs: bad parameters name their field */
+    snprintf(url, sizeof url, "/api/plans/%lld/runs", (long long)plan);
+    expect_error(&s, "POST", url, J, "{\"seed\": -1}", 12, NULL, 422, "seed");
+    expect_error(&s, "POST", url, J, "{\"rate_hz\": 0}", 14, NULL, 422, "rate_hz");
+    expect_error(&s, "POST", url, J, "{\"faults\": \"warp:1@3\"}", 22, NULL, 422, "faults");
+    expect_error(&s, "POST", url, J, "{\"faults\": \"thruster:2@3\"}", 26, NULL, 422, "faults");
+    expect_error(&s, "POST", url, J, "{\"sead\": 1}", 11, NULL, 422, "sead");
+    expect_error(&s, "POST", "/api/plans/77/runs", J, "{}", 2, NULL, 404, NULL);
+    expect_error(&s, "POST", "/api/runs/1/pause", NULL, NULL, 0, NULL, 404, "id");
+    expect_error(&s, "GET", "/api/runs/1/summary", NULL, NULL, 0, NULL, 404, "id");
+    expect_error(&s, "GET", "/api/missions?limit=0", NULL, NULL, 0, NULL, 400, "limit");
+    expect_error(&s, "GET", "/api/plans/1/export?format=pdf", NULL, NULL, 0, NULL, 400, "format");
+    /* nothing stored changed but the one good PUT */
+    json_t *after = http_json(&s, "GET", "/api/missions", NULL, 200);
+    ck_assert_int_eq(json_integer_value(json_object_get(after, "total")), json_integer_value(json_object_get(before, "total")));
+    json_t *runs = http_json(&s, "GET", "/api/runs", NULL, 200);
+    ck_assert_int_eq(json_integer_value(json_object_get(runs, "total")), 0);
+    json_decref(runs);
+    json_decref(before);
+    json_decref(after);
+    free(doc);
+    stop(&s, SIGTERM);
+    cleanup(&s);
+}
+END_TEST
+
+START_TEST(restart_keeps_everything_and_interrupts_runs)
+{
+    server s;
+    start(&s, 1, NULL); /* with the demo mission */
+    json_t *ms = http_json(&s, "GET", "/api/missions", NULL, 200);
+    ck_assert_int_eq(json_integer_value(json_object_get(ms, "total")), 1);
+    json_decref(ms);
+    int64_t mission;
+    int64_t plan = mission_and_plan(&s, "tests/data/mc-box.json", &mission);
+    /* paced: still flying when the server goes */
+    int64_t run = start_run(&s, plan, "{\"seed\": 2, \"time_scale\": 20, \"rate_hz\": 2}");
+    wait_state(&s, run, "running", 10);
+    stop(&s, SIGTERM);
+    start(&s, 0, NULL);
+    json_t *r = run_state(&s, run);
+    ck_assert_str_eq(json_string_value(json_object_get(r, "state")), "interrupted");
+    json_decref(r);
+    ms = http_json(&s, "GET", "/api/missions", NULL, 200);
+    ck_assert_int_eq(json_integer_value(json_object_get(ms, "total")), 2); /* the demo is not loaded twice */
+    json_decref(ms);
+    char url[64];
+    snprintf(url, sizeof url, "/api/plans/%lld", (long long)plan);
+    json_decref(http_json(&s, "GET", url, NULL, 200));
+    /* killed outright mid-run: the same after the restart */
+    int64_t run2 = start_run(&s, plan, "{\"seed\": 3, \"time_scale\": 20}");
+    wait_state(&s, run2, "running", 10);
+    stop(&s, SIGKILL);
+    start(&s, 0, NULL);
+    r = run_state(&s, run2);
+    ck_assert_str_eq(json_string_value(json_object_get(r, "state")), "interrupted");
+    json_decref(r);
+    /* and it can be flown again from its seed */
+    int64_t run3 = start_run(&s, plan, "{\"seed\": 3, \"time_scale\": 0}");
+    wait_state(&s, run3, "finished", 60);
+    stop(&s, SIGTERM);
+    cleanup(&s);
+}
+END_TEST
+
+START_TEST(concurrent_runs_and_control)
+{
+    server s;
+    start(&s, 1, "--demo '' --workers 2");
+    int64_t mission;
+    int64_t plan = mission_and_plan(&s, "tests/data/mc-box.json", &mission);
+    int64_t a = start_run(&s, plan, "{\"seed\": 1}"), b = start_run(&s, plan, "{\"seed\": 2}"),
+            c = start_run(&s, plan, "{\"seed\": 3, \"time_scale\": 50}");
+    wait_state(&s, a, "finished", 60);
+    wait_state(&s, b, "finished", 60);
+    wait_state(&s, c, "running", 60);
+    char url[64];
+    snprintf(url, sizeof url, "/api/runs/%lld/pause", (long long)c);
+    json_decref(http_json(&s, "POST", url, NULL, 200));
+    wait_state(&s, c, "paused", 10);
+    json_t *r1 = run_state(&s, c);
+    usleep(500000);
+    json_t *r2 = run_state(&s, c);
+    ck_assert(json_real_value(json_object_get(r1, "t_s")) == json_real_value(json_object_get(r2, "t_s")));
+    json_decref(r1);
+    json_decref(r2);
+    snprintf(url, sizeof url, "/api/runs/%lld/stop", (long long)c);
+    json_decref(http_json(&s, "POST", url, NULL, 200));
+    wait_state(&s, c, "stopped", 10);
+    expect_error(&s, "POST", url, NULL, NULL, 0, NULL, 409, "id");
+    /* the two seeds flew different runs */
+    snprintf(url, sizeof url, "/api/runs/%lld/summary", (long long)a);
+    json_t *sa = http_json(&s, "GET", url, NULL, 200);
+    snprintf(url, sizeof url, "/api/runs/%lld/summary", (long long)b);
+    json_t *sb = http_json(&s, "GET", url, NULL, 200);
+    ck_assert(json_real_value(json_object_get(json_object_get(sa, "summary"), "nav_error_rms_m")) !=
+              json_real_value(json_object_get(json_object_get(sb, "summary"), "nav_error_rms_m")));
+    json_decref(sa);
+    json_decref(sb);
+    stop(&s, SIGTERM);
+    cleanup(&s);
+}
+END_TEST
+
+START_TEST(slow_watcher_does_not_stall_others)
+{
+    server s;
+    start(&s, 1, "--demo ''");
+    int64_t mission;
+    int64_t plan = mission_and_plan(&s, "tests/data/mc-box.json", &mission);
+    /* a slow watcher with a tiny receive buffer that stops reading, and a fast one */
+    ws *slow = ws_open(&s, 2048), *fast = ws_open(&s, 0);
+    free(ws_recv(slow, 5));
+    free(ws_recv(fast, 5));
+    int64_t run = start_run(&s, plan, "{\"seed\": 5, \"time_scale\": 150, \"rate_hz\": 100}");
+    char sub[64];
+    snprintf(sub, sizeof sub, "{\"type\":\"subscribe\",\"run\":%lld}", (long long)run);
+    ws_send(slow, sub);
+    ws_send(fast, sub);
+    int frames = 0, summary = 0;
+    double t0 = now_s();
+    char *m;
+    while (!summary && (m = ws_recv(fast, 60))) {
+        json_t *j = json_loads(m, 0, NULL);
+        frames += !strcmp(type_of(j), "frame");
+        summary = !strcmp(type_of(j), "summary");
+        json_decref(j);
+        free(m);
+    }
+    double wall = now_s() - t0;
+    ck_assert(summary);
+    /* the fast watcher got its frames at the asked rate (give or take the pace) */
+    fprintf(stderr, "server fan-out: fast watcher %d frames in %.1f s\n", frames, wall);
+    ck_assert_msg(frames > 40 * wall, "%d frames in %.1f s", frames, wall);
+    char *out = NULL;
+    ck_assert_int_eq(http(&s, "GET", "/metrics", NULL, NULL, 0, NULL, &out), 200);
+    char *d = strstr(out, "\nshoal_ws_frames_dropped_total ");
+    ck_assert_ptr_nonnull(d);
+    long dropped = atol(d + strlen("\nshoal_ws_frames_dropped_total "));
+    fprintf(stderr, "server fan-out: %ld frames dropped for the slow watcher\n", dropped);
+    ck_assert(dropped > 0);
+    ck_assert(strstr(out, "shoal_http_requests_total{route=\"POST /api/plans/{id}/runs\",status=\"201\"} 1"));
+    free(out);
+    ws_close(slow);
+    ws_close(fast);
+    stop(&s, SIGTERM);
+    cleanup(&s);
+}
+END_TEST
+
+START_TEST(relayed_nmea_and_static_files)
+{
+    server s;
+    start(&s, 1, "--demo ''");
+    ws *w = ws_open(&s, 0);
+    free(ws_recv(w, 5));
+    ws_send(w, "{\"type\":\"subscribe\",\"relay\":\"boat-1\"}");
+    char *m = ws_recv(w, 5);
+    ck_assert(strstr(m, "subscribed"));
+    free(m);
+    const char *nmea = "$GPGGA,123519,4807.038,N,01131.000,E,1,08,0.9,545.4,M,46.9,M,,*47\r\n"
+                       "$GPRMC,123519,A,4807.038,N,01131.000,E,022.4,084.4,230394,003.1,W*6A\r\n";
+    char *out = NULL;
+    ck_assert_int_eq(http(&s, "POST", "/api/relays/boat-1/telemetry", "text/plain", nmea, strlen(nmea), NULL, &out), 202);
+    ck_assert(strstr(out, "\"accepted\":1"));
+    free(out);
+    m = ws_recv(w, 5);
+    ck_assert_msg(m && strstr(m, "\"relay\":\"boat-1\"") && strstr(m, "48.1173"), "%s", m ? m : "(none)");
+    free(m);
+    ws_close(w);
+    const char *bad = "$GPGGA,123519,4807.038,N,01131.000,E,1,08,0.9,545.4,M,46.9,M,,*48\r\n";
+    expect_error(&s, "POST", "/api/relays/boat-1/telemetry", "text/plain", bad, strlen(bad), NULL, 422, "line 1: checksum");
+    expect_error(&s, "POST", "/api/relays/boat-1/telemetry", "image/png", "x", 1, NULL, 415, "Content-Type");
+    json_t *t = http_json(&s, "GET", "/api/relays/boat-1/telemetry", NULL, 200);
+    ck_assert_int_eq(json_array_size(t), 1);
+    json_decref(t);
+    json_t *rl = http_json(&s, "GET", "/api/relays", NULL, 200);
+    ck_assert_int_eq(json_array_size(json_object_get(rl, "relays")), 1);
+    json_decref(rl);
+    /* static files: the UI, its type, no traversal, no listing */
+    out = NULL;
+    ck_assert_int_eq(http(&s, "GET", "/", NULL, NULL, 0, NULL, &out), 200);
+    ck_assert(strstr(out, "Shoal"));
+    free(out);
+    expect_error(&s, "GET", "/../engine/vehicles/remus100.json", NULL, NULL, 0, NULL, 400, "path");
+    expect_error(&s, "GET", "/%2e%2e/README.md", NULL, NULL, 0, NULL, 400, "path");
+    expect_error(&s, "GET", "/nosuch.js", NULL, NULL, 0, NULL, 404, "path");
+    expect_error(&s, "POST", "/index.html", NULL, NULL, 0, NULL, 405, "method");
+    json_t *api = http_json(&s, "GET", "/api/openapi.json", NULL, 200);
+    ck_assert(json_object_get(json_object_get(api, "paths"), "/api/plans/{id}/runs"));
+    json_decref(api);
+    json_t *v = http_json(&s, "GET", "/api/vehicles", NULL, 200);
+    ck_assert(json_array_size(json_object_get(v, "vehicles")) >= 3);
+    json_decref(v);
+    json_decref(http_json(&s, "GET", "/api/vehicles/remus100", NULL, 200));
+    expect_error(&s, "GET", "/api/vehicles/..%2fx", NULL, NULL, 0, NULL, 404, NULL);
+    json_t *c = http_json(&s, "GET", "/api/config", NULL, 200);
+    ck_assert_int_eq(json_integer_value(json_object_get(c, "ws_port")), s.ws_port);
+    json_decref(c);
+    stop(&s, SIGTERM);
+    cleanup(&s);
+}
+END_TEST
+
+Suite *suite_server(void)
+{
+    Suite *s = suite_create("server");
+    TCase *tc = tcase_create("shoald");
+    tcase_set_timeout(tc, 300);
+    tcase_add_test(tc, mission_plan_run_frames_summary);
+    tcase_add_test(tc, every_error_status);
+    tcase_add_test(tc, restart_keeps_everything_and_interrupts_runs);
+    tcase_add_test(tc, concurrent_runs_and_control);
+    tcase_add_test(tc, slow_watcher_does_not_stall_others);
+    tcase_add_test(tc, relayed_nmea_and_static_files);
+    suite_add_tcase(s, tc);
+    return s;
+}
