@@ -1,6 +1,6 @@
 # Shoal — one non-recursive GNU make; everything is built out of tree in build/.
-#   make          build build/shoal and the engine library
-#   make run      install missing packages, build, run the main job
+#   make          build build/shoal, build/shoald and the engine library
+#   make run      install missing packages, build, start shoald (demo mission, ./shoal.db)
 #   make test     install missing packages, build with ASan+UBSan, run the test suite
 #   make valgrind run the test suite under valgrind (plain build)
 #   make bench    benchmarks of bench/
@@ -68,9 +68,12 @@ $(BUILD)/test_shoal: $(TEST_OBJ) $(BUILD)/libshoal_engine.a
 $(BUILD)/bench_shoal: $(BENCH_SRC:%.c=$(BUILD)/obj/%.o) $(BUILD)/libshoal_engine.a
 	$(CC) -o $@ $^ $(LDLIBS)
 
+# The main job: the server on ./shoal.db (the demo mission loaded on first start);
+# the command-line demo is examples/demo.sh.
+SHOAL_DB ?= shoal.db
 run: deps
 	@$(MAKE) --no-print-directory all
-	@bash examples/demo.sh
+	@exec $(BUILD)/shoald --db $(SHOAL_DB)
 
 test: deps
 	@$(MAKE) --no-print-directory all $(BUILD)/test_shoal_san
