@@ -68,6 +68,9 @@ $(BUILD)/test_shoal: $(TEST_OBJ) $(BUILD)/libshoal_engine.a
 $(BUILD)/bench_shoal: $(BENCH_SRC:%.c=$(BUILD)/obj/%.o) $(BUILD)/libshoal_engine.a
 	$(CC) -o $@ $^ $(LDLIBS)
 
+$(BUILD)/bench_server: $(BUILD)/obj/bench/server/bench_server.o
+	$(CC) -o $@ $^
+
 # The main job: the server on ./shoal.db (the demo mission loaded on first start);
 # the command-line demo is examples/demo.sh.
 SHOAL_DB ?= shoal.db
@@ -86,8 +89,9 @@ valgrind: deps
 	  $(BUILD)/test_shoal
 
 bench: deps
-	@$(MAKE) --no-print-directory $(BUILD)/bench_shoal
+	@$(MAKE) --no-print-directory all $(BUILD)/bench_shoal $(BUILD)/bench_server
 	@SHOAL_VEHICLE_DIR=engine/vehicles $(BUILD)/bench_shoal
+	@$(BUILD)/bench_server
 
 clean:
 	rm -rf $(BUILD)

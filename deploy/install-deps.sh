@@ -9,7 +9,7 @@ set -euo pipefail
 # tests and benchmarks use.
 PKGS=(build-essential pkg-config
       libjansson-dev libmicrohttpd-dev libsqlite3-dev sqlite3 libwebsockets-dev
-      check libsubunit-dev valgrind)
+      check libsubunit-dev valgrind wrk)
 
 missing=()
 for p in "${PKGS[@]}"; do

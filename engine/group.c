@@ -150,6 +150,7 @@ struct grp_sim {
     int area_lanes[MSN_MAX_AREAS], area_done[MSN_MAX_AREAS];
     grp_summary sum;
     grp_frame frame;
+    int event_class; /* for the next event emitted: see grp_event.object_class */
 };
 
 static const char *const EVENT_NAMES[GRP_EV_COUNT] = {
@@ -211,6 +212,8 @@ static void emit(grp_sim *g, grp_event_kind kind, int k, int other, double value
     ev.vehicle = k;
     ev.other = other;
     ev.value = value;
+    ev.object_class = g->event_class;
+    g->event_class = -1;
     if (k >= 0) {
         ev.x_m = g->v[k].ns.x;
         ev.y_m = g->v[k].ns.y;
@@ -666,6 +669,7 @@ grp_sim *grp_create(const msn_mission *m, const pln_plan *p, const veh_model *vm
         return NULL;
     }
     g->m = m;
+    g->event_class = -1;
     g->vm = vm;
     g->ap = ap;
     g->d = *d;
@@ -1221,6 +1225,7 @@ static void sense(grp_sim *g, int k, double ds, double alt)
             } else {
                 g->sum.false_alarms++;
             }
+            g->event_class = c[i].object >= 0 ? g->sonar.obj[c[i].object].cls : -1;
             emit(g, GRP_EV_DETECTION, k, c[i].object, err, "contact at (%.0f, %.0f)", c[i].x_est, c[i].y_est);
             if (g->m->req.document_contacts && !g->d.comms_off) {
                 contact_msg cm = {(float)c[i].x_est, (float)c[i].y_est, (float)v->tau};
@@ -1246,6 +1251,7 @@ static void sense(grp_sim *g, int k, double ds, double alt)
             if (fabs(along) <= ha && fabs(across) <= hc) {
                 g->documented[i] = 1;
                 g->sum.contacts_documented++;
+                g->event_class = g->sonar.obj[i].cls;
                 emit(g, GRP_EV_DOCUMENTED, k, i, alt, "object documented from %.1f m", alt);
             }
         }

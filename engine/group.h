@@ -97,6 +97,8 @@ typedef struct grp_event {
                        * LANE_DONE / AREA_DONE: the area; COMMAND: the command */
     double x_m, y_m;  /* where it happened, as the vehicle believes (NED) */
     double value;     /* DETECTION: reported position error, m; THREAT: the value */
+    int object_class; /* DETECTION / DOCUMENTED of a real object: its class in the
+                       * mission's objects; −1 otherwise */
     char text[112];
 } grp_event;
 

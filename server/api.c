@@ -243,8 +243,29 @@ static void mission_get(api *a, int64_t id, http_res *res)
         reply_shl(res, &e);
         return;
     }
-    reply_json(res, 200, mission_json(&m));
+    /* the stored document was validated JSON when it went in: spliced in as it is,
+     * not parsed and printed again on every read */
+    json_t *head = mission_json(&m);
+    json_object_del(head, "document");
+    char *h = json_dumps(head, JSON_COMPACT);
+    json_decref(head);
+    size_t hn = h ? strlen(h) : 0, dn = strlen(m.document);
+    char *body = h ? malloc(hn + dn + 16) : NULL;
+    if (!body) {
+        free(h);
+        db_mission_free(&m);
+        return reply_error(res, 503, "ENOMEM", "", "out of memory");
+    }
+    memcpy(body, h, hn - 1); /* without its closing brace */
+    int w = (int)(hn - 1);
+    w += sprintf(body + w, ",\"document\":");
+    memcpy(body + w, m.document, dn);
+    w += (int)dn;
+    body[w++] = '}';
+    body[w] = '\0';
+    free(h);
     db_mission_free(&m);
+    reply_text(res, 200, body, "application/json");
 }
 
 static void mission_put(api *a, const http_req *rq, int64_t id, http_res *res)
@@ -595,6 +616,24 @@ static void run_telemetry(api *a, const http_req *rq, int64_t id, http_res *res)
     reply_text(res, 200, json, "application/json");
 }
 
+static void run_contacts(api *a, const http_req *rq, int64_t id, http_res *res)
+{
+    double from, to, limit;
+    if (!query_num(rq, res, "from", 0, 1e12, 0, &from) || !query_num(rq, res, "to", 0, 1e12, 1e12, &to) ||
+        !query_num(rq, res, "limit", 1, DB_MAX_LIMIT, DB_MAX_LIMIT, &limit))
+        return;
+    db_run r;
+    shl_err e;
+    if (db_run_get(a->d, id, &r, &e) != SHL_OK)
+        return reply_shl(res, &e);
+    db_run_free(&r);
+    char *json;
+    (void)db_flush(a->d, NULL);
+    if (db_contacts_json(a->d, id, from, to, (int)limit, &json, &e) != SHL_OK)
+        return reply_shl(res, &e);
+    reply_text(res, 200, json, "application/json");
+}
+
 /* ---- relays ------------------------------------------------------------------------------ */
 
 static int valid_relay(const char *s)
@@ -832,6 +871,7 @@ static const route ROUTES[] = {
     {"GET", "/api/runs/{id}/events", "The run's events (after, limit)"},
     {"GET", "/api/runs/{id}/telemetry", "Stored frames (from, to, vehicle, limit)"},
     {"GET", "/api/runs/{id}/summary", "The run's summary (final once it ended)"},
+    {"GET", "/api/runs/{id}/contacts", "Contacts the vehicles reported (from, to, limit)"},
     {"GET", "/api/relays", "Relays heard from"},
     {"GET", "/api/relays/{name}/telemetry", "A relay's stored fixes (from, to, limit)"},
     {"POST", "/api/relays/{name}/telemetry", "Relayed fixes: JSON frames or NMEA 0183 lines (GGA RMC HDT VTG DPT DBT)"},
@@ -939,7 +979,8 @@ void api_handle(void *ctx, const http_req *rq, http_res *res)
     if (!strcmp(path, "/api/health"))
         health(a, res);
     else if (!strcmp(path, "/api/config"))
-        reply_json(res, 200, json_pack("{s:i,s:s,s:s}", "ws_port", a->ws_port, "ws_path", "/", "api", "/api"));
+        reply_json(res, 200, json_pack("{s:i,s:s,s:o,s:s}", "ws_port", a->ws_port, "ws_path", "/", "ws_url",
+                                       a->ws_url[0] ? json_string(a->ws_url) : json_null(), "api", "/api"));
     else if (!strcmp(path, "/api/vehicles"))
         vehicles_list(a, res);
     else if (!strcmp(path, "/api/vehicles/{name}"))
@@ -1001,6 +1042,8 @@ void api_handle(void *ctx, const http_req *rq, http_res *res)
         run_telemetry(a, rq, id, res);
     else if (!strcmp(path, "/api/runs/{id}/summary"))
         run_summary(a, id, res);
+    else if (!strcmp(path, "/api/runs/{id}/contacts"))
+        run_contacts(a, rq, id, res);
     else if (!strcmp(path, "/api/relays")) {
         if (db_relay_list(a->d, &json, &e) != SHL_OK)
             reply_shl(res, &e);

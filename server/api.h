@@ -25,7 +25,8 @@ typedef struct api {
     http_server *http;
     char vehicle_dir[4096];
     int ws_port;
-    double started; /* monotonic seconds at start */
+    char ws_url[256]; /* the websocket as the browser should open it ("": ws://host:ws_port/) */
+    double started;   /* monotonic seconds at start */
 } api;
 
 /** The http_handler for /api/… and /metrics; ctx is an api. */

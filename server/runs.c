@@ -128,10 +128,14 @@ static void on_frame(void *ctx, const grp_frame *fr)
     r->last_wire = now;
     double rlon, rlat;
     to_lonlat(r->m, fr->rhab_x, fr->rhab_y, &rlon, &rlat);
+    struct timespec wall;
+    clock_gettime(CLOCK_REALTIME, &wall);
+    /* sent_ms: when the frame left the run (UTC ms), so watchers can see their delay */
     int w = snprintf(r->buf, FRAME_BUF,
-                     "{\"type\":\"frame\",\"run\":%lld,\"t_s\":%.2f,\"coverage_fraction\":%.5f,"
+                     "{\"type\":\"frame\",\"run\":%lld,\"t_s\":%.2f,\"sent_ms\":%lld,\"coverage_fraction\":%.5f,"
                      "\"rhab\":{\"lon\":%.7f,\"lat\":%.7f},\"vehicles\":[",
-                     (long long)r->id, fr->t_s, fr->coverage_fraction, rlon, rlat);
+                     (long long)r->id, fr->t_s, (long long)wall.tv_sec * 1000 + wall.tv_nsec / 1000000,
+                     fr->coverage_fraction, rlon, rlat);
     for (int k = 0; k < fr->n && w > 0; k++) {
         if (k)
             r->buf[w++] = ',';
@@ -160,6 +164,15 @@ static void on_event(void *ctx, const grp_event *ev)
         return;
     (void)db_batch_event(r->owner->d, r->id, r->seq, ev->t_s, grp_event_name(ev->kind),
                          ev->vehicle >= 0 ? ev->vehicle + 1 : 0, t, NULL);
+    /* contacts as the vehicles reported them; whether one was a real object is the
+     * simulation's knowledge, kept as the object's class (or "false alarm") */
+    if (ev->kind == GRP_EV_DETECTION || ev->kind == GRP_EV_DOCUMENTED) {
+        const char *what = ev->object_class >= 0 && ev->object_class < r->m->n_objects
+                               ? r->m->objects[ev->object_class].cls
+                               : "false alarm";
+        (void)db_batch_contact(r->owner->d, r->id, ev->t_s, ev->vehicle + 1, lon, lat, what,
+                               ev->kind == GRP_EV_DOCUMENTED, NULL);
+    }
     hub_publish(r->owner->h, r->topic, t, strlen(t), 0, 0);
     free(t);
 }

@@ -25,7 +25,7 @@
 typedef struct config {
     int port, ws_port, workers;
     char bind[64], db[PATH_MAX], web_root[PATH_MAX], migrations[PATH_MAX], vehicles[PATH_MAX], rules[PATH_MAX];
-    char demo[PATH_MAX], log_level[16];
+    char demo[PATH_MAX], log_level[16], ws_url[256];
 } config;
 
 typedef struct option {
@@ -49,6 +49,7 @@ static const option OPTIONS[] = {
     OPT_I("--workers", "SHOAL_WORKERS", "workers", "runs flying at once (the rest queue)", workers),
     OPT_S("--demo", "SHOAL_DEMO", "demo", "mission loaded into an empty database (\"\": none)", demo),
     OPT_S("--log-level", "SHOAL_LOG_LEVEL", "log_level", "error, warn, info or debug", log_level),
+    OPT_S("--ws-url", "SHOAL_WS_URL", "ws_url", "websocket URL the browser is told (behind a proxy, e.g. /ws)", ws_url),
 };
 #define N_OPTIONS (sizeof OPTIONS / sizeof OPTIONS[0])
 
@@ -305,6 +306,7 @@ int main(int argc, char **argv)
     a.runs = runs;
     a.h = h;
     a.ws_port = hub_port(h);
+    snprintf(a.ws_url, sizeof a.ws_url, "%s", cfg.ws_url);
     snprintf(a.vehicle_dir, sizeof a.vehicle_dir, "%s", cfg.vehicles);
     struct timespec ts;
     clock_gettime(CLOCK_MONOTONIC, &ts);

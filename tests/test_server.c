@@ -398,6 +398,10 @@ START_TEST(mission_plan_run_frames_summary)
     j = http_json(&s, "GET", url, NULL, 200);
     ck_assert_int_eq(json_array_size(j), 5);
     json_decref(j);
+    snprintf(url, sizeof url, "/api/runs/%lld/contacts", (long long)run);
+    j = http_json(&s, "GET", url, NULL, 200);
+    ck_assert(json_array_size(j) >= 1); /* convex: two objects and a false alarm rate */
+    json_decref(j);
     snprintf(url, sizeof url, "/api/runs/%lld/telemetry?vehicle=1&from=0&to=1000", (long long)run);
     j = http_json(&s, "GET", url, NULL, 200);
     /* stored down-sampled: one a vehicle every 10 simulated seconds */
@@ -519,6 +523,12 @@ START_TEST(restart_keeps_everything_and_interrupts_runs)
     json_t *r = run_state(&s, run);
     ck_assert_str_eq(json_string_value(json_object_get(r, "state")), "interrupted");
     json_decref(r);
+    /* what the run said and where it went before the stop is still there */
+    char eurl[96];
+    snprintf(eurl, sizeof eurl, "/api/runs/%lld/telemetry?vehicle=1", (long long)run);
+    json_t *tel = http_json(&s, "GET", eurl, NULL, 200);
+    ck_assert(json_array_size(tel) >= 1);
+    json_decref(tel);
     ms = http_json(&s, "GET", "/api/missions", NULL, 200);
     ck_assert_int_eq(json_integer_value(json_object_get(ms, "total")), 2); /* the demo is not loaded twice */
     json_decref(ms);
