@@ -54,6 +54,10 @@ SHOALD_OBJ := $(addprefix $(BUILD)/obj/server/,shoald.o api.o http.o hub.o runs.
 $(BUILD)/shoald: $(SHOALD_OBJ) $(BUILD)/libshoal_engine.a
 	$(CC) $(CFLAGS) -o $@ $^ $(SRV_LIBS) $(LDLIBS)
 
+# the server as the integration tests run it: with the sanitizers
+$(BUILD)/shoald_san: $(SHOALD_OBJ:$(BUILD)/obj/%=$(BUILD)/san/%) $(ENGINE_SAN_OBJ)
+	$(CC) $(SAN) -o $@ $^ $(SRV_LIBS) $(LDLIBS)
+
 $(BUILD)/shoal: $(BUILD)/obj/server/shoal.o $(BUILD)/obj/server/export.o $(BUILD)/obj/server/gaps.o $(BUILD)/obj/server/runner.o $(BUILD)/obj/server/report.o $(BUILD)/libshoal_engine.a
 	$(CC) $(CFLAGS) -o $@ $^ $(LDLIBS)
 
@@ -79,8 +83,8 @@ run: deps
 	@exec $(BUILD)/shoald --db $(SHOAL_DB)
 
 test: deps
-	@$(MAKE) --no-print-directory all $(BUILD)/test_shoal_san
-	@SHOAL_BIN=$(BUILD)/shoal SHOAL_VEHICLE_DIR=engine/vehicles $(BUILD)/test_shoal_san
+	@$(MAKE) --no-print-directory all $(BUILD)/test_shoal_san $(BUILD)/shoald_san
+	@SHOAL_BIN=$(BUILD)/shoal SHOALD_BIN=$(BUILD)/shoald_san SHOAL_VEHICLE_DIR=engine/vehicles $(BUILD)/test_shoal_san
 
 valgrind: deps
 	@$(MAKE) --no-print-directory all $(BUILD)/test_shoal

@@ -671,7 +671,7 @@ static void relay_post(api *a, const http_req *rq, const char *name, http_res *r
     time_t now = time(NULL);
     double day0 = floor((double)now / 86400) * 86400;
     char topic[HUB_TOPIC];
-    snprintf(topic, sizeof topic, "relay:%s", name);
+    snprintf(topic, sizeof topic, "relay:%.40s", name); /* valid_relay: at most 40 */
     int stored = 0;
     for (int i = 0; i < b.n; i++) {
         rly_fix *f = &b.fix[i];
@@ -911,11 +911,44 @@ static void openapi(api *a, http_res *res)
         if (strstr(ROUTES[i].path, "{name}"))
             json_array_append_new(params, json_pack("{s:s,s:s,s:b,s:{s:s}}", "name", "name", "in", "path", "required", 1,
                                                     "schema", "type", "string"));
-        json_object_set_new(p, m,
-                            json_pack("{s:s,s:o,s:{s:{s:s},s:{s:s}}}", "summary", ROUTES[i].summary, "parameters", params,
-                                      "responses", "2XX", "description", "success", "default", "description",
-                                      "{\"error\": {\"code\", \"message\", \"field\"}}"));
+        json_t *op = json_pack("{s:s,s:o,s:{s:{s:s},s:{s:s,s:{s:{s:{s:s}}}}}}", "summary", ROUTES[i].summary,
+                               "parameters", params, "responses", "2XX", "description", "success", "default",
+                               "description", "an error", "content", "application/json", "schema", "$ref",
+                               "#/components/schemas/Error");
+        json_t *body = NULL;
+        if (!strcmp(ROUTES[i].path, "/api/missions") || !strcmp(ROUTES[i].path, "/api/missions/{id}"))
+            body = json_pack("{s:{s:{s:{s:s}}}}", "content", "application/json", "schema", "$ref",
+                             "#/components/schemas/Mission");
+        else if (!strcmp(ROUTES[i].path, "/api/plans/{id}/runs"))
+            body = json_pack("{s:{s:{s:{s:s}}}}", "content", "application/json", "schema", "$ref",
+                             "#/components/schemas/RunRequest");
+        else if (!strcmp(ROUTES[i].path, "/api/relays/{name}/telemetry") && !strcmp(ROUTES[i].method, "POST"))
+            body = json_pack("{s:{s:{s:{s:s}},s:{s:{s:s,s:s}}}}", "content", "application/json", "schema", "$ref",
+                             "#/components/schemas/RelayFrames", "text/plain", "schema", "type", "string",
+                             "description", "NMEA 0183 lines with checksums: GGA RMC HDT VTG DPT DBT");
+        if (body && strcmp(ROUTES[i].method, "GET") && strcmp(ROUTES[i].method, "DELETE"))
+            json_object_set_new(op, "requestBody", body);
+        else
+            json_decref(body);
+        json_object_set_new(p, m, op);
     }
+    json_t *schemas = json_pack(
+        "{s:{s:s,s:{s:{s:s,s:{s:{s:s},s:{s:s},s:{s:s}}}}},"
+        "s:{s:s,s:s,s:[s,s,s,s,s,s,s,s]},"
+        "s:{s:s,s:b,s:{s:{s:s,s:i},s:{s:s,s:i,s:f},s:{s:s,s:f,s:f},s:{s:s,s:s}}},"
+        "s:{s:s,s:s}}",
+        "Error", "type", "object", "properties", "error", "type", "object", "properties", "code", "type", "string",
+        "message", "type", "string", "field", "type", "string",
+        "Mission", "type", "object", "description",
+        "The mission document (README, engine/mission.c): areas as a GeoJSON FeatureCollection, transit hydrology, "
+        "objects, requirements and fleet",
+        "required", "name", "origin", "launch", "areas", "transit_hydrology", "objects", "requirements", "fleet",
+        "RunRequest", "type", "object", "additionalProperties", 0, "properties", "seed", "type", "integer", "minimum", 0,
+        "time_scale", "type", "number", "minimum", 0, "maximum", 1e6, "rate_hz", "type", "number", "minimum", 0.0,
+        "maximum", 100.0, "faults", "type", "string", "example", "thruster:2@1800,comms:1@600",
+        "RelayFrames", "type", "object", "description",
+        "one frame {vehicle, t, lat, lon, depth_m, altitude_m, heading_deg, speed_mps, course_deg} or {\"frames\": [...]}");
+
     json_t *doc = json_pack(
         "{s:s,s:{s:s,s:s,s:s},s:o,s:{s:{s:s,s:s}}}", "openapi", "3.0.3", "info", "title", "Shoal", "version", "1",
         "description",
@@ -926,6 +959,7 @@ static void openapi(api *a, http_res *res)
         "that does not keep up loses its oldest frames (never events, status or summaries).",
         "paths", paths, "x-websocket", "subscribe", "send", "{\"type\":\"subscribe\",\"run\":ID}", "messages",
         "hello, subscribed, frame, event, status, summary, error");
+    json_object_set_new(doc, "components", json_pack("{s:o}", "schemas", schemas));
     (void)a;
     reply_json(res, 200, doc);
 }

@@ -201,13 +201,13 @@ static ws *ws_open(const server *s, int rcvbuf)
     return w;
 }
 
-static void ws_send(ws *w, const char *text)
+static void ws_send_op(ws *w, int op, const char *text)
 {
     size_t n = strlen(text);
     unsigned char f[16 + 1024];
     ck_assert(n < 1024);
     int h = 0;
-    f[h++] = 0x81;
+    f[h++] = (unsigned char)(0x80 | op);
     if (n < 126) {
         f[h++] = (unsigned char)(0x80 | n);
     } else {
@@ -265,6 +265,33 @@ static char *ws_recv(ws *w, double timeout_s)
             return NULL;
         w->len += (size_t)r;
     }
+}
+
+static void ws_send(ws *w, const char *text) { ws_send_op(w, 1, text); }
+
+/* Waits for a frame of opcode op (skipping others); 1 when it came. */
+static int ws_wait_op(ws *w, int op, double timeout_s)
+{
+    double t0 = now_s();
+    while (now_s() - t0 < timeout_s) {
+        if (w->len >= 2 && (w->buf[1] & 0x7f) < 126 && w->len >= 2 + (size_t)(w->buf[1] & 0x7f)) {
+            int got = w->buf[0] & 0x0f;
+            size_t n = 2 + (size_t)(w->buf[1] & 0x7f);
+            memmove(w->buf, w->buf + n, w->len - n);
+            w->len -= n;
+            if (got == op)
+                return 1;
+            continue;
+        }
+        struct pollfd p = {w->fd, POLLIN, 0};
+        if (poll(&p, 1, 100) > 0) {
+            ssize_t r = read(w->fd, w->buf + w->len, sizeof w->buf - w->len);
+            if (r <= 0)
+                return op == 8; /* closed outright counts as closed */
+            w->len += (size_t)r;
+        }
+    }
+    return 0;
 }
 
 static void ws_close(ws *w)
@@ -655,6 +682,15 @@ START_TEST(relayed_nmea_and_static_files)
     m = ws_recv(w, 5);
     ck_assert_msg(m && strstr(m, "\"relay\":\"boat-1\"") && strstr(m, "48.1173"), "%s", m ? m : "(none)");
     free(m);
+    /* a ping gets its pong; a close its close */
+    ws_send_op(w, 9, "hi");
+    ck_assert(ws_wait_op(w, 10, 5));
+    ws_send(w, "{\"type\":\"dance\"}");
+    m = ws_recv(w, 5);
+    ck_assert_msg(m && strstr(m, "\"error\""), "%s", m ? m : "(none)");
+    free(m);
+    ws_send_op(w, 8, "");
+    ck_assert(ws_wait_op(w, 8, 5));
     ws_close(w);
     const char *bad = "$GPGGA,123519,4807.038,N,01131.000,E,1,08,0.9,545.4,M,46.9,M,,*48\r\n";
     expect_error(&s, "POST", "/api/relays/boat-1/telemetry", "text/plain", bad, strlen(bad), NULL, 422, "line 1: checksum");
