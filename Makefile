@@ -58,7 +58,7 @@ $(BUILD)/shoald: $(SHOALD_OBJ) $(BUILD)/libshoal_engine.a
 $(BUILD)/shoald_san: $(SHOALD_OBJ:$(BUILD)/obj/%=$(BUILD)/san/%) $(ENGINE_SAN_OBJ)
 	$(CC) $(SAN) -o $@ $^ $(SRV_LIBS) $(LDLIBS)
 
-$(BUILD)/shoal: $(BUILD)/obj/server/shoal.o $(BUILD)/obj/server/export.o $(BUILD)/obj/server/gaps.o $(BUILD)/obj/server/runner.o $(BUILD)/obj/server/report.o $(BUILD)/libshoal_engine.a
+$(BUILD)/shoal: $(BUILD)/obj/server/shoal.o $(BUILD)/obj/server/export.o $(BUILD)/obj/server/gaps.o $(BUILD)/obj/server/runner.o $(BUILD)/obj/server/report.o $(BUILD)/obj/server/vdir.o $(BUILD)/libshoal_engine.a
 	$(CC) $(CFLAGS) -o $@ $^ $(LDLIBS)
 
 # The test binary is built with the sanitizers; build/shoal (plain) is what the CLI

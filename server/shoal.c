@@ -34,6 +34,7 @@
 #include "gaps.h"
 #include "report.h"
 #include "runner.h"
+#include "vdir.h"
 
 #define D2R (M_PI / 180.0)
 #define EXIT_USAGE 2
@@ -109,69 +110,49 @@ static void vehicle_dir(char *out, size_t n)
 
 static char *read_file(const char *path, size_t limit, size_t *len)
 {
-    FILE *f = fopen(path, "rb");
-    if (!f)
-        return NULL;
-    char *buf = malloc(limit + 1);
-    if (!buf) {
-        fclose(f);
-        return NULL;
-    }
-    size_t n = fread(buf, 1, limit + 1, f);
-    fclose(f);
-    if (n > limit) {
-        free(buf);
+    shl_err e;
+    char *t = vdir_read(path, limit, len, &e);
+    if (!t && e.code == SHL_ERANGE)
         errno = EFBIG;
-        return NULL;
-    }
-    buf[n] = '\0';
-    *len = n;
-    return buf;
+    return t;
 }
 
-/* Resolves NAME to a file: a path when it has a '/' or ends in .json, else a shipped
- * vehicle (names limited to [A-Za-z0-9._-] so they cannot leave the directory). */
-static void vehicle_path(const char *name, char *out, size_t n)
+/* NAME as a directory and a file name: a path when it has a '/' or ends in .json, else
+ * a shipped vehicle. vdir checks the name, so it cannot leave its directory. */
+static void vehicle_where(const char *name, char *dir, size_t dn, char *base, size_t bn)
 {
     size_t l = strlen(name);
     if (strchr(name, '/') || (l > 5 && strcmp(name + l - 5, ".json") == 0)) {
-        snprintf(out, n, "%s", name);
+        const char *slash = strrchr(name, '/');
+        snprintf(dir, dn, "%.*s", slash ? (int)(slash - name) : 1, slash ? name : ".");
+        const char *file = slash ? slash + 1 : name;
+        size_t fl = strlen(file);
+        snprintf(base, bn, "%.*s", (int)(fl > 5 && !strcmp(file + fl - 5, ".json") ? fl - 5 : fl), file);
         return;
     }
-    for (const char *p = name; *p; p++)
-        if (!((*p >= 'a' && *p <= 'z') || (*p >= 'A' && *p <= 'Z') || (*p >= '0' && *p <= '9') ||
-              *p == '-' || *p == '_' || *p == '.'))
-            die_usage("--vehicle: \"%s\" is not a vehicle name (letters, digits, '-', '_', '.')", name);
-    if (l == 0 || l > 63 || name[0] == '.')
-        die_usage("--vehicle: \"%s\" is not a vehicle name", name);
-    char dir[DIR_MAX];
-    vehicle_dir(dir, sizeof dir);
-    snprintf(out, n, "%s/%s.json", dir, name);
+    vehicle_dir(dir, dn);
+    snprintf(base, bn, "%s", name);
+}
+
+static void load_vehicle_ap(const char *name, veh_model *m, vfile_info *info, ctl_autopilot_def *ap)
+{
+    char dir[DIR_MAX], base[VDIR_MAX_NAME + 8];
+    vehicle_where(name, dir, sizeof dir, base, sizeof base);
+    shl_err e;
+    shl_err_clear(&e);
+    if (vdir_load_vehicle(dir, base, m, info, ap, &e) != SHL_OK) {
+        if (!strcmp(e.field, "vehicle"))
+            fprintf(stderr, "shoal: --vehicle: %s%s\n", e.msg,
+                    e.code == SHL_ENOTFOUND ? " (`shoal vehicles` lists them)" : "");
+        else
+            fprintf(stderr, "shoal: %s/%s.json: %s%s%s\n", dir, base, e.field, e.field[0] ? ": " : "", e.msg);
+        exit(EXIT_USAGE);
+    }
 }
 
 static void load_vehicle(const char *name, veh_model *m, vfile_info *info)
 {
-    char path[DIR_MAX + 80];
-    vehicle_path(name, path, sizeof path);
-    size_t len = 0;
-    char *text = read_file(path, VFILE_MAX_BYTES, &len);
-    if (!text) {
-        if (errno == EFBIG)
-            fprintf(stderr, "shoal: vehicle file %s is larger than %u bytes\n", path, VFILE_MAX_BYTES);
-        else
-            fprintf(stderr, "shoal: unknown vehicle \"%s\" (no file %s; `shoal vehicles` lists them)\n",
-                    name, path);
-        exit(EXIT_USAGE);
-    }
-    veh_def def;
-    shl_err e;
-    shl_err_clear(&e);
-    if (vfile_parse(text, len, &def, info, &e) || veh_model_init(m, &def, &e)) {
-        fprintf(stderr, "shoal: %s: %s%s%s\n", path, e.field, e.field[0] ? ": " : "", e.msg);
-        free(text);
-        exit(EXIT_USAGE);
-    }
-    free(text);
+    load_vehicle_ap(name, m, info, NULL);
 }
 
 /* "D:S:T,D:S:T,…" → current layers, depths increasing */
@@ -203,40 +184,21 @@ static void parse_profile(const char *flag, const char *s, env_def *ed)
 }
 
 /* The vehicle's autopilot section (exit 2 when it has none). */
-static void load_autopilot(const char *name, const veh_model *m, ctl_autopilot_def *ap)
+static void load_autopilot(const char *name, veh_model *m, ctl_autopilot_def *ap)
 {
-    char path[DIR_MAX + 80];
-    vehicle_path(name, path, sizeof path);
-    size_t len = 0;
-    char *text = read_file(path, VFILE_MAX_BYTES, &len);
-    if (!text)
-        die_usage("cannot read %s", path);
-    shl_err e;
-    shl_err_clear(&e);
-    shl_code rc = vfile_parse_autopilot(text, len, &m->def, ap, &e);
-    free(text);
-    if (rc) {
-        fprintf(stderr, "shoal: %s: %s%s%s\n", path, e.field, e.field[0] ? ": " : "", e.msg);
-        exit(EXIT_USAGE);
-    }
+    load_vehicle_ap(name, m, NULL, ap);
 }
 
 /* A rule file of engine/fuzzy (beside engine/vehicles). */
 static void load_rules(const char *name, fz_system *s)
 {
-    char dir[DIR_MAX], path[DIR_MAX + 80];
+    char dir[DIR_MAX], rules[DIR_MAX + 16];
     vehicle_dir(dir, sizeof dir);
-    snprintf(path, sizeof path, "%s/../fuzzy/%s.fz", dir, name);
-    size_t len = 0;
-    char *text = read_file(path, FZ_MAX_BYTES, &len);
-    if (!text)
-        die_usage("cannot read rule file %s", path);
+    snprintf(rules, sizeof rules, "%s/../fuzzy", dir);
     shl_err e;
     shl_err_clear(&e);
-    shl_code rc = fz_parse(text, len, s, &e);
-    free(text);
-    if (rc) {
-        fprintf(stderr, "shoal: %s: %s: %s\n", path, e.field, e.msg);
+    if (vdir_load_rules(rules, name, s, &e) != SHL_OK) {
+        fprintf(stderr, "shoal: %s/%s.fz: %s%s%s\n", rules, name, e.field, e.field[0] ? ": " : "", e.msg);
         exit(EXIT_USAGE);
     }
 }
@@ -1430,23 +1392,12 @@ static int cmd_vehicles(void)
 {
     char dir[DIR_MAX];
     vehicle_dir(dir, sizeof dir);
-    DIR *dp = opendir(dir);
-    if (!dp) {
-        fprintf(stderr, "shoal: cannot open vehicle directory %s\n", dir);
+    static char names[VDIR_MAX_VEHICLES][VDIR_MAX_NAME + 1];
+    int n = vdir_list(dir, names, VDIR_MAX_VEHICLES);
+    if (n == 0) {
+        fprintf(stderr, "shoal: no vehicle files in %s\n", dir);
         return 1;
     }
-    struct dirent *de;
-    char names[64][64];
-    int n = 0;
-    while ((de = readdir(dp)) && n < 64) {
-        size_t l = strlen(de->d_name);
-        if (l > 5 && l < 64 && strcmp(de->d_name + l - 5, ".json") == 0) {
-            snprintf(names[n], sizeof names[n], "%.*s", (int)(l - 5), de->d_name);
-            n++;
-        }
-    }
-    closedir(dp);
-    qsort(names, n, sizeof names[0], (int (*)(const void *, const void *))strcmp);
     for (int i = 0; i < n; i++) {
         static veh_model m;
         vfile_info info;
