@@ -580,6 +580,35 @@ static void run_control(api *a, int64_t id, const char *action, http_res *res)
     reply_json(res, 200, json_pack("{s:I,s:s}", "id", (json_int_t)id, "requested", action));
 }
 
+static void run_command_post(api *a, const http_req *rq, int64_t id, http_res *res)
+{
+    json_t *j = body_object(rq, res);
+    if (!j)
+        return;
+    static const char *const names[] = {"abort", "hold", "resume", "return"};
+    const char *cmd = json_string_value(json_object_get(j, "command"));
+    json_t *veh = json_object_get(j, "vehicle");
+    int kind = -1;
+    for (int i = 0; cmd && i < 4; i++)
+        if (!strcmp(cmd, names[i]))
+            kind = i;
+    int vehicle = json_is_integer(veh) ? (int)json_integer_value(veh) : 0;
+    json_decref(j);
+    if (kind < 0)
+        return reply_error(res, 422, "EINVAL", "command", "must be abort, hold, resume or return");
+    if (kind == GRP_CMD_RETURN && vehicle < 1)
+        return reply_error(res, 422, "EINVAL", "vehicle", "return needs the vehicle number (1 is the leader)");
+    db_run r;
+    shl_err e;
+    if (db_run_get(a->d, id, &r, &e) != SHL_OK)
+        return reply_shl(res, &e);
+    db_run_free(&r);
+    if (rm_command(a->runs, id, (grp_command_kind)kind, vehicle - 1, &e) != SHL_OK)
+        return reply_shl(res, &e);
+    /* accepted: it reaches the leader after the links' delays (watch for the event) */
+    reply_json(res, 202, json_pack("{s:I,s:s,s:i}", "run", (json_int_t)id, "command", names[kind], "vehicle", vehicle));
+}
+
 static void run_events(api *a, const http_req *rq, int64_t id, http_res *res)
 {
     double after, limit;
@@ -868,6 +897,7 @@ static const route ROUTES[] = {
     {"POST", "/api/runs/{id}/pause", "Pause a flying run"},
     {"POST", "/api/runs/{id}/resume", "Resume a paused run"},
     {"POST", "/api/runs/{id}/stop", "End a run where it is"},
+    {"POST", "/api/runs/{id}/commands", "An operator command {command: abort|hold|resume|return, vehicle} sent over the modelled links"},
     {"GET", "/api/runs/{id}/events", "The run's events (after, limit)"},
     {"GET", "/api/runs/{id}/telemetry", "Stored frames (from, to, vehicle, limit)"},
     {"GET", "/api/runs/{id}/summary", "The run's summary (final once it ended)"},
@@ -1070,6 +1100,8 @@ void api_handle(void *ctx, const http_req *rq, http_res *res)
     else if (!strcmp(path, "/api/runs/{id}/pause") || !strcmp(path, "/api/runs/{id}/resume") ||
              !strcmp(path, "/api/runs/{id}/stop"))
         run_control(a, id, segs[3], res);
+    else if (!strcmp(path, "/api/runs/{id}/commands"))
+        run_command_post(a, rq, id, res);
     else if (!strcmp(path, "/api/runs/{id}/events"))
         run_events(a, rq, id, res);
     else if (!strcmp(path, "/api/runs/{id}/telemetry"))

@@ -440,6 +440,16 @@ shl_code rm_control(rm *o, int64_t id, const char *action, shl_err *e)
     return rc;
 }
 
+shl_code rm_command(rm *o, int64_t id, grp_command_kind kind, int vehicle, shl_err *e)
+{
+    pthread_mutex_lock(&o->lock);
+    rrun *r = find(o, id);
+    shl_code rc = r && r->active ? run_command(r->ctl, kind, vehicle, e)
+                                 : shl_fail(e, SHL_ESTATE, "id", "run %lld is not flying", (long long)id);
+    pthread_mutex_unlock(&o->lock);
+    return rc;
+}
+
 json_t *rm_live(rm *o, int64_t id)
 {
     pthread_mutex_lock(&o->lock);

@@ -20,6 +20,7 @@
 #include <jansson.h>
 #include <stdint.h>
 
+#include "../engine/group.h"
 #include "../engine/shl.h"
 #include "db.h"
 #include "hub.h"
@@ -39,6 +40,10 @@ shl_code rm_start(rm *r, int64_t id, shl_err *e);
 /** "pause", "resume" or "stop" a run that is flying (or, for stop, queued).
  *  SHL_ENOTFOUND when the run is not active, SHL_EINVAL for another action. */
 shl_code rm_control(rm *r, int64_t id, const char *action, shl_err *e);
+
+/** An operator command into a flying run (grp_command: it goes over the modelled
+ *  links). SHL_ESTATE when the run is not flying. */
+shl_code rm_command(rm *r, int64_t id, grp_command_kind kind, int vehicle, shl_err *e);
 
 /** The run's live figures as JSON (state, t_s, summary so far); NULL when not active. */
 json_t *rm_live(rm *r, int64_t id);

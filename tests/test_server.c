@@ -599,6 +599,13 @@ START_TEST(concurrent_runs_and_control)
     ck_assert(json_real_value(json_object_get(r1, "t_s")) == json_real_value(json_object_get(r2, "t_s")));
     json_decref(r1);
     json_decref(r2);
+    /* an operator command goes over the modelled links: accepted now, acted on later */
+    snprintf(url, sizeof url, "/api/runs/%lld/resume", (long long)c);
+    json_decref(http_json(&s, "POST", url, NULL, 200));
+    snprintf(url, sizeof url, "/api/runs/%lld/commands", (long long)c);
+    json_decref(http_json(&s, "POST", url, "{\"command\": \"hold\"}", 202));
+    expect_error(&s, "POST", url, "application/json", "{\"command\": \"dive\"}", 19, NULL, 422, "command");
+    expect_error(&s, "POST", url, "application/json", "{\"command\": \"return\"}", 21, NULL, 422, "vehicle");
     snprintf(url, sizeof url, "/api/runs/%lld/stop", (long long)c);
     json_decref(http_json(&s, "POST", url, NULL, 200));
     wait_state(&s, c, "stopped", 10);
