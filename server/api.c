@@ -754,6 +754,39 @@ static void relay_get(api *a, const http_req *rq, const char *name, http_res *re
     reply_text(res, 200, json, "application/json");
 }
 
+/* A small non-negative integer (at most 8 digits). */
+static int parse_small(const char *s, int *out)
+{
+    size_t n = strlen(s);
+    if (n == 0 || n > 8 || strspn(s, "0123456789") != n)
+        return 0;
+    *out = atoi(s);
+    return 1;
+}
+
+static void tile_serve(api *a, char segs[][128], http_res *res)
+{
+    if (!a->tiles)
+        return reply_error(res, 404, "ENOTFOUND", "tiles", "this server has no chart (start it with --tiles FILE.mbtiles)");
+    char *ys = segs[3];
+    size_t yl = strlen(ys);
+    if (yl > 4 && (!strcmp(ys + yl - 4, ".png") || !strcmp(ys + yl - 4, ".jpg") || !strcmp(ys + yl - 4, ".pbf")))
+        ys[yl - 4] = '\0'; /* {y}.png, as map libraries like to ask */
+    int z, x, y;
+    if (!parse_small(segs[1], &z) || !parse_small(segs[2], &x) || !parse_small(ys, &y))
+        return reply_error(res, 400, "EINVAL", "tile", "expected /tiles/Z/X/Y with integers");
+    char *data;
+    size_t len;
+    const char *type;
+    shl_err e;
+    if (tile_get(a->tiles, z, x, y, &data, &len, &type, &e) != SHL_OK)
+        return reply_error(res, e.code == SHL_EINVAL ? 400 : 404, shl_code_name(e.code), "tile", "%s", e.msg);
+    res->status = 200;
+    res->body = data;
+    res->len = len;
+    res->content_type = type;
+}
+
 /* ---- vehicles, health, metrics, description ------------------------------------------------ */
 
 static void vehicles_list(api *a, http_res *res)
@@ -906,6 +939,7 @@ static const route ROUTES[] = {
     {"GET", "/api/relays/{name}/telemetry", "A relay's stored fixes (from, to, limit)"},
     {"POST", "/api/relays/{name}/telemetry", "Relayed fixes: JSON frames or NMEA 0183 lines (GGA RMC HDT VTG DPT DBT)"},
     {"GET", "/api/openapi.json", "This description"},
+    {"GET", "/tiles/{z}/{x}/{y}", "A chart tile (XYZ) from the server's MBTiles file (--tiles)"},
     {"GET", "/metrics", "Prometheus metrics"},
 };
 
@@ -1119,6 +1153,8 @@ void api_handle(void *ctx, const http_req *rq, http_res *res)
         relay_post(a, rq, segs[2], res);
     else if (!strcmp(path, "/api/relays/{name}/telemetry"))
         relay_get(a, rq, segs[2], res);
+    else if (!strcmp(path, "/tiles/{z}/{x}/{y}"))
+        tile_serve(a, segs, res);
     else if (!strcmp(path, "/api/openapi.json"))
         openapi(a, res);
     else if (!strcmp(path, "/metrics"))

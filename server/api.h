@@ -17,6 +17,7 @@
 #include "http.h"
 #include "hub.h"
 #include "runs.h"
+#include "tiles.h"
 
 typedef struct api {
     db *d;
@@ -27,6 +28,7 @@ typedef struct api {
     int ws_port;
     char ws_url[256]; /* the websocket as the browser should open it ("": ws://host:ws_port/) */
     double started;   /* monotonic seconds at start */
+    tile_set *tiles;  /* a chart for /tiles, or NULL */
 } api;
 
 /** The http_handler for /api/… and /metrics; ctx is an api. */

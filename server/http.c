@@ -295,7 +295,8 @@ static enum MHD_Result handle(void *cls, struct MHD_Connection *c, const char *u
         error_res(&res, 413, "ERANGE", "body", "the request body is larger than 4 MiB");
         status = 413;
         ok = send_res(c, &res);
-    } else if (!strncmp(url, "/api/", 5) || !strcmp(url, "/api") || !strcmp(url, "/metrics")) {
+    } else if (!strncmp(url, "/api/", 5) || !strcmp(url, "/api") || !strcmp(url, "/metrics") ||
+               !strncmp(url, "/tiles/", 7)) {
         http_req rq = {method, url, p->body ? p->body : "", p->len,
                        MHD_lookup_connection_value(c, MHD_HEADER_KIND, MHD_HTTP_HEADER_CONTENT_TYPE), c};
         if (p->body)

@@ -54,8 +54,8 @@ typedef struct http_metrics http_metrics;
 typedef struct http_server http_server;
 
 /** Serves on iface:port (NULL: every interface) with `threads` pool threads;
- *  requests under /api/ and /metrics go to handler(ctx, …), the rest to the files of
- *  web_root. */
+ *  requests under /api/, /tiles/ and /metrics go to handler(ctx, …), the rest to the
+ *  files of web_root. */
 http_server *http_start(const char *iface, int port, int threads, const char *web_root, http_handler handler,
                         void *ctx, shl_err *e);
 

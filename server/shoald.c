@@ -25,7 +25,7 @@
 typedef struct config {
     int port, ws_port, workers;
     char bind[64], db[PATH_MAX], web_root[PATH_MAX], migrations[PATH_MAX], vehicles[PATH_MAX], rules[PATH_MAX];
-    char demo[PATH_MAX], log_level[16], ws_url[256];
+    char demo[PATH_MAX], log_level[16], ws_url[256], tiles[PATH_MAX];
 } config;
 
 typedef struct option {
@@ -50,6 +50,7 @@ static const option OPTIONS[] = {
     OPT_S("--demo", "SHOAL_DEMO", "demo", "mission loaded into an empty database (\"\": none)", demo),
     OPT_S("--log-level", "SHOAL_LOG_LEVEL", "log_level", "error, warn, info or debug", log_level),
     OPT_S("--ws-url", "SHOAL_WS_URL", "ws_url", "websocket URL the browser is told (behind a proxy, e.g. /ws)", ws_url),
+    OPT_S("--tiles", "SHOAL_TILES", "tiles", "an MBTiles chart served at /tiles/{z}/{x}/{y}", tiles),
 };
 #define N_OPTIONS (sizeof OPTIONS / sizeof OPTIONS[0])
 
@@ -311,11 +312,19 @@ int main(int argc, char **argv)
     struct timespec ts;
     clock_gettime(CLOCK_MONOTONIC, &ts);
     a.started = ts.tv_sec + 1e-9 * ts.tv_nsec;
+    if (cfg.tiles[0] && !(a.tiles = tile_open(cfg.tiles, &e))) {
+        logf_(0, "%s: %s", e.field, e.msg);
+        rm_destroy(runs);
+        hub_stop(h);
+        db_close(d);
+        return 1;
+    }
     http_server *hs = http_start(iface, cfg.port, 2, cfg.web_root, api_handle, &a, &e);
     if (!hs) {
         logf_(0, "%s: %s", e.field, e.msg);
         rm_destroy(runs);
         hub_stop(h);
+        tile_close(a.tiles);
         db_close(d);
         return 1;
     }
@@ -330,6 +339,7 @@ int main(int argc, char **argv)
     http_stop(hs);
     rm_destroy(runs);
     hub_stop(h);
+    tile_close(a.tiles);
     db_close(d);
     return 0;
 }

@@ -670,10 +670,38 @@ START_TEST(slow_watcher_does_not_stall_others)
 }
 END_TEST
 
+/* A one-tile MBTiles chart made with the sqlite3 tool: z 1, x 1, XYZ y 0 (TMS row 1). */
+static void make_chart(const char *path)
+{
+    char cmd[512];
+    snprintf(cmd, sizeof cmd,
+             "sqlite3 %s \"CREATE TABLE metadata(name TEXT, value TEXT); INSERT INTO metadata VALUES('format','png');"
+             " CREATE TABLE tiles(zoom_level INTEGER, tile_column INTEGER, tile_row INTEGER, tile_data BLOB);"
+             " INSERT INTO tiles VALUES(1, 1, 1, X'89504E470D0A1A0A');\"",
+             path);
+    ck_assert_int_eq(system(cmd), 0);
+}
+
 START_TEST(relayed_nmea_and_static_files)
 {
     server s;
-    start(&s, 1, "--demo ''");
+    char chart[] = "/tmp/shoal-chart-XXXXXX.mbtiles";
+    int cfd = mkstemps(chart, 8);
+    ck_assert(cfd >= 0);
+    close(cfd);
+    unlink(chart);
+    make_chart(chart);
+    char extra[128];
+    snprintf(extra, sizeof extra, "--demo '' --tiles %s", chart);
+    start(&s, 1, extra);
+    /* charts at sea: the tile comes from the MBTiles file, TMS rows flipped to XYZ */
+    char *tile = NULL;
+    ck_assert_int_eq(http(&s, "GET", "/tiles/1/1/0.png", NULL, NULL, 0, NULL, &tile), 200);
+    ck_assert(memcmp(tile, "\x89PNG", 4) == 0);
+    free(tile);
+    expect_error(&s, "GET", "/tiles/1/0/0", NULL, NULL, 0, NULL, 404, "tile");
+    expect_error(&s, "GET", "/tiles/1/5/0", NULL, NULL, 0, NULL, 400, "tile");
+    unlink(chart);
     ws *w = ws_open(&s, 0);
     free(ws_recv(w, 5));
     ws_send(w, "{\"type\":\"subscribe\",\"relay\":\"boat-1\"}");
