@@ -450,6 +450,19 @@ static void plan_export(api *a, const http_req *rq, int64_t id, http_res *res)
 
 /* ---- runs ------------------------------------------------------------------------------- */
 
+/* 1 when run id is stored, else replies (404). */
+static int run_exists(api *a, int64_t id, http_res *res)
+{
+    db_run r;
+    shl_err e;
+    if (db_run_get(a->d, id, &r, &e) != SHL_OK) {
+        reply_shl(res, &e);
+        return 0;
+    }
+    db_run_free(&r);
+    return 1;
+}
+
 static void run_create(api *a, const http_req *rq, int64_t plan_id, http_res *res)
 {
     json_t *j = body_object(rq, res);
@@ -570,11 +583,9 @@ static void run_summary(api *a, int64_t id, http_res *res)
 
 static void run_control(api *a, int64_t id, const char *action, http_res *res)
 {
-    db_run r;
     shl_err e;
-    if (db_run_get(a->d, id, &r, &e) != SHL_OK)
-        return reply_shl(res, &e);
-    db_run_free(&r);
+    if (!run_exists(a, id, res))
+        return;
     if (rm_control(a->runs, id, action, &e) != SHL_OK)
         return reply_shl(res, &e);
     reply_json(res, 200, json_pack("{s:I,s:s}", "id", (json_int_t)id, "requested", action));
@@ -598,11 +609,9 @@ static void run_command_post(api *a, const http_req *rq, int64_t id, http_res *r
         return reply_error(res, 422, "EINVAL", "command", "must be abort, hold, resume or return");
     if (kind == GRP_CMD_RETURN && vehicle < 1)
         return reply_error(res, 422, "EINVAL", "vehicle", "return needs the vehicle number (1 is the leader)");
-    db_run r;
     shl_err e;
-    if (db_run_get(a->d, id, &r, &e) != SHL_OK)
-        return reply_shl(res, &e);
-    db_run_free(&r);
+    if (!run_exists(a, id, res))
+        return;
     if (rm_command(a->runs, id, (grp_command_kind)kind, vehicle - 1, &e) != SHL_OK)
         return reply_shl(res, &e);
     /* accepted: it reaches the leader after the links' delays (watch for the event) */
@@ -614,11 +623,9 @@ static void run_events(api *a, const http_req *rq, int64_t id, http_res *res)
     double after, limit;
     if (!query_num(rq, res, "after", 0, 9e15, 0, &after) || !query_num(rq, res, "limit", 1, DB_MAX_LIMIT, DB_MAX_LIMIT, &limit))
         return;
-    db_run r;
     shl_err e;
-    if (db_run_get(a->d, id, &r, &e) != SHL_OK)
-        return reply_shl(res, &e);
-    db_run_free(&r);
+    if (!run_exists(a, id, res))
+        return;
     char *json;
     (void)db_flush(a->d, NULL); /* what the run has said so far */
     if (db_events_json(a->d, id, (int64_t)after, (int)limit, &json, &e) != SHL_OK)
@@ -633,11 +640,9 @@ static void run_telemetry(api *a, const http_req *rq, int64_t id, http_res *res)
         !query_num(rq, res, "vehicle", 1, PLN_MAX_VEHICLES, -1, &vehicle) ||
         !query_num(rq, res, "limit", 1, DB_MAX_LIMIT, DB_MAX_LIMIT, &limit))
         return;
-    db_run r;
     shl_err e;
-    if (db_run_get(a->d, id, &r, &e) != SHL_OK)
-        return reply_shl(res, &e);
-    db_run_free(&r);
+    if (!run_exists(a, id, res))
+        return;
     char *json;
     (void)db_flush(a->d, NULL);
     if (db_telemetry_json(a->d, id, from, to, (int)vehicle, (int)limit, &json, &e) != SHL_OK)
@@ -651,11 +656,9 @@ static void run_contacts(api *a, const http_req *rq, int64_t id, http_res *res)
     if (!query_num(rq, res, "from", 0, 1e12, 0, &from) || !query_num(rq, res, "to", 0, 1e12, 1e12, &to) ||
         !query_num(rq, res, "limit", 1, DB_MAX_LIMIT, DB_MAX_LIMIT, &limit))
         return;
-    db_run r;
     shl_err e;
-    if (db_run_get(a->d, id, &r, &e) != SHL_OK)
-        return reply_shl(res, &e);
-    db_run_free(&r);
+    if (!run_exists(a, id, res))
+        return;
     char *json;
     (void)db_flush(a->d, NULL);
     if (db_contacts_json(a->d, id, from, to, (int)limit, &json, &e) != SHL_OK)
