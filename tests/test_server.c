@@ -543,8 +543,9 @@ START_TEST(restart_keeps_everything_and_interrupts_runs)
     int64_t mission;
     int64_t plan = mission_and_plan(&s, "tests/data/mc-box.json", &mission);
     /* paced: still flying when the server goes */
-    int64_t run = start_run(&s, plan, "{\"seed\": 2, \"time_scale\": 20, \"rate_hz\": 2}");
+    int64_t run = start_run(&s, plan, "{\"seed\": 2, \"time_scale\": 100, \"rate_hz\": 2}");
     wait_state(&s, run, "running", 10);
+    usleep(3000000); /* a few lanes flown: events to keep */
     stop(&s, SIGTERM);
     start(&s, 0, NULL);
     json_t *r = run_state(&s, run);
@@ -556,6 +557,10 @@ START_TEST(restart_keeps_everything_and_interrupts_runs)
     json_t *tel = http_json(&s, "GET", eurl, NULL, 200);
     ck_assert(json_array_size(tel) >= 1);
     json_decref(tel);
+    snprintf(eurl, sizeof eurl, "/api/runs/%lld/events", (long long)run);
+    json_t *evs = http_json(&s, "GET", eurl, NULL, 200);
+    ck_assert(json_array_size(evs) >= 1); /* at least the launch-time events */
+    json_decref(evs);
     ms = http_json(&s, "GET", "/api/missions", NULL, 200);
     ck_assert_int_eq(json_integer_value(json_object_get(ms, "total")), 2); /* the demo is not loaded twice */
     json_decref(ms);
@@ -761,6 +766,49 @@ START_TEST(relayed_nmea_and_static_files)
 }
 END_TEST
 
+START_TEST(configuration_from_file_and_environment)
+{
+    server s;
+    snprintf(s.dir, sizeof s.dir, "/tmp/shoald-test-XXXXXX");
+    ck_assert_ptr_nonnull(mkdtemp(s.dir));
+    s.port = free_port();
+    s.ws_port = free_port();
+    while (s.ws_port == s.port)
+        s.ws_port = free_port();
+    /* the ports from a config file, the websocket URL from the environment, the database
+     * from the flags start() adds: flags over environment over file */
+    char conf[128], text[256];
+    snprintf(conf, sizeof conf, "%s/shoald.conf", s.dir);
+    FILE *f = fopen(conf, "w");
+    ck_assert_ptr_nonnull(f);
+    snprintf(text, sizeof text, "# test\nworkers = 3\nws_url = /from-file\ndemo =\n");
+    fputs(text, f);
+    fclose(f);
+    char extra[256];
+    snprintf(extra, sizeof extra, "--config %s", conf);
+    setenv("SHOAL_WS_URL", "/ws", 1);
+    start(&s, 0, extra);
+    unsetenv("SHOAL_WS_URL");
+    json_t *c = http_json(&s, "GET", "/api/config", NULL, 200);
+    ck_assert_str_eq(json_string_value(json_object_get(c, "ws_url")), "/ws");
+    json_decref(c);
+    json_t *ms = http_json(&s, "GET", "/api/missions", NULL, 200);
+    ck_assert_int_eq(json_integer_value(json_object_get(ms, "total")), 0); /* demo = (none) */
+    json_decref(ms);
+    stop(&s, SIGTERM);
+    /* a bad key is refused with its line */
+    f = fopen(conf, "w");
+    fputs("port = 1\nwrokers = 2\n", f);
+    fclose(f);
+    const char *bin = getenv("SHOALD_BIN");
+    char cmd[512];
+    snprintf(cmd, sizeof cmd, "%s --config %s 2>&1 | grep -q 'shoald.conf:2: unknown key \"wrokers\"'",
+             bin ? bin : "build/shoald", conf);
+    ck_assert_int_eq(system(cmd), 0);
+    cleanup(&s);
+}
+END_TEST
+
 Suite *suite_server(void)
 {
     Suite *s = suite_create("server");
@@ -772,6 +820,7 @@ Suite *suite_server(void)
     tcase_add_test(tc, concurrent_runs_and_control);
     tcase_add_test(tc, slow_watcher_does_not_stall_others);
     tcase_add_test(tc, relayed_nmea_and_static_files);
+    tcase_add_test(tc, configuration_from_file_and_environment);
     suite_add_tcase(s, tc);
     return s;
 }
