@@ -89,7 +89,7 @@ test: deps
 valgrind: deps
 	@$(MAKE) --no-print-directory all $(BUILD)/test_shoal
 	@CK_FORK=no SHOAL_BIN=$(BUILD)/shoal SHOAL_VEHICLE_DIR=engine/vehicles \
-	  valgrind --error-exitcode=1 --leak-check=full --errors-for-leak-kinds=definite \
+	  valgrind --error-exitcode=1 --leak-check=full --errors-for-leak-kinds=definite --fair-sched=yes \
 	  $(BUILD)/test_shoal
 
 bench: deps

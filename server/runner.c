@@ -21,6 +21,8 @@ struct run_ctl {
     pthread_mutex_t lock;
     pthread_cond_t wake;   /* flags changed */
     pthread_cond_t ended;
+    pthread_cond_t turn;   /* the runner waits here while callers want the lock */
+    int waiting;           /* callers queued for the lock (atomic) */
     double pace;
     run_state state;
     int stop_asked;
@@ -28,6 +30,22 @@ struct run_ctl {
     double wall_s;         /* stepping time, pauses excluded */
     double pace_wall0, pace_sim0; /* where the present pacing started */
 };
+
+/* Callers take the lock through enter/leave: the runner, which otherwise keeps the
+ * lock for as long as it is behind its pace (or unpaced, for the whole run), steps
+ * aside between slices while anyone waits — mutexes are not fair. */
+static void enter(run_ctl *r)
+{
+    __atomic_add_fetch(&r->waiting, 1, __ATOMIC_SEQ_CST);
+    pthread_mutex_lock(&r->lock);
+    __atomic_sub_fetch(&r->waiting, 1, __ATOMIC_SEQ_CST);
+}
+
+static void leave(run_ctl *r)
+{
+    pthread_cond_broadcast(&r->turn);
+    pthread_mutex_unlock(&r->lock);
+}
 
 static double now_s(void)
 {
@@ -62,6 +80,8 @@ static void *loop(void *arg)
             r->state = rc < 0 ? RUN_FAILED : RUN_FINISHED;
             break;
         }
+        while (__atomic_load_n(&r->waiting, __ATOMIC_SEQ_CST) > 0)
+            pthread_cond_wait(&r->turn, &r->lock);
         if (r->pace > 0) {
             /* sleep until the wall clock catches up with the simulated time */
             double due = r->pace_wall0 + (grp_time(r->g) - r->pace_sim0) / r->pace;
@@ -108,9 +128,11 @@ run_ctl *run_start(grp_sim *g, double pace, shl_err *e)
     pthread_mutex_init(&r->lock, NULL);
     pthread_cond_init(&r->wake, NULL);
     pthread_cond_init(&r->ended, NULL);
+    pthread_cond_init(&r->turn, NULL);
     if (pthread_create(&r->thread, NULL, loop, r) != 0) {
         pthread_cond_destroy(&r->ended);
         pthread_cond_destroy(&r->wake);
+        pthread_cond_destroy(&r->turn);
         pthread_mutex_destroy(&r->lock);
         free(r);
         shl_fail(e, SHL_ENOMEM, "run", "cannot start the run's thread");
@@ -123,57 +145,57 @@ static int ended(run_state s) { return s == RUN_STOPPED || s == RUN_FINISHED || 
 
 void run_pause(run_ctl *r)
 {
-    pthread_mutex_lock(&r->lock);
+    enter(r);
     if (r->state == RUN_RUNNING)
         r->state = RUN_PAUSED;
-    pthread_mutex_unlock(&r->lock);
+    leave(r);
 }
 
 void run_resume(run_ctl *r)
 {
-    pthread_mutex_lock(&r->lock);
+    enter(r);
     if (r->state == RUN_PAUSED) {
         r->state = RUN_RUNNING;
         rebase(r); /* the pause is not made up for by running fast */
         pthread_cond_broadcast(&r->wake);
     }
-    pthread_mutex_unlock(&r->lock);
+    leave(r);
 }
 
 void run_stop(run_ctl *r)
 {
-    pthread_mutex_lock(&r->lock);
+    enter(r);
     r->stop_asked = 1;
     pthread_cond_broadcast(&r->wake);
-    pthread_mutex_unlock(&r->lock);
+    leave(r);
 }
 
 shl_code run_set_pace(run_ctl *r, double pace, shl_err *e)
 {
     if (check_pace(pace, e))
         return SHL_EINVAL;
-    pthread_mutex_lock(&r->lock);
+    enter(r);
     r->pace = pace;
     rebase(r);
     pthread_cond_broadcast(&r->wake);
-    pthread_mutex_unlock(&r->lock);
+    leave(r);
     return SHL_OK;
 }
 
 shl_code run_command(run_ctl *r, grp_command_kind kind, int vehicle, shl_err *e)
 {
-    pthread_mutex_lock(&r->lock);
+    enter(r);
     shl_code rc = ended(r->state) ? shl_fail(e, SHL_ESTATE, "run", "the run has ended")
                                   : grp_command(r->g, kind, vehicle, e);
-    pthread_mutex_unlock(&r->lock);
+    leave(r);
     return rc;
 }
 
 run_state run_get_state(run_ctl *r)
 {
-    pthread_mutex_lock(&r->lock);
+    enter(r);
     run_state s = r->state;
-    pthread_mutex_unlock(&r->lock);
+    leave(r);
     return s;
 }
 
@@ -185,42 +207,42 @@ const char *run_state_name(run_state s)
 
 double run_sim_time(run_ctl *r)
 {
-    pthread_mutex_lock(&r->lock);
+    enter(r);
     double t = grp_time(r->g);
-    pthread_mutex_unlock(&r->lock);
+    leave(r);
     return t;
 }
 
 void run_snapshot(run_ctl *r, grp_frame *frame, grp_summary *summary)
 {
-    pthread_mutex_lock(&r->lock);
+    enter(r);
     if (frame)
         grp_frame_now(r->g, frame);
     if (summary)
         grp_summarize(r->g, summary);
-    pthread_mutex_unlock(&r->lock);
+    leave(r);
 }
 
 void run_wait(run_ctl *r)
 {
-    pthread_mutex_lock(&r->lock);
+    enter(r);
     while (!ended(r->state))
         pthread_cond_wait(&r->ended, &r->lock);
-    pthread_mutex_unlock(&r->lock);
+    leave(r);
 }
 
 void run_error(run_ctl *r, shl_err *e)
 {
-    pthread_mutex_lock(&r->lock);
+    enter(r);
     *e = r->err;
-    pthread_mutex_unlock(&r->lock);
+    leave(r);
 }
 
 double run_wall_s(run_ctl *r)
 {
-    pthread_mutex_lock(&r->lock);
+    enter(r);
     double w = r->wall_s;
-    pthread_mutex_unlock(&r->lock);
+    leave(r);
     return w;
 }
 
@@ -232,6 +254,7 @@ void run_free(run_ctl *r)
     pthread_join(r->thread, NULL);
     pthread_cond_destroy(&r->ended);
     pthread_cond_destroy(&r->wake);
+    pthread_cond_destroy(&r->turn);
     pthread_mutex_destroy(&r->lock);
     grp_destroy(r->g);
     free(r);
