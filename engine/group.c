@@ -167,6 +167,16 @@ const char *grp_mode_name(grp_mode m) { return m >= 0 && m <= GRP_MODE_DECK ? MO
 static int in_water(grp_mode m) { return m != GRP_MODE_DONE && m != GRP_MODE_DECK; }
 const char *grp_fault_name(grp_fault_kind k) { return k >= 0 && k <= GRP_FAULT_BATTERY ? FAULT_NAMES[k] : "?"; }
 
+const char *grp_command_name(grp_command_kind k) { return k >= 0 && k <= GRP_CMD_RETURN ? CMD_NAMES[k] : "?"; }
+
+int grp_command_from_name(const char *name)
+{
+    for (int i = 0; i <= GRP_CMD_RETURN; i++)
+        if (!strcmp(name, CMD_NAMES[i]))
+            return i;
+    return -1;
+}
+
 int grp_fault_from_name(const char *name)
 {
     for (int i = 0; i <= GRP_FAULT_BATTERY; i++)
@@ -893,7 +903,7 @@ static void leader_command(grp_sim *g, const cmd_msg *c, shl_err *e, shl_code *r
     g->cmd_vehicle = c->vehicle;
     g->cmd_repeats = PLAN_REPEATS_CMD;
     emit(g, GRP_EV_COMMAND, 0, c->kind, c->vehicle, "operator command \"%s\"%s reached the leader",
-         CMD_NAMES[c->kind <= GRP_CMD_RETURN ? c->kind : 0], c->kind == GRP_CMD_RETURN ? " (one vehicle)" : "");
+         grp_command_name((grp_command_kind)c->kind), c->kind == GRP_CMD_RETURN ? " (one vehicle)" : "");
     if (c->kind == GRP_CMD_RETURN && c->vehicle > 0 && !*rc)
         *rc = lose_vehicle(g, c->vehicle, "called home by the operator", e);
     g->v[0].cmd_seq = g->cmd_seq;

@@ -239,6 +239,9 @@ const sns_map *grp_map(const grp_sim *g, int a);
 const char *grp_event_name(grp_event_kind k);
 const char *grp_mode_name(grp_mode m);
 const char *grp_fault_name(grp_fault_kind k);
+/** "abort", "hold", "resume", "return"; and back (−1 if unknown). */
+const char *grp_command_name(grp_command_kind k);
+int grp_command_from_name(const char *name);
 /** "thruster", "comms", "nav", "battery" → kind; −1 if unknown. */
 int grp_fault_from_name(const char *name);
 

@@ -539,7 +539,7 @@ static json_t *run_json(api *a, const db_run *r)
     json_object_set_new(j, "faults", r->faults ? json_string(r->faults) : json_null());
     json_object_set_new(j, "error", r->error ? json_string(r->error) : json_null());
     json_object_set_new(j, "summary", parsed_or_null(r->summary));
-    json_t *live = rm_live(a->runs, r->id);
+    json_t *live = rm_live(a->runs, r->id, 0);
     if (live) {
         json_object_set(j, "state", json_object_get(live, "state"));
         json_object_set_new(j, "t_s", json_incref(json_object_get(live, "t_s")));
@@ -569,7 +569,7 @@ static void run_summary(api *a, int64_t id, http_res *res)
         reply_json(res, 200, json_pack("{s:I,s:s,s:b,s:o}", "run", (json_int_t)id, "state", r.state, "final", 1, "summary",
                                        parsed_or_null(r.summary)));
     } else {
-        json_t *live = rm_live(a->runs, id);
+        json_t *live = rm_live(a->runs, id, 1);
         json_t *s = live ? json_object_get(live, "summary") : NULL;
         if (s)
             reply_json(res, 200, json_pack("{s:I,s:O,s:b,s:O}", "run", (json_int_t)id, "state",
@@ -596,13 +596,9 @@ static void run_command_post(api *a, const http_req *rq, int64_t id, http_res *r
     json_t *j = body_object(rq, res);
     if (!j)
         return;
-    static const char *const names[] = {"abort", "hold", "resume", "return"};
     const char *cmd = json_string_value(json_object_get(j, "command"));
     json_t *veh = json_object_get(j, "vehicle");
-    int kind = -1;
-    for (int i = 0; cmd && i < 4; i++)
-        if (!strcmp(cmd, names[i]))
-            kind = i;
+    int kind = cmd ? grp_command_from_name(cmd) : -1;
     int vehicle = json_is_integer(veh) ? (int)json_integer_value(veh) : 0;
     json_decref(j);
     if (kind < 0)
@@ -615,7 +611,8 @@ static void run_command_post(api *a, const http_req *rq, int64_t id, http_res *r
     if (rm_command(a->runs, id, (grp_command_kind)kind, vehicle - 1, &e) != SHL_OK)
         return reply_shl(res, &e);
     /* accepted: it reaches the leader after the links' delays (watch for the event) */
-    reply_json(res, 202, json_pack("{s:I,s:s,s:i}", "run", (json_int_t)id, "command", names[kind], "vehicle", vehicle));
+    reply_json(res, 202, json_pack("{s:I,s:s,s:i}", "run", (json_int_t)id, "command",
+                                   grp_command_name((grp_command_kind)kind), "vehicle", vehicle));
 }
 
 static void run_events(api *a, const http_req *rq, int64_t id, http_res *res)
@@ -668,21 +665,9 @@ static void run_contacts(api *a, const http_req *rq, int64_t id, http_res *res)
 
 /* ---- relays ------------------------------------------------------------------------------ */
 
-static int valid_relay(const char *s)
-{
-    size_t n = strlen(s);
-    if (n == 0 || n > 40)
-        return 0;
-    for (const char *p = s; *p; p++)
-        if (!((*p >= 'a' && *p <= 'z') || (*p >= 'A' && *p <= 'Z') || (*p >= '0' && *p <= '9') || *p == '-' ||
-              *p == '_' || *p == '.'))
-            return 0;
-    return 1;
-}
-
 static void relay_post(api *a, const http_req *rq, const char *name, http_res *res)
 {
-    if (!valid_relay(name))
+    if (!rly_valid_name(name, RLY_RELAY_NAME_MAX))
         return reply_error(res, 400, "EINVAL", "name", "a relay name is 1..40 of letters, digits, '-', '_', '.'");
     const char *ct = rq->content_type ? rq->content_type : "";
     int json = is_json_type(ct);
@@ -703,7 +688,7 @@ static void relay_post(api *a, const http_req *rq, const char *name, http_res *r
     time_t now = time(NULL);
     double day0 = floor((double)now / 86400) * 86400;
     char topic[HUB_TOPIC];
-    snprintf(topic, sizeof topic, "relay:%.40s", name); /* valid_relay: at most 40 */
+    snprintf(topic, sizeof topic, "relay:%.40s", name); /* rly_valid_name: at most 40 */
     int stored = 0;
     for (int i = 0; i < b.n; i++) {
         rly_fix *f = &b.fix[i];

@@ -10,7 +10,7 @@
 
 #define R2D (180.0 / M_PI)
 
-static void to_lonlat(const msn_mission *m, double x, double y, double *lon, double *lat)
+void exp_lonlat(const msn_mission *m, double x, double y, double *lon, double *lat)
 {
     double ned[3] = {x, y, 0}, h;
     geo_from_ned(&m->frame, ned, lat, lon, &h);
@@ -21,7 +21,7 @@ static void to_lonlat(const msn_mission *m, double x, double y, double *lon, dou
 static json_t *point(const msn_mission *m, double x, double y, double z)
 {
     double lon, lat;
-    to_lonlat(m, x, y, &lon, &lat);
+    exp_lonlat(m, x, y, &lon, &lat);
     json_t *a = json_array();
     json_array_append_new(a, json_real(round(lon * 1e7) / 1e7));
     json_array_append_new(a, json_real(round(lat * 1e7) / 1e7));
@@ -144,7 +144,7 @@ static json_t *ring_coords(const msn_mission *m, const ply_polygon *p, int r)
     for (int i = 0; i <= n; i++) {
         double lon, lat;
         const ply_pt *v = &q[(n - i) % n];
-        to_lonlat(m, v->x, v->y, &lon, &lat);
+        exp_lonlat(m, v->x, v->y, &lon, &lat);
         json_t *c = json_array();
         json_array_append_new(c, json_real(round(lon * 1e7) / 1e7));
         json_array_append_new(c, json_real(round(lat * 1e7) / 1e7));
@@ -276,7 +276,7 @@ char *exp_plan_kml(const msn_mission *m, const pln_plan *p)
                       pln_leg_kind_name(l->kind), i - v->first_leg);
             for (int j = 0; j < l->n; j++) {
                 double lon, lat;
-                to_lonlat(m, p->px[l->first + j], p->py[l->first + j], &lon, &lat);
+                exp_lonlat(m, p->px[l->first + j], p->py[l->first + j], &lon, &lat);
                 sb_printf(&b, "%s%.7f,%.7f,%.2f", j ? " " : "", lon, lat, -p->pz[l->first + j]);
             }
             sb_printf(&b, "</coordinates></LineString></Placemark>\n");
@@ -297,7 +297,7 @@ char *exp_plan_csv(const msn_mission *m, const pln_plan *p)
             const pln_leg *l = &p->legs[i];
             for (int j = 0; j < l->n; j++) {
                 double lon, lat;
-                to_lonlat(m, p->px[l->first + j], p->py[l->first + j], &lon, &lat);
+                exp_lonlat(m, p->px[l->first + j], p->py[l->first + j], &lon, &lat);
                 sb_printf(&b, "%d,%d,%s,", v->id, i - v->first_leg, pln_leg_kind_name(l->kind));
                 if (l->area >= 0) { /* names are validated, but quote commas and quotes anyway */
                     sb_printf(&b, "\"");
@@ -330,7 +330,7 @@ json_t *exp_plan_qgc(const msn_mission *m, const pln_plan *p, int vehicle)
             last_x = x;
             last_y = y;
             double lon, lat;
-            to_lonlat(m, x, y, &lon, &lat);
+            exp_lonlat(m, x, y, &lon, &lat);
             json_t *it = json_object(), *params = json_array();
             json_object_set_new(it, "type", json_string("SimpleItem"));
             json_object_set_new(it, "command", json_integer(16)); /* MAV_CMD_NAV_WAYPOINT */
@@ -355,7 +355,7 @@ json_t *exp_plan_qgc(const msn_mission *m, const pln_plan *p, int vehicle)
     json_object_set_new(mission, "cruiseSpeed", json_real(m->fleet.cruise_speed_mps));
     json_object_set_new(mission, "hoverSpeed", json_real(m->fleet.cruise_speed_mps));
     double hl, hlat;
-    to_lonlat(m, m->launch_x, m->launch_y, &hl, &hlat);
+    exp_lonlat(m, m->launch_x, m->launch_y, &hl, &hlat);
     json_t *home = json_array();
     json_array_append_new(home, json_real(hlat));
     json_array_append_new(home, json_real(hl));

@@ -14,6 +14,9 @@
 #include "../engine/mission.h"
 #include "../engine/plan.h"
 
+/** A point of the mission's NED frame (x north, y east, m) as WGS84 lon/lat degrees. */
+void exp_lonlat(const msn_mission *m, double x, double y, double *lon, double *lat);
+
 /** {"vehicles": […legs…], "summary": {…}} as the planner issue specifies. */
 json_t *exp_plan_json(const msn_mission *m, const pln_plan *p);
 

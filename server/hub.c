@@ -14,6 +14,8 @@
 #include <string.h>
 #include <sys/socket.h>
 
+#include "relay.h"
+
 #define STATUS_CACHE 512 /* topics whose latest status is kept */
 
 typedef struct hmsg {
@@ -163,18 +165,6 @@ static void fan_out(hub *h)
     }
 }
 
-static int valid_relay_name(const char *s)
-{
-    size_t n = strlen(s);
-    if (n == 0 || n > 40)
-        return 0;
-    for (const char *p = s; *p; p++)
-        if (!((*p >= 'a' && *p <= 'z') || (*p >= 'A' && *p <= 'Z') || (*p >= '0' && *p <= '9') || *p == '-' ||
-              *p == '_' || *p == '.'))
-            return 0;
-    return 1;
-}
-
 static void on_message(hub *h, client *c)
 {
     c->rx[c->rx_len] = '\0';
@@ -192,7 +182,7 @@ static void on_message(hub *h, client *c)
         if (json_is_integer(run) && !relay && json_integer_value(run) > 0) {
             snprintf(c->topic, sizeof c->topic, "run:%lld", (long long)json_integer_value(run));
             reply(h, c, json_pack("{s:s,s:I}", "type", "subscribed", "run", json_integer_value(run)));
-        } else if (json_is_string(relay) && !run && valid_relay_name(json_string_value(relay))) {
+        } else if (json_is_string(relay) && !run && rly_valid_name(json_string_value(relay), RLY_RELAY_NAME_MAX)) {
             snprintf(c->topic, sizeof c->topic, "relay:%s", json_string_value(relay));
             reply(h, c, json_pack("{s:s,s:s}", "type", "subscribed", "relay", json_string_value(relay)));
         } else {

@@ -741,14 +741,20 @@ static void json_path(char *buf, size_t size, const char *at, const char *key)
         snprintf(buf, size, "%.80s", key);
 }
 
+int rly_valid_name(const char *s, size_t max)
+{
+    size_t n = s ? strlen(s) : 0;
+    return n >= 1 && n <= max &&
+           s[strspn(s, "abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789._-")] == '\0';
+}
+
 static shl_code frame_vehicle(const json_t *v, const char *path, rly_fix *f, shl_err *e)
 {
     const char *s = json_string_value(v);
     if (!s)
         return shl_fail(e, SHL_EINVAL, path, "must be a string, got %s", type_name(v));
     size_t n = strlen(s);
-    if (n < 1 || n > RLY_NAME_MAX || n != json_string_length(v) ||
-        s[strspn(s, "abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789._-")] != '\0')
+    if (n != json_string_length(v) || !rly_valid_name(s, RLY_NAME_MAX))
         return shl_fail(e, SHL_EINVAL, path, "must be 1..%d letters, digits, '.', '_' or '-'", RLY_NAME_MAX);
     memcpy(f->vehicle, s, n + 1);
     f->has |= RLY_HAS_VEHICLE;

@@ -156,6 +156,12 @@ typedef struct rly_batch {
     int skipped;   /* NMEA: sentences of types not read here (not errors) */
 } rly_batch;
 
+#define RLY_RELAY_NAME_MAX 40      /* bytes of a relay's name (its URL segment and topic) */
+
+/** 1 when s is 1..max of [A-Za-z0-9._-]: a vehicle (max RLY_NAME_MAX) or relay
+ *  (RLY_RELAY_NAME_MAX) name, safe in a URL, a topic and the store. */
+int rly_valid_name(const char *s, size_t max);
+
 /** Fills *f with "nothing known": has 0, valid, NANs and −1s, empty vehicle. */
 void rly_fix_clear(rly_fix *f);
 

@@ -11,8 +11,8 @@
 #include <string.h>
 #include <time.h>
 
-#include "../engine/geo.h"
 #include "../engine/plan.h"
+#include "export.h"
 #include "report.h"
 #include "runner.h"
 #include "vdir.h"
@@ -57,14 +57,6 @@ static double wall_now(void)
     return ts.tv_sec + 1e-9 * ts.tv_nsec;
 }
 
-static void to_lonlat(const msn_mission *m, double x, double y, double *lon, double *lat)
-{
-    double ned[3] = {x, y, 0}, h;
-    geo_from_ned(&m->frame, ned, lat, lon, &h);
-    *lon *= R2D;
-    *lat *= R2D;
-}
-
 static double finite_or(double v, double alt) { return isfinite(v) ? v : alt; }
 
 /* One vehicle of a frame as JSON (numbers only, so no escaping is needed). */
@@ -72,11 +64,11 @@ static int vehicle_json(const msn_mission *m, const grp_frame *fr, int k, char *
 {
     const grp_vehicle_frame *v = &fr->v[k];
     double lon, lat, elon, elat, plon = 0, plat = 0;
-    to_lonlat(m, v->x, v->y, &lon, &lat);
-    to_lonlat(m, v->est_x, v->est_y, &elon, &elat);
+    exp_lonlat(m, v->x, v->y, &lon, &lat);
+    exp_lonlat(m, v->est_x, v->est_y, &elon, &elat);
     int post = isfinite(v->post_age_s);
     if (post)
-        to_lonlat(m, v->post_x, v->post_y, &plon, &plat);
+        exp_lonlat(m, v->post_x, v->post_y, &plon, &plat);
     int w = snprintf(out, n,
                      "{\"id\":%d,\"lon\":%.7f,\"lat\":%.7f,\"depth_m\":%.2f,\"est_lon\":%.7f,\"est_lat\":%.7f,"
                      "\"est_depth_m\":%.2f,\"altitude_m\":%.2f,\"roll_deg\":%.2f,\"pitch_deg\":%.2f,\"heading_deg\":%.2f,"
@@ -116,18 +108,9 @@ static void on_frame(void *ctx, const grp_frame *fr)
     int store = fr->t_s >= r->next_store;
     if (!wire && !store)
         return;
-    if (store) {
-        r->next_store = (floor(fr->t_s / RM_STORE_EVERY_S) + 1) * RM_STORE_EVERY_S; /* on a 10 s grid */
-        char one[4096];
-        for (int k = 0; k < fr->n; k++)
-            if (vehicle_json(r->m, fr, k, one, sizeof one) > 0)
-                (void)db_batch_telemetry(r->owner->d, r->id, NULL, fr->t_s, k + 1, one, NULL);
-    }
-    if (!wire)
-        return;
-    r->last_wire = now;
+    /* the frame once; the store takes its vehicles out of it, one row each */
     double rlon, rlat;
-    to_lonlat(r->m, fr->rhab_x, fr->rhab_y, &rlon, &rlat);
+    exp_lonlat(r->m, fr->rhab_x, fr->rhab_y, &rlon, &rlat);
     struct timespec wall;
     clock_gettime(CLOCK_REALTIME, &wall);
     /* sent_ms: when the frame left the run (UTC ms), so watchers can see their delay */
@@ -136,14 +119,29 @@ static void on_frame(void *ctx, const grp_frame *fr)
                      "\"rhab\":{\"lon\":%.7f,\"lat\":%.7f},\"vehicles\":[",
                      (long long)r->id, fr->t_s, (long long)wall.tv_sec * 1000 + wall.tv_nsec / 1000000,
                      fr->coverage_fraction, rlon, rlat);
+    int start[PLN_MAX_VEHICLES], end[PLN_MAX_VEHICLES];
     for (int k = 0; k < fr->n && w > 0; k++) {
         if (k)
             r->buf[w++] = ',';
         int v = vehicle_json(r->m, fr, k, r->buf + w, FRAME_BUF - (size_t)w - 4);
+        start[k] = w;
         w = v < 0 ? -1 : w + v;
+        end[k] = w;
     }
     if (w < 0)
         return;
+    if (store) {
+        r->next_store = (floor(fr->t_s / RM_STORE_EVERY_S) + 1) * RM_STORE_EVERY_S; /* on a 10 s grid */
+        for (int k = 0; k < fr->n; k++) {
+            char keep = r->buf[end[k]];
+            r->buf[end[k]] = '\0';
+            (void)db_batch_telemetry(r->owner->d, r->id, NULL, fr->t_s, k + 1, r->buf + start[k], NULL);
+            r->buf[end[k]] = keep;
+        }
+    }
+    if (!wire)
+        return;
+    r->last_wire = now;
     w += snprintf(r->buf + w, FRAME_BUF - (size_t)w, "]}");
     hub_publish(r->owner->h, r->topic, r->buf, (size_t)w, 1, 0);
 }
@@ -152,7 +150,7 @@ static void on_event(void *ctx, const grp_event *ev)
 {
     rrun *r = ctx;
     double lon, lat;
-    to_lonlat(r->m, ev->x_m, ev->y_m, &lon, &lat);
+    exp_lonlat(r->m, ev->x_m, ev->y_m, &lon, &lat);
     r->seq++;
     json_t *body = json_pack("{s:s,s:I,s:I,s:f,s:s,s:i,s:i,s:f,s:f,s:f,s:s}", "type", "event", "run", (json_int_t)r->id,
                              "seq", (json_int_t)r->seq, "t_s", ev->t_s, "kind", grp_event_name(ev->kind), "vehicle",
@@ -450,16 +448,19 @@ shl_code rm_command(rm *o, int64_t id, grp_command_kind kind, int vehicle, shl_e
     return rc;
 }
 
-json_t *rm_live(rm *o, int64_t id)
+json_t *rm_live(rm *o, int64_t id, int with_summary)
 {
     pthread_mutex_lock(&o->lock);
     rrun *r = find(o, id);
     json_t *j = NULL;
     if (r && r->active) {
-        grp_summary s;
-        run_snapshot(r->ctl, NULL, &s);
-        j = json_pack("{s:s,s:f,s:f,s:o}", "state", run_state_name(run_get_state(r->ctl)), "t_s", s.duration_s,
-                      "planned_s", r->p->duration_s, "summary", rep_summary_json(r->m, r->p, &s, run_wall_s(r->ctl), r->seed));
+        j = json_pack("{s:s,s:f,s:f}", "state", run_state_name(run_get_state(r->ctl)), "t_s", run_sim_time(r->ctl),
+                      "planned_s", r->p->duration_s);
+        if (with_summary) {
+            grp_summary s;
+            run_snapshot(r->ctl, NULL, &s);
+            json_object_set_new(j, "summary", rep_summary_json(r->m, r->p, &s, run_wall_s(r->ctl), r->seed));
+        }
     } else if (r) {
         j = json_pack("{s:s}", "state", "queued");
     }

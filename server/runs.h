@@ -45,8 +45,10 @@ shl_code rm_control(rm *r, int64_t id, const char *action, shl_err *e);
  *  links). SHL_ESTATE when the run is not flying. */
 shl_code rm_command(rm *r, int64_t id, grp_command_kind kind, int vehicle, shl_err *e);
 
-/** The run's live figures as JSON (state, t_s, summary so far); NULL when not active. */
-json_t *rm_live(rm *r, int64_t id);
+/** The run's live state as JSON (state, t_s, planned_s, and with with_summary the
+ *  figures so far — built only when asked: polling a run should be cheap); NULL when
+ *  the run is neither flying nor queued. */
+json_t *rm_live(rm *r, int64_t id, int with_summary);
 
 /** Flying and queued runs. */
 void rm_counts(rm *r, int *active, int *queued);

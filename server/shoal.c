@@ -29,7 +29,6 @@
 #include "../engine/mission.h"
 #include "../engine/plan.h"
 #include "../engine/group.h"
-#include "../engine/geo.h"
 #include "export.h"
 #include "gaps.h"
 #include "report.h"
@@ -974,14 +973,6 @@ typedef struct run_out {
     const msn_mission *m;
 } run_out;
 
-static void lonlat(const msn_mission *m, double x, double y, double *lon, double *lat)
-{
-    double ned[3] = {x, y, 0}, h;
-    geo_from_ned(&m->frame, ned, lat, lon, &h);
-    *lon /= D2R;
-    *lat /= D2R;
-}
-
 static void on_frame(void *ctx, const grp_frame *fr)
 {
     run_out *o = ctx;
@@ -990,8 +981,8 @@ static void on_frame(void *ctx, const grp_frame *fr)
     for (int k = 0; k < fr->n; k++) {
         const grp_vehicle_frame *v = &fr->v[k];
         double lon, lat, elon, elat;
-        lonlat(o->m, v->x, v->y, &lon, &lat);
-        lonlat(o->m, v->est_x, v->est_y, &elon, &elat);
+        exp_lonlat(o->m, v->x, v->y, &lon, &lat);
+        exp_lonlat(o->m, v->est_x, v->est_y, &elon, &elat);
         double nearest = INFINITY;
         for (int j = 0; j < fr->n; j++)
             if (j != k && v->neighbour_m[j] < nearest)
@@ -1012,7 +1003,7 @@ static void on_event(void *ctx, const grp_event *ev)
     if (!o->events)
         return;
     double lon, lat;
-    lonlat(o->m, ev->x_m, ev->y_m, &lon, &lat);
+    exp_lonlat(o->m, ev->x_m, ev->y_m, &lon, &lat);
     json_t *j = json_pack("{s:f,s:s,s:i,s:i,s:f,s:f,s:f,s:s}", "t_s", ev->t_s, "kind", grp_event_name(ev->kind),
                           "vehicle", ev->vehicle >= 0 ? ev->vehicle + 1 : 0, "other", ev->other, "lon", lon, "lat", lat,
                           "value", isfinite(ev->value) ? ev->value : 0.0, "text", ev->text);
