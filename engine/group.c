@@ -889,9 +889,9 @@ shl_code grp_command(grp_sim *g, grp_command_kind kind, int vehicle, shl_err *e)
         return shl_fail(e, SHL_EINVAL, "command", "unknown command");
     if (kind == GRP_CMD_RETURN && (vehicle < 0 || vehicle >= g->nv))
         return shl_fail(e, SHL_EINVAL, "vehicle", "vehicle %d is not in the run (1..%d)", vehicle + 1, g->nv);
-    cmd_msg c = {(int16_t)++g->post_cmd_seq, (uint8_t)kind, (int8_t)vehicle};
     if (g->d.comms_off)
         return shl_fail(e, SHL_ESTATE, "command", "the run has no communication links");
+    cmd_msg c = {(int16_t)++g->post_cmd_seq, (uint8_t)kind, (int8_t)vehicle};
     return com_send(&g->ra, 1, 0, MSG_CMD, &c, sizeof c, g->t, e);
 }
 
@@ -912,14 +912,14 @@ static void leader_command(grp_sim *g, const cmd_msg *c, shl_err *e, shl_code *r
 
 /* ---- messages -------------------------------------------------------------------- */
 
-static void send(grp_sim *g, com_net *c, int src, int dst, int type, const void *pl, int bytes)
+static void queue_msg(grp_sim *g, com_net *c, int src, int dst, int type, const void *pl, int bytes)
 {
     shl_err e;
     /* a full queue drops the message and counts it; the protocol repeats what matters */
     (void)com_send(c, src, dst, type, pl, bytes, g->t, &e);
 }
 
-static st_msg status_of(const grp_sim *g, const gveh *v)
+static st_msg status_of(const gveh *v)
 {
     st_msg s;
     memset(&s, 0, sizeof s);
@@ -934,7 +934,6 @@ static st_msg status_of(const grp_sim *g, const gveh *v)
     s.cmd_seq = (int16_t)v->cmd_seq;
     s.fault = (uint8_t)v->faults;
     s.mode = (uint8_t)v->mode;
-    (void)g;
     return s;
 }
 
@@ -951,20 +950,20 @@ static void queue_traffic(grp_sim *g)
         if (slot_start < g->t)
             slot_start += cycle;
         v->next_status = slot_start + 0.5 * g->ac.def.slot_s;
-        st_msg s = status_of(g, v);
-        send(g, &g->ac, k, COM_BROADCAST, MSG_STATUS, &s, sizeof s);
+        st_msg s = status_of(v);
+        queue_msg(g, &g->ac, k, COM_BROADCAST, MSG_STATUS, &s, sizeof s);
         if (k != 0 || g->handled[0])
             continue;
         /* the leader repeats plan changes until each vehicle's status shows them */
         for (int j = 1; j < nv; j++)
             if (g->rev_for[j] > g->rep_rev[j] && !g->handled[j] && g->ac.q_len[0] < COM_QUEUE - 2) {
                 plan_msg pm = {(int16_t)g->rev_for[j]};
-                send(g, &g->ac, 0, j, MSG_PLAN, &pm, sizeof pm);
+                queue_msg(g, &g->ac, 0, j, MSG_PLAN, &pm, sizeof pm);
             }
         if (g->cmd_repeats > 0) {
             g->cmd_repeats--;
             cmd_msg c = {(int16_t)g->cmd_seq, (uint8_t)g->cmd_kind, (int8_t)g->cmd_vehicle};
-            send(g, &g->ac, 0, COM_BROADCAST, MSG_CMD, &c, sizeof c);
+            queue_msg(g, &g->ac, 0, COM_BROADCAST, MSG_CMD, &c, sizeof c);
         }
     }
 }
@@ -982,11 +981,11 @@ static void on_status(grp_sim *g, int k, const com_msg *msg, shl_err *e, shl_cod
             const gveh *v = &g->v[j];
             double slant = sqrt(pow(v->s.eta[0] - g->rhab_x, 2) + pow(v->s.eta[1] - g->rhab_y, 2) + pow(v->s.eta[2], 2));
             fix_msg f = {(float)(g->d.nav.acoustic_sigma_m + 0.005 * slant)};
-            send(g, &g->ac, k, j, MSG_FIX, &f, sizeof f);
+            queue_msg(g, &g->ac, k, j, MSG_FIX, &f, sizeof f);
             g->fix_sent[j] = g->t;
         }
         relay_msg r = {s, (float)msg->t_tx, (int8_t)j};
-        send(g, &g->ra, 0, 1, MSG_RELAY, &r, sizeof r);
+        queue_msg(g, &g->ra, 0, 1, MSG_RELAY, &r, sizeof r);
         return;
     }
     gveh *v = &g->v[k];
@@ -1011,9 +1010,6 @@ static void on_status(grp_sim *g, int k, const com_msg *msg, shl_err *e, shl_cod
         g->rep_t[j] = msg->t_tx;
         if ((s.fault & (FAULT_THRUSTER | FAULT_BATTERY)) && !g->handled[j] && !*rc)
             *rc = lose_vehicle(g, j, s.fault & FAULT_THRUSTER ? "lost its thruster" : "is short of battery", e);
-        if (s.mode == GRP_MODE_RETURN && !(s.fault & (FAULT_THRUSTER | FAULT_BATTERY)) && !g->handled[j] && !*rc &&
-            g->cmd_kind == GRP_CMD_RETURN && g->cmd_vehicle == j)
-            *rc = lose_vehicle(g, j, "called home by the operator", e);
     }
 }
 
@@ -1069,7 +1065,7 @@ static void deliver(grp_sim *g, shl_err *e, shl_code *rc)
         }
     while (com_receive(&g->ra, 0, &msg)) /* the buoy hears the post */
         if (msg.type == MSG_CMD)
-            send(g, &g->ac, g->nv, 0, MSG_CMD, msg.payload, msg.bytes);
+            queue_msg(g, &g->ac, g->nv, 0, MSG_CMD, msg.payload, msg.bytes);
     while (com_receive(&g->ra, 1, &msg)) /* the post hears the buoy */
         if (msg.type == MSG_RELAY) {
             relay_msg r;
@@ -1243,7 +1239,7 @@ static void sense(grp_sim *g, int k, double ds, double alt)
                     shl_err e;
                     (void)document_contact(g, 0, c[i].x_est, c[i].y_est, v->tau, &e);
                 } else {
-                    send(g, &g->ac, k, 0, MSG_CONTACT, &cm, sizeof cm);
+                    queue_msg(g, &g->ac, k, 0, MSG_CONTACT, &cm, sizeof cm);
                 }
             }
         }

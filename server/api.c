@@ -67,7 +67,7 @@ static void reply_shl(http_res *res, const shl_err *e)
 {
     unsigned status;
     if (!strcmp(e->field, "db"))
-        status = e->code == SHL_ENOMEM ? 503 : 503;
+        status = 503; /* the storage's trouble, not the request's */
     else
         switch (e->code) {
         case SHL_EINVAL: status = 422; break;
