@@ -224,8 +224,9 @@ static enum MHD_Result serve_file(http_server *s, struct MHD_Connection *c, cons
         fd = open(path, O_RDONLY | O_NOFOLLOW | O_CLOEXEC);
     }
     char real[PATH_MAX];
+    size_t rl = strlen(s->root);
     if (fd < 0 || fstat(fd, &st) != 0 || !S_ISREG(st.st_mode) || !realpath(path, real) ||
-        strncmp(real, s->root, strlen(s->root)) != 0) {
+        strncmp(real, s->root, rl) != 0 || real[rl] != '/') { /* below the root, not beside it */
         if (fd >= 0)
             close(fd);
         error_res(&res, 404, "ENOTFOUND", "path", "no such file");
