@@ -33,11 +33,24 @@ TEST_OBJ       := $(TEST_SRC:%.c=$(BUILD)/obj/%.o)
 TEST_SAN_OBJ   += $(BUILD)/san/server/gaps.o $(BUILD)/san/server/export.o $(BUILD)/san/server/runner.o $(BUILD)/san/server/relay.o $(BUILD)/san/server/db.o
 TEST_OBJ       += $(BUILD)/obj/server/gaps.o $(BUILD)/obj/server/export.o $(BUILD)/obj/server/runner.o $(BUILD)/obj/server/relay.o $(BUILD)/obj/server/db.o
 
-.PHONY: all run test valgrind bench deps clean
+.PHONY: all run test valgrind bench deps web clean
 all: $(BUILD)/shoal $(BUILD)/shoald $(BUILD)/libshoal_engine.a
 
 deps:
 	@bash deploy/install-deps.sh
+
+# The operator post's libraries, from node_modules (deploy/install-deps.sh: npm ci) into
+# web/vendor/, which shoald serves with the rest of web/.
+WEB_VENDOR := web/vendor
+web: $(WEB_VENDOR)/.stamp
+$(WEB_VENDOR)/.stamp: package-lock.json
+	@mkdir -p $(WEB_VENDOR)/images
+	cp node_modules/leaflet/dist/leaflet.js node_modules/leaflet/dist/leaflet.css $(WEB_VENDOR)/
+	cp node_modules/leaflet/dist/images/*.png $(WEB_VENDOR)/images/
+	cp node_modules/@geoman-io/leaflet-geoman-free/dist/leaflet-geoman.js node_modules/@geoman-io/leaflet-geoman-free/dist/leaflet-geoman.css $(WEB_VENDOR)/
+	cp node_modules/uplot/dist/uPlot.iife.min.js node_modules/uplot/dist/uPlot.min.css $(WEB_VENDOR)/
+	cp node_modules/@tmcw/togeojson/dist/togeojson.umd.js $(WEB_VENDOR)/
+	@touch $@
 
 $(BUILD)/obj/%.o: %.c
 	@mkdir -p $(dir $@)
@@ -79,11 +92,11 @@ $(BUILD)/bench_server: $(BUILD)/obj/bench/server/bench_server.o
 # the command-line demo is examples/demo.sh.
 SHOAL_DB ?= shoal.db
 run: deps
-	@$(MAKE) --no-print-directory all
+	@$(MAKE) --no-print-directory all web
 	@exec $(BUILD)/shoald --db $(SHOAL_DB)
 
 test: deps
-	@$(MAKE) --no-print-directory all $(BUILD)/test_shoal_san $(BUILD)/shoald_san
+	@$(MAKE) --no-print-directory all web $(BUILD)/test_shoal_san $(BUILD)/shoald_san
 	@SHOAL_BIN=$(BUILD)/shoal SHOALD_BIN=$(BUILD)/shoald_san SHOAL_VEHICLE_DIR=engine/vehicles $(BUILD)/test_shoal_san
 
 valgrind: deps

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
-# Installs the Debian 12 packages Shoal builds and tests with, and nothing else.
-# Idempotent: packages already present are skipped, so `make run` and `make test`
-# call it every time at no cost. Uses sudo when not run as root.
+# Installs what Shoal builds, runs and tests with: Debian 12 packages through apt-get,
+# and the front-end libraries and the browser-test driver from npm at the versions
+# package-lock.json pins (npm ci). Idempotent: what is present is skipped, so `make run`
+# and `make test` call it every time at no cost. Uses sudo when not run as root.
 set -euo pipefail
 
 # Build and runtime libraries of the design card, the unit-test framework (Check and its
@@ -9,7 +10,12 @@ set -euo pipefail
 # tests and benchmarks use.
 PKGS=(build-essential pkg-config
       libjansson-dev libmicrohttpd-dev libsqlite3-dev sqlite3 libwebsockets-dev
-      check libsubunit-dev valgrind wrk)
+      check libsubunit-dev valgrind wrk
+      chromium)
+# Node.js runs npm and the browser tests; a machine may have it from elsewhere (with its
+# own npm), and Debian's npm package would clash with that one.
+command -v node >/dev/null 2>&1 || PKGS+=(nodejs)
+command -v npm >/dev/null 2>&1 || PKGS+=(npm)
 
 missing=()
 for p in "${PKGS[@]}"; do
@@ -18,7 +24,17 @@ for p in "${PKGS[@]}"; do
     fi
 done
 
+cd "$(dirname "$0")/.."
+npm_deps() {
+    # node_modules is current when npm wrote its own copy of the lock after ours
+    if [ ! -f node_modules/.package-lock.json ] || [ package-lock.json -nt node_modules/.package-lock.json ]; then
+        echo "install-deps: npm ci"
+        npm ci --no-audit --no-fund --loglevel=error
+    fi
+}
+
 if [ ${#missing[@]} -eq 0 ]; then
+    npm_deps
     exit 0
 fi
 
@@ -36,3 +52,4 @@ echo "install-deps: installing ${missing[*]}"
 export DEBIAN_FRONTEND=noninteractive
 $SUDO apt-get update -qq
 $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
+npm_deps

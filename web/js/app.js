@@ -1,0 +1,79 @@
+// app.js — the operator post's shell: loads the server's configuration, builds the map
+// once, and routes the location hash to a screen (#/missions, #/missions/ID,
+// #/plans/ID, #/runs, #/runs/ID, #/relays, #/relays/NAME). A screen's enter() returns
+// the function that takes its layers, timers and sockets down again.
+import { get } from './api.js';
+import { $, notice, readFile } from './ui.js';
+import { createMap } from './map.js';
+import { enterList, enterEditor } from './missions.js';
+import { enterPlan } from './plan.js';
+import { enterRun } from './run.js';
+import { enterRuns, enterRelays, enterRelay } from './relays.js';
+
+const ROUTES = [
+  [/^#\/missions\/?$/, enterList, []],
+  [/^#\/missions\/(new|\d+)$/, enterEditor, ['id']],
+  [/^#\/plans\/(\d+)$/, enterPlan, ['id']],
+  [/^#\/runs\/?$/, enterRuns, []],
+  [/^#\/runs\/(\d+)$/, enterRun, ['id']],
+  [/^#\/relays\/?$/, enterRelays, []],
+  [/^#\/relays\/([A-Za-z0-9._-]+)$/, enterRelay, ['name']],
+];
+
+async function main() {
+  let config;
+  try { config = await get('/api/config'); } catch (e) { config = { ws_port: Number(location.port) + 1, ws_path: '/' }; notice(`No server configuration: ${e.message}`, 'error'); }
+  const mapApi = createMap($('#map'), config);
+  const panel = $('#panel'), bottom = $('#bottom');
+  let keys = null;
+  const ctx = {
+    config, map: mapApi.map, mapApi, panel, bottom,
+    setMapMode(mode) { document.body.dataset.mode = mode; setTimeout(() => mapApi.map.invalidateSize(), 0); },
+    setKeys(fn) { keys = fn; },
+    setWsState(s) { const el = $('#ws-state'); el.textContent = `telemetry ${s}`; el.className = `ws-${s}`; },
+  };
+  // Geoman's toolbar stays off: the editor's own buttons drive it, so it shows only there
+  if (mapApi.map.pm) mapApi.map.pm.removeControls();
+
+  let leave = null, seq = 0;
+  async function route() {
+    const my = ++seq;
+    if (leave) { try { leave(); } catch (e) { console.warn(e); } leave = null; }
+    const [path, query] = (location.hash || '#/missions').split('?');
+    const q = new URLSearchParams(query || '');
+    for (const [re, enter, names] of ROUTES) {
+      const m = re.exec(path);
+      if (!m) continue;
+      const params = { query: q };
+      names.forEach((n, i) => { params[n] = decodeURIComponent(m[i + 1]); });
+      document.querySelectorAll('header nav a').forEach((a) => a.classList.toggle('active', path.startsWith(a.getAttribute('href'))));
+      bottom.hidden = true;
+      const done = await enter(ctx, params);
+      if (my !== seq) { if (done) done(); return; } // the operator moved on meanwhile
+      leave = done;
+      document.body.dataset.ready = path;
+      return;
+    }
+    location.hash = '#/missions';
+  }
+  window.addEventListener('hashchange', route);
+  document.addEventListener('keydown', (e) => {
+    if (e.target.closest('input, select, textarea') || e.ctrlKey || e.metaKey || e.altKey) return;
+    if (e.key === '?') { $('#help').hidden = !$('#help').hidden; return; }
+    if (keys) keys(e);
+  });
+  $('#map-settings').addEventListener('click', () => { $('#settings').hidden = !$('#settings').hidden; });
+  $('#load-coast').addEventListener('click', async () => {
+    const f = await readFile('.geojson,.json');
+    if (!f) return;
+    try { mapApi.loadCoastline(JSON.parse(f.text)); notice(`Loaded ${f.name}`); } catch (e) { notice(`${f.name}: ${e.message}`, 'error'); }
+  });
+  $('#clear-coast').addEventListener('click', () => mapApi.clearCoastline());
+  $('#tile-url').value = localStorage.getItem('shoal.tileUrl') || '';
+  $('#tile-url').addEventListener('change', (e) => { mapApi.setCustomTiles(e.target.value.trim()); notice(e.target.value ? 'Custom tiles added to the layer menu' : 'Custom tiles removed'); });
+  get('/api/health').then((hh) => { $('#server-state').textContent = `${hh.server || 'shoald'} up`; }).catch(() => { $('#server-state').textContent = 'server unreachable'; });
+  await route();
+}
+
+window.addEventListener('error', (e) => notice(`Page error: ${e.message}`, 'error'));
+main();

@@ -1,0 +1,142 @@
+// map.js — the one Leaflet map every screen draws on. Offline first: the default base is
+// a lon/lat graticule with a scale bar and nothing fetched; the operator may add raster
+// charts served by shoald from a local MBTiles file (/tiles/{z}/{x}/{y}), a tile URL of
+// their own (kept in this browser), and a coastline or chart GeoJSON loaded from a file.
+/* global L */
+
+export const COLOURS = ['#1f77b4', '#d62728', '#2ca02c', '#9467bd', '#ff7f0e', '#17becf', '#8c564b', '#e377c2',
+  '#7f7f7f', '#bcbd22', '#393b79', '#ad494a', '#637939', '#7b4173', '#e7ba52', '#3182bd'];
+export const vehicleColour = (i) => COLOURS[i % COLOURS.length];
+
+const STEPS = [30, 10, 5, 2, 1, 0.5, 0.2, 0.1, 0.05, 0.02, 0.01, 0.005, 0.002, 0.001, 0.0005, 0.0002, 0.0001];
+
+function fmtDeg(v, pos, neg, step) {
+  const a = Math.abs(v);
+  const d = Math.floor(a + 1e-9);
+  const m = (a - d) * 60;
+  const mdec = step < 1 / 60 ? (step < 0.001 ? 2 : 1) : 0;
+  return `${d}°${m.toFixed(mdec).padStart(mdec ? 3 + mdec : 2, '0')}′${v >= 0 ? pos : neg}`;
+}
+
+// Lines of latitude and longitude at a spacing that gives a handful on the screen,
+// labelled on the left and bottom edges.
+const Graticule = L.LayerGroup.extend({
+  onAdd(map) {
+    L.LayerGroup.prototype.onAdd.call(this, map);
+    map.on('moveend zoomend resize', this.redraw, this);
+    this.redraw();
+  },
+  onRemove(map) {
+    map.off('moveend zoomend resize', this.redraw, this);
+    L.LayerGroup.prototype.onRemove.call(this, map);
+  },
+  redraw() {
+    const map = this._map;
+    if (!map) return;
+    this.clearLayers();
+    const b = map.getBounds();
+    const span = Math.max(b.getEast() - b.getWest(), b.getNorth() - b.getSouth());
+    const step = STEPS.find((s) => span / s >= 4) || STEPS[STEPS.length - 1];
+    const style = { color: '#6b8aa8', weight: 1, opacity: 0.55, interactive: false };
+    const s0 = Math.max(-85, b.getSouth()), n0 = Math.min(85, b.getNorth());
+    for (let lat = Math.ceil(s0 / step) * step; lat <= n0; lat += step) {
+      this.addLayer(L.polyline([[lat, b.getWest()], [lat, b.getEast()]], style));
+      const p = map.latLngToContainerPoint([lat, b.getWest()]);
+      this.addLayer(L.marker(map.containerPointToLatLng([4, p.y]), {
+        interactive: false, keyboard: false,
+        icon: L.divIcon({ className: 'grat-label', html: fmtDeg(lat, 'N', 'S', step), iconSize: null }),
+      }));
+    }
+    for (let lon = Math.ceil(b.getWest() / step) * step; lon <= b.getEast(); lon += step) {
+      this.addLayer(L.polyline([[s0, lon], [n0, lon]], style));
+      const size = map.getSize();
+      const p = map.latLngToContainerPoint([b.getSouth(), lon]);
+      this.addLayer(L.marker(map.containerPointToLatLng([p.x + 3, size.y - 16]), {
+        interactive: false, keyboard: false,
+        icon: L.divIcon({ className: 'grat-label', html: fmtDeg(lon, 'E', 'W', step), iconSize: null }),
+      }));
+    }
+  },
+});
+
+export function createMap(el, config) {
+  const map = L.map(el, { zoomControl: true, preferCanvas: false, worldCopyJump: false, keyboard: false })
+    .setView([50.31, -4.16], 12);
+  const graticule = new Graticule().addTo(map);
+  L.control.scale({ imperial: false, maxWidth: 160 }).addTo(map);
+  const bases = { 'Graticule only (offline)': L.layerGroup() };
+  if (config.tiles) {
+    bases['Chart (local MBTiles)'] = L.tileLayer('/tiles/{z}/{x}/{y}', {
+      minZoom: config.tiles.minzoom ?? 0, maxZoom: 20, maxNativeZoom: config.tiles.maxzoom ?? 18,
+      attribution: config.tiles.name || 'local chart',
+    });
+  }
+  const custom = localStorage.getItem('shoal.tileUrl');
+  if (custom) bases['Custom tiles'] = L.tileLayer(custom, { maxZoom: 20 });
+  const chosen = localStorage.getItem('shoal.base');
+  (bases[chosen] || bases['Chart (local MBTiles)'] || bases['Graticule only (offline)']).addTo(map);
+  const overlays = { Graticule: graticule };
+  const coast = L.geoJSON(null, { style: { color: '#7a6a3a', weight: 1.2, fillColor: '#e8dfc0', fillOpacity: 0.6 }, interactive: false });
+  const saved = localStorage.getItem('shoal.coastline');
+  if (saved) {
+    try { coast.addData(JSON.parse(saved)); coast.addTo(map); } catch { localStorage.removeItem('shoal.coastline'); }
+  }
+  overlays['Coastline / chart (GeoJSON)'] = coast;
+  const layers = L.control.layers(bases, overlays, { position: 'topright' }).addTo(map);
+  map.on('baselayerchange', (e) => localStorage.setItem('shoal.base', e.name));
+  // the scale of metres to pixels at the centre, for swaths drawn in metres
+  map.metresPerPixel = () => {
+    const c = map.getCenter();
+    return 40075016.686 * Math.cos((c.lat * Math.PI) / 180) / (256 * 2 ** map.getZoom());
+  };
+  return {
+    map,
+    loadCoastline(geojson) {
+      coast.clearLayers();
+      coast.addData(geojson);
+      if (!map.hasLayer(coast)) coast.addTo(map);
+      try { localStorage.setItem('shoal.coastline', JSON.stringify(geojson)); } catch { /* too big to keep */ }
+    },
+    clearCoastline() { coast.clearLayers(); localStorage.removeItem('shoal.coastline'); },
+    setCustomTiles(url) {
+      if (url) localStorage.setItem('shoal.tileUrl', url); else localStorage.removeItem('shoal.tileUrl');
+      if (bases['Custom tiles']) { map.removeLayer(bases['Custom tiles']); layers.removeLayer(bases['Custom tiles']); delete bases['Custom tiles']; }
+      if (url) { bases['Custom tiles'] = L.tileLayer(url, { maxZoom: 20 }); layers.addBaseLayer(bases['Custom tiles'], 'Custom tiles'); }
+    },
+  };
+}
+
+// A vehicle: an arrow pointing along its heading, ringed by its threat level.
+export function vehicleIcon(i, headingDeg, threat, label, selected) {
+  const c = vehicleColour(i);
+  const ring = { none: 'transparent', low: '#e6c200', medium: '#ff8c00', high: '#e03000', critical: '#b00000' }[threat] || 'transparent';
+  const html = `<svg width="34" height="34" viewBox="-17 -17 34 34" style="transform:rotate(${headingDeg}deg)">
+    <circle r="14" fill="none" stroke="${ring}" stroke-width="3"/>
+    ${selected ? '<circle r="16" fill="none" stroke="#000" stroke-width="1.5" stroke-dasharray="3 2"/>' : ''}
+    <path d="M0,-12 L7,9 L0,5 L-7,9 Z" fill="${c}" stroke="#fff" stroke-width="1.5"/></svg>
+    <span class="veh-label">${label}</span>`;
+  return L.divIcon({ className: 'veh-icon', html, iconSize: [34, 34], iconAnchor: [17, 17] });
+}
+
+// A small arrowhead, for the sweep direction of a lane.
+export function arrowIcon(colour, bearingDeg) {
+  const html = `<svg width="14" height="14" viewBox="-7 -7 14 14" style="transform:rotate(${bearingDeg}deg)">
+    <path d="M0,-6 L5,5 L0,2 L-5,5 Z" fill="${colour}"/></svg>`;
+  return L.divIcon({ className: 'arrow-icon', html, iconSize: [14, 14], iconAnchor: [7, 7] });
+}
+
+export function bearingDeg(a, b) {
+  // a, b: [lon, lat]; the initial great-circle bearing, which is exact enough on a lane
+  const r = Math.PI / 180;
+  const y = Math.sin((b[0] - a[0]) * r) * Math.cos(b[1] * r);
+  const x = Math.cos(a[1] * r) * Math.sin(b[1] * r) - Math.sin(a[1] * r) * Math.cos(b[1] * r) * Math.cos((b[0] - a[0]) * r);
+  return ((Math.atan2(y, x) / r) + 360) % 360;
+}
+
+// Distance in metres between two lon/lat points (haversine; the mean Earth radius).
+export function distanceM(lon1, lat1, lon2, lat2) {
+  const r = Math.PI / 180;
+  const dlat = (lat2 - lat1) * r, dlon = (lon2 - lon1) * r;
+  const a = Math.sin(dlat / 2) ** 2 + Math.cos(lat1 * r) * Math.cos(lat2 * r) * Math.sin(dlon / 2) ** 2;
+  return 2 * 6371008.8 * Math.asin(Math.min(1, Math.sqrt(a)));
+}

@@ -1,0 +1,531 @@
+// missions.js — the Missions screen (list, create, duplicate, delete, import) and the
+// mission editor: search areas and exclusion zones drawn and edited on the map (vertex
+// drag, holes by cutting, whole-shape drag), GeoJSON and KML in and out, and the forms
+// of the mission document (seed 000 MM-1's mission set: areas with their hydrology, the
+// transit hydrology, the search objects, the survey requirements and the fleet). The
+// document is the API's own JSON; every input carries the API's field path, so the
+// server's validation (422) is shown next to the field it names.
+/* global L, toGeoJSON */
+import { api, get, post, ApiError } from './api.js';
+import { h, fill, $, field, showFieldErrors, notice, download, readFile, getPath, setPath } from './ui.js';
+
+const AREA_STYLE = { color: '#1565c0', weight: 2, fillOpacity: 0.12 };
+const AREA_SELECTED = { color: '#0d47a1', weight: 4, fillOpacity: 0.22 };
+const EXCL_STYLE = { color: '#c62828', weight: 2, dashArray: '6 4', fillOpacity: 0.15, fillColor: '#e57373' };
+const BOTTOMS = ['sand', 'mud', 'gravel', 'rock', 'mixed', 'clay', 'unknown'];
+
+// ---- the list ----------------------------------------------------------------------------
+
+export async function enterList(ctx) {
+  const { panel } = ctx;
+  fill(panel, h('h2', {}, 'Missions'),
+    h('div', { class: 'toolbar' },
+      h('a', { class: 'button primary', href: '#/missions/new', id: 'new-mission' }, 'New mission'),
+      h('button', { onclick: () => importDocument(ctx) }, 'Import mission JSON…')),
+    h('div', { id: 'mission-list' }, 'Loading…'));
+  ctx.setMapMode('plain');
+  await renderList(ctx);
+  return () => {};
+}
+
+async function renderList(ctx) {
+  const box = $('#mission-list', ctx.panel);
+  let data;
+  try { data = await get('/api/missions?limit=200'); } catch (e) { box.textContent = e.message; return; }
+  if (!data.missions.length) { box.replaceChildren(h('p', {}, 'No missions yet: start a new one, or import a mission document.')); return; }
+  box.replaceChildren(h('table', { class: 'list' },
+    h('thead', {}, h('tr', {}, h('th', {}, 'Mission'), h('th', {}, 'Rev.'), h('th', {}, 'Updated'), h('th', {}))),
+    h('tbody', {}, data.missions.map((m) => h('tr', { dataset: { id: m.id } },
+      h('td', {}, h('a', { href: `#/missions/${m.id}` }, m.name)),
+      h('td', {}, m.revision),
+      h('td', { class: 'muted' }, m.updated_at.replace('T', ' ').slice(0, 16)),
+      h('td', { class: 'actions' },
+        h('button', { title: 'Copy as a new mission', onclick: () => duplicate(ctx, m.id) }, 'Duplicate'),
+        h('button', { class: 'danger', title: 'Delete with its plans and runs', onclick: () => remove(ctx, m) }, 'Delete')))))),
+  h('p', { class: 'muted' }, `${data.total} mission${data.total === 1 ? '' : 's'}`));
+}
+
+async function duplicate(ctx, id) {
+  try {
+    const m = await get(`/api/missions/${id}`);
+    m.document.name = `${m.document.name} (copy)`.slice(0, 120);
+    const r = await post('/api/missions', m.document);
+    notice(`Copied as mission ${r.id}`);
+    await renderList(ctx);
+  } catch (e) { notice(e.message, 'error'); }
+}
+
+async function remove(ctx, m) {
+  if (!window.confirm(`Delete "${m.name}" with all its plans and runs?`)) return;
+  try { await api('DELETE', `/api/missions/${m.id}`); notice('Deleted'); await renderList(ctx); } catch (e) { notice(e.message, 'error'); }
+}
+
+async function importDocument() {
+  const f = await readFile('.json,application/json');
+  if (!f) return;
+  if (f.error) return notice(f.error, 'error');
+  let doc;
+  try { doc = JSON.parse(f.text); } catch (e) { return notice(`${f.name}: not JSON (${e.message})`, 'error'); }
+  try {
+    const r = await post('/api/missions', doc);
+    location.hash = `#/missions/${r.id}`;
+  } catch (e) {
+    // open it in the editor anyway, with the problems shown, so nothing is lost
+    sessionStorage.setItem('shoal.importDoc', JSON.stringify(doc));
+    sessionStorage.setItem('shoal.importErrors', JSON.stringify(e.errors || []));
+    location.hash = '#/missions/new';
+  }
+}
+
+// ---- the editor --------------------------------------------------------------------------
+
+function template(map) {
+  const c = map.getCenter();
+  const pt = { lat: +c.lat.toFixed(6), lon: +c.lng.toFixed(6) };
+  return {
+    name: 'New mission', origin: { ...pt }, launch: { ...pt },
+    areas: { type: 'FeatureCollection', features: [] },
+    exclusions: { type: 'FeatureCollection', features: [] },
+    transit_hydrology: { depth_m: 30, current: { speed_mps: 0.2, toward_deg: 90 }, sound_speed_mps: 1500, sea_state: 2, bottom: 'mixed' },
+    objects: [{ class: 'target', size_m: [2, 1, 0.5], expected_count: 1 }],
+    requirements: { sensor: 'sidescan', range_m: 50, altitude_m: 5, pod: 0.9, overlap: 0.1, document_contacts: false, energy_reserve: 0.2 },
+    fleet: { vehicle: 'remus100', count: 3, formation: 'line-abreast', cruise_speed_mps: 1.5, endurance_wh: 1000 },
+  };
+}
+
+const round7 = (v) => Math.round(v * 1e7) / 1e7;
+function cleanRings(geom) {
+  return geom.coordinates.map((ring) => ring.map(([x, y]) => [round7(x), round7(y)]));
+}
+
+export async function enterEditor(ctx, params) {
+  const { map, panel } = ctx;
+  ctx.setMapMode('edit');
+  const st = {
+    id: params.id === 'new' ? null : Number(params.id), revision: 0, doc: null, dirty: false,
+    tab: 'areas', sel: null, errors: [], drawKind: 'area', viewingRevision: null, vehicles: [],
+  };
+  const layers = L.featureGroup().addTo(map);
+  let launchMarker = null, pickLaunch = false;
+  try { st.vehicles = (await get('/api/vehicles')).vehicles.map((v) => v.name); } catch { st.vehicles = ['remus100']; }
+
+  if (st.id === null) {
+    const imported = sessionStorage.getItem('shoal.importDoc');
+    if (imported) {
+      st.doc = JSON.parse(imported);
+      st.errors = JSON.parse(sessionStorage.getItem('shoal.importErrors') || '[]');
+      sessionStorage.removeItem('shoal.importDoc'); sessionStorage.removeItem('shoal.importErrors');
+      st.dirty = true;
+    } else st.doc = template(map);
+  } else {
+    const rev = params.query.get('revision');
+    try {
+      const m = await get(`/api/missions/${st.id}${rev ? `?revision=${Number(rev)}` : ''}`);
+      st.doc = m.document; st.revision = m.revision; st.viewingRevision = rev ? Number(rev) : null;
+      st.current = m.current_revision || m.revision;
+    } catch (e) { fill(panel, h('h2', {}, 'Mission'), h('p', { class: 'error' }, e.message)); return () => layers.remove(); }
+  }
+  const doc = () => st.doc;
+  const markDirty = () => { st.dirty = true; renderHeader(); };
+
+  // -- map side --
+  function featureLayer(kind, i, feat) {
+    const lyr = L.geoJSON(feat, { style: kind === 'area' ? AREA_STYLE : EXCL_STYLE }).getLayers()[0];
+    if (!lyr) return null;
+    lyr._shoal = { kind, index: i };
+    lyr.bindTooltip(kind === 'area' ? (feat.properties?.name || `area ${i + 1}`) : `exclusion: ${feat.properties?.name || i + 1}`, { sticky: true });
+    lyr.on('click', () => { select(kind, i); });
+    return lyr;
+  }
+  function drawShapes(fit) {
+    layers.clearLayers();
+    (doc().areas?.features || []).forEach((f, i) => { const l = featureLayer('area', i, f); if (l) layers.addLayer(l); });
+    (doc().exclusions?.features || []).forEach((f, i) => { const l = featureLayer('exclusion', i, f); if (l) layers.addLayer(l); });
+    highlight();
+    if (launchMarker) launchMarker.remove();
+    const la = doc().launch;
+    if (la && isFinite(la.lat) && isFinite(la.lon)) {
+      launchMarker = L.marker([la.lat, la.lon], {
+        draggable: true, title: 'Launch / recovery point (drag to move)',
+        icon: L.divIcon({ className: 'launch-icon', html: '⚓', iconSize: [24, 24], iconAnchor: [12, 12] }),
+      }).addTo(layers);
+      launchMarker.on('dragend', () => {
+        const p = launchMarker.getLatLng();
+        doc().launch = { lat: round7(p.lat), lon: round7(p.lng) };
+        markDirty(); renderPanel();
+      });
+    }
+    if (fit && layers.getLayers().length > 1) map.fitBounds(layers.getBounds().pad(0.15));
+  }
+  function highlight() {
+    layers.eachLayer((l) => {
+      if (!l._shoal) return;
+      const on = st.sel && st.sel.kind === l._shoal.kind && st.sel.index === l._shoal.index;
+      l.setStyle(l._shoal.kind === 'area' ? (on ? AREA_SELECTED : AREA_STYLE) : { ...EXCL_STYLE, weight: on ? 4 : 2 });
+    });
+  }
+  // geometry back from the layers (after a vertex drag, a cut, a shape drag, a removal)
+  function syncFromLayers() {
+    const keep = { area: new Map(), exclusion: new Map() };
+    layers.eachLayer((l) => {
+      if (!l._shoal) return;
+      let g = l.toGeoJSON().geometry;
+      if (g.type === 'MultiPolygon') {
+        // a cut that split the shape: keep the largest piece, and say so
+        const ringArea = (r) => Math.abs(r.reduce((s, p, k) => s + (k ? (r[k - 1][0] * p[1] - p[0] * r[k - 1][1]) : 0), 0));
+        const best = g.coordinates.reduce((a, b) => (ringArea(b[0]) > ringArea(a[0]) ? b : a));
+        notice('That cut split the shape in two: the larger piece is kept', 'warn');
+        g = { type: 'Polygon', coordinates: best };
+      }
+      keep[l._shoal.kind].set(l._shoal.index, { type: 'Polygon', coordinates: cleanRings(g) });
+    });
+    for (const [kind, key] of [['area', 'areas'], ['exclusion', 'exclusions']]) {
+      const fc = doc()[key];
+      if (!fc) continue;
+      fc.features = fc.features.flatMap((f, i) => (keep[kind].has(i) ? [{ ...f, geometry: keep[kind].get(i) }] : []));
+    }
+    st.sel = null;
+    markDirty();
+    drawShapes(false);
+    renderPanel();
+  }
+  const onCreate = (e) => {
+    const g = e.layer.toGeoJSON().geometry;
+    e.layer.remove();
+    if (g.type !== 'Polygon') return;
+    const d = doc();
+    if (st.drawKind === 'area') {
+      d.areas = d.areas || { type: 'FeatureCollection', features: [] };
+      const n = d.areas.features.length + 1;
+      let name = `area-${n}`;
+      while (d.areas.features.some((f) => f.properties?.name === name)) name += 'b';
+      d.areas.features.push({ type: 'Feature', properties: { name, priority: 1, hydrology: JSON.parse(JSON.stringify(d.transit_hydrology || { depth_m: 30 })) }, geometry: { type: 'Polygon', coordinates: cleanRings(g) } });
+      st.sel = { kind: 'area', index: d.areas.features.length - 1 };
+    } else {
+      d.exclusions = d.exclusions || { type: 'FeatureCollection', features: [] };
+      d.exclusions.features.push({ type: 'Feature', properties: { name: `exclusion-${d.exclusions.features.length + 1}`, reason: '' }, geometry: { type: 'Polygon', coordinates: cleanRings(g) } });
+      st.sel = { kind: 'exclusion', index: d.exclusions.features.length - 1 };
+    }
+    st.tab = 'areas';
+    markDirty(); drawShapes(false); renderPanel();
+  };
+  const onCut = (e) => { if (e.originalLayer && e.originalLayer._shoal) e.layer._shoal = e.originalLayer._shoal; layers.addLayer(e.layer); syncFromLayers(); };
+  const onEdit = () => syncFromLayers();
+  const onMapClick = (e) => {
+    if (!pickLaunch) return;
+    pickLaunch = false;
+    map.getContainer().classList.remove('picking');
+    doc().launch = { lat: round7(e.latlng.lat), lon: round7(e.latlng.lng) };
+    markDirty(); drawShapes(false); renderPanel();
+  };
+  map.on('pm:create', onCreate);
+  map.on('pm:cut', onCut);
+  map.on('click', onMapClick);
+  layers.on('pm:edit pm:dragend', onEdit);
+  map.on('pm:remove', onEdit);
+  map.pm.setGlobalOptions({ layerGroup: layers, snappable: true, allowSelfIntersection: false });
+
+  function select(kind, index) {
+    st.sel = { kind, index };
+    st.tab = 'areas';
+    highlight();
+    renderPanel();
+  }
+
+  // -- panel side --
+  function renderHeader() {
+    const hd = $('#editor-head', panel);
+    if (!hd) return;
+    const title = st.id === null ? 'New mission' : `Mission ${st.id}`;
+    hd.replaceChildren(h('h2', {}, title, st.viewingRevision ? ` — revision ${st.viewingRevision}` : (st.revision ? ` · rev. ${st.revision}` : ''),
+      st.dirty ? h('span', { class: 'badge warn', id: 'unsaved' }, 'unsaved') : null));
+  }
+  function tabButton(id, label) {
+    const bad = st.errors.some((e) => tabOf(e.field) === id);
+    return h('button', { class: `tab${st.tab === id ? ' active' : ''}${bad ? ' has-error' : ''}`, dataset: { tab: id }, onclick: () => { st.tab = id; renderPanel(); } }, label);
+  }
+  function tabOf(f) {
+    if (!f) return 'general';
+    if (f.startsWith('areas') || f.startsWith('exclusions')) return 'areas';
+    if (f.startsWith('transit_hydrology')) return 'transit';
+    if (f.startsWith('objects')) return 'objects';
+    if (f.startsWith('requirements')) return 'survey';
+    if (f.startsWith('fleet')) return 'fleet';
+    return 'general';
+  }
+  function renderPanel() {
+    const body = {
+      general: generalTab, areas: areasTab, transit: () => hydrologyForm('transit_hydrology', 'Transit hydrology: the water between the areas and to the launch'),
+      objects: objectsTab, survey: surveyTab, fleet: fleetTab, revisions: revisionsTab,
+    }[st.tab]();
+    const errs = h('div', { id: 'errors' });
+    fill(panel,
+      h('div', { id: 'editor-head' }),
+      st.viewingRevision ? h('div', { class: 'banner' }, `You are looking at revision ${st.viewingRevision}. `,
+        h('button', { onclick: restoreRevision }, 'Restore as a new revision'), ' ', h('a', { href: `#/missions/${st.id}` }, 'back to the current one')) : null,
+      h('div', { class: 'toolbar' },
+        h('button', { class: 'primary', id: 'save', onclick: save, disabled: !!st.viewingRevision }, st.id === null ? 'Create' : 'Save'),
+        h('button', { id: 'plan', onclick: plan, disabled: !!st.viewingRevision }, 'Plan ▶'),
+        h('span', { class: 'sep' }),
+        h('button', { onclick: importShapes, title: 'Areas and exclusions from a GeoJSON or KML file' }, 'Import…'),
+        h('button', { onclick: () => exportShapes('geojson') }, 'GeoJSON'),
+        h('button', { onclick: () => exportShapes('kml') }, 'KML'),
+        h('button', { onclick: () => download(`${slug(doc().name)}.mission.json`, JSON.stringify(doc(), null, 2), 'application/json') }, 'Document')),
+      errs,
+      h('nav', { class: 'tabs' }, tabButton('general', 'General'), tabButton('areas', 'Areas'), tabButton('transit', 'Transit'),
+        tabButton('objects', 'Objects'), tabButton('survey', 'Survey'), tabButton('fleet', 'Fleet'), st.id !== null ? tabButton('revisions', 'Revisions') : null),
+      h('div', { class: 'tab-body' }, body));
+    renderHeader();
+    const rest = showFieldErrors(panel, st.errors);
+    if (st.errors.length) {
+      errs.append(h('div', { class: 'error-box' }, h('strong', {}, `The server found ${st.errors.length} problem${st.errors.length > 1 ? 's' : ''}`),
+        h('ul', {}, st.errors.map((er) => h('li', {}, h('a', { href: '#', onclick: (ev) => { ev.preventDefault(); gotoField(er.field); } }, h('code', {}, er.field || '(document)')), ': ', er.message)))));
+    }
+    return rest;
+  }
+  function gotoField(f) {
+    const m = /^(areas|exclusions)\.features\[(\d+)\]/.exec(f || '');
+    if (m) st.sel = { kind: m[1] === 'areas' ? 'area' : 'exclusion', index: Number(m[2]) };
+    st.tab = tabOf(f);
+    highlight();
+    renderPanel();
+    const input = panel.querySelector(`[data-field="${CSS.escape(f)}"]`);
+    if (input) input.focus();
+  }
+  const F = (spec, base) => field(doc(), base, spec, markDirty);
+
+  function generalTab() {
+    return [
+      F({ path: 'name', label: 'Name', type: 'text' }),
+      h('h4', {}, 'Origin of the local frame'), h('p', { class: 'help' }, 'Put it near the work site: the planners work on the plane tangent here.'),
+      h('div', { class: 'row' }, F({ path: 'origin.lat', label: 'Latitude', unit: '°', min: -90, max: 90 }), F({ path: 'origin.lon', label: 'Longitude', unit: '°', min: -180, max: 180 })),
+      h('button', { onclick: () => { const b = layers.getBounds(); if (!b.isValid()) return; const c = b.getCenter(); doc().origin = { lat: round7(c.lat), lon: round7(c.lng) }; markDirty(); renderPanel(); } }, 'Origin at the centre of the shapes'),
+      h('h4', {}, 'Launch and recovery'),
+      h('div', { class: 'row' }, F({ path: 'launch.lat', label: 'Latitude', unit: '°', min: -90, max: 90 }), F({ path: 'launch.lon', label: 'Longitude', unit: '°', min: -180, max: 180 })),
+      h('button', { onclick: () => { pickLaunch = true; map.getContainer().classList.add('picking'); notice('Click the map where the boat launches the vehicles'); } }, 'Pick on the map'),
+    ];
+  }
+  function drawButtons() {
+    const set = (k) => { st.drawKind = k; map.pm.enableDraw('Polygon'); notice(`Click the map to place the ${k === 'area' ? 'search area' : 'exclusion zone'}'s corners; click the first one to close it`); };
+    return h('div', { class: 'toolbar' },
+      h('button', { id: 'draw-area', onclick: () => set('area') }, '+ Search area'),
+      h('button', { id: 'draw-exclusion', onclick: () => set('exclusion') }, '+ Exclusion zone'),
+      h('button', { title: 'Cut a hole (an island or shoal) out of a shape', onclick: () => { map.pm.enableGlobalCutMode(); notice('Draw the hole over the shape'); } }, 'Cut a hole'),
+      h('button', { title: 'Drag vertices; click a midpoint to add one, right-click a vertex to remove it', onclick: () => { map.pm.toggleGlobalEditMode(); } }, 'Edit vertices'));
+  }
+  function areasTab() {
+    const d = doc();
+    const areaErr = (i) => st.errors.some((e) => e.field.startsWith(`areas.features[${i}]`));
+    const items = (d.areas?.features || []).map((f, i) => h('li', {
+      class: `${st.sel?.kind === 'area' && st.sel.index === i ? 'selected' : ''}${areaErr(i) ? ' has-error' : ''}`,
+      onclick: () => { select('area', i); const l = layers.getLayers().find((x) => x._shoal?.kind === 'area' && x._shoal.index === i); if (l) map.fitBounds(l.getBounds().pad(0.3)); },
+    }, h('span', { class: 'swatch area' }), f.properties?.name || `area ${i + 1}`, h('span', { class: 'muted' }, ` · priority ${f.properties?.priority ?? 1} · ${f.properties?.hydrology?.depth_m ?? '?'} m`),
+    f.geometry?.coordinates?.length > 1 ? h('span', { class: 'muted' }, ` · ${f.geometry.coordinates.length - 1} hole(s)`) : null));
+    const excl = (d.exclusions?.features || []).map((f, i) => h('li', {
+      class: st.sel?.kind === 'exclusion' && st.sel.index === i ? 'selected' : '', onclick: () => select('exclusion', i),
+    }, h('span', { class: 'swatch excl' }), f.properties?.name || `exclusion ${i + 1}`));
+    const out = [drawButtons(), h('h4', {}, 'Search areas'), items.length ? h('ul', { class: 'pick', id: 'area-list' }, items) : h('p', { class: 'help' }, 'None yet: draw one on the map.'),
+      h('h4', {}, 'Exclusion zones'), excl.length ? h('ul', { class: 'pick' }, excl) : h('p', { class: 'help' }, 'None.')];
+    if (st.sel?.kind === 'area' && d.areas.features[st.sel.index]) {
+      const i = st.sel.index, base = `areas.features[${i}].properties`;
+      out.push(h('div', { class: 'card', id: 'area-form' }, h('h4', {}, 'Selected area'),
+        F({ path: 'name', label: 'Name', type: 'text' }, base),
+        F({ path: 'priority', label: 'Priority', type: 'int', min: 1, max: 100, help: '1 is searched first; the lowest priority goes first when time or energy run short' }, base),
+        hydrologyForm(`${base}.hydrology`, 'Hydrology of this area'),
+        h('button', { class: 'danger', onclick: () => { d.areas.features.splice(i, 1); st.sel = null; markDirty(); drawShapes(false); renderPanel(); } }, 'Delete this area')));
+    } else if (st.sel?.kind === 'exclusion' && d.exclusions.features[st.sel.index]) {
+      const i = st.sel.index, base = `exclusions.features[${i}].properties`;
+      if (!d.exclusions.features[i].properties) d.exclusions.features[i].properties = {};
+      out.push(h('div', { class: 'card' }, h('h4', {}, 'Selected exclusion zone'),
+        F({ path: 'name', label: 'Name', type: 'text', optional: true }, base), F({ path: 'reason', label: 'Reason', type: 'text', optional: true }, base),
+        h('button', { class: 'danger', onclick: () => { d.exclusions.features.splice(i, 1); st.sel = null; markDirty(); drawShapes(false); renderPanel(); } }, 'Delete this zone')));
+    }
+    return out;
+  }
+  function profileTable(base, key, cols, dflt) {
+    const rows = getPath(doc(), `${base}.${key}`) || [];
+    return h('div', { class: 'profile' },
+      h('table', {}, h('tr', {}, cols.map((c) => h('th', {}, `${c.label} (${c.unit})`)), h('th', {})),
+        rows.map((r, i) => h('tr', {}, cols.map((c) => h('td', {}, field(doc(), `${base}.${key}[${i}]`, { path: c.path, label: '', min: c.min, max: c.max }, markDirty))),
+          h('td', {}, h('button', { title: 'Remove this row', onclick: () => { rows.splice(i, 1); if (!rows.length) delete getPath(doc(), base)[key]; markDirty(); renderPanel(); } }, '×'))))),
+      h('button', { onclick: () => { const hy = getPath(doc(), base); hy[key] = hy[key] || []; const last = hy[key][hy[key].length - 1]; hy[key].push(last ? { ...last, depth_m: (last.depth_m || 0) + 10 } : { ...dflt }); markDirty(); renderPanel(); } }, `+ ${key === 'current_profile' ? 'current' : 'sound speed'} at a depth`));
+  }
+  function hydrologyForm(base, title) {
+    if (!getPath(doc(), base)) setPath(doc(), base, { depth_m: 30 });
+    const hy = getPath(doc(), base);
+    const useProfile = Array.isArray(hy.current_profile);
+    return h('div', { class: 'hydrology' }, h('h4', {}, title),
+      F({ path: 'depth_m', label: 'Water depth', unit: 'm', min: 0, max: 11000 }, base),
+      h('label', { class: 'field' }, h('span', { class: 'label' }, 'Current'),
+        h('select', { onchange: (e) => { if (e.target.value === 'profile') { hy.current_profile = [{ depth_m: 0, speed_mps: hy.current?.speed_mps ?? 0, toward_deg: hy.current?.toward_deg ?? 0 }]; delete hy.current; } else { hy.current = { speed_mps: hy.current_profile?.[0]?.speed_mps ?? 0, toward_deg: hy.current_profile?.[0]?.toward_deg ?? 0 }; delete hy.current_profile; } markDirty(); renderPanel(); } },
+          h('option', { value: 'uniform', selected: !useProfile }, 'the same at every depth'), h('option', { value: 'profile', selected: useProfile }, 'a profile over depth'))),
+      useProfile ? profileTable(base, 'current_profile', [{ path: 'depth_m', label: 'depth', unit: 'm', min: 0 }, { path: 'speed_mps', label: 'speed', unit: 'm/s', min: 0 }, { path: 'toward_deg', label: 'toward', unit: '°', min: 0, max: 360 }], { depth_m: 0, speed_mps: 0.2, toward_deg: 0 })
+        : h('div', { class: 'row' }, F({ path: 'current.speed_mps', label: 'Speed', unit: 'm/s', min: 0, optional: true }, base), F({ path: 'current.toward_deg', label: 'Toward', unit: '° true', min: 0, max: 360, optional: true }, base)),
+      F({ path: 'sound_speed_mps', label: 'Sound speed', unit: 'm/s', min: 1400, max: 1600, optional: true, help: 'blank: 1500, or the mean of the profile' }, base),
+      h('details', { open: Array.isArray(hy.sound_speed_profile) }, h('summary', {}, 'Sound-speed profile'), profileTable(base, 'sound_speed_profile', [{ path: 'depth_m', label: 'depth', unit: 'm', min: 0 }, { path: 'speed_mps', label: 'speed', unit: 'm/s', min: 1400, max: 1600 }], { depth_m: 0, speed_mps: 1500 })),
+      h('div', { class: 'row' }, F({ path: 'sea_state', label: 'Sea state', unit: 'Douglas 0–9', type: 'int', min: 0, max: 9, optional: true }, base),
+        F({ path: 'bottom', label: 'Bottom', type: 'select', options: BOTTOMS, optional: true }, base)));
+  }
+  function objectsTab() {
+    const objs = doc().objects || (doc().objects = []);
+    const areaNames = (doc().areas?.features || []).map((f) => f.properties?.name).filter(Boolean);
+    return [h('p', { class: 'help' }, 'What is searched for: the planner sizes the sweep to find them with the required probability.'),
+      objs.map((o, i) => h('div', { class: 'card' },
+        h('div', { class: 'row' }, F({ path: 'class', label: 'Class', type: 'text' }, `objects[${i}]`), F({ path: 'expected_count', label: 'Expected', unit: 'count', type: 'int', min: 1 }, `objects[${i}]`)),
+        h('div', { class: 'row' }, F({ path: 'size_m[0]', label: 'Length', unit: 'm', min: 0 }, `objects[${i}]`), F({ path: 'size_m[1]', label: 'Width', unit: 'm', min: 0 }, `objects[${i}]`), F({ path: 'size_m[2]', label: 'Height', unit: 'm', min: 0 }, `objects[${i}]`)),
+        h('div', { class: 'row' }, F({ path: 'detectability', label: 'Detectability', unit: '× sensor', min: 0, max: 2, optional: true }, `objects[${i}]`),
+          h('label', { class: 'field' }, h('span', { class: 'label' }, 'Areas'),
+            h('input', { type: 'text', value: (o.areas || []).join(', '), placeholder: `all (${areaNames.join(', ')})`, dataset: { field: `objects[${i}].areas` }, onchange: (e) => { const v = e.target.value.split(',').map((s) => s.trim()).filter(Boolean); if (v.length) o.areas = v; else delete o.areas; markDirty(); } }),
+            h('span', { class: 'field-error' }))),
+        o.truth ? h('p', { class: 'help' }, `${o.truth.length} ground-truth position(s) for simulated runs `, h('button', { onclick: () => { delete o.truth; markDirty(); renderPanel(); } }, 'clear')) : null,
+        h('button', { class: 'danger', onclick: () => { objs.splice(i, 1); markDirty(); renderPanel(); } }, 'Remove'))),
+      h('button', { onclick: () => { objs.push({ class: 'target', size_m: [2, 1, 0.5], expected_count: 1 }); markDirty(); renderPanel(); } }, '+ Object class')];
+  }
+  function surveyTab() {
+    const b = 'requirements';
+    return [
+      h('div', { class: 'row' }, F({ path: 'sensor', label: 'Sensor', type: 'select', options: ['sidescan', 'camera', 'magnetometer'] }, b), F({ path: 'range_m', label: 'Range', unit: 'm per side', min: 0 }, b)),
+      h('div', { class: 'row' }, F({ path: 'altitude_m', label: 'Altitude', unit: 'm above the floor', min: 0 }, b), F({ path: 'pod', label: 'Probability of detection', unit: '0–1', min: 0, max: 1, step: 0.01 }, b)),
+      h('div', { class: 'row' }, F({ path: 'overlap', label: 'Overlap', unit: '0–1', min: 0, max: 1, step: 0.05 }, b), F({ path: 'pod_law', label: 'Detection law', type: 'select', options: ['exponential', 'inverse-cube', 'definite-range'], optional: true }, b)),
+      h('div', { class: 'row' }, F({ path: 'energy_reserve', label: 'Energy reserve', unit: '0–1 of endurance', min: 0, max: 1, step: 0.05 }, b), F({ path: 'max_duration_h', label: 'Time limit', unit: 'h (blank: none)', min: 0, optional: true }, b)),
+      h('div', { class: 'row' }, F({ path: 'nadir_gap_m', label: 'Nadir gap', unit: 'm', min: 0, optional: true, help: 'blank: twice the altitude for side-scan' }, b), F({ path: 'margin_m', label: 'Margin', unit: 'm', min: 0, optional: true }, b)),
+      F({ path: 'document_contacts', label: 'Document contacts with the camera', type: 'bool' }, b),
+    ];
+  }
+  function fleetTab() {
+    const b = 'fleet';
+    return [
+      h('div', { class: 'row' }, F({ path: 'vehicle', label: 'Vehicle model', type: 'select', options: st.vehicles }, b), F({ path: 'count', label: 'Vehicles', unit: '1 leader + followers', type: 'int', min: 1, max: 16 }, b)),
+      h('div', { class: 'row' }, F({ path: 'formation', label: 'Formation', type: 'select', options: ['line-abreast', 'echelon', 'column', 'partition'] }, b), F({ path: 'cruise_speed_mps', label: 'Cruise speed', unit: 'm/s', min: 0, max: 10, step: 0.1 }, b)),
+      h('div', { class: 'row' }, F({ path: 'endurance_wh', label: 'Endurance', unit: 'Wh per vehicle', min: 0 }, b), F({ path: 'hotel_w', label: 'Hotel load', unit: 'W', min: 0, optional: true }, b), F({ path: 'payload_w', label: 'Payload', unit: 'W', min: 0, optional: true }, b)),
+    ];
+  }
+  function revisionsTab() {
+    const box = h('div', {}, 'Loading…');
+    get(`/api/missions/${st.id}/revisions`).then((r) => {
+      box.replaceChildren(h('table', { class: 'list', id: 'revisions' }, h('tr', {}, h('th', {}, 'Rev.'), h('th', {}, 'Saved'), h('th', {}, 'Name'), h('th', {})),
+        r.revisions.map((v) => h('tr', {}, h('td', {}, v.revision), h('td', { class: 'muted' }, v.created_at.replace('T', ' ').slice(0, 19)), h('td', {}, v.name || ''),
+          h('td', {}, v.revision === (st.current || st.revision) && !st.viewingRevision ? h('span', { class: 'muted' }, 'current') : h('a', { href: `#/missions/${st.id}?revision=${v.revision}` }, 'view'))))));
+    }).catch((e) => box.replaceChildren(h('p', { class: 'error' }, e.message)));
+    const plans = h('div', {}, '');
+    get(`/api/missions/${st.id}/plans`).then((r) => {
+      const list = r.plans || [];
+      plans.replaceChildren(h('h4', {}, 'Plans'), list.length ? h('ul', {}, list.map((p) => h('li', {}, h('a', { href: `#/plans/${p.id}` }, `plan ${p.id}`), ` of revision ${p.revision}`, p.summary ? ` · ${p.summary.feasible ? 'feasible' : 'not feasible'}` : ''))) : h('p', { class: 'help' }, 'None yet.'));
+    }).catch(() => {});
+    return [box, plans];
+  }
+
+  // -- actions --
+  async function save() {
+    try {
+      if (st.id === null) {
+        const r = await post('/api/missions', doc());
+        st.dirty = false; st.errors = [];
+        notice(`Created mission ${r.id}`);
+        location.hash = `#/missions/${r.id}`;
+        return true;
+      }
+      const r = await api('PUT', `/api/missions/${st.id}`, doc(), { 'If-Match': String(st.revision) });
+      st.revision = r.revision; st.current = r.revision; st.dirty = false; st.errors = [];
+      notice(`Saved revision ${r.revision}`);
+      renderPanel();
+      return true;
+    } catch (e) {
+      if (e.status === 409) notice(`Someone saved a newer revision meanwhile: reload to see it (${e.message})`, 'error');
+      else if (e instanceof ApiError && e.errors.length) { st.errors = e.errors; renderPanel(); notice(`Not saved: ${e.errors.length} problem(s), shown next to their fields`, 'error'); }
+      else notice(e.message, 'error');
+      return false;
+    }
+  }
+  async function plan() {
+    if ((st.dirty || st.id === null) && !(await save())) return;
+    if (st.id === null) return;
+    const btn = $('#plan', panel);
+    btn.disabled = true; btn.textContent = 'Planning…';
+    try {
+      const r = await post(`/api/missions/${st.id}/plans`);
+      location.hash = `#/plans/${r.id}`;
+    } catch (e) {
+      if (e.errors?.length) { st.errors = e.errors; renderPanel(); }
+      notice(`The planners refused: ${e.message}`, 'error');
+      btn.disabled = false; btn.textContent = 'Plan ▶';
+    }
+  }
+  async function restoreRevision() {
+    try {
+      const cur = await get(`/api/missions/${st.id}`);
+      const r = await api('PUT', `/api/missions/${st.id}`, doc(), { 'If-Match': String(cur.revision) });
+      notice(`Restored as revision ${r.revision}`);
+      location.hash = `#/missions/${st.id}`;
+    } catch (e) { notice(e.message, 'error'); }
+  }
+  async function importShapes() {
+    const f = await readFile('.geojson,.json,.kml,application/json,application/vnd.google-earth.kml+xml');
+    if (!f) return;
+    if (f.error) return notice(f.error, 'error');
+    let gj;
+    try {
+      if (/\.kml$/i.test(f.name) || f.text.trimStart().startsWith('<')) {
+        const xml = new DOMParser().parseFromString(f.text, 'text/xml');
+        if (xml.querySelector('parsererror')) throw new Error('not well-formed XML');
+        gj = toGeoJSON.kml(xml);
+      } else gj = JSON.parse(f.text);
+    } catch (e) { return notice(`${f.name}: ${e.message}`, 'error'); }
+    if (gj.areas && gj.fleet) { st.doc = gj; st.dirty = true; drawShapes(true); renderPanel(); return notice('Loaded the whole mission document: save to keep it'); }
+    const feats = gj.type === 'FeatureCollection' ? gj.features : gj.type === 'Feature' ? [gj] : [{ type: 'Feature', properties: {}, geometry: gj }];
+    let na = 0, ne = 0;
+    const d = doc();
+    for (const ft of feats) {
+      const g = ft && ft.geometry;
+      if (!g) continue;
+      const polys = g.type === 'Polygon' ? [g.coordinates] : g.type === 'MultiPolygon' ? g.coordinates : [];
+      for (const rings of polys) {
+        const p = ft.properties || {};
+        const geom = { type: 'Polygon', coordinates: rings.map((r) => r.map(([x, y]) => [round7(x), round7(y)])) };
+        if (/exclu/i.test(`${p.role || ''} ${p.kind || ''} ${p.type || ''}`)) {
+          d.exclusions = d.exclusions || { type: 'FeatureCollection', features: [] };
+          d.exclusions.features.push({ type: 'Feature', properties: { name: String(p.name || `exclusion-${d.exclusions.features.length + 1}`), reason: String(p.reason || p.description || '') }, geometry: geom });
+          ne++;
+        } else {
+          const name = String(p.name || `area-${d.areas.features.length + 1}`);
+          d.areas.features.push({ type: 'Feature', properties: { name, priority: Number(p.priority) || 1, hydrology: p.hydrology || JSON.parse(JSON.stringify(d.transit_hydrology)) }, geometry: geom });
+          na++;
+        }
+      }
+    }
+    if (!na && !ne) return notice(`${f.name}: no polygons in it`, 'error');
+    markDirty(); drawShapes(true); renderPanel();
+    notice(`Imported ${na} area(s) and ${ne} exclusion zone(s) from ${f.name}`);
+  }
+  function exportShapes(kind) {
+    const d = doc();
+    const feats = [...(d.areas?.features || []).map((f) => ({ ...f, properties: { ...f.properties, role: 'area' } })),
+      ...(d.exclusions?.features || []).map((f) => ({ ...f, properties: { ...(f.properties || {}), role: 'exclusion' } }))];
+    if (kind === 'geojson') return download(`${slug(d.name)}.geojson`, JSON.stringify({ type: 'FeatureCollection', features: feats }, null, 1), 'application/geo+json');
+    const esc = (s) => String(s ?? '').replace(/[<>&"]/g, (c) => ({ '<': '&lt;', '>': '&gt;', '&': '&amp;', '"': '&quot;' }[c]));
+    const ring = (r) => r.map(([x, y]) => `${x},${y},0`).join(' ');
+    const pm = (f) => `<Placemark><name>${esc(f.properties.name)}</name><styleUrl>#${f.properties.role}</styleUrl>
+<ExtendedData><Data name="role"><value>${f.properties.role}</value></Data>${f.properties.priority ? `<Data name="priority"><value>${f.properties.priority}</value></Data>` : ''}</ExtendedData>
+<Polygon><outerBoundaryIs><LinearRing><coordinates>${ring(f.geometry.coordinates[0])}</coordinates></LinearRing></outerBoundaryIs>${f.geometry.coordinates.slice(1).map((r) => `<innerBoundaryIs><LinearRing><coordinates>${ring(r)}</coordinates></LinearRing></innerBoundaryIs>`).join('')}</Polygon></Placemark>`;
+    const kml = `<?xml version="1.0" encoding="UTF-8"?>
+<kml xmlns="http://www.opengis.net/kml/2.2"><Document><name>${esc(d.name)}</name>
+<Style id="area"><LineStyle><color>ffc06515</color><width>2</width></LineStyle><PolyStyle><color>3fc06515</color></PolyStyle></Style>
+<Style id="exclusion"><LineStyle><color>ff2828c6</color><width>2</width></LineStyle><PolyStyle><color>3f7373e5</color></PolyStyle></Style>
+${feats.map(pm).join('\n')}</Document></kml>`;
+    download(`${slug(d.name)}.kml`, kml, 'application/vnd.google-earth.kml+xml');
+  }
+
+  drawShapes(true);
+  renderPanel();
+  const beforeUnload = (e) => { if (st.dirty) { e.preventDefault(); e.returnValue = ''; } };
+  window.addEventListener('beforeunload', beforeUnload);
+  return () => {
+    map.off('pm:create', onCreate); map.off('pm:cut', onCut); map.off('click', onMapClick); map.off('pm:remove', onEdit);
+    map.pm.disableDraw(); if (map.pm.globalEditModeEnabled()) map.pm.disableGlobalEditMode();
+    if (map.pm.globalCutModeEnabled && map.pm.globalCutModeEnabled()) map.pm.disableGlobalCutMode();
+    window.removeEventListener('beforeunload', beforeUnload);
+    layers.remove();
+  };
+}
+
+export function slug(s) { return String(s || 'mission').toLowerCase().replace(/[^a-z0-9]+/g, '-').replace(/^-|-$/g, '').slice(0, 60) || 'mission'; }

@@ -1,0 +1,123 @@
+// plan.js — the Plan screen: what the global planner made of a mission revision. Lanes
+// per vehicle in their colours with the sweep direction, transits dashed, turns thin,
+// camera documentation dotted; the summary (duration, lengths, energy per vehicle
+// against the budget, pod per area, warnings, feasibility and the proposed fix); the
+// exports the server writes; and the form that starts a simulated run of the plan.
+/* global L */
+import { get, post } from './api.js';
+import { h, fill, $, fmt, fmtDuration, km, notice } from './ui.js';
+import { vehicleColour, arrowIcon, bearingDeg } from './map.js';
+
+export function drawMission(layer, mission) {
+  L.geoJSON(mission.areas, { style: { color: '#1565c0', weight: 2, fillOpacity: 0.06 }, interactive: false }).addTo(layer);
+  if (mission.exclusions) L.geoJSON(mission.exclusions, { style: { color: '#c62828', weight: 2, dashArray: '6 4', fillOpacity: 0.12 }, interactive: false }).addTo(layer);
+  if (mission.launch) {
+    L.marker([mission.launch.lat, mission.launch.lon], { interactive: false, icon: L.divIcon({ className: 'launch-icon', html: '⚓', iconSize: [24, 24], iconAnchor: [12, 12] }) }).addTo(layer);
+  }
+}
+
+// The legs of a plan as map layers, one group per vehicle (so each can be hidden).
+export function drawLegs(plan, opts = {}) {
+  const groups = [];
+  for (const v of plan.vehicles) {
+    const c = vehicleColour(v.id);
+    const g = L.featureGroup();
+    let lane = 0;
+    for (const leg of v.legs) {
+      const ll = leg.path.map((p) => [p[1], p[0]]);
+      const style = {
+        lane: { color: c, weight: 3, opacity: opts.faint ? 0.35 : 0.9 },
+        transit: { color: c, weight: 2, dashArray: '8 6', opacity: opts.faint ? 0.3 : 0.8 },
+        turn: { color: c, weight: 1.2, opacity: opts.faint ? 0.25 : 0.6 },
+        document: { color: '#111', weight: 2, dashArray: '2 4', opacity: 0.9 },
+      }[leg.kind] || { color: c, weight: 1 };
+      const line = L.polyline(ll, { ...style, interactive: !opts.faint });
+      if (!opts.faint) line.bindTooltip(`vehicle ${v.id + 1} · ${leg.kind}${leg.area ? ` in ${leg.area}` : ''} · ${fmt(leg.length_m, 0)} m · ${fmtDuration(leg.t_start_s)}–${fmtDuration(leg.t_end_s)}`, { sticky: true });
+      g.addLayer(line);
+      if (leg.kind === 'lane' && !opts.faint && leg.path.length >= 2 && lane++ % 2 === 0) {
+        const a = leg.path[0], b = leg.path[leg.path.length - 1];
+        const mid = [(a[1] + b[1]) / 2, (a[0] + b[0]) / 2];
+        g.addLayer(L.marker(mid, { interactive: false, keyboard: false, icon: arrowIcon(c, bearingDeg(a, b)) }));
+      }
+    }
+    groups.push(g);
+  }
+  return groups;
+}
+
+export async function enterPlan(ctx, params) {
+  const { map, panel } = ctx;
+  ctx.setMapMode('plain');
+  const id = Number(params.id);
+  const layer = L.featureGroup().addTo(map);
+  let p;
+  try { p = await get(`/api/plans/${id}`); } catch (e) { fill(panel, h('h2', {}, `Plan ${id}`), h('p', { class: 'error' }, e.message)); return () => layer.remove(); }
+  const plan = p.plan, s = plan.summary, m = plan.mission;
+  drawMission(layer, m);
+  const groups = drawLegs(plan);
+  groups.forEach((g) => g.addTo(layer));
+  if (layer.getBounds().isValid()) map.fitBounds(layer.getBounds().pad(0.08));
+
+  const budget = s.energy_budget_wh;
+  const energyRows = (s.energy_wh || []).map((e, i) => h('tr', {},
+    h('td', {}, h('label', {}, h('input', { type: 'checkbox', checked: true, onchange: (ev) => (ev.target.checked ? groups[i].addTo(layer) : groups[i].remove()) }),
+      h('span', { class: 'swatch', style: { background: vehicleColour(i) } }), ` ${i + 1}${i === 0 ? ' (leader)' : ''}`)),
+    h('td', {}, h('div', { class: `bar${e > budget ? ' over' : ''}` }, h('div', { style: { width: `${Math.min(100, (100 * e) / (budget || 1))}%` } }))),
+    h('td', { class: 'num' }, `${fmt(e, 0)} Wh`)));
+  const fix = s.proposed_fix;
+  fill(panel, 
+    h('h2', {}, `Plan ${id}`, h('span', { class: `badge ${s.feasible ? 'ok' : 'bad'}`, id: 'feasible' }, s.feasible ? 'feasible' : 'not feasible')),
+    h('p', { class: 'muted' }, h('a', { href: `#/missions/${p.mission_id}` }, m.name), ` · revision ${p.revision} · ${p.created_at.replace('T', ' ').slice(0, 16)}`),
+    s.warnings?.length ? h('div', { class: 'error-box warn' }, h('strong', {}, 'Warnings'), h('ul', {}, s.warnings.map((w) => h('li', {}, w)))) : null,
+    fix ? h('div', { class: 'card', id: 'proposed-fix' }, h('h4', {}, 'Proposed fix'), h('ul', {},
+      fix.vehicles ? h('li', {}, `fly it with ${fix.vehicles} vehicles`) : null,
+      fix.shortfall_wh ? h('li', {}, `or find ${fmt(fix.shortfall_wh, 0)} Wh more per busiest vehicle`) : null,
+      fix.shortfall_s ? h('li', {}, `or allow ${fmtDuration(fix.shortfall_s)} more time`) : null,
+      fix.drop_lowest_priority_areas ? h('li', {}, `or drop: ${[].concat(fix.drop_lowest_priority_areas).join(', ')}`) : null,
+      fix.pod ? h('li', {}, `or accept a probability of detection of ${fix.pod}`) : null)) : null,
+    h('table', { class: 'kv', id: 'plan-summary' },
+      h('tr', {}, h('th', {}, 'Duration'), h('td', {}, fmtDuration(s.duration_s))),
+      h('tr', {}, h('th', {}, 'Survey lanes'), h('td', {}, `${km(s.coverage_length_m)} km`)),
+      h('tr', {}, h('th', {}, 'Transits'), h('td', {}, `${km(s.transit_length_m)} km`)),
+      h('tr', {}, h('th', {}, 'Turns'), h('td', {}, `${s.turns} (radius ${fmt(s.turn_radius_m, 1)} m)`)),
+      h('tr', {}, h('th', {}, 'Sweep width'), h('td', {}, `${fmt(s.sweep_width_m, 1)} m`)),
+      s.documentation_m ? h('tr', {}, h('th', {}, 'Documentation'), h('td', {}, `${km(s.documentation_m)} km, ${fmtDuration(s.documentation_s)}`)) : null,
+      h('tr', {}, h('th', {}, 'P(all found)'), h('td', {}, fmt(s.p_all_found, 3))),
+      h('tr', {}, h('th', {}, 'Expected detections'), h('td', {}, fmt(s.expected_detections, 2)))),
+    h('h4', {}, `Energy per vehicle (budget ${fmt(budget, 0)} Wh after the reserve)`),
+    h('table', { class: 'energy' }, energyRows),
+    h('h4', {}, 'Areas'),
+    h('table', { class: 'list', id: 'plan-areas' }, h('tr', {}, h('th', {}, 'Area'), h('th', {}, 'Lanes'), h('th', {}, 'Spacing'), h('th', {}, 'Sweep'), h('th', {}, 'pod')),
+      (s.areas || []).map((a) => h('tr', {}, h('td', {}, a.name), h('td', { class: 'num' }, a.lanes), h('td', { class: 'num' }, `${fmt(a.line_spacing_m, 1)} m`),
+        h('td', { class: 'num' }, `${fmt(a.sweep_angle_deg, 0)}°`), h('td', { class: 'num', title: (a.objects || []).map((o) => `${o.class}: ${o.pod}`).join(', ') }, fmt(a.pod_expected, 3))))),
+    h('h4', {}, 'Export'),
+    h('div', { class: 'toolbar' }, ['geojson', 'kml', 'csv', 'qgc'].map((f) => h('a', { class: 'button', href: `/api/plans/${id}/export?format=${f}`, download: `plan-${id}.${f === 'qgc' ? 'plan' : f}` }, f === 'qgc' ? 'QGC .plan' : f.toUpperCase()))),
+    h('h4', {}, 'Simulated run'),
+    h('form', { id: 'run-form', class: 'card', onsubmit: (e) => { e.preventDefault(); startRun(); } },
+      h('div', { class: 'row' },
+        h('label', { class: 'field' }, h('span', { class: 'label' }, 'Seed'), h('input', { name: 'seed', type: 'number', min: 0, step: 1, value: 1, dataset: { field: 'seed' } }), h('span', { class: 'field-error' })),
+        h('label', { class: 'field' }, h('span', { class: 'label' }, 'Time scale'), h('input', { name: 'time_scale', type: 'number', min: 0, step: 'any', value: 60, dataset: { field: 'time_scale' } }), h('span', { class: 'unit' }, '× real time (0: flat out)'), h('span', { class: 'field-error' })),
+        h('label', { class: 'field' }, h('span', { class: 'label' }, 'Frames'), h('input', { name: 'rate_hz', type: 'number', min: 0, step: 'any', value: 4, dataset: { field: 'rate_hz' } }), h('span', { class: 'unit' }, 'per s'), h('span', { class: 'field-error' }))),
+      h('label', { class: 'field wide' }, h('span', { class: 'label' }, 'Faults'), h('input', { name: 'faults', type: 'text', placeholder: 'e.g. thruster:2@1800, comms:1@600 (kind thruster|comms|nav|battery : vehicle @ s)', dataset: { field: 'faults' } }), h('span', { class: 'field-error' })),
+      h('button', { class: 'primary', type: 'submit', id: 'start-run' }, 'Start run ▶')),
+    h('h4', {}, 'Runs of this plan'), h('div', { id: 'plan-runs' }, '…'));
+
+  async function startRun() {
+    const f = $('#run-form', panel);
+    const body = { seed: Number(f.seed.value), time_scale: Number(f.time_scale.value), rate_hz: Number(f.rate_hz.value) };
+    if (f.faults.value.trim()) body.faults = f.faults.value.replace(/\s+/g, '');
+    f.querySelectorAll('.field-error').forEach((x) => { x.textContent = ''; });
+    try {
+      const r = await post(`/api/plans/${id}/runs`, body);
+      location.hash = `#/runs/${r.id}`;
+    } catch (e) {
+      const slot = e.field && f.querySelector(`[data-field="${e.field}"]`);
+      if (slot) { slot.classList.add('invalid'); slot.parentElement.querySelector('.field-error').textContent = e.message; } else notice(e.message, 'error');
+    }
+  }
+  get('/api/runs?limit=200').then((r) => {
+    const mine = r.runs.filter((x) => x.plan_id === id);
+    $('#plan-runs', panel).replaceChildren(mine.length ? h('ul', {}, mine.map((x) => h('li', {}, h('a', { href: `#/runs/${x.id}` }, `run ${x.id}`), ` · seed ${x.seed} · ${x.state}`))) : h('p', { class: 'help' }, 'None yet.'));
+  }).catch(() => {});
+  return () => layer.remove();
+}

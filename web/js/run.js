@@ -1,0 +1,371 @@
+// run.js — the Run screen, live and replayed. Live: the websocket's frames, events,
+// status and summary of a flying run, with pause/resume/stop and the operator's
+// commands, which the server sends over the modelled links (they act when they reach a
+// vehicle). Replay: the stored telemetry (every 10 simulated s) and events of an ended
+// run, with a time scrubber and a speed control. Both draw the same scene, plots, event
+// log and, for one vehicle chosen on the map, the vehicle panel after seed 001's remote
+// station: each variable against its set-point, the autopilot's gains, tele-operation
+// (rudder, stern plane, rpm) and its remaining waypoints.
+/* global L */
+import { get, post, getAllTelemetry, Telemetry } from './api.js';
+import { h, fill, $, $$, fmt, fmtDuration, notice } from './ui.js';
+import { Scene } from './scene.js';
+import { Plots } from './plots.js';
+import { drawMission, drawLegs } from './plan.js';
+import { vehicleColour } from './map.js';
+
+const EVENT_CAP = 5000;
+
+export async function enterRun(ctx, params) {
+  const { map, panel, bottom } = ctx;
+  ctx.setMapMode('run');
+  const id = Number(params.id);
+  const base = L.layerGroup().addTo(map);
+  let run, plan;
+  try {
+    run = await get(`/api/runs/${id}`);
+    plan = (await get(`/api/plans/${run.plan_id}`)).plan;
+  } catch (e) { fill(panel, h('h2', {}, `Run ${id}`), h('p', { class: 'error' }, e.message)); return () => base.remove(); }
+  const mission = plan.mission, nv = plan.vehicles.length;
+  drawMission(base, mission);
+  drawLegs(plan, { faint: true }).forEach((g) => g.addTo(base));
+  const fitTo = L.featureGroup(); drawMission(fitTo, mission);
+  if (fitTo.getBounds().isValid()) map.fitBounds(fitTo.getBounds().pad(0.08));
+
+  const st = { live: ['queued', 'running', 'paused'].includes(run.state), state: run.state, t: 0, follow: false, sel: null, events: [], frames: 0, summary: run.summary || null, lastFrame: null, wpMode: false, waypoints: [] };
+  const scene = new Scene(map, { swathRange: mission.requirements.range_m, altitude: mission.requirements.altitude_m, onSelect: (v) => selectVehicle(v) });
+  bottom.hidden = false;
+  bottom.replaceChildren(h('div', { id: 'plots', class: 'plots' }), h('div', { id: 'events', class: 'events' }));
+  const plots = new Plots($('#plots', bottom), nv);
+  const wpLayer = L.layerGroup().addTo(map);
+
+  // -- panel --
+  fill(panel, 
+    h('h2', {}, `Run ${id} `, h('span', { class: 'badge', id: 'run-state' }, run.state), h('span', { class: 'badge', id: 'run-mode' }, st.live ? 'live' : 'replay')),
+    h('p', { class: 'muted' }, h('a', { href: `#/plans/${run.plan_id}` }, `plan ${run.plan_id}`), ` · `, h('a', { href: `#/missions/${run.mission_id}` }, mission.name), ` · seed ${run.seed}`, run.faults ? ` · faults ${run.faults}` : ''),
+    h('div', { class: 'clock' }, h('span', { id: 'sim-time' }, '0:00:00'), h('span', { class: 'muted' }, ' simulated · '), h('span', { id: 'frames' }, '0'), h('span', { class: 'muted' }, ' frames · coverage '), h('span', { id: 'coverage' }, '–')),
+    h('div', { id: 'transport', class: 'toolbar' }),
+    h('div', { id: 'group-commands', class: 'toolbar' }),
+    h('h4', {}, 'Vehicles'),
+    h('table', { class: 'list', id: 'vehicle-table' }, h('tr', {}, h('th', {}, ''), h('th', {}, 'Mode'), h('th', {}, 'Depth'), h('th', {}, 'Speed'), h('th', {}, 'Battery'), h('th', {}, 'Link'), h('th', {}, 'Threat')),
+      plan.vehicles.map((v) => h('tr', { dataset: { vehicle: v.id + 1 }, onclick: () => scene.select(v.id + 1) }, h('td', {}, h('span', { class: 'swatch', style: { background: vehicleColour(v.id) } }), ` ${v.id + 1}`),
+        h('td', { class: 'mode' }, '–'), h('td', { class: 'num depth' }, '–'), h('td', { class: 'num speed' }, '–'), h('td', { class: 'num battery' }, '–'), h('td', { class: 'link' }, '–'), h('td', { class: 'threat' }, '–')))),
+    h('div', { id: 'vehicle-panel' }),
+    h('div', { id: 'run-summary' }),
+    h('p', { class: 'help' }, 'Keys: space play/pause · f follow the chosen vehicle · 1–9 choose a vehicle · Esc stop following'));
+
+  // -- event log --
+  const evBox = $('#events', bottom);
+  const kinds = new Set();
+  evBox.replaceChildren(h('div', { class: 'toolbar' },
+    h('select', { id: 'ev-kind', onchange: renderEvents }, h('option', { value: '' }, 'every kind')),
+    h('select', { id: 'ev-vehicle', onchange: renderEvents }, h('option', { value: '' }, 'every vehicle'), plan.vehicles.map((v) => h('option', { value: v.id + 1 }, `vehicle ${v.id + 1}`)), h('option', { value: '-1' }, 'the group')),
+    h('input', { id: 'ev-text', type: 'search', placeholder: 'filter…', oninput: renderEvents })),
+  h('div', { class: 'event-list', id: 'event-list' }));
+  function eventRow(e) {
+    return h('div', { class: `ev ev-${e.kind}`, onclick: () => { if (isFinite(e.lat)) map.panTo([e.lat, e.lon]); } },
+      h('span', { class: 't' }, fmtDuration(e.t_s)), h('span', { class: 'k' }, e.kind), h('span', { class: 'v' }, e.vehicle > 0 ? `#${e.vehicle}` : 'group'), h('span', {}, e.text || ''));
+  }
+  function filterOk(e) {
+    const k = $('#ev-kind', evBox).value, v = $('#ev-vehicle', evBox).value, q = $('#ev-text', evBox).value.toLowerCase();
+    return (!k || e.kind === k) && (!v || String(e.vehicle) === v) && (!q || `${e.kind} ${e.text}`.toLowerCase().includes(q));
+  }
+  function renderEvents() {
+    const list = $('#event-list', evBox);
+    const shown = st.live ? st.events : st.events.slice(0, player.ev);
+    list.replaceChildren(...shown.filter(filterOk).slice(-600).map(eventRow));
+    list.scrollTop = list.scrollHeight;
+  }
+  function appendEventRow(e) {
+    const list = $('#event-list', evBox);
+    const stick = list.scrollTop + list.clientHeight >= list.scrollHeight - 20;
+    list.append(eventRow(e));
+    while (list.childElementCount > 600) list.firstChild.remove();
+    if (stick) list.scrollTop = list.scrollHeight;
+  }
+  // live: every event as it comes; replay: kept, and shown as the player passes it
+  function addEvent(e, render = true) {
+    st.events.push(e);
+    if (st.events.length > EVENT_CAP) st.events.splice(0, st.events.length - EVENT_CAP);
+    if (!kinds.has(e.kind)) { kinds.add(e.kind); $('#ev-kind', evBox).append(h('option', { value: e.kind }, e.kind)); }
+    if (!st.live) return;
+    if (e.kind === 'detection' || e.kind === 'documented') scene.contact(e);
+    if (render && filterOk(e)) appendEventRow(e);
+  }
+
+  // -- frames --
+  function showFrame(fr, toPlots = true) {
+    st.t = fr.t_s;
+    st.lastFrame = fr;
+    scene.update(fr.t_s, fr.vehicles, fr.rhab);
+    if (toPlots) plots.push(fr.t_s, fr.vehicles);
+    $('#sim-time', panel).textContent = fmtDuration(fr.t_s);
+    $('#frames', panel).textContent = ++st.frames;
+    if (fr.coverage_fraction !== undefined) $('#coverage', panel).textContent = `${fmt(100 * fr.coverage_fraction, 1)} %`;
+    for (const v of fr.vehicles) {
+      const row = panel.querySelector(`#vehicle-table tr[data-vehicle="${v.id}"]`);
+      if (!row) continue;
+      row.querySelector('.mode').textContent = v.mode;
+      row.querySelector('.depth').textContent = `${fmt(v.depth_m, 1)} m`;
+      row.querySelector('.speed').textContent = `${fmt(v.u_mps, 2)}`;
+      row.querySelector('.battery').textContent = `${fmt(v.battery_wh, 0)} Wh`;
+      const age = v.id === 1 ? v.post?.age_s : v.leader_age_s;
+      const link = row.querySelector('.link');
+      link.textContent = age === undefined || age === null || age < 0 ? '–' : `${fmt(age, 0)} s`;
+      link.className = `link ${age < 0 || age === undefined ? '' : age <= 20 ? 'ok' : age <= 90 ? 'warn' : 'bad'}`;
+      const th = row.querySelector('.threat');
+      th.textContent = v.threat; th.className = `threat thr-${v.threat}`;
+    }
+    if (st.follow && st.sel) { const p = scene.position(st.sel); if (p) map.panTo(p, { animate: false }); }
+    if (st.sel) updateVehiclePanel();
+  }
+  function showSummary(s) {
+    if (!s) return;
+    st.summary = s;
+    $('#run-summary', panel).replaceChildren(h('h4', {}, 'Summary'), h('table', { class: 'kv', id: 'summary-table' },
+      [['Duration', `${fmtDuration(s.duration_s)} (planned ${fmtDuration(s.planned_duration_s)})`], ['Finished', s.finished ? 'yes' : 'no'],
+        ['Recovered / adrift', `${s.vehicles_recovered} / ${s.vehicles_adrift}`], ['Coverage', `${fmt(100 * s.coverage_fraction, 2)} %`],
+        ['Objects found', `${s.contacts_detected} of ${s.objects_placed} (${s.contacts_documented} documented, ${s.false_alarms} false alarms)`],
+        ['pod achieved / expected', `${fmt(s.pod_achieved, 3)} / ${fmt(s.pod_expected, 3)}`], ['Closest approach', `${fmt(s.min_separation_m, 1)} m · ${s.collisions} collisions · ${s.floor_contacts} floor contacts`],
+        ['Navigation error', `${fmt(s.nav_error_rms_m, 1)} m rms, ${fmt(s.nav_error_max_m, 1)} m max`],
+        ['Energy', (s.energy_wh || []).map((e, i) => `${i + 1}: ${fmt(e, 0)} Wh`).join(' · ')],
+        ['Replans', `${s.replans ?? '–'} · lanes orphaned ${s.lanes_orphaned ?? '–'}, recovered ${s.lanes_recovered ?? '–'}`]].map(([k, v]) => h('tr', {}, h('th', {}, k), h('td', {}, v)))));
+  }
+  function setState(s) {
+    st.state = s;
+    const b = $('#run-state', panel);
+    b.textContent = s; b.className = `badge state-${s}`;
+    renderTransport();
+  }
+
+  // -- transport: live controls or the replay player --
+  const player = { playing: false, speed: 60, frames: [], idx: 0, ev: 0, raf: 0, wall: 0, duration: 0 };
+  function renderTransport() {
+    const tr = $('#transport', panel), gc = $('#group-commands', panel);
+    if (st.live) {
+      const flying = st.state === 'running', paused = st.state === 'paused';
+      tr.replaceChildren(
+        h('button', { id: 'pause', disabled: !flying, onclick: () => runAction('pause') }, '❚❚ Pause'),
+        h('button', { id: 'resume', disabled: !paused, onclick: () => runAction('resume') }, '▶ Resume'),
+        h('button', { id: 'stop', class: 'danger', disabled: !(flying || paused || st.state === 'queued'), onclick: () => { if (confirm('End this run where it is?')) runAction('stop'); } }, '■ Stop'));
+      gc.replaceChildren(h('span', { class: 'muted' }, 'Group: '),
+        h('button', { disabled: !flying, title: 'Every vehicle circles where it is', onclick: () => command({ command: 'hold' }) }, 'Hold'),
+        h('button', { disabled: !flying, onclick: () => command({ command: 'resume' }) }, 'Resume plan'),
+        h('button', { disabled: !flying, class: 'danger', title: 'Every vehicle straight back to the launch', onclick: () => { if (confirm('Abort: every vehicle home now?')) command({ command: 'abort' }); } }, 'Abort'));
+    } else {
+      gc.replaceChildren();
+      tr.replaceChildren(
+        h('button', { id: 'play', onclick: togglePlay }, player.playing ? '❚❚' : '▶'),
+        h('input', { id: 'scrubber', type: 'range', min: 0, max: Math.max(1, player.duration), step: 1, value: st.t, oninput: (e) => seek(Number(e.target.value)) }),
+        h('select', { id: 'speed', onchange: (e) => { player.speed = Number(e.target.value); } }, [10, 30, 60, 120, 300, 600, 1200].map((x) => h('option', { value: x, selected: x === player.speed }, `${x}×`))));
+    }
+  }
+  async function runAction(a) {
+    try { const r = await post(`/api/runs/${id}/${a}`); if (r && r.state) setState(r.state); } catch (e) { notice(e.message, 'error'); }
+  }
+  async function command(body) {
+    try { await post(`/api/runs/${id}/commands`, body); notice(`Sent "${body.command}"${body.vehicle ? ` to vehicle ${body.vehicle}` : ''}: it travels the radio and acoustic links`); addEvent({ t_s: st.t, kind: 'sent', vehicle: body.vehicle || -1, text: `operator sent ${body.command}` }); return true; } catch (e) { notice(`${e.field ? `${e.field}: ` : ''}${e.message}`, 'error'); return false; }
+  }
+  function togglePlay() {
+    if (st.live) { if (st.state === 'running') runAction('pause'); else if (st.state === 'paused') runAction('resume'); return; }
+    player.playing = !player.playing;
+    if (player.playing && player.idx >= player.frames.length) seek(0);
+    player.wall = performance.now();
+    $('#play', panel).textContent = player.playing ? '❚❚' : '▶';
+    if (player.playing) player.raf = requestAnimationFrame(tick);
+  }
+  function tick(now) {
+    if (!player.playing) return;
+    const dt = Math.min(0.5, (now - player.wall) / 1000);
+    player.wall = now;
+    advanceTo(st.t + dt * player.speed);
+    if (player.idx >= player.frames.length) { player.playing = false; renderTransport(); return; }
+    player.raf = requestAnimationFrame(tick);
+  }
+  // replay: frames and events up to t, from where the player stands
+  function advanceTo(t) {
+    while (player.idx < player.frames.length && player.frames[player.idx].t_s <= t) showFrame(player.frames[player.idx++]);
+    while (player.ev < st.events.length && st.events[player.ev].t_s <= t) {
+      const e = st.events[player.ev++];
+      if (e.kind === 'detection' || e.kind === 'documented') scene.contact(e);
+      if (filterOk(e)) appendEventRow(e);
+    }
+    st.t = Math.max(st.t, Math.min(t, player.duration));
+    const sc = $('#scrubber', panel);
+    if (sc) sc.value = st.t;
+    $('#sim-time', panel).textContent = fmtDuration(st.t);
+  }
+  function seek(t) {
+    if (t < st.t || player.idx === 0) {
+      scene.clear(); plots.reset();
+      player.idx = 0; player.ev = 0; st.frames = 0; st.t = 0;
+      $('#event-list', evBox).replaceChildren();
+    }
+    advanceTo(t);
+    st.t = t;
+  }
+
+  // -- vehicle panel --
+  function selectVehicle(v) {
+    st.sel = v;
+    plots.setSelected(v - 1);
+    $$('#vehicle-table tr', panel).forEach((r) => r.classList.toggle('selected', r.dataset.vehicle === String(v)));
+    renderVehiclePanel();
+  }
+  function renderVehiclePanel() {
+    const box = $('#vehicle-panel', panel);
+    const v = st.sel;
+    if (!v) { box.replaceChildren(); return; }
+    const canCommand = st.live && st.state === 'running';
+    box.replaceChildren(h('div', { class: 'card', id: 'vehicle-card' },
+      h('h4', {}, h('span', { class: 'swatch', style: { background: vehicleColour(v - 1) } }), ` Vehicle ${v}${v === 1 ? ' (leader)' : ''}`,
+        h('button', { class: 'small', onclick: () => { st.follow = !st.follow; renderVehiclePanel(); } }, st.follow ? 'following' : 'follow')),
+      h('table', { class: 'kv', id: 'vehicle-vars' }),
+      st.live ? [
+        h('div', { class: 'toolbar' }, h('button', { disabled: !canCommand, onclick: () => command({ command: 'return', vehicle: v }) }, 'Send home')),
+        h('details', { id: 'gains-box' }, h('summary', {}, 'Autopilot gains'), h('div', { id: 'gains' }, 'Loading…')),
+        h('details', { id: 'teleop-box' }, h('summary', {}, 'Tele-operation'), teleopForm(v, canCommand)),
+        h('details', { id: 'waypoints-box' }, h('summary', {}, 'Remaining waypoints'), waypointForm(v, canCommand))] : null));
+    updateVehiclePanel();
+    if (st.live) loadGains(v, canCommand);
+  }
+  function updateVehiclePanel() {
+    const tb = $('#vehicle-vars', panel);
+    if (!tb || !st.lastFrame) return;
+    const f = st.lastFrame.vehicles.find((x) => x.id === st.sel);
+    if (!f) return;
+    const sp = (x, d, u) => (x === null || x === undefined ? '–' : `${fmt(x, d)} ${u}`);
+    const rows = [
+      ['Mode', f.mode, ''], ['Heading', `${fmt(f.heading_deg, 1)}°`, f.heading_sp_deg !== undefined ? sp(f.heading_sp_deg, 1, '°') : ''],
+      ['Depth', `${fmt(f.depth_m, 2)} m`, f.depth_sp_m !== undefined ? sp(f.depth_sp_m, 2, 'm') : ''],
+      ['Speed', `${fmt(f.u_mps, 2)} m/s`, f.speed_sp_mps !== undefined ? sp(f.speed_sp_mps, 2, 'm/s') : ''],
+      ['Altitude', `${fmt(f.altitude_m, 1)} m`, `${fmt(mission.requirements.altitude_m, 1)} m`],
+      ['Pitch / roll', `${fmt(f.pitch_deg, 1)}° / ${fmt(f.roll_deg, 1)}°`, ''], ['Propeller', `${fmt(f.rpm, 0)} rpm`, ''],
+      ['Rudder / stern', `${fmt(f.rudder_deg, 1)}° / ${fmt(f.stern_deg, 1)}°`, ''], ['Battery', `${fmt(f.battery_wh, 0)} Wh`, `${fmt(f.energy_wh, 0)} Wh used`],
+      ['Threat', `${f.threat} (${fmt(f.threat_value, 2)})`, ''], ['Leader heard', f.leader_age_s < 0 ? 'never' : `${fmt(f.leader_age_s, 0)} s ago`, f.comm_ok ? 'link ok' : 'on its own clock'],
+      ['Post heard', f.post ? `${fmt(f.post.age_s, 0)} s ago` : 'never', ''], ['Plan progress τ', fmtDuration(f.tau_s), ''],
+    ];
+    tb.replaceChildren(h('tr', {}, h('th', {}, ''), h('th', {}, 'value'), h('th', {}, 'set-point')), rows.map(([k, a, b]) => h('tr', {}, h('th', {}, k), h('td', {}, a), h('td', { class: 'muted' }, b))));
+  }
+  async function loadGains(v, canCommand) {
+    const box = $('#gains', panel);
+    let g;
+    try { g = await get(`/api/runs/${id}/vehicles/${v}/gains`); } catch (e) { if (box) box.textContent = `Gains not available: ${e.message}`; return; }
+    if (!box || st.sel !== v) return;
+    const gains = g.gains || g;
+    const loops = Object.keys(gains);
+    box.replaceChildren(h('form', { id: 'gains-form', onsubmit: async (e) => {
+      e.preventDefault();
+      const out = {};
+      for (const input of $$('input', e.target)) { const [loop, k] = input.name.split('.'); if (input.value !== '') { out[loop] = out[loop] || {}; out[loop][k] = Number(input.value); } }
+      await command({ command: 'gains', vehicle: v, gains: out });
+    } }, h('table', { class: 'gains' }, h('tr', {}, h('th', {}, 'loop'), Object.keys(gains[loops[0]] || {}).map((k) => h('th', {}, k))),
+      loops.map((l) => h('tr', {}, h('th', {}, l), Object.entries(gains[l]).map(([k, x]) => h('td', {}, h('input', { type: 'number', step: 'any', min: 0, name: `${l}.${k}`, value: x, dataset: { field: `gains.${l}.${k}` } })))))),
+    h('button', { type: 'submit', disabled: !canCommand }, 'Send gains')));
+  }
+  function teleopForm(v, canCommand) {
+    const lim = { rudder: 15, stern: 15, rpm: 1500 };
+    const f = st.lastFrame?.vehicles.find((x) => x.id === v) || {};
+    const slider = (name, label, min, max, val, unit) => h('label', { class: 'field' }, h('span', { class: 'label' }, label),
+      h('input', { type: 'range', name, min, max, step: name === 'rpm' ? 10 : 0.5, value: val, oninput: (e) => { e.target.nextSibling.textContent = `${e.target.value} ${unit}`; } }), h('span', { class: 'unit' }, `${val} ${unit}`));
+    return h('form', { id: 'teleop-form', onsubmit: (e) => { e.preventDefault(); const t = e.target; command({ command: 'teleop', vehicle: v, rudder_deg: Number(t.rudder.value), stern_deg: Number(t.stern.value), rpm: Number(t.rpm.value) }); } },
+      h('p', { class: 'help' }, 'Manual fins and propeller: the vehicle flies them open-loop until you hand it back. Commands take the links\' delay to arrive.'),
+      slider('rudder', 'Rudder', -lim.rudder, lim.rudder, Math.round(f.rudder_deg || 0), '°'), slider('stern', 'Stern plane', -lim.stern, lim.stern, Math.round(f.stern_deg || 0), '°'),
+      slider('rpm', 'Propeller', 0, lim.rpm, Math.round((f.rpm || 0) / 10) * 10, 'rpm'),
+      h('div', { class: 'toolbar' }, h('button', { type: 'submit', disabled: !canCommand }, 'Take control / send'), h('button', { type: 'button', disabled: !canCommand, onclick: () => command({ command: 'auto', vehicle: v }) }, 'Back to autopilot')));
+  }
+  function waypointForm(v, canCommand) {
+    const list = h('ol', { id: 'waypoint-list' });
+    const redraw = () => {
+      wpLayer.clearLayers();
+      list.replaceChildren(...st.waypoints.map((w, i) => h('li', {}, `${fmt(w.lat, 5)}, ${fmt(w.lon, 5)} at `,
+        h('input', { type: 'number', min: 0, step: 0.5, value: w.depth_m, class: 'narrow', dataset: { field: `waypoints[${i}].depth_m` }, onchange: (e) => { w.depth_m = Number(e.target.value); } }), ' m ',
+        h('button', { class: 'small', onclick: () => { st.waypoints.splice(i, 1); redraw(); } }, '×'))));
+      if (st.waypoints.length) {
+        L.polyline(st.waypoints.map((w) => [w.lat, w.lon]), { color: vehicleColour(v - 1), dashArray: '5 5', weight: 2 }).addTo(wpLayer);
+        st.waypoints.forEach((w, i) => L.marker([w.lat, w.lon], { icon: L.divIcon({ className: 'wp-icon', html: `${i + 1}`, iconSize: [18, 18] }) }).addTo(wpLayer));
+      }
+    };
+    st.redrawWaypoints = redraw;
+    setTimeout(redraw, 0);
+    return h('div', {}, h('p', { class: 'help' }, 'They replace what the vehicle has left to fly; it goes home after the last one.'),
+      h('div', { class: 'toolbar' },
+        h('button', { id: 'wp-add', onclick: () => { st.wpMode = !st.wpMode; map.getContainer().classList.toggle('picking', st.wpMode); notice(st.wpMode ? 'Click the map to add waypoints' : 'Waypoint clicks off'); } }, 'Add on the map'),
+        h('button', { onclick: () => { st.waypoints = []; redraw(); } }, 'Clear'),
+        h('button', { disabled: !canCommand, onclick: async () => { if (!st.waypoints.length) return notice('Add waypoints first', 'error'); if (await command({ command: 'waypoints', vehicle: v, waypoints: st.waypoints.map((w) => ({ lon: w.lon, lat: w.lat, depth_m: w.depth_m })) })) { st.wpMode = false; map.getContainer().classList.remove('picking'); } } }, 'Send waypoints')),
+      list);
+  }
+  const onMapClick = (e) => {
+    if (!st.wpMode || !st.sel) return;
+    const f = st.lastFrame?.vehicles.find((x) => x.id === st.sel);
+    st.waypoints.push({ lat: +e.latlng.lat.toFixed(7), lon: +e.latlng.lng.toFixed(7), depth_m: f ? Math.round(f.depth_m) : 10 });
+    if (st.redrawWaypoints) st.redrawWaypoints();
+  };
+  map.on('click', onMapClick);
+
+  // -- keys --
+  ctx.setKeys((e) => {
+    if (e.key === ' ') { e.preventDefault(); togglePlay(); } else if (e.key === 'f' || e.key === 'F') { if (!st.sel) scene.select(1); st.follow = !st.follow; renderVehiclePanel(); notice(st.follow ? `Following vehicle ${st.sel}` : 'Not following'); } else if (/^[1-9]$/.test(e.key) && Number(e.key) <= nv) scene.select(Number(e.key)); else if (e.key === 'Escape') { st.follow = false; st.wpMode = false; map.getContainer().classList.remove('picking'); renderVehiclePanel(); }
+  });
+
+  // -- data --
+  let ws = null;
+  async function loadEvents() {
+    let after = 0;
+    for (let i = 0; i < 50; i++) {
+      const page = await get(`/api/runs/${id}/events?after=${after}&limit=1000`);
+      for (const r of page) addEvent({ ...r.body, vehicle: r.vehicle ?? r.body.vehicle }, false);
+      if (page.length < 1000) break;
+      after = page[page.length - 1].seq;
+    }
+    renderEvents();
+  }
+  function framesOf(rows) {
+    const out = [];
+    for (const r of rows) {
+      let f = out[out.length - 1];
+      if (!f || f.t_s !== r.t_s) { f = { t_s: r.t_s, vehicles: [] }; out.push(f); }
+      f.vehicles.push(r.body);
+    }
+    return out;
+  }
+  if (st.live) {
+    let lastT = -1;
+    const seenSeq = new Set();
+    ws = new Telemetry(ctx.config, (m) => {
+      if (m.type === 'frame' && m.run === id) { if (m.t_s > lastT) { lastT = m.t_s; showFrame(m); } } else if (m.type === 'event' && m.run === id) { if (!seenSeq.has(m.seq)) { seenSeq.add(m.seq); addEvent(m); } } else if (m.type === 'status' && m.run === id) { setState(m.state); } else if (m.type === 'summary' && m.run === id) { showSummary(m.summary); }
+    }, (s) => ctx.setWsState(s));
+    // what happened before we came: the stored track, then the live frames after it
+    try {
+      const rows = await getAllTelemetry(`/api/runs/${id}/telemetry`, 100000);
+      for (const f of framesOf(rows)) if (f.t_s > lastT) { showFrame(f); lastT = f.t_s; }
+      const evs = await get(`/api/runs/${id}/events?after=0&limit=1000`);
+      for (const r of evs) if (!seenSeq.has(r.seq)) { seenSeq.add(r.seq); addEvent({ ...r.body }, false); }
+      renderEvents();
+    } catch (e) { notice(e.message, 'error'); }
+    ws.subscribe({ run: id });
+    setState(run.state);
+  } else {
+    panel.querySelector('.clock').append(h('span', { id: 'loading', class: 'muted' }, ' · loading the stored track…'));
+    try {
+      await loadEvents();
+      const rows = await getAllTelemetry(`/api/runs/${id}/telemetry`, 400000, (n) => { const l = $('#loading', panel); if (l) l.textContent = ` · loading ${n} rows…`; });
+      player.frames = framesOf(rows);
+      player.duration = player.frames.length ? player.frames[player.frames.length - 1].t_s : 0;
+      const l = $('#loading', panel); if (l) l.remove();
+      setState(run.state);
+      showSummary(run.summary);
+      seek(player.duration); // show the whole run; play starts from the scrubber's place
+    } catch (e) { notice(e.message, 'error'); }
+  }
+
+  return () => {
+    player.playing = false; cancelAnimationFrame(player.raf);
+    if (ws) ws.close();
+    map.off('click', onMapClick);
+    map.getContainer().classList.remove('picking');
+    plots.destroy(); scene.destroy(); base.remove(); wpLayer.remove();
+    bottom.hidden = true; bottom.replaceChildren();
+    ctx.setKeys(null);
+  };
+}
