@@ -32,6 +32,7 @@ async function main() {
     setKeys(fn) { keys = fn; },
     setWsState(s) { const el = $('#ws-state'); el.textContent = `telemetry ${s}`; el.className = `ws-${s}`; },
   };
+  window.shoal = ctx; // for the browser console (and the browser tests)
   // Geoman's toolbar stays off: the editor's own buttons drive it, so it shows only there
   if (mapApi.map.pm) mapApi.map.pm.removeControls();
 

@@ -1,0 +1,239 @@
+// operator.test.mjs — the operator post end to end, in Debian's Chromium driven by
+// playwright-core, against a real shoald on loopback ports with a fresh SQLite file:
+// draw a search area by clicking on the map, fill the forms, see the server's
+// validation error next to its field, plan, see the lanes, start a run, see vehicles
+// move and frames arrive, pause and resume, use the vehicle panel, open the replay and
+// watch a relay. Every step leaves a screenshot in $E2E_OUT (build/test-output/e2e).
+// The tests run in order and share the server and the browser, as an operator would.
+import { test, before, after } from 'node:test';
+import assert from 'node:assert/strict';
+import { spawn } from 'node:child_process';
+import { mkdtempSync, mkdirSync, rmSync } from 'node:fs';
+import { tmpdir } from 'node:os';
+import { join, resolve } from 'node:path';
+import net from 'node:net';
+import { chromium } from 'playwright-core';
+
+const ROOT = resolve(import.meta.dirname, '..', '..');
+const OUT = process.env.E2E_OUT || join(ROOT, 'build', 'test-output', 'e2e');
+const SHOALD = process.env.SHOALD_BIN || join(ROOT, 'build', 'shoald');
+const CHROMIUM = process.env.CHROMIUM || '/usr/bin/chromium';
+
+let server, dir, base, browser, page;
+const problems = []; // console errors and page errors: the post must have none
+
+function freePort() {
+  return new Promise((res, rej) => {
+    const s = net.createServer();
+    s.once('error', rej);
+    s.listen(0, '127.0.0.1', () => { const p = s.address().port; s.close(() => res(p)); });
+  });
+}
+async function waitHttp(url, ms) {
+  const end = Date.now() + ms;
+  for (;;) {
+    try { const r = await fetch(url); if (r.ok) return; } catch { /* not yet */ }
+    if (Date.now() > end) throw new Error(`shoald did not answer ${url} in ${ms} ms`);
+    await new Promise((r) => setTimeout(r, 100));
+  }
+}
+const shot = (name) => page.screenshot({ path: join(OUT, `${name}.png`) });
+const api = async (method, path, body, type = 'application/json') => {
+  const r = await fetch(base + path, { method, headers: body ? { 'Content-Type': type } : {}, body: body ? (typeof body === 'string' ? body : JSON.stringify(body)) : undefined });
+  return { status: r.status, json: await r.json().catch(() => null) };
+};
+const text = (sel) => page.locator(sel).first().innerText();
+const screenReady = (hash) => page.waitForFunction((h) => document.body.dataset.ready === h, hash, { timeout: 30000 });
+
+before(async () => {
+  mkdirSync(OUT, { recursive: true });
+  dir = mkdtempSync(join(tmpdir(), 'shoal-e2e-'));
+  const port = await freePort();
+  let wsPort = await freePort();
+  while (wsPort === port) wsPort = await freePort();
+  base = `http://127.0.0.1:${port}`;
+  server = spawn(SHOALD, ['--port', String(port), '--ws-port', String(wsPort), '--db', join(dir, 'shoal.db'),
+    '--web-root', join(ROOT, 'web'), '--migrations', join(ROOT, 'migrations'), '--vehicles', join(ROOT, 'engine', 'vehicles'),
+    '--demo', join(ROOT, 'examples', 'missions', 'three-areas.json'), '--workers', '2', '--log-level', 'warn'], { stdio: ['ignore', 'inherit', 'inherit'] });
+  await waitHttp(`${base}/api/health`, 15000);
+  browser = await chromium.launch({
+    executablePath: CHROMIUM,
+    args: ['--headless', '--no-sandbox', '--disable-gpu', '--disable-background-networking', '--disable-quic', '--no-first-run',
+      '--disable-component-update', '--disable-sync', '--disable-dev-shm-usage'],
+  });
+  page = await browser.newPage({ viewport: { width: 1600, height: 950 } });
+  page.setDefaultTimeout(20000);
+  page.on('console', (m) => { if (m.type() === 'error') problems.push(`console: ${m.text()}`); });
+  page.on('pageerror', (e) => problems.push(`page error: ${e.message}`));
+  page.on('dialog', (d) => d.accept());
+});
+
+after(async () => {
+  if (browser) await browser.close();
+  if (server) { server.kill('SIGTERM'); await new Promise((r) => server.once('exit', r)); }
+  if (dir) rmSync(dir, { recursive: true, force: true });
+});
+
+const S = {}; // what one step leaves for the next
+
+test('the missions list shows the demo mission', async () => {
+  await page.goto(`${base}/#/missions`);
+  await screenReady('#/missions');
+  await page.locator('#mission-list a', { hasText: 'Plymouth approaches' }).waitFor();
+  await shot('01-missions');
+});
+
+test('a new mission: draw an area by clicking on the map, fill the forms, see a validation error, create it', async () => {
+  await page.click('#new-mission');
+  await screenReady('#/missions/new');
+  // zoom in on the map centre, so the drawn area is a few hundred metres across
+  await page.evaluate(() => { const m = window.shoal.map; m.setView(m.getCenter(), 15, { animate: false }); });
+  await page.click('button.tab[data-tab="areas"]');
+  await page.click('#draw-area');
+  const box = await page.locator('#map').boundingBox();
+  const cx = box.x + box.width / 2, cy = box.y + box.height / 2;
+  const corners = [[-160, -110], [170, -120], [190, 100], [-150, 120]];
+  for (const [dx, dy] of corners) { await page.mouse.click(cx + dx, cy + dy); await page.waitForTimeout(150); }
+  await page.mouse.click(cx + corners[0][0], cy + corners[0][1]); // back on the first corner closes it
+  await page.locator('#area-list li').first().waitFor();
+  assert.equal(await page.locator('#area-list li').count(), 1);
+  await page.locator('#area-form').waitFor();
+  await page.fill('[data-field="areas.features[0].properties.name"]', 'east-bank');
+  await page.press('[data-field="areas.features[0].properties.name"]', 'Tab');
+  await page.fill('[data-field="areas.features[0].properties.hydrology.depth_m"]', '28');
+  await page.press('[data-field="areas.features[0].properties.hydrology.depth_m"]', 'Tab');
+  await shot('02-editor-drawn');
+
+  await page.click('button.tab[data-tab="general"]');
+  await page.fill('[data-field="name"]', 'E2E: east bank search');
+  await page.press('[data-field="name"]', 'Tab');
+  await page.click('button.tab[data-tab="fleet"]');
+  await page.fill('[data-field="fleet.count"]', '2');
+  await page.press('[data-field="fleet.count"]', 'Tab');
+  await page.click('button.tab[data-tab="survey"]');
+  await page.fill('[data-field="requirements.pod"]', '1.5'); // out of (0, 1)
+  await page.press('[data-field="requirements.pod"]', 'Tab');
+  await page.click('#save');
+  const err = page.locator('[data-field="requirements.pod"] ~ .field-error');
+  await err.waitFor();
+  assert.match(await err.innerText(), /\(0, 1\)/);
+  assert.ok(await page.locator('[data-field="requirements.pod"].invalid').count() === 1, 'the pod input is marked');
+  assert.match(await text('.error-box'), /requirements\.pod/);
+  await shot('03-editor-validation-error');
+
+  await page.fill('[data-field="requirements.pod"]', '0.9');
+  await page.press('[data-field="requirements.pod"]', 'Tab');
+  await page.click('#save');
+  await page.waitForFunction(() => /^#\/missions\/\d+$/.test(location.hash) && document.body.dataset.ready === location.hash);
+  S.mission = Number(/(\d+)$/.exec(await page.evaluate(() => location.hash))[1]);
+  const stored = await api('GET', `/api/missions/${S.mission}`);
+  assert.equal(stored.json.document.name, 'E2E: east bank search');
+  assert.equal(stored.json.document.areas.features[0].properties.name, 'east-bank');
+  assert.equal(stored.json.document.areas.features[0].geometry.coordinates[0].length, 5, 'four corners and the closing one');
+  await shot('04-editor-saved');
+});
+
+test('plan it: lanes drawn per vehicle, the summary and exports', async () => {
+  await page.click('#plan');
+  await page.waitForFunction(() => /^#\/plans\/\d+$/.test(location.hash) && document.body.dataset.ready === location.hash, null, { timeout: 60000 });
+  S.plan = Number(/(\d+)$/.exec(await page.evaluate(() => location.hash))[1]);
+  await page.locator('#plan-summary').waitFor();
+  const lines = await page.locator('.leaflet-overlay-pane path').count();
+  assert.ok(lines > 10, `lanes, turns and transits drawn (${lines} paths)`);
+  assert.match(await text('#feasible'), /feasible/);
+  assert.ok(await page.locator('a.button[href*="format=qgc"]').count() === 1);
+  await shot('05-plan');
+});
+
+test('start a run: vehicles move, frames arrive, pause and resume', async () => {
+  await page.fill('#run-form [name="time_scale"]', '120');
+  await page.fill('#run-form [name="rate_hz"]', '4');
+  await page.click('#start-run');
+  await page.waitForFunction(() => /^#\/runs\/\d+$/.test(location.hash) && document.body.dataset.ready === location.hash);
+  S.run = Number(/(\d+)$/.exec(await page.evaluate(() => location.hash))[1]);
+  await page.waitForFunction(() => Number(document.querySelector('#frames')?.textContent) > 8, null, { timeout: 30000 });
+  assert.equal(await page.locator('.veh-icon').count(), 2, 'both vehicles on the map');
+  const p0 = await page.evaluate(() => window.shoal.map.latLngToContainerPoint(window.shoal.map.getCenter()) && [...document.querySelectorAll('.veh-icon')].map((e) => e.style.transform).join('|'));
+  await page.waitForTimeout(1500);
+  const p1 = await page.evaluate(() => [...document.querySelectorAll('.veh-icon')].map((e) => e.style.transform).join('|'));
+  assert.notEqual(p0, p1, 'the vehicle icons moved');
+  await shot('06-run-live');
+
+  await page.click('#pause');
+  await page.waitForFunction(() => document.querySelector('#run-state').textContent === 'paused');
+  await page.waitForTimeout(600);
+  const t0 = await text('#sim-time');
+  await page.waitForTimeout(1500);
+  assert.equal(await text('#sim-time'), t0, 'no frames while paused');
+  await shot('07-run-paused');
+  await page.keyboard.press('Space'); // play/pause from the keyboard
+  await page.waitForFunction(() => document.querySelector('#run-state').textContent === 'running');
+  await page.waitForFunction((t) => document.querySelector('#sim-time').textContent !== t, t0);
+});
+
+test('the vehicle panel: variables against set-points, commands over the links', async () => {
+  await page.click('#vehicle-table tr[data-vehicle="2"]');
+  await page.locator('#vehicle-card').waitFor();
+  await page.waitForFunction(() => document.querySelectorAll('#vehicle-vars tr').length > 5);
+  assert.match(await text('#vehicle-vars'), /Depth/);
+  await page.keyboard.press('f');
+  await page.click('#teleop-box summary');
+  await shot('08-vehicle-panel');
+  const r = await api('POST', `/api/runs/${S.run}/commands`, { command: 'hold' });
+  assert.equal(r.status, 202);
+  await page.waitForFunction(() => [...document.querySelectorAll('#event-list .ev .k')].some((k) => k.textContent === 'command'), null, { timeout: 30000 });
+  await page.selectOption('#ev-kind', 'command');
+  assert.ok(await page.locator('#event-list .ev').count() >= 1, 'the filtered log shows the command');
+  await shot('09-event-log-filtered');
+  await page.selectOption('#ev-kind', '');
+});
+
+test('stop the run and open its replay: scrubber and speed', async () => {
+  await page.click('#stop');
+  await page.waitForFunction(() => ['stopped', 'finished'].includes(document.querySelector('#run-state').textContent));
+  await page.goto(`${base}/#/runs`);
+  await screenReady('#/runs');
+  await page.click(`#run-list a[href="#/runs/${S.run}"]`);
+  await screenReady(`#/runs/${S.run}`);
+  await page.locator('#scrubber').waitFor();
+  assert.equal(await text('#run-mode'), 'replay');
+  await page.locator('#scrubber').fill('0');
+  await page.selectOption('#speed', '600');
+  await page.click('#play');
+  await page.waitForTimeout(1500);
+  const v = Number(await page.locator('#scrubber').inputValue());
+  assert.ok(v > 0, `the replay advanced (${v} s)`);
+  assert.ok(await page.locator('.veh-icon').count() === 2);
+  await shot('10-replay');
+  await page.click('#play');
+});
+
+test('a relay: stored fixes, then live ones over the websocket', async () => {
+  const t = Math.floor(Date.now() / 1000) - 60;
+  const fixes = [];
+  for (let k = 0; k < 5; k++) fixes.push({ vehicle: 'auv-7', t: t + 10 * k, lat: 50.3 + 0.0004 * k, lon: -4.15 + 0.0006 * k, depth_m: 12 + k, heading_deg: 45 });
+  assert.equal((await api('POST', '/api/relays/trial-boat/telemetry', { frames: fixes })).status, 200);
+  await page.goto(`${base}/#/relays`);
+  await screenReady('#/relays');
+  await page.click('#relay-list a[href="#/relays/trial-boat"]');
+  await screenReady('#/relays/trial-boat');
+  await page.waitForFunction(() => Number(document.querySelector('#relay-count').textContent) === 5);
+  await page.waitForFunction(() => document.querySelector('#ws-state').textContent === 'telemetry open');
+  await page.waitForTimeout(300);
+  await api('POST', '/api/relays/trial-boat/telemetry', { vehicle: 'auv-7', t: t + 60, lat: 50.3024, lon: -4.1464, depth_m: 15, heading_deg: 50 });
+  await page.waitForFunction(() => Number(document.querySelector('#relay-count').textContent) === 6);
+  assert.match(await text('#relay-vehicles'), /auv-7/);
+  await shot('11-relay');
+});
+
+test('a wall screen: the plan at 2560 × 1440', async () => {
+  await page.setViewportSize({ width: 2560, height: 1440 });
+  await page.goto(`${base}/#/plans/${S.plan}`);
+  await screenReady(`#/plans/${S.plan}`);
+  await shot('12-plan-wall-screen');
+  await page.setViewportSize({ width: 1600, height: 950 });
+});
+
+test('no console errors on any screen', () => {
+  assert.deepEqual(problems, []);
+});
