@@ -2,6 +2,8 @@
 #   make          build build/shoal, build/shoald and the engine library
 #   make run      install missing packages, build, start shoald (demo mission, ./shoal.db)
 #   make test     install missing packages, build with ASan+UBSan, run the test suite
+#                 and the browser tests (tests/e2e: Chromium against a real shoald)
+#   make e2e      the browser tests alone
 #   make valgrind run the test suite under valgrind (plain build)
 #   make bench    benchmarks of bench/
 #   make clean
@@ -33,7 +35,7 @@ TEST_OBJ       := $(TEST_SRC:%.c=$(BUILD)/obj/%.o)
 TEST_SAN_OBJ   += $(BUILD)/san/server/gaps.o $(BUILD)/san/server/export.o $(BUILD)/san/server/runner.o $(BUILD)/san/server/relay.o $(BUILD)/san/server/db.o
 TEST_OBJ       += $(BUILD)/obj/server/gaps.o $(BUILD)/obj/server/export.o $(BUILD)/obj/server/runner.o $(BUILD)/obj/server/relay.o $(BUILD)/obj/server/db.o
 
-.PHONY: all run test valgrind bench deps web clean
+.PHONY: all run test e2e e2e-run valgrind bench deps web clean
 all: $(BUILD)/shoal $(BUILD)/shoald $(BUILD)/libshoal_engine.a
 
 deps:
@@ -98,6 +100,14 @@ run: deps
 test: deps
 	@$(MAKE) --no-print-directory all web $(BUILD)/test_shoal_san $(BUILD)/shoald_san
 	@SHOAL_BIN=$(BUILD)/shoal SHOALD_BIN=$(BUILD)/shoald_san SHOAL_VEHICLE_DIR=engine/vehicles $(BUILD)/test_shoal_san
+	@$(MAKE) --no-print-directory e2e-run
+
+# screenshots land in build/test-output/e2e/
+e2e: deps
+	@$(MAKE) --no-print-directory all web $(BUILD)/shoald_san
+	@$(MAKE) --no-print-directory e2e-run
+e2e-run:
+	@E2E_OUT=$(BUILD)/test-output/e2e SHOALD_BIN=$(BUILD)/shoald_san node --test --test-reporter=spec tests/e2e/
 
 valgrind: deps
 	@$(MAKE) --no-print-directory all $(BUILD)/test_shoal

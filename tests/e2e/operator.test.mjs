@@ -8,7 +8,7 @@
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
 import { spawn } from 'node:child_process';
-import { mkdtempSync, mkdirSync, rmSync } from 'node:fs';
+import { mkdtempSync, mkdirSync, rmSync, writeFileSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import { join, resolve } from 'node:path';
 import net from 'node:net';
@@ -63,7 +63,9 @@ before(async () => {
   });
   page = await browser.newPage({ viewport: { width: 1600, height: 950 } });
   page.setDefaultTimeout(20000);
-  page.on('console', (m) => { if (m.type() === 'error') problems.push(`console: ${m.text()}`); });
+  // Chromium logs every 4xx answer to fetch as a console error; the 422 of a rejected
+  // mission is the server doing its job (the test provokes one), anything else counts
+  page.on('console', (m) => { if (m.type() === 'error' && !/status of 422/.test(m.text())) problems.push(`console: ${m.text()}`); });
   page.on('pageerror', (e) => problems.push(`page error: ${e.message}`));
   page.on('dialog', (d) => d.accept());
 });
@@ -98,6 +100,14 @@ test('a new mission: draw an area by clicking on the map, fill the forms, see a 
   await page.locator('#area-list li').first().waitFor();
   assert.equal(await page.locator('#area-list li').count(), 1);
   await page.locator('#area-form').waitFor();
+  // an island: cut a hole out of the area
+  await page.click('button:has-text("Cut a hole")');
+  const hole = [[-40, -30], [40, -30], [40, 30], [-40, 30]];
+  for (const [dx, dy] of hole) { await page.mouse.click(cx + dx, cy + dy); await page.waitForTimeout(150); }
+  await page.mouse.click(cx + hole[0][0], cy + hole[0][1]);
+  await page.waitForFunction(() => /1 hole/.test(document.querySelector('#area-list')?.textContent || ''));
+  await page.click('#area-list li');
+  await page.locator('#area-form').waitFor();
   await page.fill('[data-field="areas.features[0].properties.name"]', 'east-bank');
   await page.press('[data-field="areas.features[0].properties.name"]', 'Tab');
   await page.fill('[data-field="areas.features[0].properties.hydrology.depth_m"]', '28');
@@ -129,8 +139,42 @@ test('a new mission: draw an area by clicking on the map, fill the forms, see a 
   const stored = await api('GET', `/api/missions/${S.mission}`);
   assert.equal(stored.json.document.name, 'E2E: east bank search');
   assert.equal(stored.json.document.areas.features[0].properties.name, 'east-bank');
-  assert.equal(stored.json.document.areas.features[0].geometry.coordinates[0].length, 5, 'four corners and the closing one');
+  const rings = stored.json.document.areas.features[0].geometry.coordinates;
+  assert.equal(rings[0].length, 5, 'four corners and the closing one');
+  assert.equal(rings.length, 2, 'the outline and the hole');
   await shot('04-editor-saved');
+});
+
+test('import a KML area with a hole, save a second revision, view the first', async () => {
+  // a 300 m square east of the drawn area, with a 100 m island in it
+  const o = await page.evaluate(() => { const b = window.shoal.map.getBounds(); return { lon: b.getEast(), lat: b.getCenter().lat }; });
+  const dLat = 300 / 111320, dLon = 300 / (111320 * Math.cos((o.lat * Math.PI) / 180));
+  const sq = (x0, y0, w, hgt) => [[x0, y0], [x0 + w, y0], [x0 + w, y0 + hgt], [x0, y0 + hgt], [x0, y0]].map(([x, y]) => `${x.toFixed(7)},${y.toFixed(7)},0`).join(' ');
+  const kml = `<?xml version="1.0" encoding="UTF-8"?><kml xmlns="http://www.opengis.net/kml/2.2"><Document><Placemark><name>island-box</name>
+<Polygon><outerBoundaryIs><LinearRing><coordinates>${sq(o.lon + dLon, o.lat, dLon, dLat)}</coordinates></LinearRing></outerBoundaryIs>
+<innerBoundaryIs><LinearRing><coordinates>${sq(o.lon + dLon * 1.33, o.lat + dLat * 0.33, dLon / 3, dLat / 3)}</coordinates></LinearRing></innerBoundaryIs></Polygon></Placemark></Document></kml>`;
+  const file = join(dir, 'island-box.kml');
+  writeFileSync(file, kml);
+  await page.click('button.tab[data-tab="areas"]');
+  const chooser = page.waitForEvent('filechooser');
+  await page.click('button:has-text("Import…")');
+  await (await chooser).setFiles(file);
+  await page.waitForFunction(() => document.querySelectorAll('#area-list li').length === 2);
+  assert.match(await text('#area-list'), /island-box.*1 hole/s);
+  await page.waitForTimeout(600); // the map's fit to both areas is animated
+  await shot('04b-editor-kml-imported');
+  await page.click('#save');
+  await page.waitForFunction(() => /rev\. 2/.test(document.querySelector('#editor-head').textContent));
+  await page.click('button.tab[data-tab="revisions"]');
+  await page.waitForFunction(() => document.querySelectorAll('#revisions tr').length === 3); // the head and two
+  await page.click(`#revisions a[href="#/missions/${S.mission}?revision=1"]`);
+  await screenReady(`#/missions/${S.mission}?revision=1`);
+  await page.locator('.banner').waitFor();
+  await page.click('button.tab[data-tab="areas"]');
+  assert.equal(await page.locator('#area-list li').count(), 1, 'revision 1 had one area');
+  await shot('04c-editor-revision-1');
+  await page.goto(`${base}/#/missions/${S.mission}`);
+  await screenReady(`#/missions/${S.mission}`);
 });
 
 test('plan it: lanes drawn per vehicle, the summary and exports', async () => {
@@ -212,7 +256,7 @@ test('a relay: stored fixes, then live ones over the websocket', async () => {
   const t = Math.floor(Date.now() / 1000) - 60;
   const fixes = [];
   for (let k = 0; k < 5; k++) fixes.push({ vehicle: 'auv-7', t: t + 10 * k, lat: 50.3 + 0.0004 * k, lon: -4.15 + 0.0006 * k, depth_m: 12 + k, heading_deg: 45 });
-  assert.equal((await api('POST', '/api/relays/trial-boat/telemetry', { frames: fixes })).status, 200);
+  assert.equal((await api('POST', '/api/relays/trial-boat/telemetry', { frames: fixes })).status, 202);
   await page.goto(`${base}/#/relays`);
   await screenReady('#/relays');
   await page.click('#relay-list a[href="#/relays/trial-boat"]');

@@ -39,6 +39,7 @@ async function main() {
   let leave = null, seq = 0;
   async function route() {
     const my = ++seq;
+    delete document.body.dataset.ready;
     if (leave) { try { leave(); } catch (e) { console.warn(e); } leave = null; }
     const [path, query] = (location.hash || '#/missions').split('?');
     const q = new URLSearchParams(query || '');
@@ -52,7 +53,7 @@ async function main() {
       const done = await enter(ctx, params);
       if (my !== seq) { if (done) done(); return; } // the operator moved on meanwhile
       leave = done;
-      document.body.dataset.ready = path;
+      document.body.dataset.ready = location.hash; // the screen is drawn (the browser tests wait on it)
       return;
     }
     location.hash = '#/missions';

@@ -62,6 +62,9 @@ const Graticule = L.LayerGroup.extend({
 export function createMap(el, config) {
   const map = L.map(el, { zoomControl: true, preferCanvas: false, worldCopyJump: false, keyboard: false })
     .setView([50.31, -4.16], 12);
+  // the container changes size with the layout (panels, wall-screen sizes), not only
+  // with the window, which is all Leaflet watches
+  new ResizeObserver(() => map.invalidateSize({ pan: false })).observe(el);
   const graticule = new Graticule().addTo(map);
   L.control.scale({ imperial: false, maxWidth: 160 }).addTo(map);
   const bases = { 'Graticule only (offline)': L.layerGroup() };

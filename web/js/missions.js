@@ -32,8 +32,8 @@ async function renderList(ctx) {
   const box = $('#mission-list', ctx.panel);
   let data;
   try { data = await get('/api/missions?limit=200'); } catch (e) { box.textContent = e.message; return; }
-  if (!data.missions.length) { box.replaceChildren(h('p', {}, 'No missions yet: start a new one, or import a mission document.')); return; }
-  box.replaceChildren(h('table', { class: 'list' },
+  if (!data.missions.length) { fill(box, h('p', {}, 'No missions yet: start a new one, or import a mission document.')); return; }
+  fill(box, h('table', { class: 'list' },
     h('thead', {}, h('tr', {}, h('th', {}, 'Mission'), h('th', {}, 'Rev.'), h('th', {}, 'Updated'), h('th', {}))),
     h('tbody', {}, data.missions.map((m) => h('tr', { dataset: { id: m.id } },
       h('td', {}, h('a', { href: `#/missions/${m.id}` }, m.name)),
@@ -164,7 +164,7 @@ export async function enterEditor(ctx, params) {
       l.setStyle(l._shoal.kind === 'area' ? (on ? AREA_SELECTED : AREA_STYLE) : { ...EXCL_STYLE, weight: on ? 4 : 2 });
     });
   }
-  // geometry back from the layers (after a vertex drag, a cut, a shape drag, a removal)
+  // geometry back from the layers (after a vertex drag, a cut, a shape drag)
   function syncFromLayers() {
     const keep = { area: new Map(), exclusion: new Map() };
     layers.eachLayer((l) => {
@@ -209,7 +209,16 @@ export async function enterEditor(ctx, params) {
     st.tab = 'areas';
     markDirty(); drawShapes(false); renderPanel();
   };
-  const onCut = (e) => { if (e.originalLayer && e.originalLayer._shoal) e.layer._shoal = e.originalLayer._shoal; layers.addLayer(e.layer); syncFromLayers(); };
+  // a cut replaces the shape by a new layer (Geoman removes the old one on its own):
+  // the new geometry goes to the feature the old layer stood for
+  const onCut = (e) => {
+    const from = e.originalLayer && e.originalLayer._shoal;
+    if (!from) return;
+    e.layer._shoal = from;
+    if (!layers.hasLayer(e.layer)) layers.addLayer(e.layer);
+    if (layers.hasLayer(e.originalLayer)) layers.removeLayer(e.originalLayer);
+    syncFromLayers();
+  };
   const onEdit = () => syncFromLayers();
   const onMapClick = (e) => {
     if (!pickLaunch) return;
@@ -222,7 +231,6 @@ export async function enterEditor(ctx, params) {
   map.on('pm:cut', onCut);
   map.on('click', onMapClick);
   layers.on('pm:edit pm:dragend', onEdit);
-  map.on('pm:remove', onEdit);
   map.pm.setGlobalOptions({ layerGroup: layers, snappable: true, allowSelfIntersection: false });
 
   function select(kind, index) {
@@ -237,7 +245,7 @@ export async function enterEditor(ctx, params) {
     const hd = $('#editor-head', panel);
     if (!hd) return;
     const title = st.id === null ? 'New mission' : `Mission ${st.id}`;
-    hd.replaceChildren(h('h2', {}, title, st.viewingRevision ? ` — revision ${st.viewingRevision}` : (st.revision ? ` · rev. ${st.revision}` : ''),
+    fill(hd, h('h2', {}, title, st.viewingRevision ? ` — revision ${st.viewingRevision}` : (st.revision ? ` · rev. ${st.revision}` : ''),
       st.dirty ? h('span', { class: 'badge warn', id: 'unsaved' }, 'unsaved') : null));
   }
   function tabButton(id, label) {
@@ -403,14 +411,14 @@ export async function enterEditor(ctx, params) {
   function revisionsTab() {
     const box = h('div', {}, 'Loading…');
     get(`/api/missions/${st.id}/revisions`).then((r) => {
-      box.replaceChildren(h('table', { class: 'list', id: 'revisions' }, h('tr', {}, h('th', {}, 'Rev.'), h('th', {}, 'Saved'), h('th', {}, 'Name'), h('th', {})),
+      fill(box, h('table', { class: 'list', id: 'revisions' }, h('tr', {}, h('th', {}, 'Rev.'), h('th', {}, 'Saved'), h('th', {}, 'Name'), h('th', {})),
         r.revisions.map((v) => h('tr', {}, h('td', {}, v.revision), h('td', { class: 'muted' }, v.created_at.replace('T', ' ').slice(0, 19)), h('td', {}, v.name || ''),
           h('td', {}, v.revision === (st.current || st.revision) && !st.viewingRevision ? h('span', { class: 'muted' }, 'current') : h('a', { href: `#/missions/${st.id}?revision=${v.revision}` }, 'view'))))));
-    }).catch((e) => box.replaceChildren(h('p', { class: 'error' }, e.message)));
+    }).catch((e) => fill(box, h('p', { class: 'error' }, e.message)));
     const plans = h('div', {}, '');
     get(`/api/missions/${st.id}/plans`).then((r) => {
       const list = r.plans || [];
-      plans.replaceChildren(h('h4', {}, 'Plans'), list.length ? h('ul', {}, list.map((p) => h('li', {}, h('a', { href: `#/plans/${p.id}` }, `plan ${p.id}`), ` of revision ${p.revision}`, p.summary ? ` · ${p.summary.feasible ? 'feasible' : 'not feasible'}` : ''))) : h('p', { class: 'help' }, 'None yet.'));
+      fill(plans, h('h4', {}, 'Plans'), list.length ? h('ul', {}, list.map((p) => h('li', {}, h('a', { href: `#/plans/${p.id}` }, `plan ${p.id}`), ` of revision ${p.revision}`, p.summary ? ` · ${p.summary.feasible ? 'feasible' : 'not feasible'}` : ''))) : h('p', { class: 'help' }, 'None yet.'));
     }).catch(() => {});
     return [box, plans];
   }
@@ -520,7 +528,7 @@ ${feats.map(pm).join('\n')}</Document></kml>`;
   const beforeUnload = (e) => { if (st.dirty) { e.preventDefault(); e.returnValue = ''; } };
   window.addEventListener('beforeunload', beforeUnload);
   return () => {
-    map.off('pm:create', onCreate); map.off('pm:cut', onCut); map.off('click', onMapClick); map.off('pm:remove', onEdit);
+    map.off('pm:create', onCreate); map.off('pm:cut', onCut); map.off('click', onMapClick);
     map.pm.disableDraw(); if (map.pm.globalEditModeEnabled()) map.pm.disableGlobalEditMode();
     if (map.pm.globalCutModeEnabled && map.pm.globalCutModeEnabled()) map.pm.disableGlobalCutMode();
     window.removeEventListener('beforeunload', beforeUnload);

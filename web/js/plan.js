@@ -117,7 +117,7 @@ export async function enterPlan(ctx, params) {
   }
   get('/api/runs?limit=200').then((r) => {
     const mine = r.runs.filter((x) => x.plan_id === id);
-    $('#plan-runs', panel).replaceChildren(mine.length ? h('ul', {}, mine.map((x) => h('li', {}, h('a', { href: `#/runs/${x.id}` }, `run ${x.id}`), ` · seed ${x.seed} · ${x.state}`))) : h('p', { class: 'help' }, 'None yet.'));
+    fill($('#plan-runs', panel), mine.length ? h('ul', {}, mine.map((x) => h('li', {}, h('a', { href: `#/runs/${x.id}` }, `run ${x.id}`), ` · seed ${x.seed} · ${x.state}`))) : h('p', { class: 'help' }, 'None yet.'));
   }).catch(() => {});
   return () => layer.remove();
 }

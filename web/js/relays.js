@@ -13,7 +13,7 @@ export async function enterRuns(ctx) {
   fill(panel, h('h2', {}, 'Runs'), h('div', { id: 'run-list' }, 'Loading…'));
   try {
     const r = await get('/api/runs?limit=200');
-    $('#run-list', panel).replaceChildren(r.runs.length ? h('table', { class: 'list' }, h('tr', {}, h('th', {}, 'Run'), h('th', {}, 'Plan'), h('th', {}, 'Seed'), h('th', {}, 'State'), h('th', {}, 'Started')),
+    fill($('#run-list', panel), r.runs.length ? h('table', { class: 'list' }, h('tr', {}, h('th', {}, 'Run'), h('th', {}, 'Plan'), h('th', {}, 'Seed'), h('th', {}, 'State'), h('th', {}, 'Started')),
       r.runs.map((x) => h('tr', {}, h('td', {}, h('a', { href: `#/runs/${x.id}` }, `run ${x.id}`)), h('td', {}, h('a', { href: `#/plans/${x.plan_id}` }, x.plan_id)), h('td', {}, x.seed),
         h('td', {}, h('span', { class: `badge state-${x.state}` }, x.state)), h('td', { class: 'muted' }, (x.started_at || x.created_at || '').replace('T', ' ').slice(0, 16))))) : h('p', {}, 'No runs yet: plan a mission and start one.'));
   } catch (e) { $('#run-list', panel).textContent = e.message; }
@@ -26,7 +26,7 @@ export async function enterRelays(ctx) {
   fill(panel, h('h2', {}, 'Relays'), h('p', { class: 'help' }, 'Telemetry from real vehicles: POST JSON frames or NMEA 0183 to /api/relays/NAME/telemetry.'), h('div', { id: 'relay-list' }, 'Loading…'));
   try {
     const r = await get('/api/relays');
-    $('#relay-list', panel).replaceChildren(r.relays.length ? h('table', { class: 'list' }, h('tr', {}, h('th', {}, 'Relay'), h('th', {}, 'Fixes'), h('th', {}, 'Last heard')),
+    fill($('#relay-list', panel), r.relays.length ? h('table', { class: 'list' }, h('tr', {}, h('th', {}, 'Relay'), h('th', {}, 'Fixes'), h('th', {}, 'Last heard')),
       r.relays.map((x) => h('tr', {}, h('td', {}, h('a', { href: `#/relays/${encodeURIComponent(x.name)}` }, x.name)), h('td', { class: 'num' }, x.frames), h('td', { class: 'muted' }, x.last_seen_at.replace('T', ' ').slice(0, 19))))) : h('p', {}, 'No relay has sent anything yet.'));
   } catch (e) { $('#relay-list', panel).textContent = e.message; }
   return () => {};
@@ -43,7 +43,7 @@ export async function enterRelay(ctx, params) {
     h('div', { class: 'clock' }, h('span', { id: 'relay-time' }, '–'), h('span', { class: 'muted' }, ' UTC · '), h('span', { id: 'relay-count' }, '0'), h('span', { class: 'muted' }, ' fixes')),
     h('table', { class: 'list', id: 'relay-vehicles' }));
   bottom.hidden = false;
-  bottom.replaceChildren(h('div', { id: 'plots', class: 'plots' }));
+  fill(bottom, h('div', { id: 'plots', class: 'plots' }));
   const charts = [{ key: 'depth', title: 'Depth (m)', get: (v) => v.depth_m, invert: true }, { key: 'speed', title: 'Speed over ground (m/s)', get: (v) => v.sog_mps ?? v.speed_mps }, { key: 'heading', title: 'Heading (°)', get: (v) => v.heading_deg }];
   let plots = null;
   let count = 0, t0 = null;
@@ -58,7 +58,7 @@ export async function enterRelay(ctx, params) {
     $('#relay-count', panel).textContent = count;
     $('#relay-time', panel).textContent = new Date(t * 1000).toISOString().replace('T', ' ').slice(0, 19);
     for (const v of vs) rows.set(v.vehicle, v);
-    $('#relay-vehicles', panel).replaceChildren(h('tr', {}, h('th', {}, 'Vehicle'), h('th', {}, 'Position'), h('th', {}, 'Depth'), h('th', {}, 'Heading')),
+    fill($('#relay-vehicles', panel), h('tr', {}, h('th', {}, 'Vehicle'), h('th', {}, 'Position'), h('th', {}, 'Depth'), h('th', {}, 'Heading')),
       [...rows.values()].map((v) => h('tr', {}, h('td', {}, v.vehicle), h('td', {}, `${fmt(v.lat, 5)}, ${fmt(v.lon, 5)}`), h('td', { class: 'num' }, `${fmt(v.depth_m, 1)} m`), h('td', { class: 'num' }, `${fmt(v.heading_deg, 0)}°`))));
   }
   let last = -Infinity;

@@ -35,7 +35,7 @@ export async function enterRun(ctx, params) {
   const st = { live: ['queued', 'running', 'paused'].includes(run.state), state: run.state, t: 0, follow: false, sel: null, events: [], frames: 0, summary: run.summary || null, lastFrame: null, wpMode: false, waypoints: [] };
   const scene = new Scene(map, { swathRange: mission.requirements.range_m, altitude: mission.requirements.altitude_m, onSelect: (v) => selectVehicle(v) });
   bottom.hidden = false;
-  bottom.replaceChildren(h('div', { id: 'plots', class: 'plots' }), h('div', { id: 'events', class: 'events' }));
+  fill(bottom, h('div', { id: 'plots', class: 'plots' }), h('div', { id: 'events', class: 'events' }));
   const plots = new Plots($('#plots', bottom), nv);
   const wpLayer = L.layerGroup().addTo(map);
 
@@ -57,7 +57,7 @@ export async function enterRun(ctx, params) {
   // -- event log --
   const evBox = $('#events', bottom);
   const kinds = new Set();
-  evBox.replaceChildren(h('div', { class: 'toolbar' },
+  fill(evBox, h('div', { class: 'toolbar' },
     h('select', { id: 'ev-kind', onchange: renderEvents }, h('option', { value: '' }, 'every kind')),
     h('select', { id: 'ev-vehicle', onchange: renderEvents }, h('option', { value: '' }, 'every vehicle'), plan.vehicles.map((v) => h('option', { value: v.id + 1 }, `vehicle ${v.id + 1}`)), h('option', { value: '-1' }, 'the group')),
     h('input', { id: 'ev-text', type: 'search', placeholder: 'filter…', oninput: renderEvents })),
@@ -73,7 +73,7 @@ export async function enterRun(ctx, params) {
   function renderEvents() {
     const list = $('#event-list', evBox);
     const shown = st.live ? st.events : st.events.slice(0, player.ev);
-    list.replaceChildren(...shown.filter(filterOk).slice(-600).map(eventRow));
+    fill(list, ...shown.filter(filterOk).slice(-600).map(eventRow));
     list.scrollTop = list.scrollHeight;
   }
   function appendEventRow(e) {
@@ -122,7 +122,7 @@ export async function enterRun(ctx, params) {
   function showSummary(s) {
     if (!s) return;
     st.summary = s;
-    $('#run-summary', panel).replaceChildren(h('h4', {}, 'Summary'), h('table', { class: 'kv', id: 'summary-table' },
+    fill($('#run-summary', panel), h('h4', {}, 'Summary'), h('table', { class: 'kv', id: 'summary-table' },
       [['Duration', `${fmtDuration(s.duration_s)} (planned ${fmtDuration(s.planned_duration_s)})`], ['Finished', s.finished ? 'yes' : 'no'],
         ['Recovered / adrift', `${s.vehicles_recovered} / ${s.vehicles_adrift}`], ['Coverage', `${fmt(100 * s.coverage_fraction, 2)} %`],
         ['Objects found', `${s.contacts_detected} of ${s.objects_placed} (${s.contacts_documented} documented, ${s.false_alarms} false alarms)`],
@@ -144,17 +144,17 @@ export async function enterRun(ctx, params) {
     const tr = $('#transport', panel), gc = $('#group-commands', panel);
     if (st.live) {
       const flying = st.state === 'running', paused = st.state === 'paused';
-      tr.replaceChildren(
+      fill(tr, 
         h('button', { id: 'pause', disabled: !flying, onclick: () => runAction('pause') }, '❚❚ Pause'),
         h('button', { id: 'resume', disabled: !paused, onclick: () => runAction('resume') }, '▶ Resume'),
         h('button', { id: 'stop', class: 'danger', disabled: !(flying || paused || st.state === 'queued'), onclick: () => { if (confirm('End this run where it is?')) runAction('stop'); } }, '■ Stop'));
-      gc.replaceChildren(h('span', { class: 'muted' }, 'Group: '),
+      fill(gc, h('span', { class: 'muted' }, 'Group: '),
         h('button', { disabled: !flying, title: 'Every vehicle circles where it is', onclick: () => command({ command: 'hold' }) }, 'Hold'),
         h('button', { disabled: !flying, onclick: () => command({ command: 'resume' }) }, 'Resume plan'),
         h('button', { disabled: !flying, class: 'danger', title: 'Every vehicle straight back to the launch', onclick: () => { if (confirm('Abort: every vehicle home now?')) command({ command: 'abort' }); } }, 'Abort'));
     } else {
       gc.replaceChildren();
-      tr.replaceChildren(
+      fill(tr, 
         h('button', { id: 'play', onclick: togglePlay }, player.playing ? '❚❚' : '▶'),
         h('input', { id: 'scrubber', type: 'range', min: 0, max: Math.max(1, player.duration), step: 1, value: st.t, oninput: (e) => seek(Number(e.target.value)) }),
         h('select', { id: 'speed', onchange: (e) => { player.speed = Number(e.target.value); } }, [10, 30, 60, 120, 300, 600, 1200].map((x) => h('option', { value: x, selected: x === player.speed }, `${x}×`))));
@@ -217,7 +217,7 @@ export async function enterRun(ctx, params) {
     const v = st.sel;
     if (!v) { box.replaceChildren(); return; }
     const canCommand = st.live && st.state === 'running';
-    box.replaceChildren(h('div', { class: 'card', id: 'vehicle-card' },
+    fill(box, h('div', { class: 'card', id: 'vehicle-card' },
       h('h4', {}, h('span', { class: 'swatch', style: { background: vehicleColour(v - 1) } }), ` Vehicle ${v}${v === 1 ? ' (leader)' : ''}`,
         h('button', { class: 'small', onclick: () => { st.follow = !st.follow; renderVehiclePanel(); } }, st.follow ? 'following' : 'follow')),
       h('table', { class: 'kv', id: 'vehicle-vars' }),
@@ -245,7 +245,7 @@ export async function enterRun(ctx, params) {
       ['Threat', `${f.threat} (${fmt(f.threat_value, 2)})`, ''], ['Leader heard', f.leader_age_s < 0 ? 'never' : `${fmt(f.leader_age_s, 0)} s ago`, f.comm_ok ? 'link ok' : 'on its own clock'],
       ['Post heard', f.post ? `${fmt(f.post.age_s, 0)} s ago` : 'never', ''], ['Plan progress τ', fmtDuration(f.tau_s), ''],
     ];
-    tb.replaceChildren(h('tr', {}, h('th', {}, ''), h('th', {}, 'value'), h('th', {}, 'set-point')), rows.map(([k, a, b]) => h('tr', {}, h('th', {}, k), h('td', {}, a), h('td', { class: 'muted' }, b))));
+    fill(tb, h('tr', {}, h('th', {}, ''), h('th', {}, 'value'), h('th', {}, 'set-point')), rows.map(([k, a, b]) => h('tr', {}, h('th', {}, k), h('td', {}, a), h('td', { class: 'muted' }, b))));
   }
   async function loadGains(v, canCommand) {
     const box = $('#gains', panel);
@@ -254,7 +254,7 @@ export async function enterRun(ctx, params) {
     if (!box || st.sel !== v) return;
     const gains = g.gains || g;
     const loops = Object.keys(gains);
-    box.replaceChildren(h('form', { id: 'gains-form', onsubmit: async (e) => {
+    fill(box, h('form', { id: 'gains-form', onsubmit: async (e) => {
       e.preventDefault();
       const out = {};
       for (const input of $$('input', e.target)) { const [loop, k] = input.name.split('.'); if (input.value !== '') { out[loop] = out[loop] || {}; out[loop][k] = Number(input.value); } }
@@ -278,7 +278,7 @@ export async function enterRun(ctx, params) {
     const list = h('ol', { id: 'waypoint-list' });
     const redraw = () => {
       wpLayer.clearLayers();
-      list.replaceChildren(...st.waypoints.map((w, i) => h('li', {}, `${fmt(w.lat, 5)}, ${fmt(w.lon, 5)} at `,
+      fill(list, ...st.waypoints.map((w, i) => h('li', {}, `${fmt(w.lat, 5)}, ${fmt(w.lon, 5)} at `,
         h('input', { type: 'number', min: 0, step: 0.5, value: w.depth_m, class: 'narrow', dataset: { field: `waypoints[${i}].depth_m` }, onchange: (e) => { w.depth_m = Number(e.target.value); } }), ' m ',
         h('button', { class: 'small', onclick: () => { st.waypoints.splice(i, 1); redraw(); } }, '×'))));
       if (st.waypoints.length) {
