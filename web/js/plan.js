@@ -92,6 +92,8 @@ export async function enterPlan(ctx, params) {
         h('td', { class: 'num' }, `${fmt(a.sweep_angle_deg, 0)}°`), h('td', { class: 'num', title: (a.objects || []).map((o) => `${o.class}: ${o.pod}`).join(', ') }, fmt(a.pod_expected, 3))))),
     h('h4', {}, 'Export'),
     h('div', { class: 'toolbar' }, ['geojson', 'kml', 'csv', 'qgc'].map((f) => h('a', { class: 'button', href: `/api/plans/${id}/export?format=${f}`, download: `plan-${id}.${f === 'qgc' ? 'plan' : f}` }, f === 'qgc' ? 'QGC .plan' : f.toUpperCase()))),
+    h('div', { class: 'toolbar' }, h('button', { id: 'replan', title: 'Run the planners again on the mission as it is now', onclick: replan }, 'Plan the current revision again'),
+      h('a', { class: 'button', href: `#/missions/${p.mission_id}` }, 'Edit the mission')),
     h('h4', {}, 'Simulated run'),
     h('form', { id: 'run-form', class: 'card', onsubmit: (e) => { e.preventDefault(); startRun(); } },
       h('div', { class: 'row' },
@@ -102,6 +104,9 @@ export async function enterPlan(ctx, params) {
       h('button', { class: 'primary', type: 'submit', id: 'start-run' }, 'Start run ▶')),
     h('h4', {}, 'Runs of this plan'), h('div', { id: 'plan-runs' }, '…'));
 
+  async function replan() {
+    try { const r = await post(`/api/missions/${p.mission_id}/plans`); location.hash = `#/plans/${r.id}`; } catch (e) { notice(e.message, 'error'); }
+  }
   async function startRun() {
     const f = $('#run-form', panel);
     const body = { seed: Number(f.seed.value), time_scale: Number(f.time_scale.value), rate_hz: Number(f.rate_hz.value) };

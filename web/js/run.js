@@ -51,6 +51,8 @@ export async function enterRun(ctx, params) {
       plan.vehicles.map((v) => h('tr', { dataset: { vehicle: v.id + 1 }, onclick: () => scene.select(v.id + 1) }, h('td', {}, h('span', { class: 'swatch', style: { background: vehicleColour(v.id) } }), ` ${v.id + 1}`),
         h('td', { class: 'mode' }, '–'), h('td', { class: 'num depth' }, '–'), h('td', { class: 'num speed' }, '–'), h('td', { class: 'num battery' }, '–'), h('td', { class: 'link' }, '–'), h('td', { class: 'threat' }, '–')))),
     h('div', { id: 'vehicle-panel' }),
+    h('h4', {}, 'Contacts ', h('span', { class: 'muted', id: 'contact-count' }, '')),
+    h('table', { class: 'list', id: 'contact-table' }),
     h('div', { id: 'run-summary' }),
     h('p', { class: 'help' }, 'Keys: space play/pause · f follow the chosen vehicle · 1–9 choose a vehicle · Esc stop following'));
 
@@ -83,13 +85,33 @@ export async function enterRun(ctx, params) {
     while (list.childElementCount > 600) list.firstChild.remove();
     if (stick) list.scrollTop = list.scrollHeight;
   }
+  // the contacts so far, newest first: what was found where, and whether documented
+  const contacts = [];
+  function addContact(e) {
+    if (e.kind === 'detection') {
+      // one contact per object however often the swaths see it (the event names the
+      // object); false alarms within 25 m of one another are one, as the leader has it
+      const same = contacts.find((c) => (e.other >= 0 ? c.obj === e.other : c.fa && isFinite(e.lat) && map.distance([c.lat, c.lon], [e.lat, e.lon]) < 25));
+      if (same) same.hits++;
+      else contacts.push({ t: e.t_s, v: e.vehicle, lat: e.lat, lon: e.lon, fa: e.other < 0, obj: e.other, text: e.text, doc: false, hits: 1 });
+    }
+    else if (e.kind === 'documented') {
+      const c = contacts.find((x) => x.obj === e.other && e.other >= 0);
+      if (c) c.doc = true; else contacts.push({ t: e.t_s, v: e.vehicle, lat: e.lat, lon: e.lon, fa: false, obj: e.other, text: e.text, doc: true, hits: 0 });
+    }
+    const real = contacts.filter((c) => !c.fa);
+    $('#contact-count', panel).textContent = `${real.length} detected · ${real.filter((c) => c.doc).length} documented · ${contacts.length - real.length} false alarms`;
+    fill($('#contact-table', panel), contacts.slice(-12).reverse().map((c) => h('tr', { class: 'clickable', onclick: () => map.setView([c.lat, c.lon], Math.max(map.getZoom(), 17)) },
+      h('td', { class: 'muted' }, fmtDuration(c.t)), h('td', {}, `#${c.v}`), h('td', {}, c.fa ? 'false alarm' : c.doc ? 'documented' : 'detected', c.hits > 1 ? h('span', { class: 'muted' }, ` ×${c.hits}`) : null), h('td', { class: 'muted' }, `${fmt(c.lat, 5)}, ${fmt(c.lon, 5)}`))));
+  }
+  function resetContacts() { contacts.length = 0; fill($('#contact-table', panel)); $('#contact-count', panel).textContent = ''; }
   // live: every event as it comes; replay: kept, and shown as the player passes it
   function addEvent(e, render = true) {
     st.events.push(e);
     if (st.events.length > EVENT_CAP) st.events.splice(0, st.events.length - EVENT_CAP);
     if (!kinds.has(e.kind)) { kinds.add(e.kind); $('#ev-kind', evBox).append(h('option', { value: e.kind }, e.kind)); }
     if (!st.live) return;
-    if (e.kind === 'detection' || e.kind === 'documented') scene.contact(e);
+    if (e.kind === 'detection' || e.kind === 'documented') { scene.contact(e); addContact(e); }
     if (render && filterOk(e)) appendEventRow(e);
   }
 
@@ -187,7 +209,7 @@ export async function enterRun(ctx, params) {
     while (player.idx < player.frames.length && player.frames[player.idx].t_s <= t) showFrame(player.frames[player.idx++]);
     while (player.ev < st.events.length && st.events[player.ev].t_s <= t) {
       const e = st.events[player.ev++];
-      if (e.kind === 'detection' || e.kind === 'documented') scene.contact(e);
+      if (e.kind === 'detection' || e.kind === 'documented') { scene.contact(e); addContact(e); }
       if (filterOk(e)) appendEventRow(e);
     }
     st.t = Math.max(st.t, Math.min(t, player.duration));
@@ -199,6 +221,7 @@ export async function enterRun(ctx, params) {
     if (t < st.t || player.idx === 0) {
       scene.clear(); plots.reset();
       player.idx = 0; player.ev = 0; st.frames = 0; st.t = 0;
+      resetContacts();
       $('#event-list', evBox).replaceChildren();
     }
     advanceTo(t);
@@ -355,6 +378,7 @@ export async function enterRun(ctx, params) {
       const l = $('#loading', panel); if (l) l.remove();
       setState(run.state);
       showSummary(run.summary);
+      if (run.summary) $('#coverage', panel).textContent = `${fmt(100 * run.summary.coverage_fraction, 1)} % at the end`;
       seek(player.duration); // show the whole run; play starts from the scrubber's place
     } catch (e) { notice(e.message, 'error'); }
   }
