@@ -28,7 +28,13 @@
 #define SAME_CONTACT_M 25            /* reports closer than this are one contact */
 #define CAMERA_MAX_ALT_M 6           /* the camera sees the floor from below this */
 #define THREAT_PERIOD_S 1.0
-#define PLAN_REPEATS_CMD 3           /* a relayed command goes out this many cycles */
+#define PLAN_REPEATS_CMD 3           /* a relayed group command goes out this many cycles */
+#define RELAY_ROUNDS 2               /* the post and the buoy send each command twice */
+#define CMD_BOX 8                    /* commands an outbox holds */
+#define CMD_QUEUE_SPARE 4            /* transmit-queue places commands leave to the rest */
+#define WP_MAX_RANGE_M 1e5           /* a waypoint within this of the mission origin (beyond a
+                                      * vehicle's endurance) */
+#define WP_MAX_DEPTH_M 1000
 
 enum { MSG_STATUS = 1, MSG_PLAN, MSG_CONTACT, MSG_CMD, MSG_FIX, MSG_RELAY };
 
@@ -45,11 +51,39 @@ typedef struct plan_msg {
 typedef struct contact_msg {
     float x, y, tau;
 } contact_msg;
+/* An operator command in fragments of one modem packet each: a header, then the
+ * payload — gains as 11 floats (NAN: unchanged), teleop as 3, waypoints as
+ * WP_PER_PART points of float north, float east and uint16 depth in decimetres. */
+#define CMD_HEAD 6
+#define CMD_BODY (COM_MAX_PAYLOAD - CMD_HEAD)
+#define WP_BYTES 10
+#define WP_PER_PART (CMD_BODY / WP_BYTES)
+#define CMD_MAX_PARTS ((GRP_CMD_MAX_WAYPOINTS + WP_PER_PART - 1) / WP_PER_PART)
 typedef struct cmd_msg {
     int16_t seq;
     uint8_t kind;
-    int8_t vehicle;
+    int8_t vehicle; /* −1: the group */
+    uint8_t part, parts;
+    uint8_t body[CMD_BODY];
 } cmd_msg;
+_Static_assert(sizeof(cmd_msg) <= COM_MAX_PAYLOAD, "a command fragment is one modem packet");
+
+/* A whole command, as a node assembles it from fragments or sends it on. */
+typedef struct cmd_entry {
+    int seq, parts;
+    uint32_t got; /* fragments in hand */
+    uint8_t bytes[CMD_MAX_PARTS];
+    cmd_msg frag[CMD_MAX_PARTS];
+    int dst, next_part, rounds; /* outgoing: to whom, the fragment to queue next, rounds left */
+    double not_before;          /* the next round's earliest start */
+} cmd_entry;
+
+/* Commands waiting to go out from one node, oldest first: the order they were sent in
+ * is the order they act in. */
+typedef struct cmd_box {
+    int n;
+    cmd_entry c[CMD_BOX];
+} cmd_box;
 typedef struct fix_msg {
     float sigma;
 } fix_msg;
@@ -93,7 +127,14 @@ typedef struct gveh {
     int n_lg, cap_lg;
     const msn_hydrology *water;
     double end_dx, end_dy;  /* recovery station offset */
-    grp_mode mode, mode_before_hold, mode_before_avoid;
+    grp_mode mode, mode_before_hold, mode_before_avoid, mode_before_teleop;
+    ctl_autopilot_def ap;   /* its own gains: the operator may change them */
+    double tele_rudder, tele_stern, tele_rpm;
+    double sp_heading, sp_depth, sp_speed; /* the autopilot's set points, NAN when it is off */
+    double swath_m;
+    int own_route;          /* flying the operator's waypoints: off the plan for good */
+    int own_seq;            /* the latest command to this vehicle alone it acted on */
+    cmd_entry rx;           /* a command arriving in fragments */
     int faults;             /* FAULT_* */
     double comms_until;
     double energy_wh, battery_wh;
@@ -136,10 +177,16 @@ struct grp_sim {
     int handled[PLN_MAX_VEHICLES];
     int n_contacts;
     double cx[MAX_CONTACTS], cy[MAX_CONTACTS];
-    int cmd_seq, cmd_kind, cmd_vehicle, cmd_repeats;
+    int lead_seq[PLN_MAX_VEHICLES + 1]; /* the latest command to each vehicle, and to the group */
+    cmd_box lead_box;
+    /* the buoy's relay */
+    cmd_entry buoy_rx;
+    int buoy_seq[PLN_MAX_VEHICLES + 1]; /* the latest command relayed to each addressee */
+    cmd_box buoy_box;
     /* the post's picture */
     double post_pos[PLN_MAX_VEHICLES][3], post_t[PLN_MAX_VEHICLES];
     int post_cmd_seq;
+    cmd_box post_box;
     /* clock and figures */
     double t, t_max, next_frame;
     int next_fault;
@@ -156,22 +203,28 @@ struct grp_sim {
 static const char *const EVENT_NAMES[GRP_EV_COUNT] = {
     "detection", "documented", "comm_loss", "comm_restore", "threat", "surface", "dive", "lane_done",
     "area_done", "fault", "replan", "collision", "floor_contact", "command", "recovered", "finished"};
-static const char *const MODE_NAMES[] = {"survey", "hold", "return", "adrift", "avoid", "done", "deck"};
+static const char *const MODE_NAMES[] = {"survey", "hold", "return", "adrift", "avoid", "done", "deck", "teleop"};
 static const char *const FAULT_NAMES[] = {"thruster", "comms", "nav", "battery"};
-static const char *const CMD_NAMES[] = {"abort", "hold", "resume", "return"};
+static const char *const CMD_NAMES[] = {"abort", "hold", "resume", "return", "gains", "teleop", "auto", "waypoints"};
 
 const char *grp_event_name(grp_event_kind k) { return k >= 0 && k < GRP_EV_COUNT ? EVENT_NAMES[k] : "?"; }
-const char *grp_mode_name(grp_mode m) { return m >= 0 && m <= GRP_MODE_DECK ? MODE_NAMES[m] : "?"; }
+const char *grp_mode_name(grp_mode m) { return m >= 0 && m <= GRP_MODE_TELEOP ? MODE_NAMES[m] : "?"; }
+
+/* Under tele-operation, or in an emergency that interrupted it. */
+static int manual(const gveh *v)
+{
+    return v->mode == GRP_MODE_TELEOP || (v->mode == GRP_MODE_AVOID && v->mode_before_avoid == GRP_MODE_TELEOP);
+}
 
 /* In the water: launched and not yet recovered. */
 static int in_water(grp_mode m) { return m != GRP_MODE_DONE && m != GRP_MODE_DECK; }
 const char *grp_fault_name(grp_fault_kind k) { return k >= 0 && k <= GRP_FAULT_BATTERY ? FAULT_NAMES[k] : "?"; }
 
-const char *grp_command_name(grp_command_kind k) { return k >= 0 && k <= GRP_CMD_RETURN ? CMD_NAMES[k] : "?"; }
+const char *grp_command_name(grp_command_kind k) { return k >= 0 && k <= GRP_CMD_WAYPOINTS ? CMD_NAMES[k] : "?"; }
 
 int grp_command_from_name(const char *name)
 {
-    for (int i = 0; i <= GRP_CMD_RETURN; i++)
+    for (int i = 0; i <= GRP_CMD_WAYPOINTS; i++)
         if (!strcmp(name, CMD_NAMES[i]))
             return i;
     return -1;
@@ -482,6 +535,53 @@ static void route_home(grp_sim *g, int k)
     load_window(g, v, 1);
 }
 
+/* The area (x, y) lies in; −1 outside them all. */
+static int area_at(const msn_mission *m, double x, double y)
+{
+    for (int a = 0; a < m->n_areas; a++)
+        if (ply_contains(&m->areas[a].poly, x, y))
+            return a;
+    return -1;
+}
+
+/* The operator's waypoints as vehicle k's route from where it believes it is, then
+ * straight home, a leg each; a leg into an area's waypoint belongs to that area, so
+ * the side-scan paints its map on the way. It leaves the plan for good. */
+static void fly_waypoints(grp_sim *g, int k, const grp_command_arg *a)
+{
+    gveh *v = &g->v[k];
+    const rwp home = v->wp[v->n_wp - 1];
+    int n = a->n_waypoints;
+    double t = g->t;
+    v->wp[0] = (rwp){v->ns.x, v->ns.y, v->s.eta[2], t, 0, 0};
+    for (int i = 0; i <= n; i++) {
+        const grp_waypoint *w = i < n ? &a->waypoints[i] : NULL;
+        rwp *r = &v->wp[i + 1];
+        const rwp *p = &v->wp[i];
+        *r = w ? (rwp){w->x_m, w->y_m, w->depth_m, 0, 0, 0} : home;
+        t += hypot(r->x - p->x, r->y - p->y) / g->m->fleet.cruise_speed_mps;
+        r->t = t;
+        r->lg = i;
+        r->lane_end = 0;
+        rleg *l = &v->lg[i];
+        memset(l, 0, sizeof *l);
+        l->kind = PLN_TRANSIT;
+        l->area = w ? area_at(g->m, w->x_m, w->y_m) : -1;
+        l->x0 = p->x;
+        l->y0 = p->y;
+        l->x1 = r->x;
+        l->y1 = r->y;
+        l->first_wp = i + 1;
+        l->n_wp = 1;
+    }
+    v->n_wp = n + 2;
+    v->n_lg = n + 1;
+    v->own_route = 1;
+    if (v->mode != GRP_MODE_DECK)
+        v->mode = GRP_MODE_SURVEY;
+    load_window(g, v, 1);
+}
+
 /* ---- setup --------------------------------------------------------------------- */
 
 static shl_code place_objects(const msn_mission *m, rng *r, sns_object *obj, int *n, shl_err *e)
@@ -629,6 +729,8 @@ static shl_code init_vehicle(grp_sim *g, int k, shl_err *e)
     v->end_dx = -side * sin(psi_end);
     v->end_dy = side * cos(psi_end);
     ctl_autopilot_init(&v->a);
+    v->ap = *g->ap;
+    v->sp_heading = v->sp_depth = v->sp_speed = NAN;
     gdn_def *gd = &v->gd;
     memset(gd, 0, sizeof *gd);
     gd->accept_radius_m = 3;
@@ -834,17 +936,376 @@ static shl_code document_contact(grp_sim *g, int k, double x, double y, double t
 
 /* ---- commands ------------------------------------------------------------------ */
 
-static void apply_command(grp_sim *g, int k, int kind, int target, shl_err *e, shl_code *rc)
+static void queue_msg(grp_sim *g, com_net *c, int src, int dst, int type, const void *pl, int bytes)
+{
+    shl_err e;
+    /* a full queue drops the message and counts it; the protocol repeats what matters */
+    (void)com_send(c, src, dst, type, pl, bytes, g->t, &e);
+}
+
+/* RETURN and the kinds after it are for one vehicle; the rest for the group. */
+static int for_one(int kind) { return kind >= GRP_CMD_RETURN; }
+
+/* Where a command's order is kept: the vehicle it is for, or nv for the group. */
+static int addressee(const grp_sim *g, const cmd_msg *m)
+{
+    return for_one(m->kind) && m->vehicle >= 0 && m->vehicle < g->nv ? m->vehicle : g->nv;
+}
+
+/* The gains of grp_gains beside the autopilot's, with their bounds: loop l, term j. */
+static const char *const LOOP_NAMES[4] = {"heading", "pitch", "depth", "speed"};
+static const char *const TERM_NAMES[3] = {"kp", "ki", "kd"};
+static const double GAIN_MAX[4] = {1e4, 1e4, 100, 1e5};
+
+static const double *gains_loop(const grp_gains *n, int l)
+{
+    return l == 0 ? n->heading : l == 1 ? n->pitch : l == 2 ? n->depth : n->speed;
+}
+
+/* The autopilot's gain of loop l, term j (NULL: the speed loop has no kd), and the
+ * integrator it multiplies when j is the integral term. */
+static double *ap_gain(ctl_autopilot_def *ap, ctl_autopilot *st, int l, int j, double **integ)
+{
+    double *k[4][3] = {{&ap->heading.kp, &ap->heading.ki, &ap->heading.kd},
+                       {&ap->pitch.kp, &ap->pitch.ki, &ap->pitch.kd},
+                       {&ap->depth_kp, &ap->depth_ki, &ap->depth_rate_kd},
+                       {&ap->speed_kp, &ap->speed_ki, NULL}};
+    double *in[4] = {&st->heading.integ, &st->pitch.integ, &st->depth_int, &st->speed_int};
+    *integ = j == 1 ? in[l] : NULL;
+    return k[l][j];
+}
+
+static void put_f32(uint8_t *b, int *n, double v)
+{
+    float f = (float)v;
+    memcpy(b + *n, &f, sizeof f);
+    *n += (int)sizeof f;
+}
+
+static double get_f32(const uint8_t *b, int *n)
+{
+    float f;
+    memcpy(&f, b + *n, sizeof f);
+    *n += (int)sizeof f;
+    return f;
+}
+
+/* A float's worth of digits: a gain sent as 0.002 is flown as 0.002, not as the
+ * float nearest it. */
+static double float_digits(double x)
+{
+    if (!isfinite(x) || x == 0)
+        return x;
+    double p = pow(10, 6 - floor(log10(fabs(x))));
+    return round(x * p) / p;
+}
+
+/* Command a as the packets that carry it. */
+static void encode(const grp_command_arg *a, int seq, cmd_entry *c)
+{
+    memset(c, 0, sizeof *c);
+    c->seq = seq;
+    c->parts = a->kind == GRP_CMD_WAYPOINTS ? (a->n_waypoints + WP_PER_PART - 1) / WP_PER_PART : 1;
+    for (int p = 0; p < c->parts; p++) {
+        cmd_msg *m = &c->frag[p];
+        m->seq = (int16_t)seq;
+        m->kind = (uint8_t)a->kind;
+        m->vehicle = (int8_t)(for_one(a->kind) ? a->vehicle : -1);
+        m->part = (uint8_t)p;
+        m->parts = (uint8_t)c->parts;
+        int n = 0;
+        if (a->kind == GRP_CMD_GAINS) {
+            for (int l = 0; l < 4; l++)
+                for (int j = 0; j < (l == 3 ? 2 : 3); j++)
+                    put_f32(m->body, &n, gains_loop(&a->gains, l)[j]);
+        } else if (a->kind == GRP_CMD_TELEOP) {
+            put_f32(m->body, &n, a->rudder_rad);
+            put_f32(m->body, &n, a->stern_rad);
+            put_f32(m->body, &n, a->rpm);
+        } else if (a->kind == GRP_CMD_WAYPOINTS) {
+            for (int i = p * WP_PER_PART; i < a->n_waypoints && i < (p + 1) * WP_PER_PART; i++) {
+                put_f32(m->body, &n, a->waypoints[i].x_m);
+                put_f32(m->body, &n, a->waypoints[i].y_m);
+                uint16_t dm = (uint16_t)lround(a->waypoints[i].depth_m * 10);
+                memcpy(m->body + n, &dm, sizeof dm);
+                n += (int)sizeof dm;
+            }
+        }
+        c->bytes[p] = (uint8_t)(CMD_HEAD + n);
+    }
+    c->got = (1u << c->parts) - 1;
+}
+
+static void decode(const cmd_entry *c, grp_command_arg *a)
+{
+    const cmd_msg *m0 = &c->frag[0];
+    memset(a, 0, sizeof *a);
+    a->kind = (grp_command_kind)m0->kind;
+    a->vehicle = m0->vehicle;
+    int n = 0;
+    if (a->kind == GRP_CMD_GAINS) {
+        a->gains = grp_gains_unchanged();
+        double *to[4] = {a->gains.heading, a->gains.pitch, a->gains.depth, a->gains.speed};
+        for (int l = 0; l < 4; l++)
+            for (int j = 0; j < (l == 3 ? 2 : 3); j++)
+                to[l][j] = float_digits(get_f32(m0->body, &n));
+    } else if (a->kind == GRP_CMD_TELEOP) {
+        a->rudder_rad = get_f32(m0->body, &n);
+        a->stern_rad = get_f32(m0->body, &n);
+        a->rpm = get_f32(m0->body, &n);
+    } else if (a->kind == GRP_CMD_WAYPOINTS) {
+        for (int p = 0; p < c->parts; p++) {
+            const cmd_msg *m = &c->frag[p];
+            for (n = 0; n + WP_BYTES <= c->bytes[p] - CMD_HEAD && a->n_waypoints < GRP_CMD_MAX_WAYPOINTS; a->n_waypoints++) {
+                grp_waypoint *w = &a->waypoints[a->n_waypoints];
+                w->x_m = get_f32(m->body, &n);
+                w->y_m = get_f32(m->body, &n);
+                uint16_t dm;
+                memcpy(&dm, m->body + n, sizeof dm);
+                n += (int)sizeof dm;
+                w->depth_m = dm / 10.0;
+            }
+        }
+    }
+}
+
+/* A packet of a command into rx; the whole command when it is complete, else NULL. A
+ * command of one packet needs no assembling (one holds it); a fragment of another
+ * command than the one in rx starts rx afresh. */
+static const cmd_entry *receive_cmd(cmd_entry *rx, cmd_entry *one, const com_msg *msg)
+{
+    cmd_msg f;
+    memcpy(&f, msg->payload, sizeof f);
+    if (f.parts < 1 || f.parts > CMD_MAX_PARTS || f.part >= f.parts)
+        return NULL;
+    cmd_entry *c = f.parts == 1 ? one : rx;
+    if (f.parts == 1 || f.seq != c->seq || f.parts != c->parts) {
+        c->seq = f.seq;
+        c->parts = f.parts;
+        c->got = 0;
+    }
+    c->frag[f.part] = f;
+    c->bytes[f.part] = (uint8_t)msg->bytes;
+    c->got |= 1u << f.part;
+    return c->got == (1u << c->parts) - 1 ? c : NULL;
+}
+
+/* Command c into outbox b, to go `rounds` times to dst; 0 when the outbox is full. */
+static int box_put(cmd_box *b, const cmd_entry *c, int dst, int rounds, double t)
+{
+    if (b->n == CMD_BOX)
+        return 0;
+    cmd_entry *o = &b->c[b->n++];
+    *o = *c;
+    o->dst = dst;
+    o->rounds = rounds;
+    o->next_part = 0;
+    o->not_before = t;
+    return 1;
+}
+
+/* Queues what outbox b has for node src of net, oldest first, while the node's queue
+ * keeps CMD_QUEUE_SPARE places for statuses, plan changes and fixes; a round waits
+ * `spacing` s after the one before. With acks, a command to one vehicle goes no more
+ * once that vehicle's status shows it. */
+static void box_pump(grp_sim *g, cmd_box *b, com_net *net, int src, double spacing, int acks)
+{
+    for (int i = 0; i < b->n;) {
+        cmd_entry *c = &b->c[i];
+        int gone = acks && c->dst >= 0 && g->rep_cmd[c->dst] >= c->seq;
+        if (!gone && g->t >= c->not_before) {
+            while (c->next_part < c->parts && net->q_len[src] < COM_QUEUE - CMD_QUEUE_SPARE) {
+                queue_msg(g, net, src, c->dst, MSG_CMD, &c->frag[c->next_part], c->bytes[c->next_part]);
+                c->next_part++;
+            }
+            if (c->next_part < c->parts)
+                return; /* the queue is full: the rest waits, in order */
+            c->next_part = 0;
+            c->not_before = g->t + spacing;
+            gone = --c->rounds <= 0;
+            if (!gone && spacing <= 0)
+                continue; /* its repeat straight after it, before the next command */
+        }
+        if (gone) {
+            memmove(c, c + 1, sizeof *c * (size_t)(b->n - i - 1));
+            b->n--;
+        } else {
+            i++;
+        }
+    }
+}
+
+grp_gains grp_gains_unchanged(void)
+{
+    grp_gains n;
+    for (int j = 0; j < 3; j++)
+        n.heading[j] = n.pitch[j] = n.depth[j] = n.speed[j] = NAN;
+    return n;
+}
+
+static shl_code check_gains(const grp_gains *n, shl_err *e)
+{
+    int given = 0;
+    for (int l = 0; l < 4; l++)
+        for (int j = 0; j < 3; j++) {
+            double v = gains_loop(n, l)[j];
+            if (isnan(v))
+                continue;
+            char f[40];
+            snprintf(f, sizeof f, "gains.%s.%s", LOOP_NAMES[l], TERM_NAMES[j]);
+            if (l == 3 && j == 2)
+                return shl_fail(e, SHL_EINVAL, f, "the speed loop has no derivative term");
+            if (!(v >= 0 && v <= GAIN_MAX[l]))
+                return shl_fail(e, SHL_EINVAL, f, "must be in [0, %g], got %g", GAIN_MAX[l], v);
+            given++;
+        }
+    return given ? SHL_OK : shl_fail(e, SHL_EINVAL, "gains", "no gain given");
+}
+
+static shl_code check_teleop(const grp_sim *g, const grp_command_arg *a, shl_err *e)
+{
+    const veh_def *d = &g->vm->def;
+    double lim[3] = {d->drive[VEH_RUDDER].max_rad, d->drive[VEH_STERN].max_rad, d->prop.max_rpm};
+    double val[3] = {a->rudder_rad, a->stern_rad, a->rpm};
+    static const char *const name[3] = {"teleop.rudder_rad", "teleop.stern_rad", "teleop.rpm"};
+    for (int i = 0; i < 2; i++)
+        if (!(fabs(val[i]) <= lim[i]))
+            return shl_fail(e, SHL_EINVAL, name[i], "must be within ±%.4g rad (%.1f°), the drive's limit", lim[i],
+                            lim[i] * 180 / M_PI);
+    if (!(fabs(val[2]) <= lim[2]))
+        return shl_fail(e, SHL_EINVAL, name[2], "must be within ±%.0f rpm, the shaft's limit, got %g", lim[2], val[2]);
+    return SHL_OK;
+}
+
+static shl_code check_waypoints(const grp_sim *g, const grp_command_arg *a, shl_err *e)
+{
+    if (a->n_waypoints < 1 || a->n_waypoints > GRP_CMD_MAX_WAYPOINTS)
+        return shl_fail(e, SHL_EINVAL, "waypoints", "1 to %d waypoints, got %d", GRP_CMD_MAX_WAYPOINTS, a->n_waypoints);
+    for (int i = 0; i < a->n_waypoints; i++) {
+        const grp_waypoint *w = &a->waypoints[i];
+        char f[40];
+        const char *bad = !(fabs(w->x_m) <= WP_MAX_RANGE_M) ? "x_m" : !(fabs(w->y_m) <= WP_MAX_RANGE_M) ? "y_m" : NULL;
+        if (bad) {
+            snprintf(f, sizeof f, "waypoints[%d].%s", i, bad);
+            return shl_fail(e, SHL_EINVAL, f, "must be within %.0f km of the mission origin", WP_MAX_RANGE_M / 1000);
+        }
+        double floor = floor_at(g->m, w->x_m, w->y_m);
+        double deepest = floor > 0 ? fmin(WP_MAX_DEPTH_M, floor - GRP_WAYPOINT_CLEARANCE_M) : WP_MAX_DEPTH_M;
+        if (!(w->depth_m >= 0 && w->depth_m <= deepest && w->depth_m < WP_MAX_DEPTH_M)) {
+            snprintf(f, sizeof f, "waypoints[%d].depth_m", i);
+            return shl_fail(e, SHL_EINVAL, f, "must be in [0, %.1f] m there (sea floor %.1f m, %.0f m clear of it), got %g",
+                            fmax(deepest, 0), floor, GRP_WAYPOINT_CLEARANCE_M, w->depth_m);
+        }
+    }
+    return SHL_OK;
+}
+
+static shl_code check_command(const grp_sim *g, const grp_command_arg *a, shl_err *e)
+{
+    if (a->kind < GRP_CMD_ABORT || a->kind > GRP_CMD_WAYPOINTS)
+        return shl_fail(e, SHL_EINVAL, "command", "unknown command");
+    if (!for_one(a->kind))
+        return SHL_OK;
+    if (a->vehicle < 0 || a->vehicle >= g->nv)
+        return shl_fail(e, SHL_EINVAL, "vehicle", "vehicle %d is not in the run (1..%d)", a->vehicle + 1, g->nv);
+    switch (a->kind) {
+    case GRP_CMD_GAINS: return check_gains(&a->gains, e);
+    case GRP_CMD_TELEOP: return check_teleop(g, a, e);
+    case GRP_CMD_WAYPOINTS: return check_waypoints(g, a, e);
+    default: return SHL_OK;
+    }
+}
+
+/* Bumpless: an integral's contribution ki·∫e stays what it was when ki changes (a
+ * loop without one starts from nothing), so new gains do not kick the fins. */
+static void set_gains(gveh *v, const grp_gains *n)
+{
+    for (int l = 0; l < 4; l++)
+        for (int j = 0; j < 3; j++) {
+            double nv = gains_loop(n, l)[j], *integ;
+            double *k = ap_gain(&v->ap, &v->a, l, j, &integ);
+            if (!k || isnan(nv))
+                continue;
+            if (integ)
+                *integ = *k > 0 && nv > 0 ? *integ * *k / nv : 0;
+            *k = nv;
+        }
+}
+
+/* Circles where the vehicle is; its plan waits at hold_idx. */
+static void hold_here(grp_sim *g, gveh *v)
+{
+    v->mode = GRP_MODE_HOLD;
+    gdn_def *gd = &v->gd;
+    gd->n = 1;
+    memset(&gd->wp[0], 0, sizeof gd->wp[0]);
+    gd->wp[0].x_m = v->ns.x;
+    gd->wp[0].y_m = v->ns.y;
+    gd->wp[0].depth_m = v->s.eta[2] > 1 ? v->s.eta[2] : 1;
+    gd->wp[0].speed_mps = g->m->fleet.cruise_speed_mps;
+    gd->wp[0].action = GDN_LOITER;
+    gd->wp[0].loiter_radius_m = fmax(20, 2 * g->plan->turn_radius_m);
+    gd->wp[0].hold_s = 1e7;
+    gdn_init(&v->gs);
+}
+
+/* An emergency under way is flown first; the operator has the vehicle after it. */
+static void start_teleop(gveh *v, const grp_command_arg *a)
+{
+    grp_mode base = v->mode == GRP_MODE_AVOID ? v->mode_before_avoid : v->mode;
+    if (base != GRP_MODE_TELEOP)
+        v->mode_before_teleop = base;
+    if (v->mode == GRP_MODE_AVOID)
+        v->mode_before_avoid = GRP_MODE_TELEOP;
+    else
+        v->mode = GRP_MODE_TELEOP;
+    v->tele_rudder = a->rudder_rad;
+    v->tele_stern = a->stern_rad;
+    v->tele_rpm = a->rpm;
+}
+
+/* Back to what it did before, from where the operator left it: the plan's leg it was
+ * on (ILOS brings it back to the line), a hold here, or straight home. */
+static void end_teleop(grp_sim *g, int k)
 {
     gveh *v = &g->v[k];
+    if ((v->mode == GRP_MODE_AVOID ? v->mode_before_avoid : v->mode) != GRP_MODE_TELEOP)
+        return;
+    if (v->mode_before_teleop == GRP_MODE_RETURN) {
+        route_home(g, k);
+    } else if (v->mode_before_teleop == GRP_MODE_HOLD) {
+        hold_here(g, v);
+    } else {
+        v->mode = GRP_MODE_SURVEY;
+        load_window(g, v, route_at(v));
+    }
+}
+
+static void apply_command(grp_sim *g, int k, const grp_command_arg *a, shl_err *e, shl_code *rc)
+{
+    gveh *v = &g->v[k];
+    int mine = for_one(a->kind) && a->vehicle == k;
     if (v->mode == GRP_MODE_DONE || v->mode == GRP_MODE_ADRIFT)
         return;
+    if (mine && a->kind == GRP_CMD_GAINS) {
+        set_gains(v, &a->gains);
+        emit(g, GRP_EV_COMMAND, k, a->kind, 0, "vehicle %d: new autopilot gains", k + 1);
+        return;
+    }
+    if (mine && a->kind == GRP_CMD_WAYPOINTS) {
+        if (k == 0 && !*rc)
+            *rc = lose_vehicle(g, 0, "sent to the operator's waypoints", e);
+        fly_waypoints(g, k, a);
+        emit(g, GRP_EV_COMMAND, k, a->kind, a->n_waypoints, "vehicle %d: flying %d operator waypoints, then home", k + 1,
+             a->n_waypoints);
+        return;
+    }
     if (v->mode == GRP_MODE_DECK) {
-        if (kind == GRP_CMD_ABORT || (kind == GRP_CMD_RETURN && target == k))
+        if (a->kind == GRP_CMD_ABORT || (a->kind == GRP_CMD_RETURN && mine))
             v->mode = GRP_MODE_DONE; /* never launched */
         return;
     }
-    switch (kind) {
+    switch (a->kind) {
     case GRP_CMD_ABORT:
         if (v->mode != GRP_MODE_RETURN)
             route_home(g, k);
@@ -853,18 +1314,7 @@ static void apply_command(grp_sim *g, int k, int kind, int target, shl_err *e, s
         if (v->mode == GRP_MODE_SURVEY || v->mode == GRP_MODE_AVOID) {
             v->hold_idx = route_at(v);
             v->mode_before_hold = v->mode;
-            v->mode = GRP_MODE_HOLD;
-            gdn_def *gd = &v->gd;
-            gd->n = 1;
-            memset(&gd->wp[0], 0, sizeof gd->wp[0]);
-            gd->wp[0].x_m = v->ns.x;
-            gd->wp[0].y_m = v->ns.y;
-            gd->wp[0].depth_m = v->s.eta[2] > 1 ? v->s.eta[2] : 1;
-            gd->wp[0].speed_mps = g->m->fleet.cruise_speed_mps;
-            gd->wp[0].action = GDN_LOITER;
-            gd->wp[0].loiter_radius_m = fmax(20, 2 * g->plan->turn_radius_m);
-            gd->wp[0].hold_s = 1e7;
-            gdn_init(&v->gs);
+            hold_here(g, v);
         }
         break;
     case GRP_CMD_RESUME:
@@ -874,50 +1324,110 @@ static void apply_command(grp_sim *g, int k, int kind, int target, shl_err *e, s
         }
         break;
     case GRP_CMD_RETURN:
-        if (target == k && v->mode != GRP_MODE_RETURN) {
+        if (mine && v->mode != GRP_MODE_RETURN) {
             if (k == 0 && !*rc)
                 *rc = lose_vehicle(g, 0, "called home by the operator", e);
             route_home(g, k);
         }
         break;
+    case GRP_CMD_TELEOP:
+        if (mine) {
+            start_teleop(v, a);
+            emit(g, GRP_EV_COMMAND, k, a->kind, a->rpm, "vehicle %d under tele-operation", k + 1);
+        }
+        break;
+    case GRP_CMD_AUTO:
+        if (mine) {
+            end_teleop(g, k);
+            emit(g, GRP_EV_COMMAND, k, a->kind, 0, "vehicle %d back on its autopilot (%s)", k + 1, grp_mode_name(v->mode));
+        }
+        break;
+    default:
+        break;
     }
+}
+
+shl_code grp_command_args(grp_sim *g, const grp_command_arg *a, shl_err *e)
+{
+    shl_code rc = check_command(g, a, e);
+    if (rc)
+        return rc;
+    if (g->d.comms_off)
+        return shl_fail(e, SHL_ESTATE, "command", "the run has no communication links");
+    cmd_entry c;
+    encode(a, g->post_cmd_seq + 1, &c);
+    if (!box_put(&g->post_box, &c, 0, RELAY_ROUNDS, g->t))
+        return shl_fail(e, SHL_ERANGE, "command", "the post's outbox is full (%d commands still going out)", CMD_BOX);
+    g->post_cmd_seq++;
+    box_pump(g, &g->post_box, &g->ra, 1, 0, 0);
+    return SHL_OK;
 }
 
 shl_code grp_command(grp_sim *g, grp_command_kind kind, int vehicle, shl_err *e)
 {
-    if (kind < GRP_CMD_ABORT || kind > GRP_CMD_RETURN)
-        return shl_fail(e, SHL_EINVAL, "command", "unknown command");
-    if (kind == GRP_CMD_RETURN && (vehicle < 0 || vehicle >= g->nv))
-        return shl_fail(e, SHL_EINVAL, "vehicle", "vehicle %d is not in the run (1..%d)", vehicle + 1, g->nv);
-    if (g->d.comms_off)
-        return shl_fail(e, SHL_ESTATE, "command", "the run has no communication links");
-    cmd_msg c = {(int16_t)++g->post_cmd_seq, (uint8_t)kind, (int8_t)vehicle};
-    return com_send(&g->ra, 1, 0, MSG_CMD, &c, sizeof c, g->t, e);
+    if (kind == GRP_CMD_GAINS || kind == GRP_CMD_TELEOP || kind == GRP_CMD_WAYPOINTS)
+        return shl_fail(e, SHL_EINVAL, "command", "\"%s\" carries a payload: send it with grp_command_args",
+                        grp_command_name(kind));
+    grp_command_arg a;
+    memset(&a, 0, sizeof a);
+    a.kind = kind;
+    a.vehicle = vehicle;
+    return grp_command_args(g, &a, e);
 }
 
-/* The leader has a new operator command: it acts and relays it. */
-static void leader_command(grp_sim *g, const cmd_msg *c, shl_err *e, shl_code *rc)
+shl_code grp_vehicle_gains(const grp_sim *g, int k, ctl_autopilot_def *out, shl_err *e)
 {
-    g->cmd_seq++;
-    g->cmd_kind = c->kind;
-    g->cmd_vehicle = c->vehicle;
-    g->cmd_repeats = PLAN_REPEATS_CMD;
-    emit(g, GRP_EV_COMMAND, 0, c->kind, c->vehicle, "operator command \"%s\"%s reached the leader",
-         grp_command_name((grp_command_kind)c->kind), c->kind == GRP_CMD_RETURN ? " (one vehicle)" : "");
-    if (c->kind == GRP_CMD_RETURN && c->vehicle > 0 && !*rc)
-        *rc = lose_vehicle(g, c->vehicle, "called home by the operator", e);
-    g->v[0].cmd_seq = g->cmd_seq;
-    apply_command(g, 0, c->kind, c->vehicle, e, rc);
+    if (k < 0 || k >= g->nv)
+        return shl_fail(e, SHL_EINVAL, "vehicle", "vehicle %d is not in the run (1..%d)", k + 1, g->nv);
+    *out = g->v[k].ap;
+    return SHL_OK;
+}
+
+/* The leader has a whole operator command from the buoy: it acts on it, or relays it,
+ * or both. */
+static void leader_command(grp_sim *g, const cmd_entry *c, shl_err *e, shl_code *rc)
+{
+    grp_command_arg a;
+    decode(c, &a);
+    int one = for_one(a.kind);
+    if (one && (a.vehicle < 0 || a.vehicle >= g->nv))
+        return;
+    int *last = &g->lead_seq[addressee(g, &c->frag[0])];
+    if (c->seq <= *last)
+        return; /* a repeat, or overtaken by a newer one to the same addressee */
+    *last = c->seq;
+    if (one)
+        emit(g, GRP_EV_COMMAND, 0, a.kind, a.vehicle, "operator command \"%s\" for vehicle %d reached the leader",
+             grp_command_name(a.kind), a.vehicle + 1);
+    else
+        emit(g, GRP_EV_COMMAND, 0, a.kind, a.vehicle, "operator command \"%s\" reached the leader", grp_command_name(a.kind));
+    if ((a.kind == GRP_CMD_RETURN || a.kind == GRP_CMD_WAYPOINTS) && a.vehicle > 0 && !*rc)
+        *rc = lose_vehicle(g, a.vehicle,
+                           a.kind == GRP_CMD_RETURN ? "called home by the operator" : "sent to the operator's waypoints", e);
+    if (!one || a.vehicle == 0) {
+        g->v[0].cmd_seq = g->lead_seq[g->nv];
+        g->v[0].own_seq = g->lead_seq[0];
+        apply_command(g, 0, &a, e, rc);
+    }
+    if (!one || a.vehicle != 0)
+        (void)box_put(&g->lead_box, c, one ? a.vehicle : COM_BROADCAST, one ? GRP_CMD_ROUNDS : PLAN_REPEATS_CMD, g->t);
+}
+
+/* Follower k has a whole command from the leader. */
+static void vehicle_command(grp_sim *g, int k, const cmd_entry *c, shl_err *e, shl_code *rc)
+{
+    gveh *v = &g->v[k];
+    grp_command_arg a;
+    decode(c, &a);
+    int one = for_one(a.kind);
+    int *last = one ? &v->own_seq : &v->cmd_seq;
+    if ((one && a.vehicle != k) || c->seq <= *last)
+        return;
+    *last = c->seq;
+    apply_command(g, k, &a, e, rc);
 }
 
 /* ---- messages -------------------------------------------------------------------- */
-
-static void queue_msg(grp_sim *g, com_net *c, int src, int dst, int type, const void *pl, int bytes)
-{
-    shl_err e;
-    /* a full queue drops the message and counts it; the protocol repeats what matters */
-    (void)com_send(c, src, dst, type, pl, bytes, g->t, &e);
-}
 
 static st_msg status_of(const gveh *v)
 {
@@ -931,7 +1441,7 @@ static st_msg status_of(const gveh *v)
     s.ve = (float)(u * sin(psi));
     s.tau = (float)v->tau;
     s.rev = (int16_t)v->plan_rev;
-    s.cmd_seq = (int16_t)v->cmd_seq;
+    s.cmd_seq = (int16_t)v->own_seq; /* the leader's acknowledgement */
     s.fault = (uint8_t)v->faults;
     s.mode = (uint8_t)v->mode;
     return s;
@@ -960,11 +1470,6 @@ static void queue_traffic(grp_sim *g)
                 plan_msg pm = {(int16_t)g->rev_for[j]};
                 queue_msg(g, &g->ac, 0, j, MSG_PLAN, &pm, sizeof pm);
             }
-        if (g->cmd_repeats > 0) {
-            g->cmd_repeats--;
-            cmd_msg c = {(int16_t)g->cmd_seq, (uint8_t)g->cmd_kind, (int8_t)g->cmd_vehicle};
-            queue_msg(g, &g->ac, 0, COM_BROADCAST, MSG_CMD, &c, sizeof c);
-        }
     }
 }
 
@@ -1026,7 +1531,7 @@ static void deliver(grp_sim *g, shl_err *e, shl_code *rc)
             case MSG_PLAN: {
                 plan_msg pm;
                 memcpy(&pm, msg.payload, sizeof pm);
-                if (v && pm.rev > v->plan_rev && !*rc) {
+                if (v && !v->own_route && pm.rev > v->plan_rev && !*rc) {
                     *rc = adopt(g, k, 1, e);
                     v->plan_rev = g->plan_rev;
                 }
@@ -1040,14 +1545,12 @@ static void deliver(grp_sim *g, shl_err *e, shl_code *rc)
                 }
                 break;
             case MSG_CMD: {
-                cmd_msg c;
-                memcpy(&c, msg.payload, sizeof c);
-                if (k == 0 && msg.src == g->nv)
-                    leader_command(g, &c, e, rc);
-                else if (v && k != 0 && c.seq > v->cmd_seq) {
-                    v->cmd_seq = c.seq;
-                    apply_command(g, k, c.kind, c.vehicle, e, rc);
-                }
+                cmd_entry one;
+                const cmd_entry *c = v && (k == 0) == (msg.src == g->nv) ? receive_cmd(&v->rx, &one, &msg) : NULL;
+                if (c && k == 0)
+                    leader_command(g, c, e, rc);
+                else if (c)
+                    vehicle_command(g, k, c, e, rc);
                 break;
             }
             case MSG_FIX:
@@ -1063,9 +1566,15 @@ static void deliver(grp_sim *g, shl_err *e, shl_code *rc)
                 break;
             }
         }
-    while (com_receive(&g->ra, 0, &msg)) /* the buoy hears the post */
-        if (msg.type == MSG_CMD)
-            queue_msg(g, &g->ac, g->nv, 0, MSG_CMD, msg.payload, msg.bytes);
+    while (com_receive(&g->ra, 0, &msg)) { /* the buoy hears the post, and relays whole commands */
+        cmd_entry one;
+        const cmd_entry *c = msg.type == MSG_CMD ? receive_cmd(&g->buoy_rx, &one, &msg) : NULL;
+        int *last = c ? &g->buoy_seq[addressee(g, &c->frag[0])] : NULL;
+        if (c && c->seq > *last) {
+            *last = c->seq;
+            (void)box_put(&g->buoy_box, c, 0, RELAY_ROUNDS, g->t);
+        }
+    }
     while (com_receive(&g->ra, 1, &msg)) /* the post hears the buoy */
         if (msg.type == MSG_RELAY) {
             relay_msg r;
@@ -1100,6 +1609,12 @@ static void step_links(grp_sim *g, shl_err *e, shl_code *rc)
     pos[nv][2] = 0;
     surf[nv] = 1;
     queue_traffic(g);
+    /* commands: the post's on the radio at once, the buoy's and the leader's in their
+     * slots — the leader's once a cycle, so that the addressee's acknowledgement can
+     * come back before it repeats one */
+    box_pump(g, &g->post_box, &g->ra, 1, 0, 0);
+    box_pump(g, &g->buoy_box, &g->ac, nv, 0, 0);
+    box_pump(g, &g->lead_box, &g->ac, 0, g->ac.def.slot_s * g->ac.def.n_slots, 1);
     com_step(&g->ac, g->t, (const double(*)[3])pos, surf);
     double rpos[2][3] = {{g->rhab_x, g->rhab_y, 0}, {g->m->launch_x, g->m->launch_y, 0}};
     int rsurf[2] = {1, 1};
@@ -1120,7 +1635,8 @@ static double energy_home_wh(const grp_sim *g, const gveh *v)
 static void check_battery(grp_sim *g, int k, shl_err *e, shl_code *rc)
 {
     gveh *v = &g->v[k];
-    if (v->mode != GRP_MODE_SURVEY && v->mode != GRP_MODE_HOLD && v->mode != GRP_MODE_AVOID)
+    if (v->mode != GRP_MODE_SURVEY && v->mode != GRP_MODE_HOLD && v->mode != GRP_MODE_AVOID &&
+        v->mode != GRP_MODE_TELEOP)
         return;
     double reserve = g->m->req.energy_reserve * g->m->fleet.endurance_wh;
     if (v->battery_wh > reserve + energy_home_wh(g, v))
@@ -1192,6 +1708,8 @@ static void vehicle_done(grp_sim *g, int k)
 static void reached(grp_sim *g, int k, int idx)
 {
     gveh *v = &g->v[k];
+    if (v->own_route && idx == v->n_wp - 2 && v->mode == GRP_MODE_SURVEY)
+        v->mode = GRP_MODE_RETURN; /* the operator's last waypoint: now home */
     if (idx < 0 || idx >= v->n_wp || !v->wp[idx].lane_end || v->mode == GRP_MODE_RETURN)
         return;
     rleg *l = &v->lg[v->wp[idx].lg];
@@ -1213,10 +1731,13 @@ static void sense(grp_sim *g, int k, double ds, double alt)
     const veh_state *s = &v->s;
     int idx = route_at(v);
     const rleg *l = &v->lg[v->wp[idx < v->n_wp ? idx : v->n_wp - 1].lg];
+    v->swath_m = 0;
     if (g->sidescan && alt >= g->sonar.alt_min_m && alt <= g->sonar.alt_max_m && v->mode != GRP_MODE_RETURN) {
-        if (l->area >= 0 && l->kind != PLN_DOCUMENT)
+        if (l->area >= 0 && l->kind != PLN_DOCUMENT) {
             sns_map_mark(&g->map[l->area], s->eta[0], s->eta[1], s->eta[5], 0.5 * g->m->req.nadir_gap_m,
                          g->m->req.range_m);
+            v->swath_m = g->m->req.range_m;
+        }
         sns_contact c[8];
         int nc = sns_sonar_step(&g->sonar, k, s->eta[0], s->eta[1], s->eta[5], alt, ds, v->ns.x - s->eta[0],
                                 v->ns.y - s->eta[1], g->t, c, 8);
@@ -1301,7 +1822,10 @@ static void threat_step(grp_sim *g, gveh *v, int k, const ctl_measure *me, ctl_s
             n++;
         }
         double psi = v->s.eta[5] + v->ns.psi_err, u = v->s.nu[0];
-        double pos[3] = {v->ns.x, v->ns.y, v->ns.z}, vel[3] = {u * cos(psi), u * sin(psi), 0};
+        /* the autopilot's dives are gentle, the operator's need not be: a vehicle off
+         * its route is rated against the floor with its sink rate, which brings the
+         * emergency forward by the reaction time */
+        double pos[3] = {v->ns.x, v->ns.y, v->ns.z}, vel[3] = {u * cos(psi), u * sin(psi), manual(v) ? me->w_down : 0};
         thr_update(&g->d.threat, &v->ts, g->d.threat_rules, pos, vel, n, (const double(*)[3])nb,
                    (const double(*)[3])nbv, v->en.def.floor_m, 0, NULL);
         if (v->ts.changed) {
@@ -1315,7 +1839,8 @@ static void threat_step(grp_sim *g, gveh *v, int k, const ctl_measure *me, ctl_s
                 emit(g, GRP_EV_THREAT, k, v->ts.level, v->ts.level_value, "threat %s: a vehicle %.1f m away, closing at %.2f m/s",
                      thr_level_name(v->ts.level), w->distance_m, w->closing_mps);
         }
-        if ((v->mode == GRP_MODE_SURVEY || v->mode == GRP_MODE_RETURN) && v->ts.level == THR_CRITICAL) {
+        if ((v->mode == GRP_MODE_SURVEY || v->mode == GRP_MODE_RETURN || v->mode == GRP_MODE_TELEOP) &&
+            v->ts.level == THR_CRITICAL) {
             v->mode_before_avoid = v->mode;
             v->mode = GRP_MODE_AVOID;
         } else if (v->mode == GRP_MODE_AVOID && v->ts.level < THR_HIGH) {
@@ -1327,6 +1852,27 @@ static void threat_step(grp_sim *g, gveh *v, int k, const ctl_measure *me, ctl_s
         thr_emergency(&v->ts, me, 0.6 * g->m->fleet.cruise_speed_mps, 2.0, sp);
 }
 
+/* Guidance along the route: the set point, or 0 when the vehicle has just finished. */
+static int guide(grp_sim *g, int k, ctl_setpoint *sp)
+{
+    gveh *v = &g->v[k];
+    int before = route_at(v), done_before = v->gs.legs_done;
+    gdn_step(&v->gd, &v->gs, v->ns.x, v->ns.y, v->s.eta[5] + v->ns.psi_err, v->ns.z, g->d.dt_s, sp);
+    if (v->mode != GRP_MODE_HOLD && v->gs.legs_done > done_before)
+        reached(g, k, before);
+    if (v->mode != GRP_MODE_HOLD && v->gs.phase == GDN_DONE && v->base + v->gd.n == v->n_wp) {
+        vehicle_done(g, k);
+        return 0;
+    }
+    if (v->mode != GRP_MODE_HOLD && v->gs.leg >= SLIDE_AT && v->base + v->gd.n < v->n_wp)
+        load_window(g, v, route_at(v));
+    if (v->mode != GRP_MODE_HOLD)
+        set_water(g, v, water_of(g, v, route_at(v)));
+    v->tau = v->mode == GRP_MODE_SURVEY ? progress(v) : v->tau;
+    set_speed(g, v, k, sp);
+    return 1;
+}
+
 static void step_vehicle(grp_sim *g, int k)
 {
     gveh *v = &g->v[k];
@@ -1334,29 +1880,39 @@ static void step_vehicle(grp_sim *g, int k)
     veh_loads L;
     double nu_r[6];
     veh_water_relative(&v->en, &v->s, nu_r);
+    v->sp_heading = v->sp_depth = v->sp_speed = NAN;
     if (v->mode != GRP_MODE_ADRIFT) {
         ctl_measure me = ctl_measure_from_state(&v->s, nu_r, v->en.def.floor_m);
         me.psi = ctl_wrap(me.psi + v->ns.psi_err); /* the compass, as guidance sees it */
         ctl_setpoint sp;
-        int before = route_at(v), done_before = v->gs.legs_done;
-        gdn_step(&v->gd, &v->gs, v->ns.x, v->ns.y, v->s.eta[5] + v->ns.psi_err, v->ns.z, dt, &sp);
-        if (v->mode != GRP_MODE_HOLD && v->gs.legs_done > done_before)
-            reached(g, k, before);
-        if (v->mode != GRP_MODE_HOLD && v->gs.phase == GDN_DONE && v->base + v->gd.n == v->n_wp) {
-            vehicle_done(g, k);
+        if (manual(v)) {
+            /* off its route: should the emergency take over, it does so on the heading
+             * the operator left the vehicle on, at cruise (the planes need the speed) */
+            memset(&sp, 0, sizeof sp);
+            sp.heading_rad = me.psi;
+            sp.depth_m = me.z;
+            sp.speed = CTL_SPEED;
+            sp.speed_mps = g->m->fleet.cruise_speed_mps;
+        } else if (!guide(g, k, &sp)) {
             return;
         }
-        if (v->mode != GRP_MODE_HOLD && v->gs.leg >= SLIDE_AT && v->base + v->gd.n < v->n_wp)
-            load_window(g, v, route_at(v));
-        if (v->mode != GRP_MODE_HOLD)
-            set_water(g, v, water_of(g, v, route_at(v)));
-        v->tau = v->mode == GRP_MODE_SURVEY ? progress(v) : v->tau;
-        set_speed(g, v, k, &sp);
         threat_step(g, v, k, &me, &sp);
-        ctl_autopilot_step(g->ap, &v->a, &me, &sp, dt, &v->cmd);
+        if (v->mode == GRP_MODE_TELEOP) {
+            memset(&v->cmd, 0, sizeof v->cmd);
+            v->cmd.mode = VEH_CMD_RPM;
+            v->cmd.rpm = v->tele_rpm;
+            v->cmd.delta_rad[VEH_RUDDER] = v->tele_rudder;
+            v->cmd.delta_rad[VEH_STERN] = v->tele_stern;
+        } else {
+            ctl_autopilot_step(&v->ap, &v->a, &me, &sp, dt, &v->cmd);
+            v->sp_heading = sp.heading_rad;
+            v->sp_depth = v->a.depth_cmd_m;
+            v->sp_speed = sp.speed == CTL_SPEED ? sp.speed_mps : NAN;
+        }
     } else {
         memset(&v->cmd, 0, sizeof v->cmd);
         v->cmd.mode = VEH_CMD_RPM;
+        v->swath_m = 0;
     }
     double x0 = v->s.eta[0], y0 = v->s.eta[1];
     veh_step_loads(g->vm, &v->en, &v->cmd, dt, &v->s, &L);
@@ -1454,6 +2010,11 @@ static void fill_frame(const grp_sim *g, grp_frame *f)
         o->post_y = g->post_pos[k][1];
         o->post_z = g->post_pos[k][2];
         o->post_age_s = isfinite(g->post_t[k]) ? g->t - g->post_t[k] : INFINITY;
+        int flying = in_water(v->mode);
+        o->heading_sp = flying ? v->sp_heading : NAN;
+        o->depth_sp = flying ? v->sp_depth : NAN;
+        o->speed_sp = flying ? v->sp_speed : NAN;
+        o->swath_m = flying ? v->swath_m : 0;
         double sx = 0, sy = 0;
         double R[9];
         veh_rotation(v->s.eta[3], v->s.eta[4], v->s.eta[5], R);

@@ -104,17 +104,60 @@ typedef struct grp_event {
 
 typedef enum grp_mode {
     GRP_MODE_SURVEY = 0, GRP_MODE_HOLD, GRP_MODE_RETURN, GRP_MODE_ADRIFT, GRP_MODE_AVOID, GRP_MODE_DONE,
-    GRP_MODE_DECK /* not launched yet */
+    GRP_MODE_DECK,  /* not launched yet */
+    GRP_MODE_TELEOP /* flying the operator's rudder, stern plane and rpm open loop */
 } grp_mode;
 
-/** Operator commands (seed 000 MM-1 → MM-2/3): they reach the leader after the links'
- *  delays and the leader relays them; a vehicle acts when it hears it. */
+/** Operator commands (seed 000 MM-1 → MM-2/3): post → radio → RHAB buoy → acoustic →
+ *  leader → vehicles. The buoy and the leader relay; a vehicle acts when the whole
+ *  command has reached it. Commands to one vehicle (RETURN and the kinds after it) go
+ *  to it alone and the leader repeats them each cycle until the vehicle's status
+ *  acknowledges them (at most GRP_CMD_ROUNDS cycles); group commands go out
+ *  PLAN_REPEATS_CMD times. Commands to the same addressee (one vehicle, or the group)
+ *  act in the order sent: one overtaken by a newer one on the way is dropped. */
 typedef enum grp_command_kind {
     GRP_CMD_ABORT = 0, /* every vehicle straight back to the launch */
     GRP_CMD_HOLD,      /* circle where it is */
     GRP_CMD_RESUME,    /* back to the plan after HOLD */
-    GRP_CMD_RETURN     /* one vehicle goes home; the leader replans its lanes */
+    GRP_CMD_RETURN,    /* one vehicle goes home; the leader replans its lanes */
+    GRP_CMD_GAINS,     /* new autopilot gains for one vehicle */
+    GRP_CMD_TELEOP,    /* one vehicle flies the given rudder, stern plane and rpm */
+    GRP_CMD_AUTO,      /* one vehicle back to its autopilot and plan after TELEOP */
+    GRP_CMD_WAYPOINTS  /* one vehicle flies the given waypoints, then goes home */
 } grp_command_kind;
+
+#define GRP_CMD_MAX_WAYPOINTS 64
+#define GRP_CMD_ROUNDS 8            /* cycles the leader repeats an unacknowledged command */
+#define GRP_WAYPOINT_CLEARANCE_M 2.0 /* a waypoint at least this far above the sea floor */
+
+/** New gains for the loops of ctl_autopilot_def, in its units; NAN leaves a gain as it
+ *  is. heading and pitch are ctl_pid_def's kp, ki, kd (rad of fin per rad, per rad·s,
+ *  per rad/s); depth is depth_kp, depth_ki, depth_rate_kd (rad of pitch per m, per
+ *  m·s, per m/s of heave); speed is speed_kp, speed_ki (rpm per m/s, per m; its kd
+ *  must be NAN: the speed loop has none). Each in [0, 1e4] (depth [0, 100], speed
+ *  [0, 1e5]), the bounds the vehicle files have. */
+typedef struct grp_gains {
+    double heading[3], pitch[3], depth[3], speed[3]; /* kp, ki, kd */
+} grp_gains;
+
+/** A NED waypoint of the mission frame: north, east and depth, m. */
+typedef struct grp_waypoint {
+    double x_m, y_m, depth_m;
+} grp_waypoint;
+
+/** An operator command with its payload (the fields of its kind; the rest ignored). */
+typedef struct grp_command_arg {
+    grp_command_kind kind;
+    int vehicle;                /* 0-based; RETURN and the kinds after it */
+    grp_gains gains;            /* GAINS: at least one not NAN */
+    double rudder_rad, stern_rad, rpm; /* TELEOP: within the model's drive and shaft
+                                        * limits (rpm in ±max_rpm) */
+    int n_waypoints;            /* WAYPOINTS: 1..GRP_CMD_MAX_WAYPOINTS */
+    grp_waypoint waypoints[GRP_CMD_MAX_WAYPOINTS];
+} grp_command_arg;
+
+/** A grp_gains with every gain NAN (unchanged). */
+grp_gains grp_gains_unchanged(void);
 
 /** One vehicle in a telemetry frame: truth and estimate (NED m, depth positive down),
  *  attitude (rad), body velocities (m/s), and what the operator post last heard. */
@@ -134,6 +177,12 @@ typedef struct grp_vehicle_frame {
     double post_x, post_y, post_z, post_age_s; /* as the operator post knows it */
     float neighbour_m[PLN_MAX_VEHICLES]; /* true distance to each vehicle in the water
                                           * (INFINITY when either is not) */
+    /* the autopilot's set points this step: heading (rad), depth (m; an altitude set
+     * point as the depth it asks for) and speed through the water (m/s); NAN when the
+     * autopilot is not flying the vehicle (teleop, adrift, on deck, recovered) */
+    double heading_sp, depth_sp, speed_sp;
+    double swath_m;            /* side-scan range per side while it paints the coverage
+                                * map (in its altitude band over an area's leg), else 0 */
 } grp_vehicle_frame;
 
 typedef struct grp_frame {
@@ -223,9 +272,31 @@ double grp_time(const grp_sim *g);
 double grp_time_limit(const grp_sim *g);
 
 /** An operator command from the post, sent now (vehicle: 0-based for RETURN, else
- *  ignored). SHL_EINVAL for a bad kind or vehicle, SHL_ERANGE when the post's radio
- *  queue is full. */
+ *  ignored); the kinds without a payload only (ABORT, HOLD, RESUME, RETURN, AUTO).
+ *  SHL_EINVAL for a bad kind or vehicle, SHL_ERANGE when the post's outbox is full. */
 shl_code grp_command(grp_sim *g, grp_command_kind kind, int vehicle, shl_err *e);
+
+/** Any operator command with its payload, validated and sent now. SHL_EINVAL names the
+ *  bad field: "command", "vehicle", "gains" (none given), "gains.heading.kp" …,
+ *  "teleop.rudder_rad", "teleop.stern_rad", "teleop.rpm", "waypoints" (the count),
+ *  "waypoints[i].x_m" / "y_m" (finite, within 100 km of the origin) or
+ *  "waypoints[i].depth_m" (0 to the sea floor there less GRP_WAYPOINT_CLEARANCE_M,
+ *  below 1000 m). SHL_ESTATE without links, SHL_ERANGE when the post's outbox is full.
+ *
+ *  WAYPOINTS takes the vehicle off the plan for good: it flies the points (its side-scan
+ *  painting the areas it crosses), then goes straight home; the leader replans its
+ *  remaining lanes onto the others as for RETURN (lanes_orphaned / lanes_recovered),
+ *  and the vehicle takes no further plan changes. TELEOP keeps its lanes: AUTO puts it
+ *  back where it left its plan (or holding, or going home, as it was). While under
+ *  tele-operation the threat identifier still watches: at the critical level (the sea
+ *  floor or a neighbour) the autopilot takes over with the emergency manoeuvre, on the
+ *  heading the vehicle has, and gives the operator the vehicle back below the high
+ *  level. */
+shl_code grp_command_args(grp_sim *g, const grp_command_arg *a, shl_err *e);
+
+/** The autopilot gains vehicle k (0-based) flies now, changed by the GAINS that have
+ *  reached it. SHL_EINVAL for a bad k. */
+shl_code grp_vehicle_gains(const grp_sim *g, int k, ctl_autopilot_def *out, shl_err *e);
 
 /** The figures so far (final once grp_advance has returned 0). */
 void grp_summarize(const grp_sim *g, grp_summary *out);
@@ -239,7 +310,8 @@ const sns_map *grp_map(const grp_sim *g, int a);
 const char *grp_event_name(grp_event_kind k);
 const char *grp_mode_name(grp_mode m);
 const char *grp_fault_name(grp_fault_kind k);
-/** "abort", "hold", "resume", "return"; and back (−1 if unknown). */
+/** "abort", "hold", "resume", "return", "gains", "teleop", "auto", "waypoints"; and
+ *  back (−1 if unknown). */
 const char *grp_command_name(grp_command_kind k);
 int grp_command_from_name(const char *name);
 /** "thruster", "comms", "nav", "battery" → kind; −1 if unknown. */

@@ -23,6 +23,7 @@
 
 #define MAX_SEGMENTS 8
 #define MAX_JSON_DEPTH 64
+#define R2D (180.0 / M_PI)
 
 /* ---- replies ------------------------------------------------------------------------ */
 
@@ -235,18 +236,36 @@ static json_t *mission_json(const db_mission *m)
                      parsed_or_null(m->document));
 }
 
-static void mission_get(api *a, int64_t id, http_res *res)
+/* ?revision=N: that revision's document, with "revision" saying which and
+ * "current_revision" the present one */
+static void mission_get(api *a, const http_req *rq, int64_t id, http_res *res)
 {
     db_mission m;
     shl_err e;
+    double rev;
+    if (!query_num(rq, res, "revision", 1, 9e15, 0, &rev))
+        return;
     if (db_mission_get(a->d, id, &m, &e) != SHL_OK) {
         reply_shl(res, &e);
         return;
+    }
+    int64_t current = m.revision;
+    if (rev > 0 && (int64_t)rev != m.revision) {
+        char *old = NULL;
+        if (db_mission_revision(a->d, id, (int64_t)rev, &old, &e) != SHL_OK) {
+            db_mission_free(&m);
+            reply_shl(res, &e);
+            return;
+        }
+        free(m.document);
+        m.document = old;
+        m.revision = (int64_t)rev;
     }
     /* the stored document was validated JSON when it went in: spliced in as it is,
      * not parsed and printed again on every read */
     json_t *head = mission_json(&m);
     json_object_del(head, "document");
+    json_object_set_new(head, "current_revision", json_integer((json_int_t)current));
     char *h = json_dumps(head, JSON_COMPACT);
     json_decref(head);
     size_t hn = h ? strlen(h) : 0, dn = strlen(m.document);
@@ -591,28 +610,229 @@ static void run_control(api *a, int64_t id, const char *action, http_res *res)
     reply_json(res, 200, json_pack("{s:I,s:s}", "id", (json_int_t)id, "requested", action));
 }
 
+/* The gains of an autopilot as the API shows them (and takes them, in "gains"): the
+ * loops of ctl_autopilot_def by name, kp / ki / kd in its units. */
+static const char *const LOOPS[4] = {"heading", "pitch", "depth", "speed"};
+static const char *const TERMS[3] = {"kp", "ki", "kd"};
+
+static json_t *gains_json(const ctl_autopilot_def *ap)
+{
+    return json_pack("{s:{s:f,s:f,s:f},s:{s:f,s:f,s:f},s:{s:f,s:f,s:f},s:{s:f,s:f}}", "heading", "kp", ap->heading.kp, "ki",
+                     ap->heading.ki, "kd", ap->heading.kd, "pitch", "kp", ap->pitch.kp, "ki", ap->pitch.ki, "kd",
+                     ap->pitch.kd, "depth", "kp", ap->depth_kp, "ki", ap->depth_ki, "kd", ap->depth_rate_kd, "speed", "kp",
+                     ap->speed_kp, "ki", ap->speed_ki);
+}
+
+/* A bad field of a command body: its name and why, for the 422. */
+typedef struct bad_field {
+    char field[96], msg[200];
+} bad_field;
+
+static int bad(bad_field *b, const char *field, const char *fmt, ...) __attribute__((format(printf, 3, 4)));
+
+static int bad(bad_field *b, const char *field, const char *fmt, ...)
+{
+    snprintf(b->field, sizeof b->field, "%s", field);
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(b->msg, sizeof b->msg, fmt, ap);
+    va_end(ap);
+    return 0;
+}
+
+/* A number field of o (absent: unless required, NAN; null: NAN) into *out. */
+static int get_number(json_t *o, const char *key, const char *field, int required, double *out, bad_field *b)
+{
+    json_t *v = json_object_get(o, key);
+    if (!v && required)
+        return bad(b, field, "missing: a number is required");
+    if (v && !json_is_number(v) && !(json_is_null(v) && !required))
+        return bad(b, field, "must be a number");
+    *out = json_is_number(v) ? json_number_value(v) : NAN;
+    return 1;
+}
+
+static int parse_gains(json_t *g, grp_gains *out, bad_field *b)
+{
+    *out = grp_gains_unchanged();
+    if (!json_is_object(g))
+        return bad(b, "gains", "must be an object of loops (heading, pitch, depth, speed)");
+    double *to[4] = {out->heading, out->pitch, out->depth, out->speed};
+    const char *key;
+    json_t *loop;
+    json_object_foreach(g, key, loop)
+    {
+        int l = 0;
+        while (l < 4 && strcmp(key, LOOPS[l]))
+            l++;
+        char f[96];
+        snprintf(f, sizeof f, "gains.%.40s", key);
+        if (l == 4)
+            return bad(b, f, "not a loop: heading, pitch, depth or speed");
+        if (!json_is_object(loop))
+            return bad(b, f, "must be an object of kp, ki%s", l == 3 ? "" : ", kd");
+        const char *term;
+        json_t *val;
+        json_object_foreach(loop, term, val)
+        {
+            int j = 0;
+            while (j < (l == 3 ? 2 : 3) && strcmp(term, TERMS[j]))
+                j++;
+            snprintf(f, sizeof f, "gains.%s.%.40s", LOOPS[l], term);
+            if (j == (l == 3 ? 2 : 3))
+                return bad(b, f, "not a gain of the %s loop (%s)", LOOPS[l], l == 3 ? "kp, ki" : "kp, ki, kd");
+            if (!get_number(loop, term, f, 0, &to[l][j], b))
+                return 0;
+        }
+    }
+    return 1;
+}
+
+static int parse_waypoints(json_t *list, grp_command_arg *c, double (*ll)[2], bad_field *b)
+{
+    size_t n = json_array_size(list);
+    if (!json_is_array(list) || n < 1 || n > GRP_CMD_MAX_WAYPOINTS)
+        return bad(b, "waypoints", "must be an array of 1 to %d {lon, lat, depth_m}", GRP_CMD_MAX_WAYPOINTS);
+    for (size_t i = 0; i < n; i++) {
+        json_t *w = json_array_get(list, i);
+        char f[64];
+        snprintf(f, sizeof f, "waypoints[%zu]", i);
+        if (!json_is_object(w))
+            return bad(b, f, "must be an object {lon, lat, depth_m}");
+        const char *key;
+        json_t *val;
+        json_object_foreach(w, key, val)
+        {
+            if (strcmp(key, "lon") && strcmp(key, "lat") && strcmp(key, "depth_m")) {
+                snprintf(f, sizeof f, "waypoints[%zu].%.30s", i, key);
+                return bad(b, f, "unknown field (lon, lat, depth_m)");
+            }
+        }
+        static const char *const keys[3] = {"lon", "lat", "depth_m"};
+        static const double lim[2] = {180, 90};
+        double v[3];
+        for (int k = 0; k < 3; k++) {
+            snprintf(f, sizeof f, "waypoints[%zu].%s", i, keys[k]);
+            if (!get_number(w, keys[k], f, 1, &v[k], b))
+                return 0;
+            if (k < 2 && !(fabs(v[k]) <= lim[k]))
+                return bad(b, f, "must be in [−%g, %g]°", lim[k], lim[k]);
+        }
+        ll[i][0] = v[0];
+        ll[i][1] = v[1];
+        c->waypoints[i].depth_m = v[2];
+    }
+    c->n_waypoints = (int)n;
+    return 1;
+}
+
+/* Whether key is a field of a command of that kind. */
+static int command_field(int kind, const char *key)
+{
+    if (!strcmp(key, "command") || !strcmp(key, "vehicle"))
+        return 1;
+    switch (kind) {
+    case GRP_CMD_GAINS: return !strcmp(key, "gains");
+    case GRP_CMD_TELEOP: return !strcmp(key, "rudder_deg") || !strcmp(key, "stern_deg") || !strcmp(key, "rpm");
+    case GRP_CMD_WAYPOINTS: return !strcmp(key, "waypoints");
+    default: return 0;
+    }
+}
+
+/* A command body into c (waypoints' lon/lat into ll); 0 with b set when it is bad. */
+static int parse_command(json_t *j, grp_command_arg *c, double (*ll)[2], bad_field *b)
+{
+    const char *cmd = json_string_value(json_object_get(j, "command"));
+    int kind = cmd ? grp_command_from_name(cmd) : -1;
+    if (kind < 0)
+        return bad(b, "command", "must be abort, hold, resume, return, gains, teleop, auto or waypoints");
+    c->kind = (grp_command_kind)kind;
+    const char *key;
+    json_t *val;
+    json_object_foreach(j, key, val)
+    {
+        if (!command_field(kind, key))
+            return bad(b, key, "not a field of the \"%s\" command", cmd);
+    }
+    json_t *veh = json_object_get(j, "vehicle");
+    int vehicle = json_is_integer(veh) ? (int)json_integer_value(veh) : 0;
+    if (kind >= GRP_CMD_RETURN && vehicle < 1)
+        return bad(b, "vehicle", "%s needs the vehicle number (1 is the leader)", cmd);
+    c->vehicle = vehicle - 1;
+    if (kind == GRP_CMD_GAINS)
+        return parse_gains(json_object_get(j, "gains"), &c->gains, b);
+    if (kind == GRP_CMD_WAYPOINTS)
+        return parse_waypoints(json_object_get(j, "waypoints"), c, ll, b);
+    if (kind == GRP_CMD_TELEOP) {
+        if (!get_number(j, "rudder_deg", "rudder_deg", 1, &c->rudder_rad, b) ||
+            !get_number(j, "stern_deg", "stern_deg", 1, &c->stern_rad, b) || !get_number(j, "rpm", "rpm", 1, &c->rpm, b))
+            return 0;
+        c->rudder_rad /= R2D;
+        c->stern_rad /= R2D;
+    }
+    return 1;
+}
+
+/* The engine's name of a command's field as the request named it. */
+static void api_field(const char *engine, char *out, size_t n)
+{
+    static const char *const map[][2] = {{"teleop.rudder_rad", "rudder_deg"}, {"teleop.stern_rad", "stern_deg"},
+                                         {"teleop.rpm", "rpm"}, {".x_m", ".lat"}, {".y_m", ".lon"}};
+    for (size_t i = 0; i < sizeof map / sizeof map[0]; i++) {
+        size_t el = strlen(engine), ml = strlen(map[i][0]);
+        if (el >= ml && !strcmp(engine + el - ml, map[i][0])) {
+            snprintf(out, n, "%.*s%s", map[i][0][0] == '.' ? (int)(el - ml) : 0, engine, map[i][1]);
+            return;
+        }
+    }
+    snprintf(out, n, "%s", engine);
+}
+
 static void run_command_post(api *a, const http_req *rq, int64_t id, http_res *res)
 {
     json_t *j = body_object(rq, res);
     if (!j)
         return;
-    const char *cmd = json_string_value(json_object_get(j, "command"));
-    json_t *veh = json_object_get(j, "vehicle");
-    int kind = cmd ? grp_command_from_name(cmd) : -1;
-    int vehicle = json_is_integer(veh) ? (int)json_integer_value(veh) : 0;
-    json_decref(j);
-    if (kind < 0)
-        return reply_error(res, 422, "EINVAL", "command", "must be abort, hold, resume or return");
-    if (kind == GRP_CMD_RETURN && vehicle < 1)
-        return reply_error(res, 422, "EINVAL", "vehicle", "return needs the vehicle number (1 is the leader)");
+    grp_command_arg *c = calloc(1, sizeof *c);
+    double(*ll)[2] = calloc(GRP_CMD_MAX_WAYPOINTS, sizeof *ll);
+    bad_field b;
     shl_err e;
+    if (!c || !ll) {
+        reply_error(res, 503, "ENOMEM", "", "out of memory");
+    } else if (!parse_command(j, c, ll, &b)) {
+        reply_error(res, 422, "EINVAL", b.field, "%s", b.msg);
+    } else if (run_exists(a, id, res)) {
+        if (rm_command(a->runs, id, c, c->kind == GRP_CMD_WAYPOINTS ? (const double(*)[2])ll : NULL, &e) != SHL_OK) {
+            api_field(e.field, b.field, sizeof b.field);
+            snprintf(e.field, sizeof e.field, "%s", b.field);
+            reply_shl(res, &e);
+        } else {
+            /* accepted: it reaches the vehicles after the links' delays (watch for the
+             * events) */
+            reply_json(res, 202, json_pack("{s:I,s:s,s:i}", "run", (json_int_t)id, "command", grp_command_name(c->kind),
+                                           "vehicle", c->vehicle + 1));
+        }
+    }
+    json_decref(j);
+    free(c);
+    free(ll);
+}
+
+static void run_gains_get(api *a, int64_t id, const char *vs, http_res *res)
+{
+    int64_t v;
+    if (!parse_id(vs, &v) || v > PLN_MAX_VEHICLES)
+        return reply_error(res, 400, "EINVAL", "vehicle", "\"%.40s\" is not a vehicle number (1 is the leader)", vs);
     if (!run_exists(a, id, res))
         return;
-    if (rm_command(a->runs, id, (grp_command_kind)kind, vehicle - 1, &e) != SHL_OK)
+    ctl_autopilot_def ap;
+    shl_err e;
+    if (rm_gains(a->runs, id, (int)v - 1, &ap, &e) != SHL_OK) {
+        if (e.code == SHL_EINVAL)
+            return reply_error(res, 404, "ENOTFOUND", "vehicle", "%s", e.msg);
         return reply_shl(res, &e);
-    /* accepted: it reaches the leader after the links' delays (watch for the event) */
-    reply_json(res, 202, json_pack("{s:I,s:s,s:i}", "run", (json_int_t)id, "command",
-                                   grp_command_name((grp_command_kind)kind), "vehicle", vehicle));
+    }
+    reply_json(res, 200, json_pack("{s:I,s:I,s:o}", "run", (json_int_t)id, "vehicle", (json_int_t)v, "gains", gains_json(&ap)));
 }
 
 static void run_events(api *a, const http_req *rq, int64_t id, http_res *res)
@@ -813,11 +1033,14 @@ static void vehicle_get(api *a, const char *name, http_res *res)
     json_t *M = json_array();
     for (int i = 0; i < 36; i++)
         json_array_append_new(M, json_real(vm->M[i]));
+    /* limits: what a tele-operation command may ask of the drives */
+    const veh_def *d = &vm->def;
     reply_json(res, 200,
-               json_pack("{s:s,s:s,s:f,s:f,s:f,s:f,s:f,s:o,s:i,s:i}", "name", name, "description", info.description,
-                         "length_m", vm->def.length_m, "diameter_m", vm->def.diameter_m, "mass_kg", vm->def.mass_kg,
+               json_pack("{s:s,s:s,s:f,s:f,s:f,s:f,s:f,s:o,s:i,s:i,s:{s:f,s:f,s:f}}", "name", name, "description",
+                         info.description, "length_m", d->length_m, "diameter_m", d->diameter_m, "mass_kg", d->mass_kg,
                          "weight_N", vm->W, "buoyancy_N", vm->B, "M", M, "parameters", info.n_params,
-                         "parameters_marked", info.n_marked));
+                         "parameters_marked", info.n_marked, "limits", "rudder_deg", d->drive[VEH_RUDDER].max_rad * R2D,
+                         "stern_deg", d->drive[VEH_STERN].max_rad * R2D, "rpm", d->prop.max_rpm));
     free(vm);
 }
 
@@ -900,12 +1123,13 @@ typedef struct route {
 /* The API as a table: what /api/openapi.json describes and what routing answers 405 from. */
 static const route ROUTES[] = {
     {"GET", "/api/health", "Liveness and counts"},
-    {"GET", "/api/config", "Where the telemetry websocket listens"},
+    {"GET", "/api/config", "Where the telemetry websocket listens; whether there is a chart (tiles)"},
     {"GET", "/api/vehicles", "The vehicle files"},
     {"GET", "/api/vehicles/{name}", "A vehicle's model data"},
     {"GET", "/api/missions", "Missions, newest first (offset, limit)"},
     {"POST", "/api/missions", "Store a mission document (validated; 422 lists every problem)"},
-    {"GET", "/api/missions/{id}", "A mission with its current document"},
+    {"GET", "/api/missions/{id}", "A mission with its current document (revision: an earlier one)"},
+    {"GET", "/api/missions/{id}/revisions", "The mission's revisions, newest first (offset, limit)"},
     {"PUT", "/api/missions/{id}", "A new revision (If-Match: revision for optimistic concurrency)"},
     {"DELETE", "/api/missions/{id}", "Delete a mission with its plans and runs"},
     {"GET", "/api/missions/{id}/plans", "The mission's plans"},
@@ -918,7 +1142,11 @@ static const route ROUTES[] = {
     {"POST", "/api/runs/{id}/pause", "Pause a flying run"},
     {"POST", "/api/runs/{id}/resume", "Resume a paused run"},
     {"POST", "/api/runs/{id}/stop", "End a run where it is"},
-    {"POST", "/api/runs/{id}/commands", "An operator command {command: abort|hold|resume|return, vehicle} sent over the modelled links"},
+    {"POST", "/api/runs/{id}/commands",
+     "An operator command sent over the modelled links (202): {command: abort|hold|resume}, {command: return|auto, "
+     "vehicle}, {command: gains, vehicle, gains}, {command: teleop, vehicle, rudder_deg, stern_deg, rpm}, {command: "
+     "waypoints, vehicle, waypoints: [{lon, lat, depth_m}]}"},
+    {"GET", "/api/runs/{id}/vehicles/{v}/gains", "The autopilot gains a vehicle of a flying run flies now"},
     {"GET", "/api/runs/{id}/events", "The run's events (after, limit)"},
     {"GET", "/api/runs/{id}/telemetry", "Stored frames (from, to, vehicle, limit)"},
     {"GET", "/api/runs/{id}/summary", "The run's summary (final once it ended)"},
@@ -960,6 +1188,9 @@ static void openapi(api *a, http_res *res)
         if (strstr(ROUTES[i].path, "{id}"))
             json_array_append_new(params, json_pack("{s:s,s:s,s:b,s:{s:s}}", "name", "id", "in", "path", "required", 1,
                                                     "schema", "type", "integer"));
+        if (strstr(ROUTES[i].path, "{v}"))
+            json_array_append_new(params, json_pack("{s:s,s:s,s:b,s:{s:s,s:i}}", "name", "v", "in", "path", "required", 1,
+                                                    "schema", "type", "integer", "minimum", 1));
         if (strstr(ROUTES[i].path, "{name}"))
             json_array_append_new(params, json_pack("{s:s,s:s,s:b,s:{s:s}}", "name", "name", "in", "path", "required", 1,
                                                     "schema", "type", "string"));
@@ -974,6 +1205,9 @@ static void openapi(api *a, http_res *res)
         else if (!strcmp(ROUTES[i].path, "/api/plans/{id}/runs"))
             body = json_pack("{s:{s:{s:{s:s}}}}", "content", "application/json", "schema", "$ref",
                              "#/components/schemas/RunRequest");
+        else if (!strcmp(ROUTES[i].path, "/api/runs/{id}/commands"))
+            body = json_pack("{s:{s:{s:{s:s}}}}", "content", "application/json", "schema", "$ref",
+                             "#/components/schemas/Command");
         else if (!strcmp(ROUTES[i].path, "/api/relays/{name}/telemetry") && !strcmp(ROUTES[i].method, "POST"))
             body = json_pack("{s:{s:{s:{s:s}},s:{s:{s:s,s:s}}}}", "content", "application/json", "schema", "$ref",
                              "#/components/schemas/RelayFrames", "text/plain", "schema", "type", "string",
@@ -1001,6 +1235,30 @@ static void openapi(api *a, http_res *res)
         "RelayFrames", "type", "object", "description",
         "one frame {vehicle, t, lat, lon, depth_m, altitude_m, heading_deg, speed_mps, course_deg} or {\"frames\": [...]}");
 
+    json_t *num = json_pack("{s:s}", "type", "number");
+    json_t *pid = json_pack("{s:s,s:{s:O,s:O,s:O}}", "type", "object", "properties", "kp", num, "ki", num, "kd", num);
+    json_object_set_new(
+        schemas, "Gains",
+        json_pack("{s:s,s:s,s:{s:O,s:O,s:O,s:{s:s,s:{s:O,s:O}}}}", "type", "object", "description",
+                  "Autopilot gains by loop, in the vehicle files' units; absent or null: unchanged. heading and pitch: "
+                  "kp (rad of fin per rad), ki (per rad s), kd (per rad/s); depth: kp (rad of pitch per m), ki (per m s), "
+                  "kd (per m/s of heave); speed: kp (rpm per m/s), ki (rpm per m)",
+                  "properties", "heading", pid, "pitch", pid, "depth", pid, "speed", "type", "object", "properties", "kp",
+                  num, "ki", num));
+    json_object_set_new(
+        schemas, "Command",
+        json_pack("{s:s,s:[s],s:s,s:{s:{s:s,s:[s,s,s,s,s,s,s,s]},s:{s:s,s:i},s:{s:s},s:O,s:O,s:O,s:{s:s,s:i,s:i,"
+                  "s:{s:s,s:{s:O,s:O,s:O}}}}}",
+                  "type", "object", "required", "command", "description",
+                  "vehicle is 1-based (1 is the leader), required from return on; rudder_deg and stern_deg within the "
+                  "drives' limits, rpm within ± the shaft's; waypoints' depth_m from 0 to 2 m above the sea floor there",
+                  "properties", "command", "type", "string", "enum", "abort", "hold", "resume", "return", "gains", "teleop",
+                  "auto", "waypoints", "vehicle", "type", "integer", "minimum", 1, "gains", "$ref",
+                  "#/components/schemas/Gains", "rudder_deg", num, "stern_deg", num, "rpm", num, "waypoints", "type",
+                  "array", "minItems", 1, "maxItems", GRP_CMD_MAX_WAYPOINTS, "items", "type", "object", "properties", "lon",
+                  num, "lat", num, "depth_m", num));
+    json_decref(pid);
+    json_decref(num);
     json_t *doc = json_pack(
         "{s:s,s:{s:s,s:s,s:s},s:o,s:{s:{s:s,s:s}}}", "openapi", "3.0.3", "info", "title", "Shoal", "version", "1",
         "description",
@@ -1065,8 +1323,10 @@ void api_handle(void *ctx, const http_req *rq, http_res *res)
     if (!strcmp(path, "/api/health"))
         health(a, res);
     else if (!strcmp(path, "/api/config"))
-        reply_json(res, 200, json_pack("{s:i,s:s,s:o,s:s}", "ws_port", a->ws_port, "ws_path", "/", "ws_url",
-                                       a->ws_url[0] ? json_string(a->ws_url) : json_null(), "api", "/api"));
+        /* tiles: the UI offers the chart layer only when there is one */
+        reply_json(res, 200, json_pack("{s:i,s:s,s:o,s:s,s:b}", "ws_port", a->ws_port, "ws_path", "/", "ws_url",
+                                       a->ws_url[0] ? json_string(a->ws_url) : json_null(), "api", "/api", "tiles",
+                                       a->tiles != NULL));
     else if (!strcmp(path, "/api/vehicles"))
         vehicles_list(a, res);
     else if (!strcmp(path, "/api/vehicles/{name}"))
@@ -1081,7 +1341,15 @@ void api_handle(void *ctx, const http_req *rq, http_res *res)
     } else if (!strcmp(path, "/api/missions"))
         mission_create(a, rq, res);
     else if (!strcmp(path, "/api/missions/{id}") && !strcmp(method, "GET"))
-        mission_get(a, id, res);
+        mission_get(a, rq, id, res);
+    else if (!strcmp(path, "/api/missions/{id}/revisions")) {
+        if (paging(rq, res, &off, &lim)) {
+            if (db_mission_revision_list(a->d, id, off, lim, &json, &total, &e) != SHL_OK)
+                reply_shl(res, &e);
+            else
+                list_reply(res, json, total, off, lim, "revisions");
+        }
+    }
     else if (!strcmp(path, "/api/missions/{id}") && !strcmp(method, "PUT"))
         mission_put(a, rq, id, res);
     else if (!strcmp(path, "/api/missions/{id}")) {
@@ -1124,6 +1392,8 @@ void api_handle(void *ctx, const http_req *rq, http_res *res)
         run_control(a, id, segs[3], res);
     else if (!strcmp(path, "/api/runs/{id}/commands"))
         run_command_post(a, rq, id, res);
+    else if (!strcmp(path, "/api/runs/{id}/vehicles/{v}/gains"))
+        run_gains_get(a, id, segs[4], res);
     else if (!strcmp(path, "/api/runs/{id}/events"))
         run_events(a, rq, id, res);
     else if (!strcmp(path, "/api/runs/{id}/telemetry"))

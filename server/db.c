@@ -41,7 +41,7 @@
 enum {
     Q_BEGIN, Q_RBEGIN, Q_COMMIT, Q_ROLLBACK,
     Q_MISSION_INSERT, Q_REVISION_INSERT, Q_MISSION_REVISION, Q_MISSION_UPDATE, Q_MISSION_GET,
-    Q_REVISION_GET, Q_REVISION_EXISTS, Q_MISSION_EXISTS, Q_MISSION_ACTIVE_RUN, Q_MISSION_DELETE,
+    Q_REVISION_GET, Q_REVISION_EXISTS, Q_REVISION_COUNT, Q_REVISION_PAGE, Q_MISSION_EXISTS, Q_MISSION_ACTIVE_RUN, Q_MISSION_DELETE,
     Q_MISSION_COUNT, Q_MISSION_PAGE,
     Q_PLAN_INSERT, Q_PLAN_GET, Q_PLAN_EXISTS, Q_PLAN_COUNT, Q_PLAN_PAGE,
     Q_RUN_INSERT, Q_RUN_STATE, Q_RUN_SET, Q_RUN_GET, Q_RUN_EXISTS, Q_RUN_COUNT, Q_RUN_PAGE, Q_RUNS_INTERRUPT,
@@ -72,6 +72,10 @@ static const char *const SQL[Q_COUNT] = {
                       "JOIN mission_revisions r ON r.mission_id = m.id AND r.revision = m.revision WHERE m.id = ?1",
     [Q_REVISION_GET] = "SELECT document FROM mission_revisions WHERE mission_id = ?1 AND revision = ?2",
     [Q_REVISION_EXISTS] = "SELECT 1 FROM mission_revisions WHERE mission_id = ?1 AND revision = ?2",
+    [Q_REVISION_COUNT] = "SELECT count(*) FROM mission_revisions WHERE mission_id = ?1",
+    /* the name as that revision had it: the operator tells revisions apart by it */
+    [Q_REVISION_PAGE] = "SELECT revision, created_at, json_extract(document, '$.name') AS name FROM mission_revisions "
+                        "WHERE mission_id = ?1 ORDER BY revision DESC LIMIT ?2 OFFSET ?3",
     [Q_MISSION_EXISTS] = "SELECT 1 FROM missions WHERE id = ?1",
     [Q_MISSION_ACTIVE_RUN] = "SELECT r.id, r.state FROM runs r JOIN plans p ON p.id = r.plan_id "
                              "WHERE p.mission_id = ?1 "
@@ -1270,6 +1274,16 @@ shl_code db_mission_list(db *d, int64_t offset, int limit, char **json, int64_t 
     return rc ? rc
               : read_json(d, -1, NULL, Q_MISSION_COUNT, total, Q_MISSION_PAGE, json, e, "ini", (int64_t)0,
                           clamp_limit(limit), offset);
+}
+
+shl_code db_mission_revision_list(db *d, int64_t id, int64_t offset, int limit, char **json, int64_t *total,
+                                  shl_err *e)
+{
+    shl_code rc;
+    if ((rc = check_page(d, offset, json, e)) || (rc = check_id(id, "id", e)))
+        return rc;
+    return read_json(d, Q_MISSION_EXISTS, "id", Q_REVISION_COUNT, total, Q_REVISION_PAGE, json, e, "ini", id,
+                     clamp_limit(limit), offset);
 }
 
 /* ---- plans ---------------------------------------------------------------------------- */

@@ -118,6 +118,12 @@ shl_code db_mission_update(db *d, int64_t id, const char *name, const char *docu
 /** The document of one revision (1 .. present): SHL_ENOTFOUND "id" or "revision". */
 shl_code db_mission_revision(db *d, int64_t id, int64_t revision, char **document, shl_err *e);
 
+/** A page of a mission's revisions, newest first, as a JSON array of
+ *  {"revision","created_at","name"} (the name in that revision's document); *total (may
+ *  be NULL) gets how many it has. SHL_ENOTFOUND "id" for no such mission. */
+shl_code db_mission_revision_list(db *d, int64_t id, int64_t offset, int limit, char **json, int64_t *total,
+                                  shl_err *e);
+
 /** Deletes the mission and everything under it (see the top of this file); queued
  *  batch rows are committed first. */
 shl_code db_mission_delete(db *d, int64_t id, shl_err *e);

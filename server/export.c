@@ -18,6 +18,14 @@ void exp_lonlat(const msn_mission *m, double x, double y, double *lon, double *l
     *lat *= R2D;
 }
 
+void exp_ned(const msn_mission *m, double lon, double lat, double *x, double *y)
+{
+    double ned[3];
+    geo_to_ned(&m->frame, lat / R2D, lon / R2D, 0.0, ned);
+    *x = ned[0];
+    *y = ned[1];
+}
+
 static json_t *point(const msn_mission *m, double x, double y, double z)
 {
     double lon, lat;

@@ -17,6 +17,9 @@
 /** A point of the mission's NED frame (x north, y east, m) as WGS84 lon/lat degrees. */
 void exp_lonlat(const msn_mission *m, double x, double y, double *lon, double *lat);
 
+/** The inverse: WGS84 lon/lat degrees (at the surface) to the mission's NED frame, m. */
+void exp_ned(const msn_mission *m, double lon, double lat, double *x, double *y);
+
 /** {"vehicles": […legs…], "summary": {…}} as the planner issue specifies. */
 json_t *exp_plan_json(const msn_mission *m, const pln_plan *p);
 

@@ -191,6 +191,22 @@ shl_code run_command(run_ctl *r, grp_command_kind kind, int vehicle, shl_err *e)
     return rc;
 }
 
+shl_code run_command_args(run_ctl *r, const grp_command_arg *a, shl_err *e)
+{
+    enter(r);
+    shl_code rc = ended(r->state) ? shl_fail(e, SHL_ESTATE, "run", "the run has ended") : grp_command_args(r->g, a, e);
+    leave(r);
+    return rc;
+}
+
+shl_code run_gains(run_ctl *r, int k, ctl_autopilot_def *out, shl_err *e)
+{
+    enter(r);
+    shl_code rc = grp_vehicle_gains(r->g, k, out, e);
+    leave(r);
+    return rc;
+}
+
 run_state run_get_state(run_ctl *r)
 {
     enter(r);

@@ -59,6 +59,12 @@ static double wall_now(void)
 
 static double finite_or(double v, double alt) { return isfinite(v) ? v : alt; }
 
+/* ,"key":v with that many decimals, or null when v is not finite. */
+static int opt_num(char *out, size_t n, const char *key, double v, int decimals)
+{
+    return isfinite(v) ? snprintf(out, n, ",\"%s\":%.*f", key, decimals, v) : snprintf(out, n, ",\"%s\":null", key);
+}
+
 /* One vehicle of a frame as JSON (numbers only, so no escaping is needed). */
 static int vehicle_json(const msn_mission *m, const grp_frame *fr, int k, char *out, size_t n)
 {
@@ -88,7 +94,16 @@ static int vehicle_json(const msn_mission *m, const grp_frame *fr, int k, char *
     if (w2 < 0 || (size_t)(w + w2) >= n)
         return -1;
     w += w2;
-    w2 = snprintf(out + w, n - (size_t)w, ",\"neighbours_m\":[");
+    /* the panel's set points and the side-scan's swath as it paints */
+    double sp[3] = {isfinite(v->heading_sp) ? fmod(v->heading_sp * R2D + 720, 360) : NAN, v->depth_sp, v->speed_sp};
+    static const char *const sp_key[3] = {"heading_sp_deg", "depth_sp_m", "speed_sp_mps"};
+    for (int i = 0; i < 3; i++) {
+        w2 = opt_num(out + w, n - (size_t)w, sp_key[i], sp[i], i == 2 ? 3 : 2);
+        if (w2 < 0 || (size_t)(w + w2) >= n)
+            return -1;
+        w += w2;
+    }
+    w2 = snprintf(out + w, n - (size_t)w, ",\"swath_m\":%.1f,\"neighbours_m\":[", v->swath_m);
     w += w2;
     for (int j = 0; j < fr->n && (size_t)w + 16 < n; j++)
         w += snprintf(out + w, n - (size_t)w, "%s%.1f", j ? "," : "", isfinite(v->neighbour_m[j]) ? v->neighbour_m[j] : -1.0);
@@ -438,12 +453,34 @@ shl_code rm_control(rm *o, int64_t id, const char *action, shl_err *e)
     return rc;
 }
 
-shl_code rm_command(rm *o, int64_t id, grp_command_kind kind, int vehicle, shl_err *e)
+/* The flying run id, with the pool's lock held (the caller unlocks); NULL with e set
+ * when it is not flying. */
+static rrun *flying(rm *o, int64_t id, shl_err *e)
 {
     pthread_mutex_lock(&o->lock);
     rrun *r = find(o, id);
-    shl_code rc = r && r->active ? run_command(r->ctl, kind, vehicle, e)
-                                 : shl_fail(e, SHL_ESTATE, "id", "run %lld is not flying", (long long)id);
+    if (r && r->active)
+        return r;
+    shl_fail(e, SHL_ESTATE, "id", "run %lld is not flying", (long long)id);
+    return NULL;
+}
+
+shl_code rm_command(rm *o, int64_t id, grp_command_arg *a, const double (*lonlat)[2], shl_err *e)
+{
+    rrun *r = flying(o, id, e);
+    shl_code rc = r ? SHL_OK : e->code;
+    for (int i = 0; r && lonlat && i < a->n_waypoints && i < GRP_CMD_MAX_WAYPOINTS; i++)
+        exp_ned(r->m, lonlat[i][0], lonlat[i][1], &a->waypoints[i].x_m, &a->waypoints[i].y_m);
+    if (r)
+        rc = run_command_args(r->ctl, a, e);
+    pthread_mutex_unlock(&o->lock);
+    return rc;
+}
+
+shl_code rm_gains(rm *o, int64_t id, int k, ctl_autopilot_def *out, shl_err *e)
+{
+    rrun *r = flying(o, id, e);
+    shl_code rc = r ? run_gains(r->ctl, k, out, e) : e->code;
     pthread_mutex_unlock(&o->lock);
     return rc;
 }

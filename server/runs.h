@@ -41,9 +41,15 @@ shl_code rm_start(rm *r, int64_t id, shl_err *e);
  *  SHL_ENOTFOUND when the run is not active, SHL_EINVAL for another action. */
 shl_code rm_control(rm *r, int64_t id, const char *action, shl_err *e);
 
-/** An operator command into a flying run (grp_command: it goes over the modelled
- *  links). SHL_ESTATE when the run is not flying. */
-shl_code rm_command(rm *r, int64_t id, grp_command_kind kind, int vehicle, shl_err *e);
+/** An operator command into a flying run (grp_command_args: it goes over the modelled
+ *  links). With lonlat, a's waypoints are given there as lon/lat degrees (lonlat[i])
+ *  and their x_m, y_m are filled in the run's mission frame. SHL_ESTATE when the run is
+ *  not flying. */
+shl_code rm_command(rm *r, int64_t id, grp_command_arg *a, const double (*lonlat)[2], shl_err *e);
+
+/** The autopilot gains vehicle k (0-based) of a flying run flies now. SHL_ESTATE when
+ *  the run is not flying, SHL_EINVAL (field "vehicle") for a bad k. */
+shl_code rm_gains(rm *r, int64_t id, int k, ctl_autopilot_def *out, shl_err *e);
 
 /** The run's live state as JSON (state, t_s, planned_s, and with with_summary the
  *  figures so far — built only when asked: polling a run should be cheap); NULL when

@@ -79,6 +79,7 @@ typedef struct run_log {
     int frames;
     int held; /* frames with a vehicle holding */
     double min_age_ok; /* smallest leader age seen by a follower */
+    double cmd_t[PLN_MAX_VEHICLES]; /* the latest command event of each vehicle */
 } run_log;
 
 static void on_event(void *ctx, const grp_event *ev)
@@ -89,6 +90,8 @@ static void on_event(void *ctx, const grp_event *ev)
         l->first_vehicle[ev->kind] = ev->vehicle;
     }
     /* FNV-1a over what the event says */
+    if (ev->kind == GRP_EV_COMMAND && ev->vehicle >= 0)
+        l->cmd_t[ev->vehicle] = ev->t_s;
     const unsigned char *b = (const unsigned char *)ev;
     for (size_t i = 0; i < offsetof(grp_event, text); i++)
         l->hash = (l->hash ^ b[i]) * 0x100000001b3ULL;
@@ -353,6 +356,304 @@ START_TEST(operator_commands_arrive_late)
 }
 END_TEST
 
+/* ---- the vehicle panel: gains, tele-operation, waypoints ------------------------------ */
+
+/* Two runs of the same seed side by side, to tell a command's effect from chance. */
+typedef struct pair {
+    flown f;
+    run_log l[2];
+    grp_sim *g[2];
+} pair;
+
+static void pair_start(pair *p, int count, uint64_t seed, double t)
+{
+    p->f = box(count);
+    shl_err e;
+    for (int i = 0; i < 2; i++) {
+        grp_def d = def_with_log(seed, &p->f, &p->l[i]);
+        p->g[i] = grp_create(p->f.m, p->f.p, p->f.vm, &p->f.ap, &d, &e);
+        ck_assert_msg(p->g[i] != NULL, "%s: %s", e.field, e.msg);
+        ck_assert_int_eq(grp_advance(p->g[i], t, &e), 1);
+    }
+}
+
+static void pair_end(pair *p)
+{
+    grp_destroy(p->g[0]);
+    grp_destroy(p->g[1]);
+    drop(&p->f);
+}
+
+/* A command of that kind for one vehicle, its payload empty. */
+static grp_command_arg command_for(grp_command_kind kind, int vehicle)
+{
+    grp_command_arg c;
+    memset(&c, 0, sizeof c);
+    c.kind = kind;
+    c.vehicle = vehicle;
+    return c;
+}
+
+/* Advances g until vehicle k has acted on a command sent now (its command event);
+ * returns the delay. */
+static double until_acted(grp_sim *g, run_log *l, int k, double limit_s)
+{
+    double t0 = grp_time(g);
+    shl_err e;
+    l->cmd_t[k] = 0;
+    while (l->cmd_t[k] < t0 && grp_time(g) < t0 + limit_s)
+        ck_assert_int_eq(grp_advance(g, grp_time(g) + 0.5, &e), 1);
+    ck_assert_msg(l->cmd_t[k] >= t0, "vehicle %d did not act within %.0f s", k + 1, limit_s);
+    return l->cmd_t[k] - t0;
+}
+
+START_TEST(gains_change_behaviour_after_the_link)
+{
+    pair p;
+    pair_start(&p, 2, 5, 400);
+    /* the same message to both runs, so both links draw alike: one with the file's
+     * gains, one with no heading control at all */
+    grp_command_arg c = command_for(GRP_CMD_GAINS, 1);
+    c.gains = grp_gains_unchanged();
+    c.gains.heading[0] = p.f.ap.heading.kp;
+    c.gains.heading[1] = p.f.ap.heading.ki;
+    c.gains.heading[2] = p.f.ap.heading.kd;
+    shl_err e;
+    ck_assert_int_eq(grp_command_args(p.g[0], &c, &e), SHL_OK);
+    c.gains.heading[0] = c.gains.heading[1] = c.gains.heading[2] = 0;
+    ck_assert_int_eq(grp_command_args(p.g[1], &c, &e), SHL_OK);
+    ctl_autopilot_def ap;
+    ck_assert_int_eq(grp_vehicle_gains(p.g[1], 1, &ap, &e), SHL_OK);
+    ck_assert(ap.heading.kp == p.f.ap.heading.kp); /* not there yet */
+    /* in step, and alike to the metre until it acted */
+    grp_frame fa, fb;
+    double t0 = grp_time(p.g[1]);
+    while (p.l[1].cmd_t[1] < t0) {
+        grp_frame_now(p.g[0], &fa);
+        grp_frame_now(p.g[1], &fb);
+        ck_assert(fa.v[1].x == fb.v[1].x && fa.v[1].y == fb.v[1].y);
+        ck_assert(grp_time(p.g[1]) < t0 + 120);
+        for (int i = 0; i < 2; i++)
+            ck_assert_int_eq(grp_advance(p.g[i], grp_time(p.g[i]) + 0.1, &e), 1);
+    }
+    double delay = p.l[1].cmd_t[1] - t0;
+    fprintf(stderr, "panel: gains reached vehicle 2 after %.1f s\n", delay);
+    ck_assert(delay > 0.5);
+    ck_assert_int_eq(grp_vehicle_gains(p.g[1], 1, &ap, &e), SHL_OK);
+    ck_assert(ap.heading.kp == 0 && ap.heading.kd == 0 && ap.pitch.kp == p.f.ap.pitch.kp);
+    ck_assert_int_eq(grp_vehicle_gains(p.g[1], 0, &ap, &e), SHL_OK);
+    ck_assert(ap.heading.kp == p.f.ap.heading.kp); /* the other vehicle keeps its own */
+    double apart = 0;
+    int swath = 0, sp = 0;
+    for (int i = 0; i < 300; i++) {
+        ck_assert_int_eq(grp_advance(p.g[0], grp_time(p.g[0]) + 1, &e), 1);
+        ck_assert_int_eq(grp_advance(p.g[1], grp_time(p.g[1]) + 1, &e), 1);
+        grp_frame_now(p.g[0], &fa);
+        grp_frame_now(p.g[1], &fb);
+        apart = fmax(apart, hypot(fa.v[1].x - fb.v[1].x, fa.v[1].y - fb.v[1].y));
+        swath += fa.v[1].swath_m == p.f.m->req.range_m;
+        sp += isfinite(fa.v[1].heading_sp) && fabs(fa.v[1].depth_sp - fa.v[1].z) < 5 && fa.v[1].speed_sp > 1;
+    }
+    fprintf(stderr, "panel: without heading gains vehicle 2 strayed %.0f m from its track\n", apart);
+    ck_assert_msg(apart > 30, "%.1f m", apart);
+    ck_assert(swath > 100 && sp > 250); /* on its lanes, painting, under the autopilot */
+    pair_end(&p);
+}
+END_TEST
+
+START_TEST(teleop_turns_circles_then_auto)
+{
+    pair p;
+    pair_start(&p, 2, 7, 400);
+    grp_command_arg c = command_for(GRP_CMD_TELEOP, 1);
+    grp_sim *g = p.g[0];
+    run_log *l = &p.l[0];
+    c.rudder_rad = p.f.vm->def.drive[VEH_RUDDER].max_rad;
+    c.rpm = 1500;
+    shl_err e;
+    ck_assert_int_eq(grp_command_args(g, &c, &e), SHL_OK);
+    double delay = until_acted(g, l, 1, 120);
+    fprintf(stderr, "panel: teleop reached vehicle 2 after %.1f s\n", delay);
+    grp_frame fr;
+    grp_frame_now(g, &fr);
+    ck_assert_int_eq(fr.v[1].mode, GRP_MODE_TELEOP);
+    ck_assert_str_eq(grp_mode_name(fr.v[1].mode), "teleop");
+    ck_assert(isnan(fr.v[1].heading_sp) && isnan(fr.v[1].depth_sp) && isnan(fr.v[1].speed_sp));
+    /* rudder hard over: round and round, in a circle of a few lengths */
+    double turned = 0, last = fr.v[1].yaw, x0 = INFINITY, x1 = -INFINITY;
+    int teleop = 0;
+    for (int i = 0; i < 240; i++) {
+        ck_assert_int_eq(grp_advance(g, grp_time(g) + 0.5, &e), 1);
+        grp_frame_now(g, &fr);
+        double d = fr.v[1].yaw - last;
+        turned += atan2(sin(d), cos(d));
+        last = fr.v[1].yaw;
+        teleop += fr.v[1].mode == GRP_MODE_TELEOP;
+        x0 = fmin(x0, fr.v[1].x);
+        x1 = fmax(x1, fr.v[1].x);
+    }
+    fprintf(stderr, "panel: teleop turned %.0f° in 120 s, circle %.0f m across\n", turned * 180 / M_PI, x1 - x0);
+    ck_assert_msg(turned > 2 * 2 * M_PI, "turned %.0f°", turned * 180 / M_PI);
+    ck_assert(x1 - x0 < 80);
+    ck_assert(teleop > 200);
+    c.kind = GRP_CMD_AUTO;
+    ck_assert_int_eq(grp_command_args(g, &c, &e), SHL_OK);
+    until_acted(g, l, 1, 120);
+    grp_frame_now(g, &fr);
+    ck_assert_int_eq(fr.v[1].mode, GRP_MODE_SURVEY);
+    ck_assert(isfinite(fr.v[1].heading_sp));
+    /* nose hard down: the floor emergency takes the vehicle from the operator and
+     * gives it back, and it never touches the floor */
+    c.kind = GRP_CMD_TELEOP;
+    c.rudder_rad = 0;
+    c.stern_rad = p.f.vm->def.drive[VEH_STERN].max_rad;
+    ck_assert_int_eq(grp_command_args(g, &c, &e), SHL_OK);
+    until_acted(g, l, 1, 120);
+    int avoided = 0, back = 0;
+    for (int i = 0; i < 300; i++) {
+        ck_assert_int_eq(grp_advance(g, grp_time(g) + 0.5, &e), 1);
+        grp_frame_now(g, &fr);
+        avoided += fr.v[1].mode == GRP_MODE_AVOID;
+        back += avoided && fr.v[1].mode == GRP_MODE_TELEOP;
+    }
+    grp_summary s;
+    grp_summarize(g, &s);
+    fprintf(stderr, "panel: nose-down teleop: %d frames avoiding, %d back to the operator, %d floor contacts\n", avoided,
+            back, s.floor_contacts);
+    ck_assert(avoided > 0 && back > 0);
+    ck_assert_int_eq(s.floor_contacts, 0);
+    pair_end(&p);
+}
+END_TEST
+
+START_TEST(waypoints_flown_then_home)
+{
+    pair p;
+    pair_start(&p, 2, 9, 400);
+    grp_sim *g = p.g[0];
+    run_log *l = &p.l[0];
+    grp_frame fr;
+    grp_frame_now(g, &fr);
+    grp_command_arg c = command_for(GRP_CMD_WAYPOINTS, 1);
+    c.n_waypoints = 12; /* three packets */
+    for (int i = 0; i < c.n_waypoints; i++)
+        c.waypoints[i] = (grp_waypoint){fr.v[1].x + 150 + 20 * i, fr.v[1].y - 100 + 15 * i, 6};
+    shl_err e;
+    ck_assert_int_eq(grp_command_args(g, &c, &e), SHL_OK);
+    double delay = until_acted(g, l, 1, 200);
+    fprintf(stderr, "panel: %d waypoints reached vehicle 2 after %.1f s\n", c.n_waypoints, delay);
+    ck_assert(l->n[GRP_EV_REPLAN] >= 1); /* its lanes went to the leader */
+    double near[GRP_CMD_MAX_WAYPOINTS];
+    for (int i = 0; i < c.n_waypoints; i++)
+        near[i] = INFINITY;
+    int r, returned = 0;
+    while ((r = grp_advance(g, grp_time(g) + 1, &e)) == 1) {
+        grp_frame_now(g, &fr);
+        for (int i = 0; i < c.n_waypoints; i++)
+            near[i] = fmin(near[i], hypot(fr.v[1].x - c.waypoints[i].x_m, fr.v[1].y - c.waypoints[i].y_m));
+        returned |= fr.v[1].mode == GRP_MODE_RETURN;
+    }
+    ck_assert_int_eq(r, 0);
+    for (int i = 0; i < c.n_waypoints; i++)
+        ck_assert_msg(near[i] < 10, "waypoint %d passed %.1f m off", i, near[i]);
+    ck_assert(returned);
+    grp_summary s;
+    grp_summarize(g, &s);
+    fprintf(stderr, "panel: waypoints then home: %s, lanes orphaned %d recovered %d, coverage %.3f\n",
+            s.finished ? "finished" : "cut off", s.lanes_orphaned, s.lanes_recovered, s.coverage_fraction);
+    ck_assert(s.finished);
+    ck_assert_int_eq(s.vehicles_recovered, 2);
+    ck_assert(s.lanes_orphaned > 0 && s.lanes_recovered == s.lanes_orphaned);
+    ck_assert(s.coverage_fraction > 0.97);
+    pair_end(&p);
+}
+END_TEST
+
+/* A bad command is refused naming its field, and nothing goes out. */
+static void refused(grp_sim *g, const grp_command_arg *c, const char *field)
+{
+    shl_err e;
+    ck_assert_int_eq(grp_command_args(g, c, &e), SHL_EINVAL);
+    ck_assert_msg(!strcmp(e.field, field), "field %s, want %s (%s)", e.field, field, e.msg);
+}
+
+START_TEST(bad_panel_commands_refused)
+{
+    flown f = box(2);
+    run_log l;
+    grp_def d = def_with_log(3, &f, &l);
+    shl_err e;
+    grp_sim *g = grp_create(f.m, f.p, f.vm, &f.ap, &d, &e);
+    ck_assert_ptr_nonnull(g);
+    grp_command_arg *c = calloc(1, sizeof *c);
+    c->kind = (grp_command_kind)99;
+    refused(g, c, "command");
+    c->kind = GRP_CMD_GAINS;
+    c->vehicle = 2;
+    c->gains = grp_gains_unchanged();
+    c->gains.pitch[0] = 1;
+    refused(g, c, "vehicle");
+    c->vehicle = 1;
+    c->gains = grp_gains_unchanged();
+    refused(g, c, "gains");
+    c->gains.heading[0] = -1;
+    refused(g, c, "gains.heading.kp");
+    c->gains.heading[0] = INFINITY;
+    refused(g, c, "gains.heading.kp");
+    c->gains.heading[0] = 1;
+    c->gains.depth[2] = 1e3;
+    refused(g, c, "gains.depth.kd");
+    c->gains.depth[2] = NAN;
+    c->gains.speed[2] = 1;
+    refused(g, c, "gains.speed.kd");
+    c->kind = GRP_CMD_TELEOP;
+    c->rudder_rad = 1.01 * f.vm->def.drive[VEH_RUDDER].max_rad;
+    refused(g, c, "teleop.rudder_rad");
+    c->rudder_rad = 0;
+    c->stern_rad = NAN;
+    refused(g, c, "teleop.stern_rad");
+    c->stern_rad = 0;
+    c->rpm = f.vm->def.prop.max_rpm + 1;
+    refused(g, c, "teleop.rpm");
+    c->kind = GRP_CMD_WAYPOINTS;
+    c->n_waypoints = 0;
+    refused(g, c, "waypoints");
+    c->n_waypoints = GRP_CMD_MAX_WAYPOINTS + 1;
+    refused(g, c, "waypoints");
+    c->n_waypoints = 3;
+    c->waypoints[0] = (grp_waypoint){100, 100, 5};
+    c->waypoints[1] = (grp_waypoint){200, NAN, 5};
+    refused(g, c, "waypoints[1].y_m");
+    c->waypoints[1] = (grp_waypoint){200, 100, -1};
+    refused(g, c, "waypoints[1].depth_m");
+    c->waypoints[1] = (grp_waypoint){200, 100, 5};
+    c->waypoints[2] = (grp_waypoint){2e6, 100, 5};
+    refused(g, c, "waypoints[2].x_m");
+    c->waypoints[2] = (grp_waypoint){300, 100, 29}; /* the box is 30 m deep */
+    refused(g, c, "waypoints[2].depth_m");
+    c->waypoints[2].depth_m = 20;
+    ck_assert_int_eq(grp_command_args(g, c, &e), SHL_OK);
+    /* the plain entry point takes the kinds without a payload only */
+    ck_assert_int_eq(grp_command(g, GRP_CMD_TELEOP, 1, &e), SHL_EINVAL);
+    ck_assert_str_eq(e.field, "command");
+    ck_assert_int_eq(grp_command(g, GRP_CMD_AUTO, 5, &e), SHL_EINVAL);
+    ck_assert_str_eq(e.field, "vehicle");
+    ck_assert_int_eq(grp_command(g, GRP_CMD_AUTO, 1, &e), SHL_OK);
+    ck_assert_int_eq(grp_vehicle_gains(g, 2, &f.ap, &e), SHL_EINVAL);
+    ck_assert_str_eq(grp_command_name(GRP_CMD_WAYPOINTS), "waypoints");
+    ck_assert_int_eq(grp_command_from_name("teleop"), GRP_CMD_TELEOP);
+    /* the post's outbox holds so many commands until they have gone out */
+    int sent = 2;
+    while (grp_command(g, GRP_CMD_HOLD, 0, &e) == SHL_OK)
+        sent++;
+    ck_assert_int_eq(e.code, SHL_ERANGE);
+    ck_assert(sent >= 4);
+    free(c);
+    grp_destroy(g);
+    drop(&f);
+}
+END_TEST
+
 Suite *suite_group(void)
 {
     Suite *s = suite_create("group");
@@ -366,5 +667,12 @@ Suite *suite_group(void)
     tcase_add_test(tc, operator_commands_arrive_late);
     tcase_add_test(tc, ground_truth_objects_placed);
     suite_add_tcase(s, tc);
+    TCase *panel = tcase_create("vehicle panel");
+    tcase_set_timeout(panel, 300);
+    tcase_add_test(panel, gains_change_behaviour_after_the_link);
+    tcase_add_test(panel, teleop_turns_circles_then_auto);
+    tcase_add_test(panel, waypoints_flown_then_home);
+    tcase_add_test(panel, bad_panel_commands_refused);
+    suite_add_tcase(s, panel);
     return s;
 }

@@ -269,6 +269,13 @@ static char *ws_recv(ws *w, double timeout_s)
 
 static void ws_send(ws *w, const char *text) { ws_send_op(w, 1, text); }
 
+static void ws_subscribe(ws *w, int64_t run)
+{
+    char sub[64];
+    snprintf(sub, sizeof sub, "{\"type\":\"subscribe\",\"run\":%lld}", (long long)run);
+    ws_send(w, sub);
+}
+
 /* Waits for a frame of opcode op (skipping others); 1 when it came. */
 static int ws_wait_op(ws *w, int op, double timeout_s)
 {
@@ -378,9 +385,7 @@ START_TEST(mission_plan_run_frames_summary)
     ck_assert_str_eq(type_of(j), "hello");
     json_decref(j);
     free(m);
-    char sub[64];
-    snprintf(sub, sizeof sub, "{\"type\":\"subscribe\",\"run\":%lld}", (long long)run);
-    ws_send(w, sub);
+    ws_subscribe(w, run);
     int frames = 0, events = 0, statuses = 0, subscribed = 0, summary = 0, vehicles = 0;
     double last_t = -1;
     while (!summary && (m = ws_recv(w, 60))) {
@@ -640,10 +645,8 @@ START_TEST(slow_watcher_does_not_stall_others)
     free(ws_recv(slow, 5));
     free(ws_recv(fast, 5));
     int64_t run = start_run(&s, plan, "{\"seed\": 5, \"time_scale\": 150, \"rate_hz\": 100}");
-    char sub[64];
-    snprintf(sub, sizeof sub, "{\"type\":\"subscribe\",\"run\":%lld}", (long long)run);
-    ws_send(slow, sub);
-    ws_send(fast, sub);
+    ws_subscribe(slow, run);
+    ws_subscribe(fast, run);
     int frames = 0, summary = 0;
     double t0 = now_s();
     char *m;
@@ -670,6 +673,116 @@ START_TEST(slow_watcher_does_not_stall_others)
     free(out);
     ws_close(slow);
     ws_close(fast);
+    stop(&s, SIGTERM);
+    cleanup(&s);
+}
+END_TEST
+
+/* The next frame's first vehicle (a new reference), or NULL after timeout_s. */
+static json_t *next_vehicle(ws *w, double timeout_s)
+{
+    double t0 = now_s();
+    char *m;
+    while (now_s() - t0 < timeout_s && (m = ws_recv(w, timeout_s))) {
+        json_t *j = json_loads(m, 0, NULL);
+        free(m);
+        json_t *v = j && !strcmp(type_of(j), "frame") ? json_incref(json_array_get(json_object_get(j, "vehicles"), 0)) : NULL;
+        json_decref(j);
+        if (v)
+            return v;
+    }
+    return NULL;
+}
+
+static const char *mode_of(json_t *v) { return json_string_value(json_object_get(v, "mode")); }
+
+START_TEST(vehicle_panel_commands)
+{
+    server s;
+    start(&s, 1, "--demo ''");
+    int64_t plan = mission_and_plan(&s, "tests/data/mc-box.json", NULL);
+    /* paced, so that it still flies while the commands travel the links */
+    int64_t run = start_run(&s, plan, "{\"seed\": 6, \"time_scale\": 20, \"rate_hz\": 10}");
+    wait_state(&s, run, "running", 10);
+    ws *w = ws_open(&s, 0);
+    free(ws_recv(w, 5));
+    ws_subscribe(w, run);
+    /* the frame carries the autopilot's set points and the swath */
+    json_t *v = next_vehicle(w, 10);
+    ck_assert_ptr_nonnull(v);
+    ck_assert(json_is_number(json_object_get(v, "heading_sp_deg")) && json_is_number(json_object_get(v, "depth_sp_m")) &&
+              json_is_number(json_object_get(v, "speed_sp_mps")) && json_is_number(json_object_get(v, "swath_m")));
+    json_decref(v);
+    char url[96], gurl[96];
+    snprintf(url, sizeof url, "/api/runs/%lld/commands", (long long)run);
+    snprintf(gurl, sizeof gurl, "/api/runs/%lld/vehicles/1/gains", (long long)run);
+    json_t *g = http_json(&s, "GET", gurl, NULL, 200);
+    json_t *gains = json_object_get(g, "gains");
+    ck_assert(json_real_value(json_object_get(json_object_get(gains, "heading"), "kp")) > 1);
+    ck_assert(json_is_number(json_object_get(json_object_get(gains, "depth"), "kd")));
+    ck_assert_ptr_null(json_object_get(json_object_get(gains, "speed"), "kd"));
+    json_decref(g);
+    /* new gains: accepted at once, flown once they have reached the vehicle */
+    json_decref(http_json(&s, "POST", url, "{\"command\":\"gains\",\"vehicle\":1,\"gains\":{\"heading\":{\"kp\":1.25}}}", 202));
+    double t0 = now_s(), kp = 0;
+    while (kp != 1.25 && now_s() - t0 < 20) {
+        usleep(100000);
+        g = http_json(&s, "GET", gurl, NULL, 200);
+        kp = json_real_value(json_object_get(json_object_get(json_object_get(g, "gains"), "heading"), "kp"));
+        json_decref(g);
+    }
+    ck_assert_msg(kp == 1.25, "heading kp %g", kp);
+    /* tele-operation shows in the frames, without set points; auto ends it */
+    json_decref(http_json(&s, "POST", url,
+                          "{\"command\":\"teleop\",\"vehicle\":1,\"rudder_deg\":10,\"stern_deg\":-2,\"rpm\":1400}", 202));
+    int teleop = 0;
+    for (t0 = now_s(); !teleop && now_s() - t0 < 20 && (v = next_vehicle(w, 5));) {
+        teleop = !strcmp(mode_of(v), "teleop");
+        if (teleop)
+            ck_assert(json_is_null(json_object_get(v, "heading_sp_deg")));
+        json_decref(v);
+    }
+    ck_assert(teleop);
+    json_decref(http_json(&s, "POST", url, "{\"command\":\"auto\",\"vehicle\":1}", 202));
+    for (t0 = now_s(); teleop && now_s() - t0 < 20 && (v = next_vehicle(w, 5));) {
+        teleop = !strcmp(mode_of(v), "teleop");
+        json_decref(v);
+    }
+    ck_assert(!teleop);
+    json_decref(http_json(&s, "POST", url,
+                          "{\"command\":\"waypoints\",\"vehicle\":1,\"waypoints\":[{\"lon\":-122.006,\"lat\":36.9425,"
+                          "\"depth_m\":5},{\"lon\":-122.0055,\"lat\":36.943,\"depth_m\":8}]}",
+                          202));
+    /* every bad value names its field */
+    static const char *const bad[][2] = {
+        {"{\"command\":\"gains\",\"vehicle\":1,\"gains\":{\"heading\":{\"kp\":-1}}}", "gains.heading.kp"},
+        {"{\"command\":\"gains\",\"vehicle\":1,\"gains\":{\"yaw\":{\"kp\":1}}}", "gains.yaw"},
+        {"{\"command\":\"gains\",\"vehicle\":2,\"gains\":{\"pitch\":{\"kd\":1}}}", "vehicle"},
+        {"{\"command\":\"teleop\",\"vehicle\":1,\"rudder_deg\":45,\"stern_deg\":0,\"rpm\":1000}", "rudder_deg"},
+        {"{\"command\":\"teleop\",\"vehicle\":1,\"rudder_deg\":0,\"stern_deg\":0}", "rpm"},
+        {"{\"command\":\"auto\"}", "vehicle"},
+        {"{\"command\":\"waypoints\",\"vehicle\":1,\"waypoints\":[]}", "waypoints"},
+        {"{\"command\":\"waypoints\",\"vehicle\":1,\"waypoints\":[{\"lon\":-122.006,\"lat\":95,\"depth_m\":5}]}",
+         "waypoints[0].lat"},
+        {"{\"command\":\"waypoints\",\"vehicle\":1,\"waypoints\":[{\"lon\":-122.006,\"lat\":36.9425,\"depth_m\":5},"
+         "{\"lon\":-122.006,\"lat\":36.9425,\"depth_m\":300}]}",
+         "waypoints[1].depth_m"},
+    };
+    for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++)
+        expect_error(&s, "POST", url, "application/json", bad[i][0], strlen(bad[i][0]), NULL, 422, bad[i][1]);
+    snprintf(gurl, sizeof gurl, "/api/runs/%lld/vehicles/9/gains", (long long)run);
+    expect_error(&s, "GET", gurl, NULL, NULL, 0, NULL, 404, "vehicle");
+    snprintf(gurl, sizeof gurl, "/api/runs/%lld/vehicles/one/gains", (long long)run);
+    expect_error(&s, "GET", gurl, NULL, NULL, 0, NULL, 400, "vehicle");
+    snprintf(url, sizeof url, "/api/runs/%lld/stop", (long long)run);
+    json_decref(http_json(&s, "POST", url, NULL, 200));
+    wait_state(&s, run, "stopped", 10);
+    /* once the pool has let the stopped run go, it has no gains to show */
+    snprintf(gurl, sizeof gurl, "/api/runs/%lld/vehicles/1/gains", (long long)run);
+    for (t0 = now_s(); now_s() - t0 < 5 && http(&s, "GET", gurl, NULL, NULL, 0, NULL, NULL) == 200;)
+        usleep(50000);
+    expect_error(&s, "GET", gurl, NULL, NULL, 0, NULL, 409, "id");
+    ws_close(w);
     stop(&s, SIGTERM);
     cleanup(&s);
 }
@@ -818,6 +931,7 @@ Suite *suite_server(void)
     tcase_add_test(tc, every_error_status);
     tcase_add_test(tc, restart_keeps_everything_and_interrupts_runs);
     tcase_add_test(tc, concurrent_runs_and_control);
+    tcase_add_test(tc, vehicle_panel_commands);
     tcase_add_test(tc, slow_watcher_does_not_stall_others);
     tcase_add_test(tc, relayed_nmea_and_static_files);
     tcase_add_test(tc, configuration_from_file_and_environment);

@@ -221,8 +221,32 @@ test('the vehicle panel: variables against set-points, commands over the links',
   await page.waitForFunction(() => document.querySelectorAll('#vehicle-vars tr').length > 5);
   assert.match(await text('#vehicle-vars'), /Depth/);
   await page.keyboard.press('f');
+  // the gains it flies, changed from the form
+  await page.click('#gains-box summary');
+  await page.locator('#gains-form input[name="heading.kp"]').waitFor();
+  const kp = Number(await page.locator('#gains-form input[name="heading.kp"]').inputValue());
+  await page.fill('#gains-form input[name="heading.kp"]', String(kp * 0.8));
+  await page.click('#gains-form button[type="submit"]');
+  await page.waitForFunction(() => /Sent "gains"/.test(document.querySelector('#notice').textContent));
+  // tele-operation: hard over, then it is flown by hand until handed back
   await page.click('#teleop-box summary');
-  await shot('08-vehicle-panel');
+  await page.locator('#teleop-form input[name="rudder"]').fill(await page.locator('#teleop-form input[name="rudder"]').getAttribute('max'));
+  await page.click('#teleop-form button[type="submit"]');
+  await page.waitForFunction(() => document.querySelector('#vehicle-table tr[data-vehicle="2"] .mode').textContent === 'teleop', null, { timeout: 30000 });
+  await shot('08-vehicle-panel-teleop');
+  await page.click('#teleop-form button:has-text("Back to autopilot")');
+  await page.waitForFunction(() => document.querySelector('#vehicle-table tr[data-vehicle="2"] .mode').textContent !== 'teleop', null, { timeout: 30000 });
+  // two new waypoints clicked on the map
+  await page.click('#waypoints-box summary');
+  await page.click('#wp-add');
+  await page.keyboard.press('f'); // stop following, so the map holds still for the clicks
+  const mb = await page.locator('#map').boundingBox();
+  await page.mouse.click(mb.x + mb.width * 0.4, mb.y + mb.height * 0.35);
+  await page.mouse.click(mb.x + mb.width * 0.6, mb.y + mb.height * 0.45);
+  await page.waitForFunction(() => document.querySelectorAll('#waypoint-list li').length === 2);
+  await page.click('#waypoints-box button:has-text("Send waypoints")');
+  await page.waitForFunction(() => /Sent "waypoints"/.test(document.querySelector('#notice').textContent));
+  await shot('08b-vehicle-panel-waypoints');
   const r = await api('POST', `/api/runs/${S.run}/commands`, { command: 'hold' });
   assert.equal(r.status, 202);
   await page.waitForFunction(() => [...document.querySelectorAll('#event-list .ev .k')].some((k) => k.textContent === 'command'), null, { timeout: 30000 });

@@ -27,12 +27,14 @@ export async function enterRun(ctx, params) {
     plan = (await get(`/api/plans/${run.plan_id}`)).plan;
   } catch (e) { fill(panel, h('h2', {}, `Run ${id}`), h('p', { class: 'error' }, e.message)); return () => base.remove(); }
   const mission = plan.mission, nv = plan.vehicles.length;
+  // the drives' limits bound the tele-operation sliders
+  const limits = await get(`/api/vehicles/${encodeURIComponent(mission.fleet.vehicle)}`).then((vd) => vd.limits).catch(() => null);
   drawMission(base, mission);
   drawLegs(plan, { faint: true }).forEach((g) => g.addTo(base));
   const fitTo = L.featureGroup(); drawMission(fitTo, mission);
   if (fitTo.getBounds().isValid()) map.fitBounds(fitTo.getBounds().pad(0.08));
 
-  const st = { live: ['queued', 'running', 'paused'].includes(run.state), state: run.state, t: 0, follow: false, sel: null, events: [], frames: 0, summary: run.summary || null, lastFrame: null, wpMode: false, waypoints: [] };
+  const st = { limits, live: ['queued', 'running', 'paused'].includes(run.state), state: run.state, t: 0, follow: false, sel: null, events: [], frames: 0, summary: run.summary || null, lastFrame: null, wpMode: false, waypoints: [] };
   const scene = new Scene(map, { swathRange: mission.requirements.range_m, altitude: mission.requirements.altitude_m, onSelect: (v) => selectVehicle(v) });
   bottom.hidden = false;
   fill(bottom, h('div', { id: 'plots', class: 'plots' }), h('div', { id: 'events', class: 'events' }));
@@ -235,6 +237,12 @@ export async function enterRun(ctx, params) {
     $$('#vehicle-table tr', panel).forEach((r) => r.classList.toggle('selected', r.dataset.vehicle === String(v)));
     renderVehiclePanel();
   }
+  // following changes only its button: the open parts of the panel stay as they are
+  function setFollow(on) {
+    st.follow = on;
+    const b = $('#follow', panel);
+    if (b) b.textContent = on ? 'following' : 'follow';
+  }
   function renderVehiclePanel() {
     const box = $('#vehicle-panel', panel);
     const v = st.sel;
@@ -242,7 +250,7 @@ export async function enterRun(ctx, params) {
     const canCommand = st.live && st.state === 'running';
     fill(box, h('div', { class: 'card', id: 'vehicle-card' },
       h('h4', {}, h('span', { class: 'swatch', style: { background: vehicleColour(v - 1) } }), ` Vehicle ${v}${v === 1 ? ' (leader)' : ''}`,
-        h('button', { class: 'small', onclick: () => { st.follow = !st.follow; renderVehiclePanel(); } }, st.follow ? 'following' : 'follow')),
+        h('button', { class: 'small', id: 'follow', onclick: () => setFollow(!st.follow) }, st.follow ? 'following' : 'follow')),
       h('table', { class: 'kv', id: 'vehicle-vars' }),
       st.live ? [
         h('div', { class: 'toolbar' }, h('button', { disabled: !canCommand, onclick: () => command({ command: 'return', vehicle: v }) }, 'Send home')),
@@ -287,14 +295,15 @@ export async function enterRun(ctx, params) {
     h('button', { type: 'submit', disabled: !canCommand }, 'Send gains')));
   }
   function teleopForm(v, canCommand) {
-    const lim = { rudder: 15, stern: 15, rpm: 1500 };
+    const lim = st.limits || { rudder_deg: 13, stern_deg: 13, rpm: 1500 };
     const f = st.lastFrame?.vehicles.find((x) => x.id === v) || {};
     const slider = (name, label, min, max, val, unit) => h('label', { class: 'field' }, h('span', { class: 'label' }, label),
       h('input', { type: 'range', name, min, max, step: name === 'rpm' ? 10 : 0.5, value: val, oninput: (e) => { e.target.nextSibling.textContent = `${e.target.value} ${unit}`; } }), h('span', { class: 'unit' }, `${val} ${unit}`));
     return h('form', { id: 'teleop-form', onsubmit: (e) => { e.preventDefault(); const t = e.target; command({ command: 'teleop', vehicle: v, rudder_deg: Number(t.rudder.value), stern_deg: Number(t.stern.value), rpm: Number(t.rpm.value) }); } },
       h('p', { class: 'help' }, 'Manual fins and propeller: the vehicle flies them open-loop until you hand it back. Commands take the links\' delay to arrive.'),
-      slider('rudder', 'Rudder', -lim.rudder, lim.rudder, Math.round(f.rudder_deg || 0), '°'), slider('stern', 'Stern plane', -lim.stern, lim.stern, Math.round(f.stern_deg || 0), '°'),
-      slider('rpm', 'Propeller', 0, lim.rpm, Math.round((f.rpm || 0) / 10) * 10, 'rpm'),
+      slider('rudder', 'Rudder', -Math.floor(lim.rudder_deg * 2) / 2, Math.floor(lim.rudder_deg * 2) / 2, Math.round(f.rudder_deg || 0), '°'),
+      slider('stern', 'Stern plane', -Math.floor(lim.stern_deg * 2) / 2, Math.floor(lim.stern_deg * 2) / 2, Math.round(f.stern_deg || 0), '°'),
+      slider('rpm', 'Propeller', 0, Math.floor(lim.rpm / 10) * 10, Math.min(Math.floor(lim.rpm / 10) * 10, Math.round((f.rpm || 0) / 10) * 10), 'rpm'),
       h('div', { class: 'toolbar' }, h('button', { type: 'submit', disabled: !canCommand }, 'Take control / send'), h('button', { type: 'button', disabled: !canCommand, onclick: () => command({ command: 'auto', vehicle: v }) }, 'Back to autopilot')));
   }
   function waypointForm(v, canCommand) {
@@ -328,7 +337,7 @@ export async function enterRun(ctx, params) {
 
   // -- keys --
   ctx.setKeys((e) => {
-    if (e.key === ' ') { e.preventDefault(); togglePlay(); } else if (e.key === 'f' || e.key === 'F') { if (!st.sel) scene.select(1); st.follow = !st.follow; renderVehiclePanel(); notice(st.follow ? `Following vehicle ${st.sel}` : 'Not following'); } else if (/^[1-9]$/.test(e.key) && Number(e.key) <= nv) scene.select(Number(e.key)); else if (e.key === 'Escape') { st.follow = false; st.wpMode = false; map.getContainer().classList.remove('picking'); renderVehiclePanel(); }
+    if (e.key === ' ') { e.preventDefault(); togglePlay(); } else if (e.key === 'f' || e.key === 'F') { if (!st.sel) scene.select(1); setFollow(!st.follow); notice(st.follow ? `Following vehicle ${st.sel}` : 'Not following'); } else if (/^[1-9]$/.test(e.key) && Number(e.key) <= nv) scene.select(Number(e.key)); else if (e.key === 'Escape') { setFollow(false); st.wpMode = false; map.getContainer().classList.remove('picking'); }
   });
 
   // -- data --
