@@ -972,7 +972,15 @@ static int parse_small(const char *s, int *out)
     return 1;
 }
 
-static void tile_serve(api *a, char segs[][128], http_res *res)
+/* A 1×1 transparent PNG: what ?blank=1 gets for a tile the chart does not have, so a
+ * map outside the chart's cover shows the graticule beneath, not a broken image. */
+static const unsigned char BLANK_PNG[] = {
+    0x89, 0x50, 0x4e, 0x47, 0x0d, 0x0a, 0x1a, 0x0a, 0x00, 0x00, 0x00, 0x0d, 0x49, 0x48, 0x44, 0x52, 0x00,
+    0x00, 0x00, 0x01, 0x00, 0x00, 0x00, 0x01, 0x08, 0x06, 0x00, 0x00, 0x00, 0x1f, 0x15, 0xc4, 0x89, 0x00,
+    0x00, 0x00, 0x0b, 0x49, 0x44, 0x41, 0x54, 0x78, 0xda, 0x63, 0x60, 0x00, 0x02, 0x00, 0x00, 0x05, 0x00,
+    0x01, 0xe9, 0xfa, 0xdc, 0xd8, 0x00, 0x00, 0x00, 0x00, 0x49, 0x45, 0x4e, 0x44, 0xae, 0x42, 0x60, 0x82};
+
+static void tile_serve(api *a, const http_req *rq, char segs[][128], http_res *res)
 {
     if (!a->tiles)
         return reply_error(res, 404, "ENOTFOUND", "tiles", "this server has no chart (start it with --tiles FILE.mbtiles)");
@@ -987,8 +995,16 @@ static void tile_serve(api *a, char segs[][128], http_res *res)
     size_t len;
     const char *type;
     shl_err e;
-    if (tile_get(a->tiles, z, x, y, &data, &len, &type, &e) != SHL_OK)
-        return reply_error(res, e.code == SHL_EINVAL ? 400 : 404, shl_code_name(e.code), "tile", "%s", e.msg);
+    if (tile_get(a->tiles, z, x, y, &data, &len, &type, &e) != SHL_OK) {
+        const char *blank = http_query(rq, "blank");
+        if (e.code == SHL_EINVAL || !blank || strcmp(blank, "1"))
+            return reply_error(res, e.code == SHL_EINVAL ? 400 : 404, shl_code_name(e.code), "tile", "%s", e.msg);
+        if (!(data = malloc(sizeof BLANK_PNG)))
+            return reply_error(res, 503, "ENOMEM", "", "out of memory");
+        memcpy(data, BLANK_PNG, sizeof BLANK_PNG);
+        len = sizeof BLANK_PNG;
+        type = "image/png";
+    }
     res->status = 200;
     res->body = data;
     res->len = len;
@@ -1155,7 +1171,7 @@ static const route ROUTES[] = {
     {"GET", "/api/relays/{name}/telemetry", "A relay's stored fixes (from, to, limit)"},
     {"POST", "/api/relays/{name}/telemetry", "Relayed fixes: JSON frames or NMEA 0183 lines (GGA RMC HDT VTG DPT DBT)"},
     {"GET", "/api/openapi.json", "This description"},
-    {"GET", "/tiles/{z}/{x}/{y}", "A chart tile (XYZ) from the server's MBTiles file (--tiles)"},
+    {"GET", "/tiles/{z}/{x}/{y}", "A chart tile (XYZ) from the server's MBTiles file (--tiles); blank=1: a transparent tile where the chart has none"},
     {"GET", "/metrics", "Prometheus metrics"},
 };
 
@@ -1412,7 +1428,7 @@ void api_handle(void *ctx, const http_req *rq, http_res *res)
     else if (!strcmp(path, "/api/relays/{name}/telemetry"))
         relay_get(a, rq, segs[2], res);
     else if (!strcmp(path, "/tiles/{z}/{x}/{y}"))
-        tile_serve(a, segs, res);
+        tile_serve(a, rq, segs, res);
     else if (!strcmp(path, "/api/openapi.json"))
         openapi(a, res);
     else if (!strcmp(path, "/metrics"))

@@ -819,6 +819,11 @@ START_TEST(relayed_nmea_and_static_files)
     free(tile);
     expect_error(&s, "GET", "/tiles/1/0/0", NULL, NULL, 0, NULL, 404, "tile");
     expect_error(&s, "GET", "/tiles/1/5/0", NULL, NULL, 0, NULL, 400, "tile");
+    /* the map's own requests: where the chart has no tile, a transparent one */
+    ck_assert_int_eq(http(&s, "GET", "/tiles/1/0/0?blank=1", NULL, NULL, 0, NULL, &tile), 200);
+    ck_assert(memcmp(tile, "\x89PNG", 4) == 0);
+    free(tile);
+    expect_error(&s, "GET", "/tiles/1/5/0?blank=1", NULL, NULL, 0, NULL, 400, "tile");
     unlink(chart);
     ws *w = ws_open(&s, 0);
     free(ws_recv(w, 5));

@@ -7,7 +7,8 @@
 // The tests run in order and share the server and the browser, as an operator would.
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
-import { spawn } from 'node:child_process';
+import { spawn, execFileSync } from 'node:child_process';
+import { deflateSync } from 'node:zlib';
 import { mkdtempSync, mkdirSync, rmSync, writeFileSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import { join, resolve } from 'node:path';
@@ -52,9 +53,11 @@ before(async () => {
   let wsPort = await freePort();
   while (wsPort === port) wsPort = await freePort();
   base = `http://127.0.0.1:${port}`;
+  const chart = join(dir, 'chart.mbtiles');
+  makeChart(chart);
   server = spawn(SHOALD, ['--port', String(port), '--ws-port', String(wsPort), '--db', join(dir, 'shoal.db'),
     '--web-root', join(ROOT, 'web'), '--migrations', join(ROOT, 'migrations'), '--vehicles', join(ROOT, 'engine', 'vehicles'),
-    '--demo', join(ROOT, 'examples', 'missions', 'three-areas.json'), '--workers', '2', '--log-level', 'warn'], { stdio: ['ignore', 'inherit', 'inherit'] });
+    '--demo', join(ROOT, 'examples', 'missions', 'three-areas.json'), '--tiles', chart, '--workers', '2', '--log-level', 'warn'], { stdio: ['ignore', 'inherit', 'inherit'] });
   await waitHttp(`${base}/api/health`, 15000);
   browser = await chromium.launch({
     executablePath: CHROMIUM,
@@ -78,11 +81,60 @@ after(async () => {
 
 const S = {}; // what one step leaves for the next
 
+// A 256 × 256 PNG of one colour, for a chart tile.
+function solidPng(r, g, b) {
+  const crcTable = Array.from({ length: 256 }, (_, n) => { let c = n; for (let k = 0; k < 8; k++) c = c & 1 ? 0xedb88320 ^ (c >>> 1) : c >>> 1; return c >>> 0; });
+  const crc = (buf) => { let c = 0xffffffff; for (const x of buf) c = crcTable[(c ^ x) & 0xff] ^ (c >>> 8); return (c ^ 0xffffffff) >>> 0; };
+  const chunk = (type, data) => {
+    const t = Buffer.concat([Buffer.from(type), data]);
+    const len = Buffer.alloc(4); len.writeUInt32BE(data.length);
+    const c = Buffer.alloc(4); c.writeUInt32BE(crc(t));
+    return Buffer.concat([len, t, c]);
+  };
+  const ihdr = Buffer.alloc(13); ihdr.writeUInt32BE(256, 0); ihdr.writeUInt32BE(256, 4); ihdr[8] = 8; ihdr[9] = 2;
+  const row = Buffer.concat([Buffer.from([0]), Buffer.from(Array.from({ length: 256 }, () => [r, g, b]).flat())]);
+  const raw = Buffer.concat(Array.from({ length: 256 }, () => row));
+  return Buffer.concat([Buffer.from([0x89, 0x50, 0x4e, 0x47, 0x0d, 0x0a, 0x1a, 0x0a]), chunk('IHDR', ihdr), chunk('IDAT', deflateSync(raw)), chunk('IEND', Buffer.alloc(0))]);
+}
+// The XYZ tile holding lon/lat at zoom z.
+function tileOf(lon, lat, z) {
+  const n = 2 ** z, r = (lat * Math.PI) / 180;
+  return { x: Math.floor(((lon + 180) / 360) * n), y: Math.floor(((1 - Math.log(Math.tan(r) + 1 / Math.cos(r)) / Math.PI) / 2) * n) };
+}
+// The chart the server is started with: one tile, under the map's first view, in an
+// MBTiles file (TMS rows) made with the sqlite3 tool.
+const CHART_TILE = { z: 12, ...tileOf(-4.16, 50.31, 12) };
+function makeChart(path) {
+  const png = join(dir, 'tile.png');
+  writeFileSync(png, solidPng(0xf2, 0xe6, 0xc8));
+  execFileSync('sqlite3', [path, `CREATE TABLE metadata(name TEXT, value TEXT); INSERT INTO metadata VALUES('format', 'png'), ('name', 'e2e chart');
+    CREATE TABLE tiles(zoom_level INTEGER, tile_column INTEGER, tile_row INTEGER, tile_data BLOB);
+    INSERT INTO tiles VALUES(${CHART_TILE.z}, ${CHART_TILE.x}, ${2 ** CHART_TILE.z - 1 - CHART_TILE.y}, readfile('${png}'));`]);
+}
+
 test('the missions list shows the demo mission', async () => {
   await page.goto(`${base}/#/missions`);
   await screenReady('#/missions');
   await page.locator('#mission-list a', { hasText: 'Plymouth approaches' }).waitFor();
   await shot('01-missions');
+});
+
+test('the map: the local chart where it has tiles, a coastline GeoJSON loaded from a file', async () => {
+  const { z, x, y } = CHART_TILE;
+  const sel = `.leaflet-tile-pane img[src*="/tiles/${z}/${x}/${y}?"]`;
+  await page.waitForFunction((s) => { const i = document.querySelector(s); return i && i.complete && i.naturalWidth === 256; }, sel);
+  const blanks = await page.evaluate(() => [...document.querySelectorAll('.leaflet-tile-pane img')].filter((i) => i.complete && i.naturalWidth === 1).length);
+  assert.ok(blanks > 0, 'tiles the chart does not have come back blank');
+  const coast = join(dir, 'coast.geojson');
+  writeFileSync(coast, JSON.stringify({ type: 'FeatureCollection', features: [{ type: 'Feature', properties: { name: 'Rame Head' }, geometry: { type: 'Polygon', coordinates: [[[-4.23, 50.31], [-4.2, 50.31], [-4.2, 50.33], [-4.23, 50.33], [-4.23, 50.31]]] } }] }));
+  const before = await page.locator('.leaflet-overlay-pane path').count();
+  await page.click('#map-settings');
+  const chooser = page.waitForEvent('filechooser');
+  await page.click('#load-coast');
+  await (await chooser).setFiles(coast);
+  await page.waitForFunction((n) => document.querySelectorAll('.leaflet-overlay-pane path').length > n, before);
+  await shot('01b-map-chart-and-coastline');
+  await page.click('#map-settings');
 });
 
 test('a new mission: draw an area by clicking on the map, fill the forms, see a validation error, create it', async () => {

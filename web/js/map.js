@@ -69,7 +69,7 @@ export function createMap(el, config) {
   L.control.scale({ imperial: false, maxWidth: 160 }).addTo(map);
   const bases = { 'Graticule only (offline)': L.layerGroup() };
   if (config.tiles) {
-    bases['Chart (local MBTiles)'] = L.tileLayer('/tiles/{z}/{x}/{y}', {
+    bases['Chart (local MBTiles)'] = L.tileLayer('/tiles/{z}/{x}/{y}?blank=1', {
       minZoom: config.tiles.minzoom ?? 0, maxZoom: 20, maxNativeZoom: config.tiles.maxzoom ?? 18,
       attribution: config.tiles.name || 'local chart',
     });
