@@ -988,12 +988,17 @@ static void on_frame(void *ctx, const grp_frame *fr)
             if (j != k && v->neighbour_m[j] < nearest)
                 nearest = v->neighbour_m[j];
         fprintf(o->csv,
-                "%.2f,%d,%.8f,%.8f,%.3f,%.8f,%.8f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.1f,%.2f,%.2f,%.2f,%.2f,%s,%d,%.1f,%s,%.3f,%.1f\n",
+                "%.2f,%d,%.8f,%.8f,%.3f,%.8f,%.8f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.1f,%.2f,%.2f,%.2f,%.2f,%s,%d,%.1f,%s,%.3f,%.1f,",
                 fr->t_s, k + 1, lon, lat, v->z, elon, elat, v->est_z, isfinite(v->altitude_m) ? v->altitude_m : -1, v->roll / D2R, v->pitch / D2R,
                 fmod(v->yaw / D2R + 720, 360), v->u, v->v, v->w, v->speed_over_ground, v->rpm, v->rudder_rad / D2R,
                 v->stern_rad / D2R, v->battery_wh, v->energy_wh, grp_mode_name(v->mode), v->comm_ok,
                 isfinite(v->leader_age_s) ? v->leader_age_s : -1, thr_level_name(v->threat), v->threat_value,
                 isfinite(nearest) ? nearest : -1);
+        /* set-points: empty where the autopilot is not flying the vehicle */
+        double sp[3] = {isfinite(v->heading_sp) ? fmod(v->heading_sp / D2R + 720, 360) : NAN, v->depth_sp, v->speed_sp};
+        for (int i = 0; i < 3; i++)
+            fprintf(o->csv, isfinite(sp[i]) ? "%.2f," : ",", sp[i]);
+        fprintf(o->csv, "%.1f\n", v->swath_m);
     }
 }
 
@@ -1113,7 +1118,7 @@ static int cmd_run(int argc, char **argv)
     if (out.csv)
         fprintf(out.csv, "t_s,vehicle,lon,lat,depth_m,est_lon,est_lat,est_depth_m,altitude_m,roll_deg,pitch_deg,yaw_deg,u_mps,v_mps,"
                          "w_mps,sog_mps,rpm,rudder_deg,stern_deg,battery_wh,energy_wh,mode,comm_ok,leader_age_s,threat,"
-                         "threat_value,nearest_m\n");
+                         "threat_value,nearest_m,heading_sp_deg,depth_sp_m,speed_sp_mps,swath_m\n");
     d.frame_hz = out.csv ? o.rate : 0;
     d.on_frame = on_frame;
     d.on_event = on_event;

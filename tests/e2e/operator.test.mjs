@@ -9,7 +9,7 @@ import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
 import { spawn, execFileSync } from 'node:child_process';
 import { deflateSync } from 'node:zlib';
-import { mkdtempSync, mkdirSync, rmSync, writeFileSync } from 'node:fs';
+import { mkdtempSync, mkdirSync, rmSync, writeFileSync, readFileSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import { join, resolve } from 'node:path';
 import net from 'node:net';
@@ -344,6 +344,20 @@ test('a relay: stored fixes, then live ones over the websocket', async () => {
   await page.waitForFunction(() => Number(document.querySelector('#relay-count').textContent) === 6);
   assert.match(await text('#relay-vehicles'), /auv-7/);
   await shot('11-relay');
+});
+
+test('an infeasible plan: what falls short and the proposed fix', async () => {
+  const doc = readFileSync(join(ROOT, 'examples', 'missions', 'holes-20km2.json'), 'utf8');
+  const m = await api('POST', '/api/missions', doc);
+  assert.equal(m.status, 201);
+  const p = await api('POST', `/api/missions/${m.json.id}/plans`);
+  assert.equal(p.status, 201);
+  await page.goto(`${base}/#/plans/${p.json.id}`);
+  await screenReady(`#/plans/${p.json.id}`);
+  assert.equal(await text('#feasible'), 'not feasible');
+  assert.match(await text('#proposed-fix'), /vehicles/);
+  assert.ok(await page.locator('.bar.over').count() > 0, 'the vehicles over the energy budget are marked');
+  await shot('05b-plan-infeasible');
 });
 
 test('a wall screen: the plan at 2560 × 1440', async () => {
