@@ -65,7 +65,7 @@ export async function enterPlan(ctx, params) {
     h('td', {}, h('div', { class: `bar${e > budget ? ' over' : ''}` }, h('div', { style: { width: `${Math.min(100, (100 * e) / (budget || 1))}%` } }))),
     h('td', { class: 'num' }, `${fmt(e, 0)} Wh`)));
   const fix = s.proposed_fix;
-  fill(panel, 
+  fill(panel,
     h('h2', {}, `Plan ${id}`, h('span', { class: `badge ${s.feasible ? 'ok' : 'bad'}`, id: 'feasible' }, s.feasible ? 'feasible' : 'not feasible')),
     h('p', { class: 'muted' }, h('a', { href: `#/missions/${p.mission_id}` }, m.name), ` · revision ${p.revision} · ${p.created_at.replace('T', ' ').slice(0, 16)}`),
     s.warnings?.length ? h('div', { class: 'error-box warn' }, h('strong', {}, 'Warnings'), h('ul', {}, s.warnings.map((w) => h('li', {}, w)))) : null,

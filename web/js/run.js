@@ -8,7 +8,7 @@
 // (rudder, stern plane, rpm) and its remaining waypoints.
 /* global L */
 import { get, post, getAllTelemetry, Telemetry } from './api.js';
-import { h, fill, $, $$, fmt, fmtDuration, notice } from './ui.js';
+import { h, fill, $, $$, fmt, fmtDuration, notice, showFieldErrors } from './ui.js';
 import { Scene } from './scene.js';
 import { Plots } from './plots.js';
 import { drawMission, drawLegs } from './plan.js';
@@ -42,7 +42,7 @@ export async function enterRun(ctx, params) {
   const wpLayer = L.layerGroup().addTo(map);
 
   // -- panel --
-  fill(panel, 
+  fill(panel,
     h('h2', {}, `Run ${id} `, h('span', { class: 'badge', id: 'run-state' }, run.state), h('span', { class: 'badge', id: 'run-mode' }, st.live ? 'live' : 'replay')),
     h('p', { class: 'muted' }, h('a', { href: `#/plans/${run.plan_id}` }, `plan ${run.plan_id}`), ` · `, h('a', { href: `#/missions/${run.mission_id}` }, mission.name), ` · seed ${run.seed}`, run.faults ? ` · faults ${run.faults}` : ''),
     h('div', { class: 'clock' }, h('span', { id: 'sim-time' }, '0:00:00'), h('span', { class: 'muted' }, ' simulated · '), h('span', { id: 'frames' }, '0'), h('span', { class: 'muted' }, ' frames · coverage '), h('span', { id: 'coverage' }, '–')),
@@ -168,7 +168,7 @@ export async function enterRun(ctx, params) {
     const tr = $('#transport', panel), gc = $('#group-commands', panel);
     if (st.live) {
       const flying = st.state === 'running', paused = st.state === 'paused';
-      fill(tr, 
+      fill(tr,
         h('button', { id: 'pause', disabled: !flying, onclick: () => runAction('pause') }, '❚❚ Pause'),
         h('button', { id: 'resume', disabled: !paused, onclick: () => runAction('resume') }, '▶ Resume'),
         h('button', { id: 'stop', class: 'danger', disabled: !(flying || paused || st.state === 'queued'), onclick: () => { if (confirm('End this run where it is?')) runAction('stop'); } }, '■ Stop'));
@@ -178,7 +178,7 @@ export async function enterRun(ctx, params) {
         h('button', { disabled: !flying, class: 'danger', title: 'Every vehicle straight back to the launch', onclick: () => { if (confirm('Abort: every vehicle home now?')) command({ command: 'abort' }); } }, 'Abort'));
     } else {
       gc.replaceChildren();
-      fill(tr, 
+      fill(tr,
         h('button', { id: 'play', onclick: togglePlay }, player.playing ? '❚❚' : '▶'),
         h('input', { id: 'scrubber', type: 'range', min: 0, max: Math.max(1, player.duration), step: 1, value: st.t, oninput: (e) => seek(Number(e.target.value)) }),
         h('select', { id: 'speed', onchange: (e) => { player.speed = Number(e.target.value); } }, [10, 30, 60, 120, 300, 600, 1200].map((x) => h('option', { value: x, selected: x === player.speed }, `${x}×`))));
@@ -188,7 +188,8 @@ export async function enterRun(ctx, params) {
     try { const r = await post(`/api/runs/${id}/${a}`); if (r && r.state) setState(r.state); } catch (e) { notice(e.message, 'error'); }
   }
   async function command(body) {
-    try { await post(`/api/runs/${id}/commands`, body); notice(`Sent "${body.command}"${body.vehicle ? ` to vehicle ${body.vehicle}` : ''}: it travels the radio and acoustic links`); addEvent({ t_s: st.t, kind: 'sent', vehicle: body.vehicle || -1, text: `operator sent ${body.command}` }); return true; } catch (e) { notice(`${e.field ? `${e.field}: ` : ''}${e.message}`, 'error'); return false; }
+    const vp = $('#vehicle-panel', panel);
+    try { await post(`/api/runs/${id}/commands`, body); showFieldErrors(vp, []); notice(`Sent "${body.command}"${body.vehicle ? ` to vehicle ${body.vehicle}` : ''}: it travels the radio and acoustic links`); addEvent({ t_s: st.t, kind: 'sent', vehicle: body.vehicle || -1, text: `operator sent ${body.command}` }); return true; } catch (e) { showFieldErrors(vp, e.errors || []); notice(`${e.field ? `${e.field}: ` : ''}${e.message}`, 'error'); return false; }
   }
   function togglePlay() {
     if (st.live) { if (st.state === 'running') runAction('pause'); else if (st.state === 'paused') runAction('resume'); return; }
