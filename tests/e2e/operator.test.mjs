@@ -290,6 +290,9 @@ test('the vehicle panel: variables against set-points, commands over the links',
   await page.waitForFunction(() => document.querySelector('#vehicle-table tr[data-vehicle="2"] .mode').textContent !== 'teleop', null, { timeout: 30000 });
   // two new waypoints clicked on the map
   await page.click('#waypoints-box summary');
+  await page.click('#wp-remaining'); // what it has left, as planned, to edit
+  await page.waitForFunction(() => document.querySelectorAll('#waypoint-list li').length > 2);
+  await page.click('#waypoints-box button:has-text("Clear")');
   await page.click('#wp-add');
   await page.keyboard.press('f'); // stop following, so the map holds still for the clicks
   const mb = await page.locator('#map').boundingBox();
@@ -360,7 +363,13 @@ test('an infeasible plan: what falls short and the proposed fix', async () => {
   await shot('05b-plan-infeasible');
 });
 
-test('a wall screen: the plan at 2560 × 1440', async () => {
+test('a small laptop and a wall screen: the replay at 1366 × 768, the plan at 2560 × 1440', async () => {
+  await page.setViewportSize({ width: 1366, height: 768 });
+  await page.goto(`${base}/#/runs/${S.run}`);
+  await screenReady(`#/runs/${S.run}`);
+  const map = await page.locator('#map').boundingBox();
+  assert.ok(map.width > 700 && map.height > 300, `the map keeps room (${map.width} × ${map.height})`);
+  await shot('12a-replay-laptop');
   await page.setViewportSize({ width: 2560, height: 1440 });
   await page.goto(`${base}/#/plans/${S.plan}`);
   await screenReady(`#/plans/${S.plan}`);

@@ -316,7 +316,10 @@ export async function enterRun(ctx, params) {
         h('button', { class: 'small', onclick: () => { st.waypoints.splice(i, 1); redraw(); } }, '×'))));
       if (st.waypoints.length) {
         L.polyline(st.waypoints.map((w) => [w.lat, w.lon]), { color: vehicleColour(v - 1), dashArray: '5 5', weight: 2 }).addTo(wpLayer);
-        st.waypoints.forEach((w, i) => L.marker([w.lat, w.lon], { icon: L.divIcon({ className: 'wp-icon', html: `${i + 1}`, iconSize: [18, 18] }) }).addTo(wpLayer));
+        st.waypoints.forEach((w, i) => {
+          const mk = L.marker([w.lat, w.lon], { draggable: true, title: 'drag to move', icon: L.divIcon({ className: 'wp-icon', html: `${i + 1}`, iconSize: [18, 18] }) }).addTo(wpLayer);
+          mk.on('dragend', () => { const p = mk.getLatLng(); w.lat = +p.lat.toFixed(7); w.lon = +p.lng.toFixed(7); redraw(); });
+        });
       }
     };
     st.redrawWaypoints = redraw;
@@ -324,9 +327,26 @@ export async function enterRun(ctx, params) {
     return h('div', {}, h('p', { class: 'help' }, 'They replace what the vehicle has left to fly; it goes home after the last one.'),
       h('div', { class: 'toolbar' },
         h('button', { id: 'wp-add', onclick: () => { st.wpMode = !st.wpMode; map.getContainer().classList.toggle('picking', st.wpMode); notice(st.wpMode ? 'Click the map to add waypoints' : 'Waypoint clicks off'); } }, 'Add on the map'),
+        h('button', { id: 'wp-remaining', title: 'The corners of the legs it has left, as planned, to edit', onclick: () => { loadRemaining(v); redraw(); } }, 'Its remaining plan'),
         h('button', { onclick: () => { st.waypoints = []; redraw(); } }, 'Clear'),
         h('button', { disabled: !canCommand, onclick: async () => { if (!st.waypoints.length) return notice('Add waypoints first', 'error'); if (await command({ command: 'waypoints', vehicle: v, waypoints: st.waypoints.map((w) => ({ lon: w.lon, lat: w.lat, depth_m: w.depth_m })) })) { st.wpMode = false; map.getContainer().classList.remove('picking'); } } }, 'Send waypoints')),
       list);
+  }
+  // The vehicle's legs still ahead of it (plan time after its progress τ), as planned
+  // before the run — changes made in the run (documentation, replans) are not in it —
+  // less the way home, which the vehicle flies on its own after the last point.
+  function loadRemaining(v) {
+    const f = st.lastFrame?.vehicles.find((x) => x.id === v);
+    const legs = plan.vehicles[v - 1]?.legs || [];
+    let end = legs.length;
+    while (end > 0 && legs[end - 1].kind === 'transit' && !legs[end - 1].area) end--;
+    const pts = [];
+    for (const leg of legs.slice(0, end)) {
+      if (leg.t_end_s <= (f?.tau_s ?? 0)) continue;
+      for (const [lon, lat, depth] of leg.path.slice(pts.length ? 1 : 0)) pts.push({ lon, lat, depth_m: +depth.toFixed(1) });
+    }
+    if (pts.length > 64) notice(`Its plan has ${pts.length} corners left: the first 64 are shown (a command takes 64)`, 'warn');
+    st.waypoints = pts.slice(0, 64);
   }
   const onMapClick = (e) => {
     if (!st.wpMode || !st.sel) return;
