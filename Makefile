@@ -32,8 +32,8 @@ ENGINE_SAN_OBJ := $(ENGINE_SRC:%.c=$(BUILD)/san/%.o)
 TEST_SAN_OBJ   := $(TEST_SRC:%.c=$(BUILD)/san/%.o)
 TEST_OBJ       := $(TEST_SRC:%.c=$(BUILD)/obj/%.o)
 # server modules the suites call directly (the rest of server/ is tested through the CLI)
-TEST_SAN_OBJ   += $(BUILD)/san/server/gaps.o $(BUILD)/san/server/export.o $(BUILD)/san/server/runner.o $(BUILD)/san/server/relay.o $(BUILD)/san/server/db.o
-TEST_OBJ       += $(BUILD)/obj/server/gaps.o $(BUILD)/obj/server/export.o $(BUILD)/obj/server/runner.o $(BUILD)/obj/server/relay.o $(BUILD)/obj/server/db.o
+TEST_SAN_OBJ   += $(BUILD)/san/server/gaps.o $(BUILD)/san/server/export.o $(BUILD)/san/server/runner.o $(BUILD)/san/server/relay.o $(BUILD)/san/server/db.o $(BUILD)/san/server/tlog.o
+TEST_OBJ       += $(BUILD)/obj/server/gaps.o $(BUILD)/obj/server/export.o $(BUILD)/obj/server/runner.o $(BUILD)/obj/server/relay.o $(BUILD)/obj/server/db.o $(BUILD)/obj/server/tlog.o
 
 .PHONY: all run test e2e e2e-run valgrind bench deps web clean
 all: $(BUILD)/shoal $(BUILD)/shoald $(BUILD)/libshoal_engine.a
@@ -73,7 +73,7 @@ $(BUILD)/shoald: $(SHOALD_OBJ) $(BUILD)/libshoal_engine.a
 $(BUILD)/shoald_san: $(SHOALD_OBJ:$(BUILD)/obj/%=$(BUILD)/san/%) $(ENGINE_SAN_OBJ)
 	$(CC) $(SAN) -o $@ $^ $(SRV_LIBS) $(LDLIBS)
 
-$(BUILD)/shoal: $(BUILD)/obj/server/shoal.o $(BUILD)/obj/server/export.o $(BUILD)/obj/server/gaps.o $(BUILD)/obj/server/runner.o $(BUILD)/obj/server/report.o $(BUILD)/obj/server/vdir.o $(BUILD)/libshoal_engine.a
+$(BUILD)/shoal: $(BUILD)/obj/server/shoal.o $(BUILD)/obj/server/identify.o $(BUILD)/obj/server/tlog.o $(BUILD)/obj/server/export.o $(BUILD)/obj/server/gaps.o $(BUILD)/obj/server/runner.o $(BUILD)/obj/server/report.o $(BUILD)/obj/server/vdir.o $(BUILD)/libshoal_engine.a
 	$(CC) $(CFLAGS) -o $@ $^ $(LDLIBS)
 
 # The test binary is built with the sanitizers; build/shoal (plain) is what the CLI

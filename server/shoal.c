@@ -31,6 +31,7 @@
 #include "../engine/group.h"
 #include "export.h"
 #include "gaps.h"
+#include "identify.h"
 #include "report.h"
 #include "runner.h"
 #include "vdir.h"
@@ -152,6 +153,11 @@ static void load_vehicle_ap(const char *name, veh_model *m, vfile_info *info, ct
 static void load_vehicle(const char *name, veh_model *m, vfile_info *info)
 {
     load_vehicle_ap(name, m, info, NULL);
+}
+
+static void load_model(const char *name, veh_model *m)
+{
+    load_vehicle_ap(name, m, NULL, NULL);
 }
 
 /* "D:S:T,D:S:T,…" → current layers, depths increasing */
@@ -1439,6 +1445,7 @@ int main(int argc, char **argv)
                 "  plan       plan a search mission (shoal plan --help)\n"
                 "  run        fly a plan with the whole group (shoal run --help)\n"
                 "  montecarlo the run's figures over many seeds (shoal montecarlo --help)\n"
+                "  identify   a vehicle model from trial logs (shoal identify --help)\n"
                 "  vehicles   list the vehicle files\n"
                 "  vehicle N  mass matrix and parameter counts of vehicle N\n");
         return argc < 2 ? EXIT_USAGE : 0;
@@ -1455,6 +1462,8 @@ int main(int argc, char **argv)
         return cmd_run(argc, argv);
     if (!strcmp(argv[1], "montecarlo"))
         return cmd_montecarlo(argc, argv);
+    if (!strcmp(argv[1], "identify"))
+        return idy_main(argc, argv, load_model);
     if (!strcmp(argv[1], "vehicle")) {
         if (argc != 3)
             die_usage("%s", "vehicle: give one vehicle name");

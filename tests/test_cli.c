@@ -1,7 +1,8 @@
 /* SPDX-License-Identifier: MIT
  * test_cli.c — the real `shoal` binary ($SHOAL_BIN): exit codes, CSV, summary JSON and
  * bit-identical output for a seed; group runs with events, telemetry and faults, the
- * Monte Carlo pod against the plan's, and the gap set planned as a repair. */
+ * Monte Carlo pod against the plan's, and the gap set planned as a repair; `shoal
+ * identify` on logs `shoal sim` wrote and on hand-made ones, good and bad. */
 #include <jansson.h>
 #include <math.h>
 #include <stdio.h>
@@ -330,6 +331,113 @@ START_TEST(gaps_are_a_new_area_set)
 }
 END_TEST
 
+/* ---- shoal identify: logs the engine wrote, through the identification ------------ */
+
+static json_t *identify_json(const char *args)
+{
+    char *out = NULL, *err = NULL;
+    int rc = tu_run_shoal(args, &out, &err);
+    ck_assert_msg(rc == 0, "`shoal %s` exited %d: %s", args, rc, err ? err : "");
+    json_error_t je;
+    json_t *j = json_loads(out, 0, &je);
+    ck_assert_msg(j, "`shoal %s` printed no JSON: %s", args, out);
+    free(out);
+    free(err);
+    return j;
+}
+
+static double num_at(json_t *j, const char *key)
+{
+    json_t *v = json_object_get(j, key);
+    ck_assert_msg(json_is_number(v), "no number %s", key);
+    return json_number_value(v);
+}
+
+START_TEST(identify_yaw_and_validate_from_a_zigzag)
+{
+    char dir[] = "/tmp/shoal-ident-XXXXXX";
+    ck_assert_ptr_nonnull(mkdtemp(dir));
+    char args[512], log[128];
+    snprintf(log, sizeof log, "%s/zigzag.csv", dir);
+    snprintf(args, sizeof args,
+             "sim --vehicle remus100 --rpm 1500 --zigzag 10/10 --execute-at 40 --duration 240 --csv %s",
+             log);
+    char *out = NULL, *err = NULL;
+    ck_assert_int_eq(tu_run_shoal(args, &out, &err), 0);
+    free(out);
+    free(err);
+    /* from the execute time: before it the vehicle is still gathering way */
+    snprintf(args, sizeof args, "identify yaw %s --vehicle remus100 --speed 1.5 --from 40", log);
+    json_t *y = identify_json(args);
+    double K = num_at(y, "K"), T = num_at(y, "T"), fit = num_at(y, "fit_percent");
+    json_t *d = json_object_get(y, "derived");
+    printf("identify yaw (remus100 10/10 zig-zag): K %.4f 1/s, T %.2f s, fit %.1f %%, N_ur %.2f (file %.2f), "
+           "N_uudr %.2f (file %.2f)\n",
+           K, T, fit, num_at(d, "N_ur"), num_at(d, "vehicle_N_ur"), num_at(d, "N_uudr"), num_at(d, "vehicle_N_uudr"));
+    ck_assert(K > 0 && T > 0 && fit > 80);
+    json_decref(y);
+    /* the vehicle that wrote the log replays it closely; another one does not */
+    snprintf(args, sizeof args, "identify validate %s --vehicle remus100", log);
+    json_t *v = identify_json(args);
+    double own = num_at(v, "mean_error_m");
+    json_decref(v);
+    snprintf(args, sizeof args, "identify validate %s --vehicle remus100-pvs", log);
+    v = identify_json(args);
+    double other = num_at(v, "mean_error_m");
+    json_decref(v);
+    printf("identify validate: remus100 on its own log %.3f m mean error, remus100-pvs %.1f m\n", own, other);
+    ck_assert(own < 1.0);
+    ck_assert(other > 10 * own && other > 5.0);
+    unlink(log);
+    rmdir(dir);
+}
+END_TEST
+
+START_TEST(identify_surge_and_bad_logs)
+{
+    char dir[] = "/tmp/shoal-ident-XXXXXX";
+    ck_assert_ptr_nonnull(mkdtemp(dir));
+    char path[128], args[256];
+    snprintf(path, sizeof path, "%s/tow.csv", dir);
+    FILE *f = fopen(path, "w");
+    ck_assert_ptr_nonnull(f);
+    /* a tow test of a hull with X_u = -2.5, X_|u|u = -1.62 */
+    fprintf(f, "speed_mps,pull_N\n");
+    for (int i = 0; i < 12; i++) {
+        double u = 0.4 + 0.12 * i;
+        fprintf(f, "%.3f,%.4f\n", u, 2.5 * u + 1.62 * u * u);
+    }
+    fclose(f);
+    snprintf(args, sizeof args, "identify surge %s --columns u=speed_mps,force=pull_N", path);
+    json_t *j = identify_json(args);
+    ck_assert(fabs(num_at(j, "X_u") + 2.5) < 0.01 && fabs(num_at(j, "X_u|u|") + 1.62) < 0.01);
+    json_decref(j);
+    /* without the map the columns are missing, and the message says how to map them */
+    char *out = NULL, *err = NULL;
+    snprintf(args, sizeof args, "identify surge %s", path);
+    ck_assert_int_eq(tu_run_shoal(args, &out, &err), 1);
+    ck_assert_msg(strstr(err, "no column u") && strstr(err, "--columns u=COL"), "%s", err);
+    free(out);
+    free(err);
+    /* time that runs backwards is refused naming the column */
+    f = fopen(path, "w");
+    fprintf(f, "t,delta_r,r\n");
+    for (int i = 0; i < 200; i++)
+        fprintf(f, "%.2f,%.3f,%.4f\n", i == 100 ? 5.0 : 0.1 * i, i > 50 ? 0.1 : 0.0, i > 50 ? 0.01 : 0.0);
+    fclose(f);
+    snprintf(args, sizeof args, "identify yaw %s", path);
+    out = err = NULL;
+    ck_assert_int_eq(tu_run_shoal(args, &out, &err), 1);
+    ck_assert_msg(strstr(err, "identify yaw: t"), "%s", err);
+    free(out);
+    free(err);
+    expect_usage_error("identify sway x.csv", "not yaw, pitch, surge, geometry or validate");
+    expect_usage_error("identify yaw", "needs the log");
+    unlink(path);
+    rmdir(dir);
+}
+END_TEST
+
 Suite *suite_cli(void)
 {
     Suite *s = suite_create("cli");
@@ -350,5 +458,10 @@ Suite *suite_cli(void)
     tcase_add_test(tr, montecarlo_pod_agrees_with_plan);
     tcase_add_test(tr, gaps_are_a_new_area_set);
     suite_add_tcase(s, tr);
+    TCase *ti = tcase_create("shoal identify");
+    tcase_set_timeout(ti, 120);
+    tcase_add_test(ti, identify_yaw_and_validate_from_a_zigzag);
+    tcase_add_test(ti, identify_surge_and_bad_logs);
+    suite_add_tcase(s, ti);
     return s;
 }

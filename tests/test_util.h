@@ -55,5 +55,7 @@ Suite *suite_runner(void);
 Suite *suite_relay(void);
 Suite *suite_db(void);
 Suite *suite_server(void);
+Suite *suite_ident(void);
+Suite *suite_tlog(void);
 
 #endif

@@ -296,8 +296,10 @@ test('the vehicle panel: variables against set-points, commands over the links',
   await page.click('#wp-add');
   await page.keyboard.press('f'); // stop following, so the map holds still for the clicks
   const mb = await page.locator('#map').boundingBox();
-  await page.mouse.click(mb.x + mb.width * 0.4, mb.y + mb.height * 0.35);
-  await page.mouse.click(mb.x + mb.width * 0.6, mb.y + mb.height * 0.45);
+  // away from the middle, where the followed vehicles and the buoy are (a click on them
+  // is theirs, not the map's)
+  await page.mouse.click(mb.x + mb.width * 0.15, mb.y + mb.height * 0.2);
+  await page.mouse.click(mb.x + mb.width * 0.25, mb.y + mb.height * 0.8);
   await page.waitForFunction(() => document.querySelectorAll('#waypoint-list li').length === 2);
   await page.click('#waypoints-box button:has-text("Send waypoints")');
   await page.waitForFunction(() => /Sent "waypoints"/.test(document.querySelector('#notice').textContent));
