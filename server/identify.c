@@ -23,7 +23,8 @@
 #define EXIT_USAGE 2
 
 typedef struct opts {
-    const char *what, *log, *columns, *vehicle, *fit_csv, *output;
+    const char *what, *log, *columns, *vehicle, *fit_csv, *output, *out, *name;
+    char vehicle_path[4200];
     double speed, max_delay, settle, stern_moment, current_n, current_e;
     double length, diameter, mass, rho, from, to;
     int no_bias;
@@ -50,7 +51,11 @@ static int usage(FILE *f)
             "  --stern-moment B       pitch: stern-plane moment per rad at the trial speed, N m/rad\n"
             "                         (default: the vehicle file's M_uuds u²)\n"
             "  --current N,E          validate: the estimated current, m/s north and east (0,0)\n"
-            "  --fit-csv FILE         the fitted or replayed series beside the logged ones, for plots\n");
+            "  --fit-csv FILE         the fitted or replayed series beside the logged ones, for plots\n"
+            "  --out FILE.json        a copy of the --vehicle file with the coefficients found set in it\n"
+            "                         (those it has: surge X_u, X_u|u|; geometry the added masses),\n"
+            "                         each marked with its origin; yaw and pitch print theirs only\n"
+            "  --name NAME            the new vehicle's name (default: the base's + \"-identified\")\n");
     return f == stderr ? EXIT_USAGE : 0;
 }
 
@@ -109,6 +114,8 @@ static int parse_opts(int argc, char **argv, opts *o)
                            : !strcmp(a, "--vehicle") ? &o->vehicle
                            : !strcmp(a, "--fit-csv") ? &o->fit_csv
                            : !strcmp(a, "--output")  ? &o->output
+                           : !strcmp(a, "--out")     ? &o->out
+                           : !strcmp(a, "--name")    ? &o->name
                                                      : NULL;
         if (!strcmp(a, "--no-bias")) {
             o->no_bias = 1;
@@ -163,6 +170,81 @@ static int write_series(const char *path, int k, const char *const *names, const
         for (int c = 0; c < k; c++)
             fprintf(f, "%.6g%s", cols[c][i], c + 1 < k ? "," : "\n");
     return fclose(f) == 0;
+}
+
+/* ---- the vehicle file out ------------------------------------------------------- */
+
+typedef struct found {
+    int n;
+    const char *key[8];
+    double value[8];
+    const char *section; /* "coefficients" or "added_mass.terms" */
+    const char *origin;  /* "identified" or "derived" */
+    char source[200];
+} found;
+
+static void found_add(found *f, const char *key, double value)
+{
+    if (f->n < 8 && isfinite(value)) {
+        f->key[f->n] = key;
+        f->value[f->n++] = value;
+    }
+}
+
+/* A copy of the base vehicle file with f's values set where the file has those keys;
+ * the summary j learns what was written and what the file had no place for. */
+static int write_vehicle(const opts *o, const found *f, json_t *j)
+{
+    json_error_t je;
+    json_t *root = json_load_file(o->vehicle_path, JSON_PRESERVE_ORDER, &je);
+    if (!root) {
+        fprintf(stderr, "shoal: identify: %s: %s\n", o->vehicle_path, je.text);
+        return 0;
+    }
+    json_t *sec = !strcmp(f->section, "coefficients") ? json_object_get(root, "coefficients")
+                                                       : json_object_get(json_object_get(root, "added_mass"), "terms");
+    json_t *written = json_array(), *skipped = json_array();
+    for (int i = 0; i < f->n; i++) {
+        if (!json_is_object(sec) || !json_object_get(sec, f->key[i])) {
+            /* a term the file does not have (a fin-based model, or no linear term) would
+             * act on top of what already models it: left out, and said */
+            json_array_append_new(skipped, json_string(f->key[i]));
+            continue;
+        }
+        json_object_set_new(sec, f->key[i],
+                            json_pack("{s:f,s:s,s:s}", "value", f->value[i], "origin", f->origin, "source", f->source));
+        json_array_append_new(written, json_string(f->key[i]));
+    }
+    const char *base = json_string_value(json_object_get(root, "name"));
+    char name[64];
+    snprintf(name, sizeof name, "%s", o->name ? o->name : "");
+    if (!o->name)
+        snprintf(name, sizeof name, "%.50s-identified", base ? base : "vehicle");
+    json_object_set_new(root, "name", json_string(name));
+    char desc[400];
+    const char *was = json_string_value(json_object_get(root, "description"));
+    snprintf(desc, sizeof desc, "%.200s; %.180s", was ? was : "", f->source);
+    json_object_set_new(root, "description", json_string(desc));
+    char *text = json_dumps(root, JSON_INDENT(2) | JSON_PRESERVE_ORDER | JSON_REAL_PRECISION(8));
+    json_decref(root);
+    /* what is written must load: parse it back as a vehicle before it goes out */
+    static veh_def def;
+    vfile_info info;
+    shl_err e;
+    int ok = text && vfile_parse(text, strlen(text), &def, &info, &e) == SHL_OK;
+    if (text && !ok)
+        fprintf(stderr, "shoal: identify: the new vehicle file would not load: %s: %s\n", e.field, e.msg);
+    FILE *fp = ok ? fopen(o->out, "w") : NULL;
+    if (ok && (!fp || fputs(text, fp) < 0 || fputc('\n', fp) < 0)) {
+        fprintf(stderr, "shoal: identify: cannot write %s: %s\n", o->out, strerror(errno));
+        ok = 0;
+    }
+    if (fp && fclose(fp) != 0)
+        ok = 0;
+    free(text);
+    json_object_set_new(j, "vehicle_file", json_pack("{s:s,s:s,s:o,s:o}", "path", o->out, "name", name, "written",
+                                                     written, "not_in_base", skipped));
+    return ok;
 }
 
 static const veh_coef_def *coef(const veh_model *m, const char *name)
@@ -270,7 +352,7 @@ static int do_pitch(const opts *o, const tlog *l, const veh_model *m)
     return 0;
 }
 
-static int do_surge(const tlog *l)
+static int do_surge(const opts *o, const tlog *l)
 {
     shl_err e;
     const double *u, *F;
@@ -280,9 +362,19 @@ static int do_surge(const tlog *l)
     idn_surge_fit f;
     if (idn_fit_surge(u, F, (size_t)l->n_rows, &f, &e) != SHL_OK)
         return refused("surge", &e);
-    print_json(json_pack("{s:s,s:f,s:f,s:f,s:f,s:f,s:f,s:f,s:i,s:I}", "model", "F = c0 + c1 u + c2 u|u|", "c0", f.c0,
-                         "c1", f.c1, "c2", f.c2, "X_u", f.X_u, "X_u|u|", f.X_uu, "r2", f.r2, "rms_N", f.rms, "speeds",
-                         f.n_speeds, "samples", (json_int_t)f.n_used));
+    json_t *j = json_pack("{s:s,s:f,s:f,s:f,s:f,s:f,s:f,s:f,s:i,s:I}", "model", "F = c0 + c1 u + c2 u|u|", "c0", f.c0,
+                          "c1", f.c1, "c2", f.c2, "X_u", f.X_u, "X_u|u|", f.X_uu, "r2", f.r2, "rms_N", f.rms, "speeds",
+                          f.n_speeds, "samples", (json_int_t)f.n_used);
+    found fd = {.section = "coefficients", .origin = "identified"};
+    snprintf(fd.source, sizeof fd.source, "shoal identify surge %.60s: tow test at %d speeds, R² %.4f", o->log,
+             f.n_speeds, f.r2);
+    found_add(&fd, "X_u", f.X_u);
+    found_add(&fd, "X_u|u|", f.X_uu);
+    if (o->out && !write_vehicle(o, &fd, j)) {
+        json_decref(j);
+        return 1;
+    }
+    print_json(j);
     return 0;
 }
 
@@ -297,10 +389,27 @@ static int do_geometry(const opts *o, const veh_model *m)
     shl_err e;
     if (idn_geometry_from_hull(L, D, M, o->rho, &g, &e) != SHL_OK)
         return refused("geometry", &e);
-    print_json(json_pack("{s:f,s:f,s:f,s:f,s:f,s:f,s:{s:f,s:f,s:f,s:f,s:f,s:f},s:[f,f,f],s:f}", "a_m", g.a, "b_m", g.b,
-                         "eccentricity", g.ecc, "k1", g.k1, "k2", g.k2, "k_prime", g.kprime, "added_mass", "X_udot",
-                         g.X_udot, "Y_vdot", g.Y_vdot, "Z_wdot", g.Z_wdot, "K_pdot", g.K_pdot, "M_qdot", g.M_qdot,
-                         "N_rdot", g.N_rdot, "inertia_kgm2", g.Ixx, g.Iyy, g.Izz, "displaced_kg", g.displaced_kg));
+    json_t *j = json_pack("{s:f,s:f,s:f,s:f,s:f,s:f,s:{s:f,s:f,s:f,s:f,s:f,s:f},s:[f,f,f],s:f}", "a_m", g.a, "b_m", g.b,
+                          "eccentricity", g.ecc, "k1", g.k1, "k2", g.k2, "k_prime", g.kprime, "added_mass", "X_udot",
+                          g.X_udot, "Y_vdot", g.Y_vdot, "Z_wdot", g.Z_wdot, "K_pdot", g.K_pdot, "M_qdot", g.M_qdot,
+                          "N_rdot", g.N_rdot, "inertia_kgm2", g.Ixx, g.Iyy, g.Izz, "displaced_kg", g.displaced_kg);
+    found fd = {.section = "added_mass.terms", .origin = "derived"};
+    snprintf(fd.source, sizeof fd.source, "shoal identify geometry: prolate ellipsoid of a %.3g m x %.3g m hull, Lamb's "
+             "k-factors (seed 001 3.1.2)", L, D);
+    found_add(&fd, "X_udot", g.X_udot);
+    found_add(&fd, "Y_vdot", g.Y_vdot);
+    found_add(&fd, "Z_wdot", g.Z_wdot);
+    found_add(&fd, "M_qdot", g.M_qdot);
+    found_add(&fd, "N_rdot", g.N_rdot);
+    if (o->out && !m) {
+        json_decref(j);
+        return bad_usage("%s: --out needs --vehicle, the file the added masses go into", "geometry");
+    }
+    if (o->out && !write_vehicle(o, &fd, j)) {
+        json_decref(j);
+        return 1;
+    }
+    print_json(j);
     return 0;
 }
 
@@ -402,7 +511,18 @@ int idy_main(int argc, char **argv, idy_load_fn load)
         return bad_usage("\"%s\" is not yaw, pitch, surge, geometry or validate", o.what);
     static veh_model m;
     if (o.vehicle)
-        load(o.vehicle, &m);
+        load(o.vehicle, &m, o.vehicle_path, sizeof o.vehicle_path);
+    if (o.out && !o.vehicle)
+        return bad_usage("--out %s needs --vehicle: the file the coefficients go into", o.out);
+    /* Measured: the Nomoto values in remus100's file turn its own zig-zag replay from
+     * 0.14 m to 66 m mean error, because the file models sway, which the first-order
+     * fit has folded into N_r and N_δ; the relay test's M_q is likewise the simplified
+     * pitch model's (eq. 34), not the file's M_uq, which shares the work with M_uw and
+     * the heave terms. A grey-box fit of the 6-DOF coefficients is what belongs in a
+     * file; until it exists, these two print their values and write nothing. */
+    if (o.out && (kind == 0 || kind == 1))
+        return bad_usage("%s: --out is not offered: the fit's effective coefficients fold in couplings that a 6-DOF "
+                         "vehicle file models on its own (the summary's \"derived\" has the values)", o.what);
     const veh_model *mp = o.vehicle ? &m : NULL;
     if (kind == 3)
         return do_geometry(&o, mp);
@@ -424,7 +544,7 @@ int idy_main(int argc, char **argv, idy_load_fn load)
         tlog_free(&l);
         return refused(o.what, &e);
     }
-    rc = kind == 0 ? do_yaw(&o, &l, mp) : kind == 1 ? do_pitch(&o, &l, mp) : kind == 2 ? do_surge(&l) : do_validate(&o, &l, mp);
+    rc = kind == 0 ? do_yaw(&o, &l, mp) : kind == 1 ? do_pitch(&o, &l, mp) : kind == 2 ? do_surge(&o, &l) : do_validate(&o, &l, mp);
     tlog_free(&l);
     return rc;
 }

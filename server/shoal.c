@@ -155,9 +155,12 @@ static void load_vehicle(const char *name, veh_model *m, vfile_info *info)
     load_vehicle_ap(name, m, info, NULL);
 }
 
-static void load_model(const char *name, veh_model *m)
+static void load_model(const char *name, veh_model *m, char *path, size_t path_len)
 {
     load_vehicle_ap(name, m, NULL, NULL);
+    char dir[DIR_MAX], base[VDIR_MAX_NAME + 8];
+    vehicle_where(name, dir, sizeof dir, base, sizeof base);
+    snprintf(path, path_len, "%s/%s.json", dir, base);
 }
 
 /* "D:S:T,D:S:T,…" → current layers, depths increasing */

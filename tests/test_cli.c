@@ -397,7 +397,7 @@ START_TEST(identify_surge_and_bad_logs)
 {
     char dir[] = "/tmp/shoal-ident-XXXXXX";
     ck_assert_ptr_nonnull(mkdtemp(dir));
-    char path[128], args[256];
+    char path[128], args[512];
     snprintf(path, sizeof path, "%s/tow.csv", dir);
     FILE *f = fopen(path, "w");
     ck_assert_ptr_nonnull(f);
@@ -412,6 +412,28 @@ START_TEST(identify_surge_and_bad_logs)
     json_t *j = identify_json(args);
     ck_assert(fabs(num_at(j, "X_u") + 2.5) < 0.01 && fabs(num_at(j, "X_u|u|") + 1.62) < 0.01);
     json_decref(j);
+    /* into a copy of remus100's file: the drag it has is replaced, the linear term it
+     * lacks is named, and the new file flies */
+    char veh[160];
+    snprintf(veh, sizeof veh, "%s/remus-towed.json", dir);
+    snprintf(args, sizeof args, "identify surge %s --columns u=speed_mps,force=pull_N --vehicle remus100 --out %s", path,
+             veh);
+    j = identify_json(args);
+    json_t *vf = json_object_get(j, "vehicle_file");
+    ck_assert_str_eq(json_string_value(json_array_get(json_object_get(vf, "written"), 0)), "X_u|u|");
+    ck_assert_str_eq(json_string_value(json_array_get(json_object_get(vf, "not_in_base"), 0)), "X_u");
+    json_decref(j);
+    snprintf(args, sizeof args, "sim --vehicle %s --rpm 1500 --execute-at 20 --duration 60 --summary", veh);
+    j = identify_json(args);
+    ck_assert_str_eq(json_string_value(json_object_get(j, "vehicle")), "remus100-identified");
+    json_decref(j);
+    snprintf(args, sizeof args, "identify geometry --vehicle remus100 --out %s", veh);
+    j = identify_json(args);
+    ck_assert_int_eq(json_array_size(json_object_get(json_object_get(j, "vehicle_file"), "written")), 5);
+    json_decref(j);
+    unlink(veh);
+    snprintf(args, sizeof args, "identify yaw %s --vehicle remus100 --speed 1.5 --out %s", path, veh);
+    expect_usage_error(args, "not offered");
     /* without the map the columns are missing, and the message says how to map them */
     char *out = NULL, *err = NULL;
     snprintf(args, sizeof args, "identify surge %s", path);
