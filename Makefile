@@ -65,7 +65,7 @@ $(BUILD)/san/%.o: %.c
 $(BUILD)/libshoal_engine.a: $(ENGINE_OBJ)
 	$(AR) rcs $@ $^
 
-SHOALD_OBJ := $(addprefix $(BUILD)/obj/server/,shoald.o api.o http.o hub.o runs.o db.o relay.o vdir.o export.o report.o runner.o tiles.o)
+SHOALD_OBJ := $(addprefix $(BUILD)/obj/server/,shoald.o api.o http.o hub.o runs.o db.o relay.o vdir.o export.o report.o runner.o tiles.o identify.o tlog.o)
 $(BUILD)/shoald: $(SHOALD_OBJ) $(BUILD)/libshoal_engine.a
 	$(CC) $(CFLAGS) -o $@ $^ $(SRV_LIBS) $(LDLIBS)
 
@@ -107,7 +107,7 @@ e2e: deps
 	@$(MAKE) --no-print-directory all web $(BUILD)/shoald_san
 	@$(MAKE) --no-print-directory e2e-run
 e2e-run:
-	@E2E_OUT=$(BUILD)/test-output/e2e SHOALD_BIN=$(BUILD)/shoald_san node --test --test-reporter=spec tests/e2e/
+	@E2E_OUT=$(BUILD)/test-output/e2e SHOALD_BIN=$(BUILD)/shoald_san SHOAL_BIN=$(BUILD)/shoal node --test --test-reporter=spec tests/e2e/
 
 valgrind: deps
 	@$(MAKE) --no-print-directory all $(BUILD)/test_shoal

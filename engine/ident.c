@@ -758,8 +758,14 @@ shl_code idn_validate(const veh_model *model, const idn_trial *tr, double curren
     double cp = cos(tr->psi0), sp = sin(tr->psi0);
     s.eta[0] = tr->x0;
     s.eta[1] = tr->y0;
+    veh_state_set_attitude(&s, tr->phi0, tr->theta0, tr->psi0);
+    /* the current's body components from the heading alone: heel and trim are small */
     s.nu[0] = tr->u0 + current_n * cp + current_e * sp;
-    s.nu[1] = -current_n * sp + current_e * cp;
+    s.nu[1] = tr->v0 - current_n * sp + current_e * cp;
+    s.nu[2] = tr->w0;
+    s.nu[3] = tr->p0;
+    s.nu[4] = tr->q0;
+    s.nu[5] = tr->r0;
     s.omega_radps = tr->rpm[0] * 2 * M_PI / 60;
     s.delta[VEH_RUDDER] = tr->delta_r[0];
     s.delta[VEH_STERN] = tr->delta_s[0];

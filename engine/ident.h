@@ -165,6 +165,10 @@ typedef struct idn_trial {
     double x0, y0, z0;   /* m, NED */
     double psi0;         /* heading, rad */
     double u0;           /* surge speed through the water, m/s */
+    /* the rest of the initial state, where the log has it (0 otherwise): a replay that
+     * starts mid-trial needs the turn and heel the vehicle already had */
+    double phi0, theta0;               /* rad */
+    double v0, w0, p0, q0, r0;         /* through the water (m/s) and body rates (rad/s) */
 } idn_trial;
 
 typedef struct idn_validation {

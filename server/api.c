@@ -9,6 +9,7 @@
 #include <errno.h>
 #include <math.h>
 #include <stdarg.h>
+#include <stddef.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -17,6 +18,7 @@
 #include "../engine/mission.h"
 #include "../engine/plan.h"
 #include "export.h"
+#include "identify.h"
 #include "relay.h"
 #include "report.h"
 #include "vdir.h"
@@ -1011,6 +1013,60 @@ static void tile_serve(api *a, const http_req *rq, char segs[][128], http_res *r
     res->content_type = type;
 }
 
+/* ---- identification from trial logs (issue 8) ---------------------------------------------- */
+
+/* POST /api/identify/{kind}: the CSV log as the body, the CLI's options as the query
+ * (the same names, with _ for -); the summary with its series thinned for plotting. */
+static void identify_post(api *a, const http_req *rq, const char *kind, http_res *res)
+{
+    const char *ct = rq->content_type ? rq->content_type : "";
+    int geometry = !strcmp(kind, "geometry");
+    if (!geometry && strncasecmp(ct, "text/csv", 8) && strncasecmp(ct, "text/plain", 10))
+        return reply_error(res, 415, "EINVAL", "Content-Type", "send the trial log as text/csv");
+    idy_params p = idy_params_default();
+    static const struct {
+        const char *key;
+        double lo, hi;
+        size_t at;
+    } nums[] = {
+        {"speed", 0.01, 20, offsetof(idy_params, speed)},          {"max_delay", 0, 30, offsetof(idy_params, max_delay)},
+        {"settle", 0, 3600, offsetof(idy_params, settle)},         {"stern_moment", 0, 1e6, offsetof(idy_params, stern_moment)},
+        {"length", 0.05, 100, offsetof(idy_params, length)},       {"diameter", 0.01, 20, offsetof(idy_params, diameter)},
+        {"mass", 0.1, 1e6, offsetof(idy_params, mass)},            {"rho", 900, 1100, offsetof(idy_params, rho)},
+        {"from", -1e12, 1e12, offsetof(idy_params, from)},         {"to", -1e12, 1e12, offsetof(idy_params, to)},
+        {"current_n", -5, 5, offsetof(idy_params, current_n)},     {"current_e", -5, 5, offsetof(idy_params, current_e)},
+    };
+    for (size_t i = 0; i < sizeof nums / sizeof nums[0]; i++) {
+        double *slot = (double *)((char *)&p + nums[i].at);
+        if (!query_num(rq, res, nums[i].key, nums[i].lo, nums[i].hi, *slot, slot))
+            return;
+    }
+    double no_bias;
+    if (!query_num(rq, res, "no_bias", 0, 1, 0, &no_bias))
+        return;
+    p.no_bias = no_bias > 0;
+    p.columns = http_query(rq, "columns");
+    p.output = http_query(rq, "output");
+    const char *vname = http_query(rq, "vehicle");
+    veh_model *vm = NULL;
+    shl_err e;
+    if (vname) {
+        if (!(vm = malloc(sizeof *vm)))
+            return reply_error(res, 503, "ENOMEM", "", "out of memory");
+        if (vdir_load_vehicle(a->vehicle_dir, vname, vm, NULL, NULL, &e) != SHL_OK) {
+            free(vm);
+            return reply_error(res, e.code == SHL_ENOTFOUND || !strcmp(e.field, "vehicle") ? 422 : 500,
+                               shl_code_name(e.code), "vehicle", "%s", e.msg);
+        }
+    }
+    json_t *j = idy_fit(kind, &p, rq->body, rq->len, vm, 2000, &e);
+    free(vm);
+    if (!j)
+        return reply_error(res, !strcmp(e.field, "kind") ? 404 : e.code == SHL_ENOMEM ? 503 : 422,
+                           shl_code_name(e.code), e.field, "%s", e.msg);
+    reply_json(res, 200, j);
+}
+
 /* ---- vehicles, health, metrics, description ------------------------------------------------ */
 
 static void vehicles_list(api *a, http_res *res)
@@ -1170,6 +1226,7 @@ static const route ROUTES[] = {
     {"GET", "/api/relays", "Relays heard from"},
     {"GET", "/api/relays/{name}/telemetry", "A relay's stored fixes (from, to, limit)"},
     {"POST", "/api/relays/{name}/telemetry", "Relayed fixes: JSON frames or NMEA 0183 lines (GGA RMC HDT VTG DPT DBT)"},
+    {"POST", "/api/identify/{kind}", "Identify from a trial log (text/csv body): kind yaw|pitch|surge|geometry|validate; the CLI's options as the query"},
     {"GET", "/api/openapi.json", "This description"},
     {"GET", "/tiles/{z}/{x}/{y}", "A chart tile (XYZ) from the server's MBTiles file (--tiles); blank=1: a transparent tile where the chart has none"},
     {"GET", "/metrics", "Prometheus metrics"},
@@ -1429,6 +1486,8 @@ void api_handle(void *ctx, const http_req *rq, http_res *res)
         relay_get(a, rq, segs[2], res);
     else if (!strcmp(path, "/tiles/{z}/{x}/{y}"))
         tile_serve(a, rq, segs, res);
+    else if (!strcmp(path, "/api/identify/{kind}"))
+        identify_post(a, rq, segs[2], res);
     else if (!strcmp(path, "/api/openapi.json"))
         openapi(a, res);
     else if (!strcmp(path, "/metrics"))

@@ -30,6 +30,12 @@ typedef struct opts {
     int no_bias;
 } opts;
 
+idy_params idy_params_default(void)
+{
+    return (idy_params){.settle = 20, .stern_moment = NAN, .speed = NAN, .rho = 1025, .length = NAN,
+                        .diameter = NAN, .mass = NAN, .from = -INFINITY, .to = INFINITY};
+}
+
 static int usage(FILE *f)
 {
     fprintf(f,
@@ -85,8 +91,9 @@ static int number(const char *s, double *out)
 
 static int parse_opts(int argc, char **argv, opts *o)
 {
-    *o = (opts){.settle = 20, .stern_moment = NAN, .speed = NAN, .rho = 1025, .length = NAN, .diameter = NAN,
-                .mass = NAN, .from = -INFINITY, .to = INFINITY};
+    idy_params d = idy_params_default();
+    *o = (opts){.settle = d.settle, .stern_moment = d.stern_moment, .speed = d.speed, .rho = d.rho,
+                .length = d.length, .diameter = d.diameter, .mass = d.mass, .from = d.from, .to = d.to};
     if (argc < 3)
         return usage(stderr);
     o->what = argv[2];
@@ -153,23 +160,6 @@ static int refused(const char *what, const shl_err *e)
 {
     fprintf(stderr, "shoal: identify %s: %s%s%s\n", what, e->field, e->field[0] ? ": " : "", e->msg);
     return 1;
-}
-
-/* The series beside each other, one row per sample: names[k] heads cols[k]. */
-static int write_series(const char *path, int k, const char *const *names, const double *const *cols, size_t n)
-{
-    FILE *f = fopen(path, "w");
-    if (!f) {
-        fprintf(stderr, "shoal: identify: cannot write %s: %s\n", path, strerror(errno));
-        return 0;
-    }
-    for (int c = 0; c < k; c++)
-        fprintf(f, "%s%s", c ? "," : "", names[c]);
-    fputc('\n', f);
-    for (size_t i = 0; i < n; i++)
-        for (int c = 0; c < k; c++)
-            fprintf(f, "%.6g%s", cols[c][i], c + 1 < k ? "," : "\n");
-    return fclose(f) == 0;
 }
 
 /* ---- the vehicle file out ------------------------------------------------------- */
@@ -255,6 +245,46 @@ static const veh_coef_def *coef(const veh_model *m, const char *name)
     return NULL;
 }
 
+/* One fit's working state: its options, log and model in; the summary's series and
+ * the refusal out (usage: a problem with the options, not with the log). */
+typedef struct fit {
+    const opts *o;
+    const tlog *l;
+    const veh_model *m;
+    json_t *series; /* {"name": [..], …}, every array of the same length */
+    size_t every;   /* keep every k-th sample of the series (the API thins them) */
+    int usage;
+    shl_err e;
+} fit;
+
+static json_t *fail(fit *c, const shl_err *e)
+{
+    c->e = *e;
+    return NULL;
+}
+
+static json_t *fail_usage(fit *c, const char *field, const char *fmt, ...) __attribute__((format(printf, 3, 4)));
+
+static json_t *fail_usage(fit *c, const char *field, const char *fmt, ...)
+{
+    va_list ap;
+    va_start(ap, fmt);
+    c->usage = 1;
+    c->e.code = SHL_EINVAL;
+    snprintf(c->e.field, sizeof c->e.field, "%s", field);
+    vsnprintf(c->e.msg, sizeof c->e.msg, fmt, ap);
+    va_end(ap);
+    return NULL;
+}
+
+static void add_series(fit *c, const char *name, const double *v, size_t n)
+{
+    json_t *a = json_array();
+    for (size_t i = 0; i < n; i += c->every)
+        json_array_append_new(a, json_real(isfinite(v[i]) ? v[i] : 0));
+    json_object_set_new(c->series, name, a);
+}
+
 /* seed 001 §5.2.1: r/δ = K/(Ts+1) is the yaw row of the linear model with the sway
  * coupling folded in, (I_z − N_ṙ) ṙ = N_r r + N_δ δ: T = (I_z − N_ṙ)/(−N_r) and
  * K = N_δ/(−N_r). The 6-DOF files scale them with speed (N_ur u, N_uudr u²), so the
@@ -273,74 +303,73 @@ static void yaw_coefficients(json_t *j, const idn_yaw_fit *f, const veh_model *m
     json_object_set_new(j, "derived", c);
 }
 
-static int do_yaw(const opts *o, const tlog *l, const veh_model *m)
+static json_t *fit_yaw(fit *c)
 {
+    const opts *o = c->o;
+    const tlog *l = c->l;
     shl_err e;
     const double *t, *dr, *r = tlog_column(l, "r"), *psi = tlog_column(l, "psi");
     if (tlog_require(l, "t", "a yaw fit needs t and delta_r", &t, &e) ||
         tlog_require(l, "delta_r", "a yaw fit needs t and delta_r", &dr, &e))
-        return refused("yaw", &e);
+        return fail(c, &e);
     if (!r && !psi)
-        return refused("yaw", &(shl_err){.code = SHL_EINVAL, .field = "r", .msg = "the log has neither r nor psi; "
-                                                                                  "map one with --columns r=COL"});
+        return fail(c, &(shl_err){.code = SHL_EINVAL, .field = "r",
+                                  .msg = "the log has neither r nor psi; map one with --columns r=COL"});
     idn_yaw_opts yo = idn_yaw_opts_default();
     yo.max_delay_s = o->max_delay;
     yo.fit_bias = !o->no_bias;
     idn_yaw_fit f;
     size_t n = (size_t)l->n_rows;
     if (idn_fit_yaw(t, dr, r, r ? NULL : psi, n, &yo, &f, &e) != SHL_OK)
-        return refused("yaw", &e);
+        return fail(c, &e);
+    double *yhat = malloc(n * sizeof *yhat);
+    if (!yhat || idn_yaw_simulate(&f, t, dr, n, yhat, &e) != SHL_OK) {
+        free(yhat);
+        return fail(c, yhat ? &e : &(shl_err){.code = SHL_ENOMEM, .field = "log", .msg = "out of memory"});
+    }
     json_t *j = json_pack("{s:s,s:f,s:f,s:f,s:f,s:f,s:f,s:I,s:i,s:b}", "model", "r/delta = K/(T s + 1), delayed",
                           "K", f.K, "T", f.T, "delay_s", f.tau, "bias_radps", f.bias, "fit_percent", f.fit_percent,
                           "rms_radps", f.rms, "samples", (json_int_t)f.n_used, "rudder_steps", f.n_steps,
                           "from_heading", f.from_heading);
-    if (m && isfinite(o->speed) && o->speed > 0)
-        yaw_coefficients(j, &f, m, o->speed);
-    if (o->fit_csv) {
-        double *yhat = malloc(n * sizeof *yhat);
-        const double *rr = r ? r : yhat; /* without a logged r the fit's own is written twice */
-        if (!yhat || idn_yaw_simulate(&f, t, dr, n, yhat, &e) != SHL_OK) {
-            free(yhat);
-            json_decref(j);
-            return refused("yaw", &e);
-        }
-        const char *names[] = {"t", "delta_r", "r", "r_fit"};
-        const double *cols[] = {t, dr, rr, yhat};
-        int ok = write_series(o->fit_csv, 4, names, cols, n);
-        free(yhat);
-        if (!ok) {
-            json_decref(j);
-            return 1;
-        }
-    }
-    print_json(j);
-    return 0;
+    if (c->m && isfinite(o->speed) && o->speed > 0)
+        yaw_coefficients(j, &f, c->m, o->speed);
+    add_series(c, "t", t, n);
+    add_series(c, "delta_r", dr, n);
+    add_series(c, "r", r ? r : yhat, n); /* without a logged r, the fit's own twice */
+    add_series(c, "r_fit", yhat, n);
+    free(yhat);
+    return j;
 }
 
-static int do_pitch(const opts *o, const tlog *l, const veh_model *m)
+static json_t *fit_pitch(fit *c)
 {
+    const opts *o = c->o;
+    const tlog *l = c->l;
+    const veh_model *m = c->m;
     shl_err e;
     const double *t, *ds, *y;
     if (tlog_require(l, "t", "a relay test needs t and delta_s", &t, &e) ||
         tlog_require(l, "delta_s", "a relay test needs t and delta_s", &ds, &e))
-        return refused("pitch", &e);
-    int depth = o->output ? !strcmp(o->output, "depth") : !tlog_column(l, "theta");
+        return fail(c, &e);
     if (o->output && strcmp(o->output, "depth") && strcmp(o->output, "pitch"))
-        return bad_usage("--output: \"%s\" is not pitch or depth", o->output);
+        return fail_usage(c, "output", "\"%s\" is not pitch or depth", o->output);
+    int depth = o->output ? !strcmp(o->output, "depth") : !tlog_column(l, "theta");
     if (tlog_require(l, depth ? "z" : "theta", "the relay test's output", &y, &e))
-        return refused("pitch", &e);
+        return fail(c, &e);
     if (!m || !(o->speed > 0))
-        return bad_usage("%s: the relay test needs --vehicle (inertia, righting moment) and --speed", "pitch");
+        return fail_usage(c, m ? "speed" : "vehicle", "the relay test needs the vehicle (inertia, righting moment) "
+                                                      "and the trial's speed");
     /* seed 001 eq. 34: θ/δs = b / (J s² + D s + k) */
     const veh_coef_def *mds = coef(m, "M_uuds");
     double b = isfinite(o->stern_moment) ? o->stern_moment : mds ? fabs(mds->value) * o->speed * o->speed : NAN;
     if (!isfinite(b))
-        return bad_usage("%s: the vehicle file has no M_uuds; give --stern-moment B (N m/rad)", "pitch");
+        return fail_usage(c, "stern_moment", "the vehicle file has no M_uuds: give the stern-plane moment per rad "
+                                             "at the trial speed (N m/rad)");
     idn_pitch_model pm = {.J = m->M[28], .k = m->def.r_g_m[2] * m->W - m->def.r_b_m[2] * m->B, .b = b, .u = o->speed};
     idn_relay_fit f;
-    if (idn_fit_relay(t, ds, y, (size_t)l->n_rows, depth ? IDN_RELAY_DEPTH : IDN_RELAY_PITCH, o->settle, &pm, &f,
-                      &e) != SHL_OK)
-        return refused("pitch", &e);
+    size_t n = (size_t)l->n_rows;
+    if (idn_fit_relay(t, ds, y, n, depth ? IDN_RELAY_DEPTH : IDN_RELAY_PITCH, o->settle, &pm, &f, &e) != SHL_OK)
+        return fail(c, &e);
     json_t *j = json_pack("{s:s,s:f,s:f,s:f,s:f,s:f,s:f,s:f,s:f,s:f,s:f,s:i,s:f,s:f}", "output", depth ? "z" : "theta",
                           "relay_d_rad", f.d, "period_s", f.period_s, "omega_u", f.omega_u, "amplitude", f.a, "N_a",
                           f.N_a, "M_q", f.M_q, "M_uq", f.M_q / o->speed, "J", pm.J, "k", pm.k, "b", pm.b, "cycles",
@@ -348,129 +377,190 @@ static int do_pitch(const opts *o, const tlog *l, const veh_model *m)
     const veh_coef_def *muq = coef(m, "M_uq");
     if (muq)
         json_object_set_new(j, "vehicle_M_uq", json_real(muq->value));
-    print_json(j);
-    return 0;
+    add_series(c, "t", t, n);
+    add_series(c, "delta_s", ds, n);
+    add_series(c, depth ? "z" : "theta", y, n);
+    return j;
 }
 
-static int do_surge(const opts *o, const tlog *l)
+static json_t *fit_surge(fit *c, found *fd)
 {
+    const tlog *l = c->l;
     shl_err e;
     const double *u, *F;
     if (tlog_require(l, "u", "a tow test needs u and force", &u, &e) ||
         tlog_require(l, "force", "a tow test needs u and force", &F, &e))
-        return refused("surge", &e);
+        return fail(c, &e);
     idn_surge_fit f;
-    if (idn_fit_surge(u, F, (size_t)l->n_rows, &f, &e) != SHL_OK)
-        return refused("surge", &e);
+    size_t n = (size_t)l->n_rows;
+    if (idn_fit_surge(u, F, n, &f, &e) != SHL_OK)
+        return fail(c, &e);
     json_t *j = json_pack("{s:s,s:f,s:f,s:f,s:f,s:f,s:f,s:f,s:i,s:I}", "model", "F = c0 + c1 u + c2 u|u|", "c0", f.c0,
                           "c1", f.c1, "c2", f.c2, "X_u", f.X_u, "X_u|u|", f.X_uu, "r2", f.r2, "rms_N", f.rms, "speeds",
                           f.n_speeds, "samples", (json_int_t)f.n_used);
-    found fd = {.section = "coefficients", .origin = "identified"};
-    snprintf(fd.source, sizeof fd.source, "shoal identify surge %.60s: tow test at %d speeds, R² %.4f", o->log,
+    *fd = (found){.section = "coefficients", .origin = "identified"};
+    snprintf(fd->source, sizeof fd->source, "shoal identify surge %.60s: tow test at %d speeds, R² %.4f", c->o->log,
              f.n_speeds, f.r2);
-    found_add(&fd, "X_u", f.X_u);
-    found_add(&fd, "X_u|u|", f.X_uu);
-    if (o->out && !write_vehicle(o, &fd, j)) {
-        json_decref(j);
-        return 1;
+    found_add(fd, "X_u", f.X_u);
+    found_add(fd, "X_u|u|", f.X_uu);
+    add_series(c, "u", u, n);
+    add_series(c, "force", F, n);
+    double *fit_f = malloc(n * sizeof *fit_f);
+    if (fit_f) {
+        for (size_t i = 0; i < n; i++)
+            fit_f[i] = f.c0 + f.c1 * u[i] + f.c2 * u[i] * fabs(u[i]);
+        add_series(c, "force_fit", fit_f, n);
     }
-    print_json(j);
-    return 0;
+    free(fit_f);
+    return j;
 }
 
-static int do_geometry(const opts *o, const veh_model *m)
+static json_t *fit_geometry(fit *c, found *fd)
 {
+    const opts *o = c->o;
+    const veh_model *m = c->m;
     double L = isfinite(o->length) ? o->length : m ? m->def.length_m : NAN;
     double D = isfinite(o->diameter) ? o->diameter : m ? m->def.diameter_m : NAN;
     double M = isfinite(o->mass) ? o->mass : m ? m->def.mass_kg : NAN;
     if (!isfinite(L) || !isfinite(D) || !isfinite(M))
-        return bad_usage("%s needs --vehicle, or --length, --diameter and --mass", "geometry");
+        return fail_usage(c, isfinite(L) ? isfinite(D) ? "mass" : "diameter" : "length",
+                          "geometry needs a vehicle, or the length, diameter and mass");
     idn_geometry g;
     shl_err e;
     if (idn_geometry_from_hull(L, D, M, o->rho, &g, &e) != SHL_OK)
-        return refused("geometry", &e);
-    json_t *j = json_pack("{s:f,s:f,s:f,s:f,s:f,s:f,s:{s:f,s:f,s:f,s:f,s:f,s:f},s:[f,f,f],s:f}", "a_m", g.a, "b_m", g.b,
-                          "eccentricity", g.ecc, "k1", g.k1, "k2", g.k2, "k_prime", g.kprime, "added_mass", "X_udot",
-                          g.X_udot, "Y_vdot", g.Y_vdot, "Z_wdot", g.Z_wdot, "K_pdot", g.K_pdot, "M_qdot", g.M_qdot,
-                          "N_rdot", g.N_rdot, "inertia_kgm2", g.Ixx, g.Iyy, g.Izz, "displaced_kg", g.displaced_kg);
-    found fd = {.section = "added_mass.terms", .origin = "derived"};
-    snprintf(fd.source, sizeof fd.source, "shoal identify geometry: prolate ellipsoid of a %.3g m x %.3g m hull, Lamb's "
-             "k-factors (seed 001 3.1.2)", L, D);
-    found_add(&fd, "X_udot", g.X_udot);
-    found_add(&fd, "Y_vdot", g.Y_vdot);
-    found_add(&fd, "Z_wdot", g.Z_wdot);
-    found_add(&fd, "M_qdot", g.M_qdot);
-    found_add(&fd, "N_rdot", g.N_rdot);
-    if (o->out && !m) {
-        json_decref(j);
-        return bad_usage("%s: --out needs --vehicle, the file the added masses go into", "geometry");
-    }
-    if (o->out && !write_vehicle(o, &fd, j)) {
-        json_decref(j);
-        return 1;
-    }
-    print_json(j);
-    return 0;
+        return fail(c, &e);
+    *fd = (found){.section = "added_mass.terms", .origin = "derived"};
+    snprintf(fd->source, sizeof fd->source, "shoal identify geometry: prolate ellipsoid of a %.3g m x %.3g m hull, "
+             "Lamb's k-factors (seed 001 3.1.2)", L, D);
+    found_add(fd, "X_udot", g.X_udot);
+    found_add(fd, "Y_vdot", g.Y_vdot);
+    found_add(fd, "Z_wdot", g.Z_wdot);
+    found_add(fd, "M_qdot", g.M_qdot);
+    found_add(fd, "N_rdot", g.N_rdot);
+    return json_pack("{s:f,s:f,s:f,s:f,s:f,s:f,s:{s:f,s:f,s:f,s:f,s:f,s:f},s:[f,f,f],s:f}", "a_m", g.a, "b_m", g.b,
+                     "eccentricity", g.ecc, "k1", g.k1, "k2", g.k2, "k_prime", g.kprime, "added_mass", "X_udot",
+                     g.X_udot, "Y_vdot", g.Y_vdot, "Z_wdot", g.Z_wdot, "K_pdot", g.K_pdot, "M_qdot", g.M_qdot,
+                     "N_rdot", g.N_rdot, "inertia_kgm2", g.Ixx, g.Iyy, g.Izz, "displaced_kg", g.displaced_kg);
 }
 
-static int do_validate(const opts *o, const tlog *l, const veh_model *m)
+static json_t *fit_validate(fit *c)
 {
+    const opts *o = c->o;
+    const tlog *l = c->l;
+    const veh_model *m = c->m;
     if (!m)
-        return bad_usage("%s needs --vehicle: the model to replay the trial through", "validate");
+        return fail_usage(c, "vehicle", "validate needs the vehicle model to replay the trial through");
     shl_err e;
     const char *why = "a replay needs t, rpm, delta_r, delta_s and the track (x, y or lat, lon)";
     const double *t, *rpm, *dr, *ds, *x = tlog_column(l, "x"), *y = tlog_column(l, "y");
     if (tlog_require(l, "t", why, &t, &e) || tlog_require(l, "rpm", why, &rpm, &e) ||
         tlog_require(l, "delta_r", why, &dr, &e) || tlog_require(l, "delta_s", why, &ds, &e))
-        return refused("validate", &e);
+        return fail(c, &e);
     size_t n = (size_t)l->n_rows;
-    double *xy = NULL;
-    if (!x || !y) {
-        /* a GPS track: NED about its first fix */
-        const double *lat, *lon;
-        if (tlog_require(l, "lat", why, &lat, &e) || tlog_require(l, "lon", why, &lon, &e))
-            return refused("validate", &e);
-        if (!(xy = malloc(2 * n * sizeof *xy)))
-            return refused("validate", &(shl_err){.code = SHL_ENOMEM, .field = "log", .msg = "out of memory"});
-        geo_frame org;
-        if (geo_frame_init(&org, lat[0] * M_PI / 180, lon[0] * M_PI / 180, 0, &e) != SHL_OK) {
-            free(xy);
-            return refused("validate", &e);
-        }
+    const double *lat = NULL, *lon = NULL;
+    if ((!x || !y) &&
+        (tlog_require(l, "lat", why, &lat, &e) || tlog_require(l, "lon", why, &lon, &e)))
+        return fail(c, &e);
+    /* scratch: the GPS track in NED about its first fix (when lat, lon), the replay */
+    double *buf = malloc(4 * n * sizeof *buf);
+    if (!buf)
+        return fail(c, &(shl_err){.code = SHL_ENOMEM, .field = "log", .msg = "out of memory"});
+    geo_frame org;
+    if (lat && geo_frame_init(&org, lat[0] * M_PI / 180, lon[0] * M_PI / 180, 0, &e) != SHL_OK) {
+        free(buf);
+        return fail(c, &e);
+    }
+    if (lat) {
         for (size_t i = 0; i < n; i++) {
             double ned[3];
             geo_to_ned(&org, lat[i] * M_PI / 180, lon[i] * M_PI / 180, 0, ned);
-            xy[i] = ned[0];
-            xy[n + i] = ned[1];
+            buf[2 * n + i] = ned[0];
+            buf[3 * n + i] = ned[1];
         }
-        x = xy;
-        y = xy + n;
+        x = buf + 2 * n;
+        y = buf + 3 * n;
     }
-    const double *psi = tlog_column(l, "psi"), *u = tlog_column(l, "u"), *z = tlog_column(l, "z");
+    /* the initial state: what the log has of it (sim logs have it all) */
+    static const char *const init[] = {"z", "psi", "u", "phi", "theta", "v", "w", "p", "q", "r"};
+    double s0[10];
+    for (int k = 0; k < 10; k++) {
+        const double *col = tlog_column(l, init[k]);
+        s0[k] = col && isfinite(col[0]) ? col[0] : 0;
+    }
     idn_trial tr = {.t = t, .rpm = rpm, .delta_r = dr, .delta_s = ds, .x = x, .y = y, .n = n, .x0 = x[0], .y0 = y[0],
-                    .z0 = z ? z[0] : 0, .psi0 = psi ? psi[0] : 0, .u0 = u ? u[0] : 0};
-    double *hat = malloc(2 * n * sizeof *hat);
+                    .z0 = s0[0], .psi0 = s0[1], .u0 = s0[2], .phi0 = s0[3], .theta0 = s0[4], .v0 = s0[5],
+                    .w0 = s0[6], .p0 = s0[7], .q0 = s0[8], .r0 = s0[9]};
     idn_validation v;
-    int rc = 0;
-    if (!hat)
-        rc = refused("validate", &(shl_err){.code = SHL_ENOMEM, .field = "log", .msg = "out of memory"});
-    else if (idn_validate(m, &tr, o->current_n, o->current_e, 0, hat, hat + n, &v, &e) != SHL_OK)
-        rc = refused("validate", &e);
+    json_t *j = NULL;
+    if (idn_validate(m, &tr, o->current_n, o->current_e, 0, buf, buf + n, &v, &e) != SHL_OK)
+        fail(c, &e);
     else {
-        if (o->fit_csv) {
-            const char *names[] = {"t", "x", "y", "x_model", "y_model"};
-            const double *cols[] = {t, x, y, hat, hat + n};
-            rc = write_series(o->fit_csv, 5, names, cols, n) ? 0 : 1;
-        }
-        if (!rc)
-            print_json(json_pack("{s:s,s:f,s:f,s:f,s:f,s:I,s:[f,f]}", "vehicle", m->def.name, "mean_error_m",
-                                 v.mean_err_m, "std_error_m", v.std_err_m, "max_error_m", v.max_err_m,
-                                 "final_error_m", v.final_err_m, "samples", (json_int_t)v.n_used, "current_mps",
-                                 o->current_n, o->current_e));
+        j = json_pack("{s:s,s:f,s:f,s:f,s:f,s:I,s:[f,f]}", "vehicle", m->def.name, "mean_error_m", v.mean_err_m,
+                      "std_error_m", v.std_err_m, "max_error_m", v.max_err_m, "final_error_m", v.final_err_m,
+                      "samples", (json_int_t)v.n_used, "current_mps", o->current_n, o->current_e);
+        add_series(c, "t", t, n);
+        add_series(c, "x", x, n);
+        add_series(c, "y", y, n);
+        add_series(c, "x_model", buf, n);
+        add_series(c, "y_model", buf + n, n);
     }
-    free(hat);
-    free(xy);
-    return rc;
+    free(buf);
+    return j;
+}
+
+static int kind_of(const char *what)
+{
+    static const char *const kinds[] = {"yaw", "pitch", "surge", "geometry", "validate"};
+    for (int k = 0; k < 5; k++)
+        if (!strcmp(what, kinds[k]))
+            return k;
+    return -1;
+}
+
+/* The fit of kind on c's log; NULL with c->e (and c->usage) set. fd (may be NULL)
+ * gets what a vehicle file could take. */
+static json_t *fit_run(int kind, fit *c, found *fd)
+{
+    found none;
+    fd = fd ? fd : &none;
+    memset(fd, 0, sizeof *fd);
+    c->series = json_object();
+    json_t *j = kind == 0   ? fit_yaw(c)
+                : kind == 1 ? fit_pitch(c)
+                : kind == 2 ? fit_surge(c, fd)
+                : kind == 3 ? fit_geometry(c, fd)
+                            : fit_validate(c);
+    if (!j) {
+        json_decref(c->series);
+        c->series = NULL;
+    }
+    return j;
+}
+
+/* The series as CSV, the columns in the order they were added. */
+static int write_series(const char *path, json_t *series)
+{
+    FILE *f = fopen(path, "w");
+    if (!f) {
+        fprintf(stderr, "shoal: identify: cannot write %s: %s\n", path, strerror(errno));
+        return 0;
+    }
+    const char *key;
+    json_t *v;
+    size_t n = 0;
+    int k = 0;
+    json_object_foreach(series, key, v) {
+        fprintf(f, "%s%s", k++ ? "," : "", key);
+        n = json_array_size(v);
+    }
+    fputc('\n', f);
+    for (size_t i = 0; i < n; i++) {
+        k = 0;
+        json_object_foreach(series, key, v)
+            fprintf(f, "%s%.6g", k++ ? "," : "", json_number_value(json_array_get(v, i)));
+        fputc('\n', f);
+    }
+    return fclose(f) == 0;
 }
 
 /* Keeps the rows with from ≤ t ≤ to, in place. */
@@ -502,11 +592,7 @@ int idy_main(int argc, char **argv, idy_load_fn load)
     int rc = parse_opts(argc, argv, &o);
     if (rc >= 0)
         return rc;
-    static const char *const kinds[] = {"yaw", "pitch", "surge", "geometry", "validate"};
-    int kind = -1;
-    for (int k = 0; k < 5; k++)
-        if (!strcmp(o.what, kinds[k]))
-            kind = k;
+    int kind = kind_of(o.what);
     if (kind < 0)
         return bad_usage("\"%s\" is not yaw, pitch, surge, geometry or validate", o.what);
     static veh_model m;
@@ -524,27 +610,79 @@ int idy_main(int argc, char **argv, idy_load_fn load)
         return bad_usage("%s: --out is not offered: the fit's effective coefficients fold in couplings that a 6-DOF "
                          "vehicle file models on its own (the summary's \"derived\" has the values)", o.what);
     const veh_model *mp = o.vehicle ? &m : NULL;
-    if (kind == 3)
-        return do_geometry(&o, mp);
     shl_err e;
-    size_t len;
-    char *text = vdir_read(o.log, TLOG_MAX_BYTES, &len, &e);
-    if (!text) {
-        fprintf(stderr, "shoal: identify: %s: %s\n", o.log, e.msg);
-        return 1;
-    }
     tlog l;
-    rc = tlog_parse(text, len, o.columns, &l, &e);
-    free(text);
-    if (rc != SHL_OK) {
-        fprintf(stderr, "shoal: identify: %s: %s: %s\n", o.log, e.field, e.msg);
-        return 1;
+    memset(&l, 0, sizeof l);
+    if (kind != 3) {
+        size_t len;
+        char *text = vdir_read(o.log, TLOG_MAX_BYTES, &len, &e);
+        if (!text) {
+            fprintf(stderr, "shoal: identify: %s: %s\n", o.log, e.msg);
+            return 1;
+        }
+        rc = tlog_parse(text, len, o.columns, &l, &e);
+        free(text);
+        if (rc != SHL_OK) {
+            fprintf(stderr, "shoal: identify: %s: %s: %s\n", o.log, e.field, e.msg);
+            return 1;
+        }
+        if (!window(&l, o.from, o.to, &e)) {
+            tlog_free(&l);
+            return refused(o.what, &e);
+        }
     }
-    if (!window(&l, o.from, o.to, &e)) {
-        tlog_free(&l);
-        return refused(o.what, &e);
-    }
-    rc = kind == 0 ? do_yaw(&o, &l, mp) : kind == 1 ? do_pitch(&o, &l, mp) : kind == 2 ? do_surge(&o, &l) : do_validate(&o, &l, mp);
+    fit c = {.o = &o, .l = &l, .m = mp, .every = 1};
+    found fd;
+    json_t *j = fit_run(kind, &c, &fd);
     tlog_free(&l);
-    return rc;
+    if (!j) {
+        if (c.usage) {
+            for (char *q = c.e.field; *q; q++)
+                *q = *q == '_' ? '-' : *q; /* the option's spelling */
+            return bad_usage("%s: %s (--%s)", o.what, c.e.msg, c.e.field);
+        }
+        return refused(o.what, &c.e);
+    }
+    rc = 0;
+    if (o.fit_csv && json_object_size(c.series) && !write_series(o.fit_csv, c.series))
+        rc = 1;
+    if (!rc && o.out && !write_vehicle(&o, &fd, j))
+        rc = 1;
+    json_decref(c.series);
+    if (rc) {
+        json_decref(j);
+        return rc;
+    }
+    print_json(j);
+    return 0;
+}
+
+json_t *idy_fit(const char *kind_name, const idy_params *p, const char *csv, size_t len, const veh_model *m,
+                size_t max_points, shl_err *e)
+{
+    int kind = kind_of(kind_name);
+    if (kind < 0) {
+        shl_fail(e, SHL_EINVAL, "kind", "\"%.20s\" is not yaw, pitch, surge, geometry or validate", kind_name);
+        return NULL;
+    }
+    opts o = {.what = kind_name, .log = "the uploaded log", .columns = p->columns, .output = p->output,
+              .speed = p->speed, .max_delay = p->max_delay, .settle = p->settle, .stern_moment = p->stern_moment,
+              .current_n = p->current_n, .current_e = p->current_e, .length = p->length, .diameter = p->diameter,
+              .mass = p->mass, .rho = p->rho, .from = p->from, .to = p->to, .no_bias = p->no_bias};
+    tlog l;
+    memset(&l, 0, sizeof l);
+    if (kind != 3 && (tlog_parse(csv, len, p->columns, &l, e) != SHL_OK || !window(&l, p->from, p->to, e))) {
+        tlog_free(&l);
+        return NULL;
+    }
+    size_t n = kind == 3 ? 1 : (size_t)l.n_rows;
+    fit c = {.o = &o, .l = &l, .m = m, .every = max_points && n > max_points ? (n + max_points - 1) / max_points : 1};
+    json_t *j = fit_run(kind, &c, NULL);
+    tlog_free(&l);
+    if (!j) {
+        *e = c.e;
+        return NULL;
+    }
+    json_object_set_new(j, "series", c.series);
+    return j;
 }

@@ -17,8 +17,10 @@
 #ifndef SHOAL_SERVER_IDENTIFY_H
 #define SHOAL_SERVER_IDENTIFY_H
 
+#include <jansson.h>
 #include <stddef.h>
 
+#include "../engine/shl.h"
 #include "../engine/vehicle.h"
 
 /** Loads vehicle NAME (a shipped name or a path) into m and puts its file's path in
@@ -28,5 +30,23 @@ typedef void (*idy_load_fn)(const char *name, veh_model *m, char *path, size_t p
 /** argv[1] is "identify"; returns the process exit status (0, 1 on a refused log, 2 on
  *  bad usage). */
 int idy_main(int argc, char **argv, idy_load_fn load);
+
+/** The options of a fit, as the CLI's flags (NAN / NULL / ±INFINITY: not given). */
+typedef struct idy_params {
+    const char *columns, *output;
+    double speed, max_delay, settle, stern_moment, current_n, current_e;
+    double length, diameter, mass, rho, from, to;
+    int no_bias;
+} idy_params;
+
+idy_params idy_params_default(void);
+
+/** One fit of kind ("yaw", "pitch", "surge", "geometry", "validate") on the CSV text
+ *  (ignored for geometry) with vehicle m (NULL: none), for the API: the summary the CLI
+ *  prints, plus "series" — the logged and fitted columns, thinned to at most
+ *  max_points samples. NULL with e set: the field names the option ("kind", "vehicle",
+ *  "speed", …) or the log's column or row. The caller frees the result. */
+json_t *idy_fit(const char *kind, const idy_params *p, const char *csv, size_t len, const veh_model *m,
+                size_t max_points, shl_err *e);
 
 #endif

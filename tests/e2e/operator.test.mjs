@@ -18,6 +18,7 @@ import { chromium } from 'playwright-core';
 const ROOT = resolve(import.meta.dirname, '..', '..');
 const OUT = process.env.E2E_OUT || join(ROOT, 'build', 'test-output', 'e2e');
 const SHOALD = process.env.SHOALD_BIN || join(ROOT, 'build', 'shoald');
+const SHOAL = process.env.SHOAL_BIN || join(ROOT, 'build', 'shoal');
 const CHROMIUM = process.env.CHROMIUM || '/usr/bin/chromium';
 
 let server, dir, base, browser, page;
@@ -363,6 +364,52 @@ test('an infeasible plan: what falls short and the proposed fix', async () => {
   assert.match(await text('#proposed-fix'), /vehicles/);
   assert.ok(await page.locator('.bar.over').count() > 0, 'the vehicles over the energy budget are marked');
   await shot('05b-plan-infeasible');
+});
+
+test('identify: a zig-zag log fitted (Nomoto K, T) and replayed through the model; a bad log refused', async () => {
+  const log = join(dir, 'zigzag.csv');
+  execFileSync(SHOAL, ['sim', '--vehicle', 'remus100', '--rpm', '1500', '--zigzag', '10/10', '--execute-at', '40', '--duration', '240',
+    '--csv', log], { env: { ...process.env, SHOAL_VEHICLE_DIR: join(ROOT, 'engine', 'vehicles') }, stdio: 'ignore' });
+  await page.goto(`${base}/#/identify`);
+  await screenReady('#/identify');
+  let chooser = page.waitForEvent('filechooser');
+  await page.click('#identify-file');
+  await (await chooser).setFiles(log);
+  await page.waitForFunction(() => /zigzag\.csv/.test(document.querySelector('#identify-file-name').textContent));
+  await page.selectOption('[data-field="vehicle"]', 'remus100');
+  await page.fill('[data-field="speed"]', '1.5');
+  await page.press('[data-field="speed"]', 'Tab');
+  await page.fill('[data-field="from"]', '40');
+  await page.press('[data-field="from"]', 'Tab');
+  await page.click('#identify-run');
+  await page.locator('#identify-summary').waitFor();
+  const summary = await text('#identify-summary');
+  const fit = Number(/fit_percent\s+([\d.]+)/.exec(summary)[1]);
+  assert.ok(fit > 85, `the Nomoto fit explains the yaw rate (${fit} %)`);
+  assert.match(summary, /derived\.N_ur/);
+  assert.ok(await page.locator('#identify-plots canvas').count() >= 2, 'logged against fitted, and the rudder');
+  await shot('13-identify-yaw');
+
+  await page.selectOption('#identify-kind', 'validate');
+  await page.selectOption('[data-field="vehicle"]', 'remus100');
+  await page.click('#identify-run');
+  await page.waitForFunction(() => /mean_error_m/.test(document.querySelector('#identify-summary')?.textContent || ''));
+  const mean = Number(/mean_error_m\s+([\d.]+)/.exec(await text('#identify-summary'))[1]);
+  assert.ok(mean < 1, `the model replays its own log (${mean} m)`);
+  await page.locator('#identify-track').waitFor();
+  await shot('13b-identify-validate');
+
+  const bad = join(dir, 'backwards.csv');
+  writeFileSync(bad, `t,delta_r,r\n${Array.from({ length: 120 }, (_, i) => `${i === 60 ? 1 : i * 0.1},${i > 30 ? 0.1 : 0},${i > 30 ? 0.01 : 0}`).join('\n')}\n`);
+  await page.selectOption('#identify-kind', 'yaw');
+  chooser = page.waitForEvent('filechooser');
+  await page.click('#identify-file');
+  await (await chooser).setFiles(bad);
+  await page.waitForFunction(() => /backwards/.test(document.querySelector('#identify-file-name').textContent));
+  await page.click('#identify-run');
+  await page.locator('#identify-refused').waitFor();
+  assert.match(await text('#identify-refused'), /\bt\b/);
+  await shot('13c-identify-refused');
 });
 
 test('a small laptop and a wall screen: the replay at 1366 × 768, the plan at 2560 × 1440', async () => {

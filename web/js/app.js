@@ -1,6 +1,6 @@
 // app.js — the operator post's shell: loads the server's configuration, builds the map
 // once, and routes the location hash to a screen (#/missions, #/missions/ID,
-// #/plans/ID, #/runs, #/runs/ID, #/relays, #/relays/NAME). A screen's enter() returns
+// #/plans/ID, #/runs, #/runs/ID, #/relays, #/relays/NAME, #/identify). A screen's enter() returns
 // the function that takes its layers, timers and sockets down again.
 import { get } from './api.js';
 import { $, notice, readFile } from './ui.js';
@@ -9,6 +9,7 @@ import { enterList, enterEditor } from './missions.js';
 import { enterPlan } from './plan.js';
 import { enterRun } from './run.js';
 import { enterRuns, enterRelays, enterRelay } from './relays.js';
+import { enterIdentify } from './identify.js';
 
 const ROUTES = [
   [/^#\/missions\/?$/, enterList, []],
@@ -18,6 +19,7 @@ const ROUTES = [
   [/^#\/runs\/(\d+)$/, enterRun, ['id']],
   [/^#\/relays\/?$/, enterRelays, []],
   [/^#\/relays\/([A-Za-z0-9._-]+)$/, enterRelay, ['name']],
+  [/^#\/identify\/?$/, enterIdentify, []],
 ];
 
 async function main() {
