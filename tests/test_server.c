@@ -884,6 +884,46 @@ START_TEST(relayed_nmea_and_static_files)
 }
 END_TEST
 
+/* Identification over the API: a first-order yaw plant's log fitted, the series thinned
+ * for plotting, and every kind of refusal with its field. */
+START_TEST(identify_over_the_api)
+{
+    server s;
+    start(&s, 1, "--demo ''");
+    /* r/δ = 0.4/(3 s + 1) under rudder steps, 10 Hz for 200 s, integrated exactly */
+    size_t cap = 1 << 16, w = 0;
+    char *csv = malloc(cap);
+    w += (size_t)snprintf(csv + w, cap - w, "t,delta_r,r\n");
+    double r = 0;
+    for (int i = 0; i <= 2000; i++) {
+        double t = 0.1 * i, d = ((int)(t / 25) % 2 ? -0.1 : 0.1) * (t >= 10);
+        w += (size_t)snprintf(csv + w, cap - w, "%.1f,%.3f,%.6f\n", t, d, r);
+        r = r * exp(-0.1 / 3) + 0.4 * d * (1 - exp(-0.1 / 3));
+    }
+    char *out = NULL;
+    ck_assert_int_eq(http(&s, "POST", "/api/identify/yaw?no_bias=1", "text/csv", csv, w, NULL, &out), 200);
+    json_t *j = json_loads(out, 0, NULL);
+    ck_assert_ptr_nonnull(j);
+    ck_assert(fabs(json_number_value(json_object_get(j, "K")) - 0.4) < 0.01);
+    ck_assert(fabs(json_number_value(json_object_get(j, "T")) - 3.0) < 0.1);
+    size_t pts = json_array_size(json_object_get(json_object_get(j, "series"), "r_fit"));
+    ck_assert_msg(pts > 900 && pts <= 2000, "%zu points", pts);
+    json_decref(j);
+    free(out);
+    expect_error(&s, "POST", "/api/identify/yaw", "application/json", "{}", 2, NULL, 415, "Content-Type");
+    expect_error(&s, "POST", "/api/identify/sway", "text/csv", csv, w, NULL, 404, "kind");
+    expect_error(&s, "POST", "/api/identify/yaw?vehicle=nope", "text/csv", csv, w, NULL, 422, "vehicle");
+    expect_error(&s, "POST", "/api/identify/yaw?speed=-1", "text/csv", csv, w, NULL, 400, "speed");
+    expect_error(&s, "POST", "/api/identify/yaw?columns=r", "text/csv", csv, w, NULL, 422, "columns");
+    expect_error(&s, "POST", "/api/identify/pitch", "text/csv", csv, w, NULL, 422, "delta_s");
+    expect_error(&s, "POST", "/api/identify/validate", "text/csv", csv, w, NULL, 422, "vehicle");
+    const char *bad = "t,delta_r,r\n0,0,0\n1,0.1,x\n";
+    expect_error(&s, "POST", "/api/identify/yaw", "text/csv", bad, strlen(bad), NULL, 422, "row");
+    free(csv);
+    stop(&s, SIGTERM);
+}
+END_TEST
+
 START_TEST(configuration_from_file_and_environment)
 {
     server s;
@@ -940,6 +980,7 @@ Suite *suite_server(void)
     tcase_add_test(tc, slow_watcher_does_not_stall_others);
     tcase_add_test(tc, relayed_nmea_and_static_files);
     tcase_add_test(tc, configuration_from_file_and_environment);
+    tcase_add_test(tc, identify_over_the_api);
     suite_add_tcase(s, tc);
     return s;
 }
