@@ -711,35 +711,15 @@ shl_code idn_geometry_from_hull(double length_m, double diameter_m, double mass_
 
 /* ---- validation replay --------------------------------------------------------------- */
 
-shl_code idn_validate(const veh_model *model, const idn_trial *tr, double current_n,
-                      double current_e, double dt_s, double *xhat, double *yhat,
-                      idn_validation *out, shl_err *e)
+/* The open-loop replay itself (inputs checked by the caller): the model's track at the
+ * log times into xhat, yhat and its yaw rate into rhat (each may be NULL), the track's
+ * errors against the logged one into out. */
+static shl_code fly(const veh_model *model, const idn_trial *tr, double current_n, double current_e, double dt_s,
+                    double *xhat, double *yhat, double *rhat, idn_validation *out, shl_err *e)
 {
-    if (!model)
-        return shl_fail(e, SHL_EINVAL, "model", "no vehicle model given");
-    if (!tr || !out)
-        return shl_fail(e, SHL_EINVAL, tr ? "out" : "trial", "missing argument");
-    if (dt_s == 0)
-        dt_s = 0.02;
-    if (!(dt_s > 0) || dt_s > 1)
-        return shl_fail(e, SHL_EINVAL, "dt_s", "internal step must be in (0, 1] s, got %g", dt_s);
-    if (!isfinite(current_n) || !isfinite(current_e))
-        return shl_fail(e, SHL_EINVAL, isfinite(current_n) ? "current_e" : "current_n",
-                        "current must be finite");
     size_t n = tr->n;
     const double *t = tr->t;
-    shl_code c = check_size(n, IDN_VALID_MIN_SAMPLES, "t", e);
-    if (c || (c = check_time(t, n, e)) || (c = check_finite(tr->rpm, n, "rpm", e)) ||
-        (c = check_finite(tr->delta_r, n, "delta_r", e)) ||
-        (c = check_finite(tr->delta_s, n, "delta_s", e)) ||
-        (c = check_finite(tr->x, n, "x", e)) || (c = check_finite(tr->y, n, "y", e)))
-        return c;
-    const double init[5] = {tr->x0, tr->y0, tr->z0, tr->psi0, tr->u0};
-    static const char *const init_name[5] = {"x0", "y0", "z0", "psi0", "u0"};
-    for (int i = 0; i < 5; i++)
-        if (!isfinite(init[i]))
-            return shl_fail(e, SHL_EINVAL, init_name[i], "initial state must be finite");
-
+    shl_code c;
     env_def ed = env_def_default();
     ed.rho_kgm3 = model->def.rho_kgm3 > 0 ? model->def.rho_kgm3 : 1025;
     double cs = hypot(current_n, current_e);
@@ -779,6 +759,8 @@ shl_code idn_validate(const veh_model *model, const idn_trial *tr, double curren
         xhat[0] = tr->x0;
     if (yhat)
         yhat[0] = tr->y0;
+    if (rhat)
+        rhat[0] = tr->r0;
     {
         double e0 = hypot(tr->x0 - tr->x[0], tr->y0 - tr->y[0]);
         se = e0, se2 = e0 * e0, emax = e0, elast = e0;
@@ -788,9 +770,11 @@ shl_code idn_validate(const veh_model *model, const idn_trial *tr, double curren
     double tc = t[0];
     while (j < n) {
         size_t c1 = cur, c2 = cur;
-        cmd.rpm = delayed(t, tr->rpm, n, tc, &cur);
-        cmd.delta_rad[VEH_RUDDER] = delayed(t, tr->delta_r, n, tc, &c1);
-        cmd.delta_rad[VEH_STERN] = delayed(t, tr->delta_s, n, tc, &c2);
+        /* at mid-step: the step holds them, and its middle is their mean over it */
+        double tm = tc + 0.5 * dt_s;
+        cmd.rpm = delayed(t, tr->rpm, n, tm, &cur);
+        cmd.delta_rad[VEH_RUDDER] = delayed(t, tr->delta_r, n, tm, &c1);
+        cmd.delta_rad[VEH_STERN] = delayed(t, tr->delta_s, n, tm, &c2);
         /* the log holds what the shaft and the fins did, not what they were told: they
          * are imposed at each step, or the drives' and motor's lag would act twice */
         s.omega_radps = cmd.rpm * 2 * M_PI / 60;
@@ -809,6 +793,8 @@ shl_code idn_validate(const veh_model *model, const idn_trial *tr, double curren
                 xhat[j] = xs;
             if (yhat)
                 yhat[j] = ys;
+            if (rhat)
+                rhat[j] = prev.nu[5] + w * (s.nu[5] - prev.nu[5]);
             double err = hypot(xs - tr->x[j], ys - tr->y[j]);
             se += err;
             se2 += err * err;
@@ -828,5 +814,199 @@ shl_code idn_validate(const veh_model *model, const idn_trial *tr, double curren
     out->std_err_m = sqrt(fmax(0, se2 / (double)n - out->mean_err_m * out->mean_err_m));
     out->max_err_m = emax;
     out->final_err_m = elast;
+    return SHL_OK;
+}
+
+shl_code idn_validate(const veh_model *model, const idn_trial *tr, double current_n,
+                      double current_e, double dt_s, double *xhat, double *yhat,
+                      idn_validation *out, shl_err *e)
+{
+    if (!model)
+        return shl_fail(e, SHL_EINVAL, "model", "no vehicle model given");
+    if (!tr || !out)
+        return shl_fail(e, SHL_EINVAL, tr ? "out" : "trial", "missing argument");
+    if (dt_s == 0)
+        dt_s = 0.02;
+    if (!(dt_s > 0) || dt_s > 1)
+        return shl_fail(e, SHL_EINVAL, "dt_s", "internal step must be in (0, 1] s, got %g", dt_s);
+    if (!isfinite(current_n) || !isfinite(current_e))
+        return shl_fail(e, SHL_EINVAL, isfinite(current_n) ? "current_e" : "current_n",
+                        "current must be finite");
+    size_t n = tr->n;
+    const double *t = tr->t;
+    shl_code c = check_size(n, IDN_VALID_MIN_SAMPLES, "t", e);
+    if (c || (c = check_time(t, n, e)) || (c = check_finite(tr->rpm, n, "rpm", e)) ||
+        (c = check_finite(tr->delta_r, n, "delta_r", e)) ||
+        (c = check_finite(tr->delta_s, n, "delta_s", e)) ||
+        (c = check_finite(tr->x, n, "x", e)) || (c = check_finite(tr->y, n, "y", e)))
+        return c;
+    const double init[5] = {tr->x0, tr->y0, tr->z0, tr->psi0, tr->u0};
+    static const char *const init_name[5] = {"x0", "y0", "z0", "psi0", "u0"};
+    for (int i = 0; i < 5; i++)
+        if (!isfinite(init[i]))
+            return shl_fail(e, SHL_EINVAL, init_name[i], "initial state must be finite");
+
+    return fly(model, tr, current_n, current_e, dt_s, xhat, yhat, NULL, out, e);
+}
+
+/* ---- grey-box ------------------------------------------------------------------------ */
+
+typedef struct gb_ctx {
+    const veh_model *base;
+    const idn_trial *tr;
+    double cn, ce;
+    int n, idx[IDN_GB_MAX];
+    const double *r_log;
+    veh_def *def;
+    veh_model *m;
+    double *rhat;
+    int evals;
+} gb_ctx;
+
+/* The replay's yaw-rate rms with the coefficients scaled by e^p; a candidate the model
+ * refuses or that diverges costs more than any that flies. */
+static double gb_cost(gb_ctx *c, const double *p)
+{
+    c->evals++;
+    for (int k = 0; k < c->n; k++) {
+        double lim = log(10.0), q = p[k] < -lim ? -lim : p[k] > lim ? lim : p[k];
+        c->def->coefs[c->idx[k]].value = c->base->def.coefs[c->idx[k]].value * exp(q);
+    }
+    shl_err e;
+    idn_validation v;
+    if (veh_model_init(c->m, c->def, &e) != SHL_OK ||
+        fly(c->m, c->tr, c->cn, c->ce, 0.02, NULL, NULL, c->rhat, &v, &e) != SHL_OK)
+        return 1e9;
+    double se = 0;
+    for (size_t i = 0; i < c->tr->n; i++) {
+        double d = c->rhat[i] - c->r_log[i];
+        se += d * d;
+    }
+    return isfinite(se) ? sqrt(se / (double)c->tr->n) : 1e9;
+}
+
+shl_code idn_fit_greybox(const veh_model *base, const idn_trial *tr, double current_n, double current_e,
+                         const char *const *names, int n_names, const double *r_log, veh_model *scratch,
+                         idn_greybox_fit *out, shl_err *e)
+{
+    if (!base || !tr || !r_log || !scratch || !out || !names)
+        return shl_fail(e, SHL_EINVAL, "trial", "missing argument");
+    if (n_names < 1 || n_names > IDN_GB_MAX)
+        return shl_fail(e, SHL_EINVAL, "names", "fit 1 to %d coefficients, got %d", IDN_GB_MAX, n_names);
+    shl_code c;
+    idn_validation probe;
+    /* the checks and one replay of the file as it is (also the starting cost) */
+    if ((c = check_finite(r_log, tr->n, "r", e)) ||
+        (c = idn_validate(base, tr, current_n, current_e, 0, NULL, NULL, &probe, e)))
+        return c;
+    gb_ctx g = {.base = base, .tr = tr, .cn = current_n, .ce = current_e, .n = n_names, .r_log = r_log, .m = scratch};
+    memset(out, 0, sizeof *out);
+    for (int k = 0; k < n_names; k++) {
+        g.idx[k] = -1;
+        for (int i = 0; i < base->def.n_coefs; i++)
+            if (!strcmp(base->def.coefs[i].name, names[k]))
+                g.idx[k] = i;
+        if (g.idx[k] < 0)
+            return shl_fail(e, SHL_EINVAL, "names", "the vehicle file has no coefficient %.23s (a fin-based file "
+                            "models it with its fins)", names[k]);
+        if (base->def.coefs[g.idx[k]].value == 0)
+            return shl_fail(e, SHL_EINVAL, "names", "%.23s is 0 in the file: there is no scale to fit", names[k]);
+        size_t len = strlen(names[k]) < sizeof out->name[k] - 1 ? strlen(names[k]) : sizeof out->name[k] - 1;
+        memcpy(out->name[k], names[k], len);
+        out->name[k][len] = '\0';
+        out->start[k] = base->def.coefs[g.idx[k]].value;
+    }
+    g.def = malloc(sizeof *g.def);
+    g.rhat = malloc(tr->n * sizeof *g.rhat);
+    if (!g.def || !g.rhat) {
+        free(g.def);
+        free(g.rhat);
+        return shl_fail(e, SHL_ENOMEM, "trial", "out of memory");
+    }
+    *g.def = base->def;
+    /* Nelder–Mead on log-scales: the simplex starts at the file's values, 0.3 apart */
+    int d = n_names;
+    double x[IDN_GB_MAX + 1][IDN_GB_MAX], f[IDN_GB_MAX + 1], at[IDN_GB_MAX] = {0};
+    /* three passes, each a fresh simplex about the best so far, smaller each time: a
+     * collapsed simplex is Nelder–Mead's usual way of stopping short */
+    for (int pass = 0; pass < 3; pass++) {
+    for (int i = 0; i <= d; i++) {
+        for (int k = 0; k < d; k++)
+            x[i][k] = at[k] + ((i == k + 1) ? 0.3 / (1 + 2 * pass) : 0);
+        f[i] = gb_cost(&g, x[i]);
+    }
+    if (pass == 0)
+        out->rms_start = f[0];
+    for (int it = 0; it < 200 && g.evals < 600; it++) {
+        int lo = 0, hi = 0;
+        for (int i = 1; i <= d; i++) {
+            if (f[i] < f[lo])
+                lo = i;
+            if (f[i] > f[hi])
+                hi = i;
+        }
+        int nh = lo;
+        for (int i = 0; i <= d; i++)
+            if (i != hi && f[i] > f[nh])
+                nh = i;
+        if (f[hi] - f[lo] <= 1e-6 * (f[lo] + 1e-12))
+            break;
+        double cen[IDN_GB_MAX] = {0}, xr[IDN_GB_MAX], xe[IDN_GB_MAX];
+        for (int i = 0; i <= d; i++)
+            if (i != hi)
+                for (int k = 0; k < d; k++)
+                    cen[k] += x[i][k] / d;
+        for (int k = 0; k < d; k++)
+            xr[k] = cen[k] + (cen[k] - x[hi][k]);
+        double fr = gb_cost(&g, xr);
+        if (fr < f[lo]) {
+            for (int k = 0; k < d; k++)
+                xe[k] = cen[k] + 2 * (cen[k] - x[hi][k]);
+            double fe = gb_cost(&g, xe);
+            memcpy(x[hi], fe < fr ? xe : xr, sizeof x[hi]);
+            f[hi] = fe < fr ? fe : fr;
+        } else if (fr < f[nh]) {
+            memcpy(x[hi], xr, sizeof x[hi]);
+            f[hi] = fr;
+        } else {
+            for (int k = 0; k < d; k++)
+                xe[k] = cen[k] + 0.5 * (x[hi][k] - cen[k]);
+            double fc = gb_cost(&g, xe);
+            if (fc < f[hi]) {
+                memcpy(x[hi], xe, sizeof x[hi]);
+                f[hi] = fc;
+            } else {
+                for (int i = 0; i <= d; i++)
+                    if (i != lo) {
+                        for (int k = 0; k < d; k++)
+                            x[i][k] = x[lo][k] + 0.5 * (x[i][k] - x[lo][k]);
+                        f[i] = gb_cost(&g, x[i]);
+                    }
+            }
+        }
+    }
+    int top = 0;
+    for (int i = 1; i <= d; i++)
+        if (f[i] < f[top])
+            top = i;
+    memcpy(at, x[top], sizeof at);
+    }
+    int best = 0;
+    for (int i = 1; i <= d; i++)
+        if (f[i] < f[best])
+            best = i;
+    for (int k = 0; k < d; k++)
+        out->value[k] = out->start[k] * exp(fmax(-log(10.0), fmin(log(10.0), x[best][k])));
+    out->n = d;
+    out->rms = f[best];
+    double mean = 0, var = 0;
+    for (size_t i = 0; i < tr->n; i++)
+        mean += r_log[i] / (double)tr->n;
+    for (size_t i = 0; i < tr->n; i++)
+        var += (r_log[i] - mean) * (r_log[i] - mean);
+    out->fit_percent = var > 0 ? 100 * (1 - out->rms * sqrt((double)tr->n) / sqrt(var)) : 0;
+    out->evaluations = g.evals;
+    free(g.def);
+    free(g.rhat);
     return SHL_OK;
 }

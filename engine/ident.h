@@ -185,4 +185,31 @@ shl_code idn_validate(const veh_model *model, const idn_trial *trial, double cur
                       double current_e, double dt_s, double *xhat, double *yhat,
                       idn_validation *out, shl_err *e);
 
+/* ---- grey-box: the 6-DOF coefficients themselves -------------------------------------- */
+
+#define IDN_GB_MAX 4
+
+typedef struct idn_greybox_fit {
+    int n;                          /* coefficients fitted */
+    char name[IDN_GB_MAX][24];
+    double start[IDN_GB_MAX];       /* the file's values */
+    double value[IDN_GB_MAX];       /* fitted */
+    double rms_start, rms;          /* yaw-rate residual of the replay, rad/s */
+    double fit_percent;             /* NRMSE fit of the replayed yaw rate, % */
+    int evaluations;                /* replays flown */
+} idn_greybox_fit;
+
+/** Grey-box fit (seed 001 §5 carried to the full model): adjusts the named coefficients
+ *  of base's vehicle (1..IDN_GB_MAX of its SNAME coefficients, e.g. N_ur and N_uudr) so
+ *  that the open-loop replay of trial, flown as idn_validate flies it, follows the
+ *  logged yaw rate r_log[n] — output error, Nelder–Mead over the logarithm of each
+ *  coefficient's scale, within ×0.1..×10 of the file's value. Unlike the Nomoto fit,
+ *  the sway coupling stays where the file models it, so the values belong in the file.
+ *  scratch is the caller's veh_model the candidates are built in; one veh_def and one
+ *  series buffer are allocated per call. SHL_EINVAL "names" for a coefficient the file
+ *  does not have. */
+shl_code idn_fit_greybox(const veh_model *base, const idn_trial *trial, double current_n, double current_e,
+                         const char *const *names, int n_names, const double *r_log, veh_model *scratch,
+                         idn_greybox_fit *out, shl_err *e);
+
 #endif

@@ -23,7 +23,7 @@
 #define EXIT_USAGE 2
 
 typedef struct opts {
-    const char *what, *log, *columns, *vehicle, *fit_csv, *output, *out, *name;
+    const char *what, *log, *columns, *vehicle, *fit_csv, *output, *out, *name, *greybox;
     char vehicle_path[4200];
     double speed, max_delay, settle, stern_moment, current_n, current_e;
     double length, diameter, mass, rho, from, to;
@@ -52,6 +52,9 @@ static int usage(FILE *f)
             "  --speed U              the trial's speed through the water, m/s (yaw: derive N_ur, N_uudr)\n"
             "  --max-delay S          yaw: search an input delay up to S s (0)\n"
             "  --no-bias              yaw: no constant yaw-rate bias\n"
+            "  --greybox N_ur,N_uudr  yaw: also fit these coefficients of the --vehicle file so its\n"
+            "                         6-DOF replay follows the logged r (needs the validate columns);\n"
+            "                         with --out they are written\n"
             "  --output pitch|depth   pitch: what the relay test logged (theta if the log has it)\n"
             "  --settle S             pitch: skip the first S s of the limit cycle (20)\n"
             "  --stern-moment B       pitch: stern-plane moment per rad at the trial speed, N m/rad\n"
@@ -123,6 +126,7 @@ static int parse_opts(int argc, char **argv, opts *o)
                            : !strcmp(a, "--output")  ? &o->output
                            : !strcmp(a, "--out")     ? &o->out
                            : !strcmp(a, "--name")    ? &o->name
+                           : !strcmp(a, "--greybox") ? &o->greybox
                                                      : NULL;
         if (!strcmp(a, "--no-bias")) {
             o->no_bias = 1;
@@ -303,7 +307,59 @@ static void yaw_coefficients(json_t *j, const idn_yaw_fit *f, const veh_model *m
     json_object_set_new(j, "derived", c);
 }
 
-static json_t *fit_yaw(fit *c)
+static int build_trial(fit *c, idn_trial *trial, double **buf_out);
+
+/* --greybox: the file's own coefficients fitted so its 6-DOF replay follows r */
+static int yaw_greybox(fit *c, json_t *j, const double *r, found *fd)
+{
+    const opts *o = c->o;
+    char list[128], *save = NULL;
+    const char *names[IDN_GB_MAX];
+    int k = 0;
+    snprintf(list, sizeof list, "%s", o->greybox);
+    for (char *tok = strtok_r(list, ",", &save); tok; tok = strtok_r(NULL, ",", &save)) {
+        if (k == IDN_GB_MAX) {
+            fail_usage(c, "greybox", "at most %d coefficients", IDN_GB_MAX);
+            return 0;
+        }
+        names[k++] = tok;
+    }
+    if (!c->m || !k) {
+        fail_usage(c, c->m ? "greybox" : "vehicle", "a grey-box fit needs the vehicle file and coefficient names");
+        return 0;
+    }
+    idn_trial tr;
+    double *buf = NULL;
+    if (!build_trial(c, &tr, &buf))
+        return 0;
+    veh_model *scratch = malloc(sizeof *scratch);
+    idn_greybox_fit g;
+    shl_err e;
+    int ok = scratch && idn_fit_greybox(c->m, &tr, o->current_n, o->current_e, names, k, r, scratch, &g, &e) == SHL_OK;
+    if (!ok)
+        fail(c, scratch ? &e : &(shl_err){.code = SHL_ENOMEM, .field = "log", .msg = "out of memory"});
+    free(scratch);
+    free(buf);
+    if (!ok)
+        return 0;
+    json_t *v = json_object(), *st = json_object();
+    for (int i = 0; i < g.n; i++) {
+        json_object_set_new(v, g.name[i], json_real(g.value[i]));
+        json_object_set_new(st, g.name[i], json_real(g.start[i]));
+    }
+    json_object_set_new(j, "greybox", json_pack("{s:o,s:o,s:f,s:f,s:f,s:i}", "values", v, "file_values", st,
+                                                "rms_start_radps", g.rms_start, "rms_radps", g.rms, "fit_percent",
+                                                g.fit_percent, "replays", g.evaluations));
+    *fd = (found){.section = "coefficients", .origin = "identified"};
+    snprintf(fd->source, sizeof fd->source, "shoal identify yaw --greybox %.60s: 6-DOF replay of the yaw rate, "
+             "rms %.4f -> %.4f rad/s", o->log, g.rms_start, g.rms);
+    /* the keys as the summary holds them: they live as long as j, past this call */
+    for (int i = 0; i < g.n; i++)
+        found_add(fd, json_object_iter_key(json_object_iter_at(v, g.name[i])), g.value[i]);
+    return 1;
+}
+
+static json_t *fit_yaw(fit *c, found *fd)
 {
     const opts *o = c->o;
     const tlog *l = c->l;
@@ -333,6 +389,13 @@ static json_t *fit_yaw(fit *c)
                           "from_heading", f.from_heading);
     if (c->m && isfinite(o->speed) && o->speed > 0)
         yaw_coefficients(j, &f, c->m, o->speed);
+    if (o->greybox && (!r || !yaw_greybox(c, j, r, fd))) {
+        if (!r)
+            fail_usage(c, "greybox", "a grey-box fit needs the logged r");
+        free(yhat);
+        json_decref(j);
+        return NULL;
+    }
     add_series(c, "t", t, n);
     add_series(c, "delta_r", dr, n);
     add_series(c, "r", r ? r : yhat, n); /* without a logged r, the fit's own twice */
@@ -443,32 +506,31 @@ static json_t *fit_geometry(fit *c, found *fd)
                      "N_rdot", g.N_rdot, "inertia_kgm2", g.Ixx, g.Iyy, g.Izz, "displaced_kg", g.displaced_kg);
 }
 
-static json_t *fit_validate(fit *c)
+/* The logged trial for a replay: inputs, the track (x, y, or lat, lon about the first
+ * fix) and the initial state as far as the log has it. *buf (the caller frees it) holds
+ * the converted track and room for the replay: 4n doubles, the replay in its first 2n. */
+static int build_trial(fit *c, idn_trial *trial, double **buf_out)
 {
-    const opts *o = c->o;
     const tlog *l = c->l;
-    const veh_model *m = c->m;
-    if (!m)
-        return fail_usage(c, "vehicle", "validate needs the vehicle model to replay the trial through");
     shl_err e;
     const char *why = "a replay needs t, rpm, delta_r, delta_s and the track (x, y or lat, lon)";
     const double *t, *rpm, *dr, *ds, *x = tlog_column(l, "x"), *y = tlog_column(l, "y");
     if (tlog_require(l, "t", why, &t, &e) || tlog_require(l, "rpm", why, &rpm, &e) ||
         tlog_require(l, "delta_r", why, &dr, &e) || tlog_require(l, "delta_s", why, &ds, &e))
-        return fail(c, &e);
+        return fail(c, &e) != NULL;
     size_t n = (size_t)l->n_rows;
     const double *lat = NULL, *lon = NULL;
     if ((!x || !y) &&
         (tlog_require(l, "lat", why, &lat, &e) || tlog_require(l, "lon", why, &lon, &e)))
-        return fail(c, &e);
+        return fail(c, &e) != NULL;
     /* scratch: the GPS track in NED about its first fix (when lat, lon), the replay */
     double *buf = malloc(4 * n * sizeof *buf);
     if (!buf)
-        return fail(c, &(shl_err){.code = SHL_ENOMEM, .field = "log", .msg = "out of memory"});
+        return fail(c, &(shl_err){.code = SHL_ENOMEM, .field = "log", .msg = "out of memory"}) != NULL;
     geo_frame org;
     if (lat && geo_frame_init(&org, lat[0] * M_PI / 180, lon[0] * M_PI / 180, 0, &e) != SHL_OK) {
         free(buf);
-        return fail(c, &e);
+        return fail(c, &e) != NULL;
     }
     if (lat) {
         for (size_t i = 0; i < n; i++) {
@@ -490,6 +552,24 @@ static json_t *fit_validate(fit *c)
     idn_trial tr = {.t = t, .rpm = rpm, .delta_r = dr, .delta_s = ds, .x = x, .y = y, .n = n, .x0 = x[0], .y0 = y[0],
                     .z0 = s0[0], .psi0 = s0[1], .u0 = s0[2], .phi0 = s0[3], .theta0 = s0[4], .v0 = s0[5],
                     .w0 = s0[6], .p0 = s0[7], .q0 = s0[8], .r0 = s0[9]};
+    *trial = tr;
+    *buf_out = buf;
+    return 1;
+}
+
+static json_t *fit_validate(fit *c)
+{
+    const opts *o = c->o;
+    const veh_model *m = c->m;
+    if (!m)
+        return fail_usage(c, "vehicle", "validate needs the vehicle model to replay the trial through");
+    shl_err e;
+    idn_trial tr;
+    double *buf = NULL;
+    if (!build_trial(c, &tr, &buf))
+        return NULL;
+    size_t n = tr.n;
+    const double *t = tr.t, *x = tr.x, *y = tr.y;
     idn_validation v;
     json_t *j = NULL;
     if (idn_validate(m, &tr, o->current_n, o->current_e, 0, buf, buf + n, &v, &e) != SHL_OK)
@@ -525,7 +605,7 @@ static json_t *fit_run(int kind, fit *c, found *fd)
     fd = fd ? fd : &none;
     memset(fd, 0, sizeof *fd);
     c->series = json_object();
-    json_t *j = kind == 0   ? fit_yaw(c)
+    json_t *j = kind == 0   ? fit_yaw(c, fd)
                 : kind == 1 ? fit_pitch(c)
                 : kind == 2 ? fit_surge(c, fd)
                 : kind == 3 ? fit_geometry(c, fd)
@@ -606,9 +686,10 @@ int idy_main(int argc, char **argv, idy_load_fn load)
      * pitch model's (eq. 34), not the file's M_uq, which shares the work with M_uw and
      * the heave terms. A grey-box fit of the 6-DOF coefficients is what belongs in a
      * file; until it exists, these two print their values and write nothing. */
-    if (o.out && (kind == 0 || kind == 1))
+    if (o.out && ((kind == 0 && !o.greybox) || kind == 1))
         return bad_usage("%s: --out is not offered: the fit's effective coefficients fold in couplings that a 6-DOF "
-                         "vehicle file models on its own (the summary's \"derived\" has the values)", o.what);
+                         "vehicle file models on its own (the summary's \"derived\" has the values; for yaw, "
+                         "--greybox fits the file's own)", o.what);
     const veh_model *mp = o.vehicle ? &m : NULL;
     shl_err e;
     tlog l;

@@ -388,6 +388,56 @@ START_TEST(identify_yaw_and_validate_from_a_zigzag)
     printf("identify validate: remus100 on its own log %.3f m mean error, remus100-pvs %.1f m\n", own, other);
     ck_assert(own < 1.0);
     ck_assert(other > 10 * own && other > 5.0);
+    /* grey-box: from a remus100 with its yaw damping and rudder moment wrong by −50 %
+     * and −27 %, the file's own N_ur and N_uudr are fitted back from the log */
+    char off[160], fitted[160];
+    snprintf(off, sizeof off, "%s/remus100-off.json", dir);
+    snprintf(fitted, sizeof fitted, "%s/remus100-fitted.json", dir);
+    char base_file[256];
+    const char *vdir = getenv("SHOAL_VEHICLE_DIR");
+    snprintf(base_file, sizeof base_file, "%s/remus100.json", vdir && *vdir ? vdir : "engine/vehicles");
+    FILE *in = fopen(base_file, "r");
+    ck_assert_ptr_nonnull(in);
+    static char text[1 << 16];
+    size_t len = fread(text, 1, sizeof text - 1, in);
+    fclose(in);
+    text[len] = '\0';
+    FILE *fo = fopen(off, "w");
+    ck_assert_ptr_nonnull(fo);
+    for (const char *p = text; *p;) {
+        const char *a = strstr(p, "\"N_ur\": {\"value\": -2.00"), *b = strstr(p, "\"N_uudr\": {\"value\": 6.15");
+        const char *hit = a && (!b || a < b) ? a : b;
+        if (!hit) {
+            fputs(p, fo);
+            break;
+        }
+        fwrite(p, 1, (size_t)(hit - p), fo);
+        fputs(hit == a ? "\"N_ur\": {\"value\": -3.0" : "\"N_uudr\": {\"value\": 4.5", fo);
+        p = hit + strlen(hit == a ? "\"N_ur\": {\"value\": -2.00" : "\"N_uudr\": {\"value\": 6.15");
+    }
+    fclose(fo);
+    snprintf(args, sizeof args, "identify yaw %s --vehicle %s --greybox N_ur,N_uudr --out %s", log, off, fitted);
+    json_t *gb = identify_json(args);
+    json_t *vals = json_object_get(json_object_get(gb, "greybox"), "values");
+    double nur = num_at(vals, "N_ur"), nud = num_at(vals, "N_uudr");
+    printf("identify yaw --greybox from N_ur -3.0, N_uudr 4.5: N_ur %.3f (true -2.00), N_uudr %.3f (true 6.15), "
+           "yaw-rate rms %.5f -> %.5f rad/s\n",
+           nur, nud, num_at(json_object_get(gb, "greybox"), "rms_start_radps"),
+           num_at(json_object_get(gb, "greybox"), "rms_radps"));
+    ck_assert(fabs(nur / -2.00 - 1) < 0.06 && fabs(nud / 6.15 - 1) < 0.06);
+    json_decref(gb);
+    snprintf(args, sizeof args, "identify validate %s --vehicle %s", log, off);
+    v = identify_json(args);
+    double before = num_at(v, "mean_error_m");
+    json_decref(v);
+    snprintf(args, sizeof args, "identify validate %s --vehicle %s", log, fitted);
+    v = identify_json(args);
+    double after = num_at(v, "mean_error_m");
+    json_decref(v);
+    printf("identify validate: the wrong remus100 %.1f m, the fitted one %.2f m\n", before, after);
+    ck_assert(after < before / 3);
+    unlink(off);
+    unlink(fitted);
     unlink(log);
     rmdir(dir);
 }
