@@ -1047,6 +1047,7 @@ static void identify_post(api *a, const http_req *rq, const char *kind, http_res
     p.no_bias = no_bias > 0;
     p.columns = http_query(rq, "columns");
     p.output = http_query(rq, "output");
+    p.greybox = http_query(rq, "greybox");
     const char *vname = http_query(rq, "vehicle");
     veh_model *vm = NULL;
     shl_err e;

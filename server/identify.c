@@ -336,6 +336,8 @@ static int yaw_greybox(fit *c, json_t *j, const double *r, found *fd)
     idn_greybox_fit g;
     shl_err e;
     int ok = scratch && idn_fit_greybox(c->m, &tr, o->current_n, o->current_e, names, k, r, scratch, &g, &e) == SHL_OK;
+    if (!ok && scratch && !strcmp(e.field, "names"))
+        snprintf(e.field, sizeof e.field, "greybox"); /* the option that named them */
     if (!ok)
         fail(c, scratch ? &e : &(shl_err){.code = SHL_ENOMEM, .field = "log", .msg = "out of memory"});
     free(scratch);
@@ -747,6 +749,7 @@ json_t *idy_fit(const char *kind_name, const idy_params *p, const char *csv, siz
         return NULL;
     }
     opts o = {.what = kind_name, .log = "the uploaded log", .columns = p->columns, .output = p->output,
+              .greybox = p->greybox,
               .speed = p->speed, .max_delay = p->max_delay, .settle = p->settle, .stern_moment = p->stern_moment,
               .current_n = p->current_n, .current_e = p->current_e, .length = p->length, .diameter = p->diameter,
               .mass = p->mass, .rho = p->rho, .from = p->from, .to = p->to, .no_bias = p->no_bias};

@@ -33,7 +33,7 @@ int idy_main(int argc, char **argv, idy_load_fn load);
 
 /** The options of a fit, as the CLI's flags (NAN / NULL / ±INFINITY: not given). */
 typedef struct idy_params {
-    const char *columns, *output;
+    const char *columns, *output, *greybox;
     double speed, max_delay, settle, stern_moment, current_n, current_e;
     double length, diameter, mass, rho, from, to;
     int no_bias;

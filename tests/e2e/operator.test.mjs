@@ -389,6 +389,13 @@ test('identify: a zig-zag log fitted (Nomoto K, T) and replayed through the mode
   assert.match(summary, /derived\.N_ur/);
   assert.ok(await page.locator('#identify-plots canvas').count() >= 2, 'logged against fitted, and the rudder');
   await shot('13-identify-yaw');
+  // the file's own coefficients, fitted on the full model's replay
+  await page.fill('[data-field="greybox"]', 'N_ur,N_uudr');
+  await page.press('[data-field="greybox"]', 'Tab');
+  await page.click('#identify-run');
+  await page.waitForFunction(() => /greybox\.values\.N_ur/.test(document.querySelector('#identify-summary')?.textContent || ''));
+  await page.fill('[data-field="greybox"]', '');
+  await page.press('[data-field="greybox"]', 'Tab');
 
   await page.selectOption('#identify-kind', 'validate');
   await page.selectOption('[data-field="vehicle"]', 'remus100');

@@ -11,7 +11,7 @@ import { h, fill, $, fmt, notice, readFile } from './ui.js';
 import { vehicleColour } from './map.js';
 
 const KINDS = {
-  yaw: { label: 'Yaw: rudder steps → Nomoto K, T', needs: 't, delta_r, r (or psi)', opts: ['vehicle', 'speed', 'from', 'to', 'max_delay', 'no_bias', 'columns'] },
+  yaw: { label: 'Yaw: rudder steps → Nomoto K, T', needs: 't, delta_r, r (or psi)', opts: ['vehicle', 'speed', 'from', 'to', 'max_delay', 'no_bias', 'greybox', 'columns'] },
   pitch: { label: 'Pitch: relay test → M_q', needs: 't, delta_s, theta (or z)', opts: ['vehicle', 'speed', 'output', 'settle', 'stern_moment', 'from', 'to', 'columns'] },
   surge: { label: 'Surge: tow test → X_u, X_|u|u', needs: 'u, force', opts: ['columns'] },
   validate: { label: 'Validate: replay the trial through a model', needs: 't, rpm, delta_r, delta_s, x, y (or lat, lon), psi, u, z', opts: ['vehicle', 'current_n', 'current_e', 'from', 'to', 'columns'] },
@@ -34,6 +34,7 @@ const FIELDS = {
   mass: { label: 'Mass', unit: 'kg' },
   rho: { label: 'Water density', unit: 'kg/m³' },
   columns: { label: 'Column map', type: 'text', placeholder: 'NAME=COL,… e.g. r=yaw_rate,t=1' },
+  greybox: { label: 'Grey-box: fit the file\'s', type: 'text', placeholder: 'e.g. N_ur,N_uudr (needs the replay columns)' },
 };
 
 export async function enterIdentify(ctx) {
