@@ -902,11 +902,7 @@ shl_code idn_fit_greybox(const veh_model *base, const idn_trial *tr, double curr
     gb_ctx g = {.base = base, .tr = tr, .cn = current_n, .ce = current_e, .n = n_names, .r_log = r_log, .m = scratch};
     memset(out, 0, sizeof *out);
     for (int k = 0; k < n_names; k++) {
-        g.idx[k] = -1;
-        for (int i = 0; i < base->def.n_coefs; i++)
-            if (!strcmp(base->def.coefs[i].name, names[k]))
-                g.idx[k] = i;
-        if (g.idx[k] < 0)
+        if ((g.idx[k] = veh_coef_index(&base->def, names[k])) < 0)
             return shl_fail(e, SHL_EINVAL, "names", "the vehicle file has no coefficient %.23s (a fin-based file "
                             "models it with its fins)", names[k]);
         if (base->def.coefs[g.idx[k]].value == 0)

@@ -56,6 +56,14 @@ double veh_drive_angle(const veh_model *m, int channel, double u)
     return a > d->max_rad ? d->max_rad : (a < -d->max_rad ? -d->max_rad : a);
 }
 
+int veh_coef_index(const veh_def *d, const char *name)
+{
+    for (int i = 0; i < d->n_coefs; i++)
+        if (!strcmp(d->coefs[i].name, name))
+            return i;
+    return -1;
+}
+
 veh_state veh_state_at_rest(double z_m, double psi_rad)
 {
     veh_state s;

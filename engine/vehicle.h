@@ -218,6 +218,9 @@ veh_def veh_def_default(void);
  *  field at fault and leaves m unusable. */
 shl_code veh_model_init(veh_model *m, const veh_def *def, shl_err *e);
 
+/** The index of the SNAME coefficient called name ("N_ur", "X_u|u|") in d, or −1. */
+int veh_coef_index(const veh_def *d, const char *name);
+
 /** A vehicle at rest at depth z_m with heading psi_rad. */
 veh_state veh_state_at_rest(double z_m, double psi_rad);
 

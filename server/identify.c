@@ -243,10 +243,8 @@ static int write_vehicle(const opts *o, const found *f, json_t *j)
 
 static const veh_coef_def *coef(const veh_model *m, const char *name)
 {
-    for (int i = 0; i < m->def.n_coefs; i++)
-        if (!strcmp(m->def.coefs[i].name, name))
-            return &m->def.coefs[i];
-    return NULL;
+    int i = veh_coef_index(&m->def, name);
+    return i < 0 ? NULL : &m->def.coefs[i];
 }
 
 /* One fit's working state: its options, log and model in; the summary's series and
