@@ -32,8 +32,8 @@ ENGINE_SAN_OBJ := $(ENGINE_SRC:%.c=$(BUILD)/san/%.o)
 TEST_SAN_OBJ   := $(TEST_SRC:%.c=$(BUILD)/san/%.o)
 TEST_OBJ       := $(TEST_SRC:%.c=$(BUILD)/obj/%.o)
 # server modules the suites call directly (the rest of server/ is tested through the CLI)
-TEST_SAN_OBJ   += $(BUILD)/san/server/gaps.o $(BUILD)/san/server/export.o $(BUILD)/san/server/runner.o $(BUILD)/san/server/relay.o $(BUILD)/san/server/db.o $(BUILD)/san/server/tlog.o
-TEST_OBJ       += $(BUILD)/obj/server/gaps.o $(BUILD)/obj/server/export.o $(BUILD)/obj/server/runner.o $(BUILD)/obj/server/relay.o $(BUILD)/obj/server/db.o $(BUILD)/obj/server/tlog.o
+TEST_SAN_OBJ   += $(BUILD)/san/server/gaps.o $(BUILD)/san/server/export.o $(BUILD)/san/server/runner.o $(BUILD)/san/server/relay.o $(BUILD)/san/server/db.o $(BUILD)/san/server/tlog.o $(BUILD)/san/server/auth.o
+TEST_OBJ       += $(BUILD)/obj/server/gaps.o $(BUILD)/obj/server/export.o $(BUILD)/obj/server/runner.o $(BUILD)/obj/server/relay.o $(BUILD)/obj/server/db.o $(BUILD)/obj/server/tlog.o $(BUILD)/obj/server/auth.o
 
 .PHONY: all run test e2e e2e-run valgrind bench deps web clean
 all: $(BUILD)/shoal $(BUILD)/shoald $(BUILD)/libshoal_engine.a
@@ -65,7 +65,7 @@ $(BUILD)/san/%.o: %.c
 $(BUILD)/libshoal_engine.a: $(ENGINE_OBJ)
 	$(AR) rcs $@ $^
 
-SHOALD_OBJ := $(addprefix $(BUILD)/obj/server/,shoald.o api.o http.o hub.o runs.o db.o relay.o vdir.o export.o report.o runner.o tiles.o identify.o tlog.o)
+SHOALD_OBJ := $(addprefix $(BUILD)/obj/server/,shoald.o api.o http.o hub.o runs.o db.o relay.o vdir.o export.o report.o runner.o tiles.o identify.o tlog.o auth.o)
 $(BUILD)/shoald: $(SHOALD_OBJ) $(BUILD)/libshoal_engine.a
 	$(CC) $(CFLAGS) -o $@ $^ $(SRV_LIBS) $(LDLIBS)
 

@@ -25,6 +25,9 @@
 
 #define MAX_SEGMENTS 8
 #define MAX_JSON_DEPTH 64
+/* values in one body: 32 areas and 32 exclusions of PLY_MAX_POINTS vertices are ~131 000
+ * numbers; jansson spends ~50 bytes a value, so this caps a body's tree near 20 MB */
+#define MAX_JSON_VALUES 400000
 #define R2D (180.0 / M_PI)
 
 /* ---- replies ------------------------------------------------------------------------ */
@@ -95,10 +98,13 @@ static int is_json_type(const char *ct)
     return n == strlen("application/json") && !strncasecmp(ct, "application/json", n);
 }
 
-/* Nesting depth of a JSON text, counted before jansson builds anything. */
-static int json_depth(const char *s, size_t n)
+/* Nesting depth and (an upper bound of) the number of values of a JSON text, counted
+ * before jansson builds anything: every value but the first follows a ',' or ':' or
+ * opens a container. */
+static int json_shape(const char *s, size_t n, long *values)
 {
     int depth = 0, max = 0, in_str = 0;
+    long count = 1;
     for (size_t i = 0; i < n; i++) {
         char c = s[i];
         if (in_str) {
@@ -109,12 +115,16 @@ static int json_depth(const char *s, size_t n)
         } else if (c == '"') {
             in_str = 1;
         } else if (c == '{' || c == '[') {
+            count++;
             if (++depth > max)
                 max = depth;
         } else if (c == '}' || c == ']') {
             depth--;
+        } else if (c == ',' || c == ':') {
+            count++;
         }
     }
+    *values = count;
     return max;
 }
 
@@ -125,8 +135,13 @@ static json_t *body_object(const http_req *rq, http_res *res)
         reply_error(res, 415, "EINVAL", "Content-Type", "send the body as application/json");
         return NULL;
     }
-    if (json_depth(rq->body, rq->len) > MAX_JSON_DEPTH) {
+    long values;
+    if (json_shape(rq->body, rq->len, &values) > MAX_JSON_DEPTH) {
         reply_error(res, 400, "EINVAL", "body", "JSON nested deeper than %d", MAX_JSON_DEPTH);
+        return NULL;
+    }
+    if (values > MAX_JSON_VALUES) {
+        reply_error(res, 413, "ERANGE", "body", "JSON with more than %d values", MAX_JSON_VALUES);
         return NULL;
     }
     json_error_t je;
@@ -538,9 +553,26 @@ static void run_create(api *a, const http_req *rq, int64_t plan_id, http_res *re
     uint64_t sd = seed ? (uint64_t)json_integer_value(seed) : 1;
     double tsv = ts ? json_number_value(ts) : 0, rv = rate ? json_number_value(rate) : 5;
     int64_t id;
-    if (db_run_create(a->d, plan_id, sd, tsv, rv, fs && fs[0] ? fs : NULL, &id, &e) != SHL_OK ||
-        rm_start(a->runs, id, &e) != SHL_OK) {
+    int active, queued;
+    rm_counts(a->runs, &active, &queued);
+    if (active + queued >= RM_MAX_RUNS) {
         json_decref(j);
+        res->retry_after = 10;
+        return reply_error(res, 429, "ERANGE", "runs", "%d runs are flying or waiting (the most at once): try again later",
+                           RM_MAX_RUNS);
+    }
+    if (db_run_create(a->d, plan_id, sd, tsv, rv, fs && fs[0] ? fs : NULL, &id, &e) != SHL_OK) {
+        json_decref(j);
+        return reply_shl(res, &e);
+    }
+    if (rm_start(a->runs, id, &e) != SHL_OK) {
+        /* taken by runs that came in meanwhile: the row must not wait as queued forever */
+        (void)db_run_set_state(a->d, id, "failed", NULL, e.msg, NULL);
+        json_decref(j);
+        if (!strcmp(e.field, "runs")) {
+            res->retry_after = 10;
+            return reply_error(res, 429, "ERANGE", "runs", "%s", e.msg);
+        }
         return reply_shl(res, &e);
     }
     json_decref(j);
@@ -1135,6 +1167,28 @@ static void health(api *a, http_res *res)
                                    (json_int_t)hs.clients));
 }
 
+/* What the browser needs before it asks anything else: where the websocket is, whether
+ * there is a chart, whether it must ask for a token, and the limits it will meet. */
+static void config(api *a, http_res *res)
+{
+    db_token none[DB_TOKEN_CANDIDATES];
+    int n = 0;
+    int64_t live = 0;
+    shl_err e;
+    if (db_token_find(a->d, NULL, none, &n, &live, &e) != SHL_OK)
+        return reply_shl(res, &e);
+    json_t *limits = json_pack(
+        "{s:i,s:i,s:i,s:i,s:i,s:i,s:i,s:i,s:i,s:i,s:i,s:i}", "body_bytes", (int)HTTP_MAX_BODY, "json_depth",
+        MAX_JSON_DEPTH, "json_values", MAX_JSON_VALUES, "areas", MSN_MAX_AREAS, "exclusions", MSN_MAX_EXCLUSIONS,
+        "polygon_vertices", PLY_MAX_POINTS, "polygon_rings", PLY_MAX_RINGS, "runs_at_once", RM_MAX_RUNS,
+        "ws_clients_per_token", a->ws_per_token, "ws_clients", HUB_MAX_CLIENTS, "ws_message_bytes", HUB_MAX_INBOUND,
+        "requests_per_s", a->limiter ? (int)a->rate_limit : 0);
+    reply_json(res, 200,
+               json_pack("{s:i,s:s,s:o,s:s,s:b,s:s,s:o}", "ws_port", a->ws_port, "ws_path", "/", "ws_url",
+                         a->ws_url[0] ? json_string(a->ws_url) : json_null(), "api", "/api", "tiles", a->tiles != NULL,
+                         "auth", live > 0 || !a->open_ok ? "token" : "none", "limits", limits));
+}
+
 static void metrics(api *a, http_res *res)
 {
     char *out = NULL;
@@ -1189,49 +1243,135 @@ static void metrics(api *a, http_res *res)
 
 /* ---- routing ---------------------------------------------------------------------------- */
 
+/* need: who may call a route — 'P' anyone (no token), 'V' a viewer, 0 by the method:
+ * reads (GET, HEAD) a viewer, everything else an operator. */
 typedef struct route {
     const char *method, *path, *summary;
+    char need;
 } route;
 
 /* The API as a table: what /api/openapi.json describes and what routing answers 405 from. */
 static const route ROUTES[] = {
-    {"GET", "/api/health", "Liveness and counts"},
-    {"GET", "/api/config", "Where the telemetry websocket listens; whether there is a chart (tiles)"},
-    {"GET", "/api/vehicles", "The vehicle files"},
-    {"GET", "/api/vehicles/{name}", "A vehicle's model data"},
-    {"GET", "/api/missions", "Missions, newest first (offset, limit)"},
-    {"POST", "/api/missions", "Store a mission document (validated; 422 lists every problem)"},
-    {"GET", "/api/missions/{id}", "A mission with its current document (revision: an earlier one)"},
-    {"GET", "/api/missions/{id}/revisions", "The mission's revisions, newest first (offset, limit)"},
-    {"PUT", "/api/missions/{id}", "A new revision (If-Match: revision for optimistic concurrency)"},
-    {"DELETE", "/api/missions/{id}", "Delete a mission with its plans and runs"},
-    {"GET", "/api/missions/{id}/plans", "The mission's plans"},
-    {"POST", "/api/missions/{id}/plans", "Run the planners on the current revision"},
-    {"GET", "/api/plans/{id}", "A plan (legs, summary and the mission it was made from)"},
-    {"GET", "/api/plans/{id}/export", "The plan as geojson, kml, csv or qgc (format, vehicle)"},
-    {"POST", "/api/plans/{id}/runs", "Fly the plan: {seed, time_scale, rate_hz, faults}"},
-    {"GET", "/api/runs", "Runs, newest first (offset, limit)"},
-    {"GET", "/api/runs/{id}", "A run's state and figures"},
-    {"POST", "/api/runs/{id}/pause", "Pause a flying run"},
-    {"POST", "/api/runs/{id}/resume", "Resume a paused run"},
-    {"POST", "/api/runs/{id}/stop", "End a run where it is"},
+    {"GET", "/api/health", "Liveness and counts", 'P'},
+    {"GET", "/api/config", "Where the telemetry websocket listens; whether there is a chart (tiles); whether tokens are needed (auth); the limits", 'P'},
+    {"GET", "/api/whoami", "The role and name of the token the request carries", 0},
+    {"GET", "/api/vehicles", "The vehicle files", 0},
+    {"GET", "/api/vehicles/{name}", "A vehicle's model data", 0},
+    {"GET", "/api/missions", "Missions, newest first (offset, limit)", 0},
+    {"POST", "/api/missions", "Store a mission document (validated; 422 lists every problem)", 0},
+    {"GET", "/api/missions/{id}", "A mission with its current document (revision: an earlier one)", 0},
+    {"GET", "/api/missions/{id}/revisions", "The mission's revisions, newest first (offset, limit)", 0},
+    {"PUT", "/api/missions/{id}", "A new revision (If-Match: revision for optimistic concurrency)", 0},
+    {"DELETE", "/api/missions/{id}", "Delete a mission with its plans and runs", 0},
+    {"GET", "/api/missions/{id}/plans", "The mission's plans", 0},
+    {"POST", "/api/missions/{id}/plans", "Run the planners on the current revision", 0},
+    {"GET", "/api/plans/{id}", "A plan (legs, summary and the mission it was made from)", 0},
+    {"GET", "/api/plans/{id}/export", "The plan as geojson, kml, csv or qgc (format, vehicle)", 0},
+    {"POST", "/api/plans/{id}/runs", "Fly the plan: {seed, time_scale, rate_hz, faults}", 0},
+    {"GET", "/api/runs", "Runs, newest first (offset, limit)", 0},
+    {"GET", "/api/runs/{id}", "A run's state and figures", 0},
+    {"POST", "/api/runs/{id}/pause", "Pause a flying run", 0},
+    {"POST", "/api/runs/{id}/resume", "Resume a paused run", 0},
+    {"POST", "/api/runs/{id}/stop", "End a run where it is", 0},
     {"POST", "/api/runs/{id}/commands",
      "An operator command sent over the modelled links (202): {command: abort|hold|resume}, {command: return|auto, "
      "vehicle}, {command: gains, vehicle, gains}, {command: teleop, vehicle, rudder_deg, stern_deg, rpm}, {command: "
-     "waypoints, vehicle, waypoints: [{lon, lat, depth_m}]}"},
-    {"GET", "/api/runs/{id}/vehicles/{v}/gains", "The autopilot gains a vehicle of a flying run flies now"},
-    {"GET", "/api/runs/{id}/events", "The run's events (after, limit)"},
-    {"GET", "/api/runs/{id}/telemetry", "Stored frames (from, to, vehicle, limit)"},
-    {"GET", "/api/runs/{id}/summary", "The run's summary (final once it ended)"},
-    {"GET", "/api/runs/{id}/contacts", "Contacts the vehicles reported (from, to, limit)"},
-    {"GET", "/api/relays", "Relays heard from"},
-    {"GET", "/api/relays/{name}/telemetry", "A relay's stored fixes (from, to, limit)"},
-    {"POST", "/api/relays/{name}/telemetry", "Relayed fixes: JSON frames or NMEA 0183 lines (GGA RMC HDT VTG DPT DBT)"},
-    {"POST", "/api/identify/{kind}", "Identify from a trial log (text/csv body): kind yaw|pitch|surge|geometry|validate; the CLI's options as the query"},
-    {"GET", "/api/openapi.json", "This description"},
-    {"GET", "/tiles/{z}/{x}/{y}", "A chart tile (XYZ) from the server's MBTiles file (--tiles); blank=1: a transparent tile where the chart has none"},
-    {"GET", "/metrics", "Prometheus metrics"},
+     "waypoints, vehicle, waypoints: [{lon, lat, depth_m}]}", 0},
+    {"GET", "/api/runs/{id}/vehicles/{v}/gains", "The autopilot gains a vehicle of a flying run flies now", 0},
+    {"GET", "/api/runs/{id}/events", "The run's events (after, limit)", 0},
+    {"GET", "/api/runs/{id}/telemetry", "Stored frames (from, to, vehicle, limit)", 0},
+    {"GET", "/api/runs/{id}/summary", "The run's summary (final once it ended)", 0},
+    {"GET", "/api/runs/{id}/contacts", "Contacts the vehicles reported (from, to, limit)", 0},
+    {"GET", "/api/relays", "Relays heard from", 0},
+    {"GET", "/api/relays/{name}/telemetry", "A relay's stored fixes (from, to, limit)", 0},
+    {"POST", "/api/relays/{name}/telemetry", "Relayed fixes: JSON frames or NMEA 0183 lines (GGA RMC HDT VTG DPT DBT)", 0},
+    /* a computation that stores nothing: a viewer may run it */
+    {"POST", "/api/identify/{kind}", "Identify from a trial log (text/csv body): kind yaw|pitch|surge|geometry|validate; the CLI's options as the query", 'V'},
+    {"GET", "/api/openapi.json", "This description", 0},
+    {"GET", "/tiles/{z}/{x}/{y}", "A chart tile (XYZ) from the server's MBTiles file (--tiles); blank=1: a transparent tile where the chart has none", 0},
+    {"GET", "/metrics", "Prometheus metrics", 0},
 };
+
+/* ---- access --------------------------------------------------------------------------- */
+
+auth_role api_authenticate(api *a, const char *token, db_token *who, shl_err *e)
+{
+    char prefix[AUTH_PREFIX_LEN + 1], hash[AUTH_HASH_HEX + 1];
+    int shaped = token && auth_token_digest(token, prefix, hash);
+    db_token cand[DB_TOKEN_CANDIDATES];
+    int n = 0;
+    int64_t live = 0;
+    if (db_token_find(a->d, shaped ? prefix : NULL, cand, &n, &live, e) != SHL_OK)
+        return AUTH_NONE;
+    if (live == 0 && a->open_ok)
+        return AUTH_OPEN;
+    /* every candidate is compared, whether or not an earlier one matched */
+    int hit = -1;
+    for (int i = 0; i < n; i++)
+        if (auth_equal(cand[i].hash, hash, AUTH_HASH_HEX) && hit < 0)
+            hit = i;
+    if (hit >= 0) {
+        if (who)
+            *who = cand[hit];
+        return auth_role_parse(cand[hit].role);
+    }
+    if (live == 0)
+        shl_fail(e, SHL_EINVAL, "token",
+                 "this server listens beyond loopback and holds no live token: create one with `shoald token create`");
+    else if (!token)
+        shl_fail(e, SHL_EINVAL, "token", "this server needs an access token: send Authorization: Bearer TOKEN");
+    else if (!shaped)
+        shl_fail(e, SHL_EINVAL, "token", "not an access token (shoal_ and 48 hex digits)");
+    else
+        shl_fail(e, SHL_EINVAL, "token", "unknown or revoked access token");
+    return AUTH_NONE;
+}
+
+/* The rate limit, then who asks (401), then whether that role may (403): 1 when the
+ * request may go on (*role and *who filled), else 0 with the reply made. */
+static int gate(api *a, const http_req *rq, http_res *res, char need, auth_role *role, db_token *who)
+{
+    const char *token = auth_bearer(http_header(rq, "Authorization"));
+    if (!token)
+        token = http_query(rq, "access_token");
+    shl_err e;
+    shl_err_clear(&e);
+    *role = need == 'P' ? AUTH_OPEN : api_authenticate(a, token, who, &e);
+    if (a->limiter) {
+        /* a known token is one client wherever it comes from; others are their address */
+        char key[64];
+        if (who->id)
+            snprintf(key, sizeof key, "t%lld", (long long)who->id);
+        else
+            snprintf(key, sizeof key, "a%s", rq->peer);
+        double retry = 0;
+        if (!auth_limiter_take(a->limiter, key, mono_s(), &retry)) {
+            snprintf(res->route, sizeof res->route, "429");
+            res->retry_after = (int)ceil(retry);
+            reply_error(res, 429, "ERANGE", "rate", "more than %g requests a second from this client: retry in %.1f s",
+                        a->rate_limit, retry);
+            return 0;
+        }
+    }
+    if (*role == AUTH_NONE) {
+        snprintf(res->route, sizeof res->route, "401");
+        if (!strcmp(e.field, "db")) {
+            reply_shl(res, &e);
+            return 0;
+        }
+        snprintf(res->www_authenticate, sizeof res->www_authenticate, "Bearer realm=\"shoal\"%s",
+                 token ? ", error=\"invalid_token\"" : "");
+        reply_error(res, 401, "EAUTH", "token", "%s", e.msg);
+        return 0;
+    }
+    if (need == 'O' && *role == AUTH_VIEWER) {
+        snprintf(res->route, sizeof res->route, "403");
+        reply_error(res, 403, "EPERM", "token", "token \"%s\" is a viewer's: %s needs an operator's", who->name,
+                    rq->method);
+        return 0;
+    }
+    return 1;
+}
 
 static int matches(const char *tmpl, char segs[][128], int n)
 {
@@ -1375,6 +1515,14 @@ void api_handle(void *ctx, const http_req *rq, http_res *res)
                 hit = &ROUTES[i];
             snprintf(allow + strlen(allow), sizeof allow - strlen(allow), "%s%s", allow[0] ? ", " : "", ROUTES[i].method);
         }
+    /* who asks, before anything about the route is told: an unknown path answers 401
+     * like a known one, so routes cannot be probed without a token */
+    char need = hit ? (hit->need ? hit->need : (!strcmp(hit->method, "GET") ? 'V' : 'O')) : 'V';
+    db_token who;
+    memset(&who, 0, sizeof who);
+    auth_role role = AUTH_OPEN;
+    if (!gate(a, rq, res, need, &role, &who))
+        return;
     if (!hit) {
         if (allow[0]) {
             snprintf(res->allow, sizeof res->allow, "%s", allow);
@@ -1396,11 +1544,12 @@ void api_handle(void *ctx, const http_req *rq, http_res *res)
     shl_err e;
     if (!strcmp(path, "/api/health"))
         health(a, res);
+    else if (!strcmp(path, "/api/whoami"))
+        reply_json(res, 200, json_pack("{s:s,s:s?,s:I}", "role", auth_role_name(role), "name", who.id ? who.name : NULL,
+                                       "token_id", (json_int_t)who.id));
     else if (!strcmp(path, "/api/config"))
         /* tiles: the UI offers the chart layer only when there is one */
-        reply_json(res, 200, json_pack("{s:i,s:s,s:o,s:s,s:b}", "ws_port", a->ws_port, "ws_path", "/", "ws_url",
-                                       a->ws_url[0] ? json_string(a->ws_url) : json_null(), "api", "/api", "tiles",
-                                       a->tiles != NULL));
+        config(a, res);
     else if (!strcmp(path, "/api/vehicles"))
         vehicles_list(a, res);
     else if (!strcmp(path, "/api/vehicles/{name}"))

@@ -48,6 +48,7 @@ enum {
     Q_EVENT_INSERT, Q_TELEMETRY_INSERT, Q_RELAY_ENSURE, Q_CONTACT_INSERT,
     Q_EVENTS, Q_TELEMETRY_ALL, Q_TELEMETRY_VEHICLE, Q_CONTACTS, Q_RELAY_TELEMETRY,
     Q_RELAY_TOUCH, Q_RELAY_EXISTS, Q_RELAY_LIST,
+    Q_TOKEN_INSERT, Q_TOKEN_LIST, Q_TOKEN_REVOKE, Q_TOKEN_LIVE, Q_TOKEN_PREFIX,
     Q_SV_CREATE, Q_SV_MAX, Q_SV_NAME, Q_SV_INSERT,
     Q_COUNT
 };
@@ -130,6 +131,14 @@ static const char *const SQL[Q_COUNT] = {
                       "frames = frames + excluded.frames",
     [Q_RELAY_EXISTS] = "SELECT 1 FROM relays WHERE name = ?1",
     [Q_RELAY_LIST] = "SELECT name, created_at, last_seen_at, frames FROM relays ORDER BY name LIMIT 1000",
+    [Q_TOKEN_INSERT] = "INSERT INTO tokens(name, role, prefix, hash, created_at) VALUES(?1, ?2, ?3, ?4, " NOW ")",
+    [Q_TOKEN_LIST] = "SELECT id, name, role, prefix, created_at, revoked_at FROM tokens ORDER BY id LIMIT 1000",
+    /* by name, or by id when the text is one: CAST keeps a name like "7x" from matching id 7 */
+    [Q_TOKEN_REVOKE] = "UPDATE tokens SET revoked_at = " NOW " WHERE revoked_at IS NULL "
+                       "AND (name = ?1 OR CAST(id AS TEXT) = ?1)",
+    [Q_TOKEN_LIVE] = "SELECT count(*) FROM tokens WHERE revoked_at IS NULL",
+    [Q_TOKEN_PREFIX] = "SELECT id, role, name, hash FROM tokens WHERE revoked_at IS NULL AND prefix = ?1 "
+                       "ORDER BY id LIMIT 4",
     /* schema_version is the one table this file creates: migrations are recorded in it */
     [Q_SV_CREATE] = "CREATE TABLE IF NOT EXISTS schema_version (version INTEGER PRIMARY KEY, name TEXT NOT NULL, "
                     "applied_at TEXT NOT NULL)",
@@ -196,6 +205,7 @@ struct db {
     db_stats_t stats;              /* under smu; rows_queued and wal_bytes filled by db_stats */
     pthread_mutex_t smu;
     int interrupted;
+    int beside;                    /* a tool's handle beside a running server: no run marking */
 };
 
 static double now_s(void)
@@ -996,7 +1006,7 @@ static shl_code start(db *d, const char *migrations_dir, shl_err *e)
     shl_code rc = conn_open(&d->w, d->path, 0, e);
     if (rc == SHL_OK)
         rc = migrate(d, migrations_dir, e);
-    if (rc == SHL_OK && (rc = tx_open(d, e)) == SHL_OK) {
+    if (rc == SHL_OK && !d->beside && (rc = tx_open(d, e)) == SHL_OK) {
         rc = exec_q(&d->w, Q_RUNS_INTERRUPT, NULL, e, NULL);
         d->interrupted = rc == SHL_OK ? sqlite3_changes(d->w.h) : 0;
         rc = tx_close(d, rc, e);
@@ -1011,7 +1021,7 @@ static shl_code start(db *d, const char *migrations_dir, shl_err *e)
     return rc;
 }
 
-db *db_open(const char *path, const char *migrations_dir, shl_err *e)
+static db *open_db(const char *path, const char *migrations_dir, int beside, shl_err *e)
 {
     if (!path || !*path || strcmp(path, ":memory:") == 0) {
         shl_fail(e, SHL_EINVAL, "path", "a database file path is required (not \":memory:\")");
@@ -1030,6 +1040,7 @@ db *db_open(const char *path, const char *migrations_dir, shl_err *e)
         return NULL;
     }
     d->path = p;
+    d->beside = beside;
     pthread_condattr_t ca;
     pthread_condattr_init(&ca);
     pthread_condattr_setclock(&ca, CLOCK_MONOTONIC); /* the flusher's deadlines come from now_s() */
@@ -1045,6 +1056,16 @@ db *db_open(const char *path, const char *migrations_dir, shl_err *e)
         return NULL;
     }
     return d;
+}
+
+db *db_open(const char *path, const char *migrations_dir, shl_err *e)
+{
+    return open_db(path, migrations_dir, 0, e);
+}
+
+db *db_open_beside(const char *path, const char *migrations_dir, shl_err *e)
+{
+    return open_db(path, migrations_dir, 1, e);
 }
 
 void db_close(db *d)
@@ -1642,6 +1663,77 @@ shl_code db_relay_list(db *d, char **json, shl_err *e)
 {
     shl_code rc = check_page(d, 0, json, e);
     return rc ? rc : read_json(d, -1, NULL, -1, NULL, Q_RELAY_LIST, json, e, NULL);
+}
+
+/* ---- access tokens ----------------------------------------------------------------------- */
+
+shl_code db_token_create(db *d, const char *name, const char *role, const char *prefix, const char *hash_hex,
+                         int64_t *id, shl_err *e)
+{
+    shl_code rc;
+    if ((rc = check_db(d, e)) || (rc = check_out(id, "id", e)) || (rc = check_name(name, "name", e)))
+        return rc;
+    if (!role || (strcmp(role, "operator") && strcmp(role, "viewer")))
+        return shl_fail(e, SHL_EINVAL, "role", "must be operator or viewer");
+    if (!prefix || !hash_hex || strlen(prefix) > 16 || strlen(hash_hex) != 64)
+        return shl_fail(e, SHL_EINVAL, "hash", "a token's prefix and SHA-256 hex are needed");
+    if ((rc = tx_begin(d, e)))
+        return rc;
+    int src = SQLITE_OK;
+    rc = exec_q(&d->w, Q_TOKEN_INSERT, &src, e, "tttt", name, role, prefix, hash_hex);
+    if (rc != SHL_OK && (src & 0xff) == SQLITE_CONSTRAINT)
+        rc = shl_fail(e, SHL_ESTATE, "name", "a live token is named \"%s\" already: revoke it or pick another name",
+                      name);
+    int64_t tid = sqlite3_last_insert_rowid(d->w.h);
+    if ((rc = tx_end(d, rc, e)) == SHL_OK)
+        *id = tid;
+    return rc;
+}
+
+shl_code db_token_list(db *d, char **json, shl_err *e)
+{
+    shl_code rc = check_page(d, 0, json, e);
+    return rc ? rc : read_json(d, -1, NULL, -1, NULL, Q_TOKEN_LIST, json, e, NULL);
+}
+
+shl_code db_token_revoke(db *d, const char *name_or_id, shl_err *e)
+{
+    shl_code rc;
+    if ((rc = check_db(d, e)) || (rc = check_name(name_or_id, "name", e)) || (rc = tx_begin(d, e)))
+        return rc;
+    rc = exec_q(&d->w, Q_TOKEN_REVOKE, NULL, e, "t", name_or_id);
+    if (rc == SHL_OK && sqlite3_changes(d->w.h) == 0)
+        rc = shl_fail(e, SHL_ENOTFOUND, "name", "no live token is named (or has the id) \"%s\"", name_or_id);
+    return tx_end(d, rc, e);
+}
+
+shl_code db_token_find(db *d, const char *prefix, db_token out[DB_TOKEN_CANDIDATES], int *n, int64_t *live,
+                       shl_err *e)
+{
+    shl_code rc;
+    if ((rc = check_db(d, e)) || (rc = check_out(n, "n", e)) || (rc = check_out(live, "live", e)))
+        return rc;
+    *n = 0;
+    *live = 0;
+    conn *c = reader_get(d);
+    int found = 0;
+    rc = exec_q(c, Q_RBEGIN, NULL, e, NULL);
+    if (rc == SHL_OK)
+        rc = lookup(c, Q_TOKEN_LIVE, live, &found, e, NULL);
+    sqlite3_stmt *st;
+    if (rc == SHL_OK && prefix && (rc = bind(c, Q_TOKEN_PREFIX, &st, e, "t", prefix)) == SHL_OK) {
+        int s;
+        while (*n < DB_TOKEN_CANDIDATES && (s = sqlite3_step(st)) == SQLITE_ROW) {
+            db_token *t = &out[(*n)++];
+            t->id = sqlite3_column_int64(st, 0);
+            snprintf(t->role, sizeof t->role, "%s", (const char *)sqlite3_column_text(st, 1));
+            snprintf(t->name, sizeof t->name, "%s", (const char *)sqlite3_column_text(st, 2));
+            snprintf(t->hash, sizeof t->hash, "%s", (const char *)sqlite3_column_text(st, 3));
+        }
+        finish(st);
+    }
+    reader_put(d, c);
+    return rc;
 }
 
 /* ---- figures ---------------------------------------------------------------------------- */

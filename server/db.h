@@ -82,6 +82,10 @@ typedef struct db db;
  *  when the file cannot be opened, SHL_ESTATE/ERANGE/ENOMEM "db" when SQLite fails. */
 db *db_open(const char *path, const char *migrations_dir, shl_err *e);
 
+/** db_open for a tool working beside a server that may be running on the same file
+ *  (`shoald token`): it migrates, but leaves the runs' states alone. */
+db *db_open_beside(const char *path, const char *migrations_dir, shl_err *e);
+
 /** Commits what is queued (best effort: call db_flush first to see errors), stops the
  *  background flush, finalizes every statement, checkpoints the WAL (TRUNCATE) and
  *  closes. NULL is allowed. */
@@ -254,6 +258,37 @@ shl_code db_relay_touch(db *d, const char *name, int frames_added, shl_err *e);
 /** The relays by name: a JSON array of {"name","created_at","last_seen_at","frames"}
  *  (at most DB_MAX_LIMIT). */
 shl_code db_relay_list(db *d, char **json, shl_err *e);
+
+/* ---- access tokens (auth.h makes and hashes them) -------------------------------- */
+
+#define DB_TOKEN_CANDIDATES 4 /* live tokens sharing a lookup prefix that one check compares */
+
+/** Stores a live token: name (as mission names), role "operator" or "viewer", its
+ *  prefix and SHA-256 hex (auth_token_new). SHL_ESTATE "name" when a live token has the
+ *  name already. */
+shl_code db_token_create(db *d, const char *name, const char *role, const char *prefix, const char *hash_hex,
+                         int64_t *id, shl_err *e);
+
+/** Every token, live and revoked, oldest first: a JSON array of {"id","name","role",
+ *  "prefix","created_at","revoked_at"} (at most DB_MAX_LIMIT). */
+shl_code db_token_list(db *d, char **json, shl_err *e);
+
+/** Revokes the live token named name_or_id (a name, or an id in decimal).
+ *  SHL_ENOTFOUND "name" when there is none. */
+shl_code db_token_revoke(db *d, const char *name_or_id, shl_err *e);
+
+typedef struct db_token {
+    int64_t id;
+    char role[16];
+    char name[DB_MAX_NAME + 1];
+    char hash[72];
+} db_token;
+
+/** Under one read snapshot: *live gets the number of live tokens, and out[0..*n) the
+ *  live tokens whose prefix is `prefix` (NULL: none looked up), at most
+ *  DB_TOKEN_CANDIDATES. */
+shl_code db_token_find(db *d, const char *prefix, db_token out[DB_TOKEN_CANDIDATES], int *n, int64_t *live,
+                       shl_err *e);
 
 /* ---- figures for /metrics ------------------------------------------------------- */
 

@@ -32,6 +32,7 @@ typedef struct route_stat {
 struct http_server {
     struct MHD_Daemon *d;
     char root[PATH_MAX];
+    char cors[256]; /* "" none, "*" any, else the one origin allowed */
     http_handler handler;
     void *ctx;
     pthread_mutex_t lock;
@@ -137,7 +138,26 @@ void http_metrics_text(http_server *s, char **out, size_t *len, size_t *cap)
     pthread_mutex_unlock(&s->lock);
 }
 
-static enum MHD_Result send_res(struct MHD_Connection *c, http_res *res)
+/* The Origin of a request CORS lets read the answer, or NULL. */
+static const char *cors_allowed(const http_server *s, struct MHD_Connection *c)
+{
+    const char *origin = MHD_lookup_connection_value(c, MHD_HEADER_KIND, "Origin");
+    if (!s->cors[0] || !origin)
+        return NULL;
+    return !strcmp(s->cors, "*") || !strcmp(s->cors, origin) ? origin : NULL;
+}
+
+static void add_cors(const http_server *s, struct MHD_Connection *c, struct MHD_Response *r)
+{
+    const char *origin = cors_allowed(s, c);
+    if (!origin)
+        return;
+    MHD_add_response_header(r, "Access-Control-Allow-Origin", origin);
+    MHD_add_response_header(r, "Vary", "Origin");
+    MHD_add_response_header(r, "Access-Control-Expose-Headers", "Location, Retry-After, WWW-Authenticate");
+}
+
+static enum MHD_Result send_res(const http_server *s, struct MHD_Connection *c, http_res *res)
 {
     struct MHD_Response *r = MHD_create_response_from_buffer(res->len, res->body, MHD_RESPMEM_MUST_FREE);
     if (!r) {
@@ -152,6 +172,14 @@ static enum MHD_Result send_res(struct MHD_Connection *c, http_res *res)
         MHD_add_response_header(r, MHD_HTTP_HEADER_LOCATION, res->location);
     if (res->allow[0])
         MHD_add_response_header(r, MHD_HTTP_HEADER_ALLOW, res->allow);
+    if (res->www_authenticate[0])
+        MHD_add_response_header(r, MHD_HTTP_HEADER_WWW_AUTHENTICATE, res->www_authenticate);
+    if (res->retry_after > 0) {
+        char ra[16];
+        snprintf(ra, sizeof ra, "%d", res->retry_after);
+        MHD_add_response_header(r, MHD_HTTP_HEADER_RETRY_AFTER, ra);
+    }
+    add_cors(s, c, r);
     enum MHD_Result ok = MHD_queue_response(c, res->status, r);
     MHD_destroy_response(r);
     return ok;
@@ -208,7 +236,7 @@ static enum MHD_Result serve_file(http_server *s, struct MHD_Connection *c, cons
     if (!safe_path(url)) {
         error_res(&res, 400, "EINVAL", "path", "not a plain path");
         *status = res.status;
-        return send_res(c, &res);
+        return send_res(s, c, &res);
     }
     char path[PATH_MAX + 1100]; /* the root, a path safe_path capped at 1024, an index */
     snprintf(path, sizeof path, "%s%s", s->root, url);
@@ -231,7 +259,7 @@ static enum MHD_Result serve_file(http_server *s, struct MHD_Connection *c, cons
             close(fd);
         error_res(&res, 404, "ENOTFOUND", "path", "no such file");
         *status = res.status;
-        return send_res(c, &res);
+        return send_res(s, c, &res);
     }
     struct MHD_Response *r = MHD_create_response_from_fd((uint64_t)st.st_size, fd);
     if (!r) {
@@ -295,11 +323,32 @@ static enum MHD_Result handle(void *cls, struct MHD_Connection *c, const char *u
         memset(&res, 0, sizeof res);
         error_res(&res, 413, "ERANGE", "body", "the request body is larger than 4 MiB");
         status = 413;
-        ok = send_res(c, &res);
+        ok = send_res(s, c, &res);
+    } else if (!strcmp(method, "OPTIONS") && cors_allowed(s, c)) {
+        /* a preflight from the allowed origin: what it may send */
+        http_res res;
+        memset(&res, 0, sizeof res);
+        res.status = 204;
+        res.body = strdup("");
+        struct MHD_Response *r = res.body ? MHD_create_response_from_buffer(0, res.body, MHD_RESPMEM_MUST_FREE) : NULL;
+        if (!r) {
+            free(res.body);
+            return MHD_NO;
+        }
+        add_cors(s, c, r);
+        MHD_add_response_header(r, "Access-Control-Allow-Methods", "GET, HEAD, POST, PUT, DELETE");
+        MHD_add_response_header(r, "Access-Control-Allow-Headers", "Authorization, Content-Type, If-Match");
+        MHD_add_response_header(r, "Access-Control-Max-Age", "600");
+        status = 204;
+        ok = MHD_queue_response(c, 204, r);
+        MHD_destroy_response(r);
     } else if (!strncmp(url, "/api/", 5) || !strcmp(url, "/api") || !strcmp(url, "/metrics") ||
                !strncmp(url, "/tiles/", 7)) {
         http_req rq = {method, url, p->body ? p->body : "", p->len,
-                       MHD_lookup_connection_value(c, MHD_HEADER_KIND, MHD_HTTP_HEADER_CONTENT_TYPE), c};
+                       MHD_lookup_connection_value(c, MHD_HEADER_KIND, MHD_HTTP_HEADER_CONTENT_TYPE), c, ""};
+        const union MHD_ConnectionInfo *ci = MHD_get_connection_info(c, MHD_CONNECTION_INFO_CLIENT_ADDRESS);
+        if (ci && ci->client_addr && ci->client_addr->sa_family == AF_INET)
+            inet_ntop(AF_INET, &((const struct sockaddr_in *)ci->client_addr)->sin_addr, rq.peer, sizeof rq.peer);
         if (p->body)
             p->body[p->len] = '\0';
         http_res res;
@@ -312,14 +361,14 @@ static enum MHD_Result handle(void *cls, struct MHD_Connection *c, const char *u
         }
         status = res.status;
         snprintf(p->route, sizeof p->route, "%s", res.route[0] ? res.route : "api");
-        ok = send_res(c, &res);
+        ok = send_res(s, c, &res);
     } else if (strcmp(method, "GET") && strcmp(method, "HEAD")) {
         http_res res;
         memset(&res, 0, sizeof res);
         error_res(&res, 405, "EINVAL", "method", "static files are read with GET");
         snprintf(res.allow, sizeof res.allow, "GET, HEAD");
         status = 405;
-        ok = send_res(c, &res);
+        ok = send_res(s, c, &res);
     } else {
         ok = serve_file(s, c, url, &status);
     }
@@ -340,8 +389,8 @@ static void completed(void *cls, struct MHD_Connection *c, void **con_cls, enum 
     }
 }
 
-http_server *http_start(const char *iface, int port, int threads, const char *web_root, http_handler handler,
-                        void *ctx, shl_err *e)
+http_server *http_start(const char *iface, int port, int threads, const char *web_root, const char *cors_origin,
+                        http_handler handler, void *ctx, shl_err *e)
 {
     if (port < 1 || port > 65535) {
         shl_fail(e, SHL_EINVAL, "port", "must be 1..65535, got %d", port);
@@ -357,6 +406,12 @@ http_server *http_start(const char *iface, int port, int threads, const char *we
         shl_fail(e, SHL_ENOTFOUND, "web_root", "cannot open the web root %s: %s", web_root, strerror(errno));
         return NULL;
     }
+    if (cors_origin && strlen(cors_origin) >= sizeof s->cors) {
+        free(s);
+        shl_fail(e, SHL_ERANGE, "cors_origin", "longer than %zu bytes", sizeof s->cors - 1);
+        return NULL;
+    }
+    snprintf(s->cors, sizeof s->cors, "%s", cors_origin ? cors_origin : "");
     s->handler = handler;
     s->ctx = ctx;
     pthread_mutex_init(&s->lock, NULL);

@@ -29,6 +29,7 @@ typedef struct http_req {
     size_t len;
     const char *content_type; /* NULL when absent */
     void *conn;              /* for http_query / http_header */
+    char peer[48];           /* the client's address, "127.0.0.1" */
 } http_req;
 
 typedef struct http_res {
@@ -39,6 +40,8 @@ typedef struct http_res {
     char location[128];      /* a Location header when not empty */
     char allow[64];          /* an Allow header when not empty (405) */
     char route[64];          /* the route template, for the metrics ("GET /api/missions/{id}") */
+    char www_authenticate[96]; /* a WWW-Authenticate header when not empty (401) */
+    int retry_after;         /* a Retry-After header in seconds when > 0 (429) */
 } http_res;
 
 /** The request's query argument `key` (decoded), or NULL. */
@@ -55,9 +58,13 @@ typedef struct http_server http_server;
 
 /** Serves on iface:port (NULL: every interface) with `threads` pool threads;
  *  requests under /api/, /tiles/ and /metrics go to handler(ctx, …), the rest to the
- *  files of web_root. */
-http_server *http_start(const char *iface, int port, int threads, const char *web_root, http_handler handler,
-                        void *ctx, shl_err *e);
+ *  files of web_root. cors_origin: NULL or "" for no cross-origin access (the default:
+ *  browsers then refuse other origins' scripts the answers), "*" for any origin, or one
+ *  origin ("https://ops.example.org") whose requests get Access-Control-Allow-Origin
+ *  and whose preflight OPTIONS requests are answered 204 here, before any token check
+ *  (browsers send none on a preflight). */
+http_server *http_start(const char *iface, int port, int threads, const char *web_root, const char *cors_origin,
+                        http_handler handler, void *ctx, shl_err *e);
 
 /** Prometheus text for the request metrics (appended to out, a malloc'd growing
  *  buffer of *len bytes). */

@@ -14,6 +14,7 @@
 #include <string.h>
 #include <sys/socket.h>
 
+#include "auth.h"
 #include "relay.h"
 
 #define STATUS_CACHE 512 /* topics whose latest status is kept */
@@ -27,6 +28,7 @@ typedef struct hmsg {
 } hmsg;
 
 typedef struct client {
+    int64_t key; /* whose token: hub_auth_fn's key */
     struct lws *wsi;
     struct client *next;
     char topic[HUB_TOPIC];
@@ -56,6 +58,9 @@ struct hub {
     int n_status;
     int port;
     lws_retry_bo_t retry;
+    hub_auth_fn auth;
+    void *auth_ctx;
+    int per_key;
 };
 
 static hmsg *msg_new(const char *topic, const char *json, size_t len, int frame)
@@ -218,6 +223,33 @@ static void unlink_client(hub *h, client *c)
     }
 }
 
+/* The handshake's token (header, else query) through the auth callback, and the key's
+ * share of watchers: 1 to let it in, with c->key set. */
+static int admit(hub *h, struct lws *wsi, client *c)
+{
+    int64_t key = 0;
+    if (h->auth) {
+        char buf[256];
+        const char *token = NULL;
+        if (lws_hdr_copy(wsi, buf, sizeof buf, WSI_TOKEN_HTTP_AUTHORIZATION) > 0)
+            token = auth_bearer(buf);
+        char arg[128];
+        if (!token)
+            token = lws_get_urlarg_by_name(wsi, "access_token=", arg, sizeof arg);
+        if (!h->auth(h->auth_ctx, token, &key))
+            return 0;
+    }
+    if (h->per_key > 0 && key != 0) {
+        int n = 0;
+        for (const client *o = h->clients; o; o = o->next)
+            n += o->key == key;
+        if (n >= h->per_key)
+            return 0;
+    }
+    c->key = key;
+    return 1;
+}
+
 static int callback(struct lws *wsi, enum lws_callback_reasons reason, void *user, void *in, size_t len)
 {
     struct lws_context *ctx = lws_get_context(wsi);
@@ -226,10 +258,20 @@ static int callback(struct lws *wsi, enum lws_callback_reasons reason, void *use
     if (!h)
         return 0;
     switch (reason) {
-    case LWS_CALLBACK_ESTABLISHED:
+    case LWS_CALLBACK_FILTER_PROTOCOL_CONNECTION:
+        if (!admit(h, wsi, c)) {
+            pthread_mutex_lock(&h->lock);
+            h->stats.refused++;
+            pthread_mutex_unlock(&h->lock);
+            return 1;
+        }
+        break;
+    case LWS_CALLBACK_ESTABLISHED: {
         if (h->n_clients >= HUB_MAX_CLIENTS)
             return -1;
+        int64_t key = c->key;
         memset(c, 0, sizeof *c);
+        c->key = key;
         c->wsi = wsi;
         c->next = h->clients;
         h->clients = c;
@@ -246,6 +288,7 @@ static int callback(struct lws *wsi, enum lws_callback_reasons reason, void *use
         }
         reply(h, c, json_pack("{s:s,s:s,s:i}", "type", "hello", "server", "shoald", "version", 1));
         break;
+    }
     case LWS_CALLBACK_CLOSED:
         unlink_client(h, c);
         break;
@@ -304,7 +347,7 @@ static void *service(void *arg)
     return NULL;
 }
 
-hub *hub_start(const char *iface, int port, shl_err *e)
+hub *hub_start(const char *iface, int port, hub_auth_fn auth, void *auth_ctx, int per_key, shl_err *e)
 {
     if (port < 0 || port > 65535) {
         shl_fail(e, SHL_EINVAL, "ws_port", "must be in 0..65535, got %d", port);
@@ -316,6 +359,9 @@ hub *hub_start(const char *iface, int port, shl_err *e)
         return NULL;
     }
     pthread_mutex_init(&h->lock, NULL);
+    h->auth = auth;
+    h->auth_ctx = auth_ctx;
+    h->per_key = per_key;
     lws_set_log_level(LLL_ERR, NULL);
     struct lws_context_creation_info info;
     memset(&info, 0, sizeof info);

@@ -18,6 +18,12 @@
  * nor the other clients wait. Events, status and summaries are never dropped for a
  * frame: when the queue is full of them the oldest of any kind goes.
  *
+ * Access: the handshake carries a token as "Authorization: Bearer TOKEN" or as the
+ * query ?access_token=TOKEN (browsers cannot set headers on a websocket); hub_start's
+ * auth callback says whether it may connect and as which key (a token's id; 0 for no
+ * token), and at most per_key watchers share a token (HUB_MAX_CLIENTS in all). A refused
+ * handshake is closed before the upgrade.
+ *
  * Threads: hub_publish may be called from any thread (it copies the message into an
  * inbox and wakes the service thread with lws_cancel_service, the only lws call other
  * threads make); everything else lws happens on the service thread.
@@ -43,11 +49,17 @@ typedef struct hub hub;
 typedef struct hub_stats {
     long clients;
     uint64_t published, sent, dropped, inbox_dropped;
+    uint64_t refused; /* handshakes refused: no or a bad token, or over the key's limit */
 } hub_stats;
 
+/** Whether a handshake presenting token (NULL: none) may connect: 1 with *key set (the
+ *  token's id, 0 for none), else 0. Called on the service thread. */
+typedef int (*hub_auth_fn)(void *ctx, const char *token, int64_t *key);
+
 /** Listens on iface:port ("127.0.0.1", or NULL for every interface; port 0 picks a
- *  free one, see hub_port) and starts the service thread. NULL with e set. */
-hub *hub_start(const char *iface, int port, shl_err *e);
+ *  free one, see hub_port) and starts the service thread. auth NULL: anyone connects;
+ *  per_key ≤ 0: no limit but HUB_MAX_CLIENTS. NULL with e set. */
+hub *hub_start(const char *iface, int port, hub_auth_fn auth, void *auth_ctx, int per_key, shl_err *e);
 int hub_port(const hub *h);
 
 /** Queues a JSON text message for every watcher of topic ("run:12", "relay:boat") —

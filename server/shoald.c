@@ -2,7 +2,12 @@
  * shoald.c — the Shoal server: configuration (flags over environment over a config
  * file over defaults), start-up of the store, the websocket hub, the run pool and the
  * HTTP server, a demo mission on first start, and an orderly stop on SIGINT/SIGTERM
- * (waited for in a signal thread: a handler could not wake the libraries' polls). */
+ * (waited for in a signal thread: a handler could not wake the libraries' polls); and
+ * the `shoald token` tool that makes, lists and revokes access tokens (auth.h).
+ *
+ * Access at start-up: while the store holds no live token shoald listens on loopback
+ * only (it refuses another --bind) and says so loudly; once a token exists every
+ * request needs one, and any address may be bound. */
 #include <errno.h>
 #include <jansson.h>
 #include <limits.h>
@@ -14,8 +19,11 @@
 #include <time.h>
 #include <unistd.h>
 
+#include <arpa/inet.h>
+
 #include "../engine/mission.h"
 #include "api.h"
+#include "auth.h"
 #include "db.h"
 #include "http.h"
 #include "hub.h"
@@ -23,7 +31,8 @@
 #include "vdir.h"
 
 typedef struct config {
-    int port, ws_port, workers;
+    int port, ws_port, workers, rate_limit, ws_per_token;
+    char cors_origin[256];
     char bind[64], db[PATH_MAX], web_root[PATH_MAX], migrations[PATH_MAX], vehicles[PATH_MAX], rules[PATH_MAX];
     char demo[PATH_MAX], log_level[16], ws_url[256], tiles[PATH_MAX];
 } config;
@@ -51,6 +60,9 @@ static const option OPTIONS[] = {
     OPT_S("--log-level", "SHOAL_LOG_LEVEL", "log_level", "error, warn, info or debug", log_level),
     OPT_S("--ws-url", "SHOAL_WS_URL", "ws_url", "websocket URL the browser is told (behind a proxy, e.g. /ws)", ws_url),
     OPT_S("--tiles", "SHOAL_TILES", "tiles", "an MBTiles chart served at /tiles/{z}/{x}/{y}", tiles),
+    OPT_S("--cors-origin", "SHOAL_CORS_ORIGIN", "cors_origin", "an origin allowed to call the API from its pages (\"*\": any; \"\": none)", cors_origin),
+    OPT_I("--rate-limit", "SHOAL_RATE_LIMIT", "rate_limit", "API requests a second per client, bursts of twice that (0: no limit)", rate_limit),
+    OPT_I("--ws-per-token", "SHOAL_WS_PER_TOKEN", "ws_per_token", "websocket watchers one token may hold at once", ws_per_token),
 };
 #define N_OPTIONS (sizeof OPTIONS / sizeof OPTIONS[0])
 
@@ -176,6 +188,8 @@ static void default_paths(void)
     cfg.port = 8080;
     cfg.ws_port = 8081;
     cfg.workers = 2;
+    cfg.rate_limit = 200;
+    cfg.ws_per_token = 64;
     snprintf(cfg.bind, sizeof cfg.bind, "127.0.0.1");
     snprintf(cfg.db, sizeof cfg.db, "shoal.db");
     snprintf(cfg.web_root, sizeof cfg.web_root, "%.*s/web", PATH_MAX - 8, base);
@@ -232,6 +246,10 @@ static int configure(int argc, char **argv)
         fprintf(stderr, "shoald: --workers must be 1..64\n");
         return -1;
     }
+    if (cfg.ws_per_token < 1 || cfg.ws_per_token > HUB_MAX_CLIENTS) {
+        fprintf(stderr, "shoald: --ws-per-token must be 1..%d\n", HUB_MAX_CLIENTS);
+        return -1;
+    }
     if (log_rank(cfg.log_level) < 0) {
         fprintf(stderr, "shoald: --log-level must be error, warn, info or debug\n");
         return -1;
@@ -265,8 +283,134 @@ static void load_demo(db *d)
     free(text);
 }
 
+static int is_loopback(const char *addr)
+{
+    struct in_addr a;
+    return inet_pton(AF_INET, addr, &a) == 1 && (ntohl(a.s_addr) >> 24) == 127;
+}
+
+/* ---- shoald token ------------------------------------------------------------------- */
+
+static void token_usage(FILE *f)
+{
+    fprintf(f, "usage: shoald token create --role operator|viewer --name NAME [shoald options]\n"
+               "       shoald token list [--json] [shoald options]\n"
+               "       shoald token revoke NAME|ID [shoald options]\n"
+               "  Access tokens of the database shoald would open (--db, $SHOAL_DB or the config\n"
+               "  file); works while shoald runs. A new token is printed once: only its hash is kept.\n");
+}
+
+static int token_fail(const char *verb, const shl_err *e)
+{
+    fprintf(stderr, "shoald: token %s: %s%s%s\n", verb, e->field, e->field[0] ? ": " : "", e->msg);
+    return 1;
+}
+
+static int cmd_token(int argc, char **argv)
+{
+    const char *verb = argc > 2 ? argv[2] : NULL;
+    if (!verb || !strcmp(verb, "--help") || !strcmp(verb, "-h")) {
+        token_usage(verb ? stdout : stderr);
+        return verb ? 0 : 2;
+    }
+    if (strcmp(verb, "create") && strcmp(verb, "list") && strcmp(verb, "revoke")) {
+        fprintf(stderr, "shoald: token: unknown command \"%s\" (create, list or revoke)\n", verb);
+        return 2;
+    }
+    /* the token's own arguments out, shoald's options (--db …) on to configure() */
+    const char *role = NULL, *name = NULL, *which = NULL;
+    int json = 0, n = 1;
+    char **rest = calloc((size_t)argc + 1, sizeof *rest);
+    if (!rest)
+        return 1;
+    rest[0] = argv[0];
+    for (int i = 3; i < argc; i++) {
+        if (!strcmp(argv[i], "--role") && i + 1 < argc)
+            role = argv[++i];
+        else if (!strcmp(argv[i], "--name") && i + 1 < argc)
+            name = argv[++i];
+        else if (!strcmp(argv[i], "--json"))
+            json = 1;
+        else if (argv[i][0] != '-' && !which && !strcmp(verb, "revoke"))
+            which = argv[i];
+        else
+            rest[n++] = argv[i];
+    }
+    int rc = configure(n, rest);
+    free(rest);
+    if (rc)
+        return 2;
+    if (!strcmp(verb, "create") && (!name || auth_role_parse(role) == AUTH_NONE)) {
+        fprintf(stderr, "shoald: token create: %s\n",
+                !name ? "--name NAME is required (who or what holds the token)" : "--role must be operator or viewer");
+        return 2;
+    }
+    if (!strcmp(verb, "revoke") && !which) {
+        fprintf(stderr, "shoald: token revoke: which token? give its name or id (shoald token list)\n");
+        return 2;
+    }
+    shl_err e;
+    shl_err_clear(&e);
+    db *d = db_open_beside(cfg.db, cfg.migrations, &e);
+    if (!d)
+        return token_fail(verb, &e);
+    rc = 0;
+    if (!strcmp(verb, "create")) {
+        char tok[AUTH_TOKEN_LEN + 1], prefix[AUTH_PREFIX_LEN + 1], hash[AUTH_HASH_HEX + 1];
+        int64_t id = 0;
+        if (auth_token_new(tok, prefix, hash, &e) || db_token_create(d, name, role, prefix, hash, &id, &e)) {
+            rc = token_fail(verb, &e);
+        } else {
+            printf("%s\n", tok);
+            fprintf(stderr, "shoald: token %lld \"%s\" (%s) made; it is shown only now: keep it safe\n", (long long)id,
+                    name, role);
+        }
+    } else if (!strcmp(verb, "revoke")) {
+        if (db_token_revoke(d, which, &e))
+            rc = token_fail(verb, &e);
+        else
+            fprintf(stderr, "shoald: token \"%s\" revoked\n", which);
+    } else {
+        char *list = NULL;
+        json_t *arr = NULL;
+        if (db_token_list(d, &list, &e)) {
+            rc = token_fail(verb, &e);
+        } else if (json) {
+            printf("%s\n", list);
+        } else if ((arr = json_loads(list, 0, NULL))) {
+            printf("%-5s %-24s %-9s %-9s %-25s %s\n", "id", "name", "role", "prefix", "created", "revoked");
+            size_t i;
+            json_t *t;
+            json_array_foreach(arr, i, t) {
+                const char *rv = json_string_value(json_object_get(t, "revoked_at"));
+                printf("%-5lld %-24s %-9s %-9s %-25s %s\n", (long long)json_integer_value(json_object_get(t, "id")),
+                       json_string_value(json_object_get(t, "name")), json_string_value(json_object_get(t, "role")),
+                       json_string_value(json_object_get(t, "prefix")),
+                       json_string_value(json_object_get(t, "created_at")), rv ? rv : "-");
+            }
+        }
+        json_decref(arr);
+        free(list);
+    }
+    db_close(d);
+    return rc;
+}
+
+/* The websocket handshake's token, judged as the API judges a request's. */
+static int ws_auth(void *ctx, const char *token, int64_t *key)
+{
+    db_token who;
+    memset(&who, 0, sizeof who);
+    shl_err e;
+    auth_role r = api_authenticate(ctx, token, &who, &e);
+    *key = who.id;
+    return r != AUTH_NONE;
+}
+
 int main(int argc, char **argv)
 {
+    if (argc > 1 && !strcmp(argv[1], "token"))
+        return cmd_token(argc, argv);
     if (configure(argc, argv))
         return 2;
     /* SIGPIPE from a watcher gone away must not kill the server; the others wait for
@@ -288,8 +432,40 @@ int main(int argc, char **argv)
     if (interrupted)
         logf_(1, "%d run(s) were flying when the server last stopped: marked interrupted", interrupted);
     load_demo(d);
+    db_token none[DB_TOKEN_CANDIDATES];
+    int n_none = 0;
+    int64_t live = 0;
+    if (db_token_find(d, NULL, none, &n_none, &live, &e) != SHL_OK) {
+        logf_(0, "database %s: %s", cfg.db, e.msg);
+        db_close(d);
+        return 1;
+    }
+    if (live == 0 && !is_loopback(cfg.bind)) {
+        logf_(0, "--bind %s: the database holds no access token, so shoald serves on loopback only. Make one "
+                 "first: shoald token create --role operator --name NAME --db %s",
+              cfg.bind, cfg.db);
+        db_close(d);
+        return 2;
+    }
+    if (live == 0)
+        logf_(1, "NO ACCESS TOKENS: serving without authentication, on loopback (%s) only. Anyone on this machine "
+                 "can read and change everything. Make a token to require one: shoald token create --role "
+                 "operator --name NAME",
+              cfg.bind);
+    else
+        logf_(2, "%lld live access token(s): every request needs one", (long long)live);
+    static api a;
+    a.open_ok = is_loopback(cfg.bind);
+    a.ws_per_token = cfg.ws_per_token;
+    a.rate_limit = cfg.rate_limit;
+    if (cfg.rate_limit > 0 && !(a.limiter = auth_limiter_new(cfg.rate_limit, 2.0 * cfg.rate_limit, &e))) {
+        logf_(0, "%s: %s", e.field, e.msg);
+        db_close(d);
+        return 1;
+    }
+    a.d = d;
     const char *iface = strcmp(cfg.bind, "0.0.0.0") ? cfg.bind : NULL;
-    hub *h = hub_start(iface, cfg.ws_port, &e);
+    hub *h = hub_start(iface, cfg.ws_port, ws_auth, &a, cfg.ws_per_token, &e);
     if (!h) {
         logf_(0, "%s: %s", e.field, e.msg);
         db_close(d);
@@ -302,8 +478,6 @@ int main(int argc, char **argv)
         db_close(d);
         return 1;
     }
-    static api a;
-    a.d = d;
     a.runs = runs;
     a.h = h;
     a.ws_port = hub_port(h);
@@ -319,7 +493,7 @@ int main(int argc, char **argv)
         db_close(d);
         return 1;
     }
-    http_server *hs = http_start(iface, cfg.port, 2, cfg.web_root, api_handle, &a, &e);
+    http_server *hs = http_start(iface, cfg.port, 2, cfg.web_root, cfg.cors_origin, api_handle, &a, &e);
     if (!hs) {
         logf_(0, "%s: %s", e.field, e.msg);
         rm_destroy(runs);
@@ -340,6 +514,7 @@ int main(int argc, char **argv)
     rm_destroy(runs);
     hub_stop(h);
     tile_close(a.tiles);
+    auth_limiter_free(a.limiter);
     db_close(d);
     return 0;
 }

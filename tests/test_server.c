@@ -60,9 +60,10 @@ static int connect_to(int port)
     return fd;
 }
 
-/* One HTTP/1.1 request with Connection: close; returns the status, *body malloc'd. */
-static int http(const server *s, const char *method, const char *path, const char *type, const char *body, size_t len,
-                const char *extra_headers, char **out)
+/* One HTTP/1.1 request with Connection: close; returns the status, *out the body and
+ * *head_out the status line and headers (each malloc'd, when asked for). */
+static int http_ex(const server *s, const char *method, const char *path, const char *type, const char *body,
+                   size_t len, const char *extra_headers, char **head_out, char **out)
 {
     int fd = connect_to(s->port);
     if (fd < 0)
@@ -96,8 +97,16 @@ static int http(const server *s, const char *method, const char *path, const cha
     char *b = strstr(buf, "\r\n\r\n");
     if (out)
         *out = strdup(b ? b + 4 : "");
+    if (head_out)
+        *head_out = strndup(buf, b ? (size_t)(b - buf) : got);
     free(buf);
     return status;
+}
+
+static int http(const server *s, const char *method, const char *path, const char *type, const char *body, size_t len,
+                const char *extra_headers, char **out)
+{
+    return http_ex(s, method, path, type, body, len, extra_headers, NULL, out);
 }
 
 static json_t *http_json(const server *s, const char *method, const char *path, const char *body, int want)
@@ -172,7 +181,9 @@ typedef struct ws {
     size_t len;
 } ws;
 
-static ws *ws_open(const server *s, int rcvbuf)
+/* A handshake on path with extra header lines: the client, or NULL (with *head the
+ * server's answer's first line when head is given) when the server did not upgrade. */
+static ws *ws_try(const server *s, int rcvbuf, const char *path, const char *headers, char *status_line, size_t n_line)
 {
     ws *w = calloc(1, sizeof *w);
     w->fd = socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
@@ -181,23 +192,41 @@ static ws *ws_open(const server *s, int rcvbuf)
     struct sockaddr_in sa = {.sin_family = AF_INET, .sin_port = htons((uint16_t)s->ws_port),
                              .sin_addr.s_addr = htonl(INADDR_LOOPBACK)};
     ck_assert_int_eq(connect(w->fd, (struct sockaddr *)&sa, sizeof sa), 0);
-    const char *req = "GET / HTTP/1.1\r\nHost: 127.0.0.1\r\nUpgrade: websocket\r\nConnection: Upgrade\r\n"
-                      "Sec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\nSec-WebSocket-Version: 13\r\n\r\n";
-    ck_assert(write(w->fd, req, strlen(req)) == (ssize_t)strlen(req));
-    /* the 101 and its headers */
+    char req[1024];
+    int rn = snprintf(req, sizeof req,
+                      "GET %s HTTP/1.1\r\nHost: 127.0.0.1\r\nUpgrade: websocket\r\nConnection: Upgrade\r\n"
+                      "Sec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\nSec-WebSocket-Version: 13\r\n%s\r\n",
+                      path, headers);
+    ck_assert(write(w->fd, req, (size_t)rn) == rn);
+    /* the answer's head: a 101 and its headers, or a refusal (or a close) */
     char head[2048];
     size_t got = 0;
     while (got < sizeof head - 1) {
         ssize_t r = read(w->fd, head + got, 1);
-        ck_assert(r == 1);
+        if (r != 1)
+            break;
         got++;
         if (got >= 4 && !memcmp(head + got - 4, "\r\n\r\n", 4))
             break;
     }
     head[got] = '\0';
-    ck_assert_msg(strstr(head, " 101 ") != NULL, "no upgrade: %s", head);
+    if (status_line)
+        snprintf(status_line, n_line, "%.*s", (int)strcspn(head, "\r\n"), head);
+    if (!strstr(head, " 101 ")) {
+        close(w->fd);
+        free(w);
+        return NULL;
+    }
     /* RFC 6455's own example key and accept value */
     ck_assert(strstr(head, "s3pPLMBiTxaQ9kYGzzhZRbK+xOo=") != NULL);
+    return w;
+}
+
+static ws *ws_open(const server *s, int rcvbuf)
+{
+    char line[256];
+    ws *w = ws_try(s, rcvbuf, "/", "", line, sizeof line);
+    ck_assert_msg(w != NULL, "no upgrade: %s", line);
     return w;
 }
 
@@ -967,6 +996,274 @@ START_TEST(configuration_from_file_and_environment)
 }
 END_TEST
 
+
+/* ---- access, limits ------------------------------------------------------------------- */
+
+/* `shoald token create` on the server's database, while it runs: the token. */
+static void make_token(const server *s, const char *role, const char *name, char out[64])
+{
+    const char *bin = getenv("SHOALD_BIN");
+    char cmd[1024];
+    snprintf(cmd, sizeof cmd, "%s token create --role %s --name %s --db %s/shoal.db 2>/dev/null",
+             bin ? bin : "build/shoald", role, name, s->dir);
+    FILE *p = popen(cmd, "r");
+    ck_assert_ptr_nonnull(p);
+    ck_assert_ptr_nonnull(fgets(out, 64, p));
+    ck_assert_int_eq(pclose(p), 0);
+    out[strcspn(out, "\n")] = '\0';
+    ck_assert_msg(strlen(out) == 54 && !strncmp(out, "shoal_", 6), "not a token: %s", out);
+}
+
+static int shoald_tool(const server *s, const char *args)
+{
+    const char *bin = getenv("SHOALD_BIN");
+    char cmd[1024];
+    snprintf(cmd, sizeof cmd, "%s %s --db %s/shoal.db >/dev/null 2>&1", bin ? bin : "build/shoald", args, s->dir);
+    int st = system(cmd);
+    return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+}
+
+static int status_as(const server *s, const char *method, const char *path, const char *token, const char *body)
+{
+    char hdr[128] = "";
+    if (token)
+        snprintf(hdr, sizeof hdr, "Authorization: Bearer %s\r\n", token);
+    char *out = NULL;
+    int st = http(s, method, path, body ? "application/json" : NULL, body, body ? strlen(body) : 0, hdr, &out);
+    free(out);
+    return st;
+}
+
+static const char *role_of(const server *s, const char *path_with_token, const char *token, json_t **keep)
+{
+    char hdr[128] = "";
+    if (token)
+        snprintf(hdr, sizeof hdr, "Authorization: Bearer %s\r\n", token);
+    char *out = NULL;
+    ck_assert_int_eq(http(s, "GET", path_with_token, NULL, NULL, 0, hdr, &out), 200);
+    *keep = json_loads(out, 0, NULL);
+    free(out);
+    return json_string_value(json_object_get(*keep, "role"));
+}
+
+START_TEST(access_tokens_and_roles)
+{
+    server s;
+    start(&s, 1, "--demo '' --ws-per-token 2");
+    json_t *j = http_json(&s, "GET", "/api/config", NULL, 200);
+    ck_assert_str_eq(json_string_value(json_object_get(j, "auth")), "none");
+    ck_assert_int_eq(json_integer_value(json_object_get(json_object_get(j, "limits"), "ws_clients_per_token")), 2);
+    json_decref(j);
+    json_t *k = NULL;
+    ck_assert_str_eq(role_of(&s, "/api/whoami", NULL, &k), "open");
+    json_decref(k);
+
+    /* tokens made beside the running server take effect at once */
+    char op[64], vw[64];
+    make_token(&s, "operator", "ops", op);
+    make_token(&s, "viewer", "screen", vw);
+    ck_assert_int_ne(shoald_tool(&s, "token create --role viewer --name screen"), 0); /* a live name */
+    ck_assert_int_ne(shoald_tool(&s, "token create --role admin --name x"), 0);
+    j = http_json(&s, "GET", "/api/config", NULL, 200);
+    ck_assert_str_eq(json_string_value(json_object_get(j, "auth")), "token");
+    json_decref(j);
+    json_decref(http_json(&s, "GET", "/api/health", NULL, 200));
+    char *out = NULL, *head = NULL;
+    ck_assert_int_eq(http_ex(&s, "GET", "/index.html", NULL, NULL, 0, NULL, NULL, &out), 200); /* the UI loads to ask */
+    free(out);
+    ck_assert_int_eq(http_ex(&s, "GET", "/api/missions", NULL, NULL, 0, NULL, &head, &out), 401);
+    ck_assert_msg(strstr(head, "WWW-Authenticate: Bearer realm=\"shoal\"") != NULL, "%s", head);
+    free(head);
+    free(out);
+    expect_error(&s, "GET", "/api/missions", NULL, NULL, 0, NULL, 401, "token");
+    expect_error(&s, "GET", "/api/nosuch", NULL, NULL, 0, NULL, 401, "token"); /* no probing of routes */
+    expect_error(&s, "GET", "/metrics", NULL, NULL, 0, NULL, 401, "token");
+    expect_error(&s, "GET", "/api/missions", NULL, NULL, 0, "Authorization: Bearer nope\r\n", 401, "token");
+    expect_error(&s, "GET", "/api/missions", NULL, NULL, 0,
+                 "Authorization: Bearer shoal_000000000000000000000000000000000000000000000000\r\n", 401, "token");
+    /* the viewer reads, and is refused every write with 403 */
+    ck_assert_int_eq(status_as(&s, "GET", "/api/missions", vw, NULL), 200);
+    ck_assert_int_eq(status_as(&s, "GET", "/metrics", vw, NULL), 200);
+    ck_assert_int_eq(status_as(&s, "GET", "/api/nosuch", vw, NULL), 404);
+    ck_assert_str_eq(role_of(&s, "/api/whoami", vw, &k), "viewer");
+    ck_assert_str_eq(json_string_value(json_object_get(k, "name")), "screen");
+    json_decref(k);
+    char *doc = file_text("examples/missions/convex.json");
+    ck_assert_int_eq(status_as(&s, "POST", "/api/missions", vw, doc), 403);
+    expect_error(&s, "DELETE", "/api/missions/1", NULL, NULL, 0, NULL, 401, "token");
+    char hdr[128];
+    snprintf(hdr, sizeof hdr, "Authorization: Bearer %s\r\n", vw);
+    expect_error(&s, "DELETE", "/api/missions/1", NULL, NULL, 0, hdr, 403, "token");
+    /* the operator writes; the token may also come as ?access_token= */
+    ck_assert_int_eq(status_as(&s, "POST", "/api/missions", op, doc), 201);
+    ck_assert_int_eq(status_as(&s, "GET", "/api/missions/1", vw, NULL), 200);
+    char path[160];
+    snprintf(path, sizeof path, "/api/whoami?access_token=%s", op);
+    ck_assert_str_eq(role_of(&s, path, NULL, &k), "operator");
+    json_decref(k);
+    /* a viewer may run an identification: it stores nothing */
+    const char *csv = "t,u,force\n0,0.5,2\n1,1.0,6\n2,1.5,12\n3,2.0,20\n4,2.5,30\n5,3.0,42\n";
+    snprintf(hdr, sizeof hdr, "Authorization: Bearer %s\r\n", vw);
+    ck_assert_int_eq(http(&s, "POST", "/api/identify/surge", "text/csv", csv, strlen(csv), hdr, &out), 200);
+    free(out);
+
+    /* the websocket: no token, no upgrade; a token by header or by query; at most 2 each */
+    char line[256];
+    ck_assert_ptr_null(ws_try(&s, 0, "/", "", line, sizeof line));
+    char wsh[128];
+    snprintf(wsh, sizeof wsh, "Authorization: Bearer %s\r\n", vw);
+    ws *w1 = ws_try(&s, 0, "/", wsh, line, sizeof line);
+    ck_assert_msg(w1 != NULL, "viewer refused: %s", line);
+    snprintf(path, sizeof path, "/?access_token=%s", vw);
+    ws *w2 = ws_try(&s, 0, path, "", line, sizeof line);
+    ck_assert_msg(w2 != NULL, "viewer by query refused: %s", line);
+    char *hello = ws_recv(w2, 5);
+    ck_assert_ptr_nonnull(hello);
+    free(hello);
+    ck_assert_ptr_null(ws_try(&s, 0, path, "", line, sizeof line)); /* a third for the viewer */
+    snprintf(path, sizeof path, "/?access_token=%s", op);
+    ws *w3 = ws_try(&s, 0, path, "", line, sizeof line);
+    ck_assert_msg(w3 != NULL, "operator refused: %s", line);
+    ws_close(w1);
+    ws_close(w2);
+    ws_close(w3);
+
+    /* revoked: refused from the next request on */
+    ck_assert_int_eq(shoald_tool(&s, "token revoke screen"), 0);
+    ck_assert_int_ne(shoald_tool(&s, "token revoke screen"), 0);
+    ck_assert_int_eq(status_as(&s, "GET", "/api/missions", vw, NULL), 401);
+    ck_assert_int_eq(status_as(&s, "GET", "/api/missions", op, NULL), 200);
+    free(doc);
+    stop(&s, SIGTERM);
+    cleanup(&s);
+}
+END_TEST
+
+/* shoald started by hand: its exit status when it stops by itself within 20 s, or -1
+ * (it was still serving, and has been stopped). */
+static int exit_status_of(const server *s, const char *extra)
+{
+    const char *bin = getenv("SHOALD_BIN");
+    char cmd[1024];
+    snprintf(cmd, sizeof cmd, "exec %s --port %d --ws-port %d --db %s/shoal.db --log-level error %s >/dev/null 2>&1",
+             bin ? bin : "build/shoald", s->port, s->ws_port, s->dir, extra);
+    pid_t pid = fork();
+    ck_assert(pid >= 0);
+    if (pid == 0) {
+        execl("/bin/sh", "sh", "-c", cmd, (char *)NULL);
+        _exit(127);
+    }
+    int status = 0;
+    for (int i = 0; i < 200; i++) {
+        if (waitpid(pid, &status, WNOHANG) == pid)
+            return WIFEXITED(status) ? WEXITSTATUS(status) : -2;
+        usleep(100000);
+    }
+    kill(pid, SIGTERM);
+    waitpid(pid, &status, 0);
+    return -1;
+}
+
+START_TEST(limits_rate_cors_and_bind)
+{
+    server s;
+    start(&s, 1, "--demo '' --rate-limit 5 --cors-origin https://ops.example.org");
+    /* 5 a second in bursts of 10: a quick 40 meet the limit, with Retry-After */
+    int ok = 0, slow = 0;
+    char *out = NULL, *head = NULL;
+    for (int i = 0; i < 40; i++) {
+        int st = http_ex(&s, "GET", "/api/health", NULL, NULL, 0, NULL, slow ? NULL : &head, &out);
+        if (st == 429 && !slow) {
+            ck_assert_msg(strstr(head, "Retry-After: ") != NULL, "%s", head);
+            ck_assert_ptr_nonnull(strstr(out, "\"field\":\"rate\""));
+        }
+        if (!slow) {
+            free(head);
+            head = NULL;
+        }
+        free(out);
+        ok += st == 200;
+        slow += st == 429;
+    }
+    ck_assert_msg(ok >= 8 && slow > 0, "%d answered, %d refused", ok, slow); /* start() asked once */
+    sleep(2); /* the bucket refills */
+    /* CORS: the one origin allowed may preflight and read; another gets no grant */
+    ck_assert_int_eq(http_ex(&s, "OPTIONS", "/api/missions", NULL, NULL, 0,
+                             "Origin: https://ops.example.org\r\nAccess-Control-Request-Method: POST\r\n", &head, &out),
+                     204);
+    ck_assert_msg(strstr(head, "Access-Control-Allow-Origin: https://ops.example.org") &&
+                      strstr(head, "Access-Control-Allow-Headers: Authorization"),
+                  "%s", head);
+    free(head);
+    free(out);
+    ck_assert_int_eq(http_ex(&s, "GET", "/api/health", NULL, NULL, 0, "Origin: https://elsewhere.example\r\n", &head, &out),
+                     200);
+    ck_assert_ptr_null(strstr(head, "Access-Control-Allow-Origin"));
+    free(head);
+    free(out);
+    ck_assert_int_eq(http_ex(&s, "GET", "/api/health", NULL, NULL, 0, "Origin: https://ops.example.org\r\n", &head, &out),
+                     200);
+    ck_assert_ptr_nonnull(strstr(head, "Access-Control-Allow-Origin: https://ops.example.org"));
+    free(head);
+    free(out);
+    stop(&s, SIGTERM);
+
+    /* no token: other interfaces are refused at start-up; with one, allowed */
+    ck_assert_int_eq(exit_status_of(&s, "--bind 0.0.0.0 --demo ''"), 2);
+    char op[64];
+    make_token(&s, "operator", "ops", op);
+    start(&s, 0, "--bind 0.0.0.0 --demo '' --rate-limit 0 --workers 1");
+    ck_assert_int_eq(status_as(&s, "GET", "/api/missions", NULL, NULL), 401);
+    ck_assert_int_eq(status_as(&s, "GET", "/api/missions", op, NULL), 200);
+    /* revoking the last token on a server bound beyond loopback does not open it */
+    ck_assert_int_eq(shoald_tool(&s, "token revoke ops"), 0);
+    expect_error(&s, "GET", "/api/missions", NULL, NULL, 0, NULL, 401, "token");
+    make_token(&s, "operator", "ops", op);
+
+    /* a body of too many values is refused before it is parsed */
+    size_t n = 400001;
+    char *many = malloc(2 * n + 2);
+    many[0] = '[';
+    for (size_t i = 0; i < n; i++) {
+        many[1 + 2 * i] = '0';
+        many[2 + 2 * i] = i + 1 < n ? ',' : ']';
+    }
+    many[2 * n + 1] = '\0';
+    char hdr[128];
+    snprintf(hdr, sizeof hdr, "Authorization: Bearer %s\r\n", op);
+    expect_error(&s, "POST", "/api/missions", "application/json", many, strlen(many), hdr, 413, "body");
+    free(many);
+
+    /* at most RM_MAX_RUNS (256) runs flying or waiting: the next is 429 and leaves no row */
+    char *doc = file_text("examples/missions/convex.json");
+    ck_assert_int_eq(http(&s, "POST", "/api/missions", "application/json", doc, strlen(doc), hdr, &out), 201);
+    free(out);
+    ck_assert_int_eq(http(&s, "POST", "/api/missions/1/plans", "application/json", "{}", 2, hdr, &out), 201);
+    json_t *pl = json_loads(out, 0, NULL);
+    free(out);
+    int64_t plan = json_integer_value(json_object_get(pl, "id"));
+    json_decref(pl);
+    char url[96];
+    snprintf(url, sizeof url, "/api/plans/%lld/runs", (long long)plan);
+    const char *slow_run = "{\"time_scale\": 0.01}";
+    for (int i = 0; i < 256; i++)
+        ck_assert_int_eq(http(&s, "POST", url, "application/json", slow_run, strlen(slow_run), hdr, NULL), 201);
+    ck_assert_int_eq(http_ex(&s, "POST", url, "application/json", slow_run, strlen(slow_run), hdr, &head, &out), 429);
+    ck_assert_ptr_nonnull(strstr(out, "\"field\":\"runs\""));
+    ck_assert_ptr_nonnull(strstr(head, "Retry-After: "));
+    free(head);
+    free(out);
+    ck_assert_int_eq(http(&s, "GET", "/api/runs?limit=1", NULL, NULL, 0, hdr, &out), 200);
+    json_t *runs = json_loads(out, 0, NULL);
+    free(out);
+    ck_assert_int_eq(json_integer_value(json_object_get(runs, "total")), 256);
+    json_decref(runs);
+    free(doc);
+    stop(&s, SIGTERM);
+    cleanup(&s);
+}
+END_TEST
+
 Suite *suite_server(void)
 {
     Suite *s = suite_create("server");
@@ -981,6 +1278,8 @@ Suite *suite_server(void)
     tcase_add_test(tc, relayed_nmea_and_static_files);
     tcase_add_test(tc, configuration_from_file_and_environment);
     tcase_add_test(tc, identify_over_the_api);
+    tcase_add_test(tc, access_tokens_and_roles);
+    tcase_add_test(tc, limits_rate_cors_and_bind);
     suite_add_tcase(s, tc);
     return s;
 }

@@ -56,6 +56,7 @@ Suite *suite_relay(void);
 Suite *suite_db(void);
 Suite *suite_server(void);
 Suite *suite_ident(void);
+Suite *suite_auth(void);
 Suite *suite_tlog(void);
 
 #endif

@@ -214,7 +214,7 @@ int main(void)
     port = free_port();
     ws_port = free_port();
     char cmd[512];
-    snprintf(cmd, sizeof cmd, "exec build/shoald --port %d --ws-port %d --db %s/b.db --demo '' --log-level error --workers 2",
+    snprintf(cmd, sizeof cmd, "exec build/shoald --port %d --ws-port %d --db %s/b.db --demo '' --log-level error --workers 2 --rate-limit 0",
              port, ws_port, dir);
     pid_t pid = fork();
     if (pid == 0) {
