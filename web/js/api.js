@@ -14,8 +14,24 @@ export class ApiError extends Error {
   }
 }
 
+// The access token (issue 9): kept for this browser tab's session only, sent as
+// Authorization: Bearer on every request, and as ?access_token= where a header cannot
+// go (the websocket, map tiles, download links).
+const TOKEN_KEY = 'shoal.token';
+export const auth = {
+  get token() { return sessionStorage.getItem(TOKEN_KEY) || ''; },
+  set token(t) { if (t) sessionStorage.setItem(TOKEN_KEY, t); else sessionStorage.removeItem(TOKEN_KEY); },
+};
+export function authHeaders(headers = {}) {
+  return auth.token ? { ...headers, Authorization: `Bearer ${auth.token}` } : { ...headers };
+}
+export function withToken(url) {
+  if (!auth.token) return url;
+  return `${url}${url.includes('?') ? '&' : '?'}access_token=${encodeURIComponent(auth.token)}`;
+}
+
 export async function api(method, path, body, headers = {}) {
-  const opt = { method, headers: { ...headers } };
+  const opt = { method, headers: authHeaders(headers) };
   if (body !== undefined) {
     opt.headers['Content-Type'] = 'application/json';
     opt.body = typeof body === 'string' ? body : JSON.stringify(body);
@@ -31,6 +47,8 @@ export async function api(method, path, body, headers = {}) {
   if (text) {
     try { data = JSON.parse(text); } catch { data = text; }
   }
+  // a token revoked or gone: the shell asks for one again (app.js)
+  if (res.status === 401) window.dispatchEvent(new CustomEvent('shoal-unauthorized', { detail: data }));
   if (!res.ok) throw new ApiError(res.status, typeof data === 'object' ? data : null);
   return data;
 }
@@ -72,9 +90,13 @@ export class Telemetry {
     this.backoff = 500;
   }
   url() {
-    if (this.config.ws_url) return this.config.ws_url;
+    if (this.config.ws_url) {
+      // a path behind a proxy (/ws) or a whole URL
+      const u = this.config.ws_url.startsWith('/') ? `${location.protocol === 'https:' ? 'wss:' : 'ws:'}//${location.host}${this.config.ws_url}` : this.config.ws_url;
+      return withToken(u);
+    }
     const proto = location.protocol === 'https:' ? 'wss:' : 'ws:';
-    return `${proto}//${location.hostname}:${this.config.ws_port}${this.config.ws_path || '/'}`;
+    return withToken(`${proto}//${location.hostname}:${this.config.ws_port}${this.config.ws_path || '/'}`);
   }
   subscribe(sub) {
     this.sub = sub;

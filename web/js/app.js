@@ -2,7 +2,7 @@
 // once, and routes the location hash to a screen (#/missions, #/missions/ID,
 // #/plans/ID, #/runs, #/runs/ID, #/relays, #/relays/NAME, #/identify). A screen's enter() returns
 // the function that takes its layers, timers and sockets down again.
-import { get } from './api.js';
+import { get, auth, withToken } from './api.js';
 import { $, notice, readFile } from './ui.js';
 import { createMap } from './map.js';
 import { enterList, enterEditor } from './missions.js';
@@ -22,9 +22,62 @@ const ROUTES = [
   [/^#\/identify\/?$/, enterIdentify, []],
 ];
 
+// Asks for a token until the server takes one (GET /api/whoami), then shows who is
+// signed in. The role decides what the screens show: body[data-role=viewer] hides the
+// write actions (the server refuses them with 403 anyway).
+async function signIn(message) {
+  const dlg = $('#signin'), input = $('#token-input'), err = $('#token-error');
+  for (;;) {
+    if (auth.token) {
+      try {
+        const me = await get('/api/whoami');
+        dlg.hidden = true;
+        return me;
+      } catch (e) {
+        if (e.status !== 401) return { role: 'viewer', name: null, error: e.message };
+        message = e.message;
+        auth.token = '';
+      }
+    }
+    dlg.hidden = false;
+    err.hidden = !message;
+    err.textContent = message || '';
+    input.value = '';
+    input.focus();
+    await new Promise((resolve) => {
+      $('#signin-form').onsubmit = (ev) => { ev.preventDefault(); auth.token = input.value.trim(); resolve(); };
+    });
+    message = auth.token ? '' : 'Enter a token';
+  }
+}
+
+function showWho(me, config) {
+  document.body.dataset.role = me.role;
+  const who = $('#who');
+  who.hidden = config.auth !== 'token';
+  who.textContent = me.name ? `${me.name} · ${me.role}` : me.role;
+  who.className = `muted role-${me.role}`;
+  $('#sign-out').hidden = config.auth !== 'token';
+  $('#api-link').href = withToken('/api/openapi.json');
+}
+
 async function main() {
   let config;
   try { config = await get('/api/config'); } catch (e) { config = { ws_port: Number(location.port) + 1, ws_path: '/' }; notice(`No server configuration: ${e.message}`, 'error'); }
+  const me = config.auth === 'token' ? await signIn('') : { role: 'open', name: null };
+  showWho(me, config);
+  $('#sign-out').addEventListener('click', () => { auth.token = ''; location.reload(); });
+  // a token revoked while the page is open: ask again, then redraw the screen
+  let asking = false;
+  window.addEventListener('shoal-unauthorized', async (ev) => {
+    if (asking) return;
+    asking = true;
+    config.auth = 'token'; // a token made while this page was open closes the open mode
+    auth.token = '';
+    showWho(await signIn(ev.detail?.error?.message || 'The token was refused'), config);
+    asking = false;
+    route();
+  });
   const mapApi = createMap($('#map'), config);
   const panel = $('#panel'), bottom = $('#bottom');
   let keys = null;

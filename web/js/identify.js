@@ -6,7 +6,7 @@
 // server does the work (POST /api/identify/{kind}); its refusals name the option or the
 // log's column and row.
 /* global uPlot */
-import { get, ApiError } from './api.js';
+import { get, ApiError, authHeaders } from './api.js';
 import { h, fill, $, fmt, notice, readFile } from './ui.js';
 import { vehicleColour } from './map.js';
 
@@ -89,7 +89,7 @@ export async function enterIdentify(ctx) {
     const btn = $('#identify-run', panel);
     btn.disabled = true; btn.textContent = 'Fitting…';
     try {
-      const res = await fetch(`/api/identify/${st.kind}?${q}`, { method: 'POST', headers: { 'Content-Type': 'text/csv' }, body: st.kind === 'geometry' ? '' : st.file.text });
+      const res = await fetch(`/api/identify/${st.kind}?${q}`, { method: 'POST', headers: authHeaders({ 'Content-Type': 'text/csv' }), body: st.kind === 'geometry' ? '' : st.file.text });
       const body = await res.json().catch(() => null);
       if (!res.ok) throw new ApiError(res.status, body);
       show(body);

@@ -3,6 +3,7 @@
 // charts served by shoald from a local MBTiles file (/tiles/{z}/{x}/{y}), a tile URL of
 // their own (kept in this browser), and a coastline or chart GeoJSON loaded from a file.
 /* global L */
+import { withToken } from './api.js';
 
 export const COLOURS = ['#1f77b4', '#d62728', '#2ca02c', '#9467bd', '#ff7f0e', '#17becf', '#8c564b', '#e377c2',
   '#7f7f7f', '#bcbd22', '#393b79', '#ad494a', '#637939', '#7b4173', '#e7ba52', '#3182bd'];
@@ -69,7 +70,7 @@ export function createMap(el, config) {
   L.control.scale({ imperial: false, maxWidth: 160 }).addTo(map);
   const bases = { 'Graticule only (offline)': L.layerGroup() };
   if (config.tiles) {
-    bases['Chart (local MBTiles)'] = L.tileLayer('/tiles/{z}/{x}/{y}?blank=1', {
+    bases['Chart (local MBTiles)'] = L.tileLayer(withToken('/tiles/{z}/{x}/{y}?blank=1'), {
       minZoom: config.tiles.minzoom ?? 0, maxZoom: 20, maxNativeZoom: config.tiles.maxzoom ?? 18,
       attribution: config.tiles.name || 'local chart',
     });

@@ -20,8 +20,8 @@ export async function enterList(ctx) {
   const { panel } = ctx;
   fill(panel, h('h2', {}, 'Missions'),
     h('div', { class: 'toolbar' },
-      h('a', { class: 'button primary', href: '#/missions/new', id: 'new-mission' }, 'New mission'),
-      h('button', { onclick: () => importDocument(ctx) }, 'Import mission JSON…')),
+      h('a', { class: 'button primary write', href: '#/missions/new', id: 'new-mission' }, 'New mission'),
+      h('button', { class: 'write', onclick: () => importDocument(ctx) }, 'Import mission JSON…')),
     h('div', { id: 'mission-list' }, 'Loading…'));
   ctx.setMapMode('plain');
   await renderList(ctx);
@@ -40,8 +40,8 @@ async function renderList(ctx) {
       h('td', {}, m.revision),
       h('td', { class: 'muted' }, m.updated_at.replace('T', ' ').slice(0, 16)),
       h('td', { class: 'actions' },
-        h('button', { title: 'Copy as a new mission', onclick: () => duplicate(ctx, m.id) }, 'Duplicate'),
-        h('button', { class: 'danger', title: 'Delete with its plans and runs', onclick: () => remove(ctx, m) }, 'Delete')))))),
+        h('button', { class: 'write', title: 'Copy as a new mission', onclick: () => duplicate(ctx, m.id) }, 'Duplicate'),
+        h('button', { class: 'danger write', title: 'Delete with its plans and runs', onclick: () => remove(ctx, m) }, 'Delete')))))),
   h('p', { class: 'muted' }, `${data.total} mission${data.total === 1 ? '' : 's'}`));
 }
 
@@ -270,10 +270,10 @@ export async function enterEditor(ctx, params) {
     fill(panel,
       h('div', { id: 'editor-head' }),
       st.viewingRevision ? h('div', { class: 'banner' }, `You are looking at revision ${st.viewingRevision}. `,
-        h('button', { onclick: restoreRevision }, 'Restore as a new revision'), ' ', h('a', { href: `#/missions/${st.id}` }, 'back to the current one')) : null,
+        h('button', { class: 'write', onclick: restoreRevision }, 'Restore as a new revision'), ' ', h('a', { href: `#/missions/${st.id}` }, 'back to the current one')) : null,
       h('div', { class: 'toolbar' },
-        h('button', { class: 'primary', id: 'save', onclick: save, disabled: !!st.viewingRevision }, st.id === null ? 'Create' : 'Save'),
-        h('button', { id: 'plan', onclick: plan, disabled: !!st.viewingRevision }, 'Plan ▶'),
+        h('button', { class: 'primary write', id: 'save', onclick: save, disabled: !!st.viewingRevision }, st.id === null ? 'Create' : 'Save'),
+        h('button', { id: 'plan', class: 'write', onclick: plan, disabled: !!st.viewingRevision }, 'Plan ▶'),
         h('span', { class: 'sep' }),
         h('button', { onclick: importShapes, title: 'Areas and exclusions from a GeoJSON or KML file' }, 'Import…'),
         h('button', { onclick: () => exportShapes('geojson') }, 'GeoJSON'),

@@ -4,7 +4,7 @@
 // against the budget, pod per area, warnings, feasibility and the proposed fix); the
 // exports the server writes; and the form that starts a simulated run of the plan.
 /* global L */
-import { get, post } from './api.js';
+import { get, post, withToken } from './api.js';
 import { h, fill, $, fmt, fmtDuration, km, notice } from './ui.js';
 import { vehicleColour, arrowIcon, bearingDeg } from './map.js';
 
@@ -91,11 +91,11 @@ export async function enterPlan(ctx, params) {
       (s.areas || []).map((a) => h('tr', {}, h('td', {}, a.name), h('td', { class: 'num' }, a.lanes), h('td', { class: 'num' }, `${fmt(a.line_spacing_m, 1)} m`),
         h('td', { class: 'num' }, `${fmt(a.sweep_angle_deg, 0)}°`), h('td', { class: 'num', title: (a.objects || []).map((o) => `${o.class}: ${o.pod}`).join(', ') }, fmt(a.pod_expected, 3))))),
     h('h4', {}, 'Export'),
-    h('div', { class: 'toolbar' }, ['geojson', 'kml', 'csv', 'qgc'].map((f) => h('a', { class: 'button', href: `/api/plans/${id}/export?format=${f}`, download: `plan-${id}.${f === 'qgc' ? 'plan' : f}` }, f === 'qgc' ? 'QGC .plan' : f.toUpperCase()))),
-    h('div', { class: 'toolbar' }, h('button', { id: 'replan', title: 'Run the planners again on the mission as it is now', onclick: replan }, 'Plan the current revision again'),
+    h('div', { class: 'toolbar' }, ['geojson', 'kml', 'csv', 'qgc'].map((f) => h('a', { class: 'button', href: withToken(`/api/plans/${id}/export?format=${f}`), download: `plan-${id}.${f === 'qgc' ? 'plan' : f}` }, f === 'qgc' ? 'QGC .plan' : f.toUpperCase()))),
+    h('div', { class: 'toolbar' }, h('button', { id: 'replan', class: 'write', title: 'Run the planners again on the mission as it is now', onclick: replan }, 'Plan the current revision again'),
       h('a', { class: 'button', href: `#/missions/${p.mission_id}` }, 'Edit the mission')),
     h('h4', {}, 'Simulated run'),
-    h('form', { id: 'run-form', class: 'card', onsubmit: (e) => { e.preventDefault(); startRun(); } },
+    h('form', { id: 'run-form', class: 'card write', onsubmit: (e) => { e.preventDefault(); startRun(); } },
       h('div', { class: 'row' },
         h('label', { class: 'field' }, h('span', { class: 'label' }, 'Seed'), h('input', { name: 'seed', type: 'number', min: 0, step: 1, value: 1, dataset: { field: 'seed' } }), h('span', { class: 'field-error' })),
         h('label', { class: 'field' }, h('span', { class: 'label' }, 'Time scale'), h('input', { name: 'time_scale', type: 'number', min: 0, step: 'any', value: 60, dataset: { field: 'time_scale' } }), h('span', { class: 'unit' }, '× real time (0: flat out)'), h('span', { class: 'field-error' })),

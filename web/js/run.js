@@ -166,6 +166,9 @@ export async function enterRun(ctx, params) {
   const player = { playing: false, speed: 60, frames: [], idx: 0, ev: 0, raf: 0, wall: 0, duration: 0 };
   function renderTransport() {
     const tr = $('#transport', panel), gc = $('#group-commands', panel);
+    // live controls are writes: a viewer's page hides them (body[data-role=viewer] .write)
+    tr.classList.toggle('write', st.live);
+    gc.classList.toggle('write', st.live);
     if (st.live) {
       const flying = st.state === 'running', paused = st.state === 'paused';
       fill(tr,
@@ -254,10 +257,10 @@ export async function enterRun(ctx, params) {
         h('button', { class: 'small', id: 'follow', onclick: () => setFollow(!st.follow) }, st.follow ? 'following' : 'follow')),
       h('table', { class: 'kv', id: 'vehicle-vars' }),
       st.live ? [
-        h('div', { class: 'toolbar' }, h('button', { disabled: !canCommand, onclick: () => command({ command: 'return', vehicle: v }) }, 'Send home')),
-        h('details', { id: 'gains-box' }, h('summary', {}, 'Autopilot gains'), h('div', { id: 'gains' }, 'Loading…')),
-        h('details', { id: 'teleop-box' }, h('summary', {}, 'Tele-operation'), teleopForm(v, canCommand)),
-        h('details', { id: 'waypoints-box' }, h('summary', {}, 'Remaining waypoints'), waypointForm(v, canCommand))] : null));
+        h('div', { class: 'toolbar write' }, h('button', { disabled: !canCommand, onclick: () => command({ command: 'return', vehicle: v }) }, 'Send home')),
+        h('details', { id: 'gains-box', class: 'write' }, h('summary', {}, 'Autopilot gains'), h('div', { id: 'gains' }, 'Loading…')),
+        h('details', { id: 'teleop-box', class: 'write' }, h('summary', {}, 'Tele-operation'), teleopForm(v, canCommand)),
+        h('details', { id: 'waypoints-box', class: 'write' }, h('summary', {}, 'Remaining waypoints'), waypointForm(v, canCommand))] : null));
     updateVehiclePanel();
     if (st.live) loadGains(v, canCommand);
   }
