@@ -393,7 +393,8 @@ test('identify: a zig-zag log fitted (Nomoto K, T) and replayed through the mode
   await page.fill('[data-field="greybox"]', 'N_ur,N_uudr');
   await page.press('[data-field="greybox"]', 'Tab');
   await page.click('#identify-run');
-  await page.waitForFunction(() => /greybox\.values\.N_ur/.test(document.querySelector('#identify-summary')?.textContent || ''));
+  // hundreds of replays of the full model under the sanitizers: give it time on a busy machine
+  await page.waitForFunction(() => /greybox\.values\.N_ur/.test(document.querySelector('#identify-summary')?.textContent || ''), null, { timeout: 90000 });
   await page.fill('[data-field="greybox"]', '');
   await page.press('[data-field="greybox"]', 'Tab');
 
