@@ -279,6 +279,22 @@ static enum MHD_Result serve_file(http_server *s, struct MHD_Connection *c, cons
     return ok;
 }
 
+/* MHD's own %-decoding, except that a decoded NUL would cut the path short behind the
+ * checks ("readme.txt%00.html"): such a value becomes a lone backslash, which no path
+ * check and no query parser accepts. */
+static size_t unescape(void *cls, struct MHD_Connection *c, char *s)
+{
+    (void)cls;
+    (void)c;
+    size_t n = MHD_http_unescape(s);
+    if (memchr(s, '\0', n)) {
+        s[0] = '\\';
+        s[1] = '\0';
+        n = 1;
+    }
+    return n;
+}
+
 static enum MHD_Result handle(void *cls, struct MHD_Connection *c, const char *url, const char *method,
                               const char *version, const char *upload, size_t *upload_size, void **con_cls)
 {
@@ -431,7 +447,8 @@ http_server *http_start(const char *iface, int port, int threads, const char *we
                             MHD_OPTION_CONNECTION_TIMEOUT, (unsigned)30, MHD_OPTION_CONNECTION_LIMIT, (unsigned)2000,
                             MHD_OPTION_PER_IP_CONNECTION_LIMIT, (unsigned)1000, MHD_OPTION_CONNECTION_MEMORY_LIMIT,
                             (size_t)(64 * 1024), MHD_OPTION_SOCK_ADDR, (struct sockaddr *)&sa,
-                            MHD_OPTION_NOTIFY_COMPLETED, completed, s, MHD_OPTION_END);
+                            MHD_OPTION_NOTIFY_COMPLETED, completed, s, MHD_OPTION_UNESCAPE_CALLBACK, unescape, s,
+                            MHD_OPTION_END);
     if (!s->d) {
         pthread_mutex_destroy(&s->lock);
         free(s);

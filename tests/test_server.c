@@ -1264,6 +1264,49 @@ START_TEST(limits_rate_cors_and_bind)
 }
 END_TEST
 
+
+/* A web root of its own: a symlink out of it (to a file, to a directory) is never
+ * followed, a directory is never listed, encoded dots and NULs are refused. */
+START_TEST(static_files_hostile_paths)
+{
+    server s;
+    snprintf(s.dir, sizeof s.dir, "/tmp/shoald-test-XXXXXX");
+    ck_assert_ptr_nonnull(mkdtemp(s.dir));
+    char root[96], cmd[2048];
+    snprintf(root, sizeof root, "%s/www", s.dir);
+    snprintf(cmd, sizeof cmd,
+             "mkdir -p %s/sub %s/docs && echo '<h1>Shoal</h1>' > %s/index.html && echo secret > %s/outside.txt && "
+             "ln -s %s/outside.txt %s/link.txt && ln -s / %s/rootdir && ln -s /etc/passwd %s/docs/passwd && "
+             "echo ok > %s/docs/readme.txt",
+             root, root, root, s.dir, s.dir, root, root, root, root);
+    ck_assert_int_eq(system(cmd), 0);
+    s.port = free_port();
+    s.ws_port = free_port();
+    while (s.ws_port == s.port)
+        s.ws_port = free_port();
+    char extra[256];
+    snprintf(extra, sizeof extra, "--demo '' --web-root %s", root);
+    start(&s, 0, extra);
+    char *out = NULL;
+    ck_assert_int_eq(http(&s, "GET", "/", NULL, NULL, 0, NULL, &out), 200);
+    free(out);
+    ck_assert_int_eq(http(&s, "GET", "/docs/readme.txt", NULL, NULL, 0, NULL, &out), 200);
+    free(out);
+    expect_error(&s, "GET", "/link.txt", NULL, NULL, 0, NULL, 404, "path");           /* a file symlink out */
+    expect_error(&s, "GET", "/rootdir/etc/passwd", NULL, NULL, 0, NULL, 404, "path"); /* a directory symlink out */
+    expect_error(&s, "GET", "/docs/passwd", NULL, NULL, 0, NULL, 404, "path");
+    expect_error(&s, "GET", "/sub/", NULL, NULL, 0, NULL, 404, "path"); /* no index, no listing */
+    expect_error(&s, "GET", "/docs", NULL, NULL, 0, NULL, 404, "path");
+    expect_error(&s, "GET", "/docs/./readme.txt", NULL, NULL, 0, NULL, 400, "path");
+    expect_error(&s, "GET", "/docs/%2e%2e/%2e%2e/outside.txt", NULL, NULL, 0, NULL, 400, "path");
+    expect_error(&s, "GET", "/docs%2f..%2f..%2foutside.txt", NULL, NULL, 0, NULL, 400, "path");
+    expect_error(&s, "GET", "/docs/readme.txt%00.html", NULL, NULL, 0, NULL, 400, "path"); /* not readme.txt */
+    expect_error(&s, "GET", "/docs\\..\\outside.txt", NULL, NULL, 0, NULL, 400, "path");
+    stop(&s, SIGTERM);
+    cleanup(&s);
+}
+END_TEST
+
 Suite *suite_server(void)
 {
     Suite *s = suite_create("server");
@@ -1280,6 +1323,7 @@ Suite *suite_server(void)
     tcase_add_test(tc, identify_over_the_api);
     tcase_add_test(tc, access_tokens_and_roles);
     tcase_add_test(tc, limits_rate_cors_and_bind);
+    tcase_add_test(tc, static_files_hostile_paths);
     suite_add_tcase(s, tc);
     return s;
 }
