@@ -6,6 +6,8 @@
 #   make e2e      the browser tests alone
 #   make valgrind run the test suite under valgrind (plain build)
 #   make bench    benchmarks of bench/
+#   make soak     the 5-minute soak of shoald (SOAK_SECONDS=300)
+#   make install  install under PREFIX=/opt/shoal (deploy/ expects that layout)
 #   make clean
 
 CC      ?= cc
@@ -90,6 +92,23 @@ $(BUILD)/bench_shoal: $(BENCH_SRC:%.c=$(BUILD)/obj/%.o) $(BUILD)/libshoal_engine
 $(BUILD)/bench_server: $(BUILD)/obj/bench/server/bench_server.o
 	$(CC) -o $@ $^
 
+# make install [PREFIX=/opt/shoal] [DESTDIR=]: the layout shoald finds its files in by
+# itself, beside its bin/ (web/, migrations/, engine/vehicles, engine/fuzzy, the demo
+# missions); deploy/ (systemd unit, Dockerfile) assumes PREFIX=/opt/shoal.
+PREFIX ?= /opt/shoal
+INSTALL_DIR = $(DESTDIR)$(PREFIX)
+.PHONY: install
+install: all web
+	install -d $(INSTALL_DIR)/bin $(INSTALL_DIR)/web $(INSTALL_DIR)/migrations $(INSTALL_DIR)/engine/vehicles \
+	  $(INSTALL_DIR)/engine/fuzzy $(INSTALL_DIR)/examples/missions
+	install -m 755 $(BUILD)/shoald $(BUILD)/shoal deploy/shoal-backup.sh $(INSTALL_DIR)/bin/
+	cp -R web/index.html web/css web/js $(WEB_VENDOR) $(INSTALL_DIR)/web/
+	rm -f $(INSTALL_DIR)/web/vendor/.stamp
+	install -m 644 migrations/*.sql $(INSTALL_DIR)/migrations/
+	install -m 644 engine/vehicles/*.json $(INSTALL_DIR)/engine/vehicles/
+	install -m 644 engine/fuzzy/*.fz $(INSTALL_DIR)/engine/fuzzy/
+	install -m 644 examples/missions/*.json $(INSTALL_DIR)/examples/missions/
+
 # The main job: the server on ./shoal.db (the demo mission loaded on first start);
 # the command-line demo is examples/demo.sh.
 SHOAL_DB ?= shoal.db
@@ -119,6 +138,14 @@ bench: deps
 	@$(MAKE) --no-print-directory all $(BUILD)/bench_shoal $(BUILD)/bench_server
 	@SHOAL_VEHICLE_DIR=engine/vehicles $(BUILD)/bench_shoal
 	@$(BUILD)/bench_server
+
+# make soak [SOAK_SECONDS=300]: wrk on the API and 200 websocket watchers against one
+# shoald for the whole period, its memory sampled; non-zero exit when a bound is broken.
+SOAK_SECONDS ?= 300
+.PHONY: soak
+soak: deps
+	@$(MAKE) --no-print-directory all $(BUILD)/bench_server
+	@$(BUILD)/bench_server --soak $(SOAK_SECONDS)
 
 clean:
 	rm -rf $(BUILD)
