@@ -17,8 +17,8 @@ out="$dir/shoal-$(date -u +%Y-%m-%d).db"
 "$shoald" backup --db "$db" "$out"
 echo "shoal-backup: $out ($(stat -c %s "$out") bytes)"
 
-# the names sort by date: all but the newest $keep go
-ls -1 "$dir"/shoal-????-??-??.db 2>/dev/null | sort | head -n "-$keep" | while read -r old; do
+# the names sort by date (as the glob expands them): all but the newest $keep go
+for f in "$dir"/shoal-????-??-??.db; do [ -e "$f" ] && printf '%s\n' "$f"; done | head -n "-$keep" | while read -r old; do
     rm -f -- "$old"
     echo "shoal-backup: removed $old"
 done
