@@ -2,9 +2,12 @@
 # packages, npm for the front-end libraries) and a runtime with only the shared
 # libraries, the install of `make install PREFIX=/opt/shoal` and an unprivileged user.
 #   docker build -f deploy/Dockerfile -t shoal .
-#   docker run -d --name shoal -p 8080:8080 -p 8081:8081 -v shoal-data:/var/lib/shoal shoal
-# Options go after the image name (shoald --help) or in SHOAL_* variables; the
-# database lives in the volume at /var/lib/shoal. Logs go to stderr: docker logs.
+#   docker run --rm -v shoal-data:/var/lib/shoal shoal token create --role operator --name ops
+#   docker run -d --name shoal -p 127.0.0.1:8080:8080 -p 127.0.0.1:8081:8081 \
+#       -v shoal-data:/var/lib/shoal shoal
+# shoald binds beyond loopback only once the database holds a token: the first line
+# makes one (printed once). Options go after the image name (shoald --help) or in
+# SHOAL_* variables; the database lives in the volume. Logs go to stderr: docker logs.
 FROM debian:12 AS build
 RUN apt-get update \
  && apt-get install -y --no-install-recommends build-essential pkg-config \
