@@ -37,7 +37,7 @@ TEST_OBJ       := $(TEST_SRC:%.c=$(BUILD)/obj/%.o)
 TEST_SAN_OBJ   += $(BUILD)/san/server/gaps.o $(BUILD)/san/server/export.o $(BUILD)/san/server/runner.o $(BUILD)/san/server/relay.o $(BUILD)/san/server/db.o $(BUILD)/san/server/tlog.o $(BUILD)/san/server/auth.o
 TEST_OBJ       += $(BUILD)/obj/server/gaps.o $(BUILD)/obj/server/export.o $(BUILD)/obj/server/runner.o $(BUILD)/obj/server/relay.o $(BUILD)/obj/server/db.o $(BUILD)/obj/server/tlog.o $(BUILD)/obj/server/auth.o
 
-.PHONY: all run test e2e e2e-run valgrind bench deps web clean
+.PHONY: all run test e2e e2e-run valgrind valgrind-server bench deps web clean
 all: $(BUILD)/shoal $(BUILD)/shoald $(BUILD)/libshoal_engine.a
 
 deps:
@@ -133,6 +133,15 @@ valgrind: deps
 	@CK_FORK=no SHOAL_BIN=$(BUILD)/shoal SHOAL_VEHICLE_DIR=engine/vehicles \
 	  valgrind --error-exitcode=1 --leak-check=full --errors-for-leak-kinds=definite --fair-sched=yes \
 	  $(BUILD)/test_shoal
+
+# shoald itself under valgrind through the server's integration tests (slow: ~30 min);
+# any definite leak or memory error makes shoald exit 99 and its test fail
+valgrind-server: deps
+	@$(MAKE) --no-print-directory all $(BUILD)/test_shoal
+	@rm -f $(BUILD)/vg-shoald.*.log
+	@CK_RUN_SUITE=server CK_TIMEOUT_MULTIPLIER=10 SHOAL_TEST_SLACK=30 SHOAL_BIN=$(BUILD)/shoal SHOAL_VEHICLE_DIR=engine/vehicles \
+	  SHOALD_BIN="valgrind -q --leak-check=full --errors-for-leak-kinds=definite --error-exitcode=99 --log-file=$(BUILD)/vg-shoald.%p.log $(BUILD)/shoald" \
+	  $(BUILD)/test_shoal; rc=$$?; cat $(BUILD)/vg-shoald.*.log; exit $$rc
 
 bench: deps
 	@$(MAKE) --no-print-directory all $(BUILD)/bench_shoal $(BUILD)/bench_server

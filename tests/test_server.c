@@ -37,6 +37,15 @@ static double now_s(void)
     return ts.tv_sec + 1e-9 * ts.tv_nsec;
 }
 
+/* Waits stretch by $SHOAL_TEST_SLACK (default 1): under valgrind shoald is ~30× slower,
+ * and `make valgrind-server` sets it. */
+static double slack(void)
+{
+    const char *v = getenv("SHOAL_TEST_SLACK");
+    double k = v ? atof(v) : 1;
+    return k >= 1 ? k : 1;
+}
+
 static int free_port(void)
 {
     int fd = socket(AF_INET, SOCK_STREAM, 0);
@@ -152,7 +161,7 @@ static void start(server *s, int fresh, const char *extra)
         free(out);
         int status;
         ck_assert_msg(waitpid(s->pid, &status, WNOHANG) == 0, "shoald exited at start (%s)", cmd);
-        ck_assert_msg(now_s() - t0 < 20, "shoald did not answer within 20 s");
+        ck_assert_msg(now_s() - t0 < 20 * slack(), "shoald did not answer within %.0f s", 20 * slack());
         usleep(50000);
     }
 }
@@ -255,6 +264,7 @@ static void ws_send_op(ws *w, int op, const char *text)
 /* The next text message (malloc'd), or NULL after timeout_s. */
 static char *ws_recv(ws *w, double timeout_s)
 {
+    timeout_s *= slack();
     double t0 = now_s();
     for (;;) {
         if (w->len >= 2) {
@@ -308,6 +318,7 @@ static void ws_subscribe(ws *w, int64_t run)
 /* Waits for a frame of opcode op (skipping others); 1 when it came. */
 static int ws_wait_op(ws *w, int op, double timeout_s)
 {
+    timeout_s *= slack();
     double t0 = now_s();
     while (now_s() - t0 < timeout_s) {
         if (w->len >= 2 && (w->buf[1] & 0x7f) < 126 && w->len >= 2 + (size_t)(w->buf[1] & 0x7f)) {
@@ -387,6 +398,7 @@ static json_t *run_state(const server *s, int64_t id)
 
 static void wait_state(const server *s, int64_t id, const char *state, double timeout_s)
 {
+    timeout_s *= slack();
     double t0 = now_s();
     for (;;) {
         json_t *r = run_state(s, id);
@@ -1167,8 +1179,8 @@ static int exit_status_of(const server *s, const char *extra)
 START_TEST(limits_rate_cors_and_bind)
 {
     server s;
-    start(&s, 1, "--demo '' --rate-limit 5 --cors-origin https://ops.example.org");
-    /* 5 a second in bursts of 10: a quick 40 meet the limit, with Retry-After */
+    start(&s, 1, "--demo '' --rate-limit 1 --cors-origin https://ops.example.org");
+    /* 1 a second in bursts of 2: a quick 40 meet the limit, with Retry-After */
     int ok = 0, slow = 0;
     char *out = NULL, *head = NULL;
     for (int i = 0; i < 40; i++) {
@@ -1185,7 +1197,7 @@ START_TEST(limits_rate_cors_and_bind)
         ok += st == 200;
         slow += st == 429;
     }
-    ck_assert_msg(ok >= 8 && slow > 0, "%d answered, %d refused", ok, slow); /* start() asked once */
+    ck_assert_msg(ok >= 1 && slow > 0, "%d answered, %d refused", ok, slow); /* start() took one */
     sleep(2); /* the bucket refills */
     /* CORS: the one origin allowed may preflight and read; another gets no grant */
     ck_assert_int_eq(http_ex(&s, "OPTIONS", "/api/missions", NULL, NULL, 0,
