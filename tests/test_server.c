@@ -3,7 +3,8 @@
  * ports with a database in a temp directory, driven over HTTP and a websocket (a
  * small RFC 6455 client written here): the whole flow mission → plan → run → frames
  * → summary, every error status, persistence across a restart and a kill, concurrent
- * runs, a slow watcher beside a fast one, relayed NMEA, static files. */
+ * runs, a slow watcher beside a fast one, relayed NMEA, static files. Starting shoald
+ * and the HTTP client are test_util's, shared with test_crash.c. */
 #define _GNU_SOURCE
 #include <arpa/inet.h>
 #include <errno.h>
@@ -24,146 +25,6 @@
 
 #include "test_util.h"
 
-typedef struct server {
-    pid_t pid;
-    int port, ws_port;
-    char dir[64];
-} server;
-
-static double now_s(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return ts.tv_sec + 1e-9 * ts.tv_nsec;
-}
-
-static int free_port(void)
-{
-    int fd = socket(AF_INET, SOCK_STREAM, 0);
-    struct sockaddr_in sa = {.sin_family = AF_INET, .sin_addr.s_addr = htonl(INADDR_LOOPBACK)};
-    ck_assert_int_eq(bind(fd, (struct sockaddr *)&sa, sizeof sa), 0);
-    socklen_t l = sizeof sa;
-    getsockname(fd, (struct sockaddr *)&sa, &l);
-    close(fd);
-    return ntohs(sa.sin_port);
-}
-
-static int connect_to(int port)
-{
-    int fd = socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
-    struct sockaddr_in sa = {.sin_family = AF_INET, .sin_port = htons((uint16_t)port),
-                             .sin_addr.s_addr = htonl(INADDR_LOOPBACK)};
-    if (connect(fd, (struct sockaddr *)&sa, sizeof sa) != 0) {
-        close(fd);
-        return -1;
-    }
-    return fd;
-}
-
-/* One HTTP/1.1 request with Connection: close; returns the status, *body malloc'd. */
-static int http(const server *s, const char *method, const char *path, const char *type, const char *body, size_t len,
-                const char *extra_headers, char **out)
-{
-    int fd = connect_to(s->port);
-    if (fd < 0)
-        return -1;
-    char head[1024];
-    int n = snprintf(head, sizeof head,
-                     "%s %s HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n%s%s%sContent-Length: %zu\r\n%s\r\n",
-                     method, path, type ? "Content-Type: " : "", type ? type : "", type ? "\r\n" : "", len,
-                     extra_headers ? extra_headers : "");
-    ck_assert(write(fd, head, (size_t)n) == n);
-    for (size_t off = 0; off < len;) {
-        ssize_t w = write(fd, body + off, len - off);
-        if (w <= 0)
-            break; /* the server may answer 413 and close early */
-        off += (size_t)w;
-    }
-    size_t cap = 65536, got = 0;
-    char *buf = malloc(cap);
-    for (;;) {
-        if (got + 4096 > cap)
-            buf = realloc(buf, cap *= 2);
-        ssize_t r = read(fd, buf + got, cap - got - 1);
-        if (r <= 0)
-            break;
-        got += (size_t)r;
-    }
-    close(fd);
-    buf[got] = '\0';
-    int status = 0;
-    sscanf(buf, "HTTP/1.1 %d", &status);
-    char *b = strstr(buf, "\r\n\r\n");
-    if (out)
-        *out = strdup(b ? b + 4 : "");
-    free(buf);
-    return status;
-}
-
-static json_t *http_json(const server *s, const char *method, const char *path, const char *body, int want)
-{
-    char *out = NULL;
-    int st = http(s, method, path, body ? "application/json" : NULL, body, body ? strlen(body) : 0, NULL, &out);
-    ck_assert_msg(st == want, "%s %s: %d, want %d: %.300s", method, path, st, want, out);
-    json_t *j = json_loads(out, 0, NULL);
-    ck_assert_msg(j != NULL, "%s %s: not JSON: %.200s", method, path, out);
-    free(out);
-    return j;
-}
-
-static void start(server *s, int fresh, const char *extra)
-{
-    if (fresh) {
-        snprintf(s->dir, sizeof s->dir, "/tmp/shoald-test-XXXXXX");
-        ck_assert_ptr_nonnull(mkdtemp(s->dir));
-        s->port = free_port();
-        s->ws_port = free_port();
-        while (s->ws_port == s->port)
-            s->ws_port = free_port();
-    }
-    const char *bin = getenv("SHOALD_BIN");
-    char cmd[1024];
-    snprintf(cmd, sizeof cmd, "exec %s --port %d --ws-port %d --db %s/shoal.db --log-level warn %s", bin ? bin : "build/shoald",
-             s->port, s->ws_port, s->dir, extra ? extra : "");
-    s->pid = fork();
-    ck_assert(s->pid >= 0);
-    if (s->pid == 0) {
-        int null = open("/dev/null", 1);
-        dup2(null, 1);
-        execl("/bin/sh", "sh", "-c", cmd, (char *)NULL);
-        _exit(127);
-    }
-    double t0 = now_s();
-    for (;;) {
-        char *out = NULL;
-        if (http(s, "GET", "/api/health", NULL, NULL, 0, NULL, &out) == 200) {
-            free(out);
-            break;
-        }
-        free(out);
-        int status;
-        ck_assert_msg(waitpid(s->pid, &status, WNOHANG) == 0, "shoald exited at start (%s)", cmd);
-        ck_assert_msg(now_s() - t0 < 20, "shoald did not answer within 20 s");
-        usleep(50000);
-    }
-}
-
-static void stop(server *s, int sig)
-{
-    kill(s->pid, sig);
-    int status;
-    waitpid(s->pid, &status, 0);
-    if (sig == SIGTERM)
-        ck_assert_msg(WIFEXITED(status) && WEXITSTATUS(status) == 0, "shoald did not stop cleanly (%d)", status);
-}
-
-static void cleanup(server *s)
-{
-    char cmd[128];
-    snprintf(cmd, sizeof cmd, "rm -rf %s", s->dir);
-    ck_assert_int_eq(system(cmd), 0);
-}
-
 /* ---- a websocket client ---------------------------------------------------------------- */
 
 typedef struct ws {
@@ -172,7 +33,7 @@ typedef struct ws {
     size_t len;
 } ws;
 
-static ws *ws_open(const server *s, int rcvbuf)
+static ws *ws_open(const tu_server *s, int rcvbuf)
 {
     ws *w = calloc(1, sizeof *w);
     w->fd = socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
@@ -226,7 +87,7 @@ static void ws_send_op(ws *w, int op, const char *text)
 /* The next text message (malloc'd), or NULL after timeout_s. */
 static char *ws_recv(ws *w, double timeout_s)
 {
-    double t0 = now_s();
+    double t0 = tu_now_s();
     for (;;) {
         if (w->len >= 2) {
             size_t n = w->buf[1] & 0x7f, h = 2;
@@ -254,7 +115,7 @@ static char *ws_recv(ws *w, double timeout_s)
                 continue; /* ping / pong */
             }
         }
-        double left = timeout_s - (now_s() - t0);
+        double left = timeout_s - (tu_now_s() - t0);
         if (left <= 0)
             return NULL;
         struct pollfd p = {w->fd, POLLIN, 0};
@@ -279,8 +140,8 @@ static void ws_subscribe(ws *w, int64_t run)
 /* Waits for a frame of opcode op (skipping others); 1 when it came. */
 static int ws_wait_op(ws *w, int op, double timeout_s)
 {
-    double t0 = now_s();
-    while (now_s() - t0 < timeout_s) {
+    double t0 = tu_now_s();
+    while (tu_now_s() - t0 < timeout_s) {
         if (w->len >= 2 && (w->buf[1] & 0x7f) < 126 && w->len >= 2 + (size_t)(w->buf[1] & 0x7f)) {
             int got = w->buf[0] & 0x0f;
             size_t n = 2 + (size_t)(w->buf[1] & 0x7f);
@@ -309,76 +170,15 @@ static void ws_close(ws *w)
 
 static const char *type_of(json_t *j) { return json_string_value(json_object_get(j, "type")); }
 
-/* ---- fixtures ------------------------------------------------------------------------------ */
-
-static char *file_text(const char *path)
-{
-    size_t len;
-    char *t = tu_read_file(path, &len);
-    ck_assert_msg(t != NULL, "cannot read %s", path);
-    return t;
-}
-
-/* Stores a mission file, plans it; returns the plan id. */
-static int64_t mission_and_plan(const server *s, const char *path, int64_t *mission)
-{
-    char *doc = file_text(path);
-    json_t *m = http_json(s, "POST", "/api/missions", doc, 201);
-    free(doc);
-    int64_t mid = json_integer_value(json_object_get(m, "id"));
-    json_decref(m);
-    char url[128];
-    snprintf(url, sizeof url, "/api/missions/%lld/plans", (long long)mid);
-    json_t *p = http_json(s, "POST", url, NULL, 201);
-    ck_assert(json_is_true(json_object_get(json_object_get(p, "summary"), "feasible")));
-    int64_t pid = json_integer_value(json_object_get(p, "id"));
-    json_decref(p);
-    if (mission)
-        *mission = mid;
-    return pid;
-}
-
-static int64_t start_run(const server *s, int64_t plan, const char *params)
-{
-    char url[128];
-    snprintf(url, sizeof url, "/api/plans/%lld/runs", (long long)plan);
-    json_t *r = http_json(s, "POST", url, params, 201);
-    int64_t id = json_integer_value(json_object_get(r, "id"));
-    ck_assert_int_eq(json_integer_value(json_object_get(json_object_get(r, "ws"), "port")), s->ws_port);
-    json_decref(r);
-    return id;
-}
-
-static json_t *run_state(const server *s, int64_t id)
-{
-    char url[64];
-    snprintf(url, sizeof url, "/api/runs/%lld", (long long)id);
-    return http_json(s, "GET", url, NULL, 200);
-}
-
-static void wait_state(const server *s, int64_t id, const char *state, double timeout_s)
-{
-    double t0 = now_s();
-    for (;;) {
-        json_t *r = run_state(s, id);
-        int done = !strcmp(json_string_value(json_object_get(r, "state")), state);
-        json_decref(r);
-        if (done)
-            return;
-        ck_assert_msg(now_s() - t0 < timeout_s, "run %lld not %s within %.0f s", (long long)id, state, timeout_s);
-        usleep(100000);
-    }
-}
-
 /* ---- tests ---------------------------------------------------------------------------------- */
 
 START_TEST(mission_plan_run_frames_summary)
 {
-    server s;
-    start(&s, 1, "--demo ''");
+    tu_server s;
+    tu_start(&s, 1, "--demo ''");
     int64_t mission;
-    int64_t plan = mission_and_plan(&s, "examples/missions/convex.json", &mission);
-    int64_t run = start_run(&s, plan, "{\"seed\": 4, \"time_scale\": 0, \"rate_hz\": 20}");
+    int64_t plan = tu_mission_and_plan(&s, "examples/missions/convex.json", &mission);
+    int64_t run = tu_start_run(&s, plan, "{\"seed\": 4, \"time_scale\": 0, \"rate_hz\": 20}");
     ws *w = ws_open(&s, 0);
     char *m = ws_recv(w, 5);
     json_t *j = json_loads(m, 0, NULL);
@@ -420,22 +220,22 @@ START_TEST(mission_plan_run_frames_summary)
     ck_assert(summary);
     ck_assert(frames > 5 && events > 5 && statuses >= 1);
     ck_assert_int_eq(vehicles, 1);
-    wait_state(&s, run, "finished", 10);
+    tu_wait_state(&s, run, "finished", 10);
     char url[128];
     snprintf(url, sizeof url, "/api/runs/%lld/summary", (long long)run);
-    j = http_json(&s, "GET", url, NULL, 200);
+    j = tu_http_json(&s, "GET", url, NULL, 200);
     ck_assert(json_is_true(json_object_get(j, "final")));
     json_decref(j);
     snprintf(url, sizeof url, "/api/runs/%lld/events?limit=5", (long long)run);
-    j = http_json(&s, "GET", url, NULL, 200);
+    j = tu_http_json(&s, "GET", url, NULL, 200);
     ck_assert_int_eq(json_array_size(j), 5);
     json_decref(j);
     snprintf(url, sizeof url, "/api/runs/%lld/contacts", (long long)run);
-    j = http_json(&s, "GET", url, NULL, 200);
+    j = tu_http_json(&s, "GET", url, NULL, 200);
     ck_assert(json_array_size(j) >= 1); /* convex: two objects and a false alarm rate */
     json_decref(j);
     snprintf(url, sizeof url, "/api/runs/%lld/telemetry?vehicle=1&from=0&to=1000", (long long)run);
-    j = http_json(&s, "GET", url, NULL, 200);
+    j = tu_http_json(&s, "GET", url, NULL, 200);
     /* stored down-sampled: one a vehicle every 10 simulated seconds */
     ck_assert_msg(json_array_size(j) >= 99 && json_array_size(j) <= 101, "%zu rows", json_array_size(j));
     json_decref(j);
@@ -446,20 +246,20 @@ START_TEST(mission_plan_run_frames_summary)
     for (int i = 0; i < 4; i++) {
         snprintf(url, sizeof url, "/api/plans/%lld/export?format=%s", (long long)plan, fmts[i][0]);
         char *out = NULL;
-        ck_assert_int_eq(http(&s, "GET", url, NULL, NULL, 0, NULL, &out), 200);
+        ck_assert_int_eq(tu_http(&s, "GET", url, NULL, NULL, 0, NULL, &out), 200);
         ck_assert(strlen(out) > 100);
         free(out);
     }
-    stop(&s, SIGTERM);
-    cleanup(&s);
+    tu_stop(&s, SIGTERM);
+    tu_cleanup(&s);
 }
 END_TEST
 
-static void expect_error(const server *s, const char *method, const char *path, const char *type, const char *body,
+static void expect_error(const tu_server *s, const char *method, const char *path, const char *type, const char *body,
                          size_t len, const char *headers, int status, const char *field)
 {
     char *out = NULL;
-    int st = http(s, method, path, type, body, len, headers, &out);
+    int st = tu_http(s, method, path, type, body, len, headers, &out);
     ck_assert_msg(st == status, "%s %s: %d, want %d: %.300s", method, path, st, status, out);
     json_t *j = json_loads(out, 0, NULL);
     ck_assert_msg(j != NULL, "%s %s: error body not JSON: %.200s", method, path, out);
@@ -475,23 +275,23 @@ static void expect_error(const server *s, const char *method, const char *path, 
 
 START_TEST(every_error_status)
 {
-    server s;
-    start(&s, 1, "--demo ''");
+    tu_server s;
+    tu_start(&s, 1, "--demo ''");
     int64_t mission;
-    int64_t plan = mission_and_plan(&s, "examples/missions/convex.json", &mission);
-    json_t *before = http_json(&s, "GET", "/api/missions", NULL, 200);
+    int64_t plan = tu_mission_and_plan(&s, "examples/missions/convex.json", &mission);
+    json_t *before = tu_http_json(&s, "GET", "/api/missions", NULL, 200);
     const char *J = "application/json";
     expect_error(&s, "POST", "/api/missions", J, "{\"name\": ", 9, NULL, 400, "body");
     expect_error(&s, "POST", "/api/missions", "text/plain", "{}", 2, NULL, 415, "Content-Type");
     expect_error(&s, "POST", "/api/missions", J, "{\"name\": \"x\"}", 13, NULL, 422, NULL);
     /* a 422 lists every problem, each with its field */
     char *out = NULL;
-    ck_assert_int_eq(http(&s, "POST", "/api/missions", J, "{\"name\": \"x\"}", 13, NULL, &out), 422);
+    ck_assert_int_eq(tu_http(&s, "POST", "/api/missions", J, "{\"name\": \"x\"}", 13, NULL, &out), 422);
     json_t *j = json_loads(out, 0, NULL);
     ck_assert(json_array_size(json_object_get(j, "errors")) >= 3);
     json_decref(j);
     free(out);
-    char *doc = file_text("examples/missions/convex.json");
+    char *doc = tu_file_text("examples/missions/convex.json");
     char *bad = strdup(doc);
     char *veh = strstr(bad, "\"remus100\"");
     ck_assert_ptr_nonnull(veh);
@@ -510,7 +310,7 @@ START_TEST(every_error_status)
     /* a revision that moved on */
     char url[128];
     snprintf(url, sizeof url, "/api/missions/%lld", (long long)mission);
-    ck_assert_int_eq(http(&s, "PUT", url, J, doc, strlen(doc), "If-Match: 1\r\n", NULL), 200);
+    ck_assert_int_eq(tu_http(&s, "PUT", url, J, doc, strlen(doc), "If-Match: 1\r\n", NULL), 200);
     expect_error(&s, "PUT", url, J, doc, strlen(doc), "If-Match: 1\r\n", 409, "revision");
     /* runs: bad parameters name their field */
     snprintf(url, sizeof url, "/api/plans/%lld/runs", (long long)plan);
@@ -525,130 +325,130 @@ START_TEST(every_error_status)
     expect_error(&s, "GET", "/api/missions?limit=0", NULL, NULL, 0, NULL, 400, "limit");
     expect_error(&s, "GET", "/api/plans/1/export?format=pdf", NULL, NULL, 0, NULL, 400, "format");
     /* nothing stored changed but the one good PUT */
-    json_t *after = http_json(&s, "GET", "/api/missions", NULL, 200);
+    json_t *after = tu_http_json(&s, "GET", "/api/missions", NULL, 200);
     ck_assert_int_eq(json_integer_value(json_object_get(after, "total")), json_integer_value(json_object_get(before, "total")));
-    json_t *runs = http_json(&s, "GET", "/api/runs", NULL, 200);
+    json_t *runs = tu_http_json(&s, "GET", "/api/runs", NULL, 200);
     ck_assert_int_eq(json_integer_value(json_object_get(runs, "total")), 0);
     json_decref(runs);
     json_decref(before);
     json_decref(after);
     free(doc);
-    stop(&s, SIGTERM);
-    cleanup(&s);
+    tu_stop(&s, SIGTERM);
+    tu_cleanup(&s);
 }
 END_TEST
 
 START_TEST(restart_keeps_everything_and_interrupts_runs)
 {
-    server s;
-    start(&s, 1, NULL); /* with the demo mission */
-    json_t *ms = http_json(&s, "GET", "/api/missions", NULL, 200);
+    tu_server s;
+    tu_start(&s, 1, NULL); /* with the demo mission */
+    json_t *ms = tu_http_json(&s, "GET", "/api/missions", NULL, 200);
     ck_assert_int_eq(json_integer_value(json_object_get(ms, "total")), 1);
     json_decref(ms);
     int64_t mission;
-    int64_t plan = mission_and_plan(&s, "tests/data/mc-box.json", &mission);
+    int64_t plan = tu_mission_and_plan(&s, "tests/data/mc-box.json", &mission);
     /* paced: still flying when the server goes */
-    int64_t run = start_run(&s, plan, "{\"seed\": 2, \"time_scale\": 100, \"rate_hz\": 2}");
-    wait_state(&s, run, "running", 10);
+    int64_t run = tu_start_run(&s, plan, "{\"seed\": 2, \"time_scale\": 100, \"rate_hz\": 2}");
+    tu_wait_state(&s, run, "running", 10);
     usleep(3000000); /* a few lanes flown: events to keep */
-    stop(&s, SIGTERM);
-    start(&s, 0, NULL);
-    json_t *r = run_state(&s, run);
+    tu_stop(&s, SIGTERM);
+    tu_start(&s, 0, NULL);
+    json_t *r = tu_run_state(&s, run);
     ck_assert_str_eq(json_string_value(json_object_get(r, "state")), "interrupted");
     json_decref(r);
     /* what the run said and where it went before the stop is still there */
     char eurl[96];
     snprintf(eurl, sizeof eurl, "/api/runs/%lld/telemetry?vehicle=1", (long long)run);
-    json_t *tel = http_json(&s, "GET", eurl, NULL, 200);
+    json_t *tel = tu_http_json(&s, "GET", eurl, NULL, 200);
     ck_assert(json_array_size(tel) >= 1);
     json_decref(tel);
     snprintf(eurl, sizeof eurl, "/api/runs/%lld/events", (long long)run);
-    json_t *evs = http_json(&s, "GET", eurl, NULL, 200);
+    json_t *evs = tu_http_json(&s, "GET", eurl, NULL, 200);
     ck_assert(json_array_size(evs) >= 1); /* at least the launch-time events */
     json_decref(evs);
-    ms = http_json(&s, "GET", "/api/missions", NULL, 200);
+    ms = tu_http_json(&s, "GET", "/api/missions", NULL, 200);
     ck_assert_int_eq(json_integer_value(json_object_get(ms, "total")), 2); /* the demo is not loaded twice */
     json_decref(ms);
     char url[64];
     snprintf(url, sizeof url, "/api/plans/%lld", (long long)plan);
-    json_decref(http_json(&s, "GET", url, NULL, 200));
+    json_decref(tu_http_json(&s, "GET", url, NULL, 200));
     /* killed outright mid-run: the same after the restart */
-    int64_t run2 = start_run(&s, plan, "{\"seed\": 3, \"time_scale\": 20}");
-    wait_state(&s, run2, "running", 10);
-    stop(&s, SIGKILL);
-    start(&s, 0, NULL);
-    r = run_state(&s, run2);
+    int64_t run2 = tu_start_run(&s, plan, "{\"seed\": 3, \"time_scale\": 20}");
+    tu_wait_state(&s, run2, "running", 10);
+    tu_stop(&s, SIGKILL);
+    tu_start(&s, 0, NULL);
+    r = tu_run_state(&s, run2);
     ck_assert_str_eq(json_string_value(json_object_get(r, "state")), "interrupted");
     json_decref(r);
     /* and it can be flown again from its seed */
-    int64_t run3 = start_run(&s, plan, "{\"seed\": 3, \"time_scale\": 0}");
-    wait_state(&s, run3, "finished", 60);
-    stop(&s, SIGTERM);
-    cleanup(&s);
+    int64_t run3 = tu_start_run(&s, plan, "{\"seed\": 3, \"time_scale\": 0}");
+    tu_wait_state(&s, run3, "finished", 60);
+    tu_stop(&s, SIGTERM);
+    tu_cleanup(&s);
 }
 END_TEST
 
 START_TEST(concurrent_runs_and_control)
 {
-    server s;
-    start(&s, 1, "--demo '' --workers 2");
+    tu_server s;
+    tu_start(&s, 1, "--demo '' --workers 2");
     int64_t mission;
-    int64_t plan = mission_and_plan(&s, "tests/data/mc-box.json", &mission);
-    int64_t a = start_run(&s, plan, "{\"seed\": 1}"), b = start_run(&s, plan, "{\"seed\": 2}"),
-            c = start_run(&s, plan, "{\"seed\": 3, \"time_scale\": 50}");
-    wait_state(&s, a, "finished", 60);
-    wait_state(&s, b, "finished", 60);
-    wait_state(&s, c, "running", 60);
+    int64_t plan = tu_mission_and_plan(&s, "tests/data/mc-box.json", &mission);
+    int64_t a = tu_start_run(&s, plan, "{\"seed\": 1}"), b = tu_start_run(&s, plan, "{\"seed\": 2}"),
+            c = tu_start_run(&s, plan, "{\"seed\": 3, \"time_scale\": 50}");
+    tu_wait_state(&s, a, "finished", 60);
+    tu_wait_state(&s, b, "finished", 60);
+    tu_wait_state(&s, c, "running", 60);
     char url[64];
     snprintf(url, sizeof url, "/api/runs/%lld/pause", (long long)c);
-    json_decref(http_json(&s, "POST", url, NULL, 200));
-    wait_state(&s, c, "paused", 10);
-    json_t *r1 = run_state(&s, c);
+    json_decref(tu_http_json(&s, "POST", url, NULL, 200));
+    tu_wait_state(&s, c, "paused", 10);
+    json_t *r1 = tu_run_state(&s, c);
     usleep(500000);
-    json_t *r2 = run_state(&s, c);
+    json_t *r2 = tu_run_state(&s, c);
     ck_assert(json_real_value(json_object_get(r1, "t_s")) == json_real_value(json_object_get(r2, "t_s")));
     json_decref(r1);
     json_decref(r2);
     /* an operator command goes over the modelled links: accepted now, acted on later */
     snprintf(url, sizeof url, "/api/runs/%lld/resume", (long long)c);
-    json_decref(http_json(&s, "POST", url, NULL, 200));
+    json_decref(tu_http_json(&s, "POST", url, NULL, 200));
     snprintf(url, sizeof url, "/api/runs/%lld/commands", (long long)c);
-    json_decref(http_json(&s, "POST", url, "{\"command\": \"hold\"}", 202));
+    json_decref(tu_http_json(&s, "POST", url, "{\"command\": \"hold\"}", 202));
     expect_error(&s, "POST", url, "application/json", "{\"command\": \"dive\"}", 19, NULL, 422, "command");
     expect_error(&s, "POST", url, "application/json", "{\"command\": \"return\"}", 21, NULL, 422, "vehicle");
     snprintf(url, sizeof url, "/api/runs/%lld/stop", (long long)c);
-    json_decref(http_json(&s, "POST", url, NULL, 200));
-    wait_state(&s, c, "stopped", 10);
+    json_decref(tu_http_json(&s, "POST", url, NULL, 200));
+    tu_wait_state(&s, c, "stopped", 10);
     expect_error(&s, "POST", url, NULL, NULL, 0, NULL, 409, "id");
     /* the two seeds flew different runs */
     snprintf(url, sizeof url, "/api/runs/%lld/summary", (long long)a);
-    json_t *sa = http_json(&s, "GET", url, NULL, 200);
+    json_t *sa = tu_http_json(&s, "GET", url, NULL, 200);
     snprintf(url, sizeof url, "/api/runs/%lld/summary", (long long)b);
-    json_t *sb = http_json(&s, "GET", url, NULL, 200);
+    json_t *sb = tu_http_json(&s, "GET", url, NULL, 200);
     ck_assert(json_real_value(json_object_get(json_object_get(sa, "summary"), "nav_error_rms_m")) !=
               json_real_value(json_object_get(json_object_get(sb, "summary"), "nav_error_rms_m")));
     json_decref(sa);
     json_decref(sb);
-    stop(&s, SIGTERM);
-    cleanup(&s);
+    tu_stop(&s, SIGTERM);
+    tu_cleanup(&s);
 }
 END_TEST
 
 START_TEST(slow_watcher_does_not_stall_others)
 {
-    server s;
-    start(&s, 1, "--demo ''");
+    tu_server s;
+    tu_start(&s, 1, "--demo ''");
     int64_t mission;
-    int64_t plan = mission_and_plan(&s, "tests/data/mc-box.json", &mission);
+    int64_t plan = tu_mission_and_plan(&s, "tests/data/mc-box.json", &mission);
     /* a slow watcher with a tiny receive buffer that stops reading, and a fast one */
     ws *slow = ws_open(&s, 2048), *fast = ws_open(&s, 0);
     free(ws_recv(slow, 5));
     free(ws_recv(fast, 5));
-    int64_t run = start_run(&s, plan, "{\"seed\": 5, \"time_scale\": 150, \"rate_hz\": 100}");
+    int64_t run = tu_start_run(&s, plan, "{\"seed\": 5, \"time_scale\": 150, \"rate_hz\": 100}");
     ws_subscribe(slow, run);
     ws_subscribe(fast, run);
     int frames = 0, summary = 0;
-    double t0 = now_s();
+    double t0 = tu_now_s();
     char *m;
     while (!summary && (m = ws_recv(fast, 60))) {
         json_t *j = json_loads(m, 0, NULL);
@@ -657,13 +457,13 @@ START_TEST(slow_watcher_does_not_stall_others)
         json_decref(j);
         free(m);
     }
-    double wall = now_s() - t0;
+    double wall = tu_now_s() - t0;
     ck_assert(summary);
     /* the fast watcher got its frames at the asked rate (give or take the pace) */
     fprintf(stderr, "server fan-out: fast watcher %d frames in %.1f s\n", frames, wall);
     ck_assert_msg(frames > 40 * wall, "%d frames in %.1f s", frames, wall);
     char *out = NULL;
-    ck_assert_int_eq(http(&s, "GET", "/metrics", NULL, NULL, 0, NULL, &out), 200);
+    ck_assert_int_eq(tu_http(&s, "GET", "/metrics", NULL, NULL, 0, NULL, &out), 200);
     char *d = strstr(out, "\nshoal_ws_frames_dropped_total ");
     ck_assert_ptr_nonnull(d);
     long dropped = atol(d + strlen("\nshoal_ws_frames_dropped_total "));
@@ -673,17 +473,17 @@ START_TEST(slow_watcher_does_not_stall_others)
     free(out);
     ws_close(slow);
     ws_close(fast);
-    stop(&s, SIGTERM);
-    cleanup(&s);
+    tu_stop(&s, SIGTERM);
+    tu_cleanup(&s);
 }
 END_TEST
 
 /* The next frame's first vehicle (a new reference), or NULL after timeout_s. */
 static json_t *next_vehicle(ws *w, double timeout_s)
 {
-    double t0 = now_s();
+    double t0 = tu_now_s();
     char *m;
-    while (now_s() - t0 < timeout_s && (m = ws_recv(w, timeout_s))) {
+    while (tu_now_s() - t0 < timeout_s && (m = ws_recv(w, timeout_s))) {
         json_t *j = json_loads(m, 0, NULL);
         free(m);
         json_t *v = j && !strcmp(type_of(j), "frame") ? json_incref(json_array_get(json_object_get(j, "vehicles"), 0)) : NULL;
@@ -698,12 +498,12 @@ static const char *mode_of(json_t *v) { return json_string_value(json_object_get
 
 START_TEST(vehicle_panel_commands)
 {
-    server s;
-    start(&s, 1, "--demo ''");
-    int64_t plan = mission_and_plan(&s, "tests/data/mc-box.json", NULL);
+    tu_server s;
+    tu_start(&s, 1, "--demo ''");
+    int64_t plan = tu_mission_and_plan(&s, "tests/data/mc-box.json", NULL);
     /* paced, so that it still flies while the commands travel the links */
-    int64_t run = start_run(&s, plan, "{\"seed\": 6, \"time_scale\": 20, \"rate_hz\": 10}");
-    wait_state(&s, run, "running", 10);
+    int64_t run = tu_start_run(&s, plan, "{\"seed\": 6, \"time_scale\": 20, \"rate_hz\": 10}");
+    tu_wait_state(&s, run, "running", 10);
     ws *w = ws_open(&s, 0);
     free(ws_recv(w, 5));
     ws_subscribe(w, run);
@@ -716,40 +516,40 @@ START_TEST(vehicle_panel_commands)
     char url[96], gurl[96];
     snprintf(url, sizeof url, "/api/runs/%lld/commands", (long long)run);
     snprintf(gurl, sizeof gurl, "/api/runs/%lld/vehicles/1/gains", (long long)run);
-    json_t *g = http_json(&s, "GET", gurl, NULL, 200);
+    json_t *g = tu_http_json(&s, "GET", gurl, NULL, 200);
     json_t *gains = json_object_get(g, "gains");
     ck_assert(json_real_value(json_object_get(json_object_get(gains, "heading"), "kp")) > 1);
     ck_assert(json_is_number(json_object_get(json_object_get(gains, "depth"), "kd")));
     ck_assert_ptr_null(json_object_get(json_object_get(gains, "speed"), "kd"));
     json_decref(g);
     /* new gains: accepted at once, flown once they have reached the vehicle */
-    json_decref(http_json(&s, "POST", url, "{\"command\":\"gains\",\"vehicle\":1,\"gains\":{\"heading\":{\"kp\":1.25}}}", 202));
-    double t0 = now_s(), kp = 0;
-    while (kp != 1.25 && now_s() - t0 < 20) {
+    json_decref(tu_http_json(&s, "POST", url, "{\"command\":\"gains\",\"vehicle\":1,\"gains\":{\"heading\":{\"kp\":1.25}}}", 202));
+    double t0 = tu_now_s(), kp = 0;
+    while (kp != 1.25 && tu_now_s() - t0 < 20) {
         usleep(100000);
-        g = http_json(&s, "GET", gurl, NULL, 200);
+        g = tu_http_json(&s, "GET", gurl, NULL, 200);
         kp = json_real_value(json_object_get(json_object_get(json_object_get(g, "gains"), "heading"), "kp"));
         json_decref(g);
     }
     ck_assert_msg(kp == 1.25, "heading kp %g", kp);
     /* tele-operation shows in the frames, without set points; auto ends it */
-    json_decref(http_json(&s, "POST", url,
+    json_decref(tu_http_json(&s, "POST", url,
                           "{\"command\":\"teleop\",\"vehicle\":1,\"rudder_deg\":10,\"stern_deg\":-2,\"rpm\":1400}", 202));
     int teleop = 0;
-    for (t0 = now_s(); !teleop && now_s() - t0 < 20 && (v = next_vehicle(w, 5));) {
+    for (t0 = tu_now_s(); !teleop && tu_now_s() - t0 < 20 && (v = next_vehicle(w, 5));) {
         teleop = !strcmp(mode_of(v), "teleop");
         if (teleop)
             ck_assert(json_is_null(json_object_get(v, "heading_sp_deg")));
         json_decref(v);
     }
     ck_assert(teleop);
-    json_decref(http_json(&s, "POST", url, "{\"command\":\"auto\",\"vehicle\":1}", 202));
-    for (t0 = now_s(); teleop && now_s() - t0 < 20 && (v = next_vehicle(w, 5));) {
+    json_decref(tu_http_json(&s, "POST", url, "{\"command\":\"auto\",\"vehicle\":1}", 202));
+    for (t0 = tu_now_s(); teleop && tu_now_s() - t0 < 20 && (v = next_vehicle(w, 5));) {
         teleop = !strcmp(mode_of(v), "teleop");
         json_decref(v);
     }
     ck_assert(!teleop);
-    json_decref(http_json(&s, "POST", url,
+    json_decref(tu_http_json(&s, "POST", url,
                           "{\"command\":\"waypoints\",\"vehicle\":1,\"waypoints\":[{\"lon\":-122.006,\"lat\":36.9425,"
                           "\"depth_m\":5},{\"lon\":-122.0055,\"lat\":36.943,\"depth_m\":8}]}",
                           202));
@@ -775,16 +575,16 @@ START_TEST(vehicle_panel_commands)
     snprintf(gurl, sizeof gurl, "/api/runs/%lld/vehicles/one/gains", (long long)run);
     expect_error(&s, "GET", gurl, NULL, NULL, 0, NULL, 400, "vehicle");
     snprintf(url, sizeof url, "/api/runs/%lld/stop", (long long)run);
-    json_decref(http_json(&s, "POST", url, NULL, 200));
-    wait_state(&s, run, "stopped", 10);
+    json_decref(tu_http_json(&s, "POST", url, NULL, 200));
+    tu_wait_state(&s, run, "stopped", 10);
     /* once the pool has let the stopped run go, it has no gains to show */
     snprintf(gurl, sizeof gurl, "/api/runs/%lld/vehicles/1/gains", (long long)run);
-    for (t0 = now_s(); now_s() - t0 < 5 && http(&s, "GET", gurl, NULL, NULL, 0, NULL, NULL) == 200;)
+    for (t0 = tu_now_s(); tu_now_s() - t0 < 5 && tu_http(&s, "GET", gurl, NULL, NULL, 0, NULL, NULL) == 200;)
         usleep(50000);
     expect_error(&s, "GET", gurl, NULL, NULL, 0, NULL, 409, "id");
     ws_close(w);
-    stop(&s, SIGTERM);
-    cleanup(&s);
+    tu_stop(&s, SIGTERM);
+    tu_cleanup(&s);
 }
 END_TEST
 
@@ -802,7 +602,7 @@ static void make_chart(const char *path)
 
 START_TEST(relayed_nmea_and_static_files)
 {
-    server s;
+    tu_server s;
     char chart[] = "/tmp/shoal-chart-XXXXXX.mbtiles";
     int cfd = mkstemps(chart, 8);
     ck_assert(cfd >= 0);
@@ -811,16 +611,16 @@ START_TEST(relayed_nmea_and_static_files)
     make_chart(chart);
     char extra[128];
     snprintf(extra, sizeof extra, "--demo '' --tiles %s", chart);
-    start(&s, 1, extra);
+    tu_start(&s, 1, extra);
     /* charts at sea: the tile comes from the MBTiles file, TMS rows flipped to XYZ */
     char *tile = NULL;
-    ck_assert_int_eq(http(&s, "GET", "/tiles/1/1/0.png", NULL, NULL, 0, NULL, &tile), 200);
+    ck_assert_int_eq(tu_http(&s, "GET", "/tiles/1/1/0.png", NULL, NULL, 0, NULL, &tile), 200);
     ck_assert(memcmp(tile, "\x89PNG", 4) == 0);
     free(tile);
     expect_error(&s, "GET", "/tiles/1/0/0", NULL, NULL, 0, NULL, 404, "tile");
     expect_error(&s, "GET", "/tiles/1/5/0", NULL, NULL, 0, NULL, 400, "tile");
     /* the map's own requests: where the chart has no tile, a transparent one */
-    ck_assert_int_eq(http(&s, "GET", "/tiles/1/0/0?blank=1", NULL, NULL, 0, NULL, &tile), 200);
+    ck_assert_int_eq(tu_http(&s, "GET", "/tiles/1/0/0?blank=1", NULL, NULL, 0, NULL, &tile), 200);
     ck_assert(memcmp(tile, "\x89PNG", 4) == 0);
     free(tile);
     expect_error(&s, "GET", "/tiles/1/5/0?blank=1", NULL, NULL, 0, NULL, 400, "tile");
@@ -834,7 +634,7 @@ START_TEST(relayed_nmea_and_static_files)
     const char *nmea = "$GPGGA,123519,4807.038,N,01131.000,E,1,08,0.9,545.4,M,46.9,M,,*47\r\n"
                        "$GPRMC,123519,A,4807.038,N,01131.000,E,022.4,084.4,230394,003.1,W*6A\r\n";
     char *out = NULL;
-    ck_assert_int_eq(http(&s, "POST", "/api/relays/boat-1/telemetry", "text/plain", nmea, strlen(nmea), NULL, &out), 202);
+    ck_assert_int_eq(tu_http(&s, "POST", "/api/relays/boat-1/telemetry", "text/plain", nmea, strlen(nmea), NULL, &out), 202);
     ck_assert(strstr(out, "\"accepted\":1"));
     free(out);
     m = ws_recv(w, 5);
@@ -853,34 +653,34 @@ START_TEST(relayed_nmea_and_static_files)
     const char *bad = "$GPGGA,123519,4807.038,N,01131.000,E,1,08,0.9,545.4,M,46.9,M,,*48\r\n";
     expect_error(&s, "POST", "/api/relays/boat-1/telemetry", "text/plain", bad, strlen(bad), NULL, 422, "line 1: checksum");
     expect_error(&s, "POST", "/api/relays/boat-1/telemetry", "image/png", "x", 1, NULL, 415, "Content-Type");
-    json_t *t = http_json(&s, "GET", "/api/relays/boat-1/telemetry", NULL, 200);
+    json_t *t = tu_http_json(&s, "GET", "/api/relays/boat-1/telemetry", NULL, 200);
     ck_assert_int_eq(json_array_size(t), 1);
     json_decref(t);
-    json_t *rl = http_json(&s, "GET", "/api/relays", NULL, 200);
+    json_t *rl = tu_http_json(&s, "GET", "/api/relays", NULL, 200);
     ck_assert_int_eq(json_array_size(json_object_get(rl, "relays")), 1);
     json_decref(rl);
     /* static files: the UI, its type, no traversal, no listing */
     out = NULL;
-    ck_assert_int_eq(http(&s, "GET", "/", NULL, NULL, 0, NULL, &out), 200);
+    ck_assert_int_eq(tu_http(&s, "GET", "/", NULL, NULL, 0, NULL, &out), 200);
     ck_assert(strstr(out, "Shoal"));
     free(out);
     expect_error(&s, "GET", "/../engine/vehicles/remus100.json", NULL, NULL, 0, NULL, 400, "path");
     expect_error(&s, "GET", "/%2e%2e/README.md", NULL, NULL, 0, NULL, 400, "path");
     expect_error(&s, "GET", "/nosuch.js", NULL, NULL, 0, NULL, 404, "path");
     expect_error(&s, "POST", "/index.html", NULL, NULL, 0, NULL, 405, "method");
-    json_t *api = http_json(&s, "GET", "/api/openapi.json", NULL, 200);
+    json_t *api = tu_http_json(&s, "GET", "/api/openapi.json", NULL, 200);
     ck_assert(json_object_get(json_object_get(api, "paths"), "/api/plans/{id}/runs"));
     json_decref(api);
-    json_t *v = http_json(&s, "GET", "/api/vehicles", NULL, 200);
+    json_t *v = tu_http_json(&s, "GET", "/api/vehicles", NULL, 200);
     ck_assert(json_array_size(json_object_get(v, "vehicles")) >= 3);
     json_decref(v);
-    json_decref(http_json(&s, "GET", "/api/vehicles/remus100", NULL, 200));
+    json_decref(tu_http_json(&s, "GET", "/api/vehicles/remus100", NULL, 200));
     expect_error(&s, "GET", "/api/vehicles/..%2fx", NULL, NULL, 0, NULL, 404, NULL);
-    json_t *c = http_json(&s, "GET", "/api/config", NULL, 200);
+    json_t *c = tu_http_json(&s, "GET", "/api/config", NULL, 200);
     ck_assert_int_eq(json_integer_value(json_object_get(c, "ws_port")), s.ws_port);
     json_decref(c);
-    stop(&s, SIGTERM);
-    cleanup(&s);
+    tu_stop(&s, SIGTERM);
+    tu_cleanup(&s);
 }
 END_TEST
 
@@ -888,8 +688,8 @@ END_TEST
  * for plotting, and every kind of refusal with its field. */
 START_TEST(identify_over_the_api)
 {
-    server s;
-    start(&s, 1, "--demo ''");
+    tu_server s;
+    tu_start(&s, 1, "--demo ''");
     /* r/δ = 0.4/(3 s + 1) under rudder steps, 10 Hz for 200 s, integrated exactly */
     size_t cap = 1 << 16, w = 0;
     char *csv = malloc(cap);
@@ -901,7 +701,7 @@ START_TEST(identify_over_the_api)
         r = r * exp(-0.1 / 3) + 0.4 * d * (1 - exp(-0.1 / 3));
     }
     char *out = NULL;
-    ck_assert_int_eq(http(&s, "POST", "/api/identify/yaw?no_bias=1", "text/csv", csv, w, NULL, &out), 200);
+    ck_assert_int_eq(tu_http(&s, "POST", "/api/identify/yaw?no_bias=1", "text/csv", csv, w, NULL, &out), 200);
     json_t *j = json_loads(out, 0, NULL);
     ck_assert_ptr_nonnull(j);
     ck_assert(fabs(json_number_value(json_object_get(j, "K")) - 0.4) < 0.01);
@@ -920,21 +720,16 @@ START_TEST(identify_over_the_api)
     const char *bad = "t,delta_r,r\n0,0,0\n1,0.1,x\n";
     expect_error(&s, "POST", "/api/identify/yaw", "text/csv", bad, strlen(bad), NULL, 422, "row");
     free(csv);
-    stop(&s, SIGTERM);
+    tu_stop(&s, SIGTERM);
 }
 END_TEST
 
 START_TEST(configuration_from_file_and_environment)
 {
-    server s;
-    snprintf(s.dir, sizeof s.dir, "/tmp/shoald-test-XXXXXX");
-    ck_assert_ptr_nonnull(mkdtemp(s.dir));
-    s.port = free_port();
-    s.ws_port = free_port();
-    while (s.ws_port == s.port)
-        s.ws_port = free_port();
+    tu_server s;
+    tu_server_init(&s);
     /* the ports from a config file, the websocket URL from the environment, the database
-     * from the flags start() adds: flags over environment over file */
+     * from the flags tu_start() adds: flags over environment over file */
     char conf[128], text[256];
     snprintf(conf, sizeof conf, "%s/shoald.conf", s.dir);
     FILE *f = fopen(conf, "w");
@@ -945,15 +740,15 @@ START_TEST(configuration_from_file_and_environment)
     char extra[256];
     snprintf(extra, sizeof extra, "--config %s", conf);
     setenv("SHOAL_WS_URL", "/ws", 1);
-    start(&s, 0, extra);
+    tu_start(&s, 0, extra);
     unsetenv("SHOAL_WS_URL");
-    json_t *c = http_json(&s, "GET", "/api/config", NULL, 200);
+    json_t *c = tu_http_json(&s, "GET", "/api/config", NULL, 200);
     ck_assert_str_eq(json_string_value(json_object_get(c, "ws_url")), "/ws");
     json_decref(c);
-    json_t *ms = http_json(&s, "GET", "/api/missions", NULL, 200);
+    json_t *ms = tu_http_json(&s, "GET", "/api/missions", NULL, 200);
     ck_assert_int_eq(json_integer_value(json_object_get(ms, "total")), 0); /* demo = (none) */
     json_decref(ms);
-    stop(&s, SIGTERM);
+    tu_stop(&s, SIGTERM);
     /* a bad key is refused with its line */
     f = fopen(conf, "w");
     fputs("port = 1\nwrokers = 2\n", f);
@@ -963,7 +758,7 @@ START_TEST(configuration_from_file_and_environment)
     snprintf(cmd, sizeof cmd, "%s --config %s 2>&1 | grep -q 'shoald.conf:2: unknown key \"wrokers\"'",
              bin ? bin : "build/shoald", conf);
     ck_assert_int_eq(system(cmd), 0);
-    cleanup(&s);
+    tu_cleanup(&s);
 }
 END_TEST
 

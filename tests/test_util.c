@@ -2,10 +2,16 @@
  * test_util.c — helpers of test_util.h. */
 #include "test_util.h"
 
+#include <arpa/inet.h>
+#include <fcntl.h>
+#include <netinet/in.h>
+#include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/socket.h>
 #include <sys/wait.h>
+#include <time.h>
 #include <unistd.h>
 
 char *tu_read_file(const char *path, size_t *len)
@@ -135,4 +141,205 @@ int tu_run_shoal(const char *args, char **out, char **err)
         *err = tu_read_file(errpath, NULL);
     unlink(errpath);
     return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+}
+
+/* ---- a real shoald ---------------------------------------------------------------- */
+
+double tu_now_s(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return ts.tv_sec + 1e-9 * ts.tv_nsec;
+}
+
+int tu_free_port(void)
+{
+    int fd = socket(AF_INET, SOCK_STREAM, 0);
+    struct sockaddr_in sa = {.sin_family = AF_INET, .sin_addr.s_addr = htonl(INADDR_LOOPBACK)};
+    ck_assert_int_eq(bind(fd, (struct sockaddr *)&sa, sizeof sa), 0);
+    socklen_t l = sizeof sa;
+    getsockname(fd, (struct sockaddr *)&sa, &l);
+    close(fd);
+    return ntohs(sa.sin_port);
+}
+
+static int connect_to(int port)
+{
+    int fd = socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
+    struct sockaddr_in sa = {.sin_family = AF_INET, .sin_port = htons((uint16_t)port),
+                             .sin_addr.s_addr = htonl(INADDR_LOOPBACK)};
+    if (connect(fd, (struct sockaddr *)&sa, sizeof sa) != 0) {
+        close(fd);
+        return -1;
+    }
+    return fd;
+}
+
+int tu_http(const tu_server *s, const char *method, const char *path, const char *type, const char *body, size_t len,
+                const char *extra_headers, char **out)
+{
+    int fd = connect_to(s->port);
+    if (fd < 0)
+        return -1;
+    char head[1024];
+    int n = snprintf(head, sizeof head,
+                     "%s %s HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n%s%s%sContent-Length: %zu\r\n%s\r\n",
+                     method, path, type ? "Content-Type: " : "", type ? type : "", type ? "\r\n" : "", len,
+                     extra_headers ? extra_headers : "");
+    /* send, not write: a server killed mid-request must not SIGPIPE the test */
+    if (send(fd, head, (size_t)n, MSG_NOSIGNAL) != n) {
+        close(fd);
+        return -1;
+    }
+    for (size_t off = 0; off < len;) {
+        ssize_t w = send(fd, body + off, len - off, MSG_NOSIGNAL);
+        if (w <= 0)
+            break; /* the server may answer 413 and close early */
+        off += (size_t)w;
+    }
+    size_t cap = 65536, got = 0;
+    char *buf = malloc(cap);
+    for (;;) {
+        if (got + 4096 > cap)
+            buf = realloc(buf, cap *= 2);
+        ssize_t r = read(fd, buf + got, cap - got - 1);
+        if (r <= 0)
+            break;
+        got += (size_t)r;
+    }
+    close(fd);
+    buf[got] = '\0';
+    int status = 0;
+    sscanf(buf, "HTTP/1.1 %d", &status);
+    char *b = strstr(buf, "\r\n\r\n");
+    if (out)
+        *out = strdup(b ? b + 4 : "");
+    free(buf);
+    return status;
+}
+
+json_t *tu_http_json(const tu_server *s, const char *method, const char *path, const char *body, int want)
+{
+    char *out = NULL;
+    int st = tu_http(s, method, path, body ? "application/json" : NULL, body, body ? strlen(body) : 0, NULL, &out);
+    ck_assert_msg(st == want, "%s %s: %d, want %d: %.300s", method, path, st, want, out);
+    json_t *j = json_loads(out, 0, NULL);
+    ck_assert_msg(j != NULL, "%s %s: not JSON: %.200s", method, path, out);
+    free(out);
+    return j;
+}
+
+void tu_server_init(tu_server *s)
+{
+    snprintf(s->dir, sizeof s->dir, "/tmp/shoald-test-XXXXXX");
+    ck_assert_ptr_nonnull(mkdtemp(s->dir));
+    s->port = tu_free_port();
+    s->ws_port = tu_free_port();
+    while (s->ws_port == s->port)
+        s->ws_port = tu_free_port();
+}
+
+void tu_start(tu_server *s, int fresh, const char *extra)
+{
+    if (fresh)
+        tu_server_init(s);
+    const char *bin = getenv("SHOALD_BIN");
+    char cmd[1024];
+    snprintf(cmd, sizeof cmd, "exec %s --port %d --ws-port %d --db %s/shoal.db --log-level warn %s", bin ? bin : "build/shoald",
+             s->port, s->ws_port, s->dir, extra ? extra : "");
+    s->pid = fork();
+    ck_assert(s->pid >= 0);
+    if (s->pid == 0) {
+        int null = open("/dev/null", 1);
+        dup2(null, 1);
+        execl("/bin/sh", "sh", "-c", cmd, (char *)NULL);
+        _exit(127);
+    }
+    double t0 = tu_now_s();
+    for (;;) {
+        char *out = NULL;
+        if (tu_http(s, "GET", "/api/health", NULL, NULL, 0, NULL, &out) == 200) {
+            free(out);
+            break;
+        }
+        free(out);
+        int status;
+        ck_assert_msg(waitpid(s->pid, &status, WNOHANG) == 0, "shoald exited at start (%s)", cmd);
+        ck_assert_msg(tu_now_s() - t0 < 20, "shoald did not answer within 20 s");
+        usleep(50000);
+    }
+}
+
+void tu_stop(tu_server *s, int sig)
+{
+    kill(s->pid, sig);
+    int status;
+    waitpid(s->pid, &status, 0);
+    if (sig == SIGTERM)
+        ck_assert_msg(WIFEXITED(status) && WEXITSTATUS(status) == 0, "shoald did not stop cleanly (%d)", status);
+}
+
+void tu_cleanup(tu_server *s)
+{
+    char cmd[128];
+    snprintf(cmd, sizeof cmd, "rm -rf %s", s->dir);
+    ck_assert_int_eq(system(cmd), 0);
+}
+
+char *tu_file_text(const char *path)
+{
+    size_t len;
+    char *t = tu_read_file(path, &len);
+    ck_assert_msg(t != NULL, "cannot read %s", path);
+    return t;
+}
+
+int64_t tu_mission_and_plan(const tu_server *s, const char *path, int64_t *mission)
+{
+    char *doc = tu_file_text(path);
+    json_t *m = tu_http_json(s, "POST", "/api/missions", doc, 201);
+    free(doc);
+    int64_t mid = json_integer_value(json_object_get(m, "id"));
+    json_decref(m);
+    char url[128];
+    snprintf(url, sizeof url, "/api/missions/%lld/plans", (long long)mid);
+    json_t *p = tu_http_json(s, "POST", url, NULL, 201);
+    ck_assert(json_is_true(json_object_get(json_object_get(p, "summary"), "feasible")));
+    int64_t pid = json_integer_value(json_object_get(p, "id"));
+    json_decref(p);
+    if (mission)
+        *mission = mid;
+    return pid;
+}
+
+int64_t tu_start_run(const tu_server *s, int64_t plan, const char *params)
+{
+    char url[128];
+    snprintf(url, sizeof url, "/api/plans/%lld/runs", (long long)plan);
+    json_t *r = tu_http_json(s, "POST", url, params, 201);
+    int64_t id = json_integer_value(json_object_get(r, "id"));
+    ck_assert_int_eq(json_integer_value(json_object_get(json_object_get(r, "ws"), "port")), s->ws_port);
+    json_decref(r);
+    return id;
+}
+
+json_t *tu_run_state(const tu_server *s, int64_t id)
+{
+    char url[64];
+    snprintf(url, sizeof url, "/api/runs/%lld", (long long)id);
+    return tu_http_json(s, "GET", url, NULL, 200);
+}
+
+void tu_wait_state(const tu_server *s, int64_t id, const char *state, double timeout_s)
+{
+    double t0 = tu_now_s();
+    for (;;) {
+        json_t *r = tu_run_state(s, id);
+        int done = !strcmp(json_string_value(json_object_get(r, "state")), state);
+        json_decref(r);
+        if (done)
+            return;
+        ck_assert_msg(tu_now_s() - t0 < timeout_s, "run %lld not %s within %.0f s", (long long)id, state, timeout_s);
+        usleep(100000);
+    }
 }
