@@ -70,7 +70,9 @@ static void reply_shl(http_res *res, const shl_err *e)
 {
     unsigned status;
     if (!strcmp(e->field, "db"))
-        status = 503; /* the storage's trouble, not the request's */
+        /* the storage's trouble, not the request's: a full disk is 507 (the operator
+         * must free space), the rest 503 (busy, I/O: worth a retry) */
+        status = e->code == SHL_ERANGE ? 507 : 503;
     else
         switch (e->code) {
         case SHL_EINVAL: status = 422; break;

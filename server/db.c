@@ -207,13 +207,19 @@ static double now_s(void)
 
 /* ---- statement helpers ----------------------------------------------------------- */
 
-/* Every SQLite failure is about the storage, so its field is "db" (db.h). */
+/* Every SQLite failure is about the storage, so its field is "db" (db.h). A full disk
+ * is SQLITE_FULL when a write into the database or its WAL came up short, but an
+ * I/O error when the ENOSPC hit elsewhere (growing the -shm index, a truncate):
+ * both are the same news for the operator, so both are SHL_ERANGE. */
 static shl_code sql_fail(const conn *c, int rc, shl_err *e)
 {
-    int p = rc & 0xff;
-    shl_code code = p == SQLITE_NOMEM ? SHL_ENOMEM : p == SQLITE_FULL ? SHL_ERANGE : SHL_ESTATE;
-    return shl_fail(e, code, "db", "sqlite: %s (%s)", c && c->h ? sqlite3_errmsg(c->h) : sqlite3_errstr(rc),
-                    sqlite3_errstr(rc));
+    int p = rc & 0xff, os = c && c->h ? sqlite3_system_errno(c->h) : 0;
+    const char *msg = c && c->h ? sqlite3_errmsg(c->h) : sqlite3_errstr(rc);
+    if (p == SQLITE_FULL || (p == SQLITE_IOERR && (os == ENOSPC || os == EDQUOT)))
+        return shl_fail(e, SHL_ERANGE, "db", "the disk holding the database is full: nothing was written "
+                        "(free space beside the database file; sqlite: %s)", msg);
+    shl_code code = p == SQLITE_NOMEM ? SHL_ENOMEM : SHL_ESTATE;
+    return shl_fail(e, code, "db", "sqlite: %s (%s)", msg, sqlite3_errstr(rc));
 }
 
 static void finish(sqlite3_stmt *st)
@@ -420,6 +426,12 @@ static shl_code conn_open(conn *c, const char *path, int readonly, shl_err *e)
     sqlite3_extended_result_codes(c->h, 1);
     sqlite3_busy_timeout(c->h, 5000);
     sqlite3_db_config(c->h, SQLITE_DBCONFIG_DEFENSIVE, 1, (int *)NULL);
+    /* WAL with synchronous=FULL: every COMMIT fsyncs the WAL before it returns, so a
+     * write the API acknowledged survives both a killed process (its frames were in
+     * the kernel's page cache, which NORMAL would already guarantee) and a power loss
+     * (they are on the disk; NORMAL syncs only at checkpoints and could lose the last
+     * commits). The price is one fsync per write transaction; the hot-path rows pay it
+     * once per batch. */
     const char *pragmas = readonly ? "PRAGMA trusted_schema = OFF; PRAGMA query_only = ON;"
                                    : "PRAGMA trusted_schema = OFF; PRAGMA foreign_keys = ON; "
                                      "PRAGMA synchronous = FULL; PRAGMA journal_size_limit = 67108864;";

@@ -40,7 +40,8 @@
  * limit, SHL_ENOTFOUND with the id's argument name for a missing row, SHL_ESTATE for a
  * conflict (revision mismatch, illegal run state change, active runs). A failure of
  * the storage itself names the field "db": SHL_ESTATE (busy, I/O error, corrupt
- * file), SHL_ERANGE (disk full) or SHL_ENOMEM — the server answers those with 503.
+ * file), SHL_ERANGE (disk full, SQLITE_FULL or ENOSPC; nothing was written) or
+ * SHL_ENOMEM — the server answers a full disk with 507 and the others with 503.
  *
  * Ownership: db_open allocates the db, db_close frees it (once no other thread is
  * inside a db_ call). Every char * result (JSON texts, documents) and the strings
