@@ -65,7 +65,7 @@ $(BUILD)/san/%.o: %.c
 $(BUILD)/libshoal_engine.a: $(ENGINE_OBJ)
 	$(AR) rcs $@ $^
 
-SHOALD_OBJ := $(addprefix $(BUILD)/obj/server/,shoald.o api.o http.o hub.o runs.o db.o relay.o vdir.o export.o report.o runner.o tiles.o identify.o tlog.o)
+SHOALD_OBJ := $(addprefix $(BUILD)/obj/server/,shoald.o api.o http.o hub.o runs.o db.o relay.o vdir.o export.o report.o runner.o tiles.o identify.o tlog.o backup.o)
 $(BUILD)/shoald: $(SHOALD_OBJ) $(BUILD)/libshoal_engine.a
 	$(CC) $(CFLAGS) -o $@ $^ $(SRV_LIBS) $(LDLIBS)
 

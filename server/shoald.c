@@ -16,6 +16,7 @@
 
 #include "../engine/mission.h"
 #include "api.h"
+#include "backup.h"
 #include "db.h"
 #include "http.h"
 #include "hub.h"
@@ -267,6 +268,8 @@ static void load_demo(db *d)
 
 int main(int argc, char **argv)
 {
+    if (argc > 1 && !strcmp(argv[1], "backup")) /* shoald backup [--db FILE] OUT.db */
+        return bk_main(argc - 1, argv + 1);
     if (configure(argc, argv))
         return 2;
     /* SIGPIPE from a watcher gone away must not kill the server; the others wait for
