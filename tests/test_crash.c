@@ -133,12 +133,20 @@ static void *writer_main(void *arg)
     return NULL;
 }
 
-static burst *burst_start(const tu_server *s)
+/* The list of acknowledged writes to s, no writers yet. */
+static burst *burst_new(const tu_server *s)
 {
     burst *b = calloc(1, sizeof *b);
+    ck_assert_ptr_nonnull(b);
     b->s = s;
     b->base = tu_file_text("examples/missions/convex.json");
     pthread_mutex_init(&b->mu, NULL);
+    return b;
+}
+
+static burst *burst_start(const tu_server *s)
+{
+    burst *b = burst_new(s);
     b->t0 = tu_now_s();
     static writer ws[WRITERS];
     for (int i = 0; i < WRITERS; i++) {
@@ -441,10 +449,7 @@ START_TEST(full_disk_gives_507_and_no_damage)
     snprintf(filler, sizeof filler, "%s/filler", full_dir);
     snprintf(extra, sizeof extra, "--demo '' --db %s", path);
     tu_start(&s, 1, extra);
-    burst *b = calloc(1, sizeof *b); /* used here as the list of acknowledged writes */
-    b->s = &s;
-    b->base = tu_file_text("examples/missions/convex.json");
-    pthread_mutex_init(&b->mu, NULL);
+    burst *b = burst_new(&s); /* the writes are this thread's own */
     fill(filler, full_dir, FULL_LEFT_BYTES);
     int ok = 0, full = 0, first_full = -1;
     int64_t last_id = 0;
