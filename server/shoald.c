@@ -24,6 +24,7 @@
 #include "../engine/mission.h"
 #include "api.h"
 #include "auth.h"
+#include "backup.h"
 #include "db.h"
 #include "http.h"
 #include "hub.h"
@@ -411,6 +412,8 @@ int main(int argc, char **argv)
 {
     if (argc > 1 && !strcmp(argv[1], "token"))
         return cmd_token(argc, argv);
+    if (argc > 1 && !strcmp(argv[1], "backup")) /* shoald backup [--db FILE] OUT.db */
+        return bk_main(argc - 1, argv + 1);
     if (configure(argc, argv))
         return 2;
     /* SIGPIPE from a watcher gone away must not kill the server; the others wait for
