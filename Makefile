@@ -17,6 +17,11 @@ PKG_CFLAGS := $(shell pkg-config --cflags jansson libmicrohttpd sqlite3 libwebso
 PKG_LIBS   := $(shell pkg-config --libs jansson 2>/dev/null)
 SRV_LIBS   := $(shell pkg-config --libs libmicrohttpd sqlite3 libwebsockets 2>/dev/null)
 CHECK_LIBS := $(shell pkg-config --libs check 2>/dev/null)
+# OpenMPI (deploy/install-deps.sh installs it) for `shoal montecarlo` under mpirun; its
+# headers as system headers, so that our warnings stay about our code. Without it,
+# server/mcmpi.c builds its one-process side and shoal refuses to run under mpirun.
+MPI_LIBS   := $(shell pkg-config --libs ompi-c 2>/dev/null)
+MPI_CFLAGS := $(if $(MPI_LIBS),-DSHOAL_MPI $(patsubst -I%,-isystem %,$(shell pkg-config --cflags ompi-c)))
 CFLAGS  ?= -O2 -g
 ALL_CFLAGS := $(STD) $(WARN) $(CFLAGS) $(PKG_CFLAGS) -MMD -MP
 SAN     := -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all
@@ -62,6 +67,9 @@ $(BUILD)/san/%.o: %.c
 	@mkdir -p $(dir $@)
 	$(CC) $(SAN_CFLAGS) -c $< -o $@
 
+$(BUILD)/obj/server/mcmpi.o: ALL_CFLAGS += $(MPI_CFLAGS)
+$(BUILD)/san/server/mcmpi.o: SAN_CFLAGS += $(MPI_CFLAGS)
+
 $(BUILD)/libshoal_engine.a: $(ENGINE_OBJ)
 	$(AR) rcs $@ $^
 
@@ -73,8 +81,8 @@ $(BUILD)/shoald: $(SHOALD_OBJ) $(BUILD)/libshoal_engine.a
 $(BUILD)/shoald_san: $(SHOALD_OBJ:$(BUILD)/obj/%=$(BUILD)/san/%) $(ENGINE_SAN_OBJ)
 	$(CC) $(SAN) -o $@ $^ $(SRV_LIBS) $(LDLIBS)
 
-$(BUILD)/shoal: $(BUILD)/obj/server/shoal.o $(BUILD)/obj/server/identify.o $(BUILD)/obj/server/tlog.o $(BUILD)/obj/server/export.o $(BUILD)/obj/server/gaps.o $(BUILD)/obj/server/runner.o $(BUILD)/obj/server/report.o $(BUILD)/obj/server/vdir.o $(BUILD)/libshoal_engine.a
-	$(CC) $(CFLAGS) -o $@ $^ $(LDLIBS)
+$(BUILD)/shoal: $(BUILD)/obj/server/shoal.o $(BUILD)/obj/server/identify.o $(BUILD)/obj/server/tlog.o $(BUILD)/obj/server/export.o $(BUILD)/obj/server/gaps.o $(BUILD)/obj/server/runner.o $(BUILD)/obj/server/report.o $(BUILD)/obj/server/vdir.o $(BUILD)/obj/server/mcmpi.o $(BUILD)/libshoal_engine.a
+	$(CC) $(CFLAGS) -o $@ $^ $(MPI_LIBS) $(LDLIBS)
 
 # The test binary is built with the sanitizers; build/shoal (plain) is what the CLI
 # tests run, as users run it.

@@ -32,6 +32,7 @@
 #include "export.h"
 #include "gaps.h"
 #include "identify.h"
+#include "mcmpi.h"
 #include "report.h"
 #include "runner.h"
 #include "vdir.h"
@@ -755,21 +756,22 @@ static int write_json(const char *path, json_t *j)
     return rc;
 }
 
-/* Reads a mission document, or a plan JSON carrying its mission (`shoal plan` output),
- * with its areas replaced by a gap set (`shoal run --gaps`) when areas_path is given;
- * loads its vehicle (and autopilot when ap is given) and plans it. The planner is
- * deterministic, so a plan file's legs are rebuilt exactly; a mismatch with the file's
- * summary is reported. Returns 0, or the exit code after printing the problems; *doc
- * gets the mission document (as planned) when asked for. */
-static int load_mission_and_plan(const char *cmd, const char *path, const char *areas_path, msn_mission *m,
-                                 veh_model *vm, ctl_autopilot_def *ap, pln_plan *p, json_t **doc)
+#define PLAN_FILE_MAX (MSN_MAX_BYTES + (size_t)PLN_MAX_POINTS * 160)
+
+/* The file's text (at most PLAN_FILE_MAX bytes, malloc'd), or NULL after saying why. */
+static char *read_plan_file(const char *cmd, const char *path, size_t *len)
 {
-    size_t len = 0;
-    char *text = read_file(path, MSN_MAX_BYTES + (size_t)PLN_MAX_POINTS * 160, &len);
-    if (!text) {
+    char *text = read_file(path, PLAN_FILE_MAX, len);
+    if (!text)
         fprintf(stderr, "shoal: %s: cannot read %s%s\n", cmd, path, errno == EFBIG ? " (too large)" : "");
-        return EXIT_USAGE;
-    }
+    return text;
+}
+
+/* As load_mission_and_plan, from the file's text (borrowed; path names it). */
+static int mission_and_plan_of(const char *cmd, const char *path, const char *text, size_t len,
+                               const char *areas_path, msn_mission *m, veh_model *vm, ctl_autopilot_def *ap,
+                               pln_plan *p, json_t **doc)
+{
     json_t *root = json_loadb(text, len, JSON_REJECT_DUPLICATES, NULL);
     json_t *mission = root ? json_object_get(root, "mission") : NULL;
     const char *prefix = mission ? "mission." : "";
@@ -783,7 +785,6 @@ static int load_mission_and_plan(const char *cmd, const char *path, const char *
     } else if (root && json_object_get(root, "vehicles")) {
         fprintf(stderr, "shoal: %s: %s is a plan without its mission (plans written by `shoal plan` carry one)\n", cmd,
                 path);
-        free(text);
         json_decref(root);
         return EXIT_USAGE;
     } else if (root && len <= MSN_MAX_BYTES) {
@@ -802,7 +803,6 @@ static int load_mission_and_plan(const char *cmd, const char *path, const char *
         if (!spliced) {
             fprintf(stderr, "shoal: %s: --areas %s: %s%s%s\n", cmd, areas_path, gaps ? e.field : "",
                     gaps && e.field[0] ? ": " : "", gaps ? e.msg : "cannot read it as JSON");
-            free(text);
             json_decref(mission);
             return EXIT_USAGE;
         }
@@ -812,13 +812,12 @@ static int load_mission_and_plan(const char *cmd, const char *path, const char *
     }
     /* the parser reads text: give it the (spliced) mission, or the raw bytes when they
      * are not JSON so its errors say where */
-    char *mtext = mission ? json_dumps(mission, JSON_COMPACT) : text;
-    size_t mlen = mission ? (mtext ? strlen(mtext) : 0) : len;
+    char *dumped = mission ? json_dumps(mission, JSON_COMPACT) : NULL;
+    const char *mtext = mission ? dumped : text;
+    size_t mlen = mission ? (dumped ? strlen(dumped) : 0) : len;
     if (!mtext || mlen > MSN_MAX_BYTES) {
         fprintf(stderr, "shoal: %s: %s: %slarger than %u bytes\n", cmd, path, prefix, (unsigned)MSN_MAX_BYTES);
-        if (mtext != text)
-            free(mtext);
-        free(text);
+        free(dumped);
         json_decref(mission);
         return EXIT_USAGE;
     }
@@ -830,9 +829,7 @@ static int load_mission_and_plan(const char *cmd, const char *path, const char *
         if (errs.truncated)
             fprintf(stderr, "(more problems not shown)\n");
     }
-    if (mtext != text)
-        free(mtext);
-    free(text);
+    free(dumped);
     if (doc && !bad)
         *doc = json_incref(mission);
     json_decref(mission);
@@ -856,6 +853,24 @@ static int load_mission_and_plan(const char *cmd, const char *path, const char *
         fprintf(stderr, "shoal: %s: note: %s was planned to %.0f s, this build plans %.0f s; flying this build's plan\n",
                 cmd, path, file_duration, p->duration_s);
     return 0;
+}
+
+/* Reads a mission document, or a plan JSON carrying its mission (`shoal plan` output),
+ * with its areas replaced by a gap set (`shoal run --gaps`) when areas_path is given;
+ * loads its vehicle (and autopilot when ap is given) and plans it. The planner is
+ * deterministic, so a plan file's legs are rebuilt exactly; a mismatch with the file's
+ * summary is reported. Returns 0, or the exit code after printing the problems; *doc
+ * gets the mission document (as planned) when asked for. */
+static int load_mission_and_plan(const char *cmd, const char *path, const char *areas_path, msn_mission *m,
+                                 veh_model *vm, ctl_autopilot_def *ap, pln_plan *p, json_t **doc)
+{
+    size_t len = 0;
+    char *text = read_plan_file(cmd, path, &len);
+    if (!text)
+        return EXIT_USAGE;
+    int rc = mission_and_plan_of(cmd, path, text, len, areas_path, m, vm, ap, p, doc);
+    free(text);
+    return rc;
 }
 
 static void usage_plan(FILE *f)
@@ -1197,9 +1212,12 @@ static void usage_montecarlo(FILE *f)
 {
     fprintf(f, "usage: shoal montecarlo PLAN.json --runs N [--threads T] [--seed S] [--faults SPEC] [--comms-off]\n"
                "  Flies the plan N times with seeds S, S+1, … (default 1) on T threads (default: every\n"
-               "  core) and prints, as JSON, the mean, p5 and p95 of the run's figures, and the pod the\n"
-               "  runs measured (objects found over objects placed, with its binomial standard error)\n"
-               "  beside the planner's pod_expected.\n");
+               "  core it may use) and prints, as JSON, the mean, p5 and p95 of the run's figures, and\n"
+               "  the pod the runs measured (objects found over objects placed, with its binomial\n"
+               "  standard error) beside the planner's pod_expected. Under mpirun -n K the seeds are\n"
+               "  split into K blocks, each rank flies its block on T threads of its own (default:\n"
+               "  its share of its host's cores), and rank 0 prints the same summary (only \"ranks\",\n"
+               "  \"threads\" and the timings differ); rank 0 reads PLAN.json and sends it on.\n");
 }
 
 typedef struct mc_job {
@@ -1208,9 +1226,8 @@ typedef struct mc_job {
     const veh_model *vm;
     const ctl_autopilot_def *ap;
     grp_def base;
-    int runs;
+    int first, runs; /* this rank's runs: seeds base.seed + first … + first + runs − 1 */
     grp_summary *out;
-    int *status;
     pthread_mutex_t lock;
     int next, failed;
     char why[512];
@@ -1226,7 +1243,7 @@ static void *mc_worker(void *arg)
         if (i >= j->runs)
             return NULL;
         grp_def d = j->base;
-        d.seed = j->base.seed + (uint64_t)i;
+        d.seed = j->base.seed + (uint64_t)(j->first + i);
         d.nav.seed = d.seed;
         shl_err e;
         shl_err_clear(&e);
@@ -1270,75 +1287,18 @@ static json_t *distribution(double *v, int n)
     return json_pack("{s:f,s:f,s:f,s:f,s:f}", "mean", sum / k, "p5", v[i5], "p95", v[i95], "min", v[0], "max", v[k - 1]);
 }
 
-static int cmd_montecarlo(int argc, char **argv)
+typedef struct mc_opts {
+    const char *path, *faults;
+    int runs, threads, comms_off;
+    uint64_t seed;
+} mc_opts;
+
+/* The batch's summary from every run's result, in seed order (so it is the same however
+ * the runs were shared out); vals is scratch of o->runs. */
+static json_t *mc_summary(const msn_mission *m, const mc_opts *o, const grp_summary *out, double *vals, int ranks,
+                          int threads, double wall)
 {
-    if (argc < 3 || !strcmp(argv[2], "--help") || !strcmp(argv[2], "-h")) {
-        usage_montecarlo(argc < 3 ? stderr : stdout);
-        return argc < 3 ? EXIT_USAGE : 0;
-    }
-    const char *path = argv[2], *faults = NULL;
-    int runs = 0, threads = (int)sysconf(_SC_NPROCESSORS_ONLN), comms_off = 0;
-    uint64_t seed = 1;
-    for (int i = 3; i < argc; i++) {
-        const char *a = argv[i];
-        if (!strcmp(a, "--runs"))
-            runs = (int)parse_num("--runs", run_value(argc, argv, &i), 1, 100000);
-        else if (!strcmp(a, "--threads"))
-            threads = (int)parse_num("--threads", run_value(argc, argv, &i), 1, 256);
-        else if (!strcmp(a, "--seed"))
-            seed = (uint64_t)parse_num("--seed", run_value(argc, argv, &i), 0, 9007199254740991.0);
-        else if (!strcmp(a, "--faults"))
-            faults = run_value(argc, argv, &i);
-        else if (!strcmp(a, "--comms-off"))
-            comms_off = 1;
-        else
-            die_usage("montecarlo: unknown option \"%s\" (shoal montecarlo --help)", a);
-    }
-    if (!runs)
-        die_usage("%s", "montecarlo: --runs N is required");
-    if (threads < 1)
-        threads = 1;
-    if (threads > runs)
-        threads = runs;
-    msn_mission *m = malloc(sizeof *m);
-    pln_plan *p = malloc(sizeof *p);
-    static veh_model vm;
-    static fz_system threat;
-    ctl_autopilot_def ap;
-    mc_job *j = calloc(1, sizeof *j);
-    grp_summary *out = calloc((size_t)runs, sizeof *out);
-    pthread_t *th = calloc((size_t)threads, sizeof *th);
-    double *vals = calloc((size_t)runs, sizeof *vals);
-    if (!m || !p || !j || !out || !th || !vals) {
-        fprintf(stderr, "shoal: montecarlo: out of memory\n");
-        return 1;
-    }
-    int rc = load_mission_and_plan("montecarlo", path, NULL, m, &vm, &ap, p, NULL);
-    if (rc)
-        return rc;
-    load_rules("threat", &threat);
-    *j = (mc_job){.m = m, .p = p, .vm = &vm, .ap = &ap, .base = grp_def_default(seed), .runs = runs, .out = out};
-    j->base.threat_rules = &threat;
-    j->base.comms_off = comms_off;
-    shl_err fe;
-    if (faults && rep_parse_faults(faults, p->n_vehicles, &j->base, &fe))
-        die_usage("--faults: %s", fe.msg);
-    pthread_mutex_init(&j->lock, NULL);
-    double t0 = wall_now();
-    int started = 0;
-    for (int i = 0; i < threads; i++)
-        if (pthread_create(&th[started], NULL, mc_worker, j) == 0)
-            started++;
-    if (!started)
-        mc_worker(j);
-    for (int i = 0; i < started; i++)
-        pthread_join(th[i], NULL);
-    double wall = wall_now() - t0;
-    pthread_mutex_destroy(&j->lock);
-    if (j->failed) {
-        fprintf(stderr, "shoal: montecarlo: %s\n", j->why);
-        return 1;
-    }
+    int runs = o->runs;
     long placed = 0, found = 0, collisions = 0, finished = 0;
     double sim = 0;
     for (int i = 0; i < runs; i++) {
@@ -1351,8 +1311,9 @@ static int cmd_montecarlo(int argc, char **argv)
     json_t *r = json_object();
     json_object_set_new(r, "mission", json_string(m->name));
     json_object_set_new(r, "runs", json_integer(runs));
-    json_object_set_new(r, "threads", json_integer(started ? started : 1));
-    json_object_set_new(r, "first_seed", json_integer((json_int_t)seed));
+    json_object_set_new(r, "ranks", json_integer(ranks));
+    json_object_set_new(r, "threads", json_integer(threads));
+    json_object_set_new(r, "first_seed", json_integer((json_int_t)o->seed));
     json_object_set_new(r, "finished", json_integer(finished));
     json_object_set_new(r, "collisions", json_integer(collisions));
     double pod = placed ? (double)found / placed : NAN;
@@ -1383,13 +1344,166 @@ static int cmd_montecarlo(int argc, char **argv)
 #undef DIST
     json_object_set_new(r, "wall_s", json_real(wall));
     json_object_set_new(r, "real_time_factor", json_real(wall > 0 ? sim / wall : 0));
-    rc = write_json("-", r);
+    return r;
+}
+
+/* The plan from its text, the threat rules and the batch's run definition in j->base. */
+static int mc_load(const mc_opts *o, const char *text, size_t len, msn_mission *m, veh_model *vm,
+                   ctl_autopilot_def *ap, pln_plan *p, fz_system *threat, mc_job *j)
+{
+    int rc = mission_and_plan_of("montecarlo", o->path, text, len, NULL, m, vm, ap, p, NULL);
+    if (rc)
+        return rc;
+    load_rules("threat", threat);
+    j->base = grp_def_default(o->seed);
+    j->base.threat_rules = threat;
+    j->base.comms_off = o->comms_off;
+    shl_err fe;
+    if (o->faults && rep_parse_faults(o->faults, p->n_vehicles, &j->base, &fe)) {
+        fprintf(stderr, "shoal: --faults: %s\n", fe.msg);
+        return EXIT_USAGE;
+    }
+    return 0;
+}
+
+/* This rank's share of the batch (all of it without mpirun). Rank 0 reads and plans
+ * first, so a bad file is reported once; the others plan from its bytes and must get
+ * the same plan. Every step that can fail on some ranks only ends in an agreed status,
+ * so no rank waits for one that has given up. */
+static int mc_batch(const mcm_world *w, const mc_opts *o)
+{
+    int first, count;
+    mcm_share(w, o->runs, &first, &count);
+    int threads = o->threads > count ? (count > 0 ? count : 1) : o->threads;
+    msn_mission *m = malloc(sizeof *m);
+    pln_plan *p = malloc(sizeof *p);
+    static veh_model vm;
+    static fz_system threat;
+    ctl_autopilot_def ap;
+    mc_job *j = calloc(1, sizeof *j);
+    /* rank 0 flies the first block straight into the whole batch's array */
+    grp_summary *out = calloc((size_t)(w->rank == 0 ? o->runs : count > 0 ? count : 1), sizeof *out);
+    pthread_t *th = calloc((size_t)threads, sizeof *th);
+    double *vals = w->rank == 0 ? calloc((size_t)o->runs, sizeof *vals) : NULL;
+    char *text = NULL;
+    size_t len = 0;
+    int rc = !m || !p || !j || !out || !th || (w->rank == 0 && !vals);
+    if (rc)
+        fprintf(stderr, "shoal: montecarlo: out of memory\n");
+    if ((rc = mcm_agree(w, rc)))
+        goto done;
+    if (w->rank == 0) {
+        text = read_plan_file("montecarlo", o->path, &len);
+        if (text && (rc = mc_load(o, text, len, m, &vm, &ap, p, &threat, j))) {
+            free(text);
+            text = NULL;
+        }
+    }
+    shl_err e;
+    shl_err_clear(&e);
+    shl_code sc = mcm_bcast(w, &text, &len, PLAN_FILE_MAX, &e);
+    if (sc == SHL_ENOMEM) {
+        fprintf(stderr, "shoal: montecarlo: rank %d: %s\n", w->rank, e.msg);
+        mcm_abort(w, 1);
+    }
+    if (sc != SHL_OK) {
+        rc = rc ? rc : EXIT_USAGE; /* rank 0 has said why */
+        goto done;
+    }
+    if (w->rank != 0)
+        rc = mc_load(o, text, len, m, &vm, &ap, p, &threat, j);
+    if ((rc = mcm_agree(w, rc)))
+        goto done;
+    /* hosts with another build or other vehicle files would fly another plan */
+    double planned = mcm_root_value(w, p->duration_s);
+    rc = planned != p->duration_s;
+    if (rc) {
+        char host[256] = "?";
+        gethostname(host, sizeof host - 1);
+        fprintf(stderr,
+                "shoal: montecarlo: rank %d on %s plans %.3f s where rank 0 plans %.3f s: every host needs the same "
+                "build and vehicle files\n",
+                w->rank, host, p->duration_s, planned);
+    }
+    if ((rc = mcm_agree(w, rc ? EXIT_USAGE : 0)))
+        goto done;
+    j->m = m;
+    j->p = p;
+    j->vm = &vm;
+    j->ap = &ap;
+    j->first = first;
+    j->runs = count;
+    j->out = out;
+    pthread_mutex_init(&j->lock, NULL);
+    double t0 = wall_now();
+    int started = 0;
+    for (int i = 0; i < threads && count > 0; i++)
+        if (pthread_create(&th[started], NULL, mc_worker, j) == 0)
+            started++;
+    if (!started)
+        mc_worker(j);
+    for (int i = 0; i < started; i++)
+        pthread_join(th[i], NULL);
+    pthread_mutex_destroy(&j->lock);
+    if (j->failed)
+        fprintf(stderr, "shoal: montecarlo: %s\n", j->why);
+    if ((rc = mcm_agree(w, j->failed)))
+        goto done;
+    if (mcm_gather(w, out, sizeof *out, out, o->runs, &e) != SHL_OK) {
+        fprintf(stderr, "shoal: montecarlo: rank %d: %s\n", w->rank, e.msg);
+        mcm_abort(w, 1);
+    }
+    double wall = wall_now() - t0;
+    if (w->rank == 0)
+        rc = write_json("-", mc_summary(m, o, out, vals, w->size, started ? started : 1, wall));
+done:
+    free(text);
     free(vals);
     free(th);
     free(out);
     free(j);
     free(m);
     free(p);
+    return rc;
+}
+
+static int cmd_montecarlo(int argc, char **argv)
+{
+    if (argc < 3 || !strcmp(argv[2], "--help") || !strcmp(argv[2], "-h")) {
+        usage_montecarlo(argc < 3 ? stderr : stdout);
+        return argc < 3 ? EXIT_USAGE : 0;
+    }
+    mc_opts o = {.path = argv[2], .seed = 1}; /* threads 0: mcm_cores */
+    for (int i = 3; i < argc; i++) {
+        const char *a = argv[i];
+        if (!strcmp(a, "--runs"))
+            o.runs = (int)parse_num("--runs", run_value(argc, argv, &i), 1, 100000);
+        else if (!strcmp(a, "--threads"))
+            o.threads = (int)parse_num("--threads", run_value(argc, argv, &i), 1, 256);
+        else if (!strcmp(a, "--seed"))
+            o.seed = (uint64_t)parse_num("--seed", run_value(argc, argv, &i), 0, 9007199254740991.0);
+        else if (!strcmp(a, "--faults"))
+            o.faults = run_value(argc, argv, &i);
+        else if (!strcmp(a, "--comms-off"))
+            o.comms_off = 1;
+        else
+            die_usage("montecarlo: unknown option \"%s\" (shoal montecarlo --help)", a);
+    }
+    if (!o.runs)
+        die_usage("%s", "montecarlo: --runs N is required");
+    /* MPI only now: a bad command line ends every rank alike before it, and a plain
+     * shoal never starts it */
+    mcm_world w;
+    shl_err e;
+    shl_err_clear(&e);
+    if (mcm_init(&w, &e) != SHL_OK) {
+        fprintf(stderr, "shoal: montecarlo: %s\n", e.msg);
+        return EXIT_USAGE;
+    }
+    if (!o.threads)
+        o.threads = mcm_cores(&w);
+    int rc = mc_batch(&w, &o);
+    mcm_finalize(&w);
     return rc;
 }
 

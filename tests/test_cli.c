@@ -1,8 +1,9 @@
 /* SPDX-License-Identifier: MIT
  * test_cli.c — the real `shoal` binary ($SHOAL_BIN): exit codes, CSV, summary JSON and
  * bit-identical output for a seed; group runs with events, telemetry and faults, the
- * Monte Carlo pod against the plan's, and the gap set planned as a repair; `shoal
- * identify` on logs `shoal sim` wrote and on hand-made ones, good and bad. */
+ * Monte Carlo pod against the plan's, the Monte Carlo summary under mpirun against the
+ * one-process one, and the gap set planned as a repair; `shoal identify` on logs `shoal
+ * sim` wrote and on hand-made ones, good and bad. */
 #include <jansson.h>
 #include <math.h>
 #include <stdio.h>
@@ -300,6 +301,92 @@ START_TEST(montecarlo_pod_agrees_with_plan)
 }
 END_TEST
 
+/* ---- shoal montecarlo under mpirun (OpenMPI, loopback only) ------------------------ */
+
+/* `mpirun -n N $SHOAL_BIN ARGS`: OpenMPI kept on loopback (TCP between the ranks, no
+ * other interface tried) and allowed to run as root, as CI does */
+static int run_under_mpirun(int n, const char *args, char **out, char **err)
+{
+    const char *bin = getenv("SHOAL_BIN");
+    char saved[512], launcher[1024], cmd[1024];
+    snprintf(saved, sizeof saved, "%s", bin ? bin : "build/shoal");
+    snprintf(launcher, sizeof launcher,
+             "mpirun -n %d --oversubscribe --allow-run-as-root --mca btl self,tcp --mca btl_tcp_if_include lo "
+             "--mca oob_tcp_if_include lo %s",
+             n, saved);
+    snprintf(cmd, sizeof cmd, "%s </dev/null", args);
+    setenv("SHOAL_BIN", launcher, 1);
+    int rc = tu_run_shoal(cmd, out, err);
+    setenv("SHOAL_BIN", saved, 1);
+    return rc;
+}
+
+/* the summary as text, without what depends on the split and the clock */
+static char *summary_sans_setup(json_t *j)
+{
+    static const char *const setup[] = {"ranks", "threads", "wall_s", "real_time_factor"};
+    for (size_t i = 0; i < sizeof setup / sizeof setup[0]; i++)
+        ck_assert_msg(json_object_del(j, setup[i]) == 0, "summary lacks %s", setup[i]);
+    char *t = json_dumps(j, JSON_INDENT(1) | JSON_PRESERVE_ORDER);
+    ck_assert_ptr_nonnull(t);
+    return t;
+}
+
+START_TEST(montecarlo_mpi_equals_one_process)
+{
+    static const char args[] = "montecarlo tests/data/mc-box.json --runs 5 --seed 11 --threads 2";
+    json_t *one = summary_of(args);
+    ck_assert_int_eq(json_integer_value(json_object_get(one, "ranks")), 1);
+    char *want = summary_sans_setup(one);
+    /* 5 runs over 2 ranks (3 + 2) and over 3 (2 + 2 + 1): the same seeds, the same summary */
+    for (int n = 2; n <= 3; n++) {
+        char *out = NULL, *err = NULL;
+        int rc = run_under_mpirun(n, args, &out, &err);
+        ck_assert_msg(rc == 0, "mpirun -n %d exited %d: %s", n, rc, err);
+        json_t *j = json_loads(out, 0, NULL);
+        ck_assert_msg(j != NULL, "mpirun -n %d: not one JSON document: %s", n, out);
+        ck_assert_int_eq(json_integer_value(json_object_get(j, "ranks")), n);
+        char *got = summary_sans_setup(j);
+        ck_assert_str_eq(got, want);
+        fprintf(stderr, "montecarlo under mpirun -n %d: the 1-process summary of 5 seeds\n", n);
+        free(got);
+        json_decref(j);
+        free(out);
+        free(err);
+    }
+    free(want);
+    json_decref(one);
+}
+END_TEST
+
+START_TEST(montecarlo_mpi_errors_end_every_rank)
+{
+    /* rank 0 alone reads the plan: one message, and every rank ends */
+    char *out = NULL, *err = NULL;
+    int rc = run_under_mpirun(2, "montecarlo tests/data/nosuch.json --runs 3", &out, &err);
+    ck_assert_int_eq(rc, 2);
+    ck_assert_str_eq(out, "");
+    const char *hit = strstr(err, "cannot read tests/data/nosuch.json");
+    ck_assert_msg(hit && !strstr(hit + 1, "cannot read"), "%s", err);
+    free(out);
+    free(err);
+    /* rank 1 on a "host" without the vehicle files: it says so, and rank 0 does not wait */
+    const char *bin = getenv("SHOAL_BIN");
+    char args[1024];
+    snprintf(args, sizeof args,
+             "montecarlo tests/data/mc-box.json --runs 3 : -n 1 -x SHOAL_VEHICLE_DIR=/nonexistent %s montecarlo "
+             "tests/data/mc-box.json --runs 3",
+             bin ? bin : "build/shoal");
+    out = err = NULL;
+    rc = run_under_mpirun(1, args, &out, &err);
+    ck_assert_int_eq(rc, 2);
+    ck_assert_str_eq(out, "");
+    ck_assert_msg(strstr(err, "unknown vehicle \"remus100\""), "%s", err);
+    free(out);
+    free(err);
+}
+END_TEST
+
 START_TEST(gaps_are_a_new_area_set)
 {
     make_tmpdir();
@@ -530,6 +617,15 @@ Suite *suite_cli(void)
     tcase_add_test(tr, montecarlo_pod_agrees_with_plan);
     tcase_add_test(tr, gaps_are_a_new_area_set);
     suite_add_tcase(s, tr);
+    if (system("command -v mpirun >/dev/null 2>&1") == 0) {
+        TCase *tm = tcase_create("montecarlo_mpi");
+        tcase_set_timeout(tm, 120);
+        tcase_add_test(tm, montecarlo_mpi_equals_one_process);
+        tcase_add_test(tm, montecarlo_mpi_errors_end_every_rank);
+        suite_add_tcase(s, tm);
+    } else {
+        fprintf(stderr, "cli: montecarlo_mpi skipped: no mpirun on PATH (deploy/install-deps.sh installs openmpi-bin)\n");
+    }
     TCase *ti = tcase_create("shoal identify");
     tcase_set_timeout(ti, 120);
     tcase_add_test(ti, identify_yaw_and_validate_from_a_zigzag);
