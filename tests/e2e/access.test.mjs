@@ -6,28 +6,15 @@
 // back to the operator. Screenshots go to $E2E_OUT like the operator tests'.
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
-import { spawn, execFileSync } from 'node:child_process';
+import { execFileSync } from 'node:child_process';
 import { mkdtempSync, mkdirSync, rmSync } from 'node:fs';
 import { tmpdir } from 'node:os';
-import { join, resolve } from 'node:path';
-import net from 'node:net';
-import { chromium } from 'playwright-core';
-
-const ROOT = resolve(import.meta.dirname, '..', '..');
-const OUT = process.env.E2E_OUT || join(ROOT, 'build', 'test-output', 'e2e');
-const SHOALD = process.env.SHOALD_BIN || join(ROOT, 'build', 'shoald');
-const CHROMIUM = process.env.CHROMIUM || '/usr/bin/chromium';
+import { join } from 'node:path';
+import { ROOT, OUT, SHOALD, startShoald, stopShoald, launchChromium } from './lib.mjs';
 
 let server, dir, base, browser, page, operator, viewer;
 const problems = [];
 
-function freePort() {
-  return new Promise((res, rej) => {
-    const s = net.createServer();
-    s.once('error', rej);
-    s.listen(0, '127.0.0.1', () => { const p = s.address().port; s.close(() => res(p)); });
-  });
-}
 const shot = (name) => page.screenshot({ path: join(OUT, `${name}.png`) });
 const api = async (token, method, path, body) => {
   const headers = { Authorization: `Bearer ${token}` };
@@ -51,24 +38,8 @@ before(async () => {
   const db = join(dir, 'shoal.db');
   operator = token('operator', 'ops', db);
   viewer = token('viewer', 'screen', db);
-  const port = await freePort();
-  let wsPort = await freePort();
-  while (wsPort === port) wsPort = await freePort();
-  base = `http://127.0.0.1:${port}`;
-  server = spawn(SHOALD, ['--port', String(port), '--ws-port', String(wsPort), '--db', db,
-    '--web-root', join(ROOT, 'web'), '--migrations', join(ROOT, 'migrations'), '--vehicles', join(ROOT, 'engine', 'vehicles'),
-    '--demo', join(ROOT, 'examples', 'missions', 'three-areas.json'), '--workers', '2', '--log-level', 'warn'], { stdio: ['ignore', 'inherit', 'inherit'] });
-  const end = Date.now() + 15000;
-  for (;;) {
-    try { if ((await fetch(`${base}/api/health`)).ok) break; } catch { /* not yet */ }
-    if (Date.now() > end) throw new Error('shoald did not answer');
-    await new Promise((r) => setTimeout(r, 100));
-  }
-  browser = await chromium.launch({
-    executablePath: CHROMIUM,
-    args: ['--headless', '--no-sandbox', '--disable-gpu', '--disable-background-networking', '--disable-quic', '--no-first-run',
-      '--disable-component-update', '--disable-sync', '--disable-dev-shm-usage'],
-  });
+  ({ server, base } = await startShoald(db, ['--demo', join(ROOT, 'examples', 'missions', 'three-areas.json')]));
+  browser = await launchChromium();
   page = await browser.newPage({ viewport: { width: 1400, height: 900 } });
   page.setDefaultTimeout(20000);
   // Chromium logs each refused request (401 for the wrong token) as a console error:
@@ -80,7 +51,7 @@ before(async () => {
 
 after(async () => {
   if (browser) await browser.close();
-  if (server) { server.kill('SIGTERM'); await new Promise((r) => server.once('exit', r)); }
+  await stopShoald(server);
   if (dir) rmSync(dir, { recursive: true, force: true });
 });
 

@@ -7,38 +7,16 @@
 // The tests run in order and share the server and the browser, as an operator would.
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
-import { spawn, execFileSync } from 'node:child_process';
+import { execFileSync } from 'node:child_process';
 import { deflateSync } from 'node:zlib';
 import { mkdtempSync, mkdirSync, rmSync, writeFileSync, readFileSync } from 'node:fs';
 import { tmpdir } from 'node:os';
-import { join, resolve } from 'node:path';
-import net from 'node:net';
-import { chromium } from 'playwright-core';
-
-const ROOT = resolve(import.meta.dirname, '..', '..');
-const OUT = process.env.E2E_OUT || join(ROOT, 'build', 'test-output', 'e2e');
-const SHOALD = process.env.SHOALD_BIN || join(ROOT, 'build', 'shoald');
-const SHOAL = process.env.SHOAL_BIN || join(ROOT, 'build', 'shoal');
-const CHROMIUM = process.env.CHROMIUM || '/usr/bin/chromium';
+import { join } from 'node:path';
+import { ROOT, OUT, SHOAL, startShoald, stopShoald, launchChromium } from './lib.mjs';
 
 let server, dir, base, browser, page;
 const problems = []; // console errors and page errors: the post must have none
 
-function freePort() {
-  return new Promise((res, rej) => {
-    const s = net.createServer();
-    s.once('error', rej);
-    s.listen(0, '127.0.0.1', () => { const p = s.address().port; s.close(() => res(p)); });
-  });
-}
-async function waitHttp(url, ms) {
-  const end = Date.now() + ms;
-  for (;;) {
-    try { const r = await fetch(url); if (r.ok) return; } catch { /* not yet */ }
-    if (Date.now() > end) throw new Error(`shoald did not answer ${url} in ${ms} ms`);
-    await new Promise((r) => setTimeout(r, 100));
-  }
-}
 const shot = (name) => page.screenshot({ path: join(OUT, `${name}.png`) });
 const api = async (method, path, body, type = 'application/json') => {
   const r = await fetch(base + path, { method, headers: body ? { 'Content-Type': type } : {}, body: body ? (typeof body === 'string' ? body : JSON.stringify(body)) : undefined });
@@ -50,21 +28,11 @@ const screenReady = (hash) => page.waitForFunction((h) => document.body.dataset.
 before(async () => {
   mkdirSync(OUT, { recursive: true });
   dir = mkdtempSync(join(tmpdir(), 'shoal-e2e-'));
-  const port = await freePort();
-  let wsPort = await freePort();
-  while (wsPort === port) wsPort = await freePort();
-  base = `http://127.0.0.1:${port}`;
   const chart = join(dir, 'chart.mbtiles');
   makeChart(chart);
-  server = spawn(SHOALD, ['--port', String(port), '--ws-port', String(wsPort), '--db', join(dir, 'shoal.db'),
-    '--web-root', join(ROOT, 'web'), '--migrations', join(ROOT, 'migrations'), '--vehicles', join(ROOT, 'engine', 'vehicles'),
-    '--demo', join(ROOT, 'examples', 'missions', 'three-areas.json'), '--tiles', chart, '--workers', '2', '--log-level', 'warn'], { stdio: ['ignore', 'inherit', 'inherit'] });
-  await waitHttp(`${base}/api/health`, 15000);
-  browser = await chromium.launch({
-    executablePath: CHROMIUM,
-    args: ['--headless', '--no-sandbox', '--disable-gpu', '--disable-background-networking', '--disable-quic', '--no-first-run',
-      '--disable-component-update', '--disable-sync', '--disable-dev-shm-usage'],
-  });
+  ({ server, base } = await startShoald(join(dir, 'shoal.db'),
+    ['--demo', join(ROOT, 'examples', 'missions', 'three-areas.json'), '--tiles', chart]));
+  browser = await launchChromium();
   page = await browser.newPage({ viewport: { width: 1600, height: 950 } });
   page.setDefaultTimeout(20000);
   // Chromium logs every 4xx answer to fetch as a console error; the 422 of a rejected
@@ -76,7 +44,7 @@ before(async () => {
 
 after(async () => {
   if (browser) await browser.close();
-  if (server) { server.kill('SIGTERM'); await new Promise((r) => server.once('exit', r)); }
+  await stopShoald(server);
   if (dir) rmSync(dir, { recursive: true, force: true });
 });
 
