@@ -1020,6 +1020,11 @@ START_TEST(limits_rate_cors_and_bind)
     snprintf(hdr, sizeof hdr, "Authorization: Bearer %s\r\n", op);
     expect_error(&s, "POST", "/api/missions", "application/json", many, strlen(many), hdr, 413, "body");
     free(many);
+    char deep[160];
+    memset(deep, '[', 70);
+    memset(deep + 70, ']', 70);
+    deep[140] = '\0';
+    expect_error(&s, "POST", "/api/missions", "application/json", deep, strlen(deep), hdr, 400, "body");
 
     /* at most RM_MAX_RUNS (256) runs flying or waiting: the next is 429 and leaves no row */
     char *doc = tu_file_text("examples/missions/convex.json");
