@@ -130,10 +130,12 @@ static char *ws_recv(ws *w, double timeout_s)
                 w->len -= h + n;
                 if (op == 1)
                     return m;
+                if (op == 9) /* a ping: a watcher that keeps up answers it (RFC 6455 §5.5.2) */
+                    ws_send_op(w, 10, m);
                 free(m);
                 if (op == 8)
                     return NULL;
-                continue; /* ping / pong */
+                continue;
             }
         }
         double left = timeout_s - (tu_now_s() - t0);
