@@ -342,15 +342,9 @@ static enum MHD_Result handle(void *cls, struct MHD_Connection *c, const char *u
         ok = send_res(s, c, &res);
     } else if (!strcmp(method, "OPTIONS") && cors_allowed(s, c)) {
         /* a preflight from the allowed origin: what it may send */
-        http_res res;
-        memset(&res, 0, sizeof res);
-        res.status = 204;
-        res.body = strdup("");
-        struct MHD_Response *r = res.body ? MHD_create_response_from_buffer(0, res.body, MHD_RESPMEM_MUST_FREE) : NULL;
-        if (!r) {
-            free(res.body);
+        struct MHD_Response *r = MHD_create_response_from_buffer(0, (void *)"", MHD_RESPMEM_PERSISTENT);
+        if (!r)
             return MHD_NO;
-        }
         add_cors(s, c, r);
         MHD_add_response_header(r, "Access-Control-Allow-Methods", "GET, HEAD, POST, PUT, DELETE");
         MHD_add_response_header(r, "Access-Control-Allow-Headers", "Authorization, Content-Type, If-Match");

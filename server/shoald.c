@@ -8,6 +8,7 @@
  * Access at start-up: while the store holds no live token shoald listens on loopback
  * only (it refuses another --bind) and says so loudly; once a token exists every
  * request needs one, and any address may be bound. */
+#include <arpa/inet.h>
 #include <errno.h>
 #include <jansson.h>
 #include <limits.h>
@@ -18,8 +19,6 @@
 #include <string.h>
 #include <time.h>
 #include <unistd.h>
-
-#include <arpa/inet.h>
 
 #include "../engine/mission.h"
 #include "api.h"
