@@ -6,6 +6,7 @@
 #   make e2e      the browser tests alone
 #   make valgrind run the test suite under valgrind (plain build)
 #   make bench    benchmarks of bench/
+#   make fuzz     libFuzzer on the input parsers [FUZZ_TIME=600] [FUZZ_TARGETS="mission nmea …"]
 #   make clean
 
 CC      ?= cc
@@ -34,8 +35,11 @@ TEST_OBJ       := $(TEST_SRC:%.c=$(BUILD)/obj/%.o)
 # server modules the suites call directly (the rest of server/ is tested through the CLI)
 TEST_SAN_OBJ   += $(BUILD)/san/server/gaps.o $(BUILD)/san/server/export.o $(BUILD)/san/server/runner.o $(BUILD)/san/server/relay.o $(BUILD)/san/server/db.o $(BUILD)/san/server/tlog.o
 TEST_OBJ       += $(BUILD)/obj/server/gaps.o $(BUILD)/obj/server/export.o $(BUILD)/obj/server/runner.o $(BUILD)/obj/server/relay.o $(BUILD)/obj/server/db.o $(BUILD)/obj/server/tlog.o
+# the fuzz targets, which the suite "fuzz" replays the kept corpora and crashes through
+TEST_SAN_OBJ   += $(BUILD)/san/tests/fuzz/targets.o
+TEST_OBJ       += $(BUILD)/obj/tests/fuzz/targets.o
 
-.PHONY: all run test e2e e2e-run valgrind bench deps web clean
+.PHONY: all run test e2e e2e-run valgrind bench fuzz deps web clean
 all: $(BUILD)/shoal $(BUILD)/shoald $(BUILD)/libshoal_engine.a
 
 deps:
@@ -119,6 +123,27 @@ bench: deps
 	@$(MAKE) --no-print-directory all $(BUILD)/bench_shoal $(BUILD)/bench_server
 	@SHOAL_VEHICLE_DIR=engine/vehicles $(BUILD)/bench_shoal
 	@$(BUILD)/bench_server
+
+# Fuzzing (tests/fuzz/run.sh): each target built with clang's libFuzzer, ASan and UBSan
+# into build/fuzz/fuzz_NAME, run for FUZZ_TIME seconds one after the other; what it finds
+# goes to tests/fuzz/crashes/NAME/. FUZZ_MERGE=1 adds new coverage to the kept corpus.
+FUZZ_CC      ?= clang
+FUZZ_TIME    ?= 600
+FUZZ_TARGETS ?= mission geojson nmea relay_json vfile fuzzy tlog
+FUZZ_CFLAGS  := $(STD) $(WARN) -O1 -g -fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer \
+                -fno-sanitize-recover=all $(PKG_CFLAGS)
+FUZZ_OBJ     := $(addprefix $(BUILD)/fuzz/obj/,$(ENGINE_SRC:%.c=%.o) server/gaps.o server/export.o server/relay.o server/tlog.o tests/fuzz/targets.o)
+
+$(BUILD)/fuzz/obj/%.o: %.c
+	@mkdir -p $(dir $@)
+	$(FUZZ_CC) $(FUZZ_CFLAGS) -MMD -MP -c $< -o $@
+
+$(BUILD)/fuzz/fuzz_%: tests/fuzz/fuzz_main.c $(FUZZ_OBJ)
+	$(FUZZ_CC) $(FUZZ_CFLAGS) -fsanitize=fuzzer -DFUZZ_TARGET=fuzz_$* -o $@ $^ $(LDLIBS)
+
+fuzz: deps
+	@$(MAKE) --no-print-directory $(FUZZ_TARGETS:%=$(BUILD)/fuzz/fuzz_%)
+	@FUZZ_TIME=$(FUZZ_TIME) FUZZ_MERGE=$(FUZZ_MERGE) bash tests/fuzz/run.sh $(FUZZ_TARGETS)
 
 clean:
 	rm -rf $(BUILD)

@@ -7,10 +7,10 @@ set -euo pipefail
 
 # Build and runtime libraries of the design card, the unit-test framework (Check and its
 # subunit dependency, whose pkg-config file Check's links against) and the tools the
-# tests and benchmarks use.
+# tests, benchmarks and `make fuzz` (clang, for libFuzzer) use.
 PKGS=(build-essential pkg-config
       libjansson-dev libmicrohttpd-dev libsqlite3-dev sqlite3 libwebsockets-dev
-      check libsubunit-dev valgrind wrk
+      check libsubunit-dev valgrind wrk clang
       chromium)
 # Node.js runs npm and the browser tests; a machine may have it from elsewhere (with its
 # own npm), and Debian's npm package would clash with that one.

@@ -57,5 +57,6 @@ Suite *suite_db(void);
 Suite *suite_server(void);
 Suite *suite_ident(void);
 Suite *suite_tlog(void);
+Suite *suite_fuzz(void);
 
 #endif
