@@ -174,9 +174,10 @@ static shl_code parse_rows(tlog *l, const char *p, const char *end, char sep, sh
         for (const char *c = b;; k++) {
             const char *s = memchr(c, sep, (size_t)(le - c));
             const char *ce = s ? s : le;
+            /* the cell is [c, ce): the text need not be NUL-terminated, so its length bounds the quote */
             if (k < l->n_cols && !parse_cell(c, ce, &l->col[k][l->n_rows]))
-                return shl_fail(e, SHL_EINVAL, "row", "row %d, column %s: \"%.20s\" is not a number", row,
-                                l->name[k][0] ? l->name[k] : "(hidden)", c);
+                return shl_fail(e, SHL_EINVAL, "row", "row %d, column %s: \"%.*s\" is not a number", row,
+                                l->name[k][0] ? l->name[k] : "(hidden)", (int)(ce - c < 20 ? ce - c : 20), c);
             if (!s)
                 break;
             c = s + 1;
