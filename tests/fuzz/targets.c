@@ -414,7 +414,8 @@ int fuzz_tlog(const uint8_t *data, size_t size)
     for (int c = 0; c < l.n_cols; c++) {
         REQUIRE(memchr(l.name[c], '\0', sizeof l.name[c]) != NULL);
         REQUIRE(l.n_rows == 0 || l.col[c] != NULL);
-        REQUIRE(tlog_column(&l, l.name[c]) != NULL);
+        /* a column the map shadowed is hidden (no name); the others are found by name */
+        REQUIRE(!l.name[c][0] || tlog_column(&l, l.name[c]) == l.col[c]);
     }
     fit_log(&l);
     tlog_free(&l);
