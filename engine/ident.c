@@ -330,6 +330,10 @@ shl_code idn_fit_yaw(const double *t, const double *delta_r, const double *r,
             memcpy(p, q, sizeof p);
         }
     }
+    if (!(best < INFINITY)) { /* no start has a finite error: p was never set */
+        free(buf);
+        return shl_fail(e, SHL_EINVAL, ycol, "%s is too large to fit: the model's squared error overflows", ycol);
+    }
 
     /* Levenberg–Marquardt on the output error (prediction error of the output-error
      * model, which is what the process-model fit of §5.2.1 minimises) */
