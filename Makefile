@@ -8,6 +8,7 @@
 #   make bench    benchmarks of bench/
 #   make soak     the 5-minute soak of shoald (SOAK_SECONDS=300)
 #   make install  install under PREFIX=/opt/shoal (deploy/ expects that layout)
+#   make fuzz     libFuzzer on the input parsers [FUZZ_TIME=600] [FUZZ_TARGETS="mission nmea …"]
 #   make clean
 
 CC      ?= cc
@@ -42,7 +43,11 @@ TEST_OBJ       := $(TEST_SRC:%.c=$(BUILD)/obj/%.o)
 TEST_SAN_OBJ   += $(BUILD)/san/server/gaps.o $(BUILD)/san/server/export.o $(BUILD)/san/server/runner.o $(BUILD)/san/server/relay.o $(BUILD)/san/server/db.o $(BUILD)/san/server/tlog.o $(BUILD)/san/server/auth.o
 TEST_OBJ       += $(BUILD)/obj/server/gaps.o $(BUILD)/obj/server/export.o $(BUILD)/obj/server/runner.o $(BUILD)/obj/server/relay.o $(BUILD)/obj/server/db.o $(BUILD)/obj/server/tlog.o $(BUILD)/obj/server/auth.o
 
-.PHONY: all run test e2e e2e-run valgrind valgrind-server bench deps web clean
+# the fuzz targets, which the suite "fuzz" replays the kept corpora and crashes through
+TEST_SAN_OBJ   += $(BUILD)/san/tests/fuzz/targets.o
+TEST_OBJ       += $(BUILD)/obj/tests/fuzz/targets.o
+
+.PHONY: all run test e2e e2e-run valgrind valgrind-server bench fuzz deps web clean
 all: $(BUILD)/shoal $(BUILD)/shoald $(BUILD)/libshoal_engine.a
 
 deps:
@@ -163,6 +168,26 @@ SOAK_SECONDS ?= 300
 soak: deps
 	@$(MAKE) --no-print-directory all $(BUILD)/bench_server
 	@$(BUILD)/bench_server --soak $(SOAK_SECONDS)
+# Fuzzing (tests/fuzz/run.sh): each target built with clang's libFuzzer, ASan and UBSan
+# into build/fuzz/fuzz_NAME, run for FUZZ_TIME seconds one after the other; what it finds
+# goes to tests/fuzz/crashes/NAME/. FUZZ_MERGE=1 adds new coverage to the kept corpus.
+FUZZ_CC      ?= clang
+FUZZ_TIME    ?= 600
+FUZZ_TARGETS ?= mission geojson nmea relay_json vfile fuzzy tlog
+FUZZ_CFLAGS  := $(STD) $(WARN) -O1 -g -fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer \
+                -fno-sanitize-recover=all $(PKG_CFLAGS)
+FUZZ_OBJ     := $(addprefix $(BUILD)/fuzz/obj/,$(ENGINE_SRC:%.c=%.o) server/gaps.o server/export.o server/relay.o server/tlog.o tests/fuzz/targets.o)
+
+$(BUILD)/fuzz/obj/%.o: %.c
+	@mkdir -p $(dir $@)
+	$(FUZZ_CC) $(FUZZ_CFLAGS) -MMD -MP -c $< -o $@
+
+$(BUILD)/fuzz/fuzz_%: tests/fuzz/fuzz_main.c $(FUZZ_OBJ)
+	$(FUZZ_CC) $(FUZZ_CFLAGS) -fsanitize=fuzzer -DFUZZ_TARGET=fuzz_$* -o $@ $^ $(LDLIBS)
+
+fuzz: deps
+	@$(MAKE) --no-print-directory $(FUZZ_TARGETS:%=$(BUILD)/fuzz/fuzz_%)
+	@FUZZ_TIME=$(FUZZ_TIME) FUZZ_MERGE=$(FUZZ_MERGE) bash tests/fuzz/run.sh $(FUZZ_TARGETS)
 
 clean:
 	rm -rf $(BUILD)

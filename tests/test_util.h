@@ -124,5 +124,6 @@ Suite *suite_ident(void);
 Suite *suite_auth(void);
 Suite *suite_tlog(void);
 Suite *suite_crash(void);
+Suite *suite_fuzz(void);
 
 #endif
