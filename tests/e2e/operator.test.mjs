@@ -16,6 +16,8 @@ import { ROOT, OUT, SHOAL, startShoald, stopShoald, launchChromium } from './lib
 
 let server, dir, base, browser, page;
 const problems = []; // console errors and page errors: the post must have none
+// the one tile of the test chart (before() makes the chart before anything awaits)
+const CHART_TILE = { z: 12, ...tileOf(-4.16, 50.31, 12) };
 
 const shot = (name) => page.screenshot({ path: join(OUT, `${name}.png`) });
 const api = async (method, path, body, type = 'application/json') => {
@@ -72,7 +74,6 @@ function tileOf(lon, lat, z) {
 }
 // The chart the server is started with: one tile, under the map's first view, in an
 // MBTiles file (TMS rows) made with the sqlite3 tool.
-const CHART_TILE = { z: 12, ...tileOf(-4.16, 50.31, 12) };
 function makeChart(path) {
   const png = join(dir, 'tile.png');
   writeFileSync(png, solidPng(0xf2, 0xe6, 0xc8));
