@@ -4,13 +4,14 @@
 # build/fuzz/work/NAME/ (new inputs go there and survive between runs) and the kept one
 # in tests/fuzz/corpus/NAME/ (read only). A crash, leak, timeout or out-of-memory input
 # is written to tests/fuzz/crashes/NAME/, where `make test` replays it from then on.
-# FUZZ_MERGE=1 afterwards adds to the kept corpus the work inputs that reach new
-# coverage (libFuzzer -merge=1), and nothing else.
+# FUZZ_MERGE=1 afterwards adds to the kept corpus the work inputs that reach a new edge
+# (libFuzzer -merge=1 -use_counters=0: not every new hit-count bucket, which would keep
+# several times as many files), and nothing else.
 #   usage: FUZZ_TIME=S [FUZZ_MERGE=1] tests/fuzz/run.sh NAME…
 # Exit status 1 when any target found something (its log is build/fuzz/NAME.log).
 set -uo pipefail
 
-cd "$(dirname "$0")/../.."
+cd "$(dirname "$0")/../.." || exit 2
 time_s=${FUZZ_TIME:-600}
 found=()
 summary=()
@@ -62,8 +63,8 @@ for name in "$@"; do
         line="$line — FOUND (exit $rc): $(grep -m1 -E 'ERROR|runtime error|broken promise|SUMMARY' "$log")"
         grep -E "^artifact_prefix|Test unit written to" "$log" | sed 's/^/  /'
     elif [ "${FUZZ_MERGE:-0}" = 1 ]; then
-        "$bin" -merge=1 -max_len="$(max_len "$name")" "$corpus" "$work" >>"$log" 2>&1
-        line="$line; kept corpus now $(ls "$corpus" | wc -l) files"
+        "$bin" -merge=1 -use_counters=0 -max_len="$(max_len "$name")" "$corpus" "$work" >>"$log" 2>&1
+        line="$line; kept corpus now $(find "$corpus" -type f | wc -l) files"
     fi
     echo "fuzz: $line"
     summary+=("$line")
