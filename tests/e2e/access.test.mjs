@@ -10,7 +10,7 @@ import { execFileSync } from 'node:child_process';
 import { mkdtempSync, mkdirSync, rmSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import { join } from 'node:path';
-import { ROOT, OUT, SHOALD, startShoald, stopShoald, launchChromium } from './lib.mjs';
+import { ROOT, OUT, SHOALD, startShoald, stopShoald, launchChromium, openPage } from './lib.mjs';
 
 let server, dir, base, browser, page, operator, viewer;
 const problems = [];
@@ -40,13 +40,8 @@ before(async () => {
   viewer = token('viewer', 'screen', db);
   ({ server, base } = await startShoald(db, ['--demo', join(ROOT, 'examples', 'missions', 'three-areas.json')]));
   browser = await launchChromium();
-  page = await browser.newPage({ viewport: { width: 1400, height: 900 } });
-  page.setDefaultTimeout(20000);
-  // Chromium logs each refused request (401 for the wrong token) as a console error:
-  // the server doing its job; anything else counts
-  page.on('console', (m) => { if (m.type() === 'error' && !/status of 401/.test(m.text())) problems.push(`console: ${m.text()}`); });
-  page.on('pageerror', (e) => problems.push(`page error: ${e.message}`));
-  page.on('dialog', (d) => d.accept());
+  // the 401s of the wrong token are the server doing its job
+  page = await openPage(browser, [1400, 900], /status of 401/, problems);
 });
 
 after(async () => {

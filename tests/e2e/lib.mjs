@@ -52,3 +52,15 @@ export function launchChromium() {
       '--disable-component-update', '--disable-sync', '--disable-dev-shm-usage'],
   });
 }
+
+// A page of the browser at viewport [w, h] that accepts dialogs and pushes every page
+// error, and every console error but the answers the test provokes on purpose (Chromium
+// logs each 4xx as one: `expected`, e.g. /status of 422/), onto problems.
+export async function openPage(browser, [width, height], expected, problems) {
+  const page = await browser.newPage({ viewport: { width, height } });
+  page.setDefaultTimeout(20000);
+  page.on('console', (m) => { if (m.type() === 'error' && !expected.test(m.text())) problems.push(`console: ${m.text()}`); });
+  page.on('pageerror', (e) => problems.push(`page error: ${e.message}`));
+  page.on('dialog', (d) => d.accept());
+  return page;
+}

@@ -12,7 +12,7 @@ import { deflateSync } from 'node:zlib';
 import { mkdtempSync, mkdirSync, rmSync, writeFileSync, readFileSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import { join } from 'node:path';
-import { ROOT, OUT, SHOAL, startShoald, stopShoald, launchChromium } from './lib.mjs';
+import { ROOT, OUT, SHOAL, startShoald, stopShoald, launchChromium, openPage } from './lib.mjs';
 
 let server, dir, base, browser, page;
 const problems = []; // console errors and page errors: the post must have none
@@ -35,13 +35,8 @@ before(async () => {
   ({ server, base } = await startShoald(join(dir, 'shoal.db'),
     ['--demo', join(ROOT, 'examples', 'missions', 'three-areas.json'), '--tiles', chart]));
   browser = await launchChromium();
-  page = await browser.newPage({ viewport: { width: 1600, height: 950 } });
-  page.setDefaultTimeout(20000);
-  // Chromium logs every 4xx answer to fetch as a console error; the 422 of a rejected
-  // mission is the server doing its job (the test provokes one), anything else counts
-  page.on('console', (m) => { if (m.type() === 'error' && !/status of 422/.test(m.text())) problems.push(`console: ${m.text()}`); });
-  page.on('pageerror', (e) => problems.push(`page error: ${e.message}`));
-  page.on('dialog', (d) => d.accept());
+  // the 422 of a rejected mission is the server doing its job (the test provokes one)
+  page = await openPage(browser, [1600, 950], /status of 422/, problems);
 });
 
 after(async () => {
