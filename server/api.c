@@ -1432,6 +1432,9 @@ static void openapi(api *a, http_res *res)
             json_object_set_new(op, "requestBody", body);
         else
             json_decref(body);
+        /* the public routes need no token; the rest the document's default (below) */
+        if (ROUTES[i].need == 'P')
+            json_object_set_new(op, "security", json_array());
         json_object_set_new(p, m, op);
     }
     json_t *schemas = json_pack(
@@ -1485,7 +1488,12 @@ static void openapi(api *a, http_res *res)
         "that does not keep up loses its oldest frames (never events, status or summaries).",
         "paths", paths, "x-websocket", "subscribe", "send", "{\"type\":\"subscribe\",\"run\":ID}", "messages",
         "hello, subscribed, frame, event, status, summary, error");
-    json_object_set_new(doc, "components", json_pack("{s:o}", "schemas", schemas));
+    json_object_set_new(doc, "components",
+                        json_pack("{s:o,s:{s:{s:s,s:s,s:s}}}", "schemas", schemas, "securitySchemes", "bearer", "type",
+                                  "http", "scheme", "bearer", "description",
+                                  "an access token from `shoald token create` (also as ?access_token=); not needed "
+                                  "while the server holds none and listens on loopback only"));
+    json_object_set_new(doc, "security", json_pack("[{s:[]}]", "bearer"));
     (void)a;
     reply_json(res, 200, doc);
 }
