@@ -1173,11 +1173,9 @@ static void health(api *a, http_res *res)
  * there is a chart, whether it must ask for a token, and the limits it will meet. */
 static void config(api *a, http_res *res)
 {
-    db_token none[DB_TOKEN_CANDIDATES];
-    int n = 0;
     int64_t live = 0;
     shl_err e;
-    if (db_token_find(a->d, NULL, none, &n, &live, &e) != SHL_OK)
+    if (db_token_live(a->d, &live, &e) != SHL_OK)
         return reply_shl(res, &e);
     json_t *limits = json_pack(
         "{s:i,s:i,s:i,s:i,s:i,s:i,s:i,s:i,s:i,s:i,s:i,s:i}", "body_bytes", (int)HTTP_MAX_BODY, "json_depth",

@@ -1734,7 +1734,7 @@ shl_code db_token_find(db *d, const char *prefix, db_token out[DB_TOKEN_CANDIDAT
         rc = lookup(c, Q_TOKEN_LIVE, live, &found, e, NULL);
     sqlite3_stmt *st;
     if (rc == SHL_OK && prefix && (rc = bind(c, Q_TOKEN_PREFIX, &st, e, "t", prefix)) == SHL_OK) {
-        int s;
+        int s = SQLITE_DONE;
         while (*n < DB_TOKEN_CANDIDATES && (s = sqlite3_step(st)) == SQLITE_ROW) {
             db_token *t = &out[(*n)++];
             t->id = sqlite3_column_int64(st, 0);
@@ -1742,10 +1742,20 @@ shl_code db_token_find(db *d, const char *prefix, db_token out[DB_TOKEN_CANDIDAT
             snprintf(t->name, sizeof t->name, "%s", (const char *)sqlite3_column_text(st, 2));
             snprintf(t->hash, sizeof t->hash, "%s", (const char *)sqlite3_column_text(st, 3));
         }
+        /* a storage failure mid-lookup must not pass for "no such token" */
+        if (s != SQLITE_ROW && s != SQLITE_DONE)
+            rc = sql_fail(c, s, e);
         finish(st);
     }
     reader_put(d, c);
     return rc;
+}
+
+shl_code db_token_live(db *d, int64_t *live, shl_err *e)
+{
+    db_token none[DB_TOKEN_CANDIDATES];
+    int n = 0;
+    return db_token_find(d, NULL, none, &n, live, e);
 }
 
 /* ---- figures ---------------------------------------------------------------------------- */

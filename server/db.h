@@ -291,6 +291,9 @@ typedef struct db_token {
 shl_code db_token_find(db *d, const char *prefix, db_token out[DB_TOKEN_CANDIDATES], int *n, int64_t *live,
                        shl_err *e);
 
+/** How many live tokens there are (db_token_find without a lookup). */
+shl_code db_token_live(db *d, int64_t *live, shl_err *e);
+
 /* ---- figures for /metrics ------------------------------------------------------- */
 
 typedef struct db_stats_t {

@@ -434,10 +434,8 @@ int main(int argc, char **argv)
     if (interrupted)
         logf_(1, "%d run(s) were flying when the server last stopped: marked interrupted", interrupted);
     load_demo(d);
-    db_token none[DB_TOKEN_CANDIDATES];
-    int n_none = 0;
     int64_t live = 0;
-    if (db_token_find(d, NULL, none, &n_none, &live, &e) != SHL_OK) {
+    if (db_token_live(d, &live, &e) != SHL_OK) {
         logf_(0, "database %s: %s", cfg.db, e.msg);
         db_close(d);
         return 1;
