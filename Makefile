@@ -22,7 +22,7 @@ SRV_LIBS   := $(shell pkg-config --libs libmicrohttpd sqlite3 libwebsockets 2>/d
 CHECK_LIBS := $(shell pkg-config --libs check 2>/dev/null)
 # OpenMPI (deploy/install-deps.sh installs it) for `shoal montecarlo` under mpirun; its
 # headers as system headers, so that our warnings stay about our code. Without it,
-# server/mcmpi.c builds its one-process side and shoal refuses to run under mpirun.
+# cli/mcmpi.c builds its one-process side and shoal refuses to run under mpirun.
 MPI_LIBS   := $(shell pkg-config --libs ompi-c 2>/dev/null)
 MPI_CFLAGS := $(if $(MPI_LIBS),-DSHOAL_MPI $(patsubst -I%,-isystem %,$(shell pkg-config --cflags ompi-c)))
 CFLAGS  ?= -O2 -g
@@ -31,21 +31,34 @@ SAN     := -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-re
 SAN_CFLAGS := $(STD) $(WARN) -O1 -g $(SAN) $(PKG_CFLAGS) -MMD -MP
 LDLIBS  := $(PKG_LIBS) -lm -pthread -lsqlite3
 
-ENGINE_SRC := $(wildcard engine/*.c)
-TEST_SRC   := $(wildcard tests/*.c)
-BENCH_SRC  := $(wildcard bench/*.c)
+# Each folder is its own unit, and the includes only point one way (tests/layout.sh
+# checks it in `make test`):
+#   engine/   the deterministic library: physics, planners, group runs, and the formats
+#             that are pure text <-> structure (mission, vehicle files, exports, reports)
+#   runtime/  what both programs need around the engine: threads, the clock, data files
+#   db/       the SQLite store            (engine)
+#   server/   shoald alone                (engine, runtime, db)
+#   cli/      the `shoal` tool            (engine, runtime)
+ENGINE_SRC  := $(wildcard engine/*.c)
+RUNTIME_SRC := $(wildcard runtime/*.c)
+DB_SRC      := $(wildcard db/*.c)
+SERVER_SRC  := $(wildcard server/*.c)
+CLI_SRC     := $(wildcard cli/*.c)
+# the suites mirror the folders; tests/fuzz/fuzz_main.c is libFuzzer's side alone
+TEST_SRC    := $(wildcard tests/*.c tests/engine/*.c tests/runtime/*.c tests/db/*.c tests/server/*.c tests/cli/*.c) \
+               tests/fuzz/test_fuzz.c tests/fuzz/targets.c
+BENCH_SRC   := $(wildcard bench/*.c)
 
-ENGINE_OBJ     := $(ENGINE_SRC:%.c=$(BUILD)/obj/%.o)
-ENGINE_SAN_OBJ := $(ENGINE_SRC:%.c=$(BUILD)/san/%.o)
-TEST_SAN_OBJ   := $(TEST_SRC:%.c=$(BUILD)/san/%.o)
-TEST_OBJ       := $(TEST_SRC:%.c=$(BUILD)/obj/%.o)
-# server modules the suites call directly (the rest of server/ is tested through the CLI)
-TEST_SAN_OBJ   += $(BUILD)/san/server/gaps.o $(BUILD)/san/server/export.o $(BUILD)/san/server/runner.o $(BUILD)/san/server/relay.o $(BUILD)/san/server/db.o $(BUILD)/san/server/tlog.o $(BUILD)/san/server/auth.o
-TEST_OBJ       += $(BUILD)/obj/server/gaps.o $(BUILD)/obj/server/export.o $(BUILD)/obj/server/runner.o $(BUILD)/obj/server/relay.o $(BUILD)/obj/server/db.o $(BUILD)/obj/server/tlog.o $(BUILD)/obj/server/auth.o
-
-# the fuzz targets, which the suite "fuzz" replays the kept corpora and crashes through
-TEST_SAN_OBJ   += $(BUILD)/san/tests/fuzz/targets.o
-TEST_OBJ       += $(BUILD)/obj/tests/fuzz/targets.o
+obj = $(1:%.c=$(BUILD)/obj/%.o)
+san = $(1:%.c=$(BUILD)/san/%.o)
+ENGINE_OBJ     := $(call obj,$(ENGINE_SRC))
+ENGINE_SAN_OBJ := $(call san,$(ENGINE_SRC))
+RUNTIME_LIB    := $(BUILD)/libshoal_runtime.a
+DB_LIB         := $(BUILD)/libshoal_db.a
+# the suites call the server's pure modules directly (the rest is tested through shoald)
+TEST_SERVER    := server/relay.c server/auth.c
+TEST_SAN_OBJ   := $(call san,$(TEST_SRC) $(RUNTIME_SRC) $(DB_SRC) $(TEST_SERVER))
+TEST_OBJ       := $(call obj,$(TEST_SRC) $(TEST_SERVER))
 
 .PHONY: all run test e2e e2e-run valgrind valgrind-server bench fuzz deps web clean
 all: $(BUILD)/shoal $(BUILD)/shoald $(BUILD)/libshoal_engine.a
@@ -74,21 +87,25 @@ $(BUILD)/san/%.o: %.c
 	@mkdir -p $(dir $@)
 	$(CC) $(SAN_CFLAGS) -c $< -o $@
 
-$(BUILD)/obj/server/mcmpi.o: ALL_CFLAGS += $(MPI_CFLAGS)
-$(BUILD)/san/server/mcmpi.o: SAN_CFLAGS += $(MPI_CFLAGS)
+$(BUILD)/obj/cli/mcmpi.o: ALL_CFLAGS += $(MPI_CFLAGS)
+$(BUILD)/san/cli/mcmpi.o: SAN_CFLAGS += $(MPI_CFLAGS)
 
 $(BUILD)/libshoal_engine.a: $(ENGINE_OBJ)
 	$(AR) rcs $@ $^
+$(RUNTIME_LIB): $(call obj,$(RUNTIME_SRC))
+	$(AR) rcs $@ $^
+$(DB_LIB): $(call obj,$(DB_SRC))
+	$(AR) rcs $@ $^
 
-SHOALD_OBJ := $(addprefix $(BUILD)/obj/server/,shoald.o api.o http.o hub.o runs.o db.o relay.o vdir.o export.o report.o runner.o tiles.o identify.o tlog.o auth.o backup.o)
-$(BUILD)/shoald: $(SHOALD_OBJ) $(BUILD)/libshoal_engine.a
+# static libraries last, each after those that use it
+$(BUILD)/shoald: $(call obj,$(SERVER_SRC)) $(DB_LIB) $(RUNTIME_LIB) $(BUILD)/libshoal_engine.a
 	$(CC) $(CFLAGS) -o $@ $^ $(SRV_LIBS) $(LDLIBS)
 
 # the server as the integration tests run it: with the sanitizers
-$(BUILD)/shoald_san: $(SHOALD_OBJ:$(BUILD)/obj/%=$(BUILD)/san/%) $(ENGINE_SAN_OBJ)
+$(BUILD)/shoald_san: $(call san,$(SERVER_SRC) $(DB_SRC) $(RUNTIME_SRC)) $(ENGINE_SAN_OBJ)
 	$(CC) $(SAN) -o $@ $^ $(SRV_LIBS) $(LDLIBS)
 
-$(BUILD)/shoal: $(BUILD)/obj/server/shoal.o $(BUILD)/obj/server/identify.o $(BUILD)/obj/server/tlog.o $(BUILD)/obj/server/export.o $(BUILD)/obj/server/gaps.o $(BUILD)/obj/server/runner.o $(BUILD)/obj/server/report.o $(BUILD)/obj/server/vdir.o $(BUILD)/obj/server/mcmpi.o $(BUILD)/libshoal_engine.a
+$(BUILD)/shoal: $(call obj,$(CLI_SRC)) $(RUNTIME_LIB) $(BUILD)/libshoal_engine.a
 	$(CC) $(CFLAGS) -o $@ $^ $(MPI_LIBS) $(LDLIBS)
 
 # The test binary is built with the sanitizers; build/shoal (plain) is what the CLI
@@ -96,7 +113,7 @@ $(BUILD)/shoal: $(BUILD)/obj/server/shoal.o $(BUILD)/obj/server/identify.o $(BUI
 $(BUILD)/test_shoal_san: $(TEST_SAN_OBJ) $(ENGINE_SAN_OBJ)
 	$(CC) $(SAN) -o $@ $^ $(CHECK_LIBS) $(LDLIBS)
 
-$(BUILD)/test_shoal: $(TEST_OBJ) $(BUILD)/libshoal_engine.a
+$(BUILD)/test_shoal: $(TEST_OBJ) $(DB_LIB) $(RUNTIME_LIB) $(BUILD)/libshoal_engine.a
 	$(CC) -o $@ $^ $(CHECK_LIBS) $(LDLIBS)
 
 $(BUILD)/bench_shoal: $(BENCH_SRC:%.c=$(BUILD)/obj/%.o) $(BUILD)/libshoal_engine.a
@@ -130,6 +147,7 @@ run: deps
 	@exec $(BUILD)/shoald --db $(SHOAL_DB)
 
 test: deps
+	@bash tests/layout.sh
 	@$(MAKE) --no-print-directory all web $(BUILD)/test_shoal_san $(BUILD)/shoald_san
 	@SHOAL_BIN=$(BUILD)/shoal SHOALD_BIN=$(BUILD)/shoald_san SHOAL_VEHICLE_DIR=engine/vehicles $(BUILD)/test_shoal_san
 	@$(MAKE) --no-print-directory e2e-run
@@ -176,7 +194,7 @@ FUZZ_TIME    ?= 600
 FUZZ_TARGETS ?= mission geojson nmea relay_json vfile fuzzy tlog
 FUZZ_CFLAGS  := $(STD) $(WARN) -O1 -g -fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer \
                 -fno-sanitize-recover=all $(PKG_CFLAGS)
-FUZZ_OBJ     := $(addprefix $(BUILD)/fuzz/obj/,$(ENGINE_SRC:%.c=%.o) server/gaps.o server/export.o server/relay.o server/tlog.o tests/fuzz/targets.o)
+FUZZ_OBJ     := $(addprefix $(BUILD)/fuzz/obj/,$(ENGINE_SRC:%.c=%.o) server/relay.o tests/fuzz/targets.o)
 
 $(BUILD)/fuzz/obj/%.o: %.c
 	@mkdir -p $(dir $@)

@@ -17,11 +17,11 @@
 
 #include "../engine/mission.h"
 #include "../engine/plan.h"
-#include "export.h"
-#include "identify.h"
+#include "../engine/export.h"
+#include "../engine/idfit.h"
 #include "relay.h"
-#include "report.h"
-#include "vdir.h"
+#include "../engine/report.h"
+#include "../runtime/vdir.h"
 
 #define MAX_SEGMENTS 8
 #define MAX_JSON_DEPTH 64
@@ -1057,18 +1057,18 @@ static void identify_post(api *a, const http_req *rq, const char *kind, http_res
     int geometry = !strcmp(kind, "geometry");
     if (!geometry && strncasecmp(ct, "text/csv", 8) && strncasecmp(ct, "text/plain", 10))
         return reply_error(res, 415, "EINVAL", "Content-Type", "send the trial log as text/csv");
-    idy_params p = idy_params_default();
+    idf_params p = idf_params_default();
     static const struct {
         const char *key;
         double lo, hi;
         size_t at;
     } nums[] = {
-        {"speed", 0.01, 20, offsetof(idy_params, speed)},          {"max_delay", 0, 30, offsetof(idy_params, max_delay)},
-        {"settle", 0, 3600, offsetof(idy_params, settle)},         {"stern_moment", 0, 1e6, offsetof(idy_params, stern_moment)},
-        {"length", 0.05, 100, offsetof(idy_params, length)},       {"diameter", 0.01, 20, offsetof(idy_params, diameter)},
-        {"mass", 0.1, 1e6, offsetof(idy_params, mass)},            {"rho", 900, 1100, offsetof(idy_params, rho)},
-        {"from", -1e12, 1e12, offsetof(idy_params, from)},         {"to", -1e12, 1e12, offsetof(idy_params, to)},
-        {"current_n", -5, 5, offsetof(idy_params, current_n)},     {"current_e", -5, 5, offsetof(idy_params, current_e)},
+        {"speed", 0.01, 20, offsetof(idf_params, speed)},          {"max_delay", 0, 30, offsetof(idf_params, max_delay)},
+        {"settle", 0, 3600, offsetof(idf_params, settle)},         {"stern_moment", 0, 1e6, offsetof(idf_params, stern_moment)},
+        {"length", 0.05, 100, offsetof(idf_params, length)},       {"diameter", 0.01, 20, offsetof(idf_params, diameter)},
+        {"mass", 0.1, 1e6, offsetof(idf_params, mass)},            {"rho", 900, 1100, offsetof(idf_params, rho)},
+        {"from", -1e12, 1e12, offsetof(idf_params, from)},         {"to", -1e12, 1e12, offsetof(idf_params, to)},
+        {"current_n", -5, 5, offsetof(idf_params, current_n)},     {"current_e", -5, 5, offsetof(idf_params, current_e)},
     };
     for (size_t i = 0; i < sizeof nums / sizeof nums[0]; i++) {
         double *slot = (double *)((char *)&p + nums[i].at);
@@ -1094,7 +1094,7 @@ static void identify_post(api *a, const http_req *rq, const char *kind, http_res
                                shl_code_name(e.code), "vehicle", "%s", e.msg);
         }
     }
-    json_t *j = idy_fit(kind, &p, rq->body, rq->len, vm, 2000, &e);
+    json_t *j = idf_fit(kind, &p, rq->body, rq->len, vm, 2000, &e);
     free(vm);
     if (!j)
         return reply_error(res, !strcmp(e.field, "kind") ? 404 : e.code == SHL_ENOMEM ? 503 : 422,

@@ -23,7 +23,7 @@
 #define SHOAL_SERVER_API_H
 
 #include "auth.h"
-#include "db.h"
+#include "../db/db.h"
 #include "http.h"
 #include "hub.h"
 #include "runs.h"

@@ -12,10 +12,10 @@
 #include <time.h>
 
 #include "../engine/plan.h"
-#include "export.h"
-#include "report.h"
-#include "runner.h"
-#include "vdir.h"
+#include "../engine/export.h"
+#include "../engine/report.h"
+#include "../runtime/runner.h"
+#include "../runtime/vdir.h"
 
 #define FRAME_BUF 32768
 #define R2D (180.0 / M_PI)

@@ -22,7 +22,7 @@
 
 #include "../engine/group.h"
 #include "../engine/shl.h"
-#include "db.h"
+#include "../db/db.h"
 #include "hub.h"
 
 #define RM_STORE_EVERY_S 10.0

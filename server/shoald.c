@@ -23,12 +23,12 @@
 #include "../engine/mission.h"
 #include "api.h"
 #include "auth.h"
-#include "backup.h"
-#include "db.h"
+#include "../db/backup.h"
+#include "../db/db.h"
 #include "http.h"
 #include "hub.h"
 #include "runs.h"
-#include "vdir.h"
+#include "../runtime/vdir.h"
 
 typedef struct config {
     int port, ws_port, workers, rate_limit, ws_per_token;

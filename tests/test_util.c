@@ -259,9 +259,14 @@ void tu_start(tu_server *s, int fresh, const char *extra)
     if (fresh)
         tu_server_init(s);
     const char *bin = getenv("SHOALD_BIN");
+    /* The suites' own client is not the abuser the per-client limiter is for, and a
+     * faster machine sends faster: a test that hammered the API tripped it there and
+     * failed every time. So shoald runs unlimited unless a test asks for a limit
+     * (the limiter's own tests name --rate-limit). */
+    const char *limit = extra && strstr(extra, "--rate-limit") ? "" : "--rate-limit 0 ";
     char cmd[1024];
-    snprintf(cmd, sizeof cmd, "exec %s --port %d --ws-port %d --db %s/shoal.db --log-level warn %s", bin ? bin : "build/shoald",
-             s->port, s->ws_port, s->dir, extra ? extra : "");
+    snprintf(cmd, sizeof cmd, "exec %s --port %d --ws-port %d --db %s/shoal.db --log-level warn %s%s",
+             bin ? bin : "build/shoald", s->port, s->ws_port, s->dir, limit, extra ? extra : "");
     s->pid = fork();
     ck_assert(s->pid >= 0);
     if (s->pid == 0) {

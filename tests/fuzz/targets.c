@@ -22,9 +22,9 @@
 #include "../../engine/ident.h"
 #include "../../engine/mission.h"
 #include "../../engine/vfile.h"
-#include "../../server/gaps.h"
+#include "../../engine/gaps.h"
 #include "../../server/relay.h"
-#include "../../server/tlog.h"
+#include "../../engine/tlog.h"
 
 /* A broken promise: report it and abort, which libFuzzer and Check both see as a crash. */
 #define REQUIRE(cond)                                                                            \

@@ -2,7 +2,7 @@
  * targets.h — the fuzz targets of Shoal's input parsers (issue 9, "Hostile input"): one
  * function per parser that takes arbitrary bytes, runs them through the parser as the
  * server or the CLI would, and frees whatever the parser gave back. libFuzzer drives
- * them through fuzz_main.c (`make fuzz`); the Check suite "fuzz" (tests/test_fuzz.c)
+ * them through fuzz_main.c (`make fuzz`); the Check suite "fuzz" (tests/fuzz/test_fuzz.c)
  * replays the kept corpora and crash reproducers of tests/fuzz/ through the same
  * functions under ASan+UBSan in `make test`.
  *
