@@ -1,0 +1,302 @@
+/* SPDX-License-Identifier: MIT
+ * group_step.c — one vehicle, one step (see group.h): guidance along its route and its
+ * place in the formation, the threat identifier and the emergency, the autopilot or
+ * the operator's tele-operation, the 6-DOF model and the energy it draws, the
+ * navigation estimate, the side-scan and the camera, lanes and areas done. */
+#include "group_int.h"
+
+#include <math.h>
+#include <string.h>
+
+#define SLIDE_AT (GDN_MAX_WP - 64)   /* window index at which the window moves on */
+#define NB_MAX_AGE_S 60              /* older news of a neighbour is not extrapolated */
+#define CAMERA_MAX_ALT_M 6           /* the camera sees the floor from below this */
+
+/* ---- one vehicle, one step ---------------------------------------------------------- */
+
+/* Under tele-operation, or in an emergency that interrupted it. */
+static int manual(const gveh *v)
+{
+    return v->mode == GRP_MODE_TELEOP || (v->mode == GRP_MODE_AVOID && v->mode_before_avoid == GRP_MODE_TELEOP);
+}
+
+/* Plan progress: plan time at the vehicle's place between the waypoints it flies. */
+static double progress(const gveh *v)
+{
+    int i = grpi_route_at(v);
+    if (i <= 0 || i >= v->n_wp)
+        return v->wp[i <= 0 ? 0 : v->n_wp - 1].t;
+    const rwp *a = &v->wp[i - 1], *b = &v->wp[i];
+    double len = hypot(b->x - a->x, b->y - a->y);
+    double f = len > 0 ? 1 - v->gs.along_remaining_m / len : 1;
+    f = f < 0 ? 0 : f > 1 ? 1 : f;
+    return a->t + f * (b->t - a->t);
+}
+
+static void vehicle_done(grp_sim *g, int k)
+{
+    gveh *v = &g->v[k];
+    v->mode = GRP_MODE_DONE;
+    grpi_emit(g, GRP_EV_RECOVERED, k, 0, v->energy_wh, "vehicle %d recovered after %.1f km, %.0f Wh", k + 1,
+              g->sum.distance_m[k] / 1000, v->energy_wh);
+}
+
+static void reached(grp_sim *g, int k, int idx)
+{
+    gveh *v = &g->v[k];
+    if (v->own_route && idx == v->n_wp - 2 && v->mode == GRP_MODE_SURVEY)
+        v->mode = GRP_MODE_RETURN; /* the operator's last waypoint: now home */
+    if (idx < 0 || idx >= v->n_wp || !v->wp[idx].lane_end || v->mode == GRP_MODE_RETURN)
+        return;
+    rleg *l = &v->lg[v->wp[idx].lg];
+    if (l->done)
+        return;
+    l->done = 1;
+    g->sum.lanes_done++;
+    g->sum.lanes_recovered += l->orphan;
+    if (l->area >= 0 && l->area < MSN_MAX_AREAS) {
+        grpi_emit(g, GRP_EV_LANE_DONE, k, l->area, 0, "lane in %s done", g->m->areas[l->area].name);
+        if (++g->area_done[l->area] == g->area_lanes[l->area])
+            grpi_emit(g, GRP_EV_AREA_DONE, k, l->area, 0, "area %s swept", g->m->areas[l->area].name);
+    }
+}
+
+static void sense(grp_sim *g, int k, double ds, double alt)
+{
+    gveh *v = &g->v[k];
+    const veh_state *s = &v->s;
+    int idx = grpi_route_at(v);
+    const rleg *l = &v->lg[v->wp[idx < v->n_wp ? idx : v->n_wp - 1].lg];
+    v->swath_m = 0;
+    if (g->sidescan && alt >= g->sonar.alt_min_m && alt <= g->sonar.alt_max_m && v->mode != GRP_MODE_RETURN) {
+        if (l->area >= 0 && l->kind != PLN_DOCUMENT) {
+            sns_map_mark(&g->map[l->area], s->eta[0], s->eta[1], s->eta[5], 0.5 * g->m->req.nadir_gap_m,
+                         g->m->req.range_m);
+            v->swath_m = g->m->req.range_m;
+        }
+        sns_contact c[8];
+        int nc = sns_sonar_step(&g->sonar, k, s->eta[0], s->eta[1], s->eta[5], alt, ds, v->ns.x - s->eta[0],
+                                v->ns.y - s->eta[1], g->t, c, 8);
+        for (int i = 0; i < nc; i++) {
+            double err = 0;
+            if (c[i].object >= 0) {
+                const sns_object *o = &g->sonar.obj[c[i].object];
+                err = hypot(c[i].x_est - o->x, c[i].y_est - o->y);
+                g->contact_sq += err * err;
+                g->contact_n++;
+                g->found[c[i].object] = 1;
+            } else {
+                g->sum.false_alarms++;
+            }
+            g->event_class = c[i].object >= 0 ? g->sonar.obj[c[i].object].cls : -1;
+            grpi_emit(g, GRP_EV_DETECTION, k, c[i].object, err, "contact at (%.0f, %.0f)", c[i].x_est, c[i].y_est);
+            if (g->m->req.document_contacts && !g->d.comms_off) {
+                contact_msg cm = {(float)c[i].x_est, (float)c[i].y_est, (float)v->tau};
+                if (k == 0) {
+                    shl_err e;
+                    (void)grpi_document_contact(g, 0, c[i].x_est, c[i].y_est, v->tau, &e);
+                } else {
+                    grpi_queue_msg(g, &g->ac, k, 0, MSG_CONTACT, &cm, sizeof cm);
+                }
+            }
+        }
+    }
+    /* the camera over a documentation pattern */
+    if (l->kind == PLN_DOCUMENT && alt > 0 && alt < CAMERA_MAX_ALT_M) {
+        double ha = alt * tan(0.5 * g->m->req.camera_fov_deg[1] * M_PI / 180);
+        double hc = alt * tan(0.5 * g->m->req.camera_fov_deg[0] * M_PI / 180);
+        double cp = cos(s->eta[5]), sp = sin(s->eta[5]);
+        for (int i = 0; i < g->sonar.n_objects; i++) {
+            if (!g->found[i] || g->documented[i])
+                continue;
+            double dx = g->sonar.obj[i].x - s->eta[0], dy = g->sonar.obj[i].y - s->eta[1];
+            double along = cp * dx + sp * dy, across = -sp * dx + cp * dy;
+            if (fabs(along) <= ha && fabs(across) <= hc) {
+                g->documented[i] = 1;
+                g->sum.contacts_documented++;
+                g->event_class = g->sonar.obj[i].cls;
+                grpi_emit(g, GRP_EV_DOCUMENTED, k, i, alt, "object documented from %.1f m", alt);
+            }
+        }
+    }
+}
+
+static void set_speed(grp_sim *g, gveh *v, int k, ctl_setpoint *sp)
+{
+    double cruise = g->m->fleet.cruise_speed_mps;
+    v->speed_cmd = cruise;
+    if (k == 0 || !g->formation || v->mode != GRP_MODE_SURVEY || !v->comm_ok || v->lead_fault || !isfinite(v->lead_t))
+        return;
+    int idx = grpi_route_at(v);
+    pln_leg_kind kind = v->lg[v->wp[idx < v->n_wp ? idx : v->n_wp - 1].lg].kind;
+    if (kind != PLN_LANE && kind != PLN_TURN)
+        return;
+    /* keep place along the lane: the leader's plan progress, aged by the delay */
+    double lag = v->lead_tau + (g->t - v->lead_t) - v->tau;
+    double f = 0.02 * lag;
+    f = f < -0.3 ? -0.3 : f > 0.25 ? 0.25 : f;
+    v->speed_cmd = cruise * (1 + f);
+    sp->speed_mps = v->speed_cmd;
+}
+
+static void threat_step(grp_sim *g, gveh *v, int k, const ctl_measure *me, ctl_setpoint *sp)
+{
+    if (!g->d.threat_rules)
+        return;
+    if (g->t >= v->next_threat) {
+        v->next_threat += THREAT_PERIOD_S;
+        double nb[PLN_MAX_VEHICLES][3], nbv[PLN_MAX_VEHICLES][3];
+        int n = 0;
+        for (int j = 0; j < g->nv; j++) {
+            double age = g->t - v->nb_t[j];
+            if (j == k || !(age <= NB_MAX_AGE_S))
+                continue;
+            for (int c = 0; c < 3; c++) {
+                nb[n][c] = v->nb_pos[j][c] + v->nb_vel[j][c] * age;
+                nbv[n][c] = v->nb_vel[j][c];
+            }
+            n++;
+        }
+        double psi = v->s.eta[5] + v->ns.psi_err, u = v->s.nu[0];
+        /* the autopilot's dives are gentle, the operator's need not be: a vehicle off
+         * its route is rated against the floor with its sink rate, which brings the
+         * emergency forward by the reaction time */
+        double pos[3] = {v->ns.x, v->ns.y, v->ns.z}, vel[3] = {u * cos(psi), u * sin(psi), manual(v) ? me->w_down : 0};
+        thr_update(&g->d.threat, &v->ts, g->d.threat_rules, pos, vel, n, (const double(*)[3])nb,
+                   (const double(*)[3])nbv, v->en.def.floor_m, 0, NULL);
+        if (v->ts.changed) {
+            const thr_object *w = v->ts.worst >= 0 ? &v->ts.obj[v->ts.worst] : NULL;
+            if (!w)
+                grpi_emit(g, GRP_EV_THREAT, k, v->ts.level, v->ts.level_value, "threat %s", thr_level_name(v->ts.level));
+            else if (w->source == THR_FLOOR)
+                grpi_emit(g, GRP_EV_THREAT, k, v->ts.level, v->ts.level_value, "threat %s: the sea floor %.1f m below",
+                          thr_level_name(v->ts.level), w->distance_m);
+            else
+                grpi_emit(g, GRP_EV_THREAT, k, v->ts.level, v->ts.level_value, "threat %s: a vehicle %.1f m away, closing at %.2f m/s",
+                          thr_level_name(v->ts.level), w->distance_m, w->closing_mps);
+        }
+        if ((v->mode == GRP_MODE_SURVEY || v->mode == GRP_MODE_RETURN || v->mode == GRP_MODE_TELEOP) &&
+            v->ts.level == THR_CRITICAL) {
+            v->mode_before_avoid = v->mode;
+            v->mode = GRP_MODE_AVOID;
+        } else if (v->mode == GRP_MODE_AVOID && v->ts.level < THR_HIGH) {
+            v->mode = v->mode_before_avoid;
+            grpi_load_window(g, v, grpi_route_at(v));
+        }
+    }
+    if (v->mode == GRP_MODE_AVOID)
+        thr_emergency(&v->ts, me, 0.6 * g->m->fleet.cruise_speed_mps, 2.0, sp);
+}
+
+/* Guidance along the route: the set point, or 0 when the vehicle has just finished. */
+static int guide(grp_sim *g, int k, ctl_setpoint *sp)
+{
+    gveh *v = &g->v[k];
+    int before = grpi_route_at(v), done_before = v->gs.legs_done;
+    gdn_step(&v->gd, &v->gs, v->ns.x, v->ns.y, v->s.eta[5] + v->ns.psi_err, v->ns.z, g->d.dt_s, sp);
+    if (v->mode != GRP_MODE_HOLD && v->gs.legs_done > done_before)
+        reached(g, k, before);
+    if (v->mode != GRP_MODE_HOLD && v->gs.phase == GDN_DONE && v->base + v->gd.n == v->n_wp) {
+        vehicle_done(g, k);
+        return 0;
+    }
+    if (v->mode != GRP_MODE_HOLD && v->gs.leg >= SLIDE_AT && v->base + v->gd.n < v->n_wp)
+        grpi_load_window(g, v, grpi_route_at(v));
+    if (v->mode != GRP_MODE_HOLD)
+        grpi_set_water(g, v, grpi_water_of(g, v, grpi_route_at(v)));
+    v->tau = v->mode == GRP_MODE_SURVEY ? progress(v) : v->tau;
+    set_speed(g, v, k, sp);
+    return 1;
+}
+
+void grpi_step_vehicle(grp_sim *g, int k)
+{
+    gveh *v = &g->v[k];
+    const double dt = g->d.dt_s;
+    veh_loads L;
+    double nu_r[6];
+    veh_water_relative(&v->en, &v->s, nu_r);
+    v->sp_heading = v->sp_depth = v->sp_speed = NAN;
+    if (v->mode != GRP_MODE_ADRIFT) {
+        ctl_measure me = ctl_measure_from_state(&v->s, nu_r, v->en.def.floor_m);
+        me.psi = ctl_wrap(me.psi + v->ns.psi_err); /* the compass, as guidance sees it */
+        ctl_setpoint sp;
+        if (manual(v)) {
+            /* off its route: should the emergency take over, it does so on the heading
+             * the operator left the vehicle on, at cruise (the planes need the speed) */
+            memset(&sp, 0, sizeof sp);
+            sp.heading_rad = me.psi;
+            sp.depth_m = me.z;
+            sp.speed = CTL_SPEED;
+            sp.speed_mps = g->m->fleet.cruise_speed_mps;
+        } else if (!guide(g, k, &sp)) {
+            return;
+        }
+        threat_step(g, v, k, &me, &sp);
+        if (v->mode == GRP_MODE_TELEOP) {
+            memset(&v->cmd, 0, sizeof v->cmd);
+            v->cmd.mode = VEH_CMD_RPM;
+            v->cmd.rpm = v->tele_rpm;
+            v->cmd.delta_rad[VEH_RUDDER] = v->tele_rudder;
+            v->cmd.delta_rad[VEH_STERN] = v->tele_stern;
+        } else {
+            ctl_autopilot_step(&v->ap, &v->a, &me, &sp, dt, &v->cmd);
+            v->sp_heading = sp.heading_rad;
+            v->sp_depth = v->a.depth_cmd_m;
+            v->sp_speed = sp.speed == CTL_SPEED ? sp.speed_mps : NAN;
+        }
+    } else {
+        memset(&v->cmd, 0, sizeof v->cmd);
+        v->cmd.mode = VEH_CMD_RPM;
+        v->swath_m = 0;
+    }
+    double x0 = v->s.eta[0], y0 = v->s.eta[1];
+    veh_step_loads(g->vm, &v->en, &v->cmd, dt, &v->s, &L);
+    env_step(&v->en);
+    double ds = hypot(v->s.eta[0] - x0, v->s.eta[1] - y0);
+    g->sum.distance_m[k] += ds;
+    /* propulsive power T·u_r over the planner's efficiency, so the run and the plan
+     * count energy alike (the model's shaft torque carries the roll-fitted K_prop and
+     * would put 85 W on a REMUS shaft) */
+    double e_wh = (fmax(0, L.thrust_N * L.nu_r[0]) / PLN_PROP_EFFICIENCY + g->m->fleet.hotel_w +
+                   g->m->fleet.payload_w) * dt / 3600;
+    v->energy_wh += e_wh;
+    v->battery_wh -= e_wh;
+    if (v->battery_wh <= 0 && v->mode != GRP_MODE_ADRIFT) {
+        v->battery_wh = 0;
+        v->mode = GRP_MODE_ADRIFT;
+            grpi_emit(g, GRP_EV_FAULT, k, GRP_FAULT_BATTERY, 0, "vehicle %d: battery empty, adrift", k + 1);
+    }
+    double alt = v->en.def.floor_m - v->s.eta[2], psi = v->s.eta[5];
+    double wn = cos(psi) * nu_r[0] - sin(psi) * nu_r[1], we = sin(psi) * nu_r[0] + cos(psi) * nu_r[1];
+    nav_predict(&g->d.nav, &v->ns, (v->s.eta[0] - x0) / dt, (v->s.eta[1] - y0) / dt, wn, we, psi,
+                (v->faults & FAULT_NAV) ? INFINITY : alt, v->s.eta[2], dt);
+    int at_surface = v->s.eta[2] < GDN_SURFACE_DEPTH_M;
+    if (at_surface && v->ns.t - v->ns.last_fix_t >= 1)
+        nav_fix(&g->d.nav, &v->ns, v->s.eta[0], v->s.eta[1], g->d.nav.gnss_sigma_m);
+    double ne = nav_error(&v->ns, v->s.eta[0], v->s.eta[1]);
+    g->nav_sq += ne * ne;
+    g->nav_n++;
+    g->sum.nav_error_max_m = fmax(g->sum.nav_error_max_m, ne);
+    int surfaced = v->s.eta[2] < 1;
+    if (surfaced != v->surfaced) {
+        v->surfaced = surfaced;
+        grpi_emit(g, surfaced ? GRP_EV_SURFACE : GRP_EV_DIVE, k, 0, v->s.eta[2], surfaced ? "at the surface" : "dived");
+    }
+    /* a vehicle adrift resting on the floor is not news every time the floor under it
+     * changes */
+    int on_floor = (v->s.events & VEH_EV_BOTTOM) != 0 && v->mode != GRP_MODE_ADRIFT;
+    if (on_floor && !v->on_floor) { /* one contact per touch-down, not per step on it */
+        g->sum.floor_contacts++;
+        grpi_emit(g, GRP_EV_FLOOR_CONTACT, k, 0, v->s.eta[2], "touched the sea floor at %.1f m", v->s.eta[2]);
+    }
+    v->on_floor = on_floor;
+    if (v->mode != GRP_MODE_ADRIFT)
+        sense(g, k, ds, alt);
+    if (v->mode == GRP_MODE_SURVEY && v->gd.wp[v->gs.leg].action == GDN_LANE && v->gs.phase == GDN_TRANSIT) {
+        g->xte_sq += v->gs.cross_track_m * v->gs.cross_track_m;
+        g->xte_n++;
+        g->sum.lane_xte_max_m = fmax(g->sum.lane_xte_max_m, fabs(v->gs.cross_track_m));
+    }
+}
+
