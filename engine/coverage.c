@@ -143,15 +143,77 @@ int cov_dubins_sample(const cov_dubins *d, double max_turn_rad, ply_pt *pts, int
     return n;
 }
 
-/* Intervals of scan line `off` (pairs in s, ascending). */
-static int intervals(const ply_polygon *p, double th, double off, double *s)
+static ply_pt at(double th, double s, double c);
+
+/* Intervals of scan line `off` (pairs in s, ascending) less the keep-outs of d (none
+ * when d is NULL or has none): each stretch of the line within a keep-out's clearance,
+ * grown by keepout_end_m along the line so that the turn beyond a lane's end stays
+ * out too. cut (may be NULL) gets, per interval, bit 1 when its low end was cut by a
+ * keep-out and bit 2 for its high end: those ends are not extended. */
+static int intervals(const ply_polygon *p, const cov_def *d, double th, double off, double *s, unsigned char *cut)
 {
-    int n = ply_scanline(p, th, off, s, MAX_X);
-    return n / 2;
+    int n = ply_scanline(p, th, off, s, MAX_X) / 2;
+    if (cut)
+        memset(cut, 0, (size_t)n);
+    if (!d || !d->keepout || d->keepout->n == 0 || n == 0)
+        return n;
+    double g = d->keepout_end_m > 0 ? d->keepout_end_m : 0;
+    ply_pt o = at(th, 0, off), u = {cos(th), sin(th)};
+    ko_iv f[KO_MAX_IV];
+    int nf = ko_line(d->keepout, o, u, s[0] - g - 1, s[2 * n - 1] + g + 1, 0, f, KO_MAX_IV);
+    if (nf == 0)
+        return n;
+    int k = 0; /* grow, and merge what growing joins */
+    for (int i = 0; i < nf; i++) {
+        double lo = f[i].lo - g, hi = f[i].hi + g;
+        if (k > 0 && lo <= f[k - 1].hi)
+            f[k - 1].hi = fmax(f[k - 1].hi, hi);
+        else
+            f[k++] = (ko_iv){lo, hi};
+    }
+    nf = k;
+    double out[MAX_X];
+    unsigned char oc[MAX_X / 2];
+    int m = 0;
+    for (int i = 0; i < n; i++) {
+        double lo = s[2 * i], hi = s[2 * i + 1];
+        unsigned char lo_cut = 0;
+        for (int j = 0; j < nf && lo < hi; j++) {
+            if (f[j].hi <= lo || f[j].lo >= hi)
+                continue;
+            if (f[j].lo > lo && m < MAX_X / 2) {
+                out[2 * m] = lo;
+                out[2 * m + 1] = f[j].lo;
+                oc[m++] = lo_cut | 2;
+            }
+            lo = f[j].hi;
+            lo_cut = 1;
+        }
+        if (lo < hi && m < MAX_X / 2) {
+            out[2 * m] = lo;
+            out[2 * m + 1] = hi;
+            oc[m++] = lo_cut;
+        }
+    }
+    memcpy(s, out, sizeof *out * (size_t)(2 * m));
+    if (cut)
+        memcpy(cut, oc, (size_t)m);
+    return m;
+}
+
+/* 1 when the stretch [s0, s1] of line c stays out of every keep-out (grown as above). */
+static int clear_of_keepouts(const cov_def *d, double th, double c, double s0, double s1)
+{
+    if (!d->keepout || d->keepout->n == 0 || !(s1 > s0))
+        return 1;
+    ko_iv f[4];
+    double g = d->keepout_end_m > 0 ? d->keepout_end_m : 0;
+    ply_pt o = at(th, 0, c), u = {cos(th), sin(th)};
+    return ko_line(d->keepout, o, u, s0 - g, s1 + g, 0, f, 4) == 0;
 }
 
 /* Cost of a heading: a turn for every lane plus the area swept at spacing d. */
-static double heading_cost(const ply_polygon *p, double th, double d, double T, double A)
+static double heading_cost(const ply_polygon *p, const cov_def *cd, double th, double d, double T, double A)
 {
     double cmin, cmax, s[MAX_X];
     double w = ply_width(p, th, &cmin, &cmax);
@@ -161,16 +223,16 @@ static double heading_cost(const ply_polygon *p, double th, double d, double T, 
     double first = cmin + 0.5 * (w - (N - 1) * d);
     int lanes = 0;
     for (int k = 0; k < N; k++)
-        lanes += intervals(p, th, first + k * d, s);
+        lanes += intervals(p, cd, th, first + k * d, s, NULL);
     return A / d + (lanes > 1 ? lanes - 1 : 0) * T;
 }
 
 /* The interval of line `off` that overlaps [a, b] the most, widened to the union with
  * it: used to extend a lane so its strip covers slanted boundaries. */
-static void widen(const ply_polygon *p, double th, double off, double *a, double *b)
+static void widen(const ply_polygon *p, const cov_def *d, double th, double off, double *a, double *b)
 {
     double s[MAX_X];
-    int n = intervals(p, th, off, s);
+    int n = intervals(p, d, th, off, s, NULL);
     for (int i = 0; i < n; i++) {
         double lo = s[2 * i], hi = s[2 * i + 1];
         if (hi >= *a && lo <= *b) {
@@ -181,8 +243,6 @@ static void widen(const ply_polygon *p, double th, double off, double *a, double
         }
     }
 }
-
-static ply_pt at(double th, double s, double c);
 
 /* The piece of line c between s0 and s1 does not enter any hole. */
 static int clear_of_holes(const ply_polygon *p, double th, double c, double s0, double s1)
@@ -204,6 +264,46 @@ static ply_pt at(double th, double s, double c)
     /* inverse of s = x cos θ + y sin θ, c = −x sin θ + y cos θ */
     ply_pt q = {s * cos(th) - c * sin(th), s * sin(th) + c * cos(th)};
     return q;
+}
+
+#define LOOP_MAX (4 * PLY_MAX_POINTS) /* points of one contour pass */
+
+/* Ring r of p offset outward (away from the region it bounds) by D. Without keep-outs
+ * (round = 0) each vertex moves along its bisector, mitred up to 4 D at sharp corners,
+ * as the hole contours always were; with them (round = 1) the offset is the true one
+ * at distance D: round arcs (every 15° at most) at the ring's convex corners, the
+ * offset edges' intersection at its reflex ones. Returns the vertex count. */
+static int contour(const ply_polygon *p, int r, double D, int round, ply_pt *off)
+{
+    const ply_pt *q = p->pts + p->ring_start[r];
+    int n = ply_ring_size(p, r), m = 0;
+    /* a counter-clockwise ring bounds the region on its left: outward is to the right */
+    double side = ply_ring_area(p, r) > 0 ? -1 : 1;
+    for (int i = 0; i < n && m < LOOP_MAX - 8; i++) {
+        ply_pt a = q[(i + n - 1) % n], b = q[i], c = q[(i + 1) % n];
+        double e1x = b.x - a.x, e1y = b.y - a.y, l1 = hypot(e1x, e1y);
+        double e2x = c.x - b.x, e2y = c.y - b.y, l2 = hypot(e2x, e2y);
+        double n1x = side * -e1y / l1, n1y = side * e1x / l1, n2x = side * -e2y / l2, n2y = side * e2x / l2;
+        double mx = n1x + n2x, my = n1y + n2y, ml = hypot(mx, my);
+        double turn = side * (e1x * e2y - e1y * e2x);
+        if (round && turn < 0) {
+            /* a convex corner of the region: the arc from one edge's normal to the next */
+            double a1 = atan2(n1y, n1x), a2 = atan2(n2y, n2x), da = remainder(a2 - a1, 2 * M_PI);
+            int k = 1 + (int)(fabs(da) / (M_PI / 12));
+            if (k > 6)
+                k = 6;
+            for (int j = 0; j <= k; j++) {
+                double t = a1 + da * j / k;
+                off[m++] = (ply_pt){b.x + D * cos(t), b.y + D * sin(t)};
+            }
+            continue;
+        }
+        double k = ml > 1e-9 ? 2.0 / (ml * ml) : 1.0; /* miter: 1 / cos(half angle)… */
+        if (!round && k > 4)
+            k = 4; /* …limited at sharp corners */
+        off[m++] = (ply_pt){b.x + D * k * mx, b.y + D * k * my};
+    }
+    return m;
 }
 
 /* Plans at the fixed heading d->angle (d already checked). */
@@ -242,7 +342,8 @@ static shl_code plan_once(const ply_polygon *p, const cov_def *d, cov_plan *out,
     int prev_from = 0, prev_to = 0; /* raw indices of the previous line's lanes */
     for (int k = 0; k < N; k++) {
         double c = line_at[k], s[MAX_X];
-        int ni = intervals(p, th, c, s);
+        unsigned char cut[MAX_X / 2];
+        int ni = intervals(p, d, th, c, s, cut);
         int from = nr;
         for (int i = 0; i < ni; i++) {
             if (nr == COV_MAX_LANES)
@@ -255,18 +356,23 @@ static shl_code plan_once(const ply_polygon *p, const cov_def *d, cov_plan *out,
             /* the strip's edges, clamped inside the area's extent */
             double lo = k > 0 ? 0.5 * (line_at[k - 1] + c) : cmin + 1e-9;
             double hi = k < N - 1 ? 0.5 * (c + line_at[k + 1]) : cmax - 1e-9;
-            widen(p, th, lo, &L->s0, &L->s1);
-            widen(p, th, hi, &L->s0, &L->s1);
+            widen(p, d, th, lo, &L->s0, &L->s1);
+            widen(p, d, th, hi, &L->s0, &L->s1);
             /* an end that meets a hole (another interval follows on the same line) keeps
-             * its extension only while the lane stays out of the hole */
+             * its extension only while the lane stays out of the hole; an end a keep-out
+             * cut is not extended, and no extension may reach one */
             if (i > 0 && L->s0 < L->c0 && !clear_of_holes(p, th, c, L->s0, L->c0))
                 L->s0 = L->c0;
             if (i < ni - 1 && L->s1 > L->c1 && !clear_of_holes(p, th, c, L->c1, L->s1))
                 L->s1 = L->c1;
-            if (i == 0)
+            if (i == 0 && !(cut[i] & 1))
                 L->s0 -= d->run_m;
-            if (i == ni - 1)
+            if (i == ni - 1 && !(cut[i] & 2))
                 L->s1 += d->run_m;
+            if ((cut[i] & 1) || (L->s0 < L->c0 && !clear_of_keepouts(d, th, c, L->s0, L->c0)))
+                L->s0 = L->c0;
+            if ((cut[i] & 2) || (L->s1 > L->c1 && !clear_of_keepouts(d, th, c, L->c1, L->s1)))
+                L->s1 = L->c1;
             L->line = k;
             L->cell = -1;
         }
@@ -367,38 +473,57 @@ static shl_code plan_once(const ply_polygon *p, const cov_def *d, cov_plan *out,
     /* A contour pass around each hole, d/2 out from its edge: straight lanes cut by a
      * hole leave slivers under its slanted edges that no lane reaches within d/2; a
      * loop around the hole covers them (and images the hole's surroundings, as a
-     * survey around an obstruction would). */
-    for (int hr = 1; hr < p->n_rings; hr++) {
-        const ply_pt *q = p->pts + p->ring_start[hr];
-        int n = ply_ring_size(p, hr);
+     * survey around an obstruction would). With keep-outs the loop runs d/2 beyond the
+     * clearance, around every zone that reaches into the area, and a loop that would
+     * come within a clearance anywhere (a concave zone, a neighbour) is left out. */
+    const ko_set *ks = d->keepout && d->keepout->n ? d->keepout : NULL;
+    int n_loops = ks ? ks->n : p->n_rings - 1, cell_id = -1;
+    for (int z = 0; z < n_loops; z++) {
+        const ply_polygon *zp = ks ? ks->z[z].poly : p;
+        int ring = ks ? ks->z[z].ring : z + 1;
+        double offset = 0.5 * dd + (ks ? ks->z[z].clearance_m : 0);
+        ply_pt off[LOOP_MAX];
+        int n = contour(zp, ring, offset, ks != NULL, off);
         if (n < 3)
             continue;
-        ply_pt off[PLY_MAX_POINTS] = {{0, 0}};
-        /* holes are clockwise after ply_normalise: outward is to the left of each edge */
+        /* with keep-outs, the loop is flown in runs: a piece outside the area is not
+         * flown, nor one that would come within a clearance (a concave zone's narrow
+         * inlet, a neighbouring zone); each run is a cell of its own */
+        int run = 0;
         for (int i = 0; i < n; i++) {
-            ply_pt a = q[(i + n - 1) % n], b = q[i], c = q[(i + 1) % n];
-            double e1x = b.x - a.x, e1y = b.y - a.y, l1 = hypot(e1x, e1y);
-            double e2x = c.x - b.x, e2y = c.y - b.y, l2 = hypot(e2x, e2y);
-            double n1x = -e1y / l1, n1y = e1x / l1, n2x = -e2y / l2, n2y = e2x / l2;
-            double mx = n1x + n2x, my = n1y + n2y, ml = hypot(mx, my);
-            double k = ml > 1e-9 ? 2.0 / (ml * ml) : 1.0; /* miter: 1 / cos(half angle)… */
-            if (k > 4)
-                k = 4; /* …limited at sharp corners */
-            off[i].x = b.x + 0.5 * dd * k * mx;
-            off[i].y = b.y + 0.5 * dd * k * my;
+            /* with keep-outs, tested in pieces of at most half a spacing, so that only
+             * what must go goes */
+            ply_pt a0 = off[i], b0 = off[(i + 1) % n];
+            int pieces = ks ? 1 + (int)(hypot(b0.x - a0.x, b0.y - a0.y) / (0.5 * dd)) : 1;
+            for (int j = 0; j < pieces; j++) {
+                ply_pt a = {a0.x + (b0.x - a0.x) * j / pieces, a0.y + (b0.y - a0.y) * j / pieces};
+                ply_pt b = {a0.x + (b0.x - a0.x) * (j + 1) / pieces, a0.y + (b0.y - a0.y) * (j + 1) / pieces};
+                int keep = 1;
+                if (ks) {
+                    ply_pt mid = {0.5 * (a.x + b.x), 0.5 * (a.y + b.y)};
+                    int in = ply_contains(p, mid.x, mid.y) || ply_contains(p, a.x, a.y) || ply_contains(p, b.x, b.y);
+                    keep = in && ko_segment_clear(ks, a, b, -KO_TOLERANCE_M);
+                    out->loops_dropped += in && !keep;
+                }
+                if (!keep) {
+                    run = 0;
+                    continue;
+                }
+                if (nl + 1 > COV_MAX_LANES)
+                    return shl_fail(e, SHL_ERANGE, "spacing_m", "the area needs more than %d lanes", COV_MAX_LANES);
+                if (!run) {
+                    out->link_length_m += hypot(a.x - pos.x, a.y - pos.y);
+                    run = cell_id--;
+                }
+                cov_lane *o = &out->lanes[nl++];
+                o->a = a;
+                o->b = b;
+                o->cell = run;
+                o->line = -1;
+                out->lane_length_m += hypot(b.x - a.x, b.y - a.y);
+                pos = b;
+            }
         }
-        if (nl + n > COV_MAX_LANES)
-            return shl_fail(e, SHL_ERANGE, "spacing_m", "the area needs more than %d lanes", COV_MAX_LANES);
-        out->link_length_m += hypot(off[0].x - pos.x, off[0].y - pos.y);
-        for (int i = 0; i < n; i++) {
-            cov_lane *o = &out->lanes[nl++];
-            o->a = off[i];
-            o->b = off[(i + 1) % n];
-            o->cell = -hr;
-            o->line = -1;
-            out->lane_length_m += hypot(o->b.x - o->a.x, o->b.y - o->a.y);
-        }
-        pos = off[0];
     }
     out->n_lanes = nl;
     /* the yardstick at the spacing flown: its lane count at the minimum width, each
@@ -437,7 +562,7 @@ shl_code cov_plan_area(const ply_polygon *p, const cov_def *d, cov_plan *out, sh
         } else {
             t = (i - ns) * step;
         }
-        double c = heading_cost(p, t, dd, T, A);
+        double c = heading_cost(p, d, t, dd, T, A);
         if (c < best - 1e-9) {
             best = c;
             dk.angle = t;

@@ -27,6 +27,7 @@
 #ifndef SHOAL_ENGINE_COVERAGE_H
 #define SHOAL_ENGINE_COVERAGE_H
 
+#include "keepout.h"
 #include "poly.h"
 #include "shl.h"
 
@@ -41,6 +42,12 @@ typedef struct cov_def {
     int fixed_angle;       /* use `angle` instead of searching */
     double angle;
     double start_x, start_y; /* where the vehicle comes from: picks the first cell and corner */
+    /* keep-outs (NULL: none): lanes are cut where their centre line comes within a
+     * zone's clearance, and end keepout_end_m short of that along the line (the turn
+     * beyond a lane's end); ends so cut are neither widened nor run out, and the
+     * contour passes are laid around the zones at clearance + spacing/2 */
+    const ko_set *keepout;
+    double keepout_end_m;
 } cov_def;
 
 typedef struct cov_lane {
@@ -65,6 +72,7 @@ typedef struct cov_plan {
     int n_turns, n_omega;
     double lower_bound_m;  /* A/s + (⌈w_min/s⌉ − 1) T(s, r), s the spacing flown */
     double path_length_m;  /* lanes + turns + links, from the first lane to the last */
+    int loops_dropped;     /* contour pieces inside the area left out: they would enter a keep-out */
     cov_lane lanes[COV_MAX_LANES]; /* last: cov_plan_area clears everything before it */
 } cov_plan;
 

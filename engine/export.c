@@ -75,6 +75,11 @@ json_t *exp_plan_json(const msn_mission *m, const pln_plan *p)
     json_object_set_new(root, "vehicles", vs);
     json_t *s = json_object();
     json_object_set_new(s, "feasible", json_boolean(p->feasible));
+    json_object_set_new(s, "meets_requirements", json_boolean(p->meets_requirements));
+    json_object_set_new(s, "clearance_m", num(p->clearance_m));
+    json_object_set_new(s, "keepout_m", num(p->keepout_m));
+    json_object_set_new(s, "keepout_inside_m", num(p->keepout_inside_m));
+    json_object_set_new(s, "keepout_legs", json_integer(p->keepout_legs));
     json_t *w = json_array();
     for (int i = 0; i < p->n_warnings; i++)
         json_array_append_new(w, json_string(p->warnings[i]));
@@ -119,6 +124,8 @@ json_t *exp_plan_json(const msn_mission *m, const pln_plan *p)
         json_object_set_new(ja, "coverage_factor", num(a->coverage_factor));
         json_object_set_new(ja, "pod_expected", num(a->pod_expected));
         json_object_set_new(ja, "pod_interior", num(a->pod_interior));
+        json_object_set_new(ja, "pod_shortfall", num(a->pod_shortfall));
+        json_object_set_new(ja, "keepout_m2", num(a->keepout_m2));
         json_object_set_new(ja, "coverage_length_m", num(a->coverage_m));
         json_object_set_new(ja, "path_length_m", num(a->path_m));
         json_object_set_new(ja, "lower_bound_m", num(a->lower_bound_m));

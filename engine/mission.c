@@ -21,7 +21,8 @@
  *   name R · origin R {lat, lon} · launch R {lat, lon}
  *   areas R: FeatureCollection of 1..MSN_MAX_AREAS Polygon Features (holes allowed),
  *     properties R {name R (unique), priority [1] 1..100, hydrology R}
- *   exclusions: FeatureCollection of Polygons, properties null or {name, reason}
+ *   exclusions: FeatureCollection of Polygons, properties null or {name, reason,
+ *     clearance_m 0..2000 [the requirements']}; land is an exclusion too
  *   transit_hydrology R: a hydrology
  *   hydrology: depth_m R (0, 11000]; current {speed_mps, toward_deg} or current_profile
  *     [{depth_m, speed_mps, toward_deg}…] (depths increasing, not below the floor)
@@ -35,7 +36,7 @@
  *     (0, 1), overlap R [0, 1), document_contacts R, energy_reserve R [0, 1),
  *     max_duration_h [0 = none], pod_law [exponential], nadir_gap_m [2·altitude for
  *     side-scan, else 0; below 2·range], margin_m [0; below range], camera_fov_deg
- *     [[60, 45]]
+ *     [[60, 45]], clearance_m [derived from the vehicle: plan.h] 0..2000
  *   fleet R: vehicle R (a file name), count R 1..16, formation R, cruise_speed_mps R
  *     (0, 10], endurance_wh R, hotel_w [15], payload_w [20] */
 #include "mission.h"
@@ -738,6 +739,7 @@ static void parse_exclusions(ctx *c, json_t *root)
     char fp[128], p[128];
     for (int i = 0; i < n; i++) {
         path_idx(fp, sizeof fp, "exclusions.features", i);
+        m->exclusion_info[i] = (msn_exclusion){.clearance_m = NAN};
         json_t *feat = check_feature(c, json_array_get(f, i), fp);
         if (!feat)
             continue;
@@ -748,12 +750,11 @@ static void parse_exclusions(ctx *c, json_t *root)
             if (!json_is_object(props)) {
                 problem(c, p, "must be an object or null, got %s", type_name(props));
             } else {
-                static const char *const keys[] = {"name", "reason", NULL};
+                static const char *const keys[] = {"name", "reason", "clearance_m", NULL};
                 check_keys(c, props, p, keys);
-                char s[MSN_NAME];
-                get_string(c, props, p, "name", s, sizeof s, 0);
-                char r[256];
-                get_string(c, props, p, "reason", r, sizeof r, 0);
+                get_string(c, props, p, "name", m->exclusion_info[i].name, sizeof m->exclusion_info[i].name, 0);
+                get_string(c, props, p, "reason", m->exclusion_info[i].reason, sizeof m->exclusion_info[i].reason, 0);
+                get_num(c, props, p, "clearance_m", &m->exclusion_info[i].clearance_m, 0, 2000, 0);
             }
         }
         double area;
@@ -858,12 +859,13 @@ static void parse_requirements(ctx *c, json_t *root)
     r->law = MSN_LAW_EXPONENTIAL;
     r->camera_fov_deg[0] = 60;
     r->camera_fov_deg[1] = 45;
+    r->clearance_m = NAN;
     json_t *o = get_object(c, root, "", b, REQ);
     if (!o)
         return;
     static const char *const keys[] = {"sensor", "range_m", "altitude_m", "pod", "overlap",
                                        "document_contacts", "max_duration_h", "energy_reserve", "pod_law",
-                                       "nadir_gap_m", "margin_m", "camera_fov_deg", NULL};
+                                       "nadir_gap_m", "margin_m", "camera_fov_deg", "clearance_m", NULL};
     check_keys(c, o, b, keys);
     static const char *const sensors[] = {"sidescan", "camera", "magnetometer", NULL};
     int sensor = 0;
@@ -897,6 +899,7 @@ static void parse_requirements(ctx *c, json_t *root)
         get_num(c, o, b, "margin_m", &r->margin_m, 0, r->range_m, HI_OPEN);
     else
         get_num(c, o, b, "margin_m", &r->margin_m, 0, 5000, 0);
+    get_num(c, o, b, "clearance_m", &r->clearance_m, 0, 2000, 0);
     json_t *fov = get_array(c, o, b, "camera_fov_deg", 2, 2, 0);
     char p[128], ep[128];
     path_key(p, sizeof p, b, "camera_fov_deg");

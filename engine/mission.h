@@ -86,7 +86,18 @@ typedef struct msn_requirements {
     double nadir_gap_m;      /* side-scan; default 2 × altitude */
     double margin_m;         /* cross-track navigation margin e; default 0 */
     double camera_fov_deg[2]; /* across, along; default 60 × 45 */
+    /* keep-outs (area holes, exclusions) are inflated by this much for every leg; NAN
+     * when not given: the planner derives it from the vehicle (plan.h) */
+    double clearance_m;
 } msn_requirements;
+
+/* An exclusion zone's properties: a wreck, a cable, a no-go box — or land (reason
+ * "land"): every one is a keep-out no leg may enter. */
+typedef struct msn_exclusion {
+    char name[MSN_NAME];     /* "" when not given */
+    char reason[256];
+    double clearance_m;      /* NAN: the requirements' clearance */
+} msn_exclusion;
 
 typedef enum msn_formation {
     MSN_LINE_ABREAST = 0, MSN_ECHELON, MSN_COLUMN, MSN_PARTITION
@@ -112,6 +123,7 @@ typedef struct msn_mission {
     msn_area areas[MSN_MAX_AREAS];
     int n_exclusions;
     ply_polygon exclusions[MSN_MAX_EXCLUSIONS];
+    msn_exclusion exclusion_info[MSN_MAX_EXCLUSIONS]; /* their properties */
     msn_hydrology transit;
     int n_objects;
     msn_object objects[MSN_MAX_OBJECTS];

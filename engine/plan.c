@@ -12,7 +12,7 @@
 #include "env.h"
 #include "sim.h"
 
-#define ZONE_MARGIN_M 25.0 /* transits keep this far off exclusion zones' corners */
+#define ZONE_MARGIN_M 5.0 /* transits route this far beyond a keep-out's clearance */
 
 const char *pln_leg_kind_name(pln_leg_kind k)
 {
@@ -64,76 +64,64 @@ double pln_turn_radius(const veh_model *vm, double U)
     return 0.5 * S.turning_diameter_m;
 }
 
-/* ---- routing around exclusion zones ---------------------------------------------- */
+/* ---- routing around keep-outs ------------------------------------------------------ */
 
 #define MAX_NODES 512
 
-/* Obstacles for routing: exclusion zones and the holes of the search areas (islands,
- * wrecks, no-go pockets inside an area). */
-static int clear_of_zones(const msn_mission *m, ply_pt a, ply_pt b)
+/* A transit may not come within a keep-out's clearance, except that it cannot do
+ * better than where it starts or ends: a launch point inside a clearance ring may
+ * leave it, on the way out only. */
+static int route_clear(const ko_set *ko, ply_pt a, ply_pt b)
 {
-    for (int i = 0; i < m->n_exclusions; i++)
-        if (!ply_segment_clear(&m->exclusions[i], a, b))
+    double L = hypot(b.x - a.x, b.y - a.y);
+    if (L < 1e-9)
+        return 1;
+    ply_pt u = {(b.x - a.x) / L, (b.y - a.y) / L};
+    for (int k = 0; k < ko->n; k++) {
+        double c = ko->z[k].clearance_m;
+        double da = ko_zone_distance(ko, k, a.x, a.y), db = ko_zone_distance(ko, k, b.x, b.y);
+        double extra = fmin(0, fmin(da, db) - c) - 1e-6;
+        if (fmin(da, db) <= 0)
+            extra = -c - 1e-6; /* starting inside: at least do not cross it */
+        ko_iv iv[4];
+        if (ko_line_zone(ko, k, a, u, 0, L, extra, iv, 4) > 0)
             return 0;
-    for (int i = 0; i < m->n_areas; i++)
-        for (int r = 1; r < m->areas[i].poly.n_rings; r++)
-            if (!ply_segment_clear_of_ring(&m->areas[i].poly, r, a, b))
-                return 0;
+    }
     return 1;
 }
 
-static int inside_obstacle(const msn_mission *m, ply_pt o)
+/* Pushes the vertices of zone k's ring its clearance plus ZONE_MARGIN_M outward into
+ * node[] (mitred, so that the segments between them run at least that far off its
+ * edges), skipping any that land within another keep-out. */
+static int obstacle_nodes(const ko_set *ko, int k, ply_pt *node, int n)
 {
-    for (int z = 0; z < m->n_exclusions; z++)
-        if (ply_contains(&m->exclusions[z], o.x, o.y))
-            return 1;
-    for (int i = 0; i < m->n_areas; i++)
-        if (!ply_contains(&m->areas[i].poly, o.x, o.y)) {
-            /* inside the shell but outside the area: in one of its holes */
-            const ply_polygon *p = &m->areas[i].poly;
-            for (int r = 1; r < p->n_rings; r++) {
-                const ply_pt *q = p->pts + p->ring_start[r];
-                int n = ply_ring_size(p, r), in = 0;
-                for (int a = 0, b = n - 1; a < n; b = a++)
-                    if ((q[a].y > o.y) != (q[b].y > o.y) &&
-                        o.x < q[b].x + (o.y - q[b].y) * (q[a].x - q[b].x) / (q[a].y - q[b].y))
-                        in = !in;
-                if (in)
-                    return 1;
-            }
-        }
-    return 0;
-}
-
-/* Pushes the vertices of ring r of p ZONE_MARGIN_M outward (away from the obstacle it
- * bounds: to the right of a counter-clockwise exclusion shell, to the left of a
- * clockwise hole) into node[], skipping any that land in another obstacle. */
-static int obstacle_nodes(const msn_mission *m, const ply_polygon *p, int r, ply_pt *node, int n)
-{
+    const ply_polygon *p = ko->z[k].poly;
+    int r = ko->z[k].ring;
     const ply_pt *q = p->pts + p->ring_start[r];
-    int k = ply_ring_size(p, r);
+    int cnt = ply_ring_size(p, r);
+    double D = ko->z[k].clearance_m + ZONE_MARGIN_M;
     double side = ply_ring_area(p, r) > 0 ? 1 : -1; /* +1: outward is to the right */
-    for (int i = 0; i < k && n < MAX_NODES; i++) {
-        ply_pt u = q[(i + k - 1) % k], v = q[i], w = q[(i + 1) % k];
+    for (int i = 0; i < cnt && n < MAX_NODES; i++) {
+        ply_pt u = q[(i + cnt - 1) % cnt], v = q[i], w = q[(i + 1) % cnt];
         double e1x = v.x - u.x, e1y = v.y - u.y, l1 = hypot(e1x, e1y);
         double e2x = w.x - v.x, e2y = w.y - v.y, l2 = hypot(e2x, e2y);
         double mx = side * (e1y / l1 + e2y / l2), my = side * (-e1x / l1 - e2x / l2), ml = hypot(mx, my);
         if (ml < 1e-9)
             continue;
         double kk = fmin(2.0 / (ml * ml), 4.0);
-        ply_pt o = {v.x + ZONE_MARGIN_M * kk * mx, v.y + ZONE_MARGIN_M * kk * my};
-        if (!inside_obstacle(m, o))
+        ply_pt o = {v.x + D * kk * mx, v.y + D * kk * my};
+        if (ko_point_zone(ko, o.x, o.y, 0) < 0)
             node[n++] = o;
     }
     return n;
 }
 
-/* Shortest path from a to b avoiding the zones, on the visibility graph of their
- * vertices pushed ZONE_MARGIN_M outward. Writes up to max points (a … b) into pts and
- * returns the count. */
-static int route(const msn_mission *m, ply_pt a, ply_pt b, ply_pt *pts, int max, double *len)
+/* Shortest path from a to b clear of the keep-outs, on the visibility graph of their
+ * vertices pushed outward (obstacle_nodes). Writes up to max points (a … b) into pts
+ * and returns the count; −2 when there is no way round. */
+static int route(const ko_set *ko, ply_pt a, ply_pt b, ply_pt *pts, int max, double *len)
 {
-    if (clear_of_zones(m, a, b)) {
+    if (route_clear(ko, a, b)) {
         pts[0] = a;
         pts[1] = b;
         *len = hypot(b.x - a.x, b.y - a.y);
@@ -143,11 +131,8 @@ static int route(const msn_mission *m, ply_pt a, ply_pt b, ply_pt *pts, int max,
     int n = 0;
     node[n++] = a;
     node[n++] = b;
-    for (int z = 0; z < m->n_exclusions; z++)
-        n = obstacle_nodes(m, &m->exclusions[z], 0, node, n);
-    for (int i = 0; i < m->n_areas; i++)
-        for (int r = 1; r < m->areas[i].poly.n_rings; r++)
-            n = obstacle_nodes(m, &m->areas[i].poly, r, node, n);
+    for (int k = 0; k < ko->n; k++)
+        n = obstacle_nodes(ko, k, node, n);
     /* Dijkstra over the complete visibility graph, edges tested lazily */
     double dist[MAX_NODES];
     int prev[MAX_NODES], done[MAX_NODES];
@@ -169,7 +154,7 @@ static int route(const msn_mission *m, ply_pt a, ply_pt b, ply_pt *pts, int max,
             if (done[v])
                 continue;
             double dd = hypot(node[v].x - node[u].x, node[v].y - node[u].y);
-            if (dist[u] + dd < dist[v] && clear_of_zones(m, node[u], node[v])) {
+            if (dist[u] + dd < dist[v] && route_clear(ko, node[u], node[v])) {
                 dist[v] = dist[u] + dd;
                 prev[v] = u;
             }
@@ -340,6 +325,7 @@ typedef struct builder {
     const msn_mission *m;
     shl_err *e;
     int failed;
+    const ko_set *ko; /* what no leg may enter */
 } builder;
 
 /* Between areas the vehicles cross the transit water at 10 m, or half its depth. */
@@ -381,12 +367,34 @@ static void add_transit(builder *b, ply_pt from, ply_pt to, double depth)
 {
     ply_pt pts[64];
     double len;
-    int n = route(b->m, from, to, pts, 64, &len);
+    int n = route(b->ko, from, to, pts, 64, &len);
     if (n < 0) {
-        warn(b->p, "a transit could not be routed around the exclusion zones and crosses one");
+        warn(b->p, "a transit could not be routed around the keep-outs and crosses one (the self-check names it)");
         n = 2;
     }
     add_leg(b, PLN_TRANSIT, -1, pts, n, depth, len);
+}
+
+/* A documentation link from one point to another for vehicle k, round the keep-outs. */
+static void add_routed(builder *b, int k, int area, ply_pt from, ply_pt to, double depth)
+{
+    ply_pt pts[64];
+    double len;
+    int n = route(b->ko, from, to, pts, 64, &len);
+    if (n < 0)
+        n = 2; /* no way round: the self-check names it */
+    int at = add_leg(b, PLN_DOCUMENT, area, pts, n, depth, len);
+    if (at >= 0)
+        b->p->legs[at].vehicle = k;
+}
+
+/* 1 when every segment of pts stays out of the keep-outs (less the tolerance). */
+static int path_clear(const ko_set *ko, const ply_pt *pts, int n)
+{
+    for (int i = 0; i + 1 < n; i++)
+        if (!ko_segment_clear(ko, pts[i], pts[i + 1], -KO_TOLERANCE_M))
+            return 0;
+    return 1;
 }
 
 /* A turn from the end of one lane (flown along ha) to the start of the next (along
@@ -407,6 +415,17 @@ static void add_turn(builder *b, int area, ply_pt a, double ha, ply_pt c, double
     n += cov_dubins_sample(&db, M_PI / 12, pts + n, PLN_TURN_POINTS);
     if (ext > 0)
         pts[n++] = c;
+    if (!path_clear(b->ko, pts, n)) {
+        /* the turn would swing into a keep-out (a lane cut short beside one, or ends
+         * that do not line up): a routed connection instead, costed at its length */
+        double rl;
+        ply_pt rp[64];
+        int rn = route(b->ko, a, c, rp, 64, &rl);
+        if (rn >= 2) {
+            add_leg(b, PLN_TURN, area, rp, rn, depth, rl);
+            return;
+        }
+    }
     add_leg(b, PLN_TURN, area, pts, n, depth, len);
 }
 
@@ -491,6 +510,79 @@ static void retime(const msn_mission *m, pln_plan *out)
 /* Feasibility against the energy budget (endurance less the reserve) and the maximum
  * duration; when infeasible, the shortfall and the nearest changes that would fit,
  * estimated by how the work scales (coverage ∝ C(pod), makespan ∝ 1/vehicles). */
+/* The self-check: every leg of every vehicle against every keep-out. A vehicle's
+ * first point (the launch, or where a replan takes it from) and its last (recovery)
+ * may lie within a clearance; the legs leaving or reaching them are held only to
+ * getting no closer than that point. */
+static void check_keepouts(const ko_set *ko, pln_plan *p)
+{
+    p->keepout_m = p->keepout_inside_m = 0;
+    p->keepout_legs = 0;
+    double worst = 0, worst_in = 0;
+    int wl = -1, wz = -1;
+    for (int v = 0; v < p->n_vehicles; v++) {
+        const pln_vehicle *pv = &p->vehicles[v];
+        if (pv->n_legs == 0)
+            continue;
+        const pln_leg *l0 = &p->legs[pv->first_leg], *l1 = &p->legs[pv->first_leg + pv->n_legs - 1];
+        ply_pt ends[2] = {{p->px[l0->first], p->py[l0->first]},
+                          {p->px[l1->first + l1->n - 1], p->py[l1->first + l1->n - 1]}};
+        for (int i = pv->first_leg; i < pv->first_leg + pv->n_legs; i++) {
+            const pln_leg *l = &p->legs[i];
+            double leg_m = 0, leg_in = 0, leg_worst = 0;
+            int leg_z = -1;
+            for (int k = 0; k < ko->n; k++) {
+                double c = ko->z[k].clearance_m, extra = -KO_TOLERANCE_M;
+                for (int q = 0; q < 2; q++) {
+                    double d = ko_zone_distance(ko, k, ends[q].x, ends[q].y);
+                    if (d < c && (i == pv->first_leg || i == pv->first_leg + pv->n_legs - 1))
+                        extra = fmin(extra, fmax(d, 0) - c - KO_TOLERANCE_M);
+                }
+                double zm = 0, zin = 0;
+                for (int j = 0; j + 1 < l->n; j++) {
+                    ply_pt a = {p->px[l->first + j], p->py[l->first + j]};
+                    ply_pt b = {p->px[l->first + j + 1], p->py[l->first + j + 1]};
+                    double in = ko_segment_inside_zone(ko, k, a, b, extra);
+                    if (in > 0) {
+                        zm += in;
+                        zin += ko_segment_inside_zone(ko, k, a, b, -c);
+                    }
+                }
+                leg_m += zm;
+                leg_in += zin;
+                if (zm > leg_worst) {
+                    leg_worst = zm;
+                    leg_z = k;
+                }
+            }
+            if (leg_m > 0) {
+                p->keepout_legs++;
+                p->keepout_m += leg_m;
+                p->keepout_inside_m += leg_in;
+                if (leg_worst > worst) {
+                    worst = leg_worst;
+                    worst_in = leg_in;
+                    wl = i;
+                    wz = leg_z;
+                }
+            }
+        }
+    }
+    if (wl >= 0) {
+        const pln_leg *l = &p->legs[wl];
+        char w[160];
+        snprintf(w, sizeof w, "keep-out: vehicle %d, leg %d (%s) runs %.1f m within %.0f m of %.48s (%.1f m inside)",
+                 l->vehicle + 1, wl - p->vehicles[l->vehicle].first_leg + 1, pln_leg_kind_name(l->kind), worst,
+                 ko->z[wz].clearance_m, ko->z[wz].name, worst_in);
+        warn(p, w);
+        if (p->keepout_legs > 1) {
+            snprintf(w, sizeof w, "keep-out: %d legs in all run %.0f m within a clearance (%.0f m inside a zone)",
+                     p->keepout_legs, p->keepout_m, p->keepout_inside_m);
+            warn(p, w);
+        }
+    }
+}
+
 static void assess(const msn_mission *m, pln_plan *out)
 {
     const msn_requirements *rq = &m->req;
@@ -503,8 +595,13 @@ static void assess(const msn_mission *m, pln_plan *out)
     double max_s = rq->max_duration_h > 0 ? rq->max_duration_h * 3600 : INFINITY;
     out->shortfall_wh = fmax(0, out->energy_wh_max - out->energy_budget_wh);
     out->shortfall_s = isfinite(max_s) ? fmax(0, out->duration_s - max_s) : 0;
-    out->feasible = out->shortfall_wh == 0 && out->shortfall_s == 0 && !out->cross_infeasible;
-    if (!out->feasible) {
+    out->feasible = out->shortfall_wh == 0 && out->shortfall_s == 0 && !out->cross_infeasible && out->keepout_m == 0 &&
+                    out->unsearchable == 0;
+    out->meets_requirements = out->feasible;
+    for (int i = 0; i < out->n_areas; i++)
+        if (out->areas[i].pod_shortfall > 0)
+            out->meets_requirements = 0;
+    if (out->shortfall_wh > 0 || out->shortfall_s > 0 || out->cross_infeasible) {
         /* the work that scales with the coverage: lanes and turns per area */
         double need = fmax(out->energy_wh_max / out->energy_budget_wh,
                            isfinite(max_s) ? out->duration_s / max_s : 0);
@@ -566,6 +663,51 @@ static void assess(const msn_mission *m, pln_plan *out)
     }
 }
 
+/* How far a turn between antiparallel lanes w apart reaches beyond their ends. */
+static double turn_reach_m(double w, double r)
+{
+    cov_dubins db;
+    cov_dubins_path((ply_pt){0, 0}, 0, (ply_pt){0, w}, M_PI, r, &db);
+    ply_pt pts[PLN_TURN_POINTS * 2];
+    int n = cov_dubins_sample(&db, M_PI / 36, pts, PLN_TURN_POINTS * 2);
+    double reach = 0;
+    for (int i = 0; i < n; i++)
+        reach = fmax(reach, pts[i].x);
+    return reach;
+}
+
+static double halton(unsigned i, unsigned b);
+
+/* The part of area a within a keep-out's clearance, m² (PLN_POD_SAMPLES Halton
+ * points of its bounding box). */
+static double keepout_area(const msn_mission *m, const ko_set *ko, int a)
+{
+    const ply_polygon *p = &m->areas[a].poly;
+    double x0 = INFINITY, y0 = INFINITY, x1 = -INFINITY, y1 = -INFINITY;
+    for (int i = 0; i < ply_ring_size(p, 0); i++) {
+        x0 = fmin(x0, p->pts[i].x);
+        x1 = fmax(x1, p->pts[i].x);
+        y0 = fmin(y0, p->pts[i].y);
+        y1 = fmax(y1, p->pts[i].y);
+    }
+    /* over the shell: the area's own holes are keep-outs themselves */
+    const ply_pt *q = p->pts;
+    int n = ply_ring_size(p, 0), in_shell = 0, kept = 0;
+    for (unsigned i = 1; i <= PLN_POD_SAMPLES; i++) {
+        double x = x0 + (x1 - x0) * halton(i, 2), y = y0 + (y1 - y0) * halton(i, 3);
+        int in = 0;
+        for (int u = 0, w = n - 1; u < n; w = u++)
+            if ((q[u].y > y) != (q[w].y > y) && x < q[w].x + (y - q[w].y) * (q[u].x - q[w].x) / (q[u].y - q[w].y))
+                in = !in;
+        if (!in)
+            continue;
+        in_shell++;
+        kept += ko_point_zone(ko, x, y, 0) >= 0;
+    }
+    double shell_m2 = fabs(ply_ring_area(p, 0));
+    return in_shell ? shell_m2 * kept / in_shell : 0;
+}
+
 shl_code pln_plan_mission(const msn_mission *m, const veh_model *vm, pln_plan *out, shl_err *e)
 {
     memset(out, 0, offsetof(pln_plan, legs));
@@ -619,7 +761,7 @@ shl_code pln_plan_mission(const msn_mission *m, const veh_model *vm, pln_plan *o
     int order[MSN_MAX_AREAS];
     order_areas(m, order);
 
-    builder b = {out, m, e, 0};
+    builder b = {out, m, e, 0, NULL};
     ply_pt pos[PLN_MAX_VEHICLES];
     double hdg[PLN_MAX_VEHICLES] = {0}; /* heading of the lane last flown */
     ply_pt launch = {m->launch_x, m->launch_y};
@@ -630,8 +772,25 @@ shl_code pln_plan_mission(const msn_mission *m, const veh_model *vm, pln_plan *o
         out->vehicles[k].leader = k == 0;
     }
     cov_plan *cp = malloc(sizeof *cp);
-    if (!cp)
+    ko_set *ko = malloc(sizeof *ko);
+    if (!cp || !ko) {
+        free(cp);
+        free(ko);
         return shl_fail(e, SHL_ENOMEM, "plan", "out of memory for the coverage plan");
+    }
+    shl_code krc = ko_build(m, NAN, vm->def.length_m, ko, e);
+    if (krc) {
+        free(cp);
+        free(ko);
+        return krc;
+    }
+    b.ko = ko;
+    out->clearance_m = ko->clearance_m;
+    /* how far beyond a lane's end its turn reaches: lanes end that much short of a
+     * keep-out (a formation's outer turns run out farther still) */
+    int nest = fl->formation != MSN_PARTITION && fl->formation != MSN_COLUMN && nv > 1
+                   ? (nv < PLN_FORMATION_MAX ? nv : PLN_FORMATION_MAX) - 1 : 0;
+    double turn_reach = fmax(turn_reach_m(spacing, r), r) + PLN_TURN_NEST_M * nest + 1.0;
     for (int oi = 0; oi < m->n_areas && !b.failed; oi++) {
         int ai = order[oi];
         const msn_area *ar = &m->areas[ai];
@@ -644,13 +803,23 @@ shl_code pln_plan_mission(const msn_mission *m, const veh_model *vm, pln_plan *o
         cd.turn_radius_m = r;
         cd.start_x = pos[0].x;
         cd.start_y = pos[0].y;
+        cd.keepout = ko;
+        cd.keepout_end_m = turn_reach;
         shl_code rc = cov_plan_area(&ar->poly, &cd, cp, e);
         if (rc) {
             char f[64];
             snprintf(f, sizeof f, "areas.features[%d]", ai);
             snprintf(e->field, sizeof e->field, "%s", f);
             free(cp);
+            free(ko);
             return rc;
+        }
+        if (cp->n_lanes == 0) {
+            char w[160];
+            snprintf(w, sizeof w, "%.60s: nothing to search outside the keep-outs and their %.0f m clearance", ar->name,
+                     ko->clearance_m);
+            warn(out, w);
+            out->unsearchable++;
         }
         double sp = cp->spacing_m; /* what is flown: the lanes spread evenly, ≤ spacing */
         cov_split fo, pa;
@@ -776,8 +945,18 @@ shl_code pln_plan_mission(const msn_mission *m, const veh_model *vm, pln_plan *o
         }
     }
     free(cp);
-    if (b.failed)
+    if (b.failed) {
+        free(ko);
         return SHL_ERANGE;
+    }
+    if (out->unsearchable == m->n_areas) {
+        shl_fail(e, SHL_EINVAL, m->req.clearance_m >= 0 ? "requirements.clearance_m" : "exclusions",
+                 "no area is left to search outside the keep-outs and their %.0f m clearance (%d zones): "
+                 "a smaller clearance, or exclusions that leave part of an area",
+                 ko->clearance_m, ko->n);
+        free(ko);
+        return SHL_EINVAL;
+    }
     /* what the lanes as laid deliver, edges included */
     for (int i = 0; i < out->n_areas; i++) {
         pln_area_summary *as = &out->areas[i];
@@ -788,10 +967,13 @@ shl_code pln_plan_mission(const msn_mission *m, const veh_model *vm, pln_plan *o
             double lo = dq == 1.0 ? laid : pln_laid_pod(m, out, as->area, dq);
             as->object_pod[q] = isfinite(lo) ? lo : as->object_pod_interior[q];
         }
-        if (as->pod_expected < rq->pod - 0.005) {
+        as->pod_shortfall = fmax(0, rq->pod - as->pod_expected);
+        as->keepout_m2 = keepout_area(m, ko, as->area);
+        if (as->pod_shortfall > 0) {
             char w[160];
-            snprintf(w, sizeof w, "%s: pod %.3f as laid (%.3f between lanes): the edge strips see fewer swaths",
-                     m->areas[as->area].name, as->pod_expected, as->pod_interior);
+            snprintf(w, sizeof w, "%s: pod %.3f as laid, below the %.3f required (%.3f between lanes)%s",
+                     m->areas[as->area].name, as->pod_expected, rq->pod, as->pod_interior,
+                     as->keepout_m2 > 0 ? "; keep-outs take part of the area" : ": the edge strips see fewer swaths");
             warn(out, w);
         }
     }
@@ -813,8 +995,10 @@ shl_code pln_plan_mission(const msn_mission *m, const veh_model *vm, pln_plan *o
         if (!b.failed)
             b.p->legs[b.p->n_legs - 1].vehicle = k;
     }
-    if (b.failed)
+    if (b.failed) {
+        free(ko);
         return SHL_ERANGE;
+    }
 
     if (rq->document_contacts) {
         out->doc_pattern_m = doc_pattern_length(m);
@@ -827,12 +1011,15 @@ shl_code pln_plan_mission(const msn_mission *m, const veh_model *vm, pln_plan *o
         }
         out->documentation_s = out->documentation_m / U;
     }
-    if (group_legs(out, e))
+    if (group_legs(out, e)) {
+        free(ko);
         return SHL_ENOMEM;
+    }
     retime(m, out);
     if (out->cross_infeasible)
         warn(out, "a current across some legs reaches the cruise speed: the vehicles cannot hold those tracks");
-
+    check_keepouts(ko, out);
+    free(ko);
     assess(m, out);
     return SHL_OK;
 }
@@ -877,19 +1064,47 @@ static pln_plan *rebuild_begin(pln_plan *plan, shl_err *e)
     return src;
 }
 
-static shl_code rebuild_end(const msn_mission *m, pln_plan *plan, pln_plan *src, const builder *b,
-                            shl_err *e)
+static shl_code rebuild_end(const msn_mission *m, pln_plan *plan, pln_plan *src, builder *b, shl_err *e)
 {
     if (b->failed) {
         memcpy(plan, src, sizeof *src);
         free(src);
+        free((void *)b->ko);
+        b->ko = NULL;
         return SHL_ERANGE;
     }
     free(src);
-    if (group_legs(plan, e))
-        return SHL_ENOMEM;
-    retime(m, plan);
+    shl_code rc = group_legs(plan, e) ? SHL_ENOMEM : SHL_OK;
+    if (rc == SHL_OK)
+        retime(m, plan);
+    if (rc != SHL_OK) {
+        free((void *)b->ko);
+        b->ko = NULL;
+    }
+    return rc;
+}
+
+/* A replan is held to the keep-outs the plan was made with (its clearance). */
+static shl_code replan_keepouts(builder *b, const pln_plan *plan)
+{
+    ko_set *ko = malloc(sizeof *ko);
+    if (!ko)
+        return shl_fail(b->e, SHL_ENOMEM, "plan", "out of memory");
+    shl_code rc = ko_build(b->m, plan->clearance_m, NAN, ko, b->e);
+    if (rc) {
+        free(ko);
+        return rc;
+    }
+    b->ko = ko;
     return SHL_OK;
+}
+
+/* After a replan: the self-check on the new legs, and the keep-outs freed. */
+static void replan_done(builder *b)
+{
+    check_keepouts(b->ko, b->p);
+    free((void *)b->ko);
+    b->ko = NULL;
 }
 
 /* The radical inverse of i in base b: the Halton sequence's coordinate. */
@@ -987,7 +1202,12 @@ shl_code pln_replan_lost(const msn_mission *m, pln_plan *plan, int lost, double 
     pln_plan *src = rebuild_begin(plan, e);
     if (!src)
         return SHL_ENOMEM;
-    builder b = {plan, m, e, 0};
+    builder b = {plan, m, e, 0, NULL};
+    if (replan_keepouts(&b, plan) != SHL_OK) {
+        memcpy(plan, src, sizeof *src);
+        free(src);
+        return SHL_ENOMEM;
+    }
     /* the lost vehicle's remaining lanes, in its order */
     int todo[PLN_MAX_LEGS], nt = 0;
     const pln_vehicle *lv = &src->vehicles[lost];
@@ -1067,6 +1287,7 @@ shl_code pln_replan_lost(const msn_mission *m, pln_plan *plan, int lost, double 
     char msg[160];
     snprintf(msg, sizeof msg, "vehicle %d lost at %.0f s: %d lanes handed to the others", lost, t_now, nt);
     warn(plan, msg);
+    replan_done(&b);
     assess(m, plan);
     return SHL_OK;
 }
@@ -1094,7 +1315,13 @@ shl_code pln_insert_document(const msn_mission *m, pln_plan *plan, int vehicle, 
     pln_plan *src = rebuild_begin(plan, e);
     if (!src)
         return SHL_ENOMEM;
-    builder b = {plan, m, e, 0};
+    builder b = {plan, m, e, 0, NULL};
+    if (replan_keepouts(&b, plan) != SHL_OK) {
+        memcpy(plan, src, sizeof *src);
+        free(src);
+        return SHL_ENOMEM;
+    }
+    int clipped = 0;
     for (int k = 0; k < src->n_vehicles; k++) {
         const pln_vehicle *v = &src->vehicles[k];
         if (k != vehicle) {
@@ -1109,6 +1336,7 @@ shl_code pln_insert_document(const msn_mission *m, pln_plan *plan, int vehicle, 
         ply_pt resume = leg_end(src, &src->legs[split]);
         int lanes = (int)ceil(2 * half / sp) + 1;
         ply_pt from = resume;
+        int flown = 0;
         for (int j = 0; j < lanes && !b.failed; j++) {
             double yy = y - half + j * (2 * half / (lanes - 1));
             ply_pt a = {x - half, yy}, z = {x + half, yy};
@@ -1117,25 +1345,33 @@ shl_code pln_insert_document(const msn_mission *m, pln_plan *plan, int vehicle, 
                 a = z;
                 z = t2;
             }
-            ply_pt link[2] = {from, a};
-            int at = add_leg(&b, PLN_DOCUMENT, area, link, 2, depth, hypot(a.x - from.x, a.y - from.y));
-            if (at >= 0)
-                plan->legs[at].vehicle = k;
+            /* a lane of the pattern within a keep-out's clearance is not flown: the
+             * camera sees what it can from outside */
+            if (!ko_segment_clear(b.ko, a, z, -KO_TOLERANCE_M))
+                continue;
+            add_routed(&b, k, area, from, a, depth);
             ply_pt seg[2] = {a, z};
-            at = add_leg(&b, PLN_DOCUMENT, area, seg, 2, depth, 2 * half);
+            int at = add_leg(&b, PLN_DOCUMENT, area, seg, 2, depth, 2 * half);
             if (at >= 0)
                 plan->legs[at].vehicle = k;
             from = z;
+            flown++;
         }
-        ply_pt back[2] = {from, resume};
-        int at = add_leg(&b, PLN_DOCUMENT, area, back, 2, depth, hypot(resume.x - from.x, resume.y - from.y));
-        if (at >= 0)
-            plan->legs[at].vehicle = k;
+        if (flown)
+            add_routed(&b, k, area, from, resume, depth);
+        else
+            clipped = 1;
         copy_legs(&b, src, split + 1, v->first_leg + v->n_legs);
     }
     shl_code rc = rebuild_end(m, plan, src, &b, e);
     if (rc)
         return rc;
+    if (clipped) {
+        char w[160];
+        snprintf(w, sizeof w, "the contact at (%.0f, %.0f) lies within a keep-out's clearance: not documented", x, y);
+        warn(plan, w);
+    }
+    replan_done(&b);
     assess(m, plan);
     return SHL_OK;
 }

@@ -30,6 +30,12 @@
  *  7. Feasibility against endurance less the reserve and against the maximum duration;
  *     when infeasible, by how much, and the nearest feasible changes (drop areas by
  *     priority, lower pod, more vehicles).
+ *  8. Keep-outs (keepout.h) are hard constraints: lanes end short of every hole and
+ *     exclusion by its clearance (and by the turn's reach beyond a lane's end), a turn
+ *     that would swing into one becomes a routed connection, transits go round them
+ *     all, and a self-check measures every leg of every vehicle against every zone:
+ *     anything left within a clearance makes the plan infeasible, with a warning
+ *     naming vehicle, leg, zone and metres. The same check follows every replan.
  *
  * Ownership: pln_plan is large; the caller allocates it (heap) and it points nowhere.
  * pln_plan_mission allocates one coverage work buffer for the length of the call. */
@@ -37,6 +43,7 @@
 #define SHOAL_ENGINE_PLAN_H
 
 #include "coverage.h"
+#include "keepout.h"
 #include "mission.h"
 #include "vehicle.h"
 
@@ -84,6 +91,8 @@ typedef struct pln_area_summary {
     double path_m;           /* one vehicle flying it all: lanes, turns, links between cells */
     double lower_bound_m;    /* A/d + the turns the lane count forces */
     double formation_makespan_m, partition_makespan_m; /* the two ways of sharing it */
+    double keepout_m2;       /* of the area, within a keep-out's clearance: not to be flown */
+    double pod_shortfall;    /* required pod − pod as laid, when positive (0: met) */
     int n_objects;           /* object classes expected here */
     int object[MSN_MAX_OBJECTS];        /* their indices in the mission */
     double object_pod[MSN_MAX_OBJECTS]; /* pod of each, as laid */
@@ -96,7 +105,20 @@ typedef struct pln_plan {
     int n_legs;
     int n_areas;
     pln_area_summary areas[MSN_MAX_AREAS];
+    /* feasible: the plan can be flown as laid — within energy, duration and currents,
+     * and with no leg inside a keep-out. meets_requirements: besides, every area's pod
+     * as laid reaches the required pod (areas[].pod_shortfall says by how much not).
+     * The two are separate because a plan that falls short of the pod may still be the
+     * best that can be flown; the summary, the API and the post show both. */
     int feasible;
+    int meets_requirements;
+    /* keep-outs (keepout.h): the clearance planned with, and the self-check of every
+     * leg against every zone: metres within a clearance less KO_TOLERANCE_M, of those
+     * metres inside a zone itself, and the legs concerned (any makes it infeasible) */
+    double clearance_m;
+    double keepout_m, keepout_inside_m;
+    int keepout_legs;
+    int unsearchable;    /* areas the keep-outs leave nothing of (infeasible: said by name) */
     int n_warnings;
     char warnings[PLN_MAX_WARNINGS][160];
     double duration_s;   /* makespan */

@@ -111,6 +111,7 @@ Suite *suite_detect(void);
 Suite *suite_coverage(void);
 Suite *suite_mission(void);
 Suite *suite_plan(void);
+Suite *suite_keepout(void);
 Suite *suite_comms(void);
 Suite *suite_nav(void);
 Suite *suite_sensors(void);
