@@ -1299,12 +1299,14 @@ static json_t *mc_summary(const msn_mission *m, const mc_opts *o, const grp_summ
                           int threads, double wall)
 {
     int runs = o->runs;
-    long placed = 0, found = 0, collisions = 0, finished = 0;
+    long placed = 0, found = 0, collisions = 0, finished = 0, keepouts = 0, keepout_runs = 0;
     double sim = 0;
     for (int i = 0; i < runs; i++) {
         placed += out[i].objects_placed;
         found += out[i].contacts_detected;
         collisions += out[i].collisions;
+        keepouts += out[i].keepout_entries;
+        keepout_runs += out[i].keepout_entries > 0;
         finished += out[i].finished;
         sim += out[i].duration_s;
     }
@@ -1316,6 +1318,8 @@ static json_t *mc_summary(const msn_mission *m, const mc_opts *o, const grp_summ
     json_object_set_new(r, "first_seed", json_integer((json_int_t)o->seed));
     json_object_set_new(r, "finished", json_integer(finished));
     json_object_set_new(r, "collisions", json_integer(collisions));
+    json_object_set_new(r, "keepout_entries", json_integer(keepouts));
+    json_object_set_new(r, "runs_with_keepout_entries", json_integer(keepout_runs));
     double pod = placed ? (double)found / placed : NAN;
     double se = placed ? sqrt(pod * (1 - pod) / placed) : NAN;
     json_object_set_new(r, "objects_placed", json_integer(placed));
@@ -1335,6 +1339,7 @@ static json_t *mc_summary(const msn_mission *m, const mc_opts *o, const grp_summ
     DIST("pod_achieved", out[i].pod_achieved);
     DIST("contacts_detected", out[i].contacts_detected);
     DIST("contacts_documented", out[i].contacts_documented);
+    DIST("keepout_s", out[i].keepout_s);
     DIST("false_alarms", out[i].false_alarms);
     DIST("min_separation_m", out[i].min_separation_m);
     DIST("nav_error_rms_m", out[i].nav_error_rms_m);

@@ -22,7 +22,8 @@
 
 static const char *const EVENT_NAMES[GRP_EV_COUNT] = {
     "detection", "documented", "comm_loss", "comm_restore", "threat", "surface", "dive", "lane_done",
-    "area_done", "fault", "replan", "collision", "floor_contact", "command", "recovered", "finished"};
+    "area_done", "fault", "replan", "collision", "floor_contact", "command", "recovered", "finished",
+    "keepout", "keepout_exit"};
 static const char *const MODE_NAMES[] = {"survey", "hold", "return", "adrift", "avoid", "done", "deck", "teleop"};
 static const char *const FAULT_NAMES[] = {"thruster", "comms", "nav", "battery"};
 static const char *const CMD_NAMES[] = {"abort", "hold", "resume", "return", "gains", "teleop", "auto", "waypoints"};
@@ -219,6 +220,7 @@ void grp_destroy(grp_sim *g)
     free(g->lg_pool);
     free(g->tmp_lg);
     free(g->map_buf);
+    free(g->ko);
     free(g);
 }
 
@@ -276,6 +278,7 @@ static shl_code init_vehicle(grp_sim *g, int k, shl_err *e)
     v->next_status = 0;
     v->next_threat = THREAT_PERIOD_S * k / (nv + 1.0);
     v->surfaced = v->s.eta[2] < 1;
+    v->keepout = -1;
     v->speed_cmd = g->m->fleet.cruise_speed_mps;
     return SHL_OK;
 }
@@ -309,12 +312,17 @@ grp_sim *grp_create(const msn_mission *m, const pln_plan *p, const veh_model *vm
     g->tmp_wp = malloc(sizeof(rwp) * (size_t)g->cap_wp);
     g->lg_pool = malloc(sizeof(rleg) * (size_t)g->cap_lg * (size_t)nv);
     g->tmp_lg = malloc(sizeof(rleg) * (size_t)g->cap_lg);
-    if (!g->plan || !g->wp_pool || !g->tmp_wp || !g->lg_pool || !g->tmp_lg) {
+    g->ko = malloc(sizeof *g->ko);
+    if (!g->plan || !g->wp_pool || !g->tmp_wp || !g->lg_pool || !g->tmp_lg || !g->ko) {
         grp_destroy(g);
         shl_fail(e, SHL_ENOMEM, "group", "out of memory for the routes");
         return NULL;
     }
     memcpy(g->plan, p, sizeof *p);
+    if (ko_build(m, p->clearance_m, vm->def.length_m, g->ko, e)) {
+        grp_destroy(g);
+        return NULL;
+    }
     g->formation = m->fleet.formation != MSN_PARTITION && nv > 1;
     rng r;
     rng_seed(&r, d->seed, 0x67727075ULL);

@@ -72,6 +72,12 @@
 
 #define GRP_MAX_FAULTS 32
 #define GRP_COLLISION_M 2.0      /* closer than this (centre to centre) is a collision */
+/* A vehicle is in a keep-out when its true position comes within the zone's clearance
+ * less KO_GUIDANCE_M (the share of the clearance that is the guidance's allowance, so
+ * for the default the vehicle's length and the navigation margin); it is out again
+ * GRP_KEEPOUT_EXIT_M beyond that. While in, its heading is set straight away from the
+ * zone. */
+#define GRP_KEEPOUT_EXIT_M 2.0
 
 typedef enum grp_fault_kind { GRP_FAULT_THRUSTER = 0, GRP_FAULT_COMMS, GRP_FAULT_NAV, GRP_FAULT_BATTERY } grp_fault_kind;
 
@@ -85,6 +91,7 @@ typedef enum grp_event_kind {
     GRP_EV_DETECTION = 0, GRP_EV_DOCUMENTED, GRP_EV_COMM_LOSS, GRP_EV_COMM_RESTORE, GRP_EV_THREAT,
     GRP_EV_SURFACE, GRP_EV_DIVE, GRP_EV_LANE_DONE, GRP_EV_AREA_DONE, GRP_EV_FAULT, GRP_EV_REPLAN,
     GRP_EV_COLLISION, GRP_EV_FLOOR_CONTACT, GRP_EV_COMMAND, GRP_EV_RECOVERED, GRP_EV_FINISHED,
+    GRP_EV_KEEPOUT, GRP_EV_KEEPOUT_EXIT, /* other: the zone (keepout.h order); value: depth */
     GRP_EV_COUNT
 } grp_event_kind;
 
@@ -238,6 +245,10 @@ typedef struct grp_summary {
     double min_separation_m;  /* closest approach of any two vehicles; INFINITY alone */
     int collisions;           /* pairs of vehicles that came within GRP_COLLISION_M */
     int floor_contacts;
+    /* true positions inside a keep-out (GRP_KEEPOUT_*): entries and the vehicle-seconds
+     * spent there */
+    int keepout_entries;
+    double keepout_s;
     double lane_xte_rms_m, lane_xte_max_m; /* on the lanes, measured on the estimate */
     int n_vehicles;
     double distance_m[PLN_MAX_VEHICLES]; /* flown over the ground (true track) */

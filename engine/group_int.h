@@ -11,6 +11,7 @@
 
 #include "group.h"
 #include "guidance.h"
+#include "keepout.h"
 
 #define MAX_CONTACTS 1024            /* distinct contacts the leader keeps */
 #define THREAT_PERIOD_S 1.0
@@ -128,6 +129,7 @@ typedef struct gveh {
     double next_status, next_threat;
     double launch_t;
     int surfaced, on_floor;
+    int keepout; /* the keep-out zone it is in, −1 */
     int hold_idx;
     double speed_cmd;
 } gveh;
@@ -176,6 +178,7 @@ struct grp_sim {
     double xte_sq, nav_sq, contact_sq;
     long xte_n, nav_n, contact_n;
     int area_lanes[MSN_MAX_AREAS], area_done[MSN_MAX_AREAS];
+    ko_set *ko; /* the plan's keep-outs, watched on the true positions */
     grp_summary sum;
     grp_frame frame;
     int event_class; /* for the next event emitted: see grp_event.object_class */

@@ -209,6 +209,29 @@ static int guide(grp_sim *g, int k, ctl_setpoint *sp)
     return 1;
 }
 
+/* A state change, with hysteresis: in when the true position comes within the
+ * zone's clearance less KO_GUIDANCE_M, out GRP_KEEPOUT_EXIT_M beyond that. */
+static void watch_keepouts(grp_sim *g, gveh *v, int k)
+{
+    double x = v->s.eta[0], y = v->s.eta[1];
+    if (v->keepout >= 0) {
+        const ko_zone *z = &g->ko->z[v->keepout];
+        g->sum.keepout_s += g->d.dt_s;
+        if (ko_zone_distance(g->ko, v->keepout, x, y) >= z->clearance_m - KO_GUIDANCE_M + GRP_KEEPOUT_EXIT_M) {
+            grpi_emit(g, GRP_EV_KEEPOUT_EXIT, k, v->keepout, v->s.eta[2], "vehicle %d left %.60s", k + 1, z->name);
+            v->keepout = -1;
+        }
+        return;
+    }
+    int zk = ko_point_zone(g->ko, x, y, -KO_GUIDANCE_M);
+    if (zk >= 0) {
+        v->keepout = zk;
+        g->sum.keepout_entries++;
+        grpi_emit(g, GRP_EV_KEEPOUT, k, zk, v->s.eta[2], "vehicle %d inside %.60s at %.0f m depth", k + 1,
+                  g->ko->z[zk].name, v->s.eta[2]);
+    }
+}
+
 void grpi_step_vehicle(grp_sim *g, int k)
 {
     gveh *v = &g->v[k];
@@ -233,6 +256,13 @@ void grpi_step_vehicle(grp_sim *g, int k)
             return;
         }
         threat_step(g, v, k, &me, &sp);
+        if (v->keepout >= 0) {
+            /* inside a keep-out: straight out, whatever the route says (the route is
+             * clear of it; drift, a current or an avoidance put the vehicle here) */
+            double ux, uy;
+            ko_zone_away(g->ko, v->keepout, v->s.eta[0], v->s.eta[1], &ux, &uy);
+            sp.heading_rad = atan2(uy, ux);
+        }
         if (v->mode == GRP_MODE_TELEOP) {
             memset(&v->cmd, 0, sizeof v->cmd);
             v->cmd.mode = VEH_CMD_RPM;
@@ -291,6 +321,7 @@ void grpi_step_vehicle(grp_sim *g, int k)
         grpi_emit(g, GRP_EV_FLOOR_CONTACT, k, 0, v->s.eta[2], "touched the sea floor at %.1f m", v->s.eta[2]);
     }
     v->on_floor = on_floor;
+    watch_keepouts(g, v, k);
     if (v->mode != GRP_MODE_ADRIFT)
         sense(g, k, ds, alt);
     if (v->mode == GRP_MODE_SURVEY && v->gd.wp[v->gs.leg].action == GDN_LANE && v->gs.phase == GDN_TRANSIT) {

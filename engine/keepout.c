@@ -290,9 +290,9 @@ int ko_segment_clear(const ko_set *s, ply_pt a, ply_pt b, double extra)
     return 1;
 }
 
-double ko_zone_distance(const ko_set *s, int k, double x, double y)
+/* Whether (x, y) is inside zone k's ring, and the ring's point nearest to it. */
+static int nearest(const ko_zone *z, double x, double y, ply_pt *best)
 {
-    const ko_zone *z = &s->z[k];
     const ply_pt *q = z->poly->pts + z->poly->ring_start[z->ring];
     int n = ply_ring_size(z->poly, z->ring), in = 0;
     double d2 = INFINITY;
@@ -302,12 +302,42 @@ double ko_zone_distance(const ko_set *s, int k, double x, double y)
         double ex = q[i].x - q[j].x, ey = q[i].y - q[j].y, l2 = ex * ex + ey * ey;
         double t = l2 > 0 ? ((x - q[j].x) * ex + (y - q[j].y) * ey) / l2 : 0;
         t = t < 0 ? 0 : t > 1 ? 1 : t;
-        double dx = x - (q[j].x + t * ex), dy = y - (q[j].y + t * ey);
-        d2 = fmin(d2, dx * dx + dy * dy);
+        ply_pt c = {q[j].x + t * ex, q[j].y + t * ey};
+        double dd = (x - c.x) * (x - c.x) + (y - c.y) * (y - c.y);
+        if (dd < d2) {
+            d2 = dd;
+            *best = c;
+        }
     }
-    return in ? -sqrt(d2) : sqrt(d2);
+    return in;
 }
 
+void ko_zone_away(const ko_set *s, int k, double x, double y, double *ux, double *uy)
+{
+    ply_pt c;
+    int in = nearest(&s->z[k], x, y, &c);
+    double dx = in ? c.x - x : x - c.x, dy = in ? c.y - y : y - c.y, l = hypot(dx, dy);
+    if (l < 1e-9) { /* on the boundary: out along the box centre's opposite */
+        const ko_zone *z = &s->z[k];
+        dx = x - 0.5 * (z->x0 + z->x1);
+        dy = y - 0.5 * (z->y0 + z->y1);
+        l = hypot(dx, dy);
+        if (l < 1e-9) {
+            dx = 1;
+            l = 1;
+        }
+    }
+    *ux = dx / l;
+    *uy = dy / l;
+}
+
+double ko_zone_distance(const ko_set *s, int k, double x, double y)
+{
+    ply_pt c;
+    int in = nearest(&s->z[k], x, y, &c);
+    double d = hypot(x - c.x, y - c.y);
+    return in ? -d : d;
+}
 int ko_point_zone(const ko_set *s, double x, double y, double extra)
 {
     for (int k = 0; k < s->n; k++) {

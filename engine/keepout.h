@@ -78,6 +78,10 @@ int ko_segment_clear(const ko_set *s, ply_pt a, ply_pt b, double extra);
 /** The zone whose clearance + extra (x, y) is within, or −1. */
 int ko_point_zone(const ko_set *s, double x, double y, double extra);
 
+/** The unit vector (ux, uy) at (x, y) that leads out of zone k fastest: away from the
+ *  nearest point of its boundary (towards it from inside). */
+void ko_zone_away(const ko_set *s, int k, double x, double y, double *ux, double *uy);
+
 /** Signed distance from (x, y) to zone k's region (negative inside). */
 double ko_zone_distance(const ko_set *s, int k, double x, double y);
 

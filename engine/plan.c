@@ -12,7 +12,7 @@
 #include "env.h"
 #include "sim.h"
 
-#define ZONE_MARGIN_M 5.0 /* transits route this far beyond a keep-out's clearance */
+#define ZONE_MARGIN_M 5.0 /* transits route this far beyond a keep-out's clearance and a turn */
 
 const char *pln_leg_kind_name(pln_leg_kind k)
 {
@@ -90,16 +90,18 @@ static int route_clear(const ko_set *ko, ply_pt a, ply_pt b)
     return 1;
 }
 
-/* Pushes the vertices of zone k's ring its clearance plus ZONE_MARGIN_M outward into
- * node[] (mitred, so that the segments between them run at least that far off its
- * edges), skipping any that land within another keep-out. */
-static int obstacle_nodes(const ko_set *ko, int k, ply_pt *node, int n)
+/* Pushes the vertices of zone k's ring its clearance plus margin outward into node[]
+ * (mitred, so that the segments between them run at least that far off its edges),
+ * skipping any that land within another keep-out. The margin is the turning radius
+ * plus ZONE_MARGIN_M: guidance cuts a route's corners by up to about a turning radius,
+ * towards the zone it bends round. */
+static int obstacle_nodes(const ko_set *ko, int k, double margin, ply_pt *node, int n)
 {
     const ply_polygon *p = ko->z[k].poly;
     int r = ko->z[k].ring;
     const ply_pt *q = p->pts + p->ring_start[r];
     int cnt = ply_ring_size(p, r);
-    double D = ko->z[k].clearance_m + ZONE_MARGIN_M;
+    double D = ko->z[k].clearance_m + margin;
     double side = ply_ring_area(p, r) > 0 ? 1 : -1; /* +1: outward is to the right */
     for (int i = 0; i < cnt && n < MAX_NODES; i++) {
         ply_pt u = q[(i + cnt - 1) % cnt], v = q[i], w = q[(i + 1) % cnt];
@@ -119,7 +121,7 @@ static int obstacle_nodes(const ko_set *ko, int k, ply_pt *node, int n)
 /* Shortest path from a to b clear of the keep-outs, on the visibility graph of their
  * vertices pushed outward (obstacle_nodes). Writes up to max points (a … b) into pts
  * and returns the count; −2 when there is no way round. */
-static int route(const ko_set *ko, ply_pt a, ply_pt b, ply_pt *pts, int max, double *len)
+static int route(const ko_set *ko, double margin, ply_pt a, ply_pt b, ply_pt *pts, int max, double *len)
 {
     if (route_clear(ko, a, b)) {
         pts[0] = a;
@@ -132,7 +134,7 @@ static int route(const ko_set *ko, ply_pt a, ply_pt b, ply_pt *pts, int max, dou
     node[n++] = a;
     node[n++] = b;
     for (int k = 0; k < ko->n; k++)
-        n = obstacle_nodes(ko, k, node, n);
+        n = obstacle_nodes(ko, k, margin, node, n);
     /* Dijkstra over the complete visibility graph, edges tested lazily */
     double dist[MAX_NODES];
     int prev[MAX_NODES], done[MAX_NODES];
@@ -326,6 +328,7 @@ typedef struct builder {
     shl_err *e;
     int failed;
     const ko_set *ko; /* what no leg may enter */
+    double margin;    /* routes keep this far beyond a clearance (obstacle_nodes) */
 } builder;
 
 /* Between areas the vehicles cross the transit water at 10 m, or half its depth. */
@@ -367,7 +370,7 @@ static void add_transit(builder *b, ply_pt from, ply_pt to, double depth)
 {
     ply_pt pts[64];
     double len;
-    int n = route(b->ko, from, to, pts, 64, &len);
+    int n = route(b->ko, b->margin, from, to, pts, 64, &len);
     if (n < 0) {
         warn(b->p, "a transit could not be routed around the keep-outs and crosses one (the self-check names it)");
         n = 2;
@@ -380,7 +383,7 @@ static void add_routed(builder *b, int k, int area, ply_pt from, ply_pt to, doub
 {
     ply_pt pts[64];
     double len;
-    int n = route(b->ko, from, to, pts, 64, &len);
+    int n = route(b->ko, b->margin, from, to, pts, 64, &len);
     if (n < 0)
         n = 2; /* no way round: the self-check names it */
     int at = add_leg(b, PLN_DOCUMENT, area, pts, n, depth, len);
@@ -388,11 +391,11 @@ static void add_routed(builder *b, int k, int area, ply_pt from, ply_pt to, doub
         b->p->legs[at].vehicle = k;
 }
 
-/* 1 when every segment of pts stays out of the keep-outs (less the tolerance). */
-static int path_clear(const ko_set *ko, const ply_pt *pts, int n)
+/* 1 when every segment of pts stays extra beyond the keep-outs' clearances. */
+static int path_clear(const ko_set *ko, const ply_pt *pts, int n, double extra)
 {
     for (int i = 0; i + 1 < n; i++)
-        if (!ko_segment_clear(ko, pts[i], pts[i + 1], -KO_TOLERANCE_M))
+        if (!ko_segment_clear(ko, pts[i], pts[i + 1], extra))
             return 0;
     return 1;
 }
@@ -415,14 +418,15 @@ static void add_turn(builder *b, int area, ply_pt a, double ha, ply_pt c, double
     n += cov_dubins_sample(&db, M_PI / 12, pts + n, PLN_TURN_POINTS);
     if (ext > 0)
         pts[n++] = c;
-    if (!path_clear(b->ko, pts, n)) {
-        /* the turn would swing into a keep-out (a lane cut short beside one, or ends
-         * that do not line up): a routed connection instead, costed at its length */
+    if (!path_clear(b->ko, pts, n, r)) {
+        /* the turn would swing into a keep-out, or within a turning radius of one (the
+         * overshoot flying it): a routed connection instead (a transit within the
+         * area, flown by waypoint guidance), costed at its length */
         double rl;
         ply_pt rp[64];
-        int rn = route(b->ko, a, c, rp, 64, &rl);
+        int rn = route(b->ko, b->margin, a, c, rp, 64, &rl);
         if (rn >= 2) {
-            add_leg(b, PLN_TURN, area, rp, rn, depth, rl);
+            add_leg(b, PLN_TRANSIT, area, rp, rn, depth, rl);
             return;
         }
     }
@@ -761,7 +765,7 @@ shl_code pln_plan_mission(const msn_mission *m, const veh_model *vm, pln_plan *o
     int order[MSN_MAX_AREAS];
     order_areas(m, order);
 
-    builder b = {out, m, e, 0, NULL};
+    builder b = {out, m, e, 0, NULL, r + ZONE_MARGIN_M};
     ply_pt pos[PLN_MAX_VEHICLES];
     double hdg[PLN_MAX_VEHICLES] = {0}; /* heading of the lane last flown */
     ply_pt launch = {m->launch_x, m->launch_y};
@@ -786,11 +790,13 @@ shl_code pln_plan_mission(const msn_mission *m, const veh_model *vm, pln_plan *o
     }
     b.ko = ko;
     out->clearance_m = ko->clearance_m;
-    /* how far beyond a lane's end its turn reaches: lanes end that much short of a
-     * keep-out (a formation's outer turns run out farther still) */
+    /* how far beyond a lane's end its turn reaches, and a turning radius more for the
+     * vehicle's overshoot flying it (measured: up to about 5 m for a REMUS 100 turning
+     * on a 35 m spacing): lanes end that much short of a keep-out (a formation's outer
+     * turns run out farther still) */
     int nest = fl->formation != MSN_PARTITION && fl->formation != MSN_COLUMN && nv > 1
                    ? (nv < PLN_FORMATION_MAX ? nv : PLN_FORMATION_MAX) - 1 : 0;
-    double turn_reach = fmax(turn_reach_m(spacing, r), r) + PLN_TURN_NEST_M * nest + 1.0;
+    double turn_reach = fmax(turn_reach_m(spacing, r), r) + PLN_TURN_NEST_M * nest + r + 1.0;
     for (int oi = 0; oi < m->n_areas && !b.failed; oi++) {
         int ai = order[oi];
         const msn_area *ar = &m->areas[ai];
@@ -1202,7 +1208,7 @@ shl_code pln_replan_lost(const msn_mission *m, pln_plan *plan, int lost, double 
     pln_plan *src = rebuild_begin(plan, e);
     if (!src)
         return SHL_ENOMEM;
-    builder b = {plan, m, e, 0, NULL};
+    builder b = {plan, m, e, 0, NULL, plan->turn_radius_m + ZONE_MARGIN_M};
     if (replan_keepouts(&b, plan) != SHL_OK) {
         memcpy(plan, src, sizeof *src);
         free(src);
@@ -1315,7 +1321,7 @@ shl_code pln_insert_document(const msn_mission *m, pln_plan *plan, int vehicle, 
     pln_plan *src = rebuild_begin(plan, e);
     if (!src)
         return SHL_ENOMEM;
-    builder b = {plan, m, e, 0, NULL};
+    builder b = {plan, m, e, 0, NULL, plan->turn_radius_m + ZONE_MARGIN_M};
     if (replan_keepouts(&b, plan) != SHL_OK) {
         memcpy(plan, src, sizeof *src);
         free(src);

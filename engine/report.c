@@ -44,6 +44,8 @@ json_t *rep_summary_json(const msn_mission *m, const pln_plan *p, const grp_summ
     json_object_set_new(j, "min_separation_m", num_or_null(s->min_separation_m));
     json_object_set_new(j, "collisions", json_integer(s->collisions));
     json_object_set_new(j, "floor_contacts", json_integer(s->floor_contacts));
+    json_object_set_new(j, "keepout_entries", json_integer(s->keepout_entries));
+    json_object_set_new(j, "keepout_s", json_real(s->keepout_s));
     json_object_set_new(j, "energy_wh", per_vehicle(s->energy_wh, s->n_vehicles));
     double planned[PLN_MAX_VEHICLES];
     for (int k = 0; k < p->n_vehicles; k++)

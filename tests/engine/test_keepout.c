@@ -10,6 +10,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 #include "../../engine/keepout.h"
 #include "../../engine/plan.h"
@@ -468,6 +469,60 @@ START_TEST(refusals_name_the_cause)
 }
 END_TEST
 
+/* A vehicle whose navigation loses bottom lock in a 1.1 m/s current across its lanes
+ * drifts off its estimated track into the wreck's keep-out: each entry is an event, the
+ * guidance turns it straight out, and an exit follows. Through the real `shoal`. */
+START_TEST(a_drift_into_a_keepout_is_an_event_and_the_vehicle_leaves)
+{
+    char dir[] = "/tmp/shoal-ko-XXXXXX", args[512], path[256];
+    ck_assert_ptr_nonnull(mkdtemp(dir));
+    snprintf(args, sizeof args, "plan tests/data/wreck-current.json --out %s/p.json", dir);
+    ck_assert_int_eq(tu_run_shoal(args, NULL, NULL), 0);
+    snprintf(args, sizeof args, "run %s/p.json --seed 1 --summary --faults nav:1@20500 --events %s/ev.jsonl", dir, dir);
+    char *out = NULL;
+    ck_assert_int_eq(tu_run_shoal(args, &out, NULL), 0);
+    json_error_t je;
+    json_t *sum = json_loads(out, 0, &je);
+    ck_assert_msg(sum != NULL, "%s", je.text);
+    free(out);
+    int entries = (int)json_integer_value(json_object_get(sum, "keepout_entries"));
+    double inside_s = json_real_value(json_object_get(sum, "keepout_s"));
+    ck_assert_msg(entries >= 1 && inside_s > 0, "%d entries, %.1f s inside", entries, inside_s);
+    ck_assert(json_is_true(json_object_get(sum, "finished")));
+    json_decref(sum);
+    /* every keepout is followed by a keepout_exit of the same vehicle, none in between */
+    snprintf(path, sizeof path, "%s/ev.jsonl", dir);
+    FILE *f = fopen(path, "r");
+    ck_assert_ptr_nonnull(f);
+    char line[1024];
+    int in = -1, seen = 0, exits = 0;
+    while (fgets(line, sizeof line, f)) {
+        json_t *ev = json_loads(line, 0, &je);
+        ck_assert_ptr_nonnull(ev);
+        const char *kind = json_string_value(json_object_get(ev, "kind"));
+        int v = (int)json_integer_value(json_object_get(ev, "vehicle"));
+        if (!strcmp(kind, "keepout")) {
+            ck_assert_msg(in < 0, "vehicle %d entered again before leaving", v);
+            ck_assert_ptr_nonnull(strstr(json_string_value(json_object_get(ev, "text")), "wreck"));
+            in = v;
+            seen++;
+        } else if (!strcmp(kind, "keepout_exit")) {
+            ck_assert_int_eq(v, in);
+            in = -1;
+            exits++;
+        }
+        json_decref(ev);
+    }
+    fclose(f);
+    ck_assert_int_eq(seen, entries);
+    ck_assert_int_eq(exits, entries);
+    fprintf(stderr, "keepout: drift test: %d entries, %.1f vehicle-seconds inside, each left again\n", entries,
+            inside_s);
+    snprintf(args, sizeof args, "rm -rf %s", dir);
+    ck_assert_int_eq(system(args), 0);
+}
+END_TEST
+
 Suite *suite_keepout(void)
 {
     Suite *s = suite_create("keepout");
@@ -476,6 +531,7 @@ Suite *suite_keepout(void)
     tcase_add_test(tc, rounded_inflation_is_exact);
     tcase_add_test(tc, examples_stay_out);
     tcase_add_test(tc, refusals_name_the_cause);
+    tcase_add_test(tc, a_drift_into_a_keepout_is_an_event_and_the_vehicle_leaves);
     tcase_add_test(tc, random_missions_never_enter_a_keepout);
     suite_add_tcase(s, tc);
     return s;
