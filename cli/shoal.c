@@ -30,6 +30,7 @@
 #include "../engine/plan.h"
 #include "../engine/group.h"
 #include "../engine/export.h"
+#include "../engine/import.h"
 #include "../engine/gaps.h"
 #include "identify.h"
 #include "mcmpi.h"
@@ -876,9 +877,12 @@ static int load_mission_and_plan(const char *cmd, const char *path, const char *
 static void usage_plan(FILE *f)
 {
     fprintf(f, "usage: shoal plan MISSION.json [--areas GAPS.geojson] [--out PLAN.json] [--geojson F] [--kml F] [--csv F]\n"
-               "                  [--qgc PREFIX]\n"
+               "                  [--geojson-layer all|polygons|lines] [--qgc PREFIX [--qgc-generic] [--qgc-area-fence]]\n"
                "  Validates the mission set and runs the global and local planners. Without --out the\n"
-               "  plan JSON goes to stdout. --qgc writes PREFIX-N.plan (QGroundControl) per vehicle.\n"
+               "  plan JSON goes to stdout. --qgc writes PREFIX-N.plan (QGroundControl, ArduSub; N = 1..\n"
+               "  vehicles, 1 the leader); --qgc-generic for a generic MAVLink autopilot, --qgc-area-fence\n"
+               "  adds the areas as inclusion fences. --geojson-layer polygons|lines keeps one geometry\n"
+               "  type (for ogr2ogr to a Shapefile or GeoPackage layer).\n"
                "  An invalid mission exits with code 2 and one line per problem on stderr. --areas\n"
                "  replaces the mission's areas by a gap set (`shoal run --gaps`): the repair plan.\n");
 }
@@ -891,12 +895,25 @@ static int cmd_plan(int argc, char **argv)
     }
     const char *mission_path = argv[2], *out = "-", *geojson = NULL, *kml = NULL, *csv = NULL, *qgc = NULL;
     const char *areas = NULL;
+    exp_qgc_opts qo = {0};
+    int layer = EXP_LAYER_ALL;
     for (int i = 3; i < argc; i++) {
         const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
+        if (!strcmp(a, "--qgc-generic")) {
+            qo.generic = 1;
+            continue;
+        }
+        if (!strcmp(a, "--qgc-area-fence")) {
+            qo.area_fence = 1;
+            continue;
+        }
         if (!v)
             die_usage("plan: %s needs a value", a);
         i++;
-        if (!strcmp(a, "--out"))
+        if (!strcmp(a, "--geojson-layer")) {
+            if ((layer = exp_layer_parse(v)) < 0)
+                die_usage("plan: --geojson-layer \"%s\" is not all, polygons or lines", v);
+        } else if (!strcmp(a, "--out"))
             out = v;
         else if (!strcmp(a, "--geojson"))
             geojson = v;
@@ -933,7 +950,7 @@ static int cmd_plan(int argc, char **argv)
         json_decref(doc);
     int rc = write_json(out, pj);
     if (!rc && geojson)
-        rc = write_json(geojson, exp_plan_geojson(m, p));
+        rc = write_json(geojson, exp_plan_geojson(m, p, (exp_layer)layer));
     if (!rc && kml) {
         char *t = exp_plan_kml(m, p);
         rc = t ? write_text(kml, t, NULL) : 1;
@@ -946,12 +963,63 @@ static int cmd_plan(int argc, char **argv)
     }
     for (int k = 0; !rc && qgc && k < p->n_vehicles; k++) {
         char path[DIR_MAX];
-        snprintf(path, sizeof path, "%s-%d.plan", qgc, k);
-        rc = write_json(path, exp_plan_qgc(m, p, k));
+        snprintf(path, sizeof path, "%s-%d.plan", qgc, k + 1); /* vehicles 1..N, as every export */
+        rc = write_json(path, exp_plan_qgc(m, p, k, &qo));
     }
     free(m);
     free(p);
     return rc;
+}
+
+/* shoal import-areas FILE: areas from another tool's GeoJSON or KML (import.h) as the
+ * area FeatureCollection of a mission document, what was left out on stderr. */
+static int cmd_import_areas(int argc, char **argv)
+{
+    if (argc < 3 || !strcmp(argv[2], "--help") || !strcmp(argv[2], "-h")) {
+        fprintf(argc < 3 ? stderr : stdout,
+                "usage: shoal import-areas FILE.geojson|FILE.kml [--out AREAS.json]\n"
+                "  Reads search areas from GeoJSON (a FeatureCollection, Feature or geometry; Polygons,\n"
+                "  MultiPolygons split into NAME-1, NAME-2 …; a crs member must be CRS84/EPSG:4326) or KML\n"
+                "  (Placemarks with a Polygon or a MultiGeometry of Polygons) and writes\n"
+                "  {\"areas\": FeatureCollection, \"skipped\": […]} — add each area's hydrology for a\n"
+                "  mission. Each feature left out is named on stderr with the reason; exit 2 when none is\n"
+                "  usable.\n");
+        return argc < 3 ? EXIT_USAGE : 0;
+    }
+    const char *in = argv[2], *out = "-";
+    for (int i = 3; i < argc; i++) {
+        if (!strcmp(argv[i], "--out") && i + 1 < argc)
+            out = argv[++i];
+        else
+            die_usage("import-areas: unknown option \"%s\" (shoal import-areas --help)", argv[i]);
+    }
+    size_t len = 0;
+    char *text = read_file(in, IMP_MAX_BYTES, &len);
+    if (!text) {
+        fprintf(stderr, "shoal: import-areas: cannot read %s%s\n", in, errno == EFBIG ? " (larger than 4 MiB)" : "");
+        return EXIT_USAGE;
+    }
+    shl_err e;
+    json_t *r = imp_areas(text, len, &e);
+    free(text);
+    if (!r) {
+        fprintf(stderr, "shoal: import-areas: %s: %s%s%s\n", in, e.field[0] ? e.field : "", e.field[0] ? ": " : "", e.msg);
+        return e.code == SHL_ENOMEM ? 1 : EXIT_USAGE;
+    }
+    json_t *sk = json_object_get(r, "skipped");
+    for (size_t i = 0; i < json_array_size(sk); i++) {
+        json_t *s = json_array_get(sk, i);
+        const char *name = json_string_value(json_object_get(s, "name"));
+        fprintf(stderr, "shoal: import-areas: %s%s%s%s: %s\n", json_string_value(json_object_get(s, "feature")),
+                name ? " (\"" : "", name ? name : "", name ? "\")" : "", json_string_value(json_object_get(s, "reason")));
+    }
+    size_t n = json_array_size(json_object_get(json_object_get(r, "areas"), "features"));
+    if (n == 0) {
+        fprintf(stderr, "shoal: import-areas: %s: no usable area\n", in);
+        json_decref(r);
+        return EXIT_USAGE;
+    }
+    return write_json(out, r);
 }
 
 /* The parts of the areas the run's swaths did not see, as a new area set (gaps.h). */
@@ -1560,6 +1628,7 @@ int main(int argc, char **argv)
                 "  sim        manoeuvring run of one vehicle (shoal sim --help)\n"
                 "  scenario   the seeds' control experiments (shoal scenario --help)\n"
                 "  plan       plan a search mission (shoal plan --help)\n"
+                "  import-areas  search areas from GeoJSON or KML (shoal import-areas --help)\n"
                 "  run        fly a plan with the whole group (shoal run --help)\n"
                 "  montecarlo the run's figures over many seeds (shoal montecarlo --help)\n"
                 "  identify   a vehicle model from trial logs (shoal identify --help)\n"
@@ -1575,6 +1644,8 @@ int main(int argc, char **argv)
         return cmd_scenario(argc, argv);
     if (!strcmp(argv[1], "plan"))
         return cmd_plan(argc, argv);
+    if (!strcmp(argv[1], "import-areas"))
+        return cmd_import_areas(argc, argv);
     if (!strcmp(argv[1], "run"))
         return cmd_run(argc, argv);
     if (!strcmp(argv[1], "montecarlo"))

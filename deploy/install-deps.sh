@@ -8,12 +8,13 @@ set -euo pipefail
 # Build and runtime libraries of the design card, the unit-test framework (Check and its
 # subunit dependency, whose pkg-config file Check's links against), OpenMPI (shoal
 # montecarlo under mpirun) and the tools the tests, benchmarks and `make fuzz` (clang,
-# for libFuzzer) use.
+# for libFuzzer) use; gdal-bin's ogrinfo and ogr2ogr are the suite's independent reader
+# of the GeoJSON and KML exports.
 PKGS=(build-essential pkg-config
       libjansson-dev libmicrohttpd-dev libsqlite3-dev sqlite3 libwebsockets-dev
       check libsubunit-dev valgrind wrk clang
       openmpi-bin libopenmpi-dev
-      chromium)
+      chromium gdal-bin)
 # Node.js runs npm and the browser tests; a machine may have it from elsewhere (with its
 # own npm), and Debian's npm package would clash with that one.
 command -v node >/dev/null 2>&1 || PKGS+=(nodejs)

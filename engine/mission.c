@@ -750,10 +750,8 @@ static void parse_exclusions(ctx *c, json_t *root)
             } else {
                 static const char *const keys[] = {"name", "reason", NULL};
                 check_keys(c, props, p, keys);
-                char s[MSN_NAME];
-                get_string(c, props, p, "name", s, sizeof s, 0);
-                char r[256];
-                get_string(c, props, p, "reason", r, sizeof r, 0);
+                get_string(c, props, p, "name", m->exclusion_name[i], sizeof m->exclusion_name[i], 0);
+                get_string(c, props, p, "reason", m->exclusion_reason[i], sizeof m->exclusion_reason[i], 0);
             }
         }
         double area;

@@ -112,6 +112,9 @@ typedef struct msn_mission {
     msn_area areas[MSN_MAX_AREAS];
     int n_exclusions;
     ply_polygon exclusions[MSN_MAX_EXCLUSIONS];
+    /* the exclusions' optional properties, kept for the exports ("" when absent) */
+    char exclusion_name[MSN_MAX_EXCLUSIONS][MSN_NAME];
+    char exclusion_reason[MSN_MAX_EXCLUSIONS][256];
     msn_hydrology transit;
     int n_objects;
     msn_object objects[MSN_MAX_OBJECTS];

@@ -18,6 +18,7 @@
 #include "../engine/mission.h"
 #include "../engine/plan.h"
 #include "../engine/export.h"
+#include "../engine/import.h"
 #include "../engine/idfit.h"
 #include "relay.h"
 #include "../engine/report.h"
@@ -453,13 +454,70 @@ static char *plan_mission_text(api *a, int64_t id, int *n_vehicles, http_res *re
     return t;
 }
 
+/* The .plan options of the query: firmware=ardusub|generic, fence=areas; 0 after
+ * replying 400. */
+static int qgc_options(const http_req *rq, http_res *res, exp_qgc_opts *o)
+{
+    const char *fw = http_query(rq, "firmware"), *fence = http_query(rq, "fence");
+    memset(o, 0, sizeof *o);
+    if (fw && strcmp(fw, "ardusub") && strcmp(fw, "generic")) {
+        reply_error(res, 400, "EINVAL", "firmware", "\"%.20s\" is not ardusub or generic", fw);
+        return 0;
+    }
+    if (fence && strcmp(fence, "areas") && strcmp(fence, "none")) {
+        reply_error(res, 400, "EINVAL", "fence", "\"%.20s\" is not areas or none", fence);
+        return 0;
+    }
+    o->generic = fw && !strcmp(fw, "generic");
+    o->area_fence = fence && !strcmp(fence, "areas");
+    return 1;
+}
+
+/* ?vehicle=all: a zip of plan-{id}-vehicle-N.plan, one per vehicle (stored, no
+ * compression: the browser saves it as it comes). */
+static void reply_qgc_zip(http_res *res, int64_t id, const msn_mission *m, const pln_plan *p, const exp_qgc_opts *o)
+{
+    int n = p->n_vehicles, ok = 1;
+    char names[PLN_MAX_VEHICLES][64];
+    const char *np[PLN_MAX_VEHICLES] = {0}, *dp[PLN_MAX_VEHICLES] = {0};
+    char *texts[PLN_MAX_VEHICLES] = {0};
+    size_t lens[PLN_MAX_VEHICLES] = {0};
+    for (int k = 0; k < n; k++) {
+        json_t *j = exp_plan_qgc(m, p, k, o);
+        texts[k] = j ? json_dumps(j, JSON_INDENT(1) | JSON_PRESERVE_ORDER | JSON_REAL_PRECISION(12)) : NULL;
+        json_decref(j);
+        ok &= texts[k] != NULL;
+        snprintf(names[k], sizeof names[k], "plan-%lld-vehicle-%d.plan", (long long)id, k + 1);
+        np[k] = names[k];
+        dp[k] = texts[k];
+        lens[k] = texts[k] ? strlen(texts[k]) : 0;
+    }
+    size_t zlen = 0;
+    unsigned char *z = ok ? exp_zip(n, np, dp, lens, &zlen) : NULL;
+    for (int k = 0; k < n; k++)
+        free(texts[k]);
+    if (!z)
+        return reply_error(res, 503, "ENOMEM", "", "out of memory");
+    res->status = 200;
+    res->content_type = "application/zip";
+    res->body = (char *)z;
+    res->len = zlen;
+}
+
 static void plan_export(api *a, const http_req *rq, int64_t id, http_res *res)
 {
-    const char *fmt = http_query(rq, "format");
+    const char *fmt = http_query(rq, "format"), *vq = http_query(rq, "vehicle");
     if (!fmt)
         fmt = "geojson";
     if (strcmp(fmt, "geojson") && strcmp(fmt, "kml") && strcmp(fmt, "csv") && strcmp(fmt, "qgc"))
         return reply_error(res, 400, "EINVAL", "format", "\"%.20s\" is not geojson, kml, csv or qgc", fmt);
+    int layer = exp_layer_parse(http_query(rq, "layer"));
+    if (layer < 0)
+        return reply_error(res, 400, "EINVAL", "layer", "\"%.20s\" is not all, polygons or lines",
+                           http_query(rq, "layer"));
+    exp_qgc_opts qo;
+    if (!strcmp(fmt, "qgc") && !qgc_options(rq, res, &qo))
+        return;
     char *mtext = plan_mission_text(a, id, NULL, res);
     if (!mtext)
         return;
@@ -467,16 +525,22 @@ static void plan_export(api *a, const http_req *rq, int64_t id, http_res *res)
     pln_plan *p = malloc(sizeof *p);
     if (m && p && plan_text(a, mtext, m, p, res)) {
         if (!strcmp(fmt, "geojson")) {
-            reply_json(res, 200, exp_plan_geojson(m, p));
+            reply_json(res, 200, exp_plan_geojson(m, p, (exp_layer)layer));
             res->content_type = "application/geo+json";
         } else if (!strcmp(fmt, "kml")) {
             reply_text(res, 200, exp_plan_kml(m, p), "application/vnd.google-earth.kml+xml");
         } else if (!strcmp(fmt, "csv")) {
             reply_text(res, 200, exp_plan_csv(m, p), "text/csv; charset=utf-8");
+        } else if (vq && !strcmp(vq, "all")) {
+            reply_qgc_zip(res, id, m, p, &qo);
         } else {
-            double v;
-            if (query_num(rq, res, "vehicle", 1, p->n_vehicles, 1, &v))
-                reply_json(res, 200, exp_plan_qgc(m, p, (int)v - 1));
+            double v; /* vehicles 1..N, 1 the leader */
+            if (query_num(rq, res, "vehicle", 1, p->n_vehicles, 1, &v)) {
+                if (v != floor(v))
+                    reply_error(res, 400, "EINVAL", "vehicle", "expected 1..%d or all, got \"%.20s\"", p->n_vehicles, vq);
+                else
+                    reply_json(res, 200, exp_plan_qgc(m, p, (int)v - 1, &qo));
+            }
         }
     } else if (!m || !p) {
         reply_error(res, 503, "ENOMEM", "", "out of memory");
@@ -484,6 +548,31 @@ static void plan_export(api *a, const http_req *rq, int64_t id, http_res *res)
     free(m);
     free(p);
     free(mtext);
+}
+
+/* POST /api/import/areas: GeoJSON or KML from another tool (the body as it is; the
+ * type is told from the text) → area features for a mission document, and what was
+ * left out with the reason (import.h). 422 when nothing was usable. Stores nothing. */
+static void import_areas_post(const http_req *rq, http_res *res)
+{
+    shl_err e;
+    json_t *r = imp_areas(rq->body ? rq->body : "", rq->body ? rq->len : 0, &e);
+    if (!r) {
+        if (e.code == SHL_ENOMEM)
+            return reply_error(res, 503, "ENOMEM", "", "out of memory");
+        return reply_error(res, e.code == SHL_ERANGE ? 413 : 422, e.code == SHL_ERANGE ? "ERANGE" : "EINVAL",
+                           e.field[0] ? e.field : "body", "%s", e.msg);
+    }
+    if (json_array_size(json_object_get(json_object_get(r, "areas"), "features")) == 0) {
+        json_t *sk = json_object_get(r, "skipped"), *first = json_array_get(sk, 0);
+        json_t *err = json_pack("{s:s,s:s,s:s}", "code", "EINVAL", "message",
+                                first ? json_string_value(json_object_get(first, "reason")) : "no features",
+                                "field", first ? json_string_value(json_object_get(first, "feature")) : "body");
+        json_t *body = json_pack("{s:o,s:O}", "error", err, "skipped", sk);
+        json_decref(r);
+        return reply_json(res, 422, body);
+    }
+    reply_json(res, 200, r);
 }
 
 /* ---- runs ------------------------------------------------------------------------------- */
@@ -1266,7 +1355,7 @@ static const route ROUTES[] = {
     {"GET", "/api/missions/{id}/plans", "The mission's plans", 0},
     {"POST", "/api/missions/{id}/plans", "Run the planners on the current revision", 0},
     {"GET", "/api/plans/{id}", "A plan (legs, summary and the mission it was made from)", 0},
-    {"GET", "/api/plans/{id}/export", "The plan as geojson, kml, csv or qgc (format, vehicle)", 0},
+    {"GET", "/api/plans/{id}/export", "The plan as geojson (layer), kml, csv or qgc (vehicle 1..N or all: a zip; firmware, fence)", 0},
     {"POST", "/api/plans/{id}/runs", "Fly the plan: {seed, time_scale, rate_hz, faults}", 0},
     {"GET", "/api/runs", "Runs, newest first (offset, limit)", 0},
     {"GET", "/api/runs/{id}", "A run's state and figures", 0},
@@ -1286,6 +1375,7 @@ static const route ROUTES[] = {
     {"GET", "/api/relays/{name}/telemetry", "A relay's stored fixes (from, to, limit)", 0},
     {"POST", "/api/relays/{name}/telemetry", "Relayed fixes: JSON frames or NMEA 0183 lines (GGA RMC HDT VTG DPT DBT)", 0},
     /* a computation that stores nothing: a viewer may run it */
+    {"POST", "/api/import/areas", "Search areas from GeoJSON or KML (body as text): area features for a mission and what was skipped, with the reason", 'V'},
     {"POST", "/api/identify/{kind}", "Identify from a trial log (text/csv body): kind yaw|pitch|surge|geometry|validate; the CLI's options as the query", 'V'},
     {"GET", "/api/openapi.json", "This description", 0},
     {"GET", "/tiles/{z}/{x}/{y}", "A chart tile (XYZ) from the server's MBTiles file (--tiles); blank=1: a transparent tile where the chart has none", 0},
@@ -1646,6 +1736,8 @@ void api_handle(void *ctx, const http_req *rq, http_res *res)
         tile_serve(a, rq, segs, res);
     else if (!strcmp(path, "/api/identify/{kind}"))
         identify_post(a, rq, segs[2], res);
+    else if (!strcmp(path, "/api/import/areas"))
+        import_areas_post(rq, res);
     else if (!strcmp(path, "/api/openapi.json"))
         openapi(a, res);
     else if (!strcmp(path, "/metrics"))

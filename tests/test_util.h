@@ -116,6 +116,7 @@ Suite *suite_nav(void);
 Suite *suite_sensors(void);
 Suite *suite_group(void);
 Suite *suite_gaps(void);
+Suite *suite_export(void);
 Suite *suite_runner(void);
 Suite *suite_relay(void);
 Suite *suite_db(void);

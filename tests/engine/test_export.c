@@ -1,0 +1,336 @@
+/* SPDX-License-Identifier: MIT
+ * test_export.c — the exports in-process: every vehicle's .plan of the examples through
+ * the QGroundControl rules (tests/qgc_check.c), depth changes kept, turns cut to within
+ * EXP_QGC_TOL_M of the planned path, the fences; the turn simplification and the stored
+ * zip (read back by unzip); GeoJSON properties on every feature and the antimeridian
+ * cut; the KML's folders and names. */
+#include <jansson.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#include "../../engine/export.h"
+#include "../qgc_check.h"
+#include "../test_util.h"
+
+typedef struct planned {
+    msn_mission *m;
+    pln_plan *p;
+} planned;
+
+static planned plan_of(const char *path)
+{
+    size_t len;
+    char *text = tu_read_file(path, &len);
+    ck_assert_msg(text != NULL, "cannot read %s", path);
+    planned r = {malloc(sizeof(msn_mission)), malloc(sizeof(pln_plan))};
+    msn_errors errs;
+    ck_assert_msg(msn_parse(text, len, r.m, &errs) == SHL_OK, "%s: %s: %s", path, errs.err[0].field, errs.err[0].msg);
+    free(text);
+    veh_model *vm = tu_load_model(r.m->fleet.vehicle);
+    shl_err e;
+    ck_assert_msg(pln_plan_mission(r.m, vm, r.p, &e) == SHL_OK, "%s: %s: %s", path, e.field, e.msg);
+    free(vm);
+    return r;
+}
+
+static void done(planned *r)
+{
+    free(r->m);
+    free(r->p);
+}
+
+/* Distance of (x, y, z) from segment a–b, 3-D. */
+static double dist_seg(double x, double y, double z, const double a[3], const double b[3])
+{
+    double d[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]}, w[3] = {x - a[0], y - a[1], z - a[2]};
+    double dd = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+    double t = dd > 0 ? (w[0] * d[0] + w[1] * d[1] + w[2] * d[2]) / dd : 0;
+    t = fmax(0, fmin(1, t));
+    return hypot(hypot(w[0] - t * d[0], w[1] - t * d[1]), w[2] - t * d[2]);
+}
+
+/* Every vehicle's .plan of the example: QGC's rules, the depth changes the plan has,
+ * the exclusions as fences, and every planned turn point within the tolerance of the
+ * waypoints' path (read back from the file's lat/lon). */
+static void check_example_plans(const char *path)
+{
+    planned r = plan_of(path);
+    for (int k = 0; k < r.p->n_vehicles; k++) {
+        const pln_vehicle *v = &r.p->vehicles[k];
+        json_t *j = exp_plan_qgc(r.m, r.p, k, NULL);
+        char why[200];
+        qgc_counts c;
+        ck_assert_msg(qgc_check(j, &c, why, sizeof why) == 0, "%s vehicle %d: %s", path, k + 1, why);
+        /* the plan's own: points, and points at the last one's x, y at another depth */
+        int raw = 0, dz = 0;
+        double lx = NAN, ly = NAN, lz = NAN;
+        for (int i = v->first_leg; i < v->first_leg + v->n_legs; i++)
+            for (int q = 0; q < r.p->legs[i].n; q++) {
+                int at = r.p->legs[i].first + q;
+                raw++;
+                if (fabs(r.p->px[at] - lx) < 0.01 && fabs(r.p->py[at] - ly) < 0.01 && fabs(r.p->pz[at] - lz) > 0.01)
+                    dz++;
+                lx = r.p->px[at];
+                ly = r.p->py[at];
+                lz = r.p->pz[at];
+            }
+        fprintf(stderr, "%s vehicle %d: %d path points, %d .plan items, %d depth changes, %d keep-out fences\n", path,
+                k + 1, raw, c.items, c.depth_changes, c.fences_excl);
+        ck_assert_int_eq(c.depth_changes, dz);
+        ck_assert_int_eq(c.fences_excl, r.m->n_exclusions);
+        ck_assert_int_eq(c.fences_incl, 0);
+        ck_assert(c.max_alt <= 0 && c.min_alt < 0); /* below the surface, negative */
+        /* the waypoints' path, back in the mission frame */
+        json_t *items = json_object_get(json_object_get(j, "mission"), "items");
+        int n = (int)json_array_size(items);
+        double(*w)[3] = malloc(sizeof *w * (size_t)n);
+        for (int i = 0; i < n; i++) {
+            json_t *prm = json_object_get(json_array_get(items, i), "params");
+            exp_ned(r.m, json_number_value(json_array_get(prm, 5)), json_number_value(json_array_get(prm, 4)), &w[i][0],
+                    &w[i][1]);
+            w[i][2] = -json_number_value(json_array_get(prm, 6));
+        }
+        double worst = 0;
+        int from = 0; /* the path is monotone: search near where the last point was found */
+        for (int i = v->first_leg; i < v->first_leg + v->n_legs; i++) {
+            const pln_leg *l = &r.p->legs[i];
+            for (int q = 0; l->kind == PLN_TURN && q < l->n; q++) {
+                int at = l->first + q;
+                double best = INFINITY;
+                int bi = from;
+                for (int s = from; s + 1 < n && s < from + 64; s++) {
+                    double d = dist_seg(r.p->px[at], r.p->py[at], r.p->pz[at], w[s], w[s + 1]);
+                    if (d < best) {
+                        best = d;
+                        bi = s;
+                    }
+                }
+                from = bi;
+                worst = fmax(worst, best);
+            }
+        }
+        fprintf(stderr, "%s vehicle %d: turn points at most %.3f m from the waypoints' path\n", path, k + 1, worst);
+        ck_assert_msg(worst <= EXP_QGC_TOL_M, "%.3f m", worst);
+        ck_assert(c.items < raw / 2);
+        free(w);
+        ck_assert_int_eq((int)json_integer_value(json_object_get(json_object_get(j, "mission"), "firmwareType")), 3);
+        ck_assert_int_eq((int)json_integer_value(json_object_get(json_object_get(j, "mission"), "vehicleType")), 12);
+        ck_assert(fabs(json_number_value(json_object_get(json_object_get(j, "mission"), "cruiseSpeed")) -
+                       r.m->fleet.cruise_speed_mps) < 1e-9);
+        json_decref(j);
+        exp_qgc_opts o = {.generic = 1, .area_fence = 1};
+        j = exp_plan_qgc(r.m, r.p, k, &o);
+        ck_assert_msg(qgc_check(j, &c, why, sizeof why) == 0, "%s", why);
+        ck_assert_int_eq((int)json_integer_value(json_object_get(json_object_get(j, "mission"), "firmwareType")), 0);
+        ck_assert_int_eq(c.fences_incl, r.m->n_areas);
+        int holes = 0;
+        for (int a = 0; a < r.m->n_areas; a++)
+            holes += r.m->areas[a].poly.n_rings - 1;
+        ck_assert_int_eq(c.fences_excl, r.m->n_exclusions + holes);
+        json_decref(j);
+    }
+    ck_assert_ptr_null(exp_plan_qgc(r.m, r.p, r.p->n_vehicles, NULL));
+    done(&r);
+}
+
+START_TEST(qgc_plans_follow_the_rules)
+{
+    check_example_plans("examples/missions/three-areas.json");
+    check_example_plans("examples/missions/convex.json");
+    check_example_plans("examples/missions/holes-20km2.json");
+}
+END_TEST
+
+START_TEST(simplify_keeps_the_fewest_within_tolerance)
+{
+    enum { N = 181 };
+    double x[N], y[N], z[N];
+    int idx[N];
+    /* a straight line: its ends */
+    for (int i = 0; i < N; i++) {
+        x[i] = i;
+        y[i] = 2.0 * i;
+        z[i] = 10;
+    }
+    ck_assert_int_eq(exp_simplify(x, y, z, 0, N - 1, 1.0, idx), 2);
+    ck_assert_int_eq(idx[0], 0);
+    ck_assert_int_eq(idx[1], N - 1);
+    /* a half circle of radius 20 m sampled every degree: chords of sagitta ≤ 1 m span at
+     * most 2 acos(1 − 1/20) = 36.4°, so 5 chords (6 points) are the least for 180° */
+    for (int i = 0; i < N; i++) {
+        x[i] = 20 * cos(i * M_PI / 180);
+        y[i] = 20 * sin(i * M_PI / 180);
+    }
+    int n = exp_simplify(x, y, z, 0, N - 1, 1.0, idx);
+    ck_assert_int_eq(n, 6);
+    ck_assert_int_eq(idx[0], 0);
+    ck_assert_int_eq(idx[n - 1], N - 1);
+    for (int s = 0; s + 1 < n; s++)
+        for (int i = idx[s]; i <= idx[s + 1]; i++) {
+            double a[3] = {x[idx[s]], y[idx[s]], z[0]}, b[3] = {x[idx[s + 1]], y[idx[s + 1]], z[0]};
+            ck_assert(dist_seg(x[i], y[i], z[i], a, b) <= 1.0);
+        }
+    /* a change of depth is a deviation too: the point where it happens stays */
+    for (int i = 0; i < 10; i++) {
+        x[i] = i;
+        y[i] = 0;
+        z[i] = i < 5 ? 10 : 30;
+    }
+    ck_assert_int_eq(exp_simplify(x, y, z, 0, 9, 1.0, idx), 4);
+}
+END_TEST
+
+START_TEST(zip_is_read_by_unzip)
+{
+    ck_assert_uint_eq(exp_crc32("123456789", 9), 0xCBF43926u); /* the check value of CRC-32/ISO-HDLC */
+    ck_assert_uint_eq(exp_crc32("", 0), 0);
+    const char *names[] = {"a.plan", "vehicle-2.plan", "empty.txt"};
+    const char *data[] = {"{\"fileType\":\"Plan\"}\n", "second file\n", ""};
+    size_t len[] = {strlen(data[0]), strlen(data[1]), 0}, zlen = 0;
+    unsigned char *z = exp_zip(3, names, data, len, &zlen);
+    ck_assert_ptr_nonnull(z);
+    char dir[] = "/tmp/shoal-zip-XXXXXX";
+    ck_assert_ptr_nonnull(mkdtemp(dir));
+    char path[128], cmd[512];
+    snprintf(path, sizeof path, "%s/t.zip", dir);
+    FILE *f = fopen(path, "wb");
+    ck_assert(f && fwrite(z, 1, zlen, f) == zlen);
+    fclose(f);
+    free(z);
+    snprintf(cmd, sizeof cmd, "unzip -tq %s >/dev/null 2>&1", path);
+    ck_assert_msg(system(cmd) == 0, "unzip -t failed on %s", path);
+    snprintf(cmd, sizeof cmd, "cd %s && unzip -q t.zip && cmp -s vehicle-2.plan - <<'E'\nsecond file\nE", dir);
+    ck_assert_msg(system(cmd) == 0, "unzip did not give the file back");
+    snprintf(cmd, sizeof cmd, "rm -rf %s", dir);
+    ck_assert_int_eq(system(cmd), 0);
+}
+END_TEST
+
+/* Every feature has kind, vehicle, area and name; exclusions their name and reason;
+ * vehicles 1..N; z is elevation (negative below the surface). */
+START_TEST(geojson_properties_on_every_feature)
+{
+    planned r = plan_of("examples/missions/three-areas.json");
+    json_t *fc = exp_plan_geojson(r.m, r.p, EXP_LAYER_ALL);
+    json_t *fs = json_object_get(fc, "features");
+    ck_assert_int_eq((int)json_array_size(fs), r.m->n_areas + r.m->n_exclusions + r.p->n_legs);
+    int vmin = 99, vmax = 0, excl = 0;
+    for (size_t i = 0; i < json_array_size(fs); i++) {
+        json_t *pr = json_object_get(json_array_get(fs, i), "properties");
+        const char *keys[] = {"kind", "vehicle", "area", "name"};
+        for (int k = 0; k < 4; k++)
+            ck_assert_msg(json_object_get(pr, keys[k]), "feature %zu lacks %s", i, keys[k]);
+        ck_assert(json_is_string(json_object_get(pr, "name")));
+        const char *kind = json_string_value(json_object_get(pr, "kind"));
+        if (!strcmp(kind, "exclusion")) {
+            excl++;
+            ck_assert_ptr_nonnull(json_object_get(pr, "reason"));
+        } else if (strcmp(kind, "area")) {
+            int v = (int)json_integer_value(json_object_get(pr, "vehicle"));
+            vmin = v < vmin ? v : vmin;
+            vmax = v > vmax ? v : vmax;
+            json_t *c0 = json_array_get(json_object_get(json_object_get(json_array_get(fs, i), "geometry"), "coordinates"), 0);
+            ck_assert(json_number_value(json_array_get(c0, 2)) < 0);
+        }
+    }
+    ck_assert_int_eq(excl, r.m->n_exclusions);
+    ck_assert_int_eq(vmin, 1);
+    ck_assert_int_eq(vmax, r.p->n_vehicles);
+    json_decref(fc);
+    /* one geometry type per layer */
+    const char *want[] = {NULL, "Polygon", "MultiLineString"};
+    for (int layer = EXP_LAYER_POLYGONS; layer <= EXP_LAYER_LINES; layer++) {
+        fc = exp_plan_geojson(r.m, r.p, (exp_layer)layer);
+        fs = json_object_get(fc, "features");
+        ck_assert(json_array_size(fs) > 0);
+        for (size_t i = 0; i < json_array_size(fs); i++)
+            ck_assert_str_eq(json_string_value(json_object_get(json_object_get(json_array_get(fs, i), "geometry"), "type")),
+                             want[layer]);
+        json_decref(fc);
+    }
+    ck_assert_int_eq(exp_layer_parse("lines"), EXP_LAYER_LINES);
+    ck_assert_int_eq(exp_layer_parse("points"), -1);
+    done(&r);
+}
+END_TEST
+
+/* A lane across 180°: two parts, each ending exactly on the antimeridian, at the same
+ * latitude (RFC 7946 §3.1.9). */
+START_TEST(geojson_cuts_at_the_antimeridian)
+{
+    planned r = plan_of("examples/missions/convex.json");
+    shl_err e;
+    ck_assert(geo_frame_init(&r.m->frame, -17.0 * M_PI / 180, 179.99 * M_PI / 180, 0, &e) == SHL_OK);
+    pln_plan *p = r.p;
+    int n_vehicles = p->n_vehicles;
+    p->n_legs = 1;
+    p->legs[0] = (pln_leg){.kind = PLN_LANE, .vehicle = 0, .area = 0, .first = 0, .n = 3, .length_m = 3000};
+    p->vehicles[0].first_leg = 0;
+    p->vehicles[0].n_legs = 1;
+    for (int k = 1; k < n_vehicles; k++)
+        p->vehicles[k].n_legs = 0;
+    double ys[3] = {0, 1500, 3000}; /* east from 179.99°: 1.07 km per 0.01° here */
+    for (int i = 0; i < 3; i++) {
+        p->px[i] = 100.0 * i;
+        p->py[i] = ys[i];
+        p->pz[i] = 20;
+    }
+    p->n_points = 3;
+    json_t *fc = exp_plan_geojson(r.m, p, EXP_LAYER_LINES);
+    json_t *g = json_object_get(json_array_get(json_object_get(fc, "features"), 0), "geometry");
+    ck_assert_str_eq(json_string_value(json_object_get(g, "type")), "MultiLineString");
+    json_t *parts = json_object_get(g, "coordinates");
+    ck_assert_int_eq((int)json_array_size(parts), 2);
+    json_t *a = json_array_get(parts, 0), *b = json_array_get(parts, 1);
+    json_t *ea = json_array_get(a, json_array_size(a) - 1), *sb = json_array_get(b, 0);
+    ck_assert(json_number_value(json_array_get(ea, 0)) == 180.0);
+    ck_assert(json_number_value(json_array_get(sb, 0)) == -180.0);
+    ck_assert(fabs(json_number_value(json_array_get(ea, 1)) - json_number_value(json_array_get(sb, 1))) < 1e-12);
+    for (size_t i = 0; i < json_array_size(a); i++)
+        ck_assert(json_number_value(json_array_get(json_array_get(a, i), 0)) > 179.0);
+    for (size_t i = 0; i < json_array_size(b); i++)
+        ck_assert(json_number_value(json_array_get(json_array_get(b, i), 0)) < -179.0);
+    json_decref(fc);
+    done(&r);
+}
+END_TEST
+
+START_TEST(kml_has_folders_and_names)
+{
+    planned r = plan_of("examples/missions/three-areas.json");
+    char *k = exp_plan_kml(r.m, r.p);
+    ck_assert_ptr_nonnull(k);
+    int placemarks = 0, names = 0;
+    for (const char *s = k; (s = strstr(s, "<Placemark>")); s++) {
+        placemarks++;
+        names += !strncmp(s + 11, "<name>", 6) && s[17] != '<';
+    }
+    ck_assert_int_eq(placemarks, r.m->n_areas + r.m->n_exclusions + r.p->n_legs);
+    ck_assert_int_eq(names, placemarks);
+    ck_assert(strstr(k, "<Folder><name>areas</name>") && strstr(k, "<Folder><name>exclusions</name>"));
+    ck_assert(strstr(k, "<Folder><name>vehicle 1 (leader)</name>") && strstr(k, "<Folder><name>vehicle 2 lanes</name>"));
+    ck_assert_ptr_null(strstr(k, "vehicle 0"));
+    ck_assert(strstr(k, "<innerBoundaryIs>") || r.m->areas[0].poly.n_rings == 1);
+    ck_assert_ptr_nonnull(strstr(k, "<Style id=\"v2-turn\">"));
+    free(k);
+    done(&r);
+}
+END_TEST
+
+Suite *suite_export(void)
+{
+    Suite *s = suite_create("export");
+    TCase *tc = tcase_create("formats");
+    tcase_set_timeout(tc, 120);
+    tcase_add_test(tc, qgc_plans_follow_the_rules);
+    tcase_add_test(tc, simplify_keeps_the_fewest_within_tolerance);
+    tcase_add_test(tc, zip_is_read_by_unzip);
+    tcase_add_test(tc, geojson_properties_on_every_feature);
+    tcase_add_test(tc, geojson_cuts_at_the_antimeridian);
+    tcase_add_test(tc, kml_has_folders_and_names);
+    suite_add_tcase(s, tc);
+    return s;
+}
