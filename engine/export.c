@@ -119,6 +119,7 @@ json_t *exp_plan_json(const msn_mission *m, const pln_plan *p)
         const pln_area_summary *a = &p->areas[i];
         json_t *ja = json_object();
         json_object_set_new(ja, "name", json_string(m->areas[a->area].name));
+        json_object_set_new(ja, "area_m2", num(m->areas[a->area].area_m2));
         json_object_set_new(ja, "sweep_angle_deg", num(a->sweep_angle_rad * R2D));
         json_object_set_new(ja, "line_spacing_m", num(a->line_spacing_m));
         json_object_set_new(ja, "lanes", json_integer(a->lanes));
@@ -296,7 +297,8 @@ json_t *exp_plan_geojson(const msn_mission *m, const pln_plan *p, exp_layer laye
 {
     json_t *fc = json_object(), *fs = json_array();
     json_object_set_new(fc, "type", json_string("FeatureCollection"));
-    json_object_set_new(fc, "name", json_string(m->name));
+    /* the layer name GDAL gives it (and ogr2ogr the table): what the layer holds */
+    json_object_set_new(fc, "name", json_string(layer == EXP_LAYER_POLYGONS ? "areas" : layer == EXP_LAYER_LINES ? "legs" : "plan"));
     if (layer != EXP_LAYER_LINES) {
         for (int i = 0; i < m->n_areas; i++) {
             const msn_area *a = &m->areas[i];

@@ -232,8 +232,26 @@ static const char *geometry_kind(json_t *g)
     return t ? t : "(no type)";
 }
 
-/* One geometry of a feature named `name`; parts (MultiPolygon, GeometryCollection)
- * named name-1, name-2, … in the order met; *part counts them across the feature. */
+/* The polygons a geometry holds, so that a one-part MultiPolygon (what ogr2ogr
+ * -nlt MULTIPOLYGON and Shapefiles make of every polygon) keeps its plain name. */
+static int count_polygons(json_t *g, int depth)
+{
+    const char *t = json_string_value(json_object_get(g, "type"));
+    if (!t)
+        return 0;
+    if (!strcmp(t, "Polygon"))
+        return 1;
+    if (!strcmp(t, "MultiPolygon"))
+        return (int)json_array_size(json_object_get(g, "coordinates"));
+    int n = 0;
+    json_t *gs = json_object_get(g, "geometries");
+    for (size_t i = 0; !strcmp(t, "GeometryCollection") && depth < 4 && i < json_array_size(gs); i++)
+        n += count_polygons(json_array_get(gs, i), depth + 1);
+    return n;
+}
+
+/* One geometry of a feature named `name`; when the feature has several polygons
+ * (multi), they are named name-1, name-2, … in the order met, *part counting them. */
 static void json_geometry(ictx *c, json_t *g, const char *where, const char *name, int priority, int multi, int *part,
                           int depth)
 {
@@ -254,7 +272,7 @@ static void json_geometry(ictx *c, json_t *g, const char *where, const char *nam
             else
                 snprintf(w, sizeof w, "%s", where);
             ++*part;
-            if (multi || is_multi)
+            if (multi)
                 snprintf(pname, sizeof pname, "%.50s-%d", name, *part);
             else
                 snprintf(pname, sizeof pname, "%s", name);
@@ -267,7 +285,7 @@ static void json_geometry(ictx *c, json_t *g, const char *where, const char *nam
         json_t *gs = json_object_get(g, "geometries");
         for (size_t i = 0; i < json_array_size(gs); i++) {
             snprintf(w, sizeof w, "%s.geometries[%zu]", where, i);
-            json_geometry(c, json_array_get(gs, i), w, name, priority, 1, part, depth + 1);
+            json_geometry(c, json_array_get(gs, i), w, name, priority, multi, part, depth + 1);
         }
         if (!json_array_size(gs))
             skip(c, where, name, "an empty GeometryCollection");
@@ -363,7 +381,8 @@ static shl_code import_geojson(ictx *c, const char *text, size_t len, shl_err *e
                 char gw[64];
                 snprintf(gw, sizeof gw, "%s.geometry", where);
                 int part = 0;
-                json_geometry(c, json_object_get(f, "geometry"), gw, name, prio, 0, &part, 0);
+                json_t *g = json_object_get(f, "geometry");
+                json_geometry(c, g, gw, name, prio, count_polygons(g, 0) > 1, &part, 0);
             }
         }
     } else if (!strcmp(t, "Feature")) {
@@ -371,11 +390,12 @@ static shl_code import_geojson(ictx *c, const char *text, size_t len, shl_err *e
         feature_name(root, 0, name, sizeof name);
         json_t *pj = json_object_get(json_object_get(root, "properties"), "priority");
         int part = 0;
-        json_geometry(c, json_object_get(root, "geometry"), "geometry", name,
-                      json_is_integer(pj) ? (int)json_integer_value(pj) : 0, 0, &part, 0);
+        json_t *g = json_object_get(root, "geometry");
+        json_geometry(c, g, "geometry", name, json_is_integer(pj) ? (int)json_integer_value(pj) : 0,
+                      count_polygons(g, 0) > 1, &part, 0);
     } else {
         int part = 0;
-        json_geometry(c, root, "geometry", "area-1", 0, 0, &part, 0);
+        json_geometry(c, root, "geometry", "area", 0, count_polygons(root, 0) > 1, &part, 0);
     }
     json_decref(root);
     return rc;
@@ -563,6 +583,21 @@ static shl_code import_kml(ictx *c, const char *text, size_t len, shl_err *e)
             snprintf(name, sizeof name, "area-%d", i + 1);
         if (i >= IMP_MAX_FEATURES) {
             skip(c, where, name, "beyond the first %d placemarks", IMP_MAX_FEATURES);
+            continue;
+        }
+        /* Shoal's KML styles its keep-outs #exclusion; GDAL keeps the kind field */
+        size_t bl = (size_t)(be - b);
+        char *body = malloc(bl + 1);
+        int exclusion = 0;
+        if (body) {
+            memcpy(body, b, bl);
+            body[bl] = '\0';
+            exclusion = strstr(body, "#exclusion</styleUrl>") || strstr(body, "name=\"kind\">exclusion<") ||
+                        strstr(body, "name=\"role\">exclusion<");
+            free(body);
+        }
+        if (exclusion) {
+            skip(c, where, name, "an exclusion zone, not a search area");
             continue;
         }
         int n_poly = 0;

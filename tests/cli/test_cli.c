@@ -11,6 +11,7 @@
 #include <string.h>
 #include <unistd.h>
 
+#include "../qgc_check.h"
 #include "../test_util.h"
 
 static void expect_usage_error(const char *args, const char *part)
@@ -418,6 +419,386 @@ START_TEST(gaps_are_a_new_area_set)
 }
 END_TEST
 
+/* ---- exports through third-party readers: GDAL's ogrinfo/ogr2ogr, QGC's rules --------- */
+
+/* Runs a shell command, its stdout as a malloc'd string; fails the test when it exits
+ * non-zero. */
+static char *sh(const char *cmd)
+{
+    FILE *f = popen(cmd, "r");
+    ck_assert_msg(f != NULL, "cannot run %s", cmd);
+    size_t cap = 1 << 16, n = 0;
+    char *out = malloc(cap);
+    for (size_t k; (k = fread(out + n, 1, cap - n - 1, f)) > 0;) {
+        n += k;
+        if (cap - n < 2)
+            out = realloc(out, cap *= 2);
+    }
+    out[n] = '\0';
+    int rc = pclose(f);
+    ck_assert_msg(rc == 0, "`%s` exited %d: %.400s", cmd, rc, out);
+    return out;
+}
+
+/* Σ "Feature Count: N" of an ogrinfo -so listing. */
+static long feature_count(const char *listing)
+{
+    long sum = 0;
+    for (const char *s = listing; (s = strstr(s, "Feature Count: ")); s++)
+        sum += strtol(s + 15, NULL, 10);
+    return sum;
+}
+
+/* The number after "KEY (Real) = " in an ogrinfo -sql answer. */
+static double sql_real(const char *listing, const char *key)
+{
+    char pat[64];
+    snprintf(pat, sizeof pat, "%s (Real) = ", key);
+    const char *s = strstr(listing, pat);
+    ck_assert_msg(s != NULL, "no %s in %s", key, listing);
+    return strtod(s + strlen(pat), NULL);
+}
+
+static int gdal_present(void)
+{
+    return system("command -v ogrinfo >/dev/null 2>&1 && command -v ogr2ogr >/dev/null 2>&1") == 0;
+}
+
+static json_t *load_json(const char *path)
+{
+    json_error_t je;
+    json_t *j = json_load_file(path, 0, &je);
+    ck_assert_msg(j != NULL, "%s: %s", path, je.text);
+    return j;
+}
+
+/* three-areas planned with every export beside it, into tmpdir */
+static json_t *plan_with_exports(void)
+{
+    char args[1024];
+    snprintf(args, sizeof args,
+             "plan examples/missions/three-areas.json --out %1$s/p.json --geojson %1$s/all.json --kml %1$s/k.kml "
+             "--csv %1$s/c.csv --qgc %1$s/q",
+             tmpdir);
+    ck_assert_int_eq(tu_run_shoal(args, NULL, NULL), 0);
+    snprintf(args, sizeof args,
+             "plan examples/missions/three-areas.json --out /dev/null --geojson-layer polygons --geojson %s/polygons.json",
+             tmpdir);
+    ck_assert_int_eq(tu_run_shoal(args, NULL, NULL), 0);
+    snprintf(args, sizeof args,
+             "plan examples/missions/three-areas.json --out /dev/null --geojson-layer lines --geojson %s/lines.json", tmpdir);
+    ck_assert_int_eq(tu_run_shoal(args, NULL, NULL), 0);
+    char path[128];
+    snprintf(path, sizeof path, "%s/p.json", tmpdir);
+    return load_json(path);
+}
+
+static int legs_of(json_t *plan, const char *kind)
+{
+    int n = 0;
+    json_t *vs = json_object_get(plan, "vehicles");
+    for (size_t k = 0; k < json_array_size(vs); k++) {
+        json_t *legs = json_object_get(json_array_get(vs, k), "legs");
+        for (size_t i = 0; i < json_array_size(legs); i++)
+            n += !kind || !strcmp(json_string_value(json_object_get(json_array_get(legs, i), "kind")), kind);
+    }
+    return n;
+}
+
+START_TEST(qgc_plan_per_vehicle_numbered_from_1)
+{
+    make_tmpdir();
+    json_t *plan = plan_with_exports();
+    int nv = (int)json_array_size(json_object_get(plan, "vehicles"));
+    char path[128], why[200];
+    snprintf(path, sizeof path, "%s/q-0.plan", tmpdir);
+    ck_assert_msg(access(path, F_OK) != 0, "q-0.plan written: vehicles are 1..N");
+    for (int k = 1; k <= nv; k++) {
+        snprintf(path, sizeof path, "%s/q-%d.plan", tmpdir, k);
+        json_t *j = load_json(path);
+        qgc_counts c;
+        ck_assert_msg(qgc_check(j, &c, why, sizeof why) == 0, "%s: %s", path, why);
+        fprintf(stderr, "cli: %s: %d items, %d depth changes, %d keep-out fences\n", path, c.items, c.depth_changes,
+                c.fences_excl);
+        ck_assert(c.depth_changes >= 2 && c.fences_excl == 1);
+        json_decref(j);
+    }
+    /* generic MAVLink, the areas as inclusion fences */
+    char args[512];
+    snprintf(args, sizeof args, "plan examples/missions/three-areas.json --out /dev/null --qgc %s/g --qgc-generic --qgc-area-fence",
+             tmpdir);
+    ck_assert_int_eq(tu_run_shoal(args, NULL, NULL), 0);
+    snprintf(path, sizeof path, "%s/g-2.plan", tmpdir);
+    json_t *j = load_json(path);
+    qgc_counts c;
+    ck_assert_msg(qgc_check(j, &c, why, sizeof why) == 0, "%s: %s", path, why);
+    ck_assert_int_eq((int)json_integer_value(json_object_get(json_object_get(j, "mission"), "firmwareType")), 0);
+    ck_assert_int_eq(c.fences_incl, 3);
+    json_decref(j);
+    /* the CSV numbers vehicles 1..N too */
+    snprintf(args, sizeof args, "cut -d, -f1 %s/c.csv | sort -u | tr '\\n' ' '", tmpdir);
+    char *ids = sh(args);
+    ck_assert_str_eq(ids, "1 2 vehicle ");
+    free(ids);
+    json_decref(plan);
+    remove_tmpdir();
+}
+END_TEST
+
+/* ogrinfo reads the GeoJSON and KML exports with every feature; ogr2ogr writes a
+ * GeoPackage (on a transverse Mercator at the mission origin, scale 1) whose areas'
+ * m² and lanes' lengths match the plan summary, and Shapefiles directly from the
+ * one-geometry layers or with the documented -where recipe. */
+START_TEST(gdal_reads_the_exports)
+{
+    if (!gdal_present()) {
+        fprintf(stderr, "cli: gdal_reads_the_exports skipped: no ogrinfo (deploy/install-deps.sh installs gdal-bin)\n");
+        return;
+    }
+    make_tmpdir();
+    json_t *plan = plan_with_exports();
+    json_t *mission = json_object_get(plan, "mission");
+    int n_areas = (int)json_array_size(json_object_get(json_object_get(mission, "areas"), "features"));
+    int n_excl = (int)json_array_size(json_object_get(json_object_get(mission, "exclusions"), "features"));
+    int n_legs = legs_of(plan, NULL), n_lanes = legs_of(plan, "lane");
+    long want = n_areas + n_excl + n_legs;
+    char cmd[1024];
+    snprintf(cmd, sizeof cmd, "ogrinfo -ro -so -al %s/all.json", tmpdir);
+    char *o = sh(cmd);
+    fprintf(stderr, "cli: ogrinfo GeoJSON: %ld features (want %ld), layer \"plan\": %s\n", feature_count(o), want,
+            strstr(o, "Layer name: plan") ? "yes" : "no");
+    ck_assert_int_eq(feature_count(o), want);
+    ck_assert_ptr_nonnull(strstr(o, "Layer name: plan"));
+    free(o);
+    snprintf(cmd, sizeof cmd, "ogrinfo -ro -so -al %s/k.kml", tmpdir);
+    o = sh(cmd);
+    int layers = 0;
+    for (const char *s = o; (s = strstr(s, "Layer name: ")); s++)
+        layers++;
+    fprintf(stderr, "cli: ogrinfo KML: %d layers, %ld features (want %ld)\n", layers, feature_count(o), want);
+    ck_assert_int_eq(feature_count(o), want);
+    ck_assert(strstr(o, "Layer name: areas") && strstr(o, "Layer name: exclusions") &&
+              strstr(o, "Layer name: vehicle 1 lanes") && strstr(o, "Layer name: vehicle 2 turns"));
+    free(o);
+    /* GeoPackage: areas and legs layers, metric, against the summary */
+    double lat0 = json_number_value(json_object_get(json_object_get(mission, "origin"), "lat"));
+    double lon0 = json_number_value(json_object_get(json_object_get(mission, "origin"), "lon"));
+    char srs[160];
+    snprintf(srs, sizeof srs, "+proj=tmerc +lat_0=%.7f +lon_0=%.7f +k=1 +datum=WGS84 +units=m", lat0, lon0);
+    snprintf(cmd, sizeof cmd,
+             "ogr2ogr -f GPKG %1$s/o.gpkg %1$s/polygons.json -t_srs '%2$s' && "
+             "ogr2ogr -f GPKG -update -append %1$s/o.gpkg %1$s/lines.json -t_srs '%2$s'",
+             tmpdir, srs);
+    free(sh(cmd));
+    json_t *sa = json_object_get(json_object_get(plan, "summary"), "areas");
+    for (size_t i = 0; i < json_array_size(sa); i++) {
+        json_t *a = json_array_get(sa, i);
+        snprintf(cmd, sizeof cmd,
+                 "ogrinfo -ro %s/o.gpkg -dialect SQLite -sql \"SELECT ST_Area(geom) AS m2 FROM areas WHERE name = '%s'\"",
+                 tmpdir, json_string_value(json_object_get(a, "name")));
+        o = sh(cmd);
+        double m2 = sql_real(o, "m2"), want_m2 = json_number_value(json_object_get(a, "area_m2"));
+        fprintf(stderr, "cli: GeoPackage area %s: %.1f m² (summary %.1f)\n", json_string_value(json_object_get(a, "name")),
+                m2, want_m2);
+        ck_assert_msg(fabs(m2 - want_m2) < 1e-4 * want_m2, "%g vs %g", m2, want_m2);
+        free(o);
+    }
+    snprintf(cmd, sizeof cmd,
+             "ogrinfo -ro %s/o.gpkg -dialect SQLite -sql \"SELECT SUM(ST_Length(geom)) AS m, COUNT(*) AS n FROM legs "
+             "WHERE kind = 'lane'\"",
+             tmpdir);
+    o = sh(cmd);
+    double lanes = sql_real(o, "m");
+    double want_lanes = json_number_value(json_object_get(json_object_get(plan, "summary"), "coverage_length_m"));
+    fprintf(stderr, "cli: GeoPackage lanes: %.1f m (summary coverage_length_m %.1f)\n", lanes, want_lanes);
+    ck_assert_msg(fabs(lanes - want_lanes) < 1e-4 * want_lanes, "%g vs %g", lanes, want_lanes);
+    free(o);
+    /* Shapefiles: from the one-geometry layers, and from everything with -where */
+    snprintf(cmd, sizeof cmd,
+             "ogr2ogr -f 'ESRI Shapefile' %1$s/areas.shp %1$s/polygons.json && "
+             "ogr2ogr -f 'ESRI Shapefile' %1$s/legs.shp %1$s/lines.json && "
+             "ogr2ogr -f 'ESRI Shapefile' %1$s/lanes.shp %1$s/all.json -where \"kind = 'lane'\" && "
+             "ogrinfo -ro -so -al %1$s/lanes.shp",
+             tmpdir);
+    o = sh(cmd);
+    fprintf(stderr, "cli: Shapefile of lanes (-where): %ld features (want %d)\n", feature_count(o), n_lanes);
+    ck_assert_int_eq(feature_count(o), n_lanes);
+    free(o);
+    snprintf(cmd, sizeof cmd, "ogrinfo -ro -so -al %s/legs.shp", tmpdir);
+    o = sh(cmd);
+    ck_assert_int_eq(feature_count(o), n_legs);
+    free(o);
+    json_decref(plan);
+    remove_tmpdir();
+}
+END_TEST
+
+/* The largest distance, degrees, from a vertex of the mission document's area rings to
+ * the nearest vertex of the same ring of the imported area (rings may start anywhere
+ * and wind either way); −1 when the ring counts or sizes differ. */
+static double ring_error(json_t *want, json_t *got)
+{
+    if (json_array_size(want) != json_array_size(got))
+        return -1;
+    double worst = 0;
+    for (size_t r = 0; r < json_array_size(want); r++) {
+        json_t *a = json_array_get(want, r), *b = json_array_get(got, r);
+        if (json_array_size(a) != json_array_size(b))
+            return -1;
+        for (size_t i = 0; i < json_array_size(a); i++) {
+            double best = INFINITY;
+            for (size_t k = 0; k < json_array_size(b); k++) {
+                double dx = json_number_value(json_array_get(json_array_get(a, i), 0)) -
+                            json_number_value(json_array_get(json_array_get(b, k), 0));
+                double dy = json_number_value(json_array_get(json_array_get(a, i), 1)) -
+                            json_number_value(json_array_get(json_array_get(b, k), 1));
+                best = fmin(best, fmax(fabs(dx), fabs(dy)));
+            }
+            worst = fmax(worst, best);
+        }
+    }
+    return worst;
+}
+
+/* Imports FILE and checks its areas against the mission document's: the same names and
+ * the same polygons to 1e-7°. Returns the largest error. */
+static double import_matches_mission(const char *file, json_t *mission)
+{
+    char args[256], *out = NULL, *err = NULL;
+    snprintf(args, sizeof args, "import-areas %s", file);
+    int rc = tu_run_shoal(args, &out, &err);
+    ck_assert_msg(rc == 0, "`shoal %s` exited %d: %s", args, rc, err);
+    json_t *r = json_loads(out, 0, NULL);
+    ck_assert_msg(r != NULL, "not JSON: %.200s", out);
+    json_t *got = json_object_get(json_object_get(r, "areas"), "features");
+    json_t *want = json_object_get(json_object_get(mission, "areas"), "features");
+    ck_assert_int_eq(json_array_size(got), json_array_size(want));
+    double worst = 0;
+    for (size_t i = 0; i < json_array_size(want); i++) {
+        json_t *w = json_array_get(want, i);
+        const char *name = json_string_value(json_object_get(json_object_get(w, "properties"), "name"));
+        json_t *g = NULL;
+        for (size_t k = 0; k < json_array_size(got) && !g; k++)
+            if (!strcmp(json_string_value(json_object_get(json_object_get(json_array_get(got, k), "properties"), "name")),
+                        name))
+                g = json_array_get(got, k);
+        ck_assert_msg(g != NULL, "%s: no area %s", file, name);
+        double e = ring_error(json_object_get(json_object_get(w, "geometry"), "coordinates"),
+                              json_object_get(json_object_get(g, "geometry"), "coordinates"));
+        ck_assert_msg(e >= 0 && e <= 1e-7 + 1e-12, "%s: area %s off by %g°", file, name, e);
+        worst = fmax(worst, e);
+    }
+    json_decref(r);
+    free(out);
+    free(err);
+    return worst;
+}
+
+/* Areas exported, written again by ogr2ogr (GeoJSON with its name and crs members and
+ * bbox, MultiPolygons, KML, through a GeoPackage) and imported give the mission's
+ * polygons to 1e-7°; the import makes a mission that plans. */
+START_TEST(import_reads_what_gdal_writes)
+{
+    make_tmpdir();
+    json_t *plan = plan_with_exports();
+    json_t *mission = json_object_get(plan, "mission");
+    char path[128], cmd[1024];
+    snprintf(path, sizeof path, "%s/all.json", tmpdir);
+    double worst = import_matches_mission(path, mission);
+    fprintf(stderr, "cli: round trip, Shoal's GeoJSON export: %.3g°\n", worst);
+    snprintf(path, sizeof path, "%s/k.kml", tmpdir);
+    worst = import_matches_mission(path, mission);
+    fprintf(stderr, "cli: round trip, Shoal's KML export: %.3g°\n", worst);
+    if (gdal_present()) {
+        snprintf(cmd, sizeof cmd,
+                 "ogr2ogr -f GeoJSON %1$s/ogr.json %1$s/polygons.json -where \"kind = 'area'\" -a_srs EPSG:4326 "
+                 "-lco WRITE_BBOX=YES -nlt MULTIPOLYGON && "
+                 "ogr2ogr -f KML %1$s/ogr.kml %1$s/polygons.json -where \"kind = 'area'\" && "
+                 "ogr2ogr -f GPKG %1$s/a.gpkg %1$s/polygons.json && ogr2ogr -f GeoJSON %1$s/gpkg.json %1$s/a.gpkg",
+                 tmpdir);
+        free(sh(cmd));
+        static const char *const files[] = {"ogr.json", "ogr.kml", "gpkg.json"};
+        for (int i = 0; i < 3; i++) {
+            snprintf(path, sizeof path, "%s/%s", tmpdir, files[i]);
+            worst = import_matches_mission(path, mission);
+            fprintf(stderr, "cli: round trip, ogr2ogr's %s: %.3g°\n", files[i], worst);
+        }
+    }
+    /* the imported areas with a hydrology make a mission that plans */
+    char args[512], *out = NULL;
+    snprintf(args, sizeof args, "import-areas %s/polygons.json", tmpdir);
+    ck_assert_int_eq(tu_run_shoal(args, &out, NULL), 0);
+    json_t *r = json_loads(out, 0, NULL);
+    free(out);
+    json_t *doc = json_deep_copy(mission), *fs = json_object_get(json_object_get(r, "areas"), "features");
+    json_t *hyd = json_object_get(json_object_get(json_array_get(json_object_get(json_object_get(doc, "areas"), "features"), 0),
+                                                  "properties"),
+                                  "hydrology");
+    for (size_t i = 0; i < json_array_size(fs); i++)
+        json_object_set(json_object_get(json_array_get(fs, i), "properties"), "hydrology", hyd);
+    json_object_set(json_object_get(doc, "areas"), "features", fs);
+    snprintf(path, sizeof path, "%s/imported-mission.json", tmpdir);
+    ck_assert_int_eq(json_dump_file(doc, path, 0), 0);
+    snprintf(args, sizeof args, "plan %s --out /dev/null", path);
+    ck_assert_int_eq(tu_run_shoal(args, NULL, NULL), 0);
+    json_decref(doc);
+    json_decref(r);
+    json_decref(plan);
+    remove_tmpdir();
+}
+END_TEST
+
+/* Whatever cannot become an area is named with the reason; a file with nothing usable
+ * or in another CRS exits 2. */
+START_TEST(import_names_what_it_skips)
+{
+    make_tmpdir();
+    char path[128];
+    snprintf(path, sizeof path, "%s/mixed.json", tmpdir);
+    FILE *f = fopen(path, "w");
+    ck_assert_ptr_nonnull(f);
+    fputs("{\"type\":\"FeatureCollection\",\"name\":\"x\",\"bbox\":[0,0,1,1],"
+          "\"crs\":{\"type\":\"name\",\"properties\":{\"name\":\"urn:ogc:def:crs:OGC:1.3:CRS84\"}},\"features\":["
+          "{\"type\":\"Feature\",\"id\":7,\"properties\":{\"name\":\"two\",\"fid\":3,\"colour\":\"red\"},\"geometry\":"
+          "{\"type\":\"MultiPolygon\",\"coordinates\":[[[[-4.2,50.3],[-4.19,50.3],[-4.19,50.31],[-4.2,50.3]]],"
+          "[[[-4.1,50.3],[-4.09,50.3],[-4.09,50.31],[-4.1,50.31]]]]}},"
+          "{\"type\":\"Feature\",\"properties\":{\"name\":\"buoy\"},\"geometry\":{\"type\":\"Point\",\"coordinates\":[-4,50]}},"
+          "{\"type\":\"Feature\",\"properties\":{\"name\":\"bow-tie\"},\"geometry\":{\"type\":\"Polygon\",\"coordinates\":"
+          "[[[-4.2,50.2],[-4.19,50.21],[-4.19,50.2],[-4.2,50.21],[-4.2,50.2]]]}},"
+          "{\"type\":\"Feature\",\"properties\":null,\"geometry\":null}]}",
+          f);
+    fclose(f);
+    char args[256], *out = NULL, *err = NULL;
+    snprintf(args, sizeof args, "import-areas %s", path);
+    ck_assert_int_eq(tu_run_shoal(args, &out, &err), 0);
+    json_t *r = json_loads(out, 0, NULL);
+    json_t *fs = json_object_get(json_object_get(r, "areas"), "features");
+    ck_assert_int_eq(json_array_size(fs), 2);
+    ck_assert_str_eq(json_string_value(json_object_get(json_object_get(json_array_get(fs, 0), "properties"), "name")), "two-1");
+    ck_assert_str_eq(json_string_value(json_object_get(json_object_get(json_array_get(fs, 1), "properties"), "name")), "two-2");
+    ck_assert_int_eq(json_array_size(json_object_get(r, "skipped")), 3);
+    ck_assert_msg(strstr(err, "features[1].geometry (\"buoy\"): a Point is not an area") &&
+                      strstr(err, "features[2].geometry (\"bow-tie\"): ring 0 self-intersects") &&
+                      strstr(err, "features[3].geometry (\"area-4\"): no geometry"),
+                  "stderr: %s", err);
+    json_decref(r);
+    free(out);
+    free(err);
+    out = err = NULL;
+    /* another CRS */
+    f = fopen(path, "w");
+    fputs("{\"type\":\"FeatureCollection\",\"crs\":{\"type\":\"name\",\"properties\":{\"name\":\"urn:ogc:def:crs:EPSG::3857\"}},"
+          "\"features\":[]}",
+          f);
+    fclose(f);
+    ck_assert_int_eq(tu_run_shoal(args, &out, &err), 2);
+    ck_assert_msg(strstr(err, "crs: crs urn:ogc:def:crs:EPSG::3857 is not WGS84"), "stderr: %s", err);
+    free(out);
+    free(err);
+    remove_tmpdir();
+}
+END_TEST
+
 /* ---- shoal identify: logs the engine wrote, through the identification ------------ */
 
 static json_t *identify_json(const char *args)
@@ -626,6 +1007,13 @@ Suite *suite_cli(void)
     } else {
         fprintf(stderr, "cli: montecarlo_mpi skipped: no mpirun on PATH (deploy/install-deps.sh installs openmpi-bin)\n");
     }
+    TCase *te = tcase_create("exports");
+    tcase_set_timeout(te, 300);
+    tcase_add_test(te, qgc_plan_per_vehicle_numbered_from_1);
+    tcase_add_test(te, gdal_reads_the_exports);
+    tcase_add_test(te, import_reads_what_gdal_writes);
+    tcase_add_test(te, import_names_what_it_skips);
+    suite_add_tcase(s, te);
     TCase *ti = tcase_create("shoal identify");
     tcase_set_timeout(ti, 120);
     tcase_add_test(ti, identify_yaw_and_validate_from_a_zigzag);
