@@ -12,6 +12,7 @@
 #include <unistd.h>
 
 #include "../../engine/export.h"
+#include "../../engine/import.h"
 #include "../qgc_check.h"
 #include "../test_util.h"
 
@@ -320,6 +321,151 @@ START_TEST(kml_has_folders_and_names)
 }
 END_TEST
 
+/* ---- area import ---------------------------------------------------------------------- */
+
+static json_t *import_ok(const char *text)
+{
+    shl_err e;
+    json_t *r = imp_areas(text, strlen(text), &e);
+    ck_assert_msg(r != NULL, "%s: %s", e.field, e.msg);
+    return r;
+}
+
+static const char *area_name(json_t *r, size_t i)
+{
+    return json_string_value(
+        json_object_get(json_object_get(json_array_get(json_object_get(json_object_get(r, "areas"), "features"), i), "properties"),
+                        "name"));
+}
+
+static size_t n_areas(json_t *r)
+{
+    return json_array_size(json_object_get(json_object_get(r, "areas"), "features"));
+}
+
+/* The mission's areas exported (GeoJSON and KML) and imported are the same rings as
+ * the mission's own, to 1e-7° (holes-20km2 has holes); coordinates of 9 decimals
+ * come back within the exports' 1e-7° rounding. */
+START_TEST(import_round_trip_of_the_exports)
+{
+    planned r = plan_of("examples/missions/holes-20km2.json");
+    json_t *fc = exp_plan_geojson(r.m, r.p, EXP_LAYER_POLYGONS);
+    char *gj = json_dumps(fc, JSON_REAL_PRECISION(12));
+    char *kml = exp_plan_kml(r.m, r.p);
+    const char *texts[] = {gj, kml};
+    double worst = 0;
+    for (int t = 0; t < 2; t++) {
+        json_t *im = import_ok(texts[t]);
+        ck_assert_int_eq((int)n_areas(im), r.m->n_areas);
+        for (int a = 0; a < r.m->n_areas; a++) {
+            json_t *wg = exp_polygon_geometry(r.m, &r.m->areas[a].poly), *want = json_object_get(wg, "coordinates");
+            json_t *f = json_array_get(json_object_get(json_object_get(im, "areas"), "features"), (size_t)a);
+            ck_assert_str_eq(area_name(im, (size_t)a), r.m->areas[a].name);
+            json_t *got = json_object_get(json_object_get(f, "geometry"), "coordinates");
+            ck_assert_int_eq(json_array_size(got), r.m->areas[a].poly.n_rings);
+            for (size_t ring = 0; ring < json_array_size(want); ring++) {
+                json_t *wr = json_array_get(want, ring), *gr = json_array_get(got, ring);
+                ck_assert_int_eq(json_array_size(wr), json_array_size(gr));
+                for (size_t i = 0; i < json_array_size(wr); i++)
+                    for (int q = 0; q < 2; q++) {
+                        double d = fabs(json_number_value(json_array_get(json_array_get(wr, i), (size_t)q)) -
+                                        json_number_value(json_array_get(json_array_get(gr, i), (size_t)q)));
+                        worst = fmax(worst, d);
+                    }
+            }
+            json_decref(wg);
+        }
+        json_decref(im);
+    }
+    fprintf(stderr, "import: holes-20km2 areas exported and imported (GeoJSON, KML): largest difference %.3g°\n", worst);
+    ck_assert(worst <= 1e-7);
+    json_decref(fc);
+    free(gj);
+    free(kml);
+    /* 9-decimal input: what the exports' rounding leaves */
+    json_t *im = import_ok("{\"type\":\"Polygon\",\"coordinates\":[[[-4.123456789,50.123456789],[-4.113456781,50.123456789],"
+                           "[-4.113456781,50.133456787],[-4.123456789,50.123456789]]]}");
+    ck_assert_int_eq((int)n_areas(im), 1);
+    ck_assert_str_eq(area_name(im, 0), "area");
+    json_t *ring = json_array_get(json_object_get(json_object_get(json_array_get(json_object_get(json_object_get(im, "areas"), "features"), 0), "geometry"), "coordinates"), 0);
+    ck_assert(fabs(json_number_value(json_array_get(json_array_get(ring, 0), 0)) + 4.123456789) < 1e-12);
+    json_decref(im);
+    done(&r);
+}
+END_TEST
+
+START_TEST(import_kml_multigeometry_and_limits)
+{
+    const char *kml =
+        "<?xml version=\"1.0\"?><kml xmlns=\"http://www.opengis.net/kml/2.2\"><Document><Folder>"
+        "<Placemark><name>north &amp; south</name><MultiGeometry>"
+        "<Polygon><outerBoundaryIs><LinearRing><coordinates>-4.2,50.3,0 -4.19,50.3,0 -4.19,50.31,0 -4.2,50.3,0"
+        "</coordinates></LinearRing></outerBoundaryIs></Polygon>"
+        "<Polygon><outerBoundaryIs><LinearRing><coordinates>\n -4.1,50.3 -4.09,50.3 -4.09,50.31 -4.1,50.31 -4.1,50.3\n"
+        "</coordinates></LinearRing></outerBoundaryIs><innerBoundaryIs><LinearRing><coordinates>"
+        "-4.098,50.302 -4.092,50.302 -4.092,50.308 -4.098,50.308 -4.098,50.302</coordinates></LinearRing></innerBoundaryIs>"
+        "</Polygon></MultiGeometry></Placemark>"
+        "<Placemark><name><![CDATA[wreck]]></name><Point><coordinates>-4,50</coordinates></Point></Placemark>"
+        "<Placemark><name>open</name><Polygon><outerBoundaryIs><LinearRing><coordinates>-4.3,50.3 -4.29,50.3"
+        "</coordinates></LinearRing></outerBoundaryIs></Polygon></Placemark>"
+        "</Folder></Document></kml>";
+    json_t *r = import_ok(kml);
+    ck_assert_int_eq((int)n_areas(r), 2);
+    ck_assert_str_eq(area_name(r, 0), "north & south-1");
+    ck_assert_str_eq(area_name(r, 1), "north & south-2");
+    json_t *g = json_object_get(json_array_get(json_object_get(json_object_get(r, "areas"), "features"), 1), "geometry");
+    ck_assert_int_eq(json_array_size(json_object_get(g, "coordinates")), 2); /* the hole */
+    json_t *sk = json_object_get(r, "skipped");
+    ck_assert_int_eq(json_array_size(sk), 2);
+    ck_assert_str_eq(json_string_value(json_object_get(json_array_get(sk, 0), "name")), "wreck");
+    ck_assert(strstr(json_string_value(json_object_get(json_array_get(sk, 0), "reason")), "Point"));
+    ck_assert(strstr(json_string_value(json_object_get(json_array_get(sk, 1), "reason")), "fewer than 3"));
+    json_decref(r);
+    /* 40 polygons: 32 areas, the rest named; names made unique */
+    size_t cap = 1 << 16, n = 0;
+    char *t = malloc(cap);
+    n += (size_t)snprintf(t + n, cap - n, "{\"type\":\"FeatureCollection\",\"features\":[");
+    for (int i = 0; i < 40; i++)
+        n += (size_t)snprintf(t + n, cap - n,
+                              "%s{\"type\":\"Feature\",\"properties\":{\"name\":\"same\"},\"geometry\":{\"type\":\"Polygon\","
+                              "\"coordinates\":[[[%.3f,50],[%.3f,50],[%.3f,50.001],[%.3f,50]]]}}",
+                              i ? "," : "", -4 + 0.01 * i, -3.999 + 0.01 * i, -3.999 + 0.01 * i, -4 + 0.01 * i);
+    snprintf(t + n, cap - n, "]}");
+    r = import_ok(t);
+    ck_assert_int_eq((int)n_areas(r), MSN_MAX_AREAS);
+    ck_assert_str_eq(area_name(r, 0), "same");
+    ck_assert_str_eq(area_name(r, 1), "same-2");
+    ck_assert_int_eq((int)json_array_size(json_object_get(r, "skipped")), 40 - MSN_MAX_AREAS);
+    ck_assert(strstr(json_string_value(json_object_get(json_array_get(json_object_get(r, "skipped"), 0), "reason")),
+                     "more than 32 areas"));
+    json_decref(r);
+    free(t);
+    /* a ring beyond the mission's vertex limit */
+    cap = 64 * (PLY_MAX_POINTS + 8);
+    t = malloc(cap);
+    n = (size_t)snprintf(t, cap, "{\"type\":\"Polygon\",\"coordinates\":[[");
+    for (int i = 0; i <= PLY_MAX_POINTS + 1; i++)
+        n += (size_t)snprintf(t + n, cap - n, "%s[%.6f,%.6f]", i ? "," : "", -4 + 0.01 * cos(i * 2 * M_PI / 1100),
+                              50 + 0.01 * sin(i * 2 * M_PI / 1100));
+    snprintf(t + n, cap - n, "]]}");
+    r = import_ok(t);
+    ck_assert_int_eq((int)n_areas(r), 0);
+    ck_assert(strstr(json_string_value(json_object_get(json_array_get(json_object_get(r, "skipped"), 0), "reason")),
+                     "more than 1024 vertices"));
+    json_decref(r);
+    free(t);
+    /* what is not an import at all */
+    shl_err e;
+    ck_assert_ptr_null(imp_areas("hello", 5, &e));
+    ck_assert_int_eq(e.code, SHL_EINVAL);
+    ck_assert_ptr_null(imp_areas("{\"a\":1}", 7, &e));
+    ck_assert_ptr_null(imp_areas("<html></html>", 13, &e));
+    ck_assert_ptr_null(imp_areas("{\0}", 3, &e));
+    ck_assert_ptr_null(imp_areas("{}", IMP_MAX_BYTES + 1, &e)); /* the length is checked first */
+    ck_assert_int_eq(e.code, SHL_ERANGE);
+}
+END_TEST
+
 Suite *suite_export(void)
 {
     Suite *s = suite_create("export");
@@ -331,6 +477,8 @@ Suite *suite_export(void)
     tcase_add_test(tc, geojson_properties_on_every_feature);
     tcase_add_test(tc, geojson_cuts_at_the_antimeridian);
     tcase_add_test(tc, kml_has_folders_and_names);
+    tcase_add_test(tc, import_round_trip_of_the_exports);
+    tcase_add_test(tc, import_kml_multigeometry_and_limits);
     suite_add_tcase(s, tc);
     return s;
 }

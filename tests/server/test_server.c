@@ -23,6 +23,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "../qgc_check.h"
 #include "../test_util.h"
 
 /* ---- a websocket client ---------------------------------------------------------------- */
@@ -1105,6 +1106,99 @@ START_TEST(static_files_hostile_paths)
 }
 END_TEST
 
+/* The exports over the API: a .plan per vehicle (1..N) and all of them as a zip that
+ * unzip reads, each through QGC's rules; the options' errors; the GeoJSON layers; the
+ * area import from the plan's own KML and GeoJSON, and what it refuses. */
+START_TEST(exports_and_area_import)
+{
+    tu_server s;
+    tu_start(&s, 1, NULL);
+    int64_t plan = tu_mission_and_plan(&s, "examples/missions/three-areas.json", NULL);
+    char url[256], why[200];
+    qgc_counts c;
+    snprintf(url, sizeof url, "/api/plans/%lld/export?format=qgc&vehicle=2", (long long)plan);
+    json_t *j = tu_http_json(&s, "GET", url, NULL, 200);
+    ck_assert_msg(qgc_check(j, &c, why, sizeof why) == 0, "%s", why);
+    ck_assert(c.depth_changes >= 2 && c.fences_excl == 1);
+    ck_assert_int_eq((int)json_integer_value(json_object_get(json_object_get(j, "mission"), "firmwareType")), 3);
+    json_decref(j);
+    snprintf(url, sizeof url, "/api/plans/%lld/export?format=qgc&vehicle=1&firmware=generic&fence=areas", (long long)plan);
+    j = tu_http_json(&s, "GET", url, NULL, 200);
+    ck_assert_msg(qgc_check(j, &c, why, sizeof why) == 0, "%s", why);
+    ck_assert_int_eq(c.fences_incl, 3);
+    ck_assert_int_eq((int)json_integer_value(json_object_get(json_object_get(j, "mission"), "firmwareType")), 0);
+    json_decref(j);
+    static const char *const bad[][2] = {{"vehicle=0", "vehicle"}, {"vehicle=3", "vehicle"}, {"vehicle=1.5", "vehicle"},
+                                         {"firmware=px4", "firmware"}, {"fence=circles", "fence"}};
+    for (int i = 0; i < 5; i++) {
+        snprintf(url, sizeof url, "/api/plans/%lld/export?format=qgc&%s", (long long)plan, bad[i][0]);
+        expect_error(&s, "GET", url, NULL, NULL, 0, NULL, 400, bad[i][1]);
+    }
+    snprintf(url, sizeof url, "/api/plans/%lld/export?format=geojson&layer=points", (long long)plan);
+    expect_error(&s, "GET", url, NULL, NULL, 0, NULL, 400, "layer");
+    snprintf(url, sizeof url, "/api/plans/%lld/export?format=geojson&layer=lines", (long long)plan);
+    j = tu_http_json(&s, "GET", url, NULL, 200);
+    json_t *fs = json_object_get(j, "features");
+    for (size_t i = 0; i < json_array_size(fs); i++) {
+        json_t *f = json_array_get(fs, i);
+        ck_assert_str_eq(json_string_value(json_object_get(json_object_get(f, "geometry"), "type")), "MultiLineString");
+        int v = (int)json_integer_value(json_object_get(json_object_get(f, "properties"), "vehicle"));
+        ck_assert(v == 1 || v == 2);
+    }
+    json_decref(j);
+    /* every vehicle: a zip, read by unzip */
+    if (system("command -v curl >/dev/null 2>&1 && command -v unzip >/dev/null 2>&1") == 0) {
+        char cmd[640];
+        snprintf(cmd, sizeof cmd,
+                 "curl -sf -o %1$s/all.zip 'http://127.0.0.1:%2$d/api/plans/%3$lld/export?format=qgc&vehicle=all' && "
+                 "unzip -tq %1$s/all.zip >/dev/null && cd %1$s && unzip -oq all.zip",
+                 s.dir, s.port, (long long)plan);
+        ck_assert_msg(system(cmd) == 0, "%s", cmd);
+        for (int k = 1; k <= 2; k++) {
+            char path[160];
+            snprintf(path, sizeof path, "%s/plan-%lld-vehicle-%d.plan", s.dir, (long long)plan, k);
+            json_error_t je;
+            j = json_load_file(path, 0, &je);
+            ck_assert_msg(j != NULL, "%s: %s", path, je.text);
+            ck_assert_msg(qgc_check(j, &c, why, sizeof why) == 0, "%s: %s", path, why);
+            fprintf(stderr, "server: %s from the zip: %d items\n", path, c.items);
+            json_decref(j);
+        }
+        snprintf(cmd, sizeof cmd, "unzip -Z1 %s/all.zip | wc -l | tr -d ' \\n' | grep -qx 2", s.dir);
+        ck_assert_msg(system(cmd) == 0, "the zip does not hold 2 files");
+    } else {
+        fprintf(stderr, "server: the zip of plans not read: no curl or unzip (deploy/install-deps.sh installs them)\n");
+    }
+    /* the plan's own KML and GeoJSON give the mission's three areas back */
+    static const char *const fmts[] = {"kml", "geojson"};
+    for (int i = 0; i < 2; i++) {
+        snprintf(url, sizeof url, "/api/plans/%lld/export?format=%s", (long long)plan, fmts[i]);
+        char *body = NULL, *out = NULL;
+        ck_assert_int_eq(tu_http(&s, "GET", url, NULL, NULL, 0, NULL, &body), 200);
+        int st = tu_http(&s, "POST", "/api/import/areas", i ? "application/geo+json" : "application/vnd.google-earth.kml+xml",
+                         body, strlen(body), NULL, &out);
+        ck_assert_msg(st == 200, "import %s: %d %.300s", fmts[i], st, out);
+        j = json_loads(out, 0, NULL);
+        ck_assert_int_eq(json_array_size(json_object_get(json_object_get(j, "areas"), "features")), 3);
+        ck_assert(json_array_size(json_object_get(j, "skipped")) >= 1); /* the exclusion, and the legs */
+        json_decref(j);
+        free(body);
+        free(out);
+    }
+    const char *point = "{\"type\":\"Feature\",\"properties\":{\"name\":\"buoy\"},\"geometry\":{\"type\":\"Point\",\"coordinates\":[-4,50]}}";
+    char *out = NULL;
+    ck_assert_int_eq(tu_http(&s, "POST", "/api/import/areas", "application/json", point, strlen(point), NULL, &out), 422);
+    j = json_loads(out, 0, NULL);
+    ck_assert_str_eq(json_string_value(json_object_get(json_object_get(j, "error"), "field")), "geometry");
+    ck_assert_int_eq(json_array_size(json_object_get(j, "skipped")), 1);
+    json_decref(j);
+    free(out);
+    expect_error(&s, "POST", "/api/import/areas", "text/plain", "hello", 5, NULL, 422, "body");
+    tu_stop(&s, SIGTERM);
+    tu_cleanup(&s);
+}
+END_TEST
+
 Suite *suite_server(void)
 {
     Suite *s = suite_create("server");
@@ -1122,6 +1216,7 @@ Suite *suite_server(void)
     tcase_add_test(tc, access_tokens_and_roles);
     tcase_add_test(tc, limits_rate_cors_and_bind);
     tcase_add_test(tc, static_files_hostile_paths);
+    tcase_add_test(tc, exports_and_area_import);
     suite_add_tcase(s, tc);
     return s;
 }
