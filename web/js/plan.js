@@ -45,6 +45,19 @@ export function drawLegs(plan, opts = {}) {
   return groups;
 }
 
+// The QGroundControl export: one vehicle's .plan (vehicles 1..N, 1 the leader, as the
+// server numbers them) or every vehicle's in a zip; one link, its target chosen beside it.
+function qgcExport(id, n) {
+  const target = (v) => (v === 'all'
+    ? { href: withToken(`/api/plans/${id}/export?format=qgc&vehicle=all`), download: `plan-${id}-qgc.zip` }
+    : { href: withToken(`/api/plans/${id}/export?format=qgc&vehicle=${v}`), download: `plan-${id}-vehicle-${v}.plan` });
+  const link = h('a', { class: 'button', ...target('all') }, 'QGC .plan');
+  const pick = h('select', { title: 'Which vehicle\'s QGroundControl plan', onchange: (e) => Object.assign(link, target(e.target.value)) },
+    h('option', { value: 'all' }, 'every vehicle (zip)'),
+    Array.from({ length: n }, (_, i) => h('option', { value: String(i + 1) }, `vehicle ${i + 1}${i === 0 ? ' (leader)' : ''}`)));
+  return h('span', { class: 'qgc-export' }, link, pick);
+}
+
 export async function enterPlan(ctx, params) {
   const { map, panel } = ctx;
   ctx.setMapMode('plain');
@@ -91,7 +104,8 @@ export async function enterPlan(ctx, params) {
       (s.areas || []).map((a) => h('tr', {}, h('td', {}, a.name), h('td', { class: 'num' }, a.lanes), h('td', { class: 'num' }, `${fmt(a.line_spacing_m, 1)} m`),
         h('td', { class: 'num' }, `${fmt(a.sweep_angle_deg, 0)}°`), h('td', { class: 'num', title: (a.objects || []).map((o) => `${o.class}: ${o.pod}`).join(', ') }, fmt(a.pod_expected, 3))))),
     h('h4', {}, 'Export'),
-    h('div', { class: 'toolbar' }, ['geojson', 'kml', 'csv', 'qgc'].map((f) => h('a', { class: 'button', href: withToken(`/api/plans/${id}/export?format=${f}`), download: `plan-${id}.${f === 'qgc' ? 'plan' : f}` }, f === 'qgc' ? 'QGC .plan' : f.toUpperCase()))),
+    h('div', { class: 'toolbar' }, ['geojson', 'kml', 'csv'].map((f) => h('a', { class: 'button', href: withToken(`/api/plans/${id}/export?format=${f}`), download: `plan-${id}.${f}` }, f.toUpperCase())),
+      qgcExport(id, (plan.vehicles || []).length)),
     h('div', { class: 'toolbar' }, h('button', { id: 'replan', class: 'write', title: 'Run the planners again on the mission as it is now', onclick: replan }, 'Plan the current revision again'),
       h('a', { class: 'button', href: `#/missions/${p.mission_id}` }, 'Edit the mission')),
     h('h4', {}, 'Simulated run'),
