@@ -973,18 +973,24 @@ static int cmd_plan(int argc, char **argv)
 
 /* shoal import-areas FILE: areas from another tool's GeoJSON or KML (import.h) as the
  * area FeatureCollection of a mission document, what was left out on stderr. */
+static void usage_import(FILE *f)
+{
+    fputs("usage: shoal import-areas FILE.geojson|FILE.kml [--out AREAS.json]\n"
+          "  Reads search areas from GeoJSON (a FeatureCollection, Feature or geometry; Polygons,\n"
+          "  MultiPolygons split into NAME-1, NAME-2 …; a crs member must be CRS84/EPSG:4326) or KML\n"
+          "  (Placemarks with a Polygon or a MultiGeometry of Polygons) and writes\n"
+          "  {\"areas\": FeatureCollection, \"skipped\": […]} — add each area's hydrology for a\n"
+          "  mission. Each feature left out is named on stderr with the reason; exit 2 when none is\n"
+          "  usable.\n",
+          f);
+}
+
 static int cmd_import_areas(int argc, char **argv)
 {
-    if (argc < 3 || !strcmp(argv[2], "--help") || !strcmp(argv[2], "-h")) {
-        fprintf(argc < 3 ? stderr : stdout,
-                "usage: shoal import-areas FILE.geojson|FILE.kml [--out AREAS.json]\n"
-                "  Reads search areas from GeoJSON (a FeatureCollection, Feature or geometry; Polygons,\n"
-                "  MultiPolygons split into NAME-1, NAME-2 …; a crs member must be CRS84/EPSG:4326) or KML\n"
-                "  (Placemarks with a Polygon or a MultiGeometry of Polygons) and writes\n"
-                "  {\"areas\": FeatureCollection, \"skipped\": […]} — add each area's hydrology for a\n"
-                "  mission. Each feature left out is named on stderr with the reason; exit 2 when none is\n"
-                "  usable.\n");
-        return argc < 3 ? EXIT_USAGE : 0;
+    int help = argc >= 3 && (!strcmp(argv[2], "--help") || !strcmp(argv[2], "-h"));
+    if (argc < 3 || help) {
+        usage_import(help ? stdout : stderr);
+        return help ? 0 : EXIT_USAGE;
     }
     const char *in = argv[2], *out = "-";
     for (int i = 3; i < argc; i++) {

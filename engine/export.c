@@ -32,15 +32,22 @@ void exp_ned(const msn_mission *m, double lon, double lat, double *x, double *y)
     *y = ned[1];
 }
 
+/* [lon, lat, v] rounded to 1e-7° (about 1 cm) and 1 cm. */
+static json_t *lonlat_z(double lon, double lat, double v)
+{
+    json_t *a = json_array();
+    json_array_append_new(a, json_real(round(lon * 1e7) / 1e7));
+    json_array_append_new(a, json_real(round(lat * 1e7) / 1e7));
+    json_array_append_new(a, json_real(round(v * 100) / 100));
+    return a;
+}
+
+/* A plan JSON path point: lon, lat and depth (positive down, as the planner works). */
 static json_t *point(const msn_mission *m, double x, double y, double z)
 {
     double lon, lat;
     exp_lonlat(m, x, y, &lon, &lat);
-    json_t *a = json_array();
-    json_array_append_new(a, json_real(round(lon * 1e7) / 1e7));
-    json_array_append_new(a, json_real(round(lat * 1e7) / 1e7));
-    json_array_append_new(a, json_real(round(z * 100) / 100));
-    return a;
+    return lonlat_z(lon, lat, z);
 }
 
 static json_t *leg_path(const msn_mission *m, const pln_plan *p, const pln_leg *l)
@@ -183,13 +190,11 @@ json_t *exp_polygon_geometry(const msn_mission *m, const ply_polygon *p)
 
 int exp_layer_parse(const char *s)
 {
-    if (!s || !strcmp(s, "all"))
-        return EXP_LAYER_ALL;
-    if (!strcmp(s, "polygons"))
-        return EXP_LAYER_POLYGONS;
-    if (!strcmp(s, "lines"))
-        return EXP_LAYER_LINES;
-    return -1;
+    static const char *const names[] = {"all", "polygons", "lines"}; /* in exp_layer's order */
+    for (int i = 0; s && i < 3; i++)
+        if (!strcmp(s, names[i]))
+            return i;
+    return s ? -1 : EXP_LAYER_ALL;
 }
 
 static json_t *str_or_null(const char *s)
@@ -218,15 +223,6 @@ static json_t *base_props(const char *role, const char *kind, int vehicle, const
     json_object_set_new(pr, "area", str_or_null(area));
     json_object_set_new(pr, "name", json_string(name));
     return pr;
-}
-
-static json_t *lonlat_z(double lon, double lat, double elev)
-{
-    json_t *a = json_array();
-    json_array_append_new(a, json_real(round(lon * 1e7) / 1e7));
-    json_array_append_new(a, json_real(round(lat * 1e7) / 1e7));
-    json_array_append_new(a, json_real(round(elev * 100) / 100));
-    return a;
 }
 
 /* A leg as a list of line parts: one, or more where it crosses the antimeridian

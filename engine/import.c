@@ -403,6 +403,17 @@ static shl_code import_geojson(ictx *c, const char *text, size_t len, shl_err *e
 
 /* ---- KML ------------------------------------------------------------------------------- */
 
+/* Where the local name of the element name at n starts: after a namespace prefix
+ * ("kml:Polygon" → "Polygon"). */
+static const char *local_name(const char *n, const char *end)
+{
+    const char *colon = NULL;
+    for (const char *r = n; r < end && (isalnum((unsigned char)*r) || *r == '_' || *r == ':' || *r == '-'); r++)
+        if (*r == ':')
+            colon = r;
+    return colon ? colon + 1 : n;
+}
+
 /* The next element `tag` (with or without attributes, any namespace prefix) in
  * [s, end): *body the start of its content, *body_end the start of its closing tag,
  * returns where the element ends; NULL when there is none. A self-closed element has
@@ -414,12 +425,7 @@ static const char *kml_find(const char *s, const char *end, const char *tag, con
         p = memchr(p, '<', (size_t)(end - p));
         if (!p)
             return NULL;
-        const char *q = p + 1, *colon = NULL;
-        for (const char *r = q; r < end && (isalnum((unsigned char)*r) || *r == '_' || *r == ':' || *r == '-'); r++)
-            if (*r == ':')
-                colon = r;
-        if (colon)
-            q = colon + 1;
+        const char *q = local_name(p + 1, end);
         if ((size_t)(end - q) <= tl || strncmp(q, tag, tl) ||
             !(q[tl] == '>' || q[tl] == '/' || isspace((unsigned char)q[tl])))
             continue;
@@ -437,12 +443,7 @@ static const char *kml_find(const char *s, const char *end, const char *tag, con
                 return NULL;
             if (r[1] != '/')
                 continue;
-            const char *n = r + 2, *c2 = NULL;
-            for (const char *x = n; x < end && (isalnum((unsigned char)*x) || *x == '_' || *x == ':' || *x == '-'); x++)
-                if (*x == ':')
-                    c2 = x;
-            if (c2)
-                n = c2 + 1;
+            const char *n = local_name(r + 2, end);
             if ((size_t)(end - n) > tl && !strncmp(n, tag, tl) && (n[tl] == '>' || isspace((unsigned char)n[tl]))) {
                 const char *close = memchr(n, '>', (size_t)(end - n));
                 if (!close)
