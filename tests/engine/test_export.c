@@ -81,10 +81,10 @@ static void check_example_plans(const char *path)
         fprintf(stderr, "%s vehicle %d: %d path points, %d .plan items, %d depth changes, %d keep-out fences\n", path,
                 k + 1, raw, c.items, c.depth_changes, c.fences_excl);
         ck_assert_int_eq(c.depth_changes, dz);
-        int holes = 0; /* every keep-out is an exclusion fence: the exclusions and the holes */
+        int n_holes = 0; /* every keep-out is an exclusion fence: the exclusions and the holes */
         for (int a = 0; a < r.m->n_areas; a++)
-            holes += r.m->areas[a].poly.n_rings - 1;
-        ck_assert_int_eq(c.fences_excl, r.m->n_exclusions + holes);
+            n_holes += r.m->areas[a].poly.n_rings - 1;
+        ck_assert_int_eq(c.fences_excl, r.m->n_exclusions + n_holes);
         ck_assert_int_eq(c.fences_incl, 0);
         ck_assert(c.max_alt <= 0 && c.min_alt < 0); /* below the surface, negative */
         /* the waypoints' path, back in the mission frame */
