@@ -112,6 +112,15 @@ static void check_example_plans(const char *path)
                         bi = s;
                     }
                 }
+                /* a path that passes near itself can lead the search astray: then
+                 * the whole path is searched and the search goes on from there */
+                for (int s2 = 0; best > EXP_QGC_TOL_M && s2 + 1 < n; s2++) {
+                    double d = dist_seg(r.p->px[at], r.p->py[at], r.p->pz[at], w[s2], w[s2 + 1]);
+                    if (d < best) {
+                        best = d;
+                        bi = s2;
+                    }
+                }
                 from = bi;
                 worst = fmax(worst, best);
             }
