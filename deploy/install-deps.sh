@@ -9,12 +9,13 @@ set -euo pipefail
 # subunit dependency, whose pkg-config file Check's links against), OpenMPI (shoal
 # montecarlo under mpirun) and the tools the tests, benchmarks and `make fuzz` (clang,
 # for libFuzzer) use; gdal-bin's ogrinfo and ogr2ogr are the suite's independent reader
-# of the GeoJSON and KML exports, curl and unzip fetch and read the zip of .plan files.
+# of the GeoJSON and KML exports, curl and unzip fetch and read the zip of .plan files;
+# Debian's python3 with shapely and pyproj measures plans against keep-outs.
 PKGS=(build-essential pkg-config
       libjansson-dev libmicrohttpd-dev libsqlite3-dev sqlite3 libwebsockets-dev
       check libsubunit-dev valgrind wrk clang
       openmpi-bin libopenmpi-dev
-      chromium gdal-bin curl unzip)
+      chromium gdal-bin curl unzip python3 python3-shapely python3-pyproj)
 # Node.js runs npm and the browser tests; a machine may have it from elsewhere (with its
 # own npm), and Debian's npm package would clash with that one.
 command -v node >/dev/null 2>&1 || PKGS+=(nodejs)

@@ -90,6 +90,7 @@ END_TEST
 typedef struct zone_ref {
     ply_polygon poly; /* the ring alone */
     double clearance;
+    double x0, y0, x1, y1; /* its box, to pass over what is far */
 } zone_ref;
 
 typedef struct measure {
@@ -116,7 +117,23 @@ static int zone_refs(const msn_mission *m, const pln_plan *p, zone_ref *z)
             ck_assert(ply_add_ring(&z[n].poly, q->pts + q->ring_start[r], ply_ring_size(q, r), NULL) == SHL_OK);
             z[n].clearance = p->clearance_m;
         }
+    for (int k = 0; k < n; k++) {
+        z[k].x0 = z[k].y0 = INFINITY;
+        z[k].x1 = z[k].y1 = -INFINITY;
+        for (int i = 0; i < ply_ring_size(&z[k].poly, 0); i++) {
+            z[k].x0 = fmin(z[k].x0, z[k].poly.pts[i].x);
+            z[k].x1 = fmax(z[k].x1, z[k].poly.pts[i].x);
+            z[k].y0 = fmin(z[k].y0, z[k].poly.pts[i].y);
+            z[k].y1 = fmax(z[k].y1, z[k].poly.pts[i].y);
+        }
+    }
     return n;
+}
+
+/* 1 when (x, y) is farther than d outside zone z's box: nothing to measure. */
+static int far_from(const zone_ref *z, double x, double y, double d)
+{
+    return x < z->x0 - d || x > z->x1 + d || y < z->y0 - d || y > z->y1 + d;
 }
 
 /* Signed distance to a zone's ring by poly.c: negative inside. */
@@ -159,6 +176,8 @@ static measure measure_plan(const msn_mission *m, const pln_plan *p)
                 for (int s = 0; s < ns; s++) {
                     double t = (s + 0.5) / ns, x = ax + t * (bx - ax), y = ay + t * (by - ay), ds = L / ns;
                     for (int k = 0; k < nz; k++) {
+                        if (far_from(&z[k], x, y, z[k].clearance + 1))
+                            continue;
                         double d = zone_dist(&z[k], x, y);
                         if (d < -tol)
                             leg_in += ds;
@@ -195,7 +214,7 @@ static measure measure_plan(const msn_mission *m, const pln_plan *p)
                 continue;
             int kept = 0;
             for (int k = 0; k < nz && !kept; k++)
-                kept = zone_dist(&z[k], x, y) < z[k].clearance;
+                kept = !far_from(&z[k], x, y, z[k].clearance + 1) && zone_dist(&z[k], x, y) < z[k].clearance;
             if (kept)
                 continue;
             allowed++;
@@ -523,6 +542,39 @@ START_TEST(a_drift_into_a_keepout_is_an_event_and_the_vehicle_leaves)
 }
 END_TEST
 
+/* The examples' plans from the real `shoal`, read by GEOS (shapely) on a transverse
+ * Mercator projection: an independent reader of the exported plan JSON. */
+START_TEST(shapely_finds_no_leg_in_a_keepout)
+{
+    static const char *const names[] = {"holes-20km2", "wreck", "coastal", "three-areas"};
+    char dir[] = "/tmp/shoal-kos-XXXXXX", cmd[768];
+    ck_assert_ptr_nonnull(mkdtemp(dir));
+    for (size_t i = 0; i < sizeof names / sizeof names[0]; i++) {
+        snprintf(cmd, sizeof cmd, "plan examples/missions/%s.json --out %s/p.json", names[i], dir);
+        ck_assert_int_eq(tu_run_shoal(cmd, NULL, NULL), 0);
+        snprintf(cmd, sizeof cmd, "/usr/bin/python3 tests/engine/keepout_check.py examples/missions/%s.json %s/p.json",
+                 names[i], dir);
+        FILE *p = popen(cmd, "r");
+        ck_assert_ptr_nonnull(p);
+        char line[2048] = "";
+        char *got = fgets(line, sizeof line, p);
+        ck_assert_int_eq(pclose(p), 0);
+        ck_assert_msg(got != NULL, "%s: no answer from %s", names[i], cmd);
+        json_error_t je;
+        json_t *j = json_loads(line, 0, &je);
+        ck_assert_msg(j != NULL, "%s: %s", names[i], line);
+        double in = json_number_value(json_object_get(j, "inside_m"));
+        double within = json_number_value(json_object_get(j, "within_clearance_m"));
+        fprintf(stderr, "keepout: shapely on %s: %d zones, %.2f m inside, %.2f m within a clearance\n", names[i],
+                (int)json_integer_value(json_object_get(j, "zones")), in, within);
+        ck_assert_msg(in == 0 && within == 0, "%s: %s", names[i], line);
+        json_decref(j);
+    }
+    snprintf(cmd, sizeof cmd, "rm -rf %s", dir);
+    ck_assert_int_eq(system(cmd), 0);
+}
+END_TEST
+
 Suite *suite_keepout(void)
 {
     Suite *s = suite_create("keepout");
@@ -530,6 +582,7 @@ Suite *suite_keepout(void)
     tcase_set_timeout(tc, 900);
     tcase_add_test(tc, rounded_inflation_is_exact);
     tcase_add_test(tc, examples_stay_out);
+    tcase_add_test(tc, shapely_finds_no_leg_in_a_keepout);
     tcase_add_test(tc, refusals_name_the_cause);
     tcase_add_test(tc, a_drift_into_a_keepout_is_an_event_and_the_vehicle_leaves);
     tcase_add_test(tc, random_missions_never_enter_a_keepout);
