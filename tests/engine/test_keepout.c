@@ -362,6 +362,17 @@ START_TEST(random_missions_never_enter_a_keepout)
         }
         planned++;
         measure me = measure_plan(m, p);
+        if (getenv("KO_DEBUG") && me.inside_m > 0) {
+            fprintf(stderr, "mission %d: launch %.1f %.1f clearance %.2f\n", i, m->launch_x, m->launch_y, p->clearance_m);
+            for (int q = 0; q < p->n_warnings; q++)
+                fprintf(stderr, "  %s\n", p->warnings[q]);
+            for (int z = 0; z < m->n_exclusions; z++) {
+                fprintf(stderr, "  exclusion %d (clearance %.1f):", z, m->exclusion_info[z].clearance_m);
+                for (int q = 0; q < ply_ring_size(&m->exclusions[z], 0); q++)
+                    fprintf(stderr, " %.0f,%.0f", m->exclusions[z].pts[q].x, m->exclusions[z].pts[q].y);
+                fprintf(stderr, "\n");
+            }
+        }
         if (me.inside_m + me.within_m > 0) {
             /* never silently: the plan says infeasible and names it */
             ck_assert_msg(!p->feasible && has_keepout_warning(p),
