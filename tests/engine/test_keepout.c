@@ -499,6 +499,35 @@ START_TEST(refusals_name_the_cause)
 }
 END_TEST
 
+/* Replans keep out too: a lost vehicle's lanes handed round, and a documentation
+ * pattern over a contact right at a hole's edge, measured again. */
+START_TEST(replans_stay_out)
+{
+    msn_mission *m = load_mission("examples/missions/holes-20km2.json");
+    pln_plan *p = malloc(sizeof *p);
+    veh_model *vm = tu_load_model(m->fleet.vehicle);
+    shl_err e;
+    ck_assert(pln_plan_mission(m, vm, p, &e) == SHL_OK);
+    ck_assert(pln_replan_lost(m, p, 2, 0.3 * p->duration_s, &e) == SHL_OK);
+    measure me = measure_plan(m, p);
+    fprintf(stderr, "keepout: holes-20km2 after losing vehicle 3: %.1f m inside, %.1f m within (%s)\n", me.inside_m,
+            me.within_m, me.worst);
+    ck_assert(me.inside_m == 0 && me.within_m == 0);
+    ck_assert_double_eq(p->keepout_m, 0);
+    /* a contact on the edge of the area's first hole */
+    const ply_polygon *a = &m->areas[0].poly;
+    ply_pt c = a->pts[a->ring_start[1]];
+    ck_assert(pln_insert_document(m, p, 0, c.x, c.y, 0.2 * p->duration_s, &e) == SHL_OK);
+    me = measure_plan(m, p);
+    fprintf(stderr, "keepout: and documenting a contact on a hole's edge: %.1f m inside, %.1f m within (%s)\n",
+            me.inside_m, me.within_m, me.worst);
+    ck_assert(me.inside_m == 0 && me.within_m == 0);
+    free(vm);
+    free(p);
+    free(m);
+}
+END_TEST
+
 /* A vehicle whose navigation loses bottom lock in a 1.1 m/s current across its lanes
  * drifts off its estimated track into the wreck's keep-out: each entry is an event, the
  * guidance turns it straight out, and an exit follows. Through the real `shoal`. */
@@ -595,6 +624,7 @@ Suite *suite_keepout(void)
     tcase_add_test(tc, examples_stay_out);
     tcase_add_test(tc, shapely_finds_no_leg_in_a_keepout);
     tcase_add_test(tc, refusals_name_the_cause);
+    tcase_add_test(tc, replans_stay_out);
     tcase_add_test(tc, a_drift_into_a_keepout_is_an_event_and_the_vehicle_leaves);
     tcase_add_test(tc, random_missions_never_enter_a_keepout);
     suite_add_tcase(s, tc);
