@@ -141,6 +141,7 @@ json_t *exp_plan_json(const msn_mission *m, const pln_plan *p)
         json_object_set_new(ja, "pod_interior", num(a->pod_interior));
         json_object_set_new(ja, "pod_shortfall", num(a->pod_shortfall));
         json_object_set_new(ja, "keepout_m2", num(a->keepout_m2));
+        json_object_set_new(ja, "unreached_m2", num(a->unreached_m2));
         json_object_set_new(ja, "coverage_length_m", num(a->coverage_m));
         json_object_set_new(ja, "path_length_m", num(a->path_m));
         json_object_set_new(ja, "lower_bound_m", num(a->lower_bound_m));

@@ -682,9 +682,11 @@ static double turn_reach_m(double w, double r)
 
 static double halton(unsigned i, unsigned b);
 
-/* The part of area a within a keep-out's clearance, m² (PLN_POD_SAMPLES Halton
- * points of its bounding box). */
-static double keepout_area(const msn_mission *m, const ko_set *ko, int a)
+/* The part of area a within a keep-out's clearance, m², and in *unreached_m2 the part
+ * outside them that no lane's strip (half the line spacing either side) covers
+ * (PLN_POD_SAMPLES Halton points of its bounding box). */
+static double keepout_area(const msn_mission *m, const pln_plan *pl, const ko_set *ko, int a, double half,
+                           double *unreached_m2)
 {
     const ply_polygon *p = &m->areas[a].poly;
     double x0 = INFINITY, y0 = INFINITY, x1 = -INFINITY, y1 = -INFINITY;
@@ -696,7 +698,7 @@ static double keepout_area(const msn_mission *m, const ko_set *ko, int a)
     }
     /* over the shell: the area's own holes are keep-outs themselves */
     const ply_pt *q = p->pts;
-    int n = ply_ring_size(p, 0), in_shell = 0, kept = 0;
+    int n = ply_ring_size(p, 0), in_shell = 0, kept = 0, missed = 0;
     for (unsigned i = 1; i <= PLN_POD_SAMPLES; i++) {
         double x = x0 + (x1 - x0) * halton(i, 2), y = y0 + (y1 - y0) * halton(i, 3);
         int in = 0;
@@ -706,9 +708,25 @@ static double keepout_area(const msn_mission *m, const ko_set *ko, int a)
         if (!in)
             continue;
         in_shell++;
-        kept += ko_point_zone(ko, x, y, 0) >= 0;
+        if (ko_point_zone(ko, x, y, 0) >= 0) {
+            kept++;
+            continue;
+        }
+        int hit = 0;
+        for (int li = 0; li < pl->n_legs && !hit; li++) {
+            const pln_leg *l = &pl->legs[li];
+            if (l->kind != PLN_LANE || l->area != a)
+                continue;
+            double ax = pl->px[l->first], ay = pl->py[l->first];
+            double ex = pl->px[l->first + 1] - ax, ey = pl->py[l->first + 1] - ay, l2 = ex * ex + ey * ey;
+            double t = l2 > 0 ? ((x - ax) * ex + (y - ay) * ey) / l2 : 0;
+            t = t < 0 ? 0 : t > 1 ? 1 : t;
+            hit = hypot(x - ax - t * ex, y - ay - t * ey) <= half;
+        }
+        missed += !hit;
     }
     double shell_m2 = fabs(ply_ring_area(p, 0));
+    *unreached_m2 = in_shell ? shell_m2 * missed / in_shell : 0;
     return in_shell ? shell_m2 * kept / in_shell : 0;
 }
 
@@ -974,7 +992,7 @@ shl_code pln_plan_mission(const msn_mission *m, const veh_model *vm, pln_plan *o
             as->object_pod[q] = isfinite(lo) ? lo : as->object_pod_interior[q];
         }
         as->pod_shortfall = fmax(0, rq->pod - as->pod_expected);
-        as->keepout_m2 = keepout_area(m, ko, as->area);
+        as->keepout_m2 = keepout_area(m, out, ko, as->area, 0.5 * as->line_spacing_m + 0.5, &as->unreached_m2);
         if (as->pod_shortfall > 0) {
             char w[160];
             snprintf(w, sizeof w, "%s: pod %.3f as laid, below the %.3f required (%.3f between lanes)%s",

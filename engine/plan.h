@@ -92,6 +92,7 @@ typedef struct pln_area_summary {
     double lower_bound_m;    /* A/d + the turns the lane count forces */
     double formation_makespan_m, partition_makespan_m; /* the two ways of sharing it */
     double keepout_m2;       /* of the area, within a keep-out's clearance: not to be flown */
+    double unreached_m2;     /* of the rest, outside every lane's strip (half a spacing each side) */
     double pod_shortfall;    /* required pod − pod as laid, when positive (0: met) */
     int n_objects;           /* object classes expected here */
     int object[MSN_MAX_OBJECTS];        /* their indices in the mission */
