@@ -1254,7 +1254,7 @@ typedef struct route {
 static const route ROUTES[] = {
     {"GET", "/api/health", "Liveness and counts", 'P'},
     {"GET", "/api/config", "Where the telemetry websocket listens; whether there is a chart (tiles); whether tokens are needed (auth); the limits", 'P'},
-    {"GET", "/api/whoami", "The role and name of the token the request carries", 0},
+    {"GET", "/api/whoami", "The role and name of the token the request carries, and the client address the server sees (behind a trusted proxy: the forwarded one)", 0},
     {"GET", "/api/vehicles", "The vehicle files", 0},
     {"GET", "/api/vehicles/{name}", "A vehicle's model data", 0},
     {"GET", "/api/missions", "Missions, newest first (offset, limit)", 0},
@@ -1337,8 +1337,12 @@ static int gate(api *a, const http_req *rq, http_res *res, char need, auth_role 
     shl_err e;
     shl_err_clear(&e);
     *role = need == 'P' ? AUTH_OPEN : api_authenticate(a, token, who, &e);
-    if (a->limiter) {
-        /* a known token is one client wherever it comes from; others are their address */
+    /* health and metrics are what monitoring polls, often from one address for many
+     * checks: never limited, so a client over its limit cannot make shoald look down */
+    int exempt = !strcmp(rq->path, "/api/health") || !strcmp(rq->path, "/metrics");
+    if (a->limiter && !exempt) {
+        /* a known token is one client wherever it comes from; others are their address
+         * (the client's behind a trusted proxy: http.h) */
         char key[64];
         if (who->id)
             snprintf(key, sizeof key, "t%lld", (long long)who->id);
@@ -1346,10 +1350,14 @@ static int gate(api *a, const http_req *rq, http_res *res, char need, auth_role 
             snprintf(key, sizeof key, "a%s", rq->peer);
         double retry = 0;
         if (!auth_limiter_take(a->limiter, key, mono_s(), &retry)) {
+            /* whole seconds, at least 1: what Retry-After can say, and the message says the same */
+            int secs = (int)ceil(retry);
+            if (secs < 1)
+                secs = 1;
             snprintf(res->route, sizeof res->route, "429");
-            res->retry_after = (int)ceil(retry);
-            reply_error(res, 429, "ERANGE", "rate", "more than %g requests a second from this client: retry in %.1f s",
-                        a->rate_limit, retry);
+            res->retry_after = secs;
+            reply_error(res, 429, "ERANGE", "rate", "more than %g requests a second from this client: retry in %d s",
+                        a->rate_limit, secs);
             return 0;
         }
     }
@@ -1553,8 +1561,8 @@ void api_handle(void *ctx, const http_req *rq, http_res *res)
     if (!strcmp(path, "/api/health"))
         health(a, res);
     else if (!strcmp(path, "/api/whoami"))
-        reply_json(res, 200, json_pack("{s:s,s:s?,s:I}", "role", auth_role_name(role), "name", who.id ? who.name : NULL,
-                                       "token_id", (json_int_t)who.id));
+        reply_json(res, 200, json_pack("{s:s,s:s?,s:I,s:s}", "role", auth_role_name(role), "name", who.id ? who.name : NULL,
+                                       "token_id", (json_int_t)who.id, "client", rq->peer));
     else if (!strcmp(path, "/api/config"))
         /* tiles: the UI offers the chart layer only when there is one */
         config(a, res);

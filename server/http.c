@@ -23,6 +23,12 @@
 
 static const double BUCKETS[N_BUCKETS] = {0.0005, 0.001, 0.0025, 0.005, 0.01, 0.025, 0.05, 0.1, 0.5, 1.0};
 
+/* An address block: family AF_INET (4 bytes of a) or AF_INET6 (16), and its prefix. */
+typedef struct cidr {
+    int family, bits;
+    unsigned char a[16];
+} cidr;
+
 typedef struct route_stat {
     char route[64];
     unsigned status;
@@ -33,6 +39,8 @@ struct http_server {
     struct MHD_Daemon *d;
     char root[PATH_MAX];
     char cors[256]; /* "" none, "*" any, else the one origin allowed */
+    cidr proxies[HTTP_MAX_PROXIES]; /* peers whose forwarding headers are believed */
+    int n_proxies;
     http_handler handler;
     void *ctx;
     pthread_mutex_t lock;
@@ -295,6 +303,138 @@ static size_t unescape(void *cls, struct MHD_Connection *c, char *s)
     return n;
 }
 
+/* ---- the client behind the peer ------------------------------------------------------ */
+
+/* An address as text (n bytes, spaces around it allowed) into family and a; an IPv4
+ * address mapped into IPv6 (::ffff:a.b.c.d) is taken as the IPv4 one, so a block of
+ * either spelling matches it. 0 when it is not an address. */
+static int parse_ip(const char *txt, size_t n, int *family, unsigned char a[16])
+{
+    while (n && (*txt == ' ' || *txt == '\t'))
+        txt++, n--;
+    while (n && (txt[n - 1] == ' ' || txt[n - 1] == '\t'))
+        n--;
+    char buf[INET6_ADDRSTRLEN + 1];
+    if (n == 0 || n >= sizeof buf)
+        return 0;
+    memcpy(buf, txt, n);
+    buf[n] = '\0';
+    if (inet_pton(AF_INET, buf, a) == 1) {
+        *family = AF_INET;
+        return 1;
+    }
+    if (inet_pton(AF_INET6, buf, a) != 1)
+        return 0;
+    static const unsigned char mapped[12] = {0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0xff, 0xff};
+    if (!memcmp(a, mapped, 12)) {
+        memmove(a, a + 12, 4);
+        *family = AF_INET;
+    } else {
+        *family = AF_INET6;
+    }
+    return 1;
+}
+
+/* "ADDR[/BITS]" (no BITS: the one address) into c; 0 when malformed. */
+static int parse_cidr(const char *txt, size_t n, cidr *c)
+{
+    const char *slash = memchr(txt, '/', n);
+    size_t an = slash ? (size_t)(slash - txt) : n;
+    if (!parse_ip(txt, an, &c->family, c->a))
+        return 0;
+    int max = c->family == AF_INET ? 32 : 128;
+    c->bits = max;
+    if (slash) {
+        char b[8];
+        size_t bn = n - an - 1;
+        if (bn == 0 || bn >= sizeof b)
+            return 0;
+        memcpy(b, slash + 1, bn);
+        b[bn] = '\0';
+        char *end;
+        long v = strtol(b, &end, 10);
+        if (*end || v < 0 || v > max)
+            return 0;
+        c->bits = (int)v;
+    }
+    return 1;
+}
+
+static int cidr_has(const cidr *c, int family, const unsigned char *a)
+{
+    if (c->family != family)
+        return 0;
+    int full = c->bits / 8, rest = c->bits % 8;
+    if (memcmp(c->a, a, (size_t)full))
+        return 0;
+    unsigned char mask = (unsigned char)(0xff << (8 - rest));
+    return rest == 0 || (c->a[full] & mask) == (a[full] & mask);
+}
+
+static int trusted(const http_server *s, int family, const unsigned char *a)
+{
+    for (int i = 0; i < s->n_proxies; i++)
+        if (cidr_has(&s->proxies[i], family, a))
+            return 1;
+    return 0;
+}
+
+/* The socket's peer as family and bytes; 0 when it has none we know. */
+static int peer_of(struct MHD_Connection *c, int *family, unsigned char a[16])
+{
+    const union MHD_ConnectionInfo *ci = MHD_get_connection_info(c, MHD_CONNECTION_INFO_CLIENT_ADDRESS);
+    const struct sockaddr *sa = ci ? ci->client_addr : NULL;
+    if (sa && sa->sa_family == AF_INET) {
+        memcpy(a, &((const struct sockaddr_in *)sa)->sin_addr, 4);
+        *family = AF_INET;
+        return 1;
+    }
+    if (sa && sa->sa_family == AF_INET6) {
+        char t[INET6_ADDRSTRLEN];
+        inet_ntop(AF_INET6, &((const struct sockaddr_in6 *)sa)->sin6_addr, t, sizeof t);
+        return parse_ip(t, strlen(t), family, a); /* unmaps ::ffff:a.b.c.d */
+    }
+    return 0;
+}
+
+/* The client's address as text (see http.h): the peer, or from a trusted peer the
+ * rightmost untrusted X-Forwarded-For hop (every hop trusted: the leftmost), else
+ * X-Real-IP. A hop that is not an address stops the walk at the last good one: the
+ * proxy that wrote it vouches for nothing after that. */
+static void client_of(const http_server *s, struct MHD_Connection *c, char *out, size_t n)
+{
+    int fam;
+    unsigned char a[16];
+    snprintf(out, n, "unknown");
+    if (!peer_of(c, &fam, a))
+        return;
+    if (s->n_proxies && trusted(s, fam, a)) {
+        const char *xff = MHD_lookup_connection_value(c, MHD_HEADER_KIND, "X-Forwarded-For");
+        const char *xri = MHD_lookup_connection_value(c, MHD_HEADER_KIND, "X-Real-IP");
+        int f2;
+        unsigned char a2[16];
+        if (xff) {
+            size_t end = strlen(xff);
+            while (end > 0) {
+                size_t start = end;
+                while (start > 0 && xff[start - 1] != ',')
+                    start--;
+                if (!parse_ip(xff + start, end - start, &f2, a2))
+                    break;
+                fam = f2;
+                memcpy(a, a2, 16);
+                if (!trusted(s, fam, a))
+                    break;
+                end = start ? start - 1 : 0;
+            }
+        } else if (xri && parse_ip(xri, strlen(xri), &f2, a2)) {
+            fam = f2;
+            memcpy(a, a2, 16);
+        }
+    }
+    inet_ntop(fam, a, out, (socklen_t)n);
+}
+
 static enum MHD_Result handle(void *cls, struct MHD_Connection *c, const char *url, const char *method,
                               const char *version, const char *upload, size_t *upload_size, void **con_cls)
 {
@@ -356,9 +496,7 @@ static enum MHD_Result handle(void *cls, struct MHD_Connection *c, const char *u
                !strncmp(url, "/tiles/", 7)) {
         http_req rq = {method, url, p->body ? p->body : "", p->len,
                        MHD_lookup_connection_value(c, MHD_HEADER_KIND, MHD_HTTP_HEADER_CONTENT_TYPE), c, ""};
-        const union MHD_ConnectionInfo *ci = MHD_get_connection_info(c, MHD_CONNECTION_INFO_CLIENT_ADDRESS);
-        if (ci && ci->client_addr && ci->client_addr->sa_family == AF_INET)
-            inet_ntop(AF_INET, &((const struct sockaddr_in *)ci->client_addr)->sin_addr, rq.peer, sizeof rq.peer);
+        client_of(s, c, rq.peer, sizeof rq.peer);
         if (p->body)
             p->body[p->len] = '\0';
         http_res res;
@@ -399,9 +537,36 @@ static void completed(void *cls, struct MHD_Connection *c, void **con_cls, enum 
     }
 }
 
-http_server *http_start(const char *iface, int port, int threads, const char *web_root, const char *cors_origin,
-                        http_handler handler, void *ctx, shl_err *e)
+/* The trusted proxies' list into s; 0 with e set naming the bad item. */
+static int set_proxies(http_server *s, const char *list, shl_err *e)
 {
+    for (const char *p = list ? list : ""; *p;) {
+        size_t n = strcspn(p, ",");
+        const char *q = p;
+        size_t m = n;
+        while (m && *q == ' ')
+            q++, m--;
+        if (m) {
+            if (s->n_proxies == HTTP_MAX_PROXIES) {
+                shl_fail(e, SHL_ERANGE, "trusted_proxy", "more than %d blocks", HTTP_MAX_PROXIES);
+                return 0;
+            }
+            if (!parse_cidr(q, m, &s->proxies[s->n_proxies])) {
+                shl_fail(e, SHL_EINVAL, "trusted_proxy", "\"%.*s\" is not an address or a CIDR block (10.0.0.0/8, ::1/128)",
+                         (int)(m > 60 ? 60 : m), q);
+                return 0;
+            }
+            s->n_proxies++;
+        }
+        p += n + (p[n] == ',');
+    }
+    return 1;
+}
+
+http_server *http_start(const http_config *cfg, http_handler handler, void *ctx, shl_err *e)
+{
+    const char *iface = cfg->iface, *web_root = cfg->web_root, *cors_origin = cfg->cors_origin;
+    int port = cfg->port, threads = cfg->threads;
     if (port < 1 || port > 65535) {
         shl_fail(e, SHL_EINVAL, "port", "must be 1..65535, got %d", port);
         return NULL;
@@ -422,6 +587,10 @@ http_server *http_start(const char *iface, int port, int threads, const char *we
         return NULL;
     }
     snprintf(s->cors, sizeof s->cors, "%s", cors_origin ? cors_origin : "");
+    if (!set_proxies(s, cfg->trusted_proxies, e)) {
+        free(s);
+        return NULL;
+    }
     s->handler = handler;
     s->ctx = ctx;
     pthread_mutex_init(&s->lock, NULL);

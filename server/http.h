@@ -11,6 +11,13 @@
  * listed (their index.html is served, or 404), and responses carry a content type by
  * extension, nosniff, a CSP, and caching (no-cache for HTML, an hour for assets).
  *
+ * The client: the socket's peer address (IPv4, or IPv6 when the peer is one), unless
+ * that peer is a trusted proxy (http_config.trusted_proxies, CIDR blocks of IPv4 and
+ * IPv6); then X-Forwarded-For names it — the rightmost hop that is not itself a trusted
+ * proxy, since every hop to the left of the first trusted one could be forged by the
+ * client — or, without that header, X-Real-IP. From any other peer both headers are
+ * ignored: anyone can send them.
+ *
  * Ownership: http_start allocates; http_stop stops the daemon and frees. */
 #ifndef SHOAL_SERVER_HTTP_H
 #define SHOAL_SERVER_HTTP_H
@@ -29,7 +36,7 @@ typedef struct http_req {
     size_t len;
     const char *content_type; /* NULL when absent */
     void *conn;              /* for http_query / http_header */
-    char peer[48];           /* the client's address, "127.0.0.1" */
+    char peer[48];           /* the client's address ("127.0.0.1", "2001:db8::1"): see above */
 } http_req;
 
 typedef struct http_res {
@@ -56,15 +63,24 @@ typedef struct http_metrics http_metrics;
 
 typedef struct http_server http_server;
 
-/** Serves on iface:port (NULL: every interface) with `threads` pool threads;
+#define HTTP_MAX_PROXIES 32 /* CIDR blocks in trusted_proxies */
+
+typedef struct http_config {
+    const char *iface;           /* an IPv4 address to listen on; NULL: every interface */
+    int port, threads;           /* threads: the pool (≤ 0: 2) */
+    const char *web_root;
+    const char *cors_origin;     /* see http_start */
+    const char *trusted_proxies; /* "CIDR[,…]" ("127.0.0.1/32,::1/128"); NULL or "": none */
+} http_config;
+
+/** Serves on cfg->iface:port with cfg->threads pool threads;
  *  requests under /api/, /tiles/ and /metrics go to handler(ctx, …), the rest to the
  *  files of web_root. cors_origin: NULL or "" for no cross-origin access (the default:
  *  browsers then refuse other origins' scripts the answers), "*" for any origin, or one
  *  origin ("https://ops.example.org") whose requests get Access-Control-Allow-Origin
  *  and whose preflight OPTIONS requests are answered 204 here, before any token check
- *  (browsers send none on a preflight). */
-http_server *http_start(const char *iface, int port, int threads, const char *web_root, const char *cors_origin,
-                        http_handler handler, void *ctx, shl_err *e);
+ *  (browsers send none on a preflight). NULL with e set (a bad CIDR names it). */
+http_server *http_start(const http_config *cfg, http_handler handler, void *ctx, shl_err *e);
 
 /** Prometheus text for the request metrics (appended to out, a malloc'd growing
  *  buffer of *len bytes). */

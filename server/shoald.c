@@ -35,6 +35,7 @@ typedef struct config {
     char cors_origin[256];
     char bind[64], db[PATH_MAX], web_root[PATH_MAX], migrations[PATH_MAX], vehicles[PATH_MAX], rules[PATH_MAX];
     char demo[PATH_MAX], log_level[16], ws_url[256], tiles[PATH_MAX];
+    char trusted_proxy[1024];
 } config;
 
 typedef struct option {
@@ -62,6 +63,7 @@ static const option OPTIONS[] = {
     OPT_S("--tiles", "SHOAL_TILES", "tiles", "an MBTiles chart served at /tiles/{z}/{x}/{y}", tiles),
     OPT_S("--cors-origin", "SHOAL_CORS_ORIGIN", "cors_origin", "an origin allowed to call the API from its pages (\"*\": any; \"\": none)", cors_origin),
     OPT_I("--rate-limit", "SHOAL_RATE_LIMIT", "rate_limit", "API requests a second per client, bursts of twice that (0: no limit)", rate_limit),
+    OPT_S("--trusted-proxy", "SHOAL_TRUSTED_PROXY", "trusted_proxy", "CIDR[,…] of proxies whose X-Forwarded-For / X-Real-IP name the client (nginx on this machine: 127.0.0.1/32,::1/128)", trusted_proxy),
     OPT_I("--ws-per-token", "SHOAL_WS_PER_TOKEN", "ws_per_token", "websocket watchers one token may hold at once", ws_per_token),
 };
 #define N_OPTIONS (sizeof OPTIONS / sizeof OPTIONS[0])
@@ -101,8 +103,8 @@ static void usage(FILE *f)
                "  $SHOAL_CONFIG; lines `key = value`, # comments); flags win over the environment, which\n"
                "  wins over the file.\n\n");
     for (size_t i = 0; i < N_OPTIONS; i++)
-        fprintf(f, "  %-14s %-18s %-11s %s\n", OPTIONS[i].flag, OPTIONS[i].env, OPTIONS[i].key, OPTIONS[i].help);
-    fprintf(f, "  %-14s %-18s %-11s %s\n", "--config", "SHOAL_CONFIG", "", "config file");
+        fprintf(f, "  %-15s %-19s %-13s %s\n", OPTIONS[i].flag, OPTIONS[i].env, OPTIONS[i].key, OPTIONS[i].help);
+    fprintf(f, "  %-15s %-19s %-13s %s\n", "--config", "SHOAL_CONFIG", "", "config file");
 }
 
 static int set_option(const option *o, const char *value, const char *from)
@@ -493,7 +495,9 @@ int main(int argc, char **argv)
         db_close(d);
         return 1;
     }
-    http_server *hs = http_start(iface, cfg.port, 2, cfg.web_root, cfg.cors_origin, api_handle, &a, &e);
+    http_config hc = {.iface = iface, .port = cfg.port, .threads = 2, .web_root = cfg.web_root,
+                      .cors_origin = cfg.cors_origin, .trusted_proxies = cfg.trusted_proxy};
+    http_server *hs = http_start(&hc, api_handle, &a, &e);
     if (!hs) {
         logf_(0, "%s: %s", e.field, e.msg);
         rm_destroy(runs);

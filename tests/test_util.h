@@ -120,6 +120,8 @@ Suite *suite_runner(void);
 Suite *suite_relay(void);
 Suite *suite_db(void);
 Suite *suite_server(void);
+/** The server suite's "abuse" case (tests/server/test_abuse.c). */
+TCase *tcase_abuse(void);
 Suite *suite_ident(void);
 Suite *suite_auth(void);
 Suite *suite_tlog(void);

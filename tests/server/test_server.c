@@ -964,7 +964,8 @@ START_TEST(limits_rate_cors_and_bind)
     char *out = NULL, *head = NULL;
     double t0 = tu_now_s();
     for (int i = 0; i < 40 && !slow; i++) {
-        int st = tu_http_ex(&s, "GET", "/api/health", NULL, NULL, 0, NULL, &head, &out);
+        /* /api/config: health is never limited */
+        int st = tu_http_ex(&s, "GET", "/api/config", NULL, NULL, 0, NULL, &head, &out);
         ck_assert_msg(st == 200 || st == 429, "status %d", st);
         if (st == 429) {
             ck_assert_msg(strstr(head, "Retry-After: ") != NULL, "%s", head);
@@ -1123,5 +1124,6 @@ Suite *suite_server(void)
     tcase_add_test(tc, limits_rate_cors_and_bind);
     tcase_add_test(tc, static_files_hostile_paths);
     suite_add_tcase(s, tc);
+    suite_add_tcase(s, tcase_abuse());
     return s;
 }
