@@ -14,6 +14,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/socket.h>
 #include <sys/stat.h>
 #include <time.h>
 #include <unistd.h>
@@ -29,6 +30,20 @@ typedef struct cidr {
     unsigned char a[16];
 } cidr;
 
+/* What the watchdog knows of a connection (MHD's socket context): created when MHD
+ * starts the connection, unlinked when it closes it (before it closes the fd, so the
+ * watchdog never shuts down a recycled descriptor). Under the server's conn_lock. */
+typedef struct conn_track {
+    struct conn_track *prev, *next;
+    int fd;
+    int family;
+    unsigned char addr[16];
+    int phase;          /* 0 reading a head, 1 reading a body, 2 answering */
+    double t0;          /* when the head (phase 0) or the body (phase 1) began */
+    uint64_t body_bytes;
+    int shut;           /* the watchdog closed it */
+} conn_track;
+
 typedef struct route_stat {
     char route[64];
     unsigned status;
@@ -41,6 +56,14 @@ struct http_server {
     char cors[256]; /* "" none, "*" any, else the one origin allowed */
     cidr proxies[HTTP_MAX_PROXIES]; /* peers whose forwarding headers are believed */
     int n_proxies;
+    unsigned head_timeout_s, min_body_rate, per_ip;
+    pthread_mutex_t conn_lock; /* conns, guard, stop_watchdog */
+    conn_track *conns;
+    http_guard_stats guard;
+    int stop_watchdog;
+    pthread_cond_t wake;
+    pthread_t watchdog;
+    int watchdog_started;
     http_handler handler;
     void *ctx;
     pthread_mutex_t lock;
@@ -56,6 +79,7 @@ typedef struct pending {
     char *body;
     size_t len, cap;
     int too_large;
+    int answered; /* refused on the first call: the rest is not looked at */
     double t0;
     char route[64];
 } pending;
@@ -144,6 +168,19 @@ void http_metrics_text(http_server *s, char **out, size_t *len, size_t *cap)
     appendf(out, len, cap, "shoal_http_request_duration_seconds_sum %.6f\nshoal_http_request_duration_seconds_count %llu\n",
             s->lat_sum, (unsigned long long)s->lat_count);
     pthread_mutex_unlock(&s->lock);
+    http_guard_stats g;
+    http_guard_stats_get(s, &g);
+    appendf(out, len, cap,
+            "# HELP shoal_http_connections_open HTTP connections open.\n# TYPE shoal_http_connections_open gauge\n"
+            "shoal_http_connections_open %ld\n"
+            "# HELP shoal_http_head_timeouts_total Connections closed for a request head not complete in time.\n"
+            "# TYPE shoal_http_head_timeouts_total counter\nshoal_http_head_timeouts_total %llu\n"
+            "# HELP shoal_http_slow_bodies_total Connections closed for a request body slower than the minimum rate.\n"
+            "# TYPE shoal_http_slow_bodies_total counter\nshoal_http_slow_bodies_total %llu\n"
+            "# HELP shoal_http_connections_refused_total Connections refused at accept: their address held its cap.\n"
+            "# TYPE shoal_http_connections_refused_total counter\nshoal_http_connections_refused_total %llu\n",
+            g.open, (unsigned long long)g.head_timeouts, (unsigned long long)g.slow_bodies,
+            (unsigned long long)g.per_ip_refused);
 }
 
 /* The Origin of a request CORS lets read the answer, or NULL. */
@@ -435,6 +472,143 @@ static void client_of(const http_server *s, struct MHD_Connection *c, char *out,
     inet_ntop(fam, a, out, (socklen_t)n);
 }
 
+/* ---- the watchdog: head deadline, body rate, connections per address ----------------- */
+
+static conn_track *track_of(struct MHD_Connection *c)
+{
+    const union MHD_ConnectionInfo *ci = MHD_get_connection_info(c, MHD_CONNECTION_INFO_SOCKET_CONTEXT);
+    return ci ? ci->socket_context : NULL;
+}
+
+/* Moves a connection's request to phase (see conn_track), or counts body bytes. */
+static void track_phase(http_server *s, struct MHD_Connection *c, int phase, size_t bytes)
+{
+    conn_track *t = track_of(c);
+    if (!t)
+        return;
+    pthread_mutex_lock(&s->conn_lock);
+    if (t->phase != phase) {
+        t->phase = phase;
+        t->t0 = now_s();
+        t->body_bytes = 0;
+    }
+    t->body_bytes += bytes;
+    pthread_mutex_unlock(&s->conn_lock);
+}
+
+static void notify_conn(void *cls, struct MHD_Connection *c, void **socket_context, enum MHD_ConnectionNotificationCode code)
+{
+    http_server *s = cls;
+    if (code == MHD_CONNECTION_NOTIFY_STARTED) {
+        conn_track *t = calloc(1, sizeof *t);
+        if (!t)
+            return; /* not watched: only ever errs towards serving */
+        const union MHD_ConnectionInfo *ci = MHD_get_connection_info(c, MHD_CONNECTION_INFO_CONNECTION_FD);
+        t->fd = ci ? ci->connect_fd : -1;
+        if (!peer_of(c, &t->family, t->addr))
+            t->family = 0;
+        t->t0 = now_s();
+        pthread_mutex_lock(&s->conn_lock);
+        t->next = s->conns;
+        if (s->conns)
+            s->conns->prev = t;
+        s->conns = t;
+        s->guard.open++;
+        pthread_mutex_unlock(&s->conn_lock);
+        *socket_context = t;
+    } else if (*socket_context) {
+        conn_track *t = *socket_context;
+        pthread_mutex_lock(&s->conn_lock);
+        if (t->prev)
+            t->prev->next = t->next;
+        else
+            s->conns = t->next;
+        if (t->next)
+            t->next->prev = t->prev;
+        s->guard.open--;
+        pthread_mutex_unlock(&s->conn_lock);
+        free(t);
+        *socket_context = NULL;
+    }
+}
+
+/* At accept: an address at its cap is refused (MHD closes the socket at once). Counted
+ * from the open connections, so a connection that never started counts for nothing. */
+static enum MHD_Result accept_policy(void *cls, const struct sockaddr *sa, socklen_t len)
+{
+    http_server *s = cls;
+    (void)len;
+    int fam;
+    unsigned char a[16];
+    if (sa->sa_family == AF_INET) {
+        fam = AF_INET;
+        memcpy(a, &((const struct sockaddr_in *)sa)->sin_addr, 4);
+    } else if (sa->sa_family == AF_INET6) {
+        char t[INET6_ADDRSTRLEN];
+        inet_ntop(AF_INET6, &((const struct sockaddr_in6 *)sa)->sin6_addr, t, sizeof t);
+        if (!parse_ip(t, strlen(t), &fam, a))
+            return MHD_YES;
+    } else {
+        return MHD_YES;
+    }
+    if (trusted(s, fam, a))
+        return MHD_YES; /* a proxy carries many clients */
+    unsigned n = 0;
+    size_t al = fam == AF_INET ? 4 : 16;
+    pthread_mutex_lock(&s->conn_lock);
+    for (const conn_track *t = s->conns; t; t = t->next)
+        n += t->family == fam && !memcmp(t->addr, a, al);
+    int over = n >= s->per_ip;
+    if (over)
+        s->guard.per_ip_refused++;
+    pthread_mutex_unlock(&s->conn_lock);
+    return over ? MHD_NO : MHD_YES;
+}
+
+/* Every quarter second: heads older than the deadline and bodies slower than the rate
+ * are cut off. shutdown(2), not close(2): MHD owns the descriptor, sees the socket end
+ * and cleans up as for any client that went away. */
+static void *watchdog(void *arg)
+{
+    http_server *s = arg;
+    pthread_mutex_lock(&s->conn_lock);
+    while (!s->stop_watchdog) {
+        struct timespec ts;
+        clock_gettime(CLOCK_REALTIME, &ts);
+        ts.tv_nsec += 250000000L;
+        if (ts.tv_nsec >= 1000000000L) {
+            ts.tv_sec++;
+            ts.tv_nsec -= 1000000000L;
+        }
+        pthread_cond_timedwait(&s->wake, &s->conn_lock, &ts);
+        double now = now_s();
+        for (conn_track *t = s->conns; t; t = t->next) {
+            if (t->shut || t->fd < 0)
+                continue;
+            double age = now - t->t0;
+            int late_head = t->phase == 0 && age > s->head_timeout_s;
+            int slow_body = t->phase == 1 && age > s->head_timeout_s && (double)t->body_bytes < s->min_body_rate * age;
+            if (late_head || slow_body) {
+                shutdown(t->fd, SHUT_RDWR);
+                t->shut = 1;
+                if (late_head)
+                    s->guard.head_timeouts++;
+                else
+                    s->guard.slow_bodies++;
+            }
+        }
+    }
+    pthread_mutex_unlock(&s->conn_lock);
+    return NULL;
+}
+
+void http_guard_stats_get(http_server *s, http_guard_stats *out)
+{
+    pthread_mutex_lock(&s->conn_lock);
+    *out = s->guard;
+    pthread_mutex_unlock(&s->conn_lock);
+}
+
 static enum MHD_Result handle(void *cls, struct MHD_Connection *c, const char *url, const char *method,
                               const char *version, const char *upload, size_t *upload_size, void **con_cls)
 {
@@ -447,12 +621,30 @@ static enum MHD_Result handle(void *cls, struct MHD_Connection *c, const char *u
             return MHD_NO;
         p->t0 = now_s();
         *con_cls = p;
+        track_phase(s, c, 1, 0);
         const char *cl = MHD_lookup_connection_value(c, MHD_HEADER_KIND, MHD_HTTP_HEADER_CONTENT_LENGTH);
-        if (cl && strtoull(cl, NULL, 10) > HTTP_MAX_BODY)
-            p->too_large = 1;
+        if (cl && strtoull(cl, NULL, 10) > HTTP_MAX_BODY) {
+            /* refused now, before the body: MHD sends no 100 Continue to a request
+             * answered on this first call, and closes the connection after the answer
+             * rather than read what was announced */
+            track_phase(s, c, 2, 0);
+            http_res res;
+            memset(&res, 0, sizeof res);
+            error_res(&res, 413, "ERANGE", "body", "the request body is larger than 4 MiB (Content-Length)");
+            snprintf(p->route, sizeof p->route, "%s", !strncmp(url, "/api/", 5) ? "api" : "static");
+            enum MHD_Result r = send_res(s, c, &res);
+            record(s, p->route, 413, now_s() - p->t0);
+            p->answered = 1;
+            return r;
+        }
+        return MHD_YES;
+    }
+    if (p->answered) {
+        *upload_size = 0;
         return MHD_YES;
     }
     if (*upload_size) {
+        track_phase(s, c, 1, *upload_size);
         if (!p->too_large && p->len + *upload_size <= HTTP_MAX_BODY) {
             if (p->len + *upload_size + 1 > p->cap) {
                 size_t ncap = (p->len + *upload_size + 1) * 2;
@@ -473,6 +665,7 @@ static enum MHD_Result handle(void *cls, struct MHD_Connection *c, const char *u
     }
     unsigned status = 500;
     enum MHD_Result ok;
+    track_phase(s, c, 2, 0);
     snprintf(p->route, sizeof p->route, "static");
     if (p->too_large) {
         http_res res;
@@ -526,9 +719,9 @@ static enum MHD_Result handle(void *cls, struct MHD_Connection *c, const char *u
 
 static void completed(void *cls, struct MHD_Connection *c, void **con_cls, enum MHD_RequestTerminationCode toe)
 {
-    (void)cls;
-    (void)c;
     (void)toe;
+    /* a kept-alive connection's next head starts now, under the same deadline */
+    track_phase(cls, c, 0, 0);
     pending *p = *con_cls;
     if (p) {
         free(p->body);
@@ -605,19 +798,28 @@ http_server *http_start(const http_config *cfg, http_handler handler, void *ctx,
         shl_fail(e, SHL_EINVAL, "bind", "\"%s\" is not an IPv4 address", iface);
         return NULL;
     }
-    s->d = MHD_start_daemon(MHD_USE_INTERNAL_POLLING_THREAD | MHD_USE_EPOLL | MHD_USE_ITC, (uint16_t)port, NULL, NULL,
-                            handle, s, MHD_OPTION_THREAD_POOL_SIZE, (unsigned)(threads > 0 ? threads : 2),
+    s->head_timeout_s = cfg->head_timeout_s ? cfg->head_timeout_s : 10;
+    s->min_body_rate = cfg->min_body_rate ? cfg->min_body_rate : 1024;
+    s->per_ip = cfg->per_ip_connections ? cfg->per_ip_connections : 64;
+    pthread_mutex_init(&s->conn_lock, NULL);
+    pthread_cond_init(&s->wake, NULL);
+    /* the per-address cap is accept_policy's (it exempts trusted proxies), not MHD's */
+    s->d = MHD_start_daemon(MHD_USE_INTERNAL_POLLING_THREAD | MHD_USE_EPOLL | MHD_USE_ITC, (uint16_t)port, accept_policy,
+                            s, handle, s, MHD_OPTION_THREAD_POOL_SIZE, (unsigned)(threads > 0 ? threads : 2),
                             MHD_OPTION_CONNECTION_TIMEOUT, (unsigned)30, MHD_OPTION_CONNECTION_LIMIT, (unsigned)2000,
-                            MHD_OPTION_PER_IP_CONNECTION_LIMIT, (unsigned)1000, MHD_OPTION_CONNECTION_MEMORY_LIMIT,
-                            (size_t)(64 * 1024), MHD_OPTION_SOCK_ADDR, (struct sockaddr *)&sa,
-                            MHD_OPTION_NOTIFY_COMPLETED, completed, s, MHD_OPTION_UNESCAPE_CALLBACK, unescape, s,
+                            MHD_OPTION_CONNECTION_MEMORY_LIMIT, (size_t)(64 * 1024), MHD_OPTION_SOCK_ADDR,
+                            (struct sockaddr *)&sa, MHD_OPTION_NOTIFY_COMPLETED, completed, s,
+                            MHD_OPTION_NOTIFY_CONNECTION, notify_conn, s, MHD_OPTION_UNESCAPE_CALLBACK, unescape, s,
                             MHD_OPTION_END);
     if (!s->d) {
+        pthread_cond_destroy(&s->wake);
+        pthread_mutex_destroy(&s->conn_lock);
         pthread_mutex_destroy(&s->lock);
         free(s);
         shl_fail(e, SHL_ESTATE, "port", "cannot listen on %s:%d (in use?)", iface ? iface : "0.0.0.0", port);
         return NULL;
     }
+    s->watchdog_started = pthread_create(&s->watchdog, NULL, watchdog, s) == 0;
     return s;
 }
 
@@ -625,7 +827,16 @@ void http_stop(http_server *s)
 {
     if (!s)
         return;
+    if (s->watchdog_started) {
+        pthread_mutex_lock(&s->conn_lock);
+        s->stop_watchdog = 1;
+        pthread_cond_signal(&s->wake);
+        pthread_mutex_unlock(&s->conn_lock);
+        pthread_join(s->watchdog, NULL);
+    }
     MHD_stop_daemon(s->d);
+    pthread_cond_destroy(&s->wake);
+    pthread_mutex_destroy(&s->conn_lock);
     pthread_mutex_destroy(&s->lock);
     free(s);
 }

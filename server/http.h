@@ -18,6 +18,14 @@
  * client — or, without that header, X-Real-IP. From any other peer both headers are
  * ignored: anyone can send them.
  *
+ * Early refusals (issue 18): a Content-Length over HTTP_MAX_BODY is answered 413 on the
+ * handler's first call, before a byte of the body is read — so `Expect: 100-continue`
+ * gets the 413 and never a `100 Continue`. MHD's connection timeout is an idle one
+ * (every byte resets it), so a watchdog thread closes (shutdown(2); MHD then cleans up)
+ * a connection whose request head is not complete head_timeout_s after it began, and
+ * one whose body arrives slower than min_body_rate; an address holds at most
+ * per_ip_connections at once (refused at accept). The counts are in the metrics.
+ *
  * Ownership: http_start allocates; http_stop stops the daemon and frees. */
 #ifndef SHOAL_SERVER_HTTP_H
 #define SHOAL_SERVER_HTTP_H
@@ -71,6 +79,9 @@ typedef struct http_config {
     const char *web_root;
     const char *cors_origin;     /* see http_start */
     const char *trusted_proxies; /* "CIDR[,…]" ("127.0.0.1/32,::1/128"); NULL or "": none */
+    unsigned head_timeout_s;     /* the whole request head, from the connection (or the last answer); 0: 10 */
+    unsigned min_body_rate;      /* bytes a second a body must average once head_timeout_s has gone by; 0: 1024 */
+    unsigned per_ip_connections; /* connections one address may hold (trusted proxies: any); 0: 64 */
 } http_config;
 
 /** Serves on cfg->iface:port with cfg->threads pool threads;
@@ -81,6 +92,14 @@ typedef struct http_config {
  *  and whose preflight OPTIONS requests are answered 204 here, before any token check
  *  (browsers send none on a preflight). NULL with e set (a bad CIDR names it). */
 http_server *http_start(const http_config *cfg, http_handler handler, void *ctx, shl_err *e);
+
+/** Connections the watchdog closed: heads too slow, bodies too slow; and connections
+ *  refused at accept for their address's cap. */
+typedef struct http_guard_stats {
+    uint64_t head_timeouts, slow_bodies, per_ip_refused;
+    long open; /* connections open now */
+} http_guard_stats;
+void http_guard_stats_get(http_server *s, http_guard_stats *out);
 
 /** Prometheus text for the request metrics (appended to out, a malloc'd growing
  *  buffer of *len bytes). */

@@ -32,6 +32,7 @@
 
 typedef struct config {
     int port, ws_port, workers, rate_limit, ws_per_token;
+    int head_timeout, min_body_rate, per_ip;
     char cors_origin[256];
     char bind[64], db[PATH_MAX], web_root[PATH_MAX], migrations[PATH_MAX], vehicles[PATH_MAX], rules[PATH_MAX];
     char demo[PATH_MAX], log_level[16], ws_url[256], tiles[PATH_MAX];
@@ -64,6 +65,9 @@ static const option OPTIONS[] = {
     OPT_S("--cors-origin", "SHOAL_CORS_ORIGIN", "cors_origin", "an origin allowed to call the API from its pages (\"*\": any; \"\": none)", cors_origin),
     OPT_I("--rate-limit", "SHOAL_RATE_LIMIT", "rate_limit", "API requests a second per client, bursts of twice that (0: no limit)", rate_limit),
     OPT_S("--trusted-proxy", "SHOAL_TRUSTED_PROXY", "trusted_proxy", "CIDR[,…] of proxies whose X-Forwarded-For / X-Real-IP name the client (nginx on this machine: 127.0.0.1/32,::1/128)", trusted_proxy),
+    OPT_I("--head-timeout", "SHOAL_HEAD_TIMEOUT", "head_timeout", "seconds a request head may take, from the connection or the last answer (0: 10)", head_timeout),
+    OPT_I("--min-body-rate", "SHOAL_MIN_BODY_RATE", "min_body_rate", "bytes a second a request body must average after head_timeout (0: 1024)", min_body_rate),
+    OPT_I("--max-conns-per-ip", "SHOAL_MAX_CONNS_PER_IP", "max_conns_per_ip", "connections one address may hold, trusted proxies aside (0: 64)", per_ip),
     OPT_I("--ws-per-token", "SHOAL_WS_PER_TOKEN", "ws_per_token", "websocket watchers one token may hold at once", ws_per_token),
 };
 #define N_OPTIONS (sizeof OPTIONS / sizeof OPTIONS[0])
@@ -103,8 +107,8 @@ static void usage(FILE *f)
                "  $SHOAL_CONFIG; lines `key = value`, # comments); flags win over the environment, which\n"
                "  wins over the file.\n\n");
     for (size_t i = 0; i < N_OPTIONS; i++)
-        fprintf(f, "  %-15s %-19s %-13s %s\n", OPTIONS[i].flag, OPTIONS[i].env, OPTIONS[i].key, OPTIONS[i].help);
-    fprintf(f, "  %-15s %-19s %-13s %s\n", "--config", "SHOAL_CONFIG", "", "config file");
+        fprintf(f, "  %-18s %-22s %-16s %s\n", OPTIONS[i].flag, OPTIONS[i].env, OPTIONS[i].key, OPTIONS[i].help);
+    fprintf(f, "  %-18s %-22s %-16s %s\n", "--config", "SHOAL_CONFIG", "", "config file");
 }
 
 static int set_option(const option *o, const char *value, const char *from)
@@ -496,7 +500,9 @@ int main(int argc, char **argv)
         return 1;
     }
     http_config hc = {.iface = iface, .port = cfg.port, .threads = 2, .web_root = cfg.web_root,
-                      .cors_origin = cfg.cors_origin, .trusted_proxies = cfg.trusted_proxy};
+                      .cors_origin = cfg.cors_origin, .trusted_proxies = cfg.trusted_proxy,
+                      .head_timeout_s = (unsigned)cfg.head_timeout, .min_body_rate = (unsigned)cfg.min_body_rate,
+                      .per_ip_connections = (unsigned)cfg.per_ip};
     http_server *hs = http_start(&hc, api_handle, &a, &e);
     if (!hs) {
         logf_(0, "%s: %s", e.field, e.msg);

@@ -5,13 +5,24 @@
  * X-Forwarded-For / X-Real-IP, ignored from anyone else), health and metrics exempt
  * from the limiter, Retry-After and the message agreeing. No assertion here depends on
  * how fast the machine is: each limiter check either names a fresh client (a full
- * bucket whatever the time) or only counts what was answered. */
+ * bucket whatever the time) or only counts what was answered. Early refusals: an
+ * over-cap Content-Length or Expect: 100-continue answered 413 with no body sent and no
+ * 100; slowloris: trickling connections from 127.0.0.2 (still loopback) are capped and
+ * cut off while a client on 127.0.0.1 keeps getting answers. */
 #define _GNU_SOURCE
+#include <arpa/inet.h>
+#include <errno.h>
+#include <fcntl.h>
 #include <jansson.h>
+#include <netinet/in.h>
+#include <poll.h>
+#include <pthread.h>
 #include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/socket.h>
+#include <unistd.h>
 
 #include "../test_util.h"
 
@@ -105,10 +116,193 @@ START_TEST(limits_see_the_client)
 }
 END_TEST
 
+/* A TCP connection to shoald from loopback address src ("127.0.0.2"), or -1. */
+static int connect_from(const tu_server *s, const char *src)
+{
+    int fd = socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
+    struct sockaddr_in me = {.sin_family = AF_INET};
+    inet_pton(AF_INET, src, &me.sin_addr);
+    struct sockaddr_in sa = {.sin_family = AF_INET, .sin_port = htons((uint16_t)s->port),
+                             .sin_addr.s_addr = htonl(INADDR_LOOPBACK)};
+    if (fd < 0 || bind(fd, (struct sockaddr *)&me, sizeof me) || connect(fd, (struct sockaddr *)&sa, sizeof sa)) {
+        if (fd >= 0)
+            close(fd);
+        return -1;
+    }
+    return fd;
+}
+
+/* Sends a request head (no body) and reads what comes back until shoald closes or
+ * wait_s goes by: the answer (malloc'd). */
+static char *head_only(const tu_server *s, const char *req, double wait_s)
+{
+    int fd = connect_from(s, "127.0.0.1");
+    ck_assert_int_ge(fd, 0);
+    ck_assert(send(fd, req, strlen(req), MSG_NOSIGNAL) == (ssize_t)strlen(req));
+    size_t cap = 8192, got = 0;
+    char *buf = calloc(1, cap);
+    double t0 = tu_now_s();
+    while (got < cap - 1 && tu_now_s() - t0 < wait_s) {
+        struct pollfd pf = {fd, POLLIN, 0};
+        if (poll(&pf, 1, 100) <= 0)
+            continue;
+        ssize_t r = recv(fd, buf + got, cap - 1 - got, 0);
+        if (r <= 0)
+            break;
+        got += (size_t)r;
+    }
+    close(fd);
+    return buf;
+}
+
+START_TEST(early_refusals)
+{
+    tu_server s;
+    tu_start(&s, 1, "--demo ''");
+    /* a terabyte announced: refused before any of it is sent (shoald would otherwise
+     * wait for the body until its 30 s idle timeout, beyond this wait) */
+    char *a = head_only(&s,
+                        "POST /api/missions HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\n"
+                        "Content-Length: 1000000000000\r\n\r\n",
+                        20 * tu_slack());
+    ck_assert_msg(!strncmp(a, "HTTP/1.1 413", 12), "%.200s", a);
+    ck_assert_msg(strstr(a, "\"field\":\"body\"") != NULL, "%s", a);
+    free(a);
+    /* Expect: 100-continue over the cap: the 413 and never a 100 */
+    a = head_only(&s,
+                  "PUT /api/missions/1 HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\n"
+                  "Content-Length: 9999999\r\nExpect: 100-continue\r\n\r\n",
+                  20 * tu_slack());
+    ck_assert_msg(!strncmp(a, "HTTP/1.1 413", 12) && !strstr(a, "100 Continue"), "%.300s", a);
+    free(a);
+    /* within the cap the client is told to go on */
+    a = head_only(&s,
+                  "POST /api/missions HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\n"
+                  "Content-Length: 2\r\nExpect: 100-continue\r\n\r\n",
+                  2 * tu_slack());
+    ck_assert_msg(!strncmp(a, "HTTP/1.1 100", 12), "%.200s", a);
+    free(a);
+    /* counted under the API, not the static files */
+    char *m = NULL;
+    ck_assert_int_eq(tu_http(&s, "GET", "/metrics", NULL, NULL, 0, NULL, &m), 200);
+    ck_assert_msg(strstr(m, "route=\"api\",status=\"413\"") != NULL, "%s", m);
+    free(m);
+    tu_stop(&s, SIGTERM);
+    tu_cleanup(&s);
+}
+END_TEST
+
+/* The normal client beside the slowloris: GET /api/health on 127.0.0.1 until told to stop. */
+typedef struct normal_client {
+    const tu_server *s;
+    volatile int stop;
+    int ok, failed;
+} normal_client;
+
+static void *normal_loop(void *arg)
+{
+    normal_client *n = arg;
+    while (!n->stop) {
+        int st = tu_http(n->s, "GET", "/api/health", NULL, NULL, 0, NULL, NULL);
+        if (st == 200)
+            n->ok++;
+        else
+            n->failed++;
+        usleep(50000);
+    }
+    return NULL;
+}
+
+#define LORIS 300
+#define LORIS_CAP 32
+
+START_TEST(slowloris_is_cut_off)
+{
+    tu_server s;
+    char extra[128];
+    snprintf(extra, sizeof extra, "--demo '' --head-timeout 2 --max-conns-per-ip %d", LORIS_CAP);
+    tu_start(&s, 1, extra);
+    normal_client n = {&s, 0, 0, 0};
+    pthread_t th;
+    ck_assert_int_eq(pthread_create(&th, NULL, normal_loop, &n), 0);
+    /* LORIS connections from 127.0.0.2, each sending one more header line a second and
+     * never the blank line; one the server closed is opened again a second later.
+     * Bounded: LORIS sockets, 20 s. */
+    int fd[LORIS];
+    int opened = 0, closed_by_server = 0, held_max = 0;
+    for (int i = 0; i < LORIS; i++)
+        fd[i] = -1;
+    double t0 = tu_now_s(), next[LORIS];
+    for (int i = 0; i < LORIS; i++)
+        next[i] = t0 + (double)i / LORIS;
+    while (tu_now_s() - t0 < 20) {
+        double now = tu_now_s();
+        int held = 0;
+        for (int i = 0; i < LORIS; i++) {
+            if (fd[i] >= 0) {
+                char b[512];
+                ssize_t r = recv(fd[i], b, sizeof b, MSG_DONTWAIT);
+                if (r == 0 || (r < 0 && errno != EAGAIN && errno != EWOULDBLOCK)) {
+                    close(fd[i]);
+                    fd[i] = -1;
+                    closed_by_server++;
+                }
+            }
+            if (now >= next[i]) {
+                next[i] += 1;
+                if (fd[i] < 0) {
+                    fd[i] = connect_from(&s, "127.0.0.2");
+                    if (fd[i] >= 0) {
+                        opened++;
+                        static const char line[] = "GET /api/health HTTP/1.1\r\nHost: 127.0.0.1\r\n";
+                        send(fd[i], line, sizeof line - 1, MSG_NOSIGNAL);
+                    }
+                } else {
+                    static const char more[] = "X-Slow: 1\r\n";
+                    send(fd[i], more, sizeof more - 1, MSG_NOSIGNAL);
+                }
+            }
+            held += fd[i] >= 0;
+        }
+        if (held > held_max)
+            held_max = held;
+        usleep(20000);
+    }
+    n.stop = 1;
+    pthread_join(th, NULL);
+    int still = 0;
+    for (int i = 0; i < LORIS; i++)
+        if (fd[i] >= 0) {
+            still++;
+            close(fd[i]);
+        }
+    char *m = NULL;
+    ck_assert_int_eq(tu_http(&s, "GET", "/metrics", NULL, NULL, 0, NULL, &m), 200);
+    const char *ht = strstr(m, "shoal_http_head_timeouts_total "), *rf = strstr(m, "shoal_http_connections_refused_total ");
+    fprintf(stderr,
+            "slowloris: %d trickling sockets for 20 s: %d connections opened, %d closed by shoald (%lld at the head "
+            "deadline, %lld refused at the address's cap), at most %d held at once, %d at the end; normal client: %d "
+            "answered, %d failed\n",
+            LORIS, opened, closed_by_server, ht ? atoll(ht + 31) : -1, rf ? atoll(rf + 37) : -1, held_max, still, n.ok,
+            n.failed);
+    /* the normal client was answered every time; shoald cut the trickles off */
+    ck_assert_int_eq(n.failed, 0);
+    ck_assert_int_gt(n.ok, 0);
+    ck_assert_int_gt(closed_by_server, 0);
+    ck_assert_msg(strstr(m, "shoal_http_head_timeouts_total ") && !strstr(m, "shoal_http_head_timeouts_total 0\n"), "%s", m);
+    ck_assert_msg(!strstr(m, "shoal_http_connections_refused_total 0\n"), "%s", m); /* 300 > the cap of 32 */
+    free(m);
+    tu_stop(&s, SIGTERM);
+    tu_cleanup(&s);
+}
+END_TEST
+
 TCase *tcase_abuse(void)
 {
     TCase *tc = tcase_create("abuse");
     tcase_set_timeout(tc, 300);
     tcase_add_test(tc, limits_see_the_client);
+    tcase_add_test(tc, early_refusals);
+    tcase_add_test(tc, slowloris_is_cut_off);
     return tc;
 }
