@@ -501,6 +501,75 @@ static int run_exists(api *a, int64_t id, http_res *res)
     return 1;
 }
 
+/* A run request's "faults" as the CLI's text into out (REP_MAX_FAULT_SPEC + 1 bytes; ""
+ * for none): a string as it is, or a list of strings and {kind, vehicle, t_s} objects
+ * joined with commas. Every item goes through rep_parse_faults alone first, so a bad
+ * one is named (faults[i]), then the whole (the count). 0 after replying 422. */
+static int faults_text(json_t *f, int nv, char *out, http_res *res)
+{
+    out[0] = '\0';
+    grp_def d = grp_def_default(1);
+    shl_err e;
+    if (!f || json_is_null(f))
+        return 1;
+    if (json_is_string(f)) {
+        snprintf(out, REP_MAX_FAULT_SPEC + 1, "%s", json_string_value(f));
+    } else {
+        size_t i, w = 0;
+        json_t *it;
+        json_array_foreach(f, i, it)
+        {
+            char item[128], field[48];
+            snprintf(field, sizeof field, "faults[%zu]", i);
+            if (json_is_string(it)) {
+                snprintf(item, sizeof item, "%s", json_string_value(it));
+            } else if (json_is_object(it)) {
+                const char *kind = json_string_value(json_object_get(it, "kind"));
+                json_t *v = json_object_get(it, "vehicle"), *t = json_object_get(it, "t_s");
+                const char *bad_key = !kind ? "kind" : !json_is_integer(v) ? "vehicle" : !json_is_number(t) ? "t_s" : NULL;
+                if (bad_key || json_object_size(it) != 3) {
+                    char ff[64];
+                    snprintf(ff, sizeof ff, "%s%s%s", field, bad_key ? "." : "", bad_key ? bad_key : "");
+                    reply_error(res, 422, "EINVAL", ff, "a fault is {kind: thruster|comms|nav|battery, vehicle: 1..%d, t_s: "
+                                "seconds}%s", nv, bad_key ? "" : " and nothing else");
+                    return 0;
+                }
+                snprintf(item, sizeof item, "%.20s:%lld@%.17g", kind, (long long)json_integer_value(v), json_number_value(t));
+            } else {
+                reply_error(res, 422, "EINVAL", field, "must be a string KIND:VEHICLE@T_S or {kind, vehicle, t_s}");
+                return 0;
+            }
+            if (strchr(item, ',') || rep_parse_faults(item, nv, &d, &e) != SHL_OK) {
+                reply_error(res, 422, "EINVAL", field, "%s", strchr(item, ',') ? "one fault per item" : e.msg);
+                return 0;
+            }
+            size_t n = strlen(item);
+            if (w + n + 1 > REP_MAX_FAULT_SPEC) {
+                reply_error(res, 413, "ERANGE", "faults", "longer than %d characters", REP_MAX_FAULT_SPEC);
+                return 0;
+            }
+            w += (size_t)sprintf(out + w, "%s%s", w ? "," : "", item);
+        }
+    }
+    if (out[0] && rep_parse_faults(out, nv, &d, &e) != SHL_OK) {
+        reply_shl(res, &e);
+        return 0;
+    }
+    return 1;
+}
+
+/* The stored faults column (a JSON string; older rows: the text itself) as the CLI's
+ * text; 0 when there are none. */
+static int run_faults_text(const char *stored, char *out, size_t n)
+{
+    if (!stored || !stored[0])
+        return 0;
+    json_t *j = json_loads(stored, JSON_DECODE_ANY, NULL);
+    snprintf(out, n, "%s", json_is_string(j) ? json_string_value(j) : stored);
+    json_decref(j);
+    return out[0] != 0;
+}
+
 static void run_create(api *a, const http_req *rq, int64_t plan_id, http_res *res)
 {
     json_t *j = body_object(rq, res);
@@ -530,8 +599,9 @@ static void run_create(api *a, const http_req *rq, int64_t plan_id, http_res *re
         bad = "time_scale", why = "must be simulated seconds per wall second in [0, 1e6] (0: as fast as it goes)";
     else if (rate && (!json_is_number(rate) || !(json_number_value(rate) > 0 && json_number_value(rate) <= 100)))
         bad = "rate_hz", why = "must be frames per wall second in (0, 100]";
-    else if (faults && !json_is_string(faults) && !json_is_null(faults))
-        bad = "faults", why = "must be a string KIND:VEHICLE@T_S,… (e.g. \"thruster:2@1800\")";
+    else if (faults && !json_is_string(faults) && !json_is_array(faults) && !json_is_null(faults))
+        bad = "faults", why = "must be a string KIND:VEHICLE@T_S,… (e.g. \"thruster:2@1800\") or a list of such "
+                              "strings or of {kind, vehicle, t_s}";
     if (bad) {
         json_decref(j);
         return reply_error(res, 422, "EINVAL", bad, "%s", why);
@@ -543,15 +613,12 @@ static void run_create(api *a, const http_req *rq, int64_t plan_id, http_res *re
         return;
     }
     free(mtext);
-    const char *fs = faults && json_is_string(faults) ? json_string_value(faults) : NULL;
-    shl_err e;
-    if (fs && fs[0]) {
-        grp_def d = grp_def_default(1);
-        if (rep_parse_faults(fs, nv, &d, &e) != SHL_OK) {
-            json_decref(j);
-            return reply_shl(res, &e);
-        }
+    char fs[REP_MAX_FAULT_SPEC + 1];
+    if (!faults_text(faults, nv, fs, res)) {
+        json_decref(j);
+        return;
     }
+    shl_err e;
     uint64_t sd = seed ? (uint64_t)json_integer_value(seed) : 1;
     double tsv = ts ? json_number_value(ts) : 0, rv = rate ? json_number_value(rate) : 5;
     int64_t id;
@@ -563,7 +630,13 @@ static void run_create(api *a, const http_req *rq, int64_t plan_id, http_res *re
         return reply_error(res, 429, "ERANGE", "runs", "%d runs are flying or waiting (the most at once): try again later",
                            RM_MAX_RUNS);
     }
-    if (db_run_create(a->d, plan_id, sd, tsv, rv, fs && fs[0] ? fs : NULL, &id, &e) != SHL_OK) {
+    /* stored as a JSON string (the store keeps the column as JSON): run_faults_text reads it back */
+    json_t *fj = fs[0] ? json_string(fs) : NULL;
+    char *fstored = fj ? json_dumps(fj, JSON_ENCODE_ANY) : NULL;
+    json_decref(fj);
+    shl_code crc = db_run_create(a->d, plan_id, sd, tsv, rv, fstored, &id, &e);
+    free(fstored);
+    if (crc != SHL_OK) {
         json_decref(j);
         return reply_shl(res, &e);
     }
@@ -591,7 +664,8 @@ static json_t *run_json(api *a, const db_run *r)
                           (json_int_t)r->plan_id, "mission_id", (json_int_t)r->mission_id, "seed", (json_int_t)r->seed,
                           "time_scale", r->time_scale, "rate_hz", r->rate_hz, "state", r->state, "created_at",
                           r->created_at, "started_at", r->started_at, "ended_at", r->ended_at);
-    json_object_set_new(j, "faults", r->faults ? json_string(r->faults) : json_null());
+    char ft[REP_MAX_FAULT_SPEC + 1];
+    json_object_set_new(j, "faults", run_faults_text(r->faults, ft, sizeof ft) ? json_string(ft) : json_null());
     json_object_set_new(j, "error", r->error ? json_string(r->error) : json_null());
     json_object_set_new(j, "summary", parsed_or_null(r->summary));
     json_t *live = rm_live(a->runs, r->id, 0);

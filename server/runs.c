@@ -243,8 +243,13 @@ static shl_code activate(rm *o, rrun *r, shl_err *e)
         rc = pln_plan_mission(r->m, r->vm, r->p, e);
     grp_def d = grp_def_default(r->seed);
     d.threat_rules = o->threat;
-    if (!rc && run.faults && run.faults[0])
-        rc = rep_parse_faults(run.faults, r->p->n_vehicles, &d, e);
+    if (!rc && run.faults && run.faults[0]) {
+        /* the column holds the CLI's text as a JSON string (api.c); a row from before
+         * that holds the text itself */
+        json_t *fj = json_loads(run.faults, JSON_DECODE_ANY, NULL);
+        rc = rep_parse_faults(json_is_string(fj) ? json_string_value(fj) : run.faults, r->p->n_vehicles, &d, e);
+        json_decref(fj);
+    }
     db_run_free(&run);
     if (rc)
         return rc;

@@ -278,12 +278,12 @@ START_TEST(slowloris_is_cut_off)
         }
     char *m = NULL;
     ck_assert_int_eq(tu_http(&s, "GET", "/metrics", NULL, NULL, 0, NULL, &m), 200);
-    const char *ht = strstr(m, "shoal_http_head_timeouts_total "), *rf = strstr(m, "shoal_http_connections_refused_total ");
+    const char *ht = strstr(m, "\nshoal_http_head_timeouts_total "), *rf = strstr(m, "\nshoal_http_connections_refused_total ");
     fprintf(stderr,
             "slowloris: %d trickling sockets for 20 s: %d connections opened, %d closed by shoald (%lld at the head "
             "deadline, %lld refused at the address's cap), at most %d held at once, %d at the end; normal client: %d "
             "answered, %d failed\n",
-            LORIS, opened, closed_by_server, ht ? atoll(ht + 31) : -1, rf ? atoll(rf + 37) : -1, held_max, still, n.ok,
+            LORIS, opened, closed_by_server, ht ? atoll(ht + 32) : -1, rf ? atoll(rf + 38) : -1, held_max, still, n.ok,
             n.failed);
     /* the normal client was answered every time; shoald cut the trickles off */
     ck_assert_int_eq(n.failed, 0);
@@ -297,6 +297,72 @@ START_TEST(slowloris_is_cut_off)
 }
 END_TEST
 
+/* POST a run request; the status, and the error's field in *field (when given). */
+static int run_request(const tu_server *s, int64_t plan, const char *body, char *field, size_t n)
+{
+    char url[96], *out = NULL;
+    snprintf(url, sizeof url, "/api/plans/%lld/runs", (long long)plan);
+    int st = tu_http(s, "POST", url, "application/json", body, strlen(body), NULL, &out);
+    json_t *j = json_loads(out, 0, NULL);
+    const char *f = json_string_value(json_object_get(json_object_get(j, "error"), "field"));
+    if (field)
+        snprintf(field, n, "%s", f ? f : "");
+    json_decref(j);
+    free(out);
+    return st;
+}
+
+/* The CLI's fault list over the API (the README's form), or a JSON list; bad items
+ * named; the faults happen (their events) and the run shows them. */
+START_TEST(faults_over_the_api)
+{
+    tu_server s;
+    tu_start(&s, 1, "--demo ''");
+    int64_t plan = tu_mission_and_plan(&s, "examples/missions/three-areas.json", NULL); /* 2 vehicles */
+    char field[64];
+    ck_assert_int_eq(run_request(&s, plan, "{\"faults\": [\"thruster:2@60\", \"warp:1@3\"]}", field, sizeof field), 422);
+    ck_assert_str_eq(field, "faults[1]");
+    ck_assert_int_eq(run_request(&s, plan, "{\"faults\": [{\"kind\": \"nav\", \"vehicle\": 9, \"t_s\": 5}]}", field,
+                                 sizeof field), 422);
+    ck_assert_str_eq(field, "faults[0]");
+    ck_assert_int_eq(run_request(&s, plan, "{\"faults\": [{\"kind\": \"nav\", \"vehicle\": 1}]}", field, sizeof field), 422);
+    ck_assert_str_eq(field, "faults[0].t_s");
+    ck_assert_int_eq(run_request(&s, plan, "{\"faults\": 7}", field, sizeof field), 422);
+    ck_assert_str_eq(field, "faults");
+
+    int64_t run = tu_start_run(&s, plan, "{\"seed\": 3, \"time_scale\": 0, \"faults\": \"thruster:2@60,comms:1@30\"}");
+    int64_t run2 = tu_start_run(&s, plan, "{\"seed\": 3, \"time_scale\": 0, \"faults\": [{\"kind\": \"battery\", "
+                                          "\"vehicle\": 2, \"t_s\": 40}, \"nav:1@20\"]}");
+    json_t *r = tu_run_state(&s, run);
+    ck_assert_str_eq(json_string_value(json_object_get(r, "faults")), "thruster:2@60,comms:1@30");
+    json_decref(r);
+    r = tu_run_state(&s, run2);
+    ck_assert_str_eq(json_string_value(json_object_get(r, "faults")), "battery:2@40,nav:1@20");
+    json_decref(r);
+    /* the faults fly: their events come */
+    int64_t runs[2] = {run, run2};
+    for (int k = 0; k < 2; k++) {
+        char url[96];
+        snprintf(url, sizeof url, "/api/runs/%lld/events", (long long)runs[k]);
+        int seen = 0;
+        double t0 = tu_now_s();
+        while (!seen) {
+            char *ev = NULL;
+            ck_assert_int_eq(tu_http(&s, "GET", url, NULL, NULL, 0, NULL, &ev), 200);
+            seen = strstr(ev, k == 0 ? "thruster failed" : "battery down") != NULL;
+            free(ev);
+            ck_assert_msg(seen || tu_now_s() - t0 < 120 * tu_slack(), "no fault event in run %lld", (long long)runs[k]);
+            if (!seen)
+                usleep(200000);
+        }
+        snprintf(url, sizeof url, "/api/runs/%lld/stop", (long long)runs[k]);
+        tu_http(&s, "POST", url, NULL, NULL, 0, NULL, NULL);
+    }
+    tu_stop(&s, SIGTERM);
+    tu_cleanup(&s);
+}
+END_TEST
+
 TCase *tcase_abuse(void)
 {
     TCase *tc = tcase_create("abuse");
@@ -304,5 +370,6 @@ TCase *tcase_abuse(void)
     tcase_add_test(tc, limits_see_the_client);
     tcase_add_test(tc, early_refusals);
     tcase_add_test(tc, slowloris_is_cut_off);
+    tcase_add_test(tc, faults_over_the_api);
     return tc;
 }
