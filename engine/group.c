@@ -2192,3 +2192,19 @@ shl_code grp_run(const msn_mission *m, const pln_plan *p, const veh_model *vm, c
     grp_destroy(g);
     return SHL_OK;
 }
+
+/* A fault now (issue 18: injected from the post into a flying run): the same effects
+ * as one of d->faults reached at this time. */
+shl_code grp_inject_fault(grp_sim *g, grp_fault_kind kind, int vehicle, shl_err *e)
+{
+    if ((int)kind < 0 || kind > GRP_FAULT_BATTERY)
+        return shl_fail(e, SHL_EINVAL, "kind", "unknown fault (thruster, comms, nav, battery)");
+    if (vehicle < 0 || vehicle >= g->nv)
+        return shl_fail(e, SHL_EINVAL, "vehicle", "must be 1..%d (1 is the leader)", g->nv);
+    if (g->ended)
+        return shl_fail(e, SHL_ESTATE, "run", "the run has ended");
+    grp_fault f = {kind, vehicle, g->t};
+    shl_code rc = SHL_OK;
+    inject(g, &f, e, &rc);
+    return rc;
+}

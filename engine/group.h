@@ -294,6 +294,11 @@ shl_code grp_command(grp_sim *g, grp_command_kind kind, int vehicle, shl_err *e)
  *  level. */
 shl_code grp_command_args(grp_sim *g, const grp_command_arg *a, shl_err *e);
 
+/** A fault on vehicle (0-based) now, with the effects of one of d->faults reached at
+ *  this time. SHL_EINVAL naming "kind" or "vehicle"; SHL_ESTATE once the run has ended;
+ *  a failed replan after it as grp_advance reports one. */
+shl_code grp_inject_fault(grp_sim *g, grp_fault_kind kind, int vehicle, shl_err *e);
+
 /** The autopilot gains vehicle k (0-based) flies now, changed by the GAINS that have
  *  reached it. SHL_EINVAL for a bad k. */
 shl_code grp_vehicle_gains(const grp_sim *g, int k, ctl_autopilot_def *out, shl_err *e);

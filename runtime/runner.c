@@ -199,6 +199,15 @@ shl_code run_command_args(run_ctl *r, const grp_command_arg *a, shl_err *e)
     return rc;
 }
 
+shl_code run_fault(run_ctl *r, grp_fault_kind kind, int vehicle, shl_err *e)
+{
+    enter(r);
+    shl_code rc = ended(r->state) ? shl_fail(e, SHL_ESTATE, "run", "the run has ended")
+                                  : grp_inject_fault(r->g, kind, vehicle, e);
+    leave(r);
+    return rc;
+}
+
 shl_code run_gains(run_ctl *r, int k, ctl_autopilot_def *out, shl_err *e)
 {
     enter(r);

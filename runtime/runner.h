@@ -34,6 +34,8 @@ shl_code run_set_pace(run_ctl *r, double pace, shl_err *e);
 shl_code run_command(run_ctl *r, grp_command_kind kind, int vehicle, shl_err *e);
 /** The same with its payload (grp_command_args). */
 shl_code run_command_args(run_ctl *r, const grp_command_arg *a, shl_err *e);
+/** A fault into the run now (grp_inject_fault); SHL_ESTATE once it has ended. */
+shl_code run_fault(run_ctl *r, grp_fault_kind kind, int vehicle, shl_err *e);
 /** The gains vehicle k (0-based) flies now (grp_vehicle_gains). */
 shl_code run_gains(run_ctl *r, int k, ctl_autopilot_def *out, shl_err *e);
 

@@ -501,61 +501,152 @@ static int run_exists(api *a, int64_t id, http_res *res)
     return 1;
 }
 
-/* A run request's "faults" as the CLI's text into out (REP_MAX_FAULT_SPEC + 1 bytes; ""
- * for none): a string as it is, or a list of strings and {kind, vehicle, t_s} objects
- * joined with commas. Every item goes through rep_parse_faults alone first, so a bad
- * one is named (faults[i]), then the whole (the count). 0 after replying 422. */
-static int faults_text(json_t *f, int nv, char *out, http_res *res)
+/* One fault of a request as the CLI's text into out (128 bytes), checked by
+ * rep_parse_faults alone so that a bad one is named by field. live: a fault into a
+ * flying run, which happens now: KIND:VEHICLE without @T (given "@0" for the parser).
+ * 0 after replying 422. */
+static int fault_item(const char *item, int nv, int live, const char *field, char *out, http_res *res)
 {
-    out[0] = '\0';
+    if (live && strchr(item, '@')) {
+        reply_error(res, 422, "EINVAL", field, "\"%.40s\": a fault into a flying run happens now: KIND:VEHICLE, no @T", item);
+        return 0;
+    }
+    snprintf(out, 128, "%.100s%s", item, live ? "@0" : "");
     grp_def d = grp_def_default(1);
     shl_err e;
+    if (!item[0] || rep_parse_faults(out, nv, &d, &e) != SHL_OK) {
+        reply_error(res, 422, "EINVAL", field, "%s", item[0] ? e.msg : "an empty fault");
+        return 0;
+    }
+    return 1;
+}
+
+/* A request's "faults" as the CLI's text into out (REP_MAX_FAULT_SPEC + 1 bytes; "" for
+ * none): a string KIND:VEHICLE@T,… (errors name "faults"), or a list of such strings
+ * and {kind, vehicle, t_s} objects (errors name "faults[i]"); live as for fault_item
+ * (objects then without t_s). The whole is checked once more (the count). 0 after
+ * replying. */
+static int faults_text(json_t *f, int nv, int live, char *out, http_res *res)
+{
+    out[0] = '\0';
     if (!f || json_is_null(f))
         return 1;
+    size_t w = 0, n_items = json_is_array(f) ? json_array_size(f) : 0;
+    char spec[REP_MAX_FAULT_SPEC + 1] = "";
+    char *save = NULL, *tok = NULL;
     if (json_is_string(f)) {
-        snprintf(out, REP_MAX_FAULT_SPEC + 1, "%s", json_string_value(f));
-    } else {
-        size_t i, w = 0;
-        json_t *it;
-        json_array_foreach(f, i, it)
-        {
-            char item[128], field[48];
+        if (strlen(json_string_value(f)) > REP_MAX_FAULT_SPEC) {
+            reply_error(res, 413, "ERANGE", "faults", "longer than %d characters", REP_MAX_FAULT_SPEC);
+            return 0;
+        }
+        snprintf(spec, sizeof spec, "%s", json_string_value(f));
+        tok = strtok_r(spec, ",", &save);
+    }
+    for (size_t i = 0; json_is_string(f) ? tok != NULL : i < n_items; i++) {
+        char item[128], field[48], text[128];
+        if (json_is_string(f)) {
+            snprintf(field, sizeof field, "faults");
+            snprintf(item, sizeof item, "%s", tok);
+            tok = strtok_r(NULL, ",", &save);
+        } else {
+            json_t *it = json_array_get(f, i);
             snprintf(field, sizeof field, "faults[%zu]", i);
-            if (json_is_string(it)) {
+            if (json_is_string(it) && !strchr(json_string_value(it), ',')) {
                 snprintf(item, sizeof item, "%s", json_string_value(it));
             } else if (json_is_object(it)) {
                 const char *kind = json_string_value(json_object_get(it, "kind"));
                 json_t *v = json_object_get(it, "vehicle"), *t = json_object_get(it, "t_s");
-                const char *bad_key = !kind ? "kind" : !json_is_integer(v) ? "vehicle" : !json_is_number(t) ? "t_s" : NULL;
-                if (bad_key || json_object_size(it) != 3) {
+                const char *bad_key = !kind ? "kind" : !json_is_integer(v) ? "vehicle" : !live && !json_is_number(t) ? "t_s"
+                                                                                                                    : NULL;
+                if (bad_key || json_object_size(it) != (live ? 2u : 3u)) {
                     char ff[64];
                     snprintf(ff, sizeof ff, "%s%s%s", field, bad_key ? "." : "", bad_key ? bad_key : "");
-                    reply_error(res, 422, "EINVAL", ff, "a fault is {kind: thruster|comms|nav|battery, vehicle: 1..%d, t_s: "
-                                "seconds}%s", nv, bad_key ? "" : " and nothing else");
+                    reply_error(res, 422, "EINVAL", ff, "a fault is {kind: thruster|comms|nav|battery, vehicle: 1..%d%s}%s",
+                                nv, live ? "" : ", t_s: seconds", bad_key ? "" : " and nothing else");
                     return 0;
                 }
-                snprintf(item, sizeof item, "%.20s:%lld@%.17g", kind, (long long)json_integer_value(v), json_number_value(t));
+                if (live)
+                    snprintf(item, sizeof item, "%.20s:%lld", kind, (long long)json_integer_value(v));
+                else
+                    snprintf(item, sizeof item, "%.20s:%lld@%.17g", kind, (long long)json_integer_value(v),
+                             json_number_value(t));
             } else {
-                reply_error(res, 422, "EINVAL", field, "must be a string KIND:VEHICLE@T_S or {kind, vehicle, t_s}");
+                reply_error(res, 422, "EINVAL", field, "must be one fault: a string KIND:VEHICLE%s or {kind, vehicle%s}",
+                            live ? "" : "@T_S", live ? "" : ", t_s");
                 return 0;
             }
-            if (strchr(item, ',') || rep_parse_faults(item, nv, &d, &e) != SHL_OK) {
-                reply_error(res, 422, "EINVAL", field, "%s", strchr(item, ',') ? "one fault per item" : e.msg);
-                return 0;
-            }
-            size_t n = strlen(item);
-            if (w + n + 1 > REP_MAX_FAULT_SPEC) {
-                reply_error(res, 413, "ERANGE", "faults", "longer than %d characters", REP_MAX_FAULT_SPEC);
-                return 0;
-            }
-            w += (size_t)sprintf(out + w, "%s%s", w ? "," : "", item);
         }
+        if (!fault_item(item, nv, live, field, text, res))
+            return 0;
+        size_t n = strlen(text);
+        if (w + n + 1 > REP_MAX_FAULT_SPEC) {
+            reply_error(res, 413, "ERANGE", "faults", "longer than %d characters", REP_MAX_FAULT_SPEC);
+            return 0;
+        }
+        w += (size_t)sprintf(out + w, "%s%s", w ? "," : "", text);
     }
+    grp_def d = grp_def_default(1);
+    shl_err e;
     if (out[0] && rep_parse_faults(out, nv, &d, &e) != SHL_OK) {
         reply_shl(res, &e);
         return 0;
     }
     return 1;
+}
+
+/* POST /api/runs/{id}/faults {"faults": …} (faults_text, live): into the flying run
+ * now, in the order given; 202 with what went in. */
+static void run_faults_post(api *a, const http_req *rq, int64_t id, http_res *res)
+{
+    json_t *j = body_object(rq, res);
+    if (!j)
+        return;
+    db_run r;
+    shl_err e;
+    char spec[REP_MAX_FAULT_SPEC + 1];
+    const char *key;
+    json_t *val;
+    json_object_foreach(j, key, val)
+    {
+        if (strcmp(key, "faults")) {
+            char k[64];
+            snprintf(k, sizeof k, "%s", key);
+            json_decref(j);
+            return reply_error(res, 422, "EINVAL", k, "unknown field (faults)");
+        }
+    }
+    json_t *f = json_object_get(j, "faults");
+    if (!f || !(json_is_string(f) || json_is_array(f))) {
+        json_decref(j);
+        return reply_error(res, 422, "EINVAL", "faults",
+                           "required: \"KIND:VEHICLE,…\" or a list of such strings or {kind, vehicle}");
+    }
+    if (db_run_get(a->d, id, &r, &e) != SHL_OK) {
+        json_decref(j);
+        return reply_shl(res, &e);
+    }
+    int nv = 0;
+    char *mtext = plan_mission_text(a, r.plan_id, &nv, res);
+    db_run_free(&r);
+    int ok = mtext && faults_text(f, nv, 1, spec, res);
+    free(mtext);
+    json_decref(j);
+    if (!ok)
+        return;
+    grp_def d = grp_def_default(1);
+    if (rep_parse_faults(spec, nv, &d, &e) != SHL_OK)
+        return reply_shl(res, &e);
+    json_t *done = json_array();
+    for (int i = 0; i < d.n_faults; i++) {
+        /* rep_parse_faults sorted by time, and every time is 0: the order given */
+        if (rm_fault(a->runs, id, d.faults[i].kind, d.faults[i].vehicle, &e) != SHL_OK) {
+            json_decref(done);
+            return reply_shl(res, &e);
+        }
+        json_array_append_new(done, json_pack("{s:s,s:i}", "kind", grp_fault_name(d.faults[i].kind), "vehicle",
+                                              d.faults[i].vehicle + 1));
+    }
+    reply_json(res, 202, json_pack("{s:I,s:o}", "run", (json_int_t)id, "injected", done));
 }
 
 /* The stored faults column (a JSON string; older rows: the text itself) as the CLI's
@@ -614,7 +705,7 @@ static void run_create(api *a, const http_req *rq, int64_t plan_id, http_res *re
     }
     free(mtext);
     char fs[REP_MAX_FAULT_SPEC + 1];
-    if (!faults_text(faults, nv, fs, res)) {
+    if (!faults_text(faults, nv, 0, fs, res)) {
         json_decref(j);
         return;
     }
@@ -1351,6 +1442,7 @@ static const route ROUTES[] = {
      "An operator command sent over the modelled links (202): {command: abort|hold|resume}, {command: return|auto, "
      "vehicle}, {command: gains, vehicle, gains}, {command: teleop, vehicle, rudder_deg, stern_deg, rpm}, {command: "
      "waypoints, vehicle, waypoints: [{lon, lat, depth_m}]}", 0},
+    {"POST", "/api/runs/{id}/faults", "Faults into a flying run now (202): {faults: \"KIND:VEHICLE,…\"} or a list of such strings or {kind, vehicle}; KIND thruster|comms|nav|battery, VEHICLE 1-based", 0},
     {"GET", "/api/runs/{id}/vehicles/{v}/gains", "The autopilot gains a vehicle of a flying run flies now", 0},
     {"GET", "/api/runs/{id}/events", "The run's events (after, limit)", 0},
     {"GET", "/api/runs/{id}/telemetry", "Stored frames (from, to, vehicle, limit)", 0},
@@ -1705,6 +1797,8 @@ void api_handle(void *ctx, const http_req *rq, http_res *res)
         run_control(a, id, segs[3], res);
     else if (!strcmp(path, "/api/runs/{id}/commands"))
         run_command_post(a, rq, id, res);
+    else if (!strcmp(path, "/api/runs/{id}/faults"))
+        run_faults_post(a, rq, id, res);
     else if (!strcmp(path, "/api/runs/{id}/vehicles/{v}/gains"))
         run_gains_get(a, id, segs[4], res);
     else if (!strcmp(path, "/api/runs/{id}/events"))

@@ -482,6 +482,14 @@ shl_code rm_command(rm *o, int64_t id, grp_command_arg *a, const double (*lonlat
     return rc;
 }
 
+shl_code rm_fault(rm *o, int64_t id, grp_fault_kind kind, int vehicle, shl_err *e)
+{
+    rrun *r = flying(o, id, e);
+    shl_code rc = r ? run_fault(r->ctl, kind, vehicle, e) : e->code;
+    pthread_mutex_unlock(&o->lock);
+    return rc;
+}
+
 shl_code rm_gains(rm *o, int64_t id, int k, ctl_autopilot_def *out, shl_err *e)
 {
     rrun *r = flying(o, id, e);

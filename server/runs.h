@@ -47,6 +47,10 @@ shl_code rm_control(rm *r, int64_t id, const char *action, shl_err *e);
  *  not flying. */
 shl_code rm_command(rm *r, int64_t id, grp_command_arg *a, const double (*lonlat)[2], shl_err *e);
 
+/** A fault into a flying run now (vehicle 0-based; run_fault). SHL_ESTATE when the run
+ *  is not flying. */
+shl_code rm_fault(rm *r, int64_t id, grp_fault_kind kind, int vehicle, shl_err *e);
+
 /** The autopilot gains vehicle k (0-based) of a flying run flies now. SHL_ESTATE when
  *  the run is not flying, SHL_EINVAL (field "vehicle") for a bad k. */
 shl_code rm_gains(rm *r, int64_t id, int k, ctl_autopilot_def *out, shl_err *e);

@@ -358,6 +358,40 @@ START_TEST(faults_over_the_api)
         snprintf(url, sizeof url, "/api/runs/%lld/stop", (long long)runs[k]);
         tu_http(&s, "POST", url, NULL, NULL, 0, NULL, NULL);
     }
+    /* live: into a flying run, now */
+    int64_t live = tu_start_run(&s, plan, "{\"seed\": 4, \"time_scale\": 5}");
+    tu_wait_state(&s, live, "running", 60);
+    char url[96], *out = NULL;
+    snprintf(url, sizeof url, "/api/runs/%lld/faults", (long long)live);
+    const char *bad[][2] = {{"{\"faults\": \"thruster:2@5\"}", "faults"},
+                            {"{\"faults\": [\"comms:1\", {\"kind\": \"nav\", \"vehicle\": 3}]}", "faults[1]"},
+                            {"{\"fault\": \"comms:1\"}", "fault"}};
+    for (int i = 0; i < 3; i++) {
+        ck_assert_int_eq(tu_http(&s, "POST", url, "application/json", bad[i][0], strlen(bad[i][0]), NULL, &out), 422);
+        json_t *j = json_loads(out, 0, NULL);
+        ck_assert_str_eq(json_string_value(json_object_get(json_object_get(j, "error"), "field")), bad[i][1]);
+        json_decref(j);
+        free(out);
+    }
+    const char *good = "{\"faults\": [\"comms:1\", {\"kind\": \"thruster\", \"vehicle\": 2}]}";
+    ck_assert_int_eq(tu_http(&s, "POST", url, "application/json", good, strlen(good), NULL, &out), 202);
+    ck_assert_msg(strstr(out, "\"kind\":\"thruster\",\"vehicle\":2") != NULL, "%s", out);
+    free(out);
+    snprintf(url, sizeof url, "/api/runs/%lld/events", (long long)live);
+    double t0 = tu_now_s();
+    for (int seen = 0; !seen;) {
+        ck_assert_int_eq(tu_http(&s, "GET", url, NULL, NULL, 0, NULL, &out), 200);
+        seen = strstr(out, "thruster failed") && strstr(out, "modem silent");
+        free(out);
+        ck_assert_msg(seen || tu_now_s() - t0 < 60 * tu_slack(), "the injected faults left no events");
+        if (!seen)
+            usleep(200000);
+    }
+    snprintf(url, sizeof url, "/api/runs/%lld/stop", (long long)live);
+    ck_assert_int_eq(tu_http(&s, "POST", url, NULL, NULL, 0, NULL, NULL), 200);
+    tu_wait_state(&s, live, "stopped", 60);
+    snprintf(url, sizeof url, "/api/runs/%lld/faults", (long long)live);
+    ck_assert_int_eq(tu_http(&s, "POST", url, "application/json", "{\"faults\": \"nav:1\"}", 19, NULL, NULL), 409);
     tu_stop(&s, SIGTERM);
     tu_cleanup(&s);
 }
