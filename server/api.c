@@ -751,10 +751,12 @@ static void run_create(api *a, const http_req *rq, int64_t plan_id, http_res *re
 
 static json_t *run_json(api *a, const db_run *r)
 {
-    json_t *j = json_pack("{s:I,s:I,s:I,s:I,s:f,s:f,s:s,s:s,s:s,s:s}", "id", (json_int_t)r->id, "plan_id",
+    /* a time not reached yet is null, not "" (the store keeps it empty) */
+    json_t *j = json_pack("{s:I,s:I,s:I,s:I,s:f,s:f,s:s,s:s,s:s?,s:s?}", "id", (json_int_t)r->id, "plan_id",
                           (json_int_t)r->plan_id, "mission_id", (json_int_t)r->mission_id, "seed", (json_int_t)r->seed,
                           "time_scale", r->time_scale, "rate_hz", r->rate_hz, "state", r->state, "created_at",
-                          r->created_at, "started_at", r->started_at, "ended_at", r->ended_at);
+                          r->created_at, "started_at", r->started_at[0] ? r->started_at : NULL,
+                          "ended_at", r->ended_at[0] ? r->ended_at : NULL);
     char ft[REP_MAX_FAULT_SPEC + 1];
     json_object_set_new(j, "faults", run_faults_text(r->faults, ft, sizeof ft) ? json_string(ft) : json_null());
     json_object_set_new(j, "error", r->error ? json_string(r->error) : json_null());

@@ -35,6 +35,7 @@ typedef struct client {
     hmsg *q[HUB_CLIENT_QUEUE];
     int head, n;
     uint64_t dropped;
+    int revoked;   /* closed at its next WRITEABLE: the token went */
     size_t rx_len;
     char rx[HUB_MAX_INBOUND + 1];
 } client;
@@ -59,9 +60,14 @@ struct hub {
     int port;
     lws_retry_bo_t retry;
     hub_auth_fn auth;
+    hub_alive_fn alive;
     void *auth_ctx;
     int per_key;
+    lws_sorted_usec_list_t recheck; /* the half-second judging of the watchers' keys */
 };
+
+#define RECHECK_US (500 * LWS_US_PER_MS)
+#define RECHECK_KEYS 256 /* distinct keys judged at once; more wait for the next round */
 
 static hmsg *msg_new(const char *topic, const char *json, size_t len, int frame)
 {
@@ -250,6 +256,66 @@ static int admit(hub *h, struct lws *wsi, client *c)
     return 1;
 }
 
+/* The watchers' keys judged again (hub_alive_fn); those no longer alive are marked and
+ * woken, to be closed in their WRITEABLE (lws closes a connection only from its own
+ * callback). Reschedules itself. */
+static void recheck(lws_sorted_usec_list_t *sul)
+{
+    hub *h = lws_container_of(sul, hub, recheck);
+    if (h->alive && h->clients) {
+        int64_t keys[RECHECK_KEYS];
+        unsigned char alive[RECHECK_KEYS];
+        int n = 0;
+        for (const client *c = h->clients; c; c = c->next) {
+            int i = 0;
+            while (i < n && keys[i] != c->key)
+                i++;
+            if (i == n && n < RECHECK_KEYS)
+                keys[n++] = c->key;
+        }
+        memset(alive, 1, sizeof alive);
+        h->alive(h->auth_ctx, keys, n, alive);
+        for (client *c = h->clients; c; c = c->next)
+            for (int i = 0; i < n; i++)
+                if (keys[i] == c->key && !alive[i] && !c->revoked) {
+                    c->revoked = 1;
+                    lws_callback_on_writable(c->wsi);
+                }
+    }
+    lws_sul_schedule(h->ctx, 0, &h->recheck, recheck, RECHECK_US);
+}
+
+/* A plain HTTP answer on the websocket port: status, the API's JSON error, and an
+ * Upgrade header for 426. -1: close the connection after it. */
+static int http_answer(struct lws *wsi, unsigned status, const char *code, const char *field, const char *msg)
+{
+    unsigned char buf[LWS_PRE + 1024];
+    unsigned char *start = buf + LWS_PRE, *p = start, *end = buf + sizeof buf;
+    char body[384];
+    int n = snprintf(body, sizeof body, "{\"error\":{\"code\":\"%s\",\"message\":\"%s\",\"field\":\"%s\"}}", code, msg, field);
+    if (lws_add_http_common_headers(wsi, status, "application/json", (lws_filepos_t)n, &p, end))
+        return -1;
+    if (status == 426 &&
+        lws_add_http_header_by_name(wsi, (const unsigned char *)"upgrade:", (const unsigned char *)"websocket", 9, &p, end))
+        return -1;
+    if (lws_add_http_header_by_token(wsi, WSI_TOKEN_CONNECTION, (const unsigned char *)"close", 5, &p, end))
+        return -1;
+    if (lws_finalize_write_http_header(wsi, start, &p, end))
+        return -1;
+    memcpy(start, body, (size_t)n);
+    lws_write(wsi, start, (size_t)n, LWS_WRITE_HTTP_FINAL);
+    return -1;
+}
+
+/* The handshake's path: "/" (with any query) is the one this port serves. */
+static int path_ok(struct lws *wsi)
+{
+    char uri[256];
+    if (lws_hdr_copy(wsi, uri, sizeof uri, WSI_TOKEN_GET_URI) <= 0)
+        return 0;
+    return !strcmp(uri, "/");
+}
+
 static int callback(struct lws *wsi, enum lws_callback_reasons reason, void *user, void *in, size_t len)
 {
     struct lws_context *ctx = lws_get_context(wsi);
@@ -258,7 +324,20 @@ static int callback(struct lws *wsi, enum lws_callback_reasons reason, void *use
     if (!h)
         return 0;
     switch (reason) {
+    case LWS_CALLBACK_HTTP:
+        /* not an upgrade: say what this port is for */
+        if (in && !strcmp(in, "/"))
+            return http_answer(wsi, 426, "EINVAL", "Upgrade",
+                               "this port speaks websockets only: open ws://HOST:PORT/ (GET /api/config says where)");
+        return http_answer(wsi, 404, "ENOTFOUND", "path", "no such path: the telemetry websocket is at /");
     case LWS_CALLBACK_FILTER_PROTOCOL_CONNECTION:
+        if (!path_ok(wsi)) {
+            pthread_mutex_lock(&h->lock);
+            h->stats.refused++;
+            pthread_mutex_unlock(&h->lock);
+            http_answer(wsi, 404, "ENOTFOUND", "path", "no such path: the telemetry websocket is at /");
+            return 1;
+        }
         if (!admit(h, wsi, c)) {
             pthread_mutex_lock(&h->lock);
             h->stats.refused++;
@@ -303,6 +382,13 @@ static int callback(struct lws *wsi, enum lws_callback_reasons reason, void *use
             on_message(h, c);
         break;
     case LWS_CALLBACK_SERVER_WRITEABLE: {
+        if (c->revoked) {
+            pthread_mutex_lock(&h->lock);
+            h->stats.revoked++;
+            pthread_mutex_unlock(&h->lock);
+            lws_close_reason(wsi, LWS_CLOSE_STATUS_POLICY_VIOLATION, (unsigned char *)"token revoked", 13);
+            return -1;
+        }
         if (c->n == 0)
             break;
         hmsg *m = c->q[c->head];
@@ -347,7 +433,8 @@ static void *service(void *arg)
     return NULL;
 }
 
-hub *hub_start(const char *iface, int port, hub_auth_fn auth, void *auth_ctx, int per_key, shl_err *e)
+hub *hub_start(const char *iface, int port, hub_auth_fn auth, hub_alive_fn alive, void *auth_ctx, int per_key,
+               shl_err *e)
 {
     if (port < 0 || port > 65535) {
         shl_fail(e, SHL_EINVAL, "ws_port", "must be in 0..65535, got %d", port);
@@ -360,6 +447,7 @@ hub *hub_start(const char *iface, int port, hub_auth_fn auth, void *auth_ctx, in
     }
     pthread_mutex_init(&h->lock, NULL);
     h->auth = auth;
+    h->alive = alive;
     h->auth_ctx = auth_ctx;
     h->per_key = per_key;
     lws_set_log_level(LLL_ERR, NULL);
@@ -383,6 +471,8 @@ hub *hub_start(const char *iface, int port, hub_auth_fn auth, void *auth_ctx, in
     }
     struct lws_vhost *vh = lws_get_vhost_by_name(h->ctx, "default");
     h->port = vh ? lws_get_vhost_listen_port(vh) : port;
+    /* scheduled here, before the service thread exists to race it */
+    lws_sul_schedule(h->ctx, 0, &h->recheck, recheck, RECHECK_US);
     if (pthread_create(&h->thread, NULL, service, h) != 0) {
         lws_context_destroy(h->ctx);
         pthread_mutex_destroy(&h->lock);
@@ -429,6 +519,7 @@ void hub_stop(hub *h)
     lws_cancel_service(h->ctx);
     if (h->started)
         pthread_join(h->thread, NULL);
+    lws_sul_cancel(&h->recheck);
     lws_context_destroy(h->ctx); /* closes the clients: CLOSED unlinks them */
     for (int i = 0; i < h->n_inbox; i++)
         free(h->inbox[i]);

@@ -22,7 +22,14 @@
  * query ?access_token=TOKEN (browsers cannot set headers on a websocket); hub_start's
  * auth callback says whether it may connect and as which key (a token's id; 0 for no
  * token), and at most per_key watchers share a token (HUB_MAX_CLIENTS in all). A refused
- * handshake is closed before the upgrade.
+ * handshake is closed before the upgrade. Every half second the keys of the connected
+ * watchers are judged again (hub_alive_fn): a watcher whose token was revoked (or who
+ * came in without one while the store held none, once it holds one) is closed with
+ * 1008 "token revoked".
+ *
+ * Plain HTTP on this port: GET / without an upgrade is answered 426 Upgrade Required
+ * (with Upgrade: websocket), any other path 404 — a handshake to another path too —
+ * each with the API's JSON error shape.
  *
  * Threads: hub_publish may be called from any thread (it copies the message into an
  * inbox and wakes the service thread with lws_cancel_service, the only lws call other
@@ -50,16 +57,22 @@ typedef struct hub_stats {
     long clients;
     uint64_t published, sent, dropped, inbox_dropped;
     uint64_t refused; /* handshakes refused: no or a bad token, or over the key's limit */
+    uint64_t revoked; /* watchers closed because their token was revoked */
 } hub_stats;
 
 /** Whether a handshake presenting token (NULL: none) may connect: 1 with *key set (the
  *  token's id, 0 for none), else 0. Called on the service thread. */
 typedef int (*hub_auth_fn)(void *ctx, const char *token, int64_t *key);
 
+/** Which of the n keys (as hub_auth_fn gave them) may stay connected: alive[i] = 1 or
+ *  0. Called on the service thread, twice a second while watchers are connected. */
+typedef void (*hub_alive_fn)(void *ctx, const int64_t *keys, int n, unsigned char *alive);
+
 /** Listens on iface:port ("127.0.0.1", or NULL for every interface; port 0 picks a
  *  free one, see hub_port) and starts the service thread. auth NULL: anyone connects;
  *  per_key ≤ 0: no limit but HUB_MAX_CLIENTS. NULL with e set. */
-hub *hub_start(const char *iface, int port, hub_auth_fn auth, void *auth_ctx, int per_key, shl_err *e);
+hub *hub_start(const char *iface, int port, hub_auth_fn auth, hub_alive_fn alive, void *auth_ctx, int per_key,
+               shl_err *e);
 int hub_port(const hub *h);
 
 /** Queues a JSON text message for every watcher of topic ("run:12", "relay:boat") —

@@ -413,6 +413,35 @@ static int ws_auth(void *ctx, const char *token, int64_t *key)
     return r != AUTH_NONE;
 }
 
+/* Which watchers' keys still stand: a token not revoked; no token (key 0) while the
+ * store still serves without one. One look at the tokens for the lot. */
+static void ws_alive(void *ctx, const int64_t *keys, int n, unsigned char *alive)
+{
+    api *a = ctx;
+    shl_err e;
+    char *list = NULL;
+    if (db_token_list(a->d, &list, &e) != SHL_OK)
+        return; /* the store failed: nobody is closed for that */
+    json_t *arr = json_loads(list, 0, NULL);
+    free(list);
+    int64_t live = 0;
+    size_t i;
+    json_t *t;
+    json_array_foreach(arr, i, t)
+        live += json_is_null(json_object_get(t, "revoked_at")) || !json_object_get(t, "revoked_at");
+    for (int k = 0; k < n; k++) {
+        if (keys[k] == 0) {
+            alive[k] = live == 0 && a->open_ok;
+            continue;
+        }
+        alive[k] = 0;
+        json_array_foreach(arr, i, t)
+            if (json_integer_value(json_object_get(t, "id")) == keys[k] && !json_string_value(json_object_get(t, "revoked_at")))
+                alive[k] = 1;
+    }
+    json_decref(arr);
+}
+
 int main(int argc, char **argv)
 {
     if (argc > 1 && !strcmp(argv[1], "token"))
@@ -471,7 +500,7 @@ int main(int argc, char **argv)
     }
     a.d = d;
     const char *iface = strcmp(cfg.bind, "0.0.0.0") ? cfg.bind : NULL;
-    hub *h = hub_start(iface, cfg.ws_port, ws_auth, &a, cfg.ws_per_token, &e);
+    hub *h = hub_start(iface, cfg.ws_port, ws_auth, ws_alive, &a, cfg.ws_per_token, &e);
     if (!h) {
         logf_(0, "%s: %s", e.field, e.msg);
         db_close(d);

@@ -928,6 +928,94 @@ START_TEST(access_tokens_and_roles)
 }
 END_TEST
 
+/* Issue 18: the websocket port answers plain HTTP (426 at /, 404 elsewhere, a handshake
+ * to another path 404 too), a revoked token's watchers are closed, and a run's ended_at
+ * is null until it ends. */
+START_TEST(websocket_port_and_revocation)
+{
+    tu_server s;
+    tu_start(&s, 1, "--demo ''");
+    tu_server w = s;
+    w.port = s.ws_port; /* plain HTTP to the websocket port */
+    char *out = NULL, *head = NULL;
+    ck_assert_int_eq(tu_http_ex(&w, "GET", "/", NULL, NULL, 0, NULL, &head, &out), 426);
+    ck_assert_msg(strcasestr(head, "upgrade: websocket") != NULL, "%s", head);
+    ck_assert_msg(strstr(out, "\"field\":\"Upgrade\"") != NULL, "%s", out);
+    free(head);
+    free(out);
+    ck_assert_int_eq(tu_http_ex(&w, "GET", "/nosuch", NULL, NULL, 0, NULL, NULL, &out), 404);
+    ck_assert_msg(strstr(out, "\"code\":\"ENOTFOUND\"") != NULL, "%s", out);
+    free(out);
+    char line[256] = "";
+    ck_assert_ptr_null(ws_try(&s, 0, "/nosuch", "", line, sizeof line));
+    ck_assert_msg(strstr(line, " 404") != NULL, "%s", line);
+
+    /* ended_at: null while the run flies, a time once it has ended */
+    int64_t plan = tu_mission_and_plan(&s, "examples/missions/convex.json", NULL);
+    int64_t run = tu_start_run(&s, plan, "{\"time_scale\": 1}");
+    tu_wait_state(&s, run, "running", 60);
+    json_t *r = tu_run_state(&s, run);
+    ck_assert(json_is_null(json_object_get(r, "ended_at")));
+    ck_assert(json_is_string(json_object_get(r, "started_at")));
+    json_decref(r);
+    char url[96];
+    snprintf(url, sizeof url, "/api/runs/%lld/stop", (long long)run);
+    ck_assert_int_eq(tu_http(&s, "POST", url, NULL, NULL, 0, NULL, NULL), 200);
+    tu_wait_state(&s, run, "stopped", 60);
+    /* the stored row follows the live state a moment later */
+    for (double t1 = tu_now_s();;) {
+        r = tu_run_state(&s, run);
+        int ended = json_is_string(json_object_get(r, "ended_at"));
+        json_decref(r);
+        if (ended)
+            break;
+        ck_assert_msg(tu_now_s() - t1 < 30 * tu_slack(), "a stopped run has no ended_at");
+        usleep(100000);
+    }
+
+    /* revoking a token closes its watchers (policy violation), not the others' */
+    char op[64], vw[64];
+    make_token(&s, "operator", "ops", op);
+    make_token(&s, "viewer", "screen", vw);
+    char hdr[128];
+    snprintf(hdr, sizeof hdr, "Authorization: Bearer %s\r\n", vw);
+    ws *gone = ws_try(&s, 0, "/", hdr, line, sizeof line);
+    ck_assert_msg(gone != NULL, "%s", line);
+    snprintf(hdr, sizeof hdr, "Authorization: Bearer %s\r\n", op);
+    ws *stays = ws_try(&s, 0, "/", hdr, line, sizeof line);
+    ck_assert_msg(stays != NULL, "%s", line);
+    free(ws_recv(gone, 5)); /* hello */
+    free(ws_recv(stays, 5));
+    ck_assert_int_eq(shoald_tool(&s, "token revoke screen"), 0);
+    double t0 = tu_now_s();
+    /* the close frame (opcode 8, code 1008) or the end of the stream */
+    unsigned char b[64];
+    ssize_t n = 0;
+    struct pollfd pf = {gone->fd, POLLIN, 0};
+    while (n <= 0 && tu_now_s() - t0 < 10 * tu_slack()) {
+        if (poll(&pf, 1, 100) > 0) {
+            n = read(gone->fd, b, sizeof b);
+            if (n <= 0)
+                break;
+        }
+    }
+    double took = tu_now_s() - t0;
+    fprintf(stderr, "websocket of a revoked token closed %.2f s after the revoke\n", took);
+    ck_assert_msg(n == 0 || (n >= 4 && (b[0] & 0x0f) == 8 && ((b[2] << 8) | b[3]) == 1008),
+                  "the revoked token's watcher was not closed (%zd bytes, first 0x%02x)", n, n > 0 ? b[0] : 0);
+    ck_assert_msg(n != 0 || took < 10 * tu_slack(), "not closed");
+    /* the operator's watcher is still served */
+    ws_send_op(stays, 1, "{\"type\":\"subscribe\",\"run\":1}");
+    char *m = ws_recv(stays, 5);
+    ck_assert_msg(m && strstr(m, "subscribed"), "%s", m ? m : "(nothing)");
+    free(m);
+    ws_close(gone);
+    ws_close(stays);
+    tu_stop(&s, SIGTERM);
+    tu_cleanup(&s);
+}
+END_TEST
+
 /* shoald started by hand: its exit status when it stops by itself within 20 s, or -1
  * (it was still serving, and has been stopped). */
 static int exit_status_of(const tu_server *s, const char *extra)
@@ -1124,6 +1212,8 @@ Suite *suite_server(void)
     tcase_add_test(tc, limits_rate_cors_and_bind);
     tcase_add_test(tc, static_files_hostile_paths);
     suite_add_tcase(s, tc);
-    suite_add_tcase(s, tcase_abuse());
+    TCase *abuse = tcase_abuse();
+    tcase_add_test(abuse, websocket_port_and_revocation);
+    suite_add_tcase(s, abuse);
     return s;
 }
