@@ -1505,6 +1505,8 @@ static int gate(api *a, const http_req *rq, http_res *res, char need, auth_role 
     shl_err e;
     shl_err_clear(&e);
     *role = need == 'P' ? AUTH_OPEN : api_authenticate(a, token, who, &e);
+    if (who->id)
+        snprintf(res->who, sizeof res->who, "%s", who->name); /* the access log's: the name, never the token */
     /* health and metrics are what monitoring polls, often from one address for many
      * checks: never limited, so a client over its limit cannot make shoald look down */
     int exempt = !strcmp(rq->path, "/api/health") || !strcmp(rq->path, "/metrics");

@@ -64,6 +64,9 @@ struct http_server {
     pthread_cond_t wake;
     pthread_t watchdog;
     int watchdog_started;
+    pthread_mutex_t log_lock; /* log_fd */
+    int log_fd;               /* −1: no access log; 2: stderr (not ours to close) */
+    char log_path[PATH_MAX];
     http_handler handler;
     void *ctx;
     pthread_mutex_t lock;
@@ -81,6 +84,7 @@ typedef struct pending {
     int too_large;
     int answered; /* refused on the first call: the rest is not looked at */
     double t0;
+    char client[48];
     char route[64];
 } pending;
 
@@ -274,13 +278,15 @@ static int safe_path(const char *p)
     return 1;
 }
 
-static enum MHD_Result serve_file(http_server *s, struct MHD_Connection *c, const char *url, unsigned *status)
+static enum MHD_Result serve_file(http_server *s, struct MHD_Connection *c, const char *url, unsigned *status,
+                                   uint64_t *bytes)
 {
     http_res res;
     memset(&res, 0, sizeof res);
     if (!safe_path(url)) {
         error_res(&res, 400, "EINVAL", "path", "not a plain path");
         *status = res.status;
+        *bytes = res.len;
         return send_res(s, c, &res);
     }
     char path[PATH_MAX + 1100]; /* the root, a path safe_path capped at 1024, an index */
@@ -304,6 +310,7 @@ static enum MHD_Result serve_file(http_server *s, struct MHD_Connection *c, cons
             close(fd);
         error_res(&res, 404, "ENOTFOUND", "path", "no such file");
         *status = res.status;
+        *bytes = res.len;
         return send_res(s, c, &res);
     }
     struct MHD_Response *r = MHD_create_response_from_fd((uint64_t)st.st_size, fd);
@@ -319,6 +326,7 @@ static enum MHD_Result serve_file(http_server *s, struct MHD_Connection *c, cons
     MHD_add_response_header(r, MHD_HTTP_HEADER_CACHE_CONTROL,
                             strncmp(type, "text/html", 9) == 0 ? "no-cache" : "public, max-age=3600");
     *status = 200;
+    *bytes = (uint64_t)st.st_size;
     enum MHD_Result ok = MHD_queue_response(c, 200, r);
     MHD_destroy_response(r);
     return ok;
@@ -609,6 +617,58 @@ void http_guard_stats_get(http_server *s, http_guard_stats *out)
     pthread_mutex_unlock(&s->conn_lock);
 }
 
+/* ---- the access log --------------------------------------------------------------------- */
+
+/* The request's line of the access log (http.h) and its metrics. */
+static void done(http_server *s, const pending *p, const char *method, unsigned status, uint64_t bytes, const char *who)
+{
+    double dt = now_s() - p->t0;
+    record(s, p->route, status, dt);
+    if (s->log_fd < 0)
+        return;
+    struct timespec ts;
+    clock_gettime(CLOCK_REALTIME, &ts);
+    struct tm tm;
+    gmtime_r(&ts.tv_sec, &tm);
+    char t[32];
+    strftime(t, sizeof t, "%Y-%m-%dT%H:%M:%S", &tm);
+    /* the method as MHD took it, which may be any token a client sent: letters only */
+    char m[17];
+    size_t i = 0;
+    for (; method[i] && i < sizeof m - 1; i++)
+        m[i] = (method[i] >= 'A' && method[i] <= 'Z') ? method[i] : '?';
+    m[i] = '\0';
+    const char *route = p->route;
+    size_t ml = strlen(method);
+    if (!strncmp(route, method, ml) && route[ml] == ' ')
+        route += ml + 1; /* "GET /api/…": the method has its own field */
+    char line[384];
+    int n = snprintf(line, sizeof line, "%s.%03ldZ %s %s %s %s %u %llu %lld\n", t, ts.tv_nsec / 1000000, p->client,
+                     who && who[0] ? who : "-", m, route, status, (unsigned long long)bytes, (long long)(dt * 1e6));
+    if (n > (int)sizeof line - 1)
+        n = (int)sizeof line - 1;
+    pthread_mutex_lock(&s->log_lock);
+    ssize_t w = write(s->log_fd, line, (size_t)n);
+    (void)w; /* a full disk loses log lines, not answers */
+    pthread_mutex_unlock(&s->log_lock);
+}
+
+int http_access_log_reopen(http_server *s)
+{
+    if (!s->log_path[0])
+        return 0;
+    int fd = open(s->log_path, O_WRONLY | O_APPEND | O_CREAT | O_CLOEXEC, 0640);
+    if (fd < 0)
+        return -1;
+    pthread_mutex_lock(&s->log_lock);
+    int old = s->log_fd;
+    s->log_fd = fd;
+    pthread_mutex_unlock(&s->log_lock);
+    if (old > 2)
+        close(old);
+    return 0;
+}
+
 static enum MHD_Result handle(void *cls, struct MHD_Connection *c, const char *url, const char *method,
                               const char *version, const char *upload, size_t *upload_size, void **con_cls)
 {
@@ -622,6 +682,7 @@ static enum MHD_Result handle(void *cls, struct MHD_Connection *c, const char *u
         p->t0 = now_s();
         *con_cls = p;
         track_phase(s, c, 1, 0);
+        client_of(s, c, p->client, sizeof p->client);
         const char *cl = MHD_lookup_connection_value(c, MHD_HEADER_KIND, MHD_HTTP_HEADER_CONTENT_LENGTH);
         if (cl && strtoull(cl, NULL, 10) > HTTP_MAX_BODY) {
             /* refused now, before the body: MHD sends no 100 Continue to a request
@@ -632,8 +693,9 @@ static enum MHD_Result handle(void *cls, struct MHD_Connection *c, const char *u
             memset(&res, 0, sizeof res);
             error_res(&res, 413, "ERANGE", "body", "the request body is larger than 4 MiB (Content-Length)");
             snprintf(p->route, sizeof p->route, "%s", !strncmp(url, "/api/", 5) ? "api" : "static");
+            size_t bytes = res.len;
             enum MHD_Result r = send_res(s, c, &res);
-            record(s, p->route, 413, now_s() - p->t0);
+            done(s, p, method, 413, bytes, NULL);
             p->answered = 1;
             return r;
         }
@@ -664,14 +726,18 @@ static enum MHD_Result handle(void *cls, struct MHD_Connection *c, const char *u
         return MHD_YES;
     }
     unsigned status = 500;
+    uint64_t bytes = 0;
+    char who[100] = "";
     enum MHD_Result ok;
     track_phase(s, c, 2, 0);
-    snprintf(p->route, sizeof p->route, "static");
+    int api = !strncmp(url, "/api/", 5) || !strcmp(url, "/api") || !strcmp(url, "/metrics") || !strncmp(url, "/tiles/", 7);
+    snprintf(p->route, sizeof p->route, "%s", api ? "api" : "static");
     if (p->too_large) {
         http_res res;
         memset(&res, 0, sizeof res);
         error_res(&res, 413, "ERANGE", "body", "the request body is larger than 4 MiB");
         status = 413;
+        bytes = res.len;
         ok = send_res(s, c, &res);
     } else if (!strcmp(method, "OPTIONS") && cors_allowed(s, c)) {
         /* a preflight from the allowed origin: what it may send */
@@ -685,11 +751,10 @@ static enum MHD_Result handle(void *cls, struct MHD_Connection *c, const char *u
         status = 204;
         ok = MHD_queue_response(c, 204, r);
         MHD_destroy_response(r);
-    } else if (!strncmp(url, "/api/", 5) || !strcmp(url, "/api") || !strcmp(url, "/metrics") ||
-               !strncmp(url, "/tiles/", 7)) {
+    } else if (api) {
         http_req rq = {method, url, p->body ? p->body : "", p->len,
                        MHD_lookup_connection_value(c, MHD_HEADER_KIND, MHD_HTTP_HEADER_CONTENT_TYPE), c, ""};
-        client_of(s, c, rq.peer, sizeof rq.peer);
+        snprintf(rq.peer, sizeof rq.peer, "%s", p->client);
         if (p->body)
             p->body[p->len] = '\0';
         http_res res;
@@ -702,6 +767,8 @@ static enum MHD_Result handle(void *cls, struct MHD_Connection *c, const char *u
         }
         status = res.status;
         snprintf(p->route, sizeof p->route, "%s", res.route[0] ? res.route : "api");
+        snprintf(who, sizeof who, "%s", res.who);
+        bytes = res.len;
         ok = send_res(s, c, &res);
     } else if (strcmp(method, "GET") && strcmp(method, "HEAD")) {
         http_res res;
@@ -709,11 +776,12 @@ static enum MHD_Result handle(void *cls, struct MHD_Connection *c, const char *u
         error_res(&res, 405, "EINVAL", "method", "static files are read with GET");
         snprintf(res.allow, sizeof res.allow, "GET, HEAD");
         status = 405;
+        bytes = res.len;
         ok = send_res(s, c, &res);
     } else {
-        ok = serve_file(s, c, url, &status);
+        ok = serve_file(s, c, url, &status, &bytes);
     }
-    record(s, p->route, status, now_s() - p->t0);
+    done(s, p, method, status, bytes, who);
     return ok;
 }
 
@@ -798,6 +866,18 @@ http_server *http_start(const http_config *cfg, http_handler handler, void *ctx,
         shl_fail(e, SHL_EINVAL, "bind", "\"%s\" is not an IPv4 address", iface);
         return NULL;
     }
+    pthread_mutex_init(&s->log_lock, NULL);
+    s->log_fd = cfg->access_log_stderr ? 2 : -1;
+    if (cfg->access_log && cfg->access_log[0]) {
+        snprintf(s->log_path, sizeof s->log_path, "%s", cfg->access_log);
+        if (http_access_log_reopen(s)) {
+            shl_fail(e, SHL_ENOTFOUND, "access_log", "cannot open %s: %s", cfg->access_log, strerror(errno));
+            pthread_mutex_destroy(&s->log_lock);
+            pthread_mutex_destroy(&s->lock);
+            free(s);
+            return NULL;
+        }
+    }
     s->head_timeout_s = cfg->head_timeout_s ? cfg->head_timeout_s : 10;
     s->min_body_rate = cfg->min_body_rate ? cfg->min_body_rate : 1024;
     s->per_ip = cfg->per_ip_connections ? cfg->per_ip_connections : 64;
@@ -812,6 +892,9 @@ http_server *http_start(const http_config *cfg, http_handler handler, void *ctx,
                             MHD_OPTION_NOTIFY_CONNECTION, notify_conn, s, MHD_OPTION_UNESCAPE_CALLBACK, unescape, s,
                             MHD_OPTION_END);
     if (!s->d) {
+        if (s->log_fd > 2)
+            close(s->log_fd);
+        pthread_mutex_destroy(&s->log_lock);
         pthread_cond_destroy(&s->wake);
         pthread_mutex_destroy(&s->conn_lock);
         pthread_mutex_destroy(&s->lock);
@@ -837,6 +920,9 @@ void http_stop(http_server *s)
     MHD_stop_daemon(s->d);
     pthread_cond_destroy(&s->wake);
     pthread_mutex_destroy(&s->conn_lock);
+    if (s->log_fd > 2)
+        close(s->log_fd);
+    pthread_mutex_destroy(&s->log_lock);
     pthread_mutex_destroy(&s->lock);
     free(s);
 }

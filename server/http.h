@@ -26,6 +26,14 @@
  * one whose body arrives slower than min_body_rate; an address holds at most
  * per_ip_connections at once (refused at accept). The counts are in the metrics.
  *
+ * Access log: one line per request, written whole with one write(2) —
+ *   2026-01-31T12:00:00.123Z CLIENT TOKEN METHOD ROUTE STATUS BYTES MICROSECONDS
+ * CLIENT as above, TOKEN the token's name (http_res.who; "-" without one: never the
+ * token itself), ROUTE the route template ("/api/missions/{id}", "static" for the web
+ * root's files, the status for requests no route took), BYTES the body's length.
+ * http_access_log_reopen opens the file again (shoald does on SIGHUP, after logrotate
+ * has moved it).
+ *
  * Ownership: http_start allocates; http_stop stops the daemon and frees. */
 #ifndef SHOAL_SERVER_HTTP_H
 #define SHOAL_SERVER_HTTP_H
@@ -56,6 +64,7 @@ typedef struct http_res {
     char allow[64];          /* an Allow header when not empty (405) */
     char route[64];          /* the route template, for the metrics ("GET /api/missions/{id}") */
     char www_authenticate[96]; /* a WWW-Authenticate header when not empty (401) */
+    char who[100];           /* the token's name for the access log ("": none); never the token */
     int retry_after;         /* a Retry-After header in seconds when > 0 (429) */
 } http_res;
 
@@ -82,6 +91,8 @@ typedef struct http_config {
     unsigned head_timeout_s;     /* the whole request head, from the connection (or the last answer); 0: 10 */
     unsigned min_body_rate;      /* bytes a second a body must average once head_timeout_s has gone by; 0: 1024 */
     unsigned per_ip_connections; /* connections one address may hold (trusted proxies: any); 0: 64 */
+    const char *access_log;      /* a file the access log is appended to; NULL: see access_log_stderr */
+    int access_log_stderr;       /* without a file: 1 logs to stderr, 0 not at all */
 } http_config;
 
 /** Serves on cfg->iface:port with cfg->threads pool threads;
@@ -104,6 +115,10 @@ void http_guard_stats_get(http_server *s, http_guard_stats *out);
 /** Prometheus text for the request metrics (appended to out, a malloc'd growing
  *  buffer of *len bytes). */
 void http_metrics_text(http_server *s, char **out, size_t *len, size_t *cap);
+
+/** Opens the access log file again (a rotated one is let go). 0, or -1 with errno when
+ *  it cannot be opened (the old one is kept). */
+int http_access_log_reopen(http_server *s);
 
 void http_stop(http_server *s);
 

@@ -36,7 +36,7 @@ typedef struct config {
     char cors_origin[256];
     char bind[64], db[PATH_MAX], web_root[PATH_MAX], migrations[PATH_MAX], vehicles[PATH_MAX], rules[PATH_MAX];
     char demo[PATH_MAX], log_level[16], ws_url[256], tiles[PATH_MAX];
-    char trusted_proxy[1024];
+    char trusted_proxy[1024], access_log[PATH_MAX];
 } config;
 
 typedef struct option {
@@ -65,6 +65,7 @@ static const option OPTIONS[] = {
     OPT_S("--cors-origin", "SHOAL_CORS_ORIGIN", "cors_origin", "an origin allowed to call the API from its pages (\"*\": any; \"\": none)", cors_origin),
     OPT_I("--rate-limit", "SHOAL_RATE_LIMIT", "rate_limit", "API requests a second per client, bursts of twice that (0: no limit)", rate_limit),
     OPT_S("--trusted-proxy", "SHOAL_TRUSTED_PROXY", "trusted_proxy", "CIDR[,…] of proxies whose X-Forwarded-For / X-Real-IP name the client (nginx on this machine: 127.0.0.1/32,::1/128)", trusted_proxy),
+    OPT_S("--access-log", "SHOAL_ACCESS_LOG", "access_log", "a file for the access log, one line a request (reopened on SIGHUP); without: stderr at log level info and above", access_log),
     OPT_I("--head-timeout", "SHOAL_HEAD_TIMEOUT", "head_timeout", "seconds a request head may take, from the connection or the last answer (0: 10)", head_timeout),
     OPT_I("--min-body-rate", "SHOAL_MIN_BODY_RATE", "min_body_rate", "bytes a second a request body must average after head_timeout (0: 1024)", min_body_rate),
     OPT_I("--max-conns-per-ip", "SHOAL_MAX_CONNS_PER_IP", "max_conns_per_ip", "connections one address may hold, trusted proxies aside (0: 64)", per_ip),
@@ -457,6 +458,7 @@ int main(int argc, char **argv)
     sigemptyset(&set);
     sigaddset(&set, SIGINT);
     sigaddset(&set, SIGTERM);
+    sigaddset(&set, SIGHUP);
     pthread_sigmask(SIG_BLOCK, &set, NULL);
     shl_err e;
     shl_err_clear(&e);
@@ -531,7 +533,8 @@ int main(int argc, char **argv)
     http_config hc = {.iface = iface, .port = cfg.port, .threads = 2, .web_root = cfg.web_root,
                       .cors_origin = cfg.cors_origin, .trusted_proxies = cfg.trusted_proxy,
                       .head_timeout_s = (unsigned)cfg.head_timeout, .min_body_rate = (unsigned)cfg.min_body_rate,
-                      .per_ip_connections = (unsigned)cfg.per_ip};
+                      .per_ip_connections = (unsigned)cfg.per_ip, .access_log = cfg.access_log,
+                      .access_log_stderr = log_rank(cfg.log_level) >= 2};
     http_server *hs = http_start(&hc, api_handle, &a, &e);
     if (!hs) {
         logf_(0, "%s: %s", e.field, e.msg);
@@ -547,7 +550,16 @@ int main(int argc, char **argv)
     printf("shoald: http://%s:%d/\n", cfg.bind, cfg.port);
     fflush(stdout);
     int sig = 0;
-    sigwait(&set, &sig);
+    for (;;) {
+        sigwait(&set, &sig);
+        if (sig != SIGHUP)
+            break;
+        /* logrotate has moved the access log: a new file from here on */
+        if (http_access_log_reopen(hs))
+            logf_(1, "SIGHUP: cannot reopen the access log %s: %s", cfg.access_log, strerror(errno));
+        else if (cfg.access_log[0])
+            logf_(2, "SIGHUP: access log %s reopened", cfg.access_log);
+    }
     logf_(2, "signal %d: stopping", sig);
     http_stop(hs);
     rm_destroy(runs);

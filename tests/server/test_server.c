@@ -1016,6 +1016,73 @@ START_TEST(websocket_port_and_revocation)
 }
 END_TEST
 
+/* Lines of a file that has at least want of them (waited for: shoald writes after it
+ * answers), malloc'd. */
+static char *log_lines(const char *path, int want)
+{
+    double t0 = tu_now_s();
+    for (;;) {
+        char *t = tu_read_file(path, NULL);
+        int n = 0;
+        for (const char *c = t; c && *c; c++)
+            n += *c == '\n';
+        if (n >= want || tu_now_s() - t0 > 10 * tu_slack())
+            return t ? t : strdup("");
+        free(t);
+        usleep(50000);
+    }
+}
+
+/* Issue 18: the access log — one line a request with the token's name, never the
+ * token; a new file after SIGHUP. */
+START_TEST(access_log_lines)
+{
+    tu_server s;
+    tu_server_init(&s);
+    char extra[256], logp[128], moved[140];
+    snprintf(logp, sizeof logp, "%s/access.log", s.dir);
+    snprintf(moved, sizeof moved, "%s.1", logp);
+    snprintf(extra, sizeof extra, "--demo '' --access-log %s", logp);
+    char op[64];
+    make_token(&s, "operator", "ops", op);
+    tu_start(&s, 0, extra);
+    char hdr[128], path[128];
+    snprintf(hdr, sizeof hdr, "Authorization: Bearer %s\r\n", op);
+    snprintf(path, sizeof path, "/api/missions?access_token=%s", op);
+    tu_http(&s, "GET", path, NULL, NULL, 0, NULL, NULL);
+    tu_http(&s, "GET", "/api/missions/999", NULL, NULL, 0, hdr, NULL);
+    tu_http(&s, "GET", "/api/missions", NULL, NULL, 0, NULL, NULL); /* 401 */
+    tu_http(&s, "GET", "/index.html", NULL, NULL, 0, NULL, NULL);
+    /* tu_start's health checks came first: at least 5 lines */
+    char *t = log_lines(logp, 5);
+    ck_assert_msg(strstr(t, op) == NULL, "the token is in the access log:\n%s", t);
+    ck_assert_msg(strstr(t, " 127.0.0.1 ops GET /api/missions 200 "), "%s", t);
+    ck_assert_msg(strstr(t, " 127.0.0.1 ops GET /api/missions/{id} 404 "), "%s", t);
+    ck_assert_msg(strstr(t, " 127.0.0.1 - GET 401 401 "), "%s", t);
+    ck_assert_msg(strstr(t, " 127.0.0.1 - GET static 200 "), "%s", t);
+    /* every line: time, client, token, method, route, status, bytes, µs */
+    for (char *line = strtok(t, "\n"); line; line = strtok(NULL, "\n")) {
+        char f[8][128];
+        int got = sscanf(line, "%127s %127s %127s %127s %127s %127s %127s %127s", f[0], f[1], f[2], f[3], f[4], f[5],
+                         f[6], f[7]);
+        ck_assert_msg(got == 8 && strlen(f[0]) == 24 && f[0][23] == 'Z', "%s", line);
+    }
+    free(t);
+    /* logrotate's move, then SIGHUP: a new file */
+    ck_assert_int_eq(rename(logp, moved), 0);
+    kill(s.pid, SIGHUP);
+    double t0 = tu_now_s();
+    while (access(logp, F_OK) != 0 && tu_now_s() - t0 < 10 * tu_slack())
+        usleep(50000);
+    tu_http(&s, "GET", "/api/health", NULL, NULL, 0, NULL, NULL);
+    t = log_lines(logp, 1);
+    ck_assert_msg(strstr(t, " GET /api/health 200 ") != NULL, "after SIGHUP: %s", t);
+    free(t);
+    tu_stop(&s, SIGTERM);
+    tu_cleanup(&s);
+}
+END_TEST
+
 /* shoald started by hand: its exit status when it stops by itself within 20 s, or -1
  * (it was still serving, and has been stopped). */
 static int exit_status_of(const tu_server *s, const char *extra)
@@ -1214,6 +1281,7 @@ Suite *suite_server(void)
     suite_add_tcase(s, tc);
     TCase *abuse = tcase_abuse();
     tcase_add_test(abuse, websocket_port_and_revocation);
+    tcase_add_test(abuse, access_log_lines);
     suite_add_tcase(s, abuse);
     return s;
 }
