@@ -8,10 +8,12 @@ set -euo pipefail
 # Build and runtime libraries of the design card, the unit-test framework (Check and its
 # subunit dependency, whose pkg-config file Check's links against), OpenMPI (shoal
 # montecarlo under mpirun) and the tools the tests, benchmarks and `make fuzz` (clang,
-# for libFuzzer) use.
+# for libFuzzer) use; prometheus for its promtool, which the server suite runs on
+# /metrics (`promtool check metrics`).
 PKGS=(build-essential pkg-config
       libjansson-dev libmicrohttpd-dev libsqlite3-dev sqlite3 libwebsockets-dev
       check libsubunit-dev valgrind wrk clang
+      prometheus
       openmpi-bin libopenmpi-dev
       chromium)
 # Node.js runs npm and the browser tests; a machine may have it from elsewhere (with its

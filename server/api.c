@@ -6,8 +6,14 @@
 #define _GNU_SOURCE
 #include "api.h"
 
+#include <dirent.h>
 #include <errno.h>
+#include <libwebsockets.h>
 #include <math.h>
+#include <microhttpd.h>
+#include <sqlite3.h>
+#include <sys/resource.h>
+#include <unistd.h>
 #include <stdarg.h>
 #include <stddef.h>
 #include <stdio.h>
@@ -1356,6 +1362,52 @@ static void config(api *a, http_res *res)
                          "auth", live > 0 || !a->open_ok ? "token" : "none", "limits", limits));
 }
 
+/* The process's own figures under the names Prometheus' client libraries use, and what
+ * shoald was built from: appended to buf (n bytes); the length written. */
+static int process_metrics(api *a, char *buf, size_t n)
+{
+    long pagesz = sysconf(_SC_PAGESIZE);
+    unsigned long vm = 0, rss = 0;
+    FILE *f = fopen("/proc/self/statm", "r");
+    if (f) {
+        if (fscanf(f, "%lu %lu", &vm, &rss) != 2)
+            vm = rss = 0;
+        fclose(f);
+    }
+    long fds = 0;
+    DIR *d = opendir("/proc/self/fd");
+    for (struct dirent *de; d && (de = readdir(d));)
+        fds += de->d_name[0] != '.';
+    if (d) {
+        closedir(d);
+        fds--; /* the directory's own descriptor */
+    }
+    struct rlimit rl;
+    double max_fds = getrlimit(RLIMIT_NOFILE, &rl) == 0 && rl.rlim_cur != RLIM_INFINITY ? (double)rl.rlim_cur : -1;
+    struct rusage ru;
+    getrusage(RUSAGE_SELF, &ru);
+    double cpu = ru.ru_utime.tv_sec + ru.ru_stime.tv_sec + 1e-6 * (ru.ru_utime.tv_usec + ru.ru_stime.tv_usec);
+    int w = snprintf(buf, n,
+                     "# HELP process_cpu_seconds_total User and system CPU time spent, s.\n# TYPE process_cpu_seconds_total counter\n"
+                     "process_cpu_seconds_total %.3f\n"
+                     "# HELP process_resident_memory_bytes Resident memory size.\n# TYPE process_resident_memory_bytes gauge\n"
+                     "process_resident_memory_bytes %lu\n"
+                     "# HELP process_virtual_memory_bytes Virtual memory size.\n# TYPE process_virtual_memory_bytes gauge\n"
+                     "process_virtual_memory_bytes %lu\n"
+                     "# HELP process_open_fds Open file descriptors.\n# TYPE process_open_fds gauge\nprocess_open_fds %ld\n"
+                     "# HELP process_max_fds The limit of open file descriptors.\n# TYPE process_max_fds gauge\n"
+                     "process_max_fds %.0f\n"
+                     "# HELP process_start_time_seconds Start of the process, Unix seconds.\n"
+                     "# TYPE process_start_time_seconds gauge\nprocess_start_time_seconds %.3f\n"
+                     "# HELP shoal_build_info What shoald was built with (the value is always 1).\n"
+                     "# TYPE shoal_build_info gauge\n"
+                     "shoal_build_info{version=\"1\",libmicrohttpd=\"%s\",libwebsockets=\"%.20s\",sqlite=\"%s\","
+                     "jansson=\"%s\",compiler=\"%.40s\"} 1\n",
+                     cpu, rss * (unsigned long)pagesz, vm * (unsigned long)pagesz, fds, max_fds, a->started_unix,
+                     MHD_get_version(), lws_get_library_version(), sqlite3_libversion(), JANSSON_VERSION, __VERSION__);
+    return w > 0 && (size_t)w < n ? w : 0;
+}
+
 static void metrics(api *a, http_res *res)
 {
     char *out = NULL;
@@ -1367,7 +1419,7 @@ static void metrics(api *a, http_res *res)
     rm_counts(a->runs, &active, &queued);
     db_stats_t ds;
     db_stats(a->d, &ds);
-    char buf[4096];
+    char buf[8192];
     int n = snprintf(buf, sizeof buf,
                      "# HELP shoal_ws_clients Websocket watchers connected.\n# TYPE shoal_ws_clients gauge\n"
                      "shoal_ws_clients %ld\n"
@@ -1397,7 +1449,9 @@ static void metrics(api *a, http_res *res)
         n += snprintf(buf + n, sizeof buf - (size_t)n, "shoal_db_commit_seconds_sum %.6f\nshoal_db_commit_seconds_count %llu\n",
                       ds.commit_seconds_sum, (unsigned long long)ds.writes);
     }
-    size_t add = n > 0 ? (size_t)n : 0;
+    if (n > 0 && (size_t)n < sizeof buf)
+        n += process_metrics(a, buf + n, sizeof buf - (size_t)n);
+    size_t add = n > 0 && (size_t)n < sizeof buf ? (size_t)n : 0;
     char *all = realloc(out, len + add + 1);
     if (!all) {
         free(out);
@@ -1524,7 +1578,6 @@ static int gate(api *a, const http_req *rq, http_res *res, char need, auth_role 
             int secs = (int)ceil(retry);
             if (secs < 1)
                 secs = 1;
-            snprintf(res->route, sizeof res->route, "429");
             res->retry_after = secs;
             reply_error(res, 429, "ERANGE", "rate", "more than %g requests a second from this client: retry in %d s",
                         a->rate_limit, secs);
@@ -1532,7 +1585,6 @@ static int gate(api *a, const http_req *rq, http_res *res, char need, auth_role 
         }
     }
     if (*role == AUTH_NONE) {
-        snprintf(res->route, sizeof res->route, "401");
         if (!strcmp(e.field, "db")) {
             reply_shl(res, &e);
             return 0;
@@ -1543,7 +1595,6 @@ static int gate(api *a, const http_req *rq, http_res *res, char need, auth_role 
         return 0;
     }
     if (need == 'O' && *role == AUTH_VIEWER) {
-        snprintf(res->route, sizeof res->route, "403");
         reply_error(res, 403, "EPERM", "token", "token \"%s\" is a viewer's: %s needs an operator's", who->name,
                     rq->method);
         return 0;
@@ -1686,8 +1737,10 @@ void api_handle(void *ctx, const http_req *rq, http_res *res)
         if (!*p)
             break;
         size_t len = strcspn(p, "/");
-        if (n == MAX_SEGMENTS || len >= sizeof segs[0])
+        if (n == MAX_SEGMENTS || len >= sizeof segs[0]) {
+            snprintf(res->route, sizeof res->route, "unmatched");
             return reply_error(res, 404, "ENOTFOUND", "path", "no such route");
+        }
         memcpy(segs[n], p, len);
         segs[n++][len] = '\0';
         p += len;
@@ -1703,6 +1756,12 @@ void api_handle(void *ctx, const http_req *rq, http_res *res)
         }
     /* who asks, before anything about the route is told: an unknown path answers 401
      * like a known one, so routes cannot be probed without a token */
+    /* the metrics' and the access log's route: the template, refused or not; "unmatched"
+     * for a path no route takes (its own text would let clients mint label values) */
+    if (hit)
+        snprintf(res->route, sizeof res->route, "%s %s", hit->method, hit->path);
+    else
+        snprintf(res->route, sizeof res->route, "unmatched");
     char need = hit ? (hit->need ? hit->need : (!strcmp(hit->method, "GET") ? 'V' : 'O')) : 'V';
     db_token who;
     memset(&who, 0, sizeof who);
@@ -1712,13 +1771,10 @@ void api_handle(void *ctx, const http_req *rq, http_res *res)
     if (!hit) {
         if (allow[0]) {
             snprintf(res->allow, sizeof res->allow, "%s", allow);
-            snprintf(res->route, sizeof res->route, "405");
             return reply_error(res, 405, "EINVAL", "method", "%s is not allowed here (%s)", rq->method, allow);
         }
-        snprintf(res->route, sizeof res->route, "404");
         return reply_error(res, 404, "ENOTFOUND", "path", "no such route: %.200s", rq->path);
     }
-    snprintf(res->route, sizeof res->route, "%s %s", hit->method, hit->path);
     int64_t id = 0;
     if (strstr(hit->path, "{id}") && !parse_id(segs[2], &id))
         return reply_error(res, 400, "EINVAL", "id", "\"%.40s\" is not an id (a positive integer)", segs[2]);

@@ -38,6 +38,7 @@ typedef struct api {
     int ws_port;
     char ws_url[256]; /* the websocket as the browser should open it ("": ws://host:ws_port/) */
     double started;   /* monotonic seconds at start */
+    double started_unix; /* the same moment in Unix seconds (process_start_time_seconds) */
     tile_set *tiles;  /* a chart for /tiles, or NULL */
     auth_limiter *limiter; /* requests per second per client, or NULL for none */
     double rate_limit;     /* the limiter's rate, for its message */

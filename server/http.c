@@ -50,6 +50,14 @@ typedef struct route_stat {
     uint64_t count;
 } route_stat;
 
+/* A route's latency histogram (its statuses together). */
+typedef struct route_lat {
+    char route[64];
+    uint64_t buckets[N_BUCKETS + 1];
+    double sum;
+    uint64_t count;
+} route_lat;
+
 struct http_server {
     struct MHD_Daemon *d;
     char root[PATH_MAX];
@@ -72,9 +80,9 @@ struct http_server {
     pthread_mutex_t lock;
     route_stat stats[MAX_ROUTES * 8];
     int n_stats;
-    uint64_t lat_buckets[N_BUCKETS + 1];
-    double lat_sum;
-    uint64_t lat_count;
+    route_lat lat[MAX_ROUTES * 2];
+    int n_lat;
+    uint64_t library_errors; /* what MHD reported through its logger (see mhd_log) */
 };
 
 /* The per-request state MHD keeps in *con_cls. */
@@ -118,12 +126,19 @@ static void record(http_server *s, const char *route, unsigned status, double dt
     }
     if (i < s->n_stats)
         s->stats[i].count++;
-    int b = 0;
-    while (b < N_BUCKETS && dt > BUCKETS[b])
-        b++;
-    s->lat_buckets[b]++;
-    s->lat_sum += dt;
-    s->lat_count++;
+    int l = 0;
+    while (l < s->n_lat && strcmp(s->lat[l].route, route))
+        l++;
+    if (l == s->n_lat && s->n_lat < (int)(sizeof s->lat / sizeof s->lat[0]))
+        snprintf(s->lat[s->n_lat++].route, sizeof s->lat[0].route, "%s", route);
+    if (l < s->n_lat) {
+        int b = 0;
+        while (b < N_BUCKETS && dt > BUCKETS[b])
+            b++;
+        s->lat[l].buckets[b]++;
+        s->lat[l].sum += dt;
+        s->lat[l].count++;
+    }
     pthread_mutex_unlock(&s->lock);
 }
 
@@ -159,18 +174,31 @@ void http_metrics_text(http_server *s, char **out, size_t *len, size_t *cap)
     for (int i = 0; i < s->n_stats; i++)
         appendf(out, len, cap, "shoal_http_requests_total{route=\"%s\",status=\"%u\"} %llu\n", s->stats[i].route,
                 s->stats[i].status, (unsigned long long)s->stats[i].count);
-    appendf(out, len, cap, "# HELP shoal_http_request_duration_seconds Time to answer a request.\n"
+    appendf(out, len, cap, "# HELP shoal_http_request_duration_seconds Time to answer a request, by route.\n"
                            "# TYPE shoal_http_request_duration_seconds histogram\n");
-    uint64_t cum = 0;
-    for (int b = 0; b < N_BUCKETS; b++) {
-        cum += s->lat_buckets[b];
-        appendf(out, len, cap, "shoal_http_request_duration_seconds_bucket{le=\"%g\"} %llu\n", BUCKETS[b],
-                (unsigned long long)cum);
+    for (int l = 0; l < s->n_lat; l++) {
+        const route_lat *r = &s->lat[l];
+        uint64_t cum = 0;
+        for (int b = 0; b <= N_BUCKETS; b++) {
+            cum += r->buckets[b];
+            char le[16];
+            if (b < N_BUCKETS)
+                snprintf(le, sizeof le, "%g", BUCKETS[b]);
+            else
+                snprintf(le, sizeof le, "+Inf");
+            appendf(out, len, cap, "shoal_http_request_duration_seconds_bucket{route=\"%s\",le=\"%s\"} %llu\n", r->route, le,
+                    (unsigned long long)cum);
+        }
+        appendf(out, len, cap,
+                "shoal_http_request_duration_seconds_sum{route=\"%s\"} %.6f\n"
+                "shoal_http_request_duration_seconds_count{route=\"%s\"} %llu\n",
+                r->route, r->sum, r->route, (unsigned long long)r->count);
     }
-    cum += s->lat_buckets[N_BUCKETS];
-    appendf(out, len, cap, "shoal_http_request_duration_seconds_bucket{le=\"+Inf\"} %llu\n", (unsigned long long)cum);
-    appendf(out, len, cap, "shoal_http_request_duration_seconds_sum %.6f\nshoal_http_request_duration_seconds_count %llu\n",
-            s->lat_sum, (unsigned long long)s->lat_count);
+    appendf(out, len, cap,
+            "# HELP shoal_http_library_errors_total Errors libmicrohttpd reported: requests it refused itself "
+            "(malformed, headers too large, unknown HTTP version: answered by it, not in the JSON shape) and connections "
+            "it dropped.\n# TYPE shoal_http_library_errors_total counter\nshoal_http_library_errors_total %llu\n",
+            (unsigned long long)s->library_errors);
     pthread_mutex_unlock(&s->lock);
     http_guard_stats g;
     http_guard_stats_get(s, &g);
@@ -617,6 +645,18 @@ void http_guard_stats_get(http_server *s, http_guard_stats *out)
     pthread_mutex_unlock(&s->conn_lock);
 }
 
+/* MHD's error log: counted (shoal_http_library_errors_total), not printed — a client
+ * can make MHD say things at will. */
+static void mhd_log(void *cls, const char *fmt, va_list ap)
+{
+    (void)fmt;
+    (void)ap;
+    http_server *s = cls;
+    pthread_mutex_lock(&s->lock);
+    s->library_errors++;
+    pthread_mutex_unlock(&s->lock);
+}
+
 /* ---- the access log --------------------------------------------------------------------- */
 
 /* The request's line of the access log (http.h) and its metrics. */
@@ -884,12 +924,14 @@ http_server *http_start(const http_config *cfg, http_handler handler, void *ctx,
     pthread_mutex_init(&s->conn_lock, NULL);
     pthread_cond_init(&s->wake, NULL);
     /* the per-address cap is accept_policy's (it exempts trusted proxies), not MHD's */
-    s->d = MHD_start_daemon(MHD_USE_INTERNAL_POLLING_THREAD | MHD_USE_EPOLL | MHD_USE_ITC, (uint16_t)port, accept_policy,
+    s->d = MHD_start_daemon(MHD_USE_INTERNAL_POLLING_THREAD | MHD_USE_EPOLL | MHD_USE_ITC | MHD_USE_ERROR_LOG,
+                            (uint16_t)port, accept_policy,
                             s, handle, s, MHD_OPTION_THREAD_POOL_SIZE, (unsigned)(threads > 0 ? threads : 2),
                             MHD_OPTION_CONNECTION_TIMEOUT, (unsigned)30, MHD_OPTION_CONNECTION_LIMIT, (unsigned)2000,
                             MHD_OPTION_CONNECTION_MEMORY_LIMIT, (size_t)(64 * 1024), MHD_OPTION_SOCK_ADDR,
                             (struct sockaddr *)&sa, MHD_OPTION_NOTIFY_COMPLETED, completed, s,
                             MHD_OPTION_NOTIFY_CONNECTION, notify_conn, s, MHD_OPTION_UNESCAPE_CALLBACK, unescape, s,
+                            MHD_OPTION_EXTERNAL_LOGGER, mhd_log, s,
                             MHD_OPTION_END);
     if (!s->d) {
         if (s->log_fd > 2)

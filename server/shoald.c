@@ -523,6 +523,9 @@ int main(int argc, char **argv)
     struct timespec ts;
     clock_gettime(CLOCK_MONOTONIC, &ts);
     a.started = ts.tv_sec + 1e-9 * ts.tv_nsec;
+    struct timespec wall;
+    clock_gettime(CLOCK_REALTIME, &wall);
+    a.started_unix = wall.tv_sec + 1e-9 * wall.tv_nsec;
     if (cfg.tiles[0] && !(a.tiles = tile_open(cfg.tiles, &e))) {
         logf_(0, "%s: %s", e.field, e.msg);
         rm_destroy(runs);

@@ -397,6 +397,50 @@ START_TEST(faults_over_the_api)
 }
 END_TEST
 
+/* /metrics by promtool's rules (the Debian package prometheus); the route labels, the
+ * process and build figures, and MHD's own refusals counted. */
+START_TEST(metrics_promtool_clean)
+{
+    tu_server s;
+    tu_start(&s, 1, "--demo ''");
+    tu_http(&s, "GET", "/api/nosuch", NULL, NULL, 0, NULL, NULL);
+    tu_http(&s, "GET", "/api/missions/abc", NULL, NULL, 0, NULL, NULL);
+    tu_http(&s, "GET", "/index.html", NULL, NULL, 0, NULL, NULL);
+    /* a request MHD refuses itself (a header line without a colon) */
+    free(head_only(&s, "GET /api/health HTTP/1.1\r\nHost: 127.0.0.1\r\nNo colon here\r\n\r\n", 5 * tu_slack()));
+    char *m = NULL;
+    ck_assert_int_eq(tu_http(&s, "GET", "/metrics", NULL, NULL, 0, NULL, &m), 200);
+    static const char *const want[] = {
+        "shoal_http_requests_total{route=\"unmatched\",status=\"404\"} 1\n",
+        "shoal_http_requests_total{route=\"GET /api/missions/{id}\",status=\"400\"} 1\n",
+        "shoal_http_request_duration_seconds_bucket{route=\"GET /api/health\",le=\"+Inf\"} ",
+        "shoal_http_request_duration_seconds_count{route=\"static\"} 1\n",
+        "\nprocess_resident_memory_bytes ", "\nprocess_open_fds ", "\nprocess_cpu_seconds_total ",
+        "\nprocess_start_time_seconds ", "\nshoal_build_info{version=\"1\",libmicrohttpd=\"", "\nshoal_http_library_errors_total "};
+    for (size_t i = 0; i < sizeof want / sizeof want[0]; i++)
+        ck_assert_msg(strstr(m, want[i]) != NULL, "no %s in\n%s", want[i], m);
+    ck_assert_msg(!strstr(m, "\nshoal_http_library_errors_total 0\n"), "MHD's refusal not counted");
+    char path[128], cmd[256];
+    snprintf(path, sizeof path, "%s/metrics.txt", s.dir);
+    FILE *f = fopen(path, "w");
+    ck_assert_ptr_nonnull(f);
+    fputs(m, f);
+    fclose(f);
+    free(m);
+    ck_assert_msg(system("command -v promtool >/dev/null") == 0,
+                  "promtool is missing (Debian package prometheus): bash deploy/install-deps.sh");
+    snprintf(cmd, sizeof cmd, "promtool check metrics < %s 2>&1", path);
+    FILE *p = popen(cmd, "r");
+    char said[2048] = "";
+    size_t n = fread(said, 1, sizeof said - 1, p);
+    said[n] = '\0';
+    int rc = pclose(p);
+    ck_assert_msg(rc == 0 && n == 0, "promtool check metrics (%d): %s", rc, said);
+    tu_stop(&s, SIGTERM);
+    tu_cleanup(&s);
+}
+END_TEST
+
 TCase *tcase_abuse(void)
 {
     TCase *tc = tcase_create("abuse");
@@ -405,5 +449,6 @@ TCase *tcase_abuse(void)
     tcase_add_test(tc, early_refusals);
     tcase_add_test(tc, slowloris_is_cut_off);
     tcase_add_test(tc, faults_over_the_api);
+    tcase_add_test(tc, metrics_promtool_clean);
     return tc;
 }

@@ -1058,7 +1058,7 @@ START_TEST(access_log_lines)
     ck_assert_msg(strstr(t, op) == NULL, "the token is in the access log:\n%s", t);
     ck_assert_msg(strstr(t, " 127.0.0.1 ops GET /api/missions 200 "), "%s", t);
     ck_assert_msg(strstr(t, " 127.0.0.1 ops GET /api/missions/{id} 404 "), "%s", t);
-    ck_assert_msg(strstr(t, " 127.0.0.1 - GET 401 401 "), "%s", t);
+    ck_assert_msg(strstr(t, " 127.0.0.1 - GET /api/missions 401 "), "%s", t);
     ck_assert_msg(strstr(t, " 127.0.0.1 - GET static 200 "), "%s", t);
     /* every line: time, client, token, method, route, status, bytes, µs */
     for (char *line = strtok(t, "\n"); line; line = strtok(NULL, "\n")) {
