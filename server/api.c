@@ -25,6 +25,7 @@
 #include "../engine/plan.h"
 #include "../engine/export.h"
 #include "../engine/idfit.h"
+#include "apidoc.h"
 #include "relay.h"
 #include "../engine/report.h"
 #include "../runtime/vdir.h"
@@ -1464,54 +1465,57 @@ static void metrics(api *a, http_res *res)
 
 /* ---- routing ---------------------------------------------------------------------------- */
 
-/* need: who may call a route — 'P' anyone (no token), 'V' a viewer, 0 by the method:
- * reads (GET, HEAD) a viewer, everything else an operator. */
-typedef struct route {
-    const char *method, *path, *summary;
-    char need;
-} route;
+/* The API as a table (apidoc.h): what routing answers 405 from and checks access with,
+ * and what /api/openapi.json describes. */
+typedef api_route route;
 
-/* The API as a table: what /api/openapi.json describes and what routing answers 405 from. */
+#define PAGE "offset:i:0:9007199254740991;limit:i:1:1000"
+#define SPAN "from:n:0:1e12;to:n:0:1e12"
+#define IDENT_Q                                                                                                   \
+    "vehicle:s;speed:n:0.01:20;max_delay:n:0:30;settle:n:0:3600;stern_moment:n:0:1e6;length:n:0.05:100;"          \
+    "diameter:n:0.01:20;mass:n:0.1:1e6;rho:n:900:1100;from:n:-1e12:1e12;to:n:-1e12:1e12;current_n:n:-5:5;"        \
+    "current_e:n:-5:5;no_bias:b;columns:s;output:s;greybox:s"
+
 static const route ROUTES[] = {
-    {"GET", "/api/health", "Liveness and counts", 'P'},
-    {"GET", "/api/config", "Where the telemetry websocket listens; whether there is a chart (tiles); whether tokens are needed (auth); the limits", 'P'},
-    {"GET", "/api/whoami", "The role and name of the token the request carries, and the client address the server sees (behind a trusted proxy: the forwarded one)", 0},
-    {"GET", "/api/vehicles", "The vehicle files", 0},
-    {"GET", "/api/vehicles/{name}", "A vehicle's model data", 0},
-    {"GET", "/api/missions", "Missions, newest first (offset, limit)", 0},
-    {"POST", "/api/missions", "Store a mission document (validated; 422 lists every problem)", 0},
-    {"GET", "/api/missions/{id}", "A mission with its current document (revision: an earlier one)", 0},
-    {"GET", "/api/missions/{id}/revisions", "The mission's revisions, newest first (offset, limit)", 0},
-    {"PUT", "/api/missions/{id}", "A new revision (If-Match: revision for optimistic concurrency)", 0},
-    {"DELETE", "/api/missions/{id}", "Delete a mission with its plans and runs", 0},
-    {"GET", "/api/missions/{id}/plans", "The mission's plans", 0},
-    {"POST", "/api/missions/{id}/plans", "Run the planners on the current revision", 0},
-    {"GET", "/api/plans/{id}", "A plan (legs, summary and the mission it was made from)", 0},
-    {"GET", "/api/plans/{id}/export", "The plan as geojson, kml, csv or qgc (format, vehicle)", 0},
-    {"POST", "/api/plans/{id}/runs", "Fly the plan: {seed, time_scale, rate_hz, faults}", 0},
-    {"GET", "/api/runs", "Runs, newest first (offset, limit)", 0},
-    {"GET", "/api/runs/{id}", "A run's state and figures", 0},
-    {"POST", "/api/runs/{id}/pause", "Pause a flying run", 0},
-    {"POST", "/api/runs/{id}/resume", "Resume a paused run", 0},
-    {"POST", "/api/runs/{id}/stop", "End a run where it is", 0},
+    {"GET", "/api/health", "Liveness and counts", 'P', NULL, NULL, 200, "Health", ""},
+    {"GET", "/api/config", "Where the telemetry websocket listens; whether there is a chart (tiles); whether tokens are needed (auth); the limits", 'P', NULL, NULL, 200, "Config", ""},
+    {"GET", "/api/whoami", "The role and name of the token the request carries, and the client address the server sees (behind a trusted proxy: the forwarded one)", 0, NULL, NULL, 200, "WhoAmI", ""},
+    {"GET", "/api/vehicles", "The vehicle files", 0, NULL, NULL, 200, "VehicleList", ""},
+    {"GET", "/api/vehicles/{name}", "A vehicle's model data", 0, NULL, NULL, 200, "Vehicle", "404"},
+    {"GET", "/api/missions", "Missions, newest first", 0, PAGE, NULL, 200, "MissionList", "400"},
+    {"POST", "/api/missions", "Store a mission document (validated; 422 lists every problem)", 0, NULL, "Mission", 201, "MissionSaved", "400 413 415 422"},
+    {"GET", "/api/missions/{id}", "A mission with its current document (revision: an earlier one)", 0, "revision:i:1:9007199254740991", NULL, 200, "MissionWithDocument", "400 404"},
+    {"GET", "/api/missions/{id}/revisions", "The mission's revisions, newest first", 0, PAGE, NULL, 200, "RevisionList", "400 404"},
+    {"PUT", "/api/missions/{id}", "A new revision (If-Match: the revision it changes, or ?revision=)", 0, "revision:i:1:9007199254740991", "Mission", 200, "MissionSaved", "400 404 409 413 415 422"},
+    {"DELETE", "/api/missions/{id}", "Delete a mission with its plans and runs", 0, NULL, NULL, 200, "Deleted", "400 404 409"},
+    {"GET", "/api/missions/{id}/plans", "The mission's plans", 0, PAGE, NULL, 200, "PlanList", "400 404"},
+    {"POST", "/api/missions/{id}/plans", "Run the planners on the current revision", 0, NULL, NULL, 201, "PlanCreated", "400 404 422"},
+    {"GET", "/api/plans/{id}", "A plan (legs, summary and the mission it was made from)", 0, NULL, NULL, 200, "Plan", "400 404"},
+    {"GET", "/api/plans/{id}/export", "The plan as geojson, kml, csv or a QGroundControl plan of one vehicle", 0, "format:e:geojson|kml|csv|qgc;vehicle:i:1:16", NULL, 200, "export", "400 404 422"},
+    {"POST", "/api/plans/{id}/runs", "Fly the plan: {seed, time_scale, rate_hz, faults}", 0, NULL, "RunRequest", 201, "RunCreated", "400 404 413 415 422"},
+    {"GET", "/api/runs", "Runs, newest first", 0, PAGE, NULL, 200, "RunList", "400"},
+    {"GET", "/api/runs/{id}", "A run's state and figures", 0, NULL, NULL, 200, "Run", "400 404"},
+    {"POST", "/api/runs/{id}/pause", "Pause a flying run", 0, NULL, NULL, 200, "Requested", "400 404 409"},
+    {"POST", "/api/runs/{id}/resume", "Resume a paused run", 0, NULL, NULL, 200, "Requested", "400 404 409"},
+    {"POST", "/api/runs/{id}/stop", "End a run where it is", 0, NULL, NULL, 200, "Requested", "400 404 409"},
     {"POST", "/api/runs/{id}/commands",
      "An operator command sent over the modelled links (202): {command: abort|hold|resume}, {command: return|auto, "
      "vehicle}, {command: gains, vehicle, gains}, {command: teleop, vehicle, rudder_deg, stern_deg, rpm}, {command: "
-     "waypoints, vehicle, waypoints: [{lon, lat, depth_m}]}", 0},
-    {"POST", "/api/runs/{id}/faults", "Faults into a flying run now (202): {faults: \"KIND:VEHICLE,…\"} or a list of such strings or {kind, vehicle}; KIND thruster|comms|nav|battery, VEHICLE 1-based", 0},
-    {"GET", "/api/runs/{id}/vehicles/{v}/gains", "The autopilot gains a vehicle of a flying run flies now", 0},
-    {"GET", "/api/runs/{id}/events", "The run's events (after, limit)", 0},
-    {"GET", "/api/runs/{id}/telemetry", "Stored frames (from, to, vehicle, limit)", 0},
-    {"GET", "/api/runs/{id}/summary", "The run's summary (final once it ended)", 0},
-    {"GET", "/api/runs/{id}/contacts", "Contacts the vehicles reported (from, to, limit)", 0},
-    {"GET", "/api/relays", "Relays heard from", 0},
-    {"GET", "/api/relays/{name}/telemetry", "A relay's stored fixes (from, to, limit)", 0},
-    {"POST", "/api/relays/{name}/telemetry", "Relayed fixes: JSON frames or NMEA 0183 lines (GGA RMC HDT VTG DPT DBT)", 0},
+     "waypoints, vehicle, waypoints: [{lon, lat, depth_m}]}", 0, NULL, "Command", 202, "CommandAccepted", "400 404 409 413 415 422"},
+    {"POST", "/api/runs/{id}/faults", "Faults into a flying run now (202): {faults: \"KIND:VEHICLE,…\"} or a list of such strings or {kind, vehicle}; KIND thruster|comms|nav|battery, VEHICLE 1-based", 0, NULL, "LiveFaults", 202, "FaultsInjected", "400 404 409 413 415 422"},
+    {"GET", "/api/runs/{id}/vehicles/{v}/gains", "The autopilot gains a vehicle of a flying run flies now", 0, NULL, NULL, 200, "VehicleGains", "400 404 409"},
+    {"GET", "/api/runs/{id}/events", "The run's events after seq", 0, "after:i:0:9007199254740991;limit:i:1:1000", NULL, 200, "Events", "400 404"},
+    {"GET", "/api/runs/{id}/telemetry", "Stored frames (from ≤ t_s < to; one vehicle or all)", 0, SPAN ";vehicle:i:1:16;limit:i:1:1000", NULL, 200, "Telemetry", "400 404"},
+    {"GET", "/api/runs/{id}/summary", "The run's summary (final once it ended)", 0, NULL, NULL, 200, "RunSummary", "400 404 409"},
+    {"GET", "/api/runs/{id}/contacts", "Contacts the vehicles reported (from ≤ t_s < to)", 0, SPAN ";limit:i:1:1000", NULL, 200, "Contacts", "400 404"},
+    {"GET", "/api/relays", "Relays heard from", 0, NULL, NULL, 200, "RelayList", ""},
+    {"GET", "/api/relays/{name}/telemetry", "A relay's stored fixes (from ≤ t_s < to)", 0, SPAN ";limit:i:1:1000", NULL, 200, "Telemetry", "400 404"},
+    {"POST", "/api/relays/{name}/telemetry", "Relayed fixes: JSON frames or NMEA 0183 lines (GGA RMC HDT VTG DPT DBT)", 0, NULL, "relay", 202, "RelayAccepted", "400 413 415 422"},
     /* a computation that stores nothing: a viewer may run it */
-    {"POST", "/api/identify/{kind}", "Identify from a trial log (text/csv body): kind yaw|pitch|surge|geometry|validate; the CLI's options as the query", 'V'},
-    {"GET", "/api/openapi.json", "This description", 0},
-    {"GET", "/tiles/{z}/{x}/{y}", "A chart tile (XYZ) from the server's MBTiles file (--tiles); blank=1: a transparent tile where the chart has none", 0},
-    {"GET", "/metrics", "Prometheus metrics", 0},
+    {"POST", "/api/identify/{kind}", "Identify from a trial log (text/csv body); the CLI's options as the query (_ for -)", 'V', IDENT_Q, "csv", 200, "Identification", "400 404 413 415 422"},
+    {"GET", "/api/openapi.json", "This description", 0, NULL, NULL, 200, "OpenAPI", ""},
+    {"GET", "/tiles/{z}/{x}/{y}", "A chart tile (XYZ) from the server's MBTiles file (--tiles); blank=1: a transparent tile where the chart has none", 0, "blank:b", NULL, 200, "tile", "400 404"},
+    {"GET", "/metrics", "Prometheus metrics", 0, NULL, NULL, 200, "text", ""},
 };
 
 /* ---- access --------------------------------------------------------------------------- */
@@ -1614,115 +1618,9 @@ static int matches(const char *tmpl, char segs[][128], int n)
     return i == n;
 }
 
-static void openapi(api *a, http_res *res)
+static void openapi(http_res *res)
 {
-    json_t *paths = json_object();
-    for (size_t i = 0; i < sizeof ROUTES / sizeof ROUTES[0]; i++) {
-        json_t *p = json_object_get(paths, ROUTES[i].path);
-        if (!p) {
-            p = json_object();
-            json_object_set_new(paths, ROUTES[i].path, p);
-        }
-        char m[8];
-        snprintf(m, sizeof m, "%s", ROUTES[i].method);
-        for (char *c = m; *c; c++)
-            *c = (char)(*c - 'A' + 'a');
-        json_t *params = json_array();
-        if (strstr(ROUTES[i].path, "{id}"))
-            json_array_append_new(params, json_pack("{s:s,s:s,s:b,s:{s:s}}", "name", "id", "in", "path", "required", 1,
-                                                    "schema", "type", "integer"));
-        if (strstr(ROUTES[i].path, "{v}"))
-            json_array_append_new(params, json_pack("{s:s,s:s,s:b,s:{s:s,s:i}}", "name", "v", "in", "path", "required", 1,
-                                                    "schema", "type", "integer", "minimum", 1));
-        if (strstr(ROUTES[i].path, "{name}"))
-            json_array_append_new(params, json_pack("{s:s,s:s,s:b,s:{s:s}}", "name", "name", "in", "path", "required", 1,
-                                                    "schema", "type", "string"));
-        json_t *op = json_pack("{s:s,s:o,s:{s:{s:s},s:{s:s,s:{s:{s:{s:s}}}}}}", "summary", ROUTES[i].summary,
-                               "parameters", params, "responses", "2XX", "description", "success", "default",
-                               "description", "an error", "content", "application/json", "schema", "$ref",
-                               "#/components/schemas/Error");
-        json_t *body = NULL;
-        if (!strcmp(ROUTES[i].path, "/api/missions") || !strcmp(ROUTES[i].path, "/api/missions/{id}"))
-            body = json_pack("{s:{s:{s:{s:s}}}}", "content", "application/json", "schema", "$ref",
-                             "#/components/schemas/Mission");
-        else if (!strcmp(ROUTES[i].path, "/api/plans/{id}/runs"))
-            body = json_pack("{s:{s:{s:{s:s}}}}", "content", "application/json", "schema", "$ref",
-                             "#/components/schemas/RunRequest");
-        else if (!strcmp(ROUTES[i].path, "/api/runs/{id}/commands"))
-            body = json_pack("{s:{s:{s:{s:s}}}}", "content", "application/json", "schema", "$ref",
-                             "#/components/schemas/Command");
-        else if (!strcmp(ROUTES[i].path, "/api/relays/{name}/telemetry") && !strcmp(ROUTES[i].method, "POST"))
-            body = json_pack("{s:{s:{s:{s:s}},s:{s:{s:s,s:s}}}}", "content", "application/json", "schema", "$ref",
-                             "#/components/schemas/RelayFrames", "text/plain", "schema", "type", "string",
-                             "description", "NMEA 0183 lines with checksums: GGA RMC HDT VTG DPT DBT");
-        if (body && strcmp(ROUTES[i].method, "GET") && strcmp(ROUTES[i].method, "DELETE"))
-            json_object_set_new(op, "requestBody", body);
-        else
-            json_decref(body);
-        /* the public routes need no token; the rest the document's default (below) */
-        if (ROUTES[i].need == 'P')
-            json_object_set_new(op, "security", json_array());
-        json_object_set_new(p, m, op);
-    }
-    json_t *schemas = json_pack(
-        "{s:{s:s,s:{s:{s:s,s:{s:{s:s},s:{s:s},s:{s:s}}}}},"
-        "s:{s:s,s:s,s:[s,s,s,s,s,s,s,s]},"
-        "s:{s:s,s:b,s:{s:{s:s,s:i},s:{s:s,s:i,s:f},s:{s:s,s:f,s:f},s:{s:s,s:s}}},"
-        "s:{s:s,s:s}}",
-        "Error", "type", "object", "properties", "error", "type", "object", "properties", "code", "type", "string",
-        "message", "type", "string", "field", "type", "string",
-        "Mission", "type", "object", "description",
-        "The mission document (README, engine/mission.c): areas as a GeoJSON FeatureCollection, transit hydrology, "
-        "objects, requirements and fleet",
-        "required", "name", "origin", "launch", "areas", "transit_hydrology", "objects", "requirements", "fleet",
-        "RunRequest", "type", "object", "additionalProperties", 0, "properties", "seed", "type", "integer", "minimum", 0,
-        "time_scale", "type", "number", "minimum", 0, "maximum", 1e6, "rate_hz", "type", "number", "minimum", 0.0,
-        "maximum", 100.0, "faults", "type", "string", "example", "thruster:2@1800,comms:1@600",
-        "RelayFrames", "type", "object", "description",
-        "one frame {vehicle, t, lat, lon, depth_m, altitude_m, heading_deg, speed_mps, course_deg} or {\"frames\": [...]}");
-
-    json_t *num = json_pack("{s:s}", "type", "number");
-    json_t *pid = json_pack("{s:s,s:{s:O,s:O,s:O}}", "type", "object", "properties", "kp", num, "ki", num, "kd", num);
-    json_object_set_new(
-        schemas, "Gains",
-        json_pack("{s:s,s:s,s:{s:O,s:O,s:O,s:{s:s,s:{s:O,s:O}}}}", "type", "object", "description",
-                  "Autopilot gains by loop, in the vehicle files' units; absent or null: unchanged. heading and pitch: "
-                  "kp (rad of fin per rad), ki (per rad s), kd (per rad/s); depth: kp (rad of pitch per m), ki (per m s), "
-                  "kd (per m/s of heave); speed: kp (rpm per m/s), ki (rpm per m)",
-                  "properties", "heading", pid, "pitch", pid, "depth", pid, "speed", "type", "object", "properties", "kp",
-                  num, "ki", num));
-    json_object_set_new(
-        schemas, "Command",
-        json_pack("{s:s,s:[s],s:s,s:{s:{s:s,s:[s,s,s,s,s,s,s,s]},s:{s:s,s:i},s:{s:s},s:O,s:O,s:O,s:{s:s,s:i,s:i,"
-                  "s:{s:s,s:{s:O,s:O,s:O}}}}}",
-                  "type", "object", "required", "command", "description",
-                  "vehicle is 1-based (1 is the leader), required from return on; rudder_deg and stern_deg within the "
-                  "drives' limits, rpm within ± the shaft's; waypoints' depth_m from 0 to 2 m above the sea floor there",
-                  "properties", "command", "type", "string", "enum", "abort", "hold", "resume", "return", "gains", "teleop",
-                  "auto", "waypoints", "vehicle", "type", "integer", "minimum", 1, "gains", "$ref",
-                  "#/components/schemas/Gains", "rudder_deg", num, "stern_deg", num, "rpm", num, "waypoints", "type",
-                  "array", "minItems", 1, "maxItems", GRP_CMD_MAX_WAYPOINTS, "items", "type", "object", "properties", "lon",
-                  num, "lat", num, "depth_m", num));
-    json_decref(pid);
-    json_decref(num);
-    json_t *doc = json_pack(
-        "{s:s,s:{s:s,s:s,s:s},s:o,s:{s:{s:s,s:s}}}", "openapi", "3.0.3", "info", "title", "Shoal", "version", "1",
-        "description",
-        "Planning, simulating and monitoring underwater search missions. Errors are {\"error\": {\"code\", "
-        "\"message\", \"field\"}}; bodies are JSON up to 4 MiB. Telemetry streams over a websocket on the port "
-        "GET /api/config gives: send {\"type\":\"subscribe\",\"run\":ID} or {\"type\":\"subscribe\",\"relay\":NAME}; "
-        "the server sends JSON objects of type hello, subscribed, frame, event, status, summary or error. A watcher "
-        "that does not keep up loses its oldest frames (never events, status or summaries).",
-        "paths", paths, "x-websocket", "subscribe", "send", "{\"type\":\"subscribe\",\"run\":ID}", "messages",
-        "hello, subscribed, frame, event, status, summary, error");
-    json_object_set_new(doc, "components",
-                        json_pack("{s:o,s:{s:{s:s,s:s,s:s}}}", "schemas", schemas, "securitySchemes", "bearer", "type",
-                                  "http", "scheme", "bearer", "description",
-                                  "an access token from `shoald token create` (also as ?access_token=); not needed "
-                                  "while the server holds none and listens on loopback only"));
-    json_object_set_new(doc, "security", json_pack("[{s:[]}]", "bearer"));
-    (void)a;
-    reply_json(res, 200, doc);
+    reply_json(res, 200, apidoc_openapi(ROUTES, sizeof ROUTES / sizeof ROUTES[0]));
 }
 
 void api_handle(void *ctx, const http_req *rq, http_res *res)
@@ -1883,7 +1781,7 @@ void api_handle(void *ctx, const http_req *rq, http_res *res)
     else if (!strcmp(path, "/api/identify/{kind}"))
         identify_post(a, rq, segs[2], res);
     else if (!strcmp(path, "/api/openapi.json"))
-        openapi(a, res);
+        openapi(res);
     else if (!strcmp(path, "/metrics"))
         metrics(a, res);
     else

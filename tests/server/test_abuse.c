@@ -441,6 +441,75 @@ START_TEST(metrics_promtool_clean)
 }
 END_TEST
 
+/* The OpenAPI description: 0 problems by @redocly/cli (pinned in package-lock.json,
+ * run offline), and answers of the routes without parameters carry what their
+ * documented schema requires. */
+START_TEST(openapi_lints_clean)
+{
+    tu_server s;
+    tu_start(&s, 1, "--demo ''");
+    char *doc = NULL;
+    ck_assert_int_eq(tu_http(&s, "GET", "/api/openapi.json", NULL, NULL, 0, NULL, &doc), 200);
+    json_t *d = json_loads(doc, 0, NULL);
+    ck_assert_ptr_nonnull(d);
+    ck_assert_str_eq(json_string_value(json_object_get(d, "openapi")), "3.1.0");
+    json_t *paths = json_object_get(d, "paths"), *schemas = json_object_get(json_object_get(d, "components"), "schemas");
+    const char *path;
+    json_t *item;
+    int checked = 0;
+    json_object_foreach(paths, path, item)
+    {
+        json_t *get = json_object_get(item, "get");
+        const char *ref = json_string_value(json_object_get(
+            json_object_get(json_object_get(json_object_get(json_object_get(json_object_get(get, "responses"), "200"),
+                                                            "content"),
+                                            "application/json"),
+                            "schema"),
+            "$ref"));
+        if (!get || strchr(path, '{') || !ref)
+            continue;
+        json_t *schema = json_object_get(schemas, strrchr(ref, '/') + 1);
+        char *out = NULL;
+        ck_assert_int_eq(tu_http(&s, "GET", path, NULL, NULL, 0, NULL, &out), 200);
+        json_t *a = json_loads(out, 0, NULL);
+        ck_assert_msg(a != NULL, "%s: not JSON", path);
+        size_t i;
+        json_t *k;
+        json_array_foreach(json_object_get(schema, "required"), i, k)
+            ck_assert_msg(json_object_get(a, json_string_value(k)) != NULL, "%s: no %s in %.300s", path,
+                          json_string_value(k), out);
+        json_decref(a);
+        free(out);
+        checked++;
+    }
+    ck_assert_int_ge(checked, 6);
+    json_decref(d);
+    char file[128], cmd[512];
+    snprintf(file, sizeof file, "%s/openapi.json", s.dir);
+    FILE *f = fopen(file, "w");
+    ck_assert_ptr_nonnull(f);
+    fputs(doc, f);
+    fclose(f);
+    free(doc);
+    ck_assert_msg(access("node_modules/.bin/redocly", X_OK) == 0,
+                  "node_modules/.bin/redocly is missing: bash deploy/install-deps.sh (npm ci)");
+    snprintf(cmd, sizeof cmd,
+             "cd %s && REDOCLY_TELEMETRY=off REDOCLY_SUPPRESS_UPDATE_NOTICE=true NO_UPDATE_NOTIFIER=1 "
+             "%s/node_modules/.bin/redocly lint openapi.json --format=stylish 2>&1",
+             s.dir, getenv("PWD") ? getenv("PWD") : ".");
+    FILE *p = popen(cmd, "r");
+    char said[16384] = "";
+    size_t n = fread(said, 1, sizeof said - 1, p);
+    said[n] = '\0';
+    int rc = pclose(p);
+    ck_assert_msg(rc == 0 && strstr(said, "Your API description is valid"), "redocly lint (%d):\n%s", rc, said);
+    /* "You have N warnings" when there are (Node's own deprecation banner aside) */
+    ck_assert_msg(!strstr(said, "You have"), "redocly lint warns:\n%s", said);
+    tu_stop(&s, SIGTERM);
+    tu_cleanup(&s);
+}
+END_TEST
+
 TCase *tcase_abuse(void)
 {
     TCase *tc = tcase_create("abuse");
@@ -450,5 +519,6 @@ TCase *tcase_abuse(void)
     tcase_add_test(tc, slowloris_is_cut_off);
     tcase_add_test(tc, faults_over_the_api);
     tcase_add_test(tc, metrics_promtool_clean);
+    tcase_add_test(tc, openapi_lints_clean);
     return tc;
 }
