@@ -255,15 +255,88 @@ static void mission_create(api *a, const http_req *rq, http_res *res)
     free(m);
 }
 
-static json_t *mission_json(const db_mission *m)
+/* ---- rendered answers (cache.h) ------------------------------------------------------------ */
+
+/* Whether If-None-Match names etag (or is "*"): a list of tags, weak ones compared by
+ * their opaque part as RFC 9110 §13.1.2 asks of If-None-Match. */
+static int etag_matches(const http_req *rq, const char *etag)
 {
-    return json_pack("{s:I,s:s,s:I,s:s,s:s,s:o}", "id", (json_int_t)m->id, "name", m->name, "revision",
-                     (json_int_t)m->revision, "created_at", m->created_at, "updated_at", m->updated_at, "document",
-                     parsed_or_null(m->document));
+    const char *inm = http_header(rq, "If-None-Match");
+    if (!inm)
+        return 0;
+    if (!strcmp(inm, "*"))
+        return 1;
+    size_t n = strlen(etag);
+    for (const char *p = inm; (p = strstr(p, etag)); p += n)
+        if (p[n] == '\0' || p[n] == ',' || p[n] == ' ')
+            return 1;
+    return 0;
+}
+
+/* The answer under key when kept: 304 when the request already holds it, else its
+ * bytes; 1 when replied. */
+static int reply_cached(api *a, const http_req *rq, const char *key, http_res *res)
+{
+    if (!a->answers)
+        return 0;
+    size_t len;
+    char etag[CACHE_ETAG];
+    char *body = cache_get(a->answers, key, &len, etag);
+    if (!body)
+        return 0;
+    snprintf(res->etag, sizeof res->etag, "%s", etag);
+    if (etag_matches(rq, etag)) {
+        free(body);
+        reply_text(res, 304, strdup(""), "application/json");
+        return 1;
+    }
+    res->status = 200;
+    res->content_type = "application/json";
+    res->body = body;
+    res->len = len;
+    return 1;
+}
+
+/* A rendered answer (res's body, 200) kept under key with etag (res gets it too), then
+ * 304 instead when the request holds that tag already. */
+static void keep_answer(api *a, const http_req *rq, uint64_t gen, const char *key, int64_t group, const char *etag,
+                        http_res *res)
+{
+    if (res->status != 200 || !res->body)
+        return;
+    snprintf(res->etag, sizeof res->etag, "%s", etag);
+    if (a->answers)
+        cache_put(a->answers, gen, key, group, res->body, res->len, etag);
+    if (etag_matches(rq, etag)) {
+        free(res->body);
+        reply_text(res, 304, strdup(""), "application/json");
+    }
+}
+
+/* A JSON object's text (head, from json_dumps) with "key": raw spliced in before its
+ * closing brace, raw being stored JSON taken as it is: malloc'd, or NULL. */
+static char *splice(const char *head, const char *key, const char *raw)
+{
+    size_t hn = strlen(head), kn = strlen(key), rn = strlen(raw);
+    if (hn < 2 || head[hn - 1] != '}')
+        return NULL;
+    char *body = malloc(hn + kn + rn + 8);
+    if (!body)
+        return NULL;
+    memcpy(body, head, hn - 1); /* without its closing brace */
+    size_t w = hn - 1;
+    w += (size_t)sprintf(body + w, "%s\"%s\":", hn > 2 ? "," : "", key);
+    memcpy(body + w, raw, rn);
+    w += rn;
+    body[w++] = '}';
+    body[w] = '\0';
+    return body;
 }
 
 /* ?revision=N: that revision's document, with "revision" saying which and
- * "current_revision" the present one */
+ * "current_revision" the present one. Rendered once per (id, revision) and kept: the
+ * stored document was validated JSON when it went in and is spliced in as it is,
+ * never parsed on the way out. */
 static void mission_get(api *a, const http_req *rq, int64_t id, http_res *res)
 {
     db_mission m;
@@ -271,6 +344,14 @@ static void mission_get(api *a, const http_req *rq, int64_t id, http_res *res)
     double rev;
     if (!query_num(rq, res, "revision", 1, 9e15, 0, &rev))
         return;
+    char key[CACHE_KEY];
+    if (rev > 0)
+        snprintf(key, sizeof key, "m%lld.%lld", (long long)id, (long long)rev);
+    else
+        snprintf(key, sizeof key, "m%lld", (long long)id);
+    if (reply_cached(a, rq, key, res))
+        return;
+    uint64_t gen = a->answers ? cache_generation(a->answers) : 0;
     if (db_mission_get(a->d, id, &m, &e) != SHL_OK) {
         reply_shl(res, &e);
         return;
@@ -287,30 +368,20 @@ static void mission_get(api *a, const http_req *rq, int64_t id, http_res *res)
         m.document = old;
         m.revision = (int64_t)rev;
     }
-    /* the stored document was validated JSON when it went in: spliced in as it is,
-     * not parsed and printed again on every read */
-    json_t *head = mission_json(&m);
-    json_object_del(head, "document");
-    json_object_set_new(head, "current_revision", json_integer((json_int_t)current));
-    char *h = json_dumps(head, JSON_COMPACT);
+    json_t *head = json_pack("{s:I,s:s,s:I,s:s,s:s,s:I}", "id", (json_int_t)m.id, "name", m.name, "revision",
+                             (json_int_t)m.revision, "created_at", m.created_at, "updated_at", m.updated_at,
+                             "current_revision", (json_int_t)current);
+    char *h = head ? json_dumps(head, JSON_COMPACT) : NULL;
     json_decref(head);
-    size_t hn = h ? strlen(h) : 0, dn = strlen(m.document);
-    char *body = h ? malloc(hn + dn + 16) : NULL;
-    if (!body) {
-        free(h);
-        db_mission_free(&m);
-        return reply_error(res, 503, "ENOMEM", "", "out of memory");
-    }
-    memcpy(body, h, hn - 1); /* without its closing brace */
-    int w = (int)(hn - 1);
-    w += sprintf(body + w, ",\"document\":");
-    memcpy(body + w, m.document, dn);
-    w += (int)dn;
-    body[w++] = '}';
-    body[w] = '\0';
+    char *body = h ? splice(h, "document", m.document) : NULL;
     free(h);
+    char etag[CACHE_ETAG];
+    snprintf(etag, sizeof etag, "\"m%lld.%lld.%lld\"", (long long)id, (long long)m.revision, (long long)current);
     db_mission_free(&m);
+    if (!body)
+        return reply_error(res, 503, "ENOMEM", "", "out of memory");
     reply_text(res, 200, body, "application/json");
+    keep_answer(a, rq, gen, key, id, etag, res);
 }
 
 static void mission_put(api *a, const http_req *rq, int64_t id, http_res *res)
@@ -336,7 +407,10 @@ static void mission_put(api *a, const http_req *rq, int64_t id, http_res *res)
     if (validate_mission(a, rq->body, rq->len, m, res)) {
         int64_t rev;
         shl_err e;
-        if (db_mission_update(a->d, id, m->name, rq->body, (int64_t)if_rev, &rev, &e) != SHL_OK)
+        shl_code urc = db_mission_update(a->d, id, m->name, rq->body, (int64_t)if_rev, &rev, &e);
+        if (a->answers)
+            cache_drop_group(a->answers, id); /* its current answer (and the others' current_revision) moved on */
+        if (urc != SHL_OK)
             reply_shl(res, &e);
         else
             reply_json(res, 200, json_pack("{s:I,s:s,s:I}", "id", (json_int_t)id, "name", m->name, "revision", (json_int_t)rev));
@@ -427,16 +501,33 @@ static void plan_create(api *a, int64_t mission_id, http_res *res)
     db_mission_free(&dm);
 }
 
-static void plan_get(api *a, int64_t id, http_res *res)
+/* A plan never changes once made: rendered once and kept (in its mission's group, which
+ * a delete drops), the stored plan spliced in unparsed. */
+static void plan_get(api *a, const http_req *rq, int64_t id, http_res *res)
 {
+    char key[CACHE_KEY];
+    snprintf(key, sizeof key, "p%lld", (long long)id);
+    if (reply_cached(a, rq, key, res))
+        return;
+    uint64_t gen = a->answers ? cache_generation(a->answers) : 0;
     db_plan p;
     shl_err e;
     if (db_plan_get(a->d, id, &p, &e) != SHL_OK)
         return reply_shl(res, &e);
-    reply_json(res, 200, json_pack("{s:I,s:I,s:I,s:s,s:o}", "id", (json_int_t)p.id, "mission_id", (json_int_t)p.mission_id,
-                                   "revision", (json_int_t)p.mission_revision, "created_at", p.created_at, "plan",
-                                   parsed_or_null(p.plan)));
+    json_t *head = json_pack("{s:I,s:I,s:I,s:s}", "id", (json_int_t)p.id, "mission_id", (json_int_t)p.mission_id,
+                             "revision", (json_int_t)p.mission_revision, "created_at", p.created_at);
+    char *h = head ? json_dumps(head, JSON_COMPACT) : NULL;
+    json_decref(head);
+    char *body = h ? splice(h, "plan", p.plan ? p.plan : "null") : NULL;
+    free(h);
+    int64_t group = p.mission_id;
     db_plan_free(&p);
+    if (!body)
+        return reply_error(res, 503, "ENOMEM", "", "out of memory");
+    reply_text(res, 200, body, "application/json");
+    char etag[CACHE_ETAG];
+    snprintf(etag, sizeof etag, "\"p%lld\"", (long long)id);
+    keep_answer(a, rq, gen, key, group, etag, res);
 }
 
 /* The mission document a stored plan carries, as text (malloc'd), or NULL after replying. */
@@ -1716,7 +1807,11 @@ void api_handle(void *ctx, const http_req *rq, http_res *res)
     else if (!strcmp(path, "/api/missions/{id}") && !strcmp(method, "PUT"))
         mission_put(a, rq, id, res);
     else if (!strcmp(path, "/api/missions/{id}")) {
-        if (db_mission_delete(a->d, id, &e) != SHL_OK)
+        shl_code drc = db_mission_delete(a->d, id, &e);
+        /* after the write: an answer read before it and kept after is refused (cache.h) */
+        if (a->answers)
+            cache_drop_group(a->answers, id); /* with its plans */
+        if (drc != SHL_OK)
             reply_shl(res, &e);
         else
             reply_json(res, 200, json_pack("{s:I,s:b}", "id", (json_int_t)id, "deleted", 1));
@@ -1736,7 +1831,7 @@ void api_handle(void *ctx, const http_req *rq, http_res *res)
     } else if (!strcmp(path, "/api/missions/{id}/plans"))
         plan_create(a, id, res);
     else if (!strcmp(path, "/api/plans/{id}"))
-        plan_get(a, id, res);
+        plan_get(a, rq, id, res);
     else if (!strcmp(path, "/api/plans/{id}/export"))
         plan_export(a, rq, id, res);
     else if (!strcmp(path, "/api/plans/{id}/runs"))

@@ -23,6 +23,7 @@
 #define SHOAL_SERVER_API_H
 
 #include "auth.h"
+#include "cache.h"
 #include "../db/db.h"
 #include "http.h"
 #include "hub.h"
@@ -44,6 +45,7 @@ typedef struct api {
     double rate_limit;     /* the limiter's rate, for its message */
     int open_ok;      /* listening on loopback only: a store without tokens serves without them */
     int ws_per_token; /* websocket watchers one token may hold (told to the UI in /api/config) */
+    cache *answers;   /* rendered mission and plan GETs (cache.h), or NULL for none */
 } api;
 
 /** Who presents token (NULL: no token): AUTH_OPERATOR or AUTH_VIEWER with *who filled

@@ -244,7 +244,11 @@ static enum MHD_Result send_res(const http_server *s, struct MHD_Connection *c, 
     res->body = NULL;
     MHD_add_response_header(r, MHD_HTTP_HEADER_CONTENT_TYPE, res->content_type ? res->content_type : "application/json");
     MHD_add_response_header(r, "X-Content-Type-Options", "nosniff");
-    MHD_add_response_header(r, MHD_HTTP_HEADER_CACHE_CONTROL, "no-store");
+    /* an answer with an ETag may be kept and revalidated (If-None-Match → 304); the
+     * rest may hold what a token allows, and is not kept at all */
+    MHD_add_response_header(r, MHD_HTTP_HEADER_CACHE_CONTROL, res->etag[0] ? "private, no-cache" : "no-store");
+    if (res->etag[0])
+        MHD_add_response_header(r, MHD_HTTP_HEADER_ETAG, res->etag);
     if (res->location[0])
         MHD_add_response_header(r, MHD_HTTP_HEADER_LOCATION, res->location);
     if (res->allow[0])

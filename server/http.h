@@ -64,6 +64,7 @@ typedef struct http_res {
     char allow[64];          /* an Allow header when not empty (405) */
     char route[64];          /* the route template, for the metrics ("GET /api/missions/{id}") */
     char www_authenticate[96]; /* a WWW-Authenticate header when not empty (401) */
+    char etag[48];           /* an ETag header when not empty (then Cache-Control: no-cache, not no-store) */
     char who[100];           /* the token's name for the access log ("": none); never the token */
     int retry_after;         /* a Retry-After header in seconds when > 0 (429) */
 } http_res;

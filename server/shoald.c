@@ -501,6 +501,7 @@ int main(int argc, char **argv)
         return 1;
     }
     a.d = d;
+    a.answers = cache_new(); /* NULL (no memory): every GET is rendered afresh */
     const char *iface = strcmp(cfg.bind, "0.0.0.0") ? cfg.bind : NULL;
     hub *h = hub_start(iface, cfg.ws_port, ws_auth, ws_alive, &a, cfg.ws_per_token, &e);
     if (!h) {
@@ -569,6 +570,7 @@ int main(int argc, char **argv)
     hub_stop(h);
     tile_close(a.tiles);
     auth_limiter_free(a.limiter);
+    cache_free(a.answers);
     db_close(d);
     return 0;
 }

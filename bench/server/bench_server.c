@@ -1,8 +1,12 @@
 /* SPDX-License-Identifier: MIT
  * bench_server.c — the server half of `make bench` and `make soak`, against the real
  * shoald on loopback ports with a temp database.
- * `make bench`: (1) GET /api/missions/{id} under wrk (2 threads, 64 connections, 10 s;
- * the target is ≥ 10,000 requests/s with its p99), and (2) 200 websocket watchers of a
+ * `make bench`: (1) GET /api/missions/{id} and GET /api/plans/{id} under wrk (2 threads,
+ * 64 connections), each beside a bare libmicrohttpd responder with shoald's daemon
+ * flags serving a body of the same bytes — the ceiling on this machine now — measured
+ * in turns (shoald, bare, shoald, bare: 5 s each) in the same run, and the ratio
+ * printed (targets: ≥ 50 % of the ceiling for missions, ≥ 30 % for plans; issue 18);
+ * and (2) 200 websocket watchers of a
  * 6-vehicle run at 10 frames per second, each measuring the delay from a frame's sent_ms
  * to its arrival (target: p99 under 100 ms, no drops for watchers that keep up).
  * `make soak` (--soak SECONDS): wrk on five GET routes and 200 watchers of 6-vehicle
@@ -12,6 +16,8 @@
 #define _GNU_SOURCE
 #include <arpa/inet.h>
 #include <dirent.h>
+#include <dlfcn.h>
+#include <microhttpd.h>
 #include <fcntl.h>
 #include <netinet/in.h>
 #include <poll.h>
@@ -403,34 +409,188 @@ static long metric(const char *text, const char *name)
 
 /* ---- make bench --------------------------------------------------------------------- */
 
+typedef struct wrk_result {
+    long requests, non2xx, sock_errors;
+    double rps;
+    char p50[32], p99[32];
+    int ran;
+} wrk_result;
+
+static void wrk_parse(FILE *wp, wrk_result *r)
+{
+    char line[512];
+    snprintf(r->p50, sizeof r->p50, "?");
+    snprintf(r->p99, sizeof r->p99, "?");
+    while (fgets(line, sizeof line, wp)) {
+        long c, rd, wr, to;
+        if (!strncmp(line, "Requests/sec:", 13))
+            r->rps = atof(line + 13);
+        else if (strstr(line, " requests in "))
+            r->requests = atol(line);
+        else if (sscanf(line, " Non-2xx or 3xx responses: %ld", &c) == 1)
+            r->non2xx = c;
+        else if (sscanf(line, " Socket errors: connect %ld, read %ld, write %ld, timeout %ld", &c, &rd, &wr, &to) == 4)
+            r->sock_errors = c + rd + wr + to;
+        else if (strstr(line, " 50%"))
+            sscanf(line, " 50%% %31s", r->p50);
+        else if (strstr(line, " 99%"))
+            sscanf(line, " 99%% %31s", r->p99);
+    }
+}
+
+/* ---- the ceiling: a bare libmicrohttpd responder ------------------------------------------ */
+
+/* libmicrohttpd is reached through dlopen: the benchmark's build links nothing, and the
+ * bare responder must be the same library shoald runs on. */
+typedef struct MHD_Daemon *(*start_fn)(unsigned int, uint16_t, MHD_AcceptPolicyCallback, void *,
+                                       MHD_AccessHandlerCallback, void *, ...);
+typedef struct MHD_Response *(*buffer_fn)(size_t, void *, enum MHD_ResponseMemoryMode);
+typedef enum MHD_Result (*queue_fn)(struct MHD_Connection *, unsigned int, struct MHD_Response *);
+typedef void (*destroy_fn)(struct MHD_Response *);
+typedef enum MHD_Result (*header_fn)(struct MHD_Response *, const char *, const char *);
+
+static struct {
+    buffer_fn buffer;
+    queue_fn queue;
+    destroy_fn destroy;
+    header_fn header;
+    char *body;
+    size_t len;
+} bare;
+
+/* Every request answered 200 with the body, as shoald answers a cached GET: a response
+ * made per request from the bytes (not copied), its content type and nosniff. */
+static enum MHD_Result bare_handle(void *cls, struct MHD_Connection *c, const char *url, const char *method,
+                                   const char *version, const char *upload, size_t *upload_size, void **con_cls)
+{
+    (void)cls, (void)url, (void)method, (void)version, (void)upload, (void)upload_size;
+    if (!*con_cls) {
+        *con_cls = (void *)1;
+        return MHD_YES;
+    }
+    struct MHD_Response *r = bare.buffer(bare.len, bare.body, MHD_RESPMEM_PERSISTENT);
+    bare.header(r, MHD_HTTP_HEADER_CONTENT_TYPE, "application/json");
+    bare.header(r, "X-Content-Type-Options", "nosniff");
+    enum MHD_Result ok = bare.queue(c, 200, r);
+    bare.destroy(r);
+    return ok;
+}
+
+/* A child process serving body on 127.0.0.1:bport with shoald's daemon flags (http.c:
+ * internal polling thread, epoll, a pool of 2, the same timeout and limits); its pid,
+ * or -1. */
+static pid_t bare_start(int bport, const char *body, size_t len)
+{
+    pid_t pid = fork();
+    if (pid != 0)
+        return pid;
+    void *lib = dlopen("libmicrohttpd.so.12", RTLD_NOW);
+    start_fn start = lib ? (start_fn)dlsym(lib, "MHD_start_daemon") : NULL;
+    bare.buffer = lib ? (buffer_fn)dlsym(lib, "MHD_create_response_from_buffer") : NULL;
+    bare.queue = lib ? (queue_fn)dlsym(lib, "MHD_queue_response") : NULL;
+    bare.destroy = lib ? (destroy_fn)dlsym(lib, "MHD_destroy_response") : NULL;
+    bare.header = lib ? (header_fn)dlsym(lib, "MHD_add_response_header") : NULL;
+    bare.body = malloc(len + 1);
+    if (!start || !bare.buffer || !bare.queue || !bare.destroy || !bare.header || !bare.body)
+        _exit(3);
+    memcpy(bare.body, body, len);
+    bare.len = len;
+    struct sockaddr_in sa = {.sin_family = AF_INET, .sin_port = htons((uint16_t)bport),
+                             .sin_addr.s_addr = htonl(INADDR_LOOPBACK)};
+    struct MHD_Daemon *d = start(MHD_USE_INTERNAL_POLLING_THREAD | MHD_USE_EPOLL | MHD_USE_ITC, (uint16_t)bport, NULL,
+                                 NULL, bare_handle, NULL, MHD_OPTION_THREAD_POOL_SIZE, (unsigned)2,
+                                 MHD_OPTION_CONNECTION_TIMEOUT, (unsigned)30, MHD_OPTION_CONNECTION_LIMIT, (unsigned)2000,
+                                 MHD_OPTION_CONNECTION_MEMORY_LIMIT, (size_t)(64 * 1024), MHD_OPTION_SOCK_ADDR,
+                                 (struct sockaddr *)&sa, MHD_OPTION_END);
+    if (!d)
+        _exit(4);
+    for (;;)
+        pause(); /* until the benchmark kills it */
+}
+
+/* wrk on url for seconds: requests/s and p99 (into p99, "?" when not given). */
+static double wrk_once(const char *url, int seconds, char *p99, size_t n)
+{
+    char cmd[512];
+    snprintf(cmd, sizeof cmd, "wrk -t2 -c64 -d%ds --latency %s 2>&1", seconds, url);
+    FILE *wp = popen(cmd, "r");
+    wrk_result r = {0};
+    if (wp) {
+        wrk_parse(wp, &r);
+        if (pclose(wp) != 0 || r.non2xx || r.sock_errors)
+            r.rps = -1;
+    }
+    snprintf(p99, n, "%s", r.p99);
+    return wp ? r.rps : -1;
+}
+
+/* GET path on shoald beside the bare responder with its answer's bytes, in turns. */
+static void ceiling(const char *path, double target)
+{
+    char *body = NULL;
+    if (http("GET", path, NULL, &body) != 200 || !body) {
+        printf("GET %s: no answer to measure\n", path);
+        free(body);
+        return;
+    }
+    size_t len = strlen(body);
+    int bport = free_port();
+    pid_t bpid = bare_start(bport, body, len);
+    free(body);
+    char url_s[128], url_b[128], p99s[32] = "?", p99b[32] = "?";
+    snprintf(url_s, sizeof url_s, "http://127.0.0.1:%d%s", port, path);
+    snprintf(url_b, sizeof url_b, "http://127.0.0.1:%d/", bport);
+    int up = 0;
+    for (int i = 0; i < 100 && !up && bpid > 0; i++) {
+        int fd = connect_to(bport);
+        up = fd >= 0;
+        if (fd >= 0)
+            close(fd);
+        else
+            usleep(50000);
+    }
+    double s_sum = 0, b_sum = 0;
+    int turns = 2, ok = up;
+    for (int t = 0; t < turns && ok; t++) {
+        double rs = wrk_once(url_s, 5, p99s, sizeof p99s), rb = wrk_once(url_b, 5, p99b, sizeof p99b);
+        ok = rs > 0 && rb > 0;
+        s_sum += rs;
+        b_sum += rb;
+    }
+    if (bpid > 0) {
+        kill(bpid, SIGKILL);
+        waitpid(bpid, NULL, 0);
+    }
+    if (!ok) {
+        printf("GET %s: %s\n", path, up ? "wrk failed or saw errors (deploy/install-deps.sh installs wrk)"
+                                         : "the bare responder did not start");
+        return;
+    }
+    double ratio = s_sum / b_sum;
+    printf("GET %-22s %7zu B  shoald %8.0f req/s (p99 %s)  bare libmicrohttpd %8.0f req/s (p99 %s)  %5.1f %% of the "
+           "ceiling  %s (target %.0f %%)\n",
+           path, len, s_sum / turns, p99s, b_sum / turns, p99b, 100 * ratio, ratio >= target ? "met" : "MISSED",
+           100 * target);
+}
+
 static int bench(void)
 {
     long mission;
-    char *out = NULL, *doc = read_all("examples/missions/convex.json");
+    /* the demo mission: a 4.2 KB answer, its plan ~110 KB (what the issue measured) */
+    char *out = NULL, *doc = read_all("examples/missions/three-areas.json");
     mission = doc ? post_id("/api/missions", doc) : -1;
     free(doc);
     if (mission < 0)
         return 1;
     printf("\nshoald (loopback, 2 cores shared by server and clients)\n");
-    /* (1) wrk */
-    char cmd[512];
-    snprintf(cmd, sizeof cmd, "wrk -t2 -c64 -d10s --latency http://127.0.0.1:%d/api/missions/%ld 2>&1", port, mission);
-    FILE *wp = popen(cmd, "r");
-    char line[512];
-    double rps = 0;
-    char p99[32] = "?";
-    while (wp && fgets(line, sizeof line, wp)) {
-        if (!strncmp(line, "Requests/sec:", 13))
-            rps = atof(line + 13);
-        if (strstr(line, " 99%"))
-            sscanf(line, " 99%% %31s", p99);
-    }
-    if (!wp || pclose(wp) != 0) {
-        printf("GET /api/missions/{id}: wrk not available (deploy/install-deps.sh installs it)\n");
-    } else {
-        printf("GET /api/missions/{id}  %10.0f requests/s, p99 %s  %s\n", rps, p99,
-               rps >= 10000 ? "met (target 10,000/s)" : "MISSED (target 10,000/s)");
-    }
+    /* (1) cached GETs beside the ceiling */
+    long mplan = mission_plan("examples/missions/three-areas.json", NULL);
+    char mpath[64], ppath[64];
+    snprintf(mpath, sizeof mpath, "/api/missions/%ld", mission);
+    snprintf(ppath, sizeof ppath, "/api/plans/%ld", mplan);
+    ceiling(mpath, 0.5);
+    if (mplan > 0)
+        ceiling(ppath, 0.3);
     /* (2) 200 watchers of a 6-vehicle run at 10 Hz */
     long plan = mission_plan("examples/missions/holes-20km2.json", NULL);
     static watcher w[WATCHERS];
@@ -504,35 +664,6 @@ static long http_errors(const char *metrics)
             n += atol(v + 2);
     }
     return n;
-}
-
-typedef struct wrk_result {
-    long requests, non2xx, sock_errors;
-    double rps;
-    char p50[32], p99[32];
-    int ran;
-} wrk_result;
-
-static void wrk_parse(FILE *wp, wrk_result *r)
-{
-    char line[512];
-    snprintf(r->p50, sizeof r->p50, "?");
-    snprintf(r->p99, sizeof r->p99, "?");
-    while (fgets(line, sizeof line, wp)) {
-        long c, rd, wr, to;
-        if (!strncmp(line, "Requests/sec:", 13))
-            r->rps = atof(line + 13);
-        else if (strstr(line, " requests in "))
-            r->requests = atol(line);
-        else if (sscanf(line, " Non-2xx or 3xx responses: %ld", &c) == 1)
-            r->non2xx = c;
-        else if (sscanf(line, " Socket errors: connect %ld, read %ld, write %ld, timeout %ld", &c, &rd, &wr, &to) == 4)
-            r->sock_errors = c + rd + wr + to;
-        else if (strstr(line, " 50%"))
-            sscanf(line, " 50%% %31s", r->p50);
-        else if (strstr(line, " 99%"))
-            sscanf(line, " 99%% %31s", r->p99);
-    }
 }
 
 typedef struct soak_state {

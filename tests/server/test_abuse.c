@@ -510,6 +510,85 @@ START_TEST(openapi_lints_clean)
 }
 END_TEST
 
+/* The ETag of an answer's head (malloc'd), or NULL. */
+static char *etag_of(const char *head)
+{
+    const char *e = strcasestr(head, "\r\nETag: ");
+    return e ? strndup(e + 8, strcspn(e + 8, "\r\n")) : NULL;
+}
+
+/* Mission and plan GETs are kept rendered with a strong ETag: If-None-Match → 304; a
+ * new revision or a delete is seen at once. */
+START_TEST(cached_gets_and_etags)
+{
+    tu_server s;
+    tu_start(&s, 1, "--demo ''");
+    int64_t mission = 0;
+    int64_t plan = tu_mission_and_plan(&s, "examples/missions/convex.json", &mission);
+    char url[96], purl[96], inm[128], *head = NULL, *out = NULL;
+    snprintf(url, sizeof url, "/api/missions/%lld", (long long)mission);
+    snprintf(purl, sizeof purl, "/api/plans/%lld", (long long)plan);
+    char *first = NULL;
+    ck_assert_int_eq(tu_http_ex(&s, "GET", url, NULL, NULL, 0, NULL, &head, &first), 200);
+    char *tag = etag_of(head);
+    ck_assert_msg(tag && tag[0] == '"', "no strong ETag: %s", head);
+    free(head);
+    /* served again (from the cache): the same bytes; the stored document spliced in */
+    ck_assert_int_eq(tu_http(&s, "GET", url, NULL, NULL, 0, NULL, &out), 200);
+    ck_assert_str_eq(out, first);
+    json_t *j = json_loads(out, 0, NULL);
+    ck_assert(json_is_object(json_object_get(j, "document")));
+    ck_assert_int_eq(json_integer_value(json_object_get(j, "current_revision")), 1);
+    json_decref(j);
+    free(out);
+    snprintf(inm, sizeof inm, "If-None-Match: %s\r\n", tag);
+    ck_assert_int_eq(tu_http_ex(&s, "GET", url, NULL, NULL, 0, inm, &head, &out), 304);
+    ck_assert_str_eq(out, "");
+    free(head);
+    free(out);
+    /* a new revision: a new tag, the old one no longer matches; the old revision's answer names the new current */
+    char *doc = tu_file_text("examples/missions/convex.json");
+    ck_assert_int_eq(tu_http(&s, "PUT", url, "application/json", doc, strlen(doc), NULL, NULL), 200);
+    free(doc);
+    ck_assert_int_eq(tu_http_ex(&s, "GET", url, NULL, NULL, 0, inm, &head, &out), 200);
+    char *tag2 = etag_of(head);
+    ck_assert_msg(tag2 && strcmp(tag, tag2), "the ETag did not change: %s", head);
+    ck_assert_int_eq(json_integer_value(json_object_get(j = json_loads(out, 0, NULL), "revision")), 2);
+    json_decref(j);
+    free(head);
+    free(out);
+    char rurl[128];
+    snprintf(rurl, sizeof rurl, "%s?revision=1", url);
+    ck_assert_int_eq(tu_http(&s, "GET", rurl, NULL, NULL, 0, NULL, &out), 200);
+    j = json_loads(out, 0, NULL);
+    ck_assert_int_eq(json_integer_value(json_object_get(j, "revision")), 1);
+    ck_assert_int_eq(json_integer_value(json_object_get(j, "current_revision")), 2);
+    json_decref(j);
+    free(out);
+    /* the plan: tagged, 304 for its tag */
+    ck_assert_int_eq(tu_http_ex(&s, "GET", purl, NULL, NULL, 0, NULL, &head, &out), 200);
+    char *ptag = etag_of(head);
+    ck_assert_ptr_nonnull(ptag);
+    j = json_loads(out, 0, NULL);
+    ck_assert(json_is_object(json_object_get(j, "plan")));
+    json_decref(j);
+    free(head);
+    free(out);
+    snprintf(inm, sizeof inm, "If-None-Match: \"x\", %s\r\n", ptag);
+    ck_assert_int_eq(tu_http(&s, "GET", purl, NULL, NULL, 0, inm, NULL), 304);
+    /* deleted: gone from the cache too */
+    ck_assert_int_eq(tu_http(&s, "DELETE", url, NULL, NULL, 0, NULL, NULL), 200);
+    ck_assert_int_eq(tu_http(&s, "GET", url, NULL, NULL, 0, NULL, NULL), 404);
+    ck_assert_int_eq(tu_http(&s, "GET", purl, NULL, NULL, 0, NULL, NULL), 404);
+    free(tag);
+    free(tag2);
+    free(ptag);
+    free(first);
+    tu_stop(&s, SIGTERM);
+    tu_cleanup(&s);
+}
+END_TEST
+
 TCase *tcase_abuse(void)
 {
     TCase *tc = tcase_create("abuse");
@@ -520,5 +599,6 @@ TCase *tcase_abuse(void)
     tcase_add_test(tc, faults_over_the_api);
     tcase_add_test(tc, metrics_promtool_clean);
     tcase_add_test(tc, openapi_lints_clean);
+    tcase_add_test(tc, cached_gets_and_etags);
     return tc;
 }
