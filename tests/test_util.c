@@ -306,6 +306,29 @@ void tu_cleanup(tu_server *s)
     ck_assert_int_eq(system(cmd), 0);
 }
 
+int tu_capture(const char *cmd, char *out, size_t n)
+{
+    FILE *p = popen(cmd, "r");
+    if (!p)
+        return -1;
+    size_t got = 0;
+    char sink[4096];
+    for (size_t r; (r = fread(got + 1 < n ? out + got : sink, 1, got + 1 < n ? n - 1 - got : sizeof sink, p)) > 0;)
+        got += got + 1 < n ? r : 0;
+    if (n)
+        out[got] = '\0';
+    int st = pclose(p);
+    return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+}
+
+void tu_write_file(const char *path, const char *text)
+{
+    FILE *f = fopen(path, "w");
+    ck_assert_msg(f != NULL, "cannot write %s", path);
+    ck_assert(fputs(text, f) >= 0);
+    ck_assert_int_eq(fclose(f), 0);
+}
+
 char *tu_file_text(const char *path)
 {
     size_t len;

@@ -80,6 +80,13 @@ double tu_slack(void);
  *  (caller decrefs). */
 json_t *tu_http_json(const tu_server *s, const char *method, const char *path, const char *body, int want);
 
+/** Runs a shell command, its output (stdout; add 2>&1 for stderr) into out (n bytes,
+ *  NUL-terminated, the rest dropped): its exit status, −1 when it could not run. */
+int tu_capture(const char *cmd, char *out, size_t n);
+
+/** Writes text to path (created or truncated); fails the test when it cannot. */
+void tu_write_file(const char *path, const char *text);
+
 /** tu_read_file that fails the test when the file cannot be read. */
 char *tu_file_text(const char *path);
 

@@ -105,12 +105,8 @@ START_TEST(limits_see_the_client)
     const char *bin = getenv("SHOALD_BIN");
     snprintf(cmd, sizeof cmd, "%s --db %s/shoal.db --port %d --ws-port %d --demo '' --trusted-proxy 10.0.0.0/33 2>&1",
              bin ? bin : "build/shoald", s.dir, s.port, s.ws_port);
-    FILE *p = popen(cmd, "r");
-    ck_assert_ptr_nonnull(p);
-    char buf[1024] = "";
-    size_t n = fread(buf, 1, sizeof buf - 1, p);
-    buf[n] = '\0';
-    ck_assert_int_ne(pclose(p), 0);
+    char buf[1024];
+    ck_assert_int_ne(tu_capture(cmd, buf, sizeof buf), 0);
     ck_assert_msg(strstr(buf, "10.0.0.0/33") != NULL, "%s", buf);
     tu_cleanup(&s);
 }
@@ -422,20 +418,14 @@ START_TEST(metrics_promtool_clean)
     ck_assert_msg(!strstr(m, "\nshoal_http_library_errors_total 0\n"), "MHD's refusal not counted");
     char path[128], cmd[256];
     snprintf(path, sizeof path, "%s/metrics.txt", s.dir);
-    FILE *f = fopen(path, "w");
-    ck_assert_ptr_nonnull(f);
-    fputs(m, f);
-    fclose(f);
+    tu_write_file(path, m);
     free(m);
     ck_assert_msg(system("command -v promtool >/dev/null") == 0,
                   "promtool is missing (Debian package prometheus): bash deploy/install-deps.sh");
     snprintf(cmd, sizeof cmd, "promtool check metrics < %s 2>&1", path);
-    FILE *p = popen(cmd, "r");
-    char said[2048] = "";
-    size_t n = fread(said, 1, sizeof said - 1, p);
-    said[n] = '\0';
-    int rc = pclose(p);
-    ck_assert_msg(rc == 0 && n == 0, "promtool check metrics (%d): %s", rc, said);
+    char said[2048];
+    int rc = tu_capture(cmd, said, sizeof said);
+    ck_assert_msg(rc == 0 && !said[0], "promtool check metrics (%d): %s", rc, said);
     tu_stop(&s, SIGTERM);
     tu_cleanup(&s);
 }
@@ -486,10 +476,7 @@ START_TEST(openapi_lints_clean)
     json_decref(d);
     char file[128], cmd[512];
     snprintf(file, sizeof file, "%s/openapi.json", s.dir);
-    FILE *f = fopen(file, "w");
-    ck_assert_ptr_nonnull(f);
-    fputs(doc, f);
-    fclose(f);
+    tu_write_file(file, doc);
     free(doc);
     ck_assert_msg(access("node_modules/.bin/redocly", X_OK) == 0,
                   "node_modules/.bin/redocly is missing: bash deploy/install-deps.sh (npm ci)");
@@ -497,11 +484,8 @@ START_TEST(openapi_lints_clean)
              "cd %s && REDOCLY_TELEMETRY=off REDOCLY_SUPPRESS_UPDATE_NOTICE=true NO_UPDATE_NOTIFIER=1 "
              "%s/node_modules/.bin/redocly lint openapi.json --format=stylish 2>&1",
              s.dir, getenv("PWD") ? getenv("PWD") : ".");
-    FILE *p = popen(cmd, "r");
-    char said[16384] = "";
-    size_t n = fread(said, 1, sizeof said - 1, p);
-    said[n] = '\0';
-    int rc = pclose(p);
+    char said[16384];
+    int rc = tu_capture(cmd, said, sizeof said);
     ck_assert_msg(rc == 0 && strstr(said, "Your API description is valid"), "redocly lint (%d):\n%s", rc, said);
     /* "You have N warnings" when there are (Node's own deprecation banner aside) */
     ck_assert_msg(!strstr(said, "You have"), "redocly lint warns:\n%s", said);
