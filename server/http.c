@@ -231,7 +231,7 @@ static void add_cors(const http_server *s, struct MHD_Connection *c, struct MHD_
         return;
     MHD_add_response_header(r, "Access-Control-Allow-Origin", origin);
     MHD_add_response_header(r, "Vary", "Origin");
-    MHD_add_response_header(r, "Access-Control-Expose-Headers", "Location, Retry-After, WWW-Authenticate");
+    MHD_add_response_header(r, "Access-Control-Expose-Headers", "ETag, Location, Retry-After, WWW-Authenticate");
 }
 
 static enum MHD_Result send_res(const http_server *s, struct MHD_Connection *c, http_res *res)
@@ -790,7 +790,7 @@ static enum MHD_Result handle(void *cls, struct MHD_Connection *c, const char *u
             return MHD_NO;
         add_cors(s, c, r);
         MHD_add_response_header(r, "Access-Control-Allow-Methods", "GET, HEAD, POST, PUT, DELETE");
-        MHD_add_response_header(r, "Access-Control-Allow-Headers", "Authorization, Content-Type, If-Match");
+        MHD_add_response_header(r, "Access-Control-Allow-Headers", "Authorization, Content-Type, If-Match, If-None-Match");
         MHD_add_response_header(r, "Access-Control-Max-Age", "600");
         status = 204;
         ok = MHD_queue_response(c, 204, r);

@@ -458,6 +458,10 @@ hub *hub_start(const char *iface, int port, hub_auth_fn auth, hub_alive_fn alive
     info.protocols = protocols;
     info.user = h;
     info.options = LWS_SERVER_OPTION_VALIDATE_UTF8;
+    /* an IPv4 address to bind (shoald binds IPv4 only): with IPv6 on, lws 4.1 took
+     * "127.0.0.1" for an interface name it did not find and listened on every address */
+    if (iface)
+        info.options |= LWS_SERVER_OPTION_DISABLE_IPV6;
     info.fd_limit_per_thread = HUB_MAX_CLIENTS + 64; /* not ulimit -n: lws sizes a table by it */
     h->retry.secs_since_valid_ping = 20;
     h->retry.secs_since_valid_hangup = 60;
