@@ -6,9 +6,10 @@
  * flags serving a body of the same bytes — the ceiling on this machine now — measured
  * in turns (shoald, bare, shoald, bare: 5 s each) in the same run, and the ratio
  * printed (targets: ≥ 50 % of the ceiling for missions, ≥ 30 % for plans; issue 18);
- * and (2) 200 websocket watchers of a
+ * and (2) 1,000 websocket watchers of a
  * 6-vehicle run at 10 frames per second, each measuring the delay from a frame's sent_ms
- * to its arrival (target: p99 under 100 ms, no drops for watchers that keep up).
+ * to its arrival (target: p99 under 50 ms, no drops for watchers that keep up; p50,
+ * p99, max and drops printed).
  * `make soak` (--soak SECONDS): wrk on five GET routes and 200 watchers of 6-vehicle
  * runs flown one after another, for the whole period, shoald's VmRSS sampled; it fails
  * on any HTTP error, any message a watcher missed, any dropped frame, or memory growth
@@ -31,7 +32,8 @@
 #include <time.h>
 #include <unistd.h>
 
-#define WATCHERS 200
+#define WATCHERS 1000     /* make bench: the issue's 1,000 watchers of a 6-vehicle run */
+#define SOAK_WATCHERS 200 /* make soak: beside its wrk load for the whole period */
 #define WATCH_S 20.0
 #define DELAY_MS_MAX 10000 /* a frame's delay is kept in 1 ms buckets up to here */
 
@@ -44,6 +46,7 @@
 #define SOAK_WRK "-t2 -c32"
 
 static int port, ws_port;
+static int n_watchers = WATCHERS; /* this run's (the soak's fewer) */
 static pid_t server_pid;
 static char server_dir[] = "/tmp/shoal-bench-XXXXXX";
 
@@ -358,14 +361,14 @@ static void ws_pump(watcher *w, int n, int ms, long *hist)
 static int connect_watchers(watcher *w)
 {
     int connected = 0;
-    for (int i = 0; i < WATCHERS; i++)
+    for (int i = 0; i < n_watchers; i++)
         connected += ws_connect(&w[i]) == 0;
     return connected;
 }
 
 static void close_watchers(watcher *w)
 {
-    for (int i = 0; i < WATCHERS; i++)
+    for (int i = 0; i < n_watchers; i++)
         if (w[i].fd >= 0)
             close(w[i].fd);
 }
@@ -374,7 +377,7 @@ static void subscribe_all(watcher *w, long run)
 {
     char sub[64];
     snprintf(sub, sizeof sub, "{\"type\":\"subscribe\",\"run\":%ld}", run);
-    for (int i = 0; i < WATCHERS; i++)
+    for (int i = 0; i < n_watchers; i++)
         if (w[i].fd >= 0)
             ws_text(&w[i], sub);
 }
@@ -591,7 +594,7 @@ static int bench(void)
     ceiling(mpath, 0.5);
     if (mplan > 0)
         ceiling(ppath, 0.3);
-    /* (2) 200 watchers of a 6-vehicle run at 10 Hz */
+    /* (2) 1,000 watchers of a 6-vehicle run at 10 Hz */
     long plan = mission_plan("examples/missions/holes-20km2.json", NULL);
     static watcher w[WATCHERS];
     int connected = connect_watchers(w);
@@ -605,11 +608,11 @@ static int bench(void)
     static long hist[DELAY_MS_MAX + 1];
     double t0 = now_s();
     while (now_s() - t0 < WATCH_S)
-        ws_pump(w, WATCHERS, 100, hist);
+        ws_pump(w, n_watchers, 100, hist);
     snprintf(url, sizeof url, "/api/runs/%ld/stop", run);
     http("POST", url, NULL, NULL);
     long lo = -1, hi = 0, nd = 0;
-    for (int i = 0; i < WATCHERS; i++) {
+    for (int i = 0; i < n_watchers; i++) {
         lo = lo < 0 || w[i].frames < lo ? w[i].frames : lo;
         hi = w[i].frames > hi ? w[i].frames : hi;
     }
@@ -623,7 +626,7 @@ static int bench(void)
         printf("websocket fan-out: %d watchers of a 6-vehicle run at 10 Hz for %.0f s: %ld frames (%ld..%ld per "
                "watcher), delay p50 %ld ms, p99 %ld ms, max %ld ms, %ld dropped  %s\n",
                connected, WATCH_S, nd, lo, hi, p50, p99w, hist_max(hist), dropped,
-               p99w < 100 && dropped == 0 ? "met (p99 < 100 ms, no drops)" : "MISSED (p99 < 100 ms, no drops)");
+               p99w < 50 && dropped == 0 ? "met (p99 < 50 ms, no drops)" : "MISSED (p99 < 50 ms, no drops)");
     close_watchers(w);
     return 0;
 }
@@ -679,16 +682,16 @@ typedef struct soak_state {
 static int soak_next_run(soak_state *s)
 {
     long next = s->run + 1; /* a fresh database numbers runs 1, 2, … */
-    for (int i = 0; i < WATCHERS; i++) {
+    for (int i = 0; i < n_watchers; i++) {
         s->w[i].ended = s->w[i].summary = 0;
         s->w[i].run_msgs = 0;
     }
     subscribe_all(s->w, next);
     double t = now_s();
     for (int all = 0; !all && now_s() - t < 10;) {
-        ws_pump(s->w, WATCHERS, 50, s->hist);
+        ws_pump(s->w, n_watchers, 50, s->hist);
         all = 1;
-        for (int i = 0; i < WATCHERS; i++)
+        for (int i = 0; i < n_watchers; i++)
             all &= s->w[i].subscribed_to == next;
     }
     char url[64], body[128];
@@ -712,7 +715,7 @@ static int soak_next_run(soak_state *s)
 static int soak_run_over(soak_state *s)
 {
     int ended = 1, summaries = 1;
-    for (int i = 0; i < WATCHERS; i++) {
+    for (int i = 0; i < n_watchers; i++) {
         ended &= s->w[i].ended || s->w[i].closed;
         summaries &= s->w[i].summary || s->w[i].closed;
     }
@@ -743,7 +746,7 @@ static int soak(double seconds)
     int fds0 = 0, fds_end = 0;
     long rss0 = server_rss_kib(&fds0);
     int connected = connect_watchers(w);
-    if (s.plan < 0 || connected < WATCHERS || soak_next_run(&s)) {
+    if (s.plan < 0 || connected < n_watchers || soak_next_run(&s)) {
         fprintf(stderr, "soak: set-up failed (plan %ld, %d watchers)\n", s.plan, connected);
         return 1;
     }
@@ -757,7 +760,7 @@ static int soak(double seconds)
     float rss_at_30[64];
     int n_at_30 = 0, wrk_ok = wp != NULL;
     while (now_s() - t0 < seconds) {
-        ws_pump(w, WATCHERS, 100, hist);
+        ws_pump(w, n_watchers, 100, hist);
         double t = now_s();
         if (t >= next_sample) {
             int fds;
@@ -782,7 +785,7 @@ static int soak(double seconds)
     /* the last run stopped; every watcher reads to its summary */
     soak_stop_run(&s);
     for (double t = now_s(); !soak_run_over(&s) && now_s() - t < 15;)
-        ws_pump(w, WATCHERS, 100, hist);
+        ws_pump(w, n_watchers, 100, hist);
     wrk_result wr = {0};
     if (wp) {
         wrk_parse(wp, &wr);
@@ -804,7 +807,7 @@ static int soak(double seconds)
     free(out);
 
     long lo = -1, hi = 0, frames = 0, received = 0, short_of = 0, closed = 0, bad = 0, pings = 0;
-    for (int i = 0; i < WATCHERS; i++) {
+    for (int i = 0; i < n_watchers; i++) {
         lo = lo < 0 || w[i].frames < lo ? w[i].frames : lo;
         hi = w[i].frames > hi ? w[i].frames : hi;
         frames += w[i].frames;
@@ -826,14 +829,14 @@ static int soak(double seconds)
     printf("load      wrk %s on GET /api/missions, /api/missions/{id}, /api/runs/{id}, /api/health, /metrics;\n"
            "          %d websocket watchers of 6-vehicle runs at 10 Hz (time scale %d), each run stopped after "
            "%.0f s and the next started (%ld runs)\n",
-           SOAK_WRK, WATCHERS, SOAK_TIME_SCALE, SOAK_RUN_S, s.runs);
+           SOAK_WRK, n_watchers, SOAK_TIME_SCALE, SOAK_RUN_S, s.runs);
     printf("http      %ld requests, %.0f/s, latency p50 %s, p99 %s; %ld non-2xx, %ld socket errors, %ld answers >= 400 "
            "in /metrics  %s\n",
            wr.requests, wr.rps, wr.p50, wr.p99, wr.non2xx, wr.sock_errors, errors, http_ok ? "ok" : "FAILED");
     printf("websocket %ld messages published, each received by all %d watchers (%ld short); %ld frames, %ld..%ld per "
            "watcher; delay p50 %ld ms, p99 %ld ms, max %ld ms; %ld dropped, %ld received of %ld sent, %ld closed, "
            "%ld pings answered, %ld failed runs  %s\n",
-           published, WATCHERS, short_of, frames, lo, hi, hist_quantile(hist, 0.5), hist_quantile(hist, 0.99),
+           published, n_watchers, short_of, frames, lo, hi, hist_quantile(hist, 0.5), hist_quantile(hist, 0.99),
            hist_max(hist), dropped, received, sent, closed, pings, s.failed_runs, ws_ok ? "ok" : "FAILED");
     printf("memory    VmRSS idle %.1f MiB, after the %.0f-s warm-up %.1f MiB, max %.1f MiB, end %.1f MiB; growth after "
            "the warm-up %.1f MiB (bound %.0f MiB)  %s\n",
@@ -866,6 +869,8 @@ int main(int argc, char **argv)
         stop_server();
         return 1;
     }
+    if (soak_s > 0)
+        n_watchers = SOAK_WATCHERS;
     int rc = soak_s > 0 ? soak(soak_s) : bench();
     int srv = stop_server();
     if (soak_s > 0 && srv != 0) {
