@@ -188,6 +188,41 @@ START_TEST(early_refusals)
 }
 END_TEST
 
+/* A body that stops coming is cut off once the head deadline has gone by and its rate
+ * is under the minimum (counted); the server still answers others meanwhile. */
+START_TEST(slow_body_is_cut_off)
+{
+    tu_server s;
+    tu_start(&s, 1, "--demo '' --head-timeout 2 --min-body-rate 1024");
+    int fd = connect_from(&s, "127.0.0.1");
+    ck_assert_int_ge(fd, 0);
+    static const char head[] = "POST /api/missions HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\n"
+                               "Content-Length: 100000\r\n\r\n{\"name\": ";
+    ck_assert(send(fd, head, sizeof head - 1, MSG_NOSIGNAL) == (ssize_t)(sizeof head - 1));
+    /* then nothing more: shoald must close it (bounded wait, far beyond the 2 s) */
+    double t0 = tu_now_s();
+    int closed = 0;
+    while (!closed && tu_now_s() - t0 < 30 * tu_slack()) {
+        struct pollfd pf = {fd, POLLIN, 0};
+        if (poll(&pf, 1, 200) > 0) {
+            char b[512];
+            ssize_t r = recv(fd, b, sizeof b, 0);
+            closed = r <= 0;
+        }
+        ck_assert_int_eq(tu_http(&s, "GET", "/api/health", NULL, NULL, 0, NULL, NULL), 200);
+    }
+    close(fd);
+    ck_assert_msg(closed, "a body that stopped was not cut off");
+    char *m = NULL;
+    ck_assert_int_eq(tu_http(&s, "GET", "/metrics", NULL, NULL, 0, NULL, &m), 200);
+    ck_assert_msg(strstr(m, "\nshoal_http_slow_bodies_total ") && !strstr(m, "\nshoal_http_slow_bodies_total 0\n"), "%s",
+                  m);
+    free(m);
+    tu_stop(&s, SIGTERM);
+    tu_cleanup(&s);
+}
+END_TEST
+
 /* The normal client beside the slowloris: GET /api/health on 127.0.0.1 until told to stop. */
 typedef struct normal_client {
     const tu_server *s;
@@ -579,6 +614,7 @@ TCase *tcase_abuse(void)
     tcase_set_timeout(tc, 300);
     tcase_add_test(tc, limits_see_the_client);
     tcase_add_test(tc, early_refusals);
+    tcase_add_test(tc, slow_body_is_cut_off);
     tcase_add_test(tc, slowloris_is_cut_off);
     tcase_add_test(tc, faults_over_the_api);
     tcase_add_test(tc, metrics_promtool_clean);
