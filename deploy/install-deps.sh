@@ -10,10 +10,12 @@ set -euo pipefail
 # montecarlo under mpirun) and the tools the tests, benchmarks and `make fuzz` (clang,
 # for libFuzzer) use; gdal-bin's ogrinfo and ogr2ogr are the suite's independent reader
 # of the GeoJSON and KML exports, curl and unzip fetch and read the zip of .plan files;
-# Debian's python3 with shapely and pyproj measures plans against keep-outs.
+# Debian's python3 with shapely and pyproj measures plans against keep-outs;
+# prometheus for its promtool, which the server suite runs on /metrics.
 PKGS=(build-essential pkg-config
       libjansson-dev libmicrohttpd-dev libsqlite3-dev sqlite3 libwebsockets-dev
       check libsubunit-dev valgrind wrk clang
+      prometheus
       openmpi-bin libopenmpi-dev
       chromium gdal-bin curl unzip python3 python3-shapely python3-pyproj)
 # Node.js runs npm and the browser tests; a machine may have it from elsewhere (with its

@@ -6,8 +6,14 @@
 #define _GNU_SOURCE
 #include "api.h"
 
+#include <dirent.h>
 #include <errno.h>
+#include <libwebsockets.h>
 #include <math.h>
+#include <microhttpd.h>
+#include <sqlite3.h>
+#include <sys/resource.h>
+#include <unistd.h>
 #include <stdarg.h>
 #include <stddef.h>
 #include <stdio.h>
@@ -20,6 +26,7 @@
 #include "../engine/export.h"
 #include "../engine/import.h"
 #include "../engine/idfit.h"
+#include "apidoc.h"
 #include "relay.h"
 #include "../engine/report.h"
 #include "../runtime/vdir.h"
@@ -249,15 +256,88 @@ static void mission_create(api *a, const http_req *rq, http_res *res)
     free(m);
 }
 
-static json_t *mission_json(const db_mission *m)
+/* ---- rendered answers (cache.h) ------------------------------------------------------------ */
+
+/* Whether If-None-Match names etag (or is "*"): a list of tags, weak ones compared by
+ * their opaque part as RFC 9110 §13.1.2 asks of If-None-Match. */
+static int etag_matches(const http_req *rq, const char *etag)
 {
-    return json_pack("{s:I,s:s,s:I,s:s,s:s,s:o}", "id", (json_int_t)m->id, "name", m->name, "revision",
-                     (json_int_t)m->revision, "created_at", m->created_at, "updated_at", m->updated_at, "document",
-                     parsed_or_null(m->document));
+    const char *inm = http_header(rq, "If-None-Match");
+    if (!inm)
+        return 0;
+    if (!strcmp(inm, "*"))
+        return 1;
+    size_t n = strlen(etag);
+    for (const char *p = inm; (p = strstr(p, etag)); p += n)
+        if (p[n] == '\0' || p[n] == ',' || p[n] == ' ')
+            return 1;
+    return 0;
+}
+
+/* The answer under key when kept: 304 when the request already holds it, else its
+ * bytes; 1 when replied. */
+static int reply_cached(api *a, const http_req *rq, const char *key, http_res *res)
+{
+    if (!a->answers)
+        return 0;
+    size_t len;
+    char etag[CACHE_ETAG];
+    char *body = cache_get(a->answers, key, &len, etag);
+    if (!body)
+        return 0;
+    snprintf(res->etag, sizeof res->etag, "%s", etag);
+    if (etag_matches(rq, etag)) {
+        free(body);
+        reply_text(res, 304, strdup(""), "application/json");
+        return 1;
+    }
+    res->status = 200;
+    res->content_type = "application/json";
+    res->body = body;
+    res->len = len;
+    return 1;
+}
+
+/* A rendered answer (res's body, 200) kept under key with etag (res gets it too), then
+ * 304 instead when the request holds that tag already. */
+static void keep_answer(api *a, const http_req *rq, uint64_t gen, const char *key, int64_t group, const char *etag,
+                        http_res *res)
+{
+    if (res->status != 200 || !res->body)
+        return;
+    snprintf(res->etag, sizeof res->etag, "%s", etag);
+    if (a->answers)
+        cache_put(a->answers, gen, key, group, res->body, res->len, etag);
+    if (etag_matches(rq, etag)) {
+        free(res->body);
+        reply_text(res, 304, strdup(""), "application/json");
+    }
+}
+
+/* A JSON object's text (head, from json_dumps) with "key": raw spliced in before its
+ * closing brace, raw being stored JSON taken as it is: malloc'd, or NULL. */
+static char *splice(const char *head, const char *key, const char *raw)
+{
+    size_t hn = strlen(head), kn = strlen(key), rn = strlen(raw);
+    if (hn < 2 || head[hn - 1] != '}')
+        return NULL;
+    char *body = malloc(hn + kn + rn + 8);
+    if (!body)
+        return NULL;
+    memcpy(body, head, hn - 1); /* without its closing brace */
+    size_t w = hn - 1;
+    w += (size_t)sprintf(body + w, "%s\"%s\":", hn > 2 ? "," : "", key);
+    memcpy(body + w, raw, rn);
+    w += rn;
+    body[w++] = '}';
+    body[w] = '\0';
+    return body;
 }
 
 /* ?revision=N: that revision's document, with "revision" saying which and
- * "current_revision" the present one */
+ * "current_revision" the present one. Rendered once per (id, revision) and kept: the
+ * stored document was validated JSON when it went in and is spliced in as it is,
+ * never parsed on the way out. */
 static void mission_get(api *a, const http_req *rq, int64_t id, http_res *res)
 {
     db_mission m;
@@ -265,6 +345,14 @@ static void mission_get(api *a, const http_req *rq, int64_t id, http_res *res)
     double rev;
     if (!query_num(rq, res, "revision", 1, 9e15, 0, &rev))
         return;
+    char key[CACHE_KEY];
+    if (rev > 0)
+        snprintf(key, sizeof key, "m%lld.%lld", (long long)id, (long long)rev);
+    else
+        snprintf(key, sizeof key, "m%lld", (long long)id);
+    if (reply_cached(a, rq, key, res))
+        return;
+    uint64_t gen = a->answers ? cache_generation(a->answers) : 0;
     if (db_mission_get(a->d, id, &m, &e) != SHL_OK) {
         reply_shl(res, &e);
         return;
@@ -281,30 +369,20 @@ static void mission_get(api *a, const http_req *rq, int64_t id, http_res *res)
         m.document = old;
         m.revision = (int64_t)rev;
     }
-    /* the stored document was validated JSON when it went in: spliced in as it is,
-     * not parsed and printed again on every read */
-    json_t *head = mission_json(&m);
-    json_object_del(head, "document");
-    json_object_set_new(head, "current_revision", json_integer((json_int_t)current));
-    char *h = json_dumps(head, JSON_COMPACT);
+    json_t *head = json_pack("{s:I,s:s,s:I,s:s,s:s,s:I}", "id", (json_int_t)m.id, "name", m.name, "revision",
+                             (json_int_t)m.revision, "created_at", m.created_at, "updated_at", m.updated_at,
+                             "current_revision", (json_int_t)current);
+    char *h = head ? json_dumps(head, JSON_COMPACT) : NULL;
     json_decref(head);
-    size_t hn = h ? strlen(h) : 0, dn = strlen(m.document);
-    char *body = h ? malloc(hn + dn + 16) : NULL;
-    if (!body) {
-        free(h);
-        db_mission_free(&m);
-        return reply_error(res, 503, "ENOMEM", "", "out of memory");
-    }
-    memcpy(body, h, hn - 1); /* without its closing brace */
-    int w = (int)(hn - 1);
-    w += sprintf(body + w, ",\"document\":");
-    memcpy(body + w, m.document, dn);
-    w += (int)dn;
-    body[w++] = '}';
-    body[w] = '\0';
+    char *body = h ? splice(h, "document", m.document) : NULL;
     free(h);
+    char etag[CACHE_ETAG];
+    snprintf(etag, sizeof etag, "\"m%lld.%lld.%lld\"", (long long)id, (long long)m.revision, (long long)current);
     db_mission_free(&m);
+    if (!body)
+        return reply_error(res, 503, "ENOMEM", "", "out of memory");
     reply_text(res, 200, body, "application/json");
+    keep_answer(a, rq, gen, key, id, etag, res);
 }
 
 static void mission_put(api *a, const http_req *rq, int64_t id, http_res *res)
@@ -330,7 +408,10 @@ static void mission_put(api *a, const http_req *rq, int64_t id, http_res *res)
     if (validate_mission(a, rq->body, rq->len, m, res)) {
         int64_t rev;
         shl_err e;
-        if (db_mission_update(a->d, id, m->name, rq->body, (int64_t)if_rev, &rev, &e) != SHL_OK)
+        shl_code urc = db_mission_update(a->d, id, m->name, rq->body, (int64_t)if_rev, &rev, &e);
+        if (a->answers)
+            cache_drop_group(a->answers, id); /* its current answer (and the others' current_revision) moved on */
+        if (urc != SHL_OK)
             reply_shl(res, &e);
         else
             reply_json(res, 200, json_pack("{s:I,s:s,s:I}", "id", (json_int_t)id, "name", m->name, "revision", (json_int_t)rev));
@@ -421,16 +502,33 @@ static void plan_create(api *a, int64_t mission_id, http_res *res)
     db_mission_free(&dm);
 }
 
-static void plan_get(api *a, int64_t id, http_res *res)
+/* A plan never changes once made: rendered once and kept (in its mission's group, which
+ * a delete drops), the stored plan spliced in unparsed. */
+static void plan_get(api *a, const http_req *rq, int64_t id, http_res *res)
 {
+    char key[CACHE_KEY];
+    snprintf(key, sizeof key, "p%lld", (long long)id);
+    if (reply_cached(a, rq, key, res))
+        return;
+    uint64_t gen = a->answers ? cache_generation(a->answers) : 0;
     db_plan p;
     shl_err e;
     if (db_plan_get(a->d, id, &p, &e) != SHL_OK)
         return reply_shl(res, &e);
-    reply_json(res, 200, json_pack("{s:I,s:I,s:I,s:s,s:o}", "id", (json_int_t)p.id, "mission_id", (json_int_t)p.mission_id,
-                                   "revision", (json_int_t)p.mission_revision, "created_at", p.created_at, "plan",
-                                   parsed_or_null(p.plan)));
+    json_t *head = json_pack("{s:I,s:I,s:I,s:s}", "id", (json_int_t)p.id, "mission_id", (json_int_t)p.mission_id,
+                             "revision", (json_int_t)p.mission_revision, "created_at", p.created_at);
+    char *h = head ? json_dumps(head, JSON_COMPACT) : NULL;
+    json_decref(head);
+    char *body = h ? splice(h, "plan", p.plan ? p.plan : "null") : NULL;
+    free(h);
+    int64_t group = p.mission_id;
     db_plan_free(&p);
+    if (!body)
+        return reply_error(res, 503, "ENOMEM", "", "out of memory");
+    reply_text(res, 200, body, "application/json");
+    char etag[CACHE_ETAG];
+    snprintf(etag, sizeof etag, "\"p%lld\"", (long long)id);
+    keep_answer(a, rq, gen, key, group, etag, res);
 }
 
 /* The mission document a stored plan carries, as text (malloc'd), or NULL after replying. */
@@ -590,6 +688,166 @@ static int run_exists(api *a, int64_t id, http_res *res)
     return 1;
 }
 
+/* One fault of a request as the CLI's text into out (128 bytes), checked by
+ * rep_parse_faults alone so that a bad one is named by field. live: a fault into a
+ * flying run, which happens now: KIND:VEHICLE without @T (given "@0" for the parser).
+ * 0 after replying 422. */
+static int fault_item(const char *item, int nv, int live, const char *field, char *out, http_res *res)
+{
+    if (live && strchr(item, '@')) {
+        reply_error(res, 422, "EINVAL", field, "\"%.40s\": a fault into a flying run happens now: KIND:VEHICLE, no @T", item);
+        return 0;
+    }
+    snprintf(out, 128, "%.100s%s", item, live ? "@0" : "");
+    grp_def d = grp_def_default(1);
+    shl_err e;
+    if (!item[0] || rep_parse_faults(out, nv, &d, &e) != SHL_OK) {
+        reply_error(res, 422, "EINVAL", field, "%s", item[0] ? e.msg : "an empty fault");
+        return 0;
+    }
+    return 1;
+}
+
+/* A request's "faults" as the CLI's text into out (REP_MAX_FAULT_SPEC + 1 bytes; "" for
+ * none): a string KIND:VEHICLE@T,… (errors name "faults"), or a list of such strings
+ * and {kind, vehicle, t_s} objects (errors name "faults[i]"); live as for fault_item
+ * (objects then without t_s). The whole is checked once more (the count). 0 after
+ * replying. */
+static int faults_text(json_t *f, int nv, int live, char *out, http_res *res)
+{
+    out[0] = '\0';
+    if (!f || json_is_null(f))
+        return 1;
+    size_t w = 0, n_items = json_is_array(f) ? json_array_size(f) : 0;
+    char spec[REP_MAX_FAULT_SPEC + 1] = "";
+    char *save = NULL, *tok = NULL;
+    if (json_is_string(f)) {
+        if (strlen(json_string_value(f)) > REP_MAX_FAULT_SPEC) {
+            reply_error(res, 413, "ERANGE", "faults", "longer than %d characters", REP_MAX_FAULT_SPEC);
+            return 0;
+        }
+        snprintf(spec, sizeof spec, "%s", json_string_value(f));
+        tok = strtok_r(spec, ",", &save);
+    }
+    for (size_t i = 0; json_is_string(f) ? tok != NULL : i < n_items; i++) {
+        char item[128], field[48], text[128];
+        if (json_is_string(f)) {
+            snprintf(field, sizeof field, "faults");
+            snprintf(item, sizeof item, "%s", tok);
+            tok = strtok_r(NULL, ",", &save);
+        } else {
+            json_t *it = json_array_get(f, i);
+            snprintf(field, sizeof field, "faults[%zu]", i);
+            if (json_is_string(it) && !strchr(json_string_value(it), ',')) {
+                snprintf(item, sizeof item, "%s", json_string_value(it));
+            } else if (json_is_object(it)) {
+                const char *kind = json_string_value(json_object_get(it, "kind"));
+                json_t *v = json_object_get(it, "vehicle"), *t = json_object_get(it, "t_s");
+                const char *bad_key = !kind ? "kind" : !json_is_integer(v) ? "vehicle" : !live && !json_is_number(t) ? "t_s"
+                                                                                                                    : NULL;
+                if (bad_key || json_object_size(it) != (live ? 2u : 3u)) {
+                    char ff[64];
+                    snprintf(ff, sizeof ff, "%s%s%s", field, bad_key ? "." : "", bad_key ? bad_key : "");
+                    reply_error(res, 422, "EINVAL", ff, "a fault is {kind: thruster|comms|nav|battery, vehicle: 1..%d%s}%s",
+                                nv, live ? "" : ", t_s: seconds", bad_key ? "" : " and nothing else");
+                    return 0;
+                }
+                if (live)
+                    snprintf(item, sizeof item, "%.20s:%lld", kind, (long long)json_integer_value(v));
+                else
+                    snprintf(item, sizeof item, "%.20s:%lld@%.17g", kind, (long long)json_integer_value(v),
+                             json_number_value(t));
+            } else {
+                reply_error(res, 422, "EINVAL", field, "must be one fault: a string KIND:VEHICLE%s or {kind, vehicle%s}",
+                            live ? "" : "@T_S", live ? "" : ", t_s");
+                return 0;
+            }
+        }
+        if (!fault_item(item, nv, live, field, text, res))
+            return 0;
+        size_t n = strlen(text);
+        if (w + n + 1 > REP_MAX_FAULT_SPEC) {
+            reply_error(res, 413, "ERANGE", "faults", "longer than %d characters", REP_MAX_FAULT_SPEC);
+            return 0;
+        }
+        w += (size_t)sprintf(out + w, "%s%s", w ? "," : "", text);
+    }
+    grp_def d = grp_def_default(1);
+    shl_err e;
+    if (out[0] && rep_parse_faults(out, nv, &d, &e) != SHL_OK) {
+        reply_shl(res, &e);
+        return 0;
+    }
+    return 1;
+}
+
+/* POST /api/runs/{id}/faults {"faults": …} (faults_text, live): into the flying run
+ * now, in the order given; 202 with what went in. */
+static void run_faults_post(api *a, const http_req *rq, int64_t id, http_res *res)
+{
+    json_t *j = body_object(rq, res);
+    if (!j)
+        return;
+    db_run r;
+    shl_err e;
+    char spec[REP_MAX_FAULT_SPEC + 1];
+    const char *key;
+    json_t *val;
+    json_object_foreach(j, key, val)
+    {
+        if (strcmp(key, "faults")) {
+            char k[64];
+            snprintf(k, sizeof k, "%s", key);
+            json_decref(j);
+            return reply_error(res, 422, "EINVAL", k, "unknown field (faults)");
+        }
+    }
+    json_t *f = json_object_get(j, "faults");
+    if (!f || !(json_is_string(f) || json_is_array(f))) {
+        json_decref(j);
+        return reply_error(res, 422, "EINVAL", "faults",
+                           "required: \"KIND:VEHICLE,…\" or a list of such strings or {kind, vehicle}");
+    }
+    if (db_run_get(a->d, id, &r, &e) != SHL_OK) {
+        json_decref(j);
+        return reply_shl(res, &e);
+    }
+    int nv = 0;
+    char *mtext = plan_mission_text(a, r.plan_id, &nv, res);
+    db_run_free(&r);
+    int ok = mtext && faults_text(f, nv, 1, spec, res);
+    free(mtext);
+    json_decref(j);
+    if (!ok)
+        return;
+    grp_def d = grp_def_default(1);
+    if (rep_parse_faults(spec, nv, &d, &e) != SHL_OK)
+        return reply_shl(res, &e);
+    json_t *done = json_array();
+    for (int i = 0; i < d.n_faults; i++) {
+        /* rep_parse_faults sorted by time, and every time is 0: the order given */
+        if (rm_fault(a->runs, id, d.faults[i].kind, d.faults[i].vehicle, &e) != SHL_OK) {
+            json_decref(done);
+            return reply_shl(res, &e);
+        }
+        json_array_append_new(done, json_pack("{s:s,s:i}", "kind", grp_fault_name(d.faults[i].kind), "vehicle",
+                                              d.faults[i].vehicle + 1));
+    }
+    reply_json(res, 202, json_pack("{s:I,s:o}", "run", (json_int_t)id, "injected", done));
+}
+
+/* The stored faults column (a JSON string; older rows: the text itself) as the CLI's
+ * text; 0 when there are none. */
+static int run_faults_text(const char *stored, char *out, size_t n)
+{
+    if (!stored || !stored[0])
+        return 0;
+    json_t *j = json_loads(stored, JSON_DECODE_ANY, NULL);
+    snprintf(out, n, "%s", json_is_string(j) ? json_string_value(j) : stored);
+    json_decref(j);
+    return out[0] != 0;
+}
+
 static void run_create(api *a, const http_req *rq, int64_t plan_id, http_res *res)
 {
     json_t *j = body_object(rq, res);
@@ -619,8 +877,9 @@ static void run_create(api *a, const http_req *rq, int64_t plan_id, http_res *re
         bad = "time_scale", why = "must be simulated seconds per wall second in [0, 1e6] (0: as fast as it goes)";
     else if (rate && (!json_is_number(rate) || !(json_number_value(rate) > 0 && json_number_value(rate) <= 100)))
         bad = "rate_hz", why = "must be frames per wall second in (0, 100]";
-    else if (faults && !json_is_string(faults) && !json_is_null(faults))
-        bad = "faults", why = "must be a string KIND:VEHICLE@T_S,… (e.g. \"thruster:2@1800\")";
+    else if (faults && !json_is_string(faults) && !json_is_array(faults) && !json_is_null(faults))
+        bad = "faults", why = "must be a string KIND:VEHICLE@T_S,… (e.g. \"thruster:2@1800\") or a list of such "
+                              "strings or of {kind, vehicle, t_s}";
     if (bad) {
         json_decref(j);
         return reply_error(res, 422, "EINVAL", bad, "%s", why);
@@ -632,15 +891,12 @@ static void run_create(api *a, const http_req *rq, int64_t plan_id, http_res *re
         return;
     }
     free(mtext);
-    const char *fs = faults && json_is_string(faults) ? json_string_value(faults) : NULL;
-    shl_err e;
-    if (fs && fs[0]) {
-        grp_def d = grp_def_default(1);
-        if (rep_parse_faults(fs, nv, &d, &e) != SHL_OK) {
-            json_decref(j);
-            return reply_shl(res, &e);
-        }
+    char fs[REP_MAX_FAULT_SPEC + 1];
+    if (!faults_text(faults, nv, 0, fs, res)) {
+        json_decref(j);
+        return;
     }
+    shl_err e;
     uint64_t sd = seed ? (uint64_t)json_integer_value(seed) : 1;
     double tsv = ts ? json_number_value(ts) : 0, rv = rate ? json_number_value(rate) : 5;
     int64_t id;
@@ -652,7 +908,13 @@ static void run_create(api *a, const http_req *rq, int64_t plan_id, http_res *re
         return reply_error(res, 429, "ERANGE", "runs", "%d runs are flying or waiting (the most at once): try again later",
                            RM_MAX_RUNS);
     }
-    if (db_run_create(a->d, plan_id, sd, tsv, rv, fs && fs[0] ? fs : NULL, &id, &e) != SHL_OK) {
+    /* stored as a JSON string (the store keeps the column as JSON): run_faults_text reads it back */
+    json_t *fj = fs[0] ? json_string(fs) : NULL;
+    char *fstored = fj ? json_dumps(fj, JSON_ENCODE_ANY) : NULL;
+    json_decref(fj);
+    shl_code crc = db_run_create(a->d, plan_id, sd, tsv, rv, fstored, &id, &e);
+    free(fstored);
+    if (crc != SHL_OK) {
         json_decref(j);
         return reply_shl(res, &e);
     }
@@ -676,11 +938,14 @@ static void run_create(api *a, const http_req *rq, int64_t plan_id, http_res *re
 
 static json_t *run_json(api *a, const db_run *r)
 {
-    json_t *j = json_pack("{s:I,s:I,s:I,s:I,s:f,s:f,s:s,s:s,s:s,s:s}", "id", (json_int_t)r->id, "plan_id",
+    /* a time not reached yet is null, not "" (the store keeps it empty) */
+    json_t *j = json_pack("{s:I,s:I,s:I,s:I,s:f,s:f,s:s,s:s,s:s?,s:s?}", "id", (json_int_t)r->id, "plan_id",
                           (json_int_t)r->plan_id, "mission_id", (json_int_t)r->mission_id, "seed", (json_int_t)r->seed,
                           "time_scale", r->time_scale, "rate_hz", r->rate_hz, "state", r->state, "created_at",
-                          r->created_at, "started_at", r->started_at, "ended_at", r->ended_at);
-    json_object_set_new(j, "faults", r->faults ? json_string(r->faults) : json_null());
+                          r->created_at, "started_at", r->started_at[0] ? r->started_at : NULL,
+                          "ended_at", r->ended_at[0] ? r->ended_at : NULL);
+    char ft[REP_MAX_FAULT_SPEC + 1];
+    json_object_set_new(j, "faults", run_faults_text(r->faults, ft, sizeof ft) ? json_string(ft) : json_null());
     json_object_set_new(j, "error", r->error ? json_string(r->error) : json_null());
     json_object_set_new(j, "summary", parsed_or_null(r->summary));
     json_t *live = rm_live(a->runs, r->id, 0);
@@ -1278,6 +1543,52 @@ static void config(api *a, http_res *res)
                          "auth", live > 0 || !a->open_ok ? "token" : "none", "limits", limits));
 }
 
+/* The process's own figures under the names Prometheus' client libraries use, and what
+ * shoald was built from: appended to buf (n bytes); the length written. */
+static int process_metrics(api *a, char *buf, size_t n)
+{
+    long pagesz = sysconf(_SC_PAGESIZE);
+    unsigned long vm = 0, rss = 0;
+    FILE *f = fopen("/proc/self/statm", "r");
+    if (f) {
+        if (fscanf(f, "%lu %lu", &vm, &rss) != 2)
+            vm = rss = 0;
+        fclose(f);
+    }
+    long fds = 0;
+    DIR *d = opendir("/proc/self/fd");
+    for (struct dirent *de; d && (de = readdir(d));)
+        fds += de->d_name[0] != '.';
+    if (d) {
+        closedir(d);
+        fds--; /* the directory's own descriptor */
+    }
+    struct rlimit rl;
+    double max_fds = getrlimit(RLIMIT_NOFILE, &rl) == 0 && rl.rlim_cur != RLIM_INFINITY ? (double)rl.rlim_cur : -1;
+    struct rusage ru;
+    getrusage(RUSAGE_SELF, &ru);
+    double cpu = ru.ru_utime.tv_sec + ru.ru_stime.tv_sec + 1e-6 * (ru.ru_utime.tv_usec + ru.ru_stime.tv_usec);
+    int w = snprintf(buf, n,
+                     "# HELP process_cpu_seconds_total User and system CPU time spent, s.\n# TYPE process_cpu_seconds_total counter\n"
+                     "process_cpu_seconds_total %.3f\n"
+                     "# HELP process_resident_memory_bytes Resident memory size.\n# TYPE process_resident_memory_bytes gauge\n"
+                     "process_resident_memory_bytes %lu\n"
+                     "# HELP process_virtual_memory_bytes Virtual memory size.\n# TYPE process_virtual_memory_bytes gauge\n"
+                     "process_virtual_memory_bytes %lu\n"
+                     "# HELP process_open_fds Open file descriptors.\n# TYPE process_open_fds gauge\nprocess_open_fds %ld\n"
+                     "# HELP process_max_fds The limit of open file descriptors.\n# TYPE process_max_fds gauge\n"
+                     "process_max_fds %.0f\n"
+                     "# HELP process_start_time_seconds Start of the process, Unix seconds.\n"
+                     "# TYPE process_start_time_seconds gauge\nprocess_start_time_seconds %.3f\n"
+                     "# HELP shoal_build_info What shoald was built with (the value is always 1).\n"
+                     "# TYPE shoal_build_info gauge\n"
+                     "shoal_build_info{version=\"1\",libmicrohttpd=\"%s\",libwebsockets=\"%.20s\",sqlite=\"%s\","
+                     "jansson=\"%s\",compiler=\"%.40s\"} 1\n",
+                     cpu, rss * (unsigned long)pagesz, vm * (unsigned long)pagesz, fds, max_fds, a->started_unix,
+                     MHD_get_version(), lws_get_library_version(), sqlite3_libversion(), JANSSON_VERSION, __VERSION__);
+    return w > 0 && (size_t)w < n ? w : 0;
+}
+
 static void metrics(api *a, http_res *res)
 {
     char *out = NULL;
@@ -1289,7 +1600,7 @@ static void metrics(api *a, http_res *res)
     rm_counts(a->runs, &active, &queued);
     db_stats_t ds;
     db_stats(a->d, &ds);
-    char buf[4096];
+    char buf[8192];
     int n = snprintf(buf, sizeof buf,
                      "# HELP shoal_ws_clients Websocket watchers connected.\n# TYPE shoal_ws_clients gauge\n"
                      "shoal_ws_clients %ld\n"
@@ -1319,7 +1630,9 @@ static void metrics(api *a, http_res *res)
         n += snprintf(buf + n, sizeof buf - (size_t)n, "shoal_db_commit_seconds_sum %.6f\nshoal_db_commit_seconds_count %llu\n",
                       ds.commit_seconds_sum, (unsigned long long)ds.writes);
     }
-    size_t add = n > 0 ? (size_t)n : 0;
+    if (n > 0 && (size_t)n < sizeof buf)
+        n += process_metrics(a, buf + n, sizeof buf - (size_t)n);
+    size_t add = n > 0 && (size_t)n < sizeof buf ? (size_t)n : 0;
     char *all = realloc(out, len + add + 1);
     if (!all) {
         free(out);
@@ -1332,54 +1645,58 @@ static void metrics(api *a, http_res *res)
 
 /* ---- routing ---------------------------------------------------------------------------- */
 
-/* need: who may call a route — 'P' anyone (no token), 'V' a viewer, 0 by the method:
- * reads (GET, HEAD) a viewer, everything else an operator. */
-typedef struct route {
-    const char *method, *path, *summary;
-    char need;
-} route;
+/* The API as a table (apidoc.h): what routing answers 405 from and checks access with,
+ * and what /api/openapi.json describes. */
+typedef api_route route;
 
-/* The API as a table: what /api/openapi.json describes and what routing answers 405 from. */
+#define PAGE "offset:i:0:9007199254740991;limit:i:1:1000"
+#define SPAN "from:n:0:1e12;to:n:0:1e12"
+#define IDENT_Q                                                                                                   \
+    "vehicle:s;speed:n:0.01:20;max_delay:n:0:30;settle:n:0:3600;stern_moment:n:0:1e6;length:n:0.05:100;"          \
+    "diameter:n:0.01:20;mass:n:0.1:1e6;rho:n:900:1100;from:n:-1e12:1e12;to:n:-1e12:1e12;current_n:n:-5:5;"        \
+    "current_e:n:-5:5;no_bias:b;columns:s;output:s;greybox:s"
+
 static const route ROUTES[] = {
-    {"GET", "/api/health", "Liveness and counts", 'P'},
-    {"GET", "/api/config", "Where the telemetry websocket listens; whether there is a chart (tiles); whether tokens are needed (auth); the limits", 'P'},
-    {"GET", "/api/whoami", "The role and name of the token the request carries", 0},
-    {"GET", "/api/vehicles", "The vehicle files", 0},
-    {"GET", "/api/vehicles/{name}", "A vehicle's model data", 0},
-    {"GET", "/api/missions", "Missions, newest first (offset, limit)", 0},
-    {"POST", "/api/missions", "Store a mission document (validated; 422 lists every problem)", 0},
-    {"GET", "/api/missions/{id}", "A mission with its current document (revision: an earlier one)", 0},
-    {"GET", "/api/missions/{id}/revisions", "The mission's revisions, newest first (offset, limit)", 0},
-    {"PUT", "/api/missions/{id}", "A new revision (If-Match: revision for optimistic concurrency)", 0},
-    {"DELETE", "/api/missions/{id}", "Delete a mission with its plans and runs", 0},
-    {"GET", "/api/missions/{id}/plans", "The mission's plans", 0},
-    {"POST", "/api/missions/{id}/plans", "Run the planners on the current revision", 0},
-    {"GET", "/api/plans/{id}", "A plan (legs, summary and the mission it was made from)", 0},
-    {"GET", "/api/plans/{id}/export", "The plan as geojson (layer), kml, csv or qgc (vehicle 1..N or all: a zip; firmware, fence)", 0},
-    {"POST", "/api/plans/{id}/runs", "Fly the plan: {seed, time_scale, rate_hz, faults}", 0},
-    {"GET", "/api/runs", "Runs, newest first (offset, limit)", 0},
-    {"GET", "/api/runs/{id}", "A run's state and figures", 0},
-    {"POST", "/api/runs/{id}/pause", "Pause a flying run", 0},
-    {"POST", "/api/runs/{id}/resume", "Resume a paused run", 0},
-    {"POST", "/api/runs/{id}/stop", "End a run where it is", 0},
+    {"GET", "/api/health", "Liveness and counts", 'P', NULL, NULL, 200, "Health", ""},
+    {"GET", "/api/config", "Where the telemetry websocket listens; whether there is a chart (tiles); whether tokens are needed (auth); the limits", 'P', NULL, NULL, 200, "Config", ""},
+    {"GET", "/api/whoami", "The role and name of the token the request carries, and the client address the server sees (behind a trusted proxy: the forwarded one)", 0, NULL, NULL, 200, "WhoAmI", ""},
+    {"GET", "/api/vehicles", "The vehicle files", 0, NULL, NULL, 200, "VehicleList", ""},
+    {"GET", "/api/vehicles/{name}", "A vehicle's model data", 0, NULL, NULL, 200, "Vehicle", "404"},
+    {"GET", "/api/missions", "Missions, newest first", 0, PAGE, NULL, 200, "MissionList", "400"},
+    {"POST", "/api/missions", "Store a mission document (validated; 422 lists every problem)", 0, NULL, "Mission", 201, "MissionSaved", "400 413 415 422"},
+    {"GET", "/api/missions/{id}", "A mission with its current document (revision: an earlier one)", 0, "revision:i:1:9007199254740991", NULL, 200, "MissionWithDocument", "400 404"},
+    {"GET", "/api/missions/{id}/revisions", "The mission's revisions, newest first", 0, PAGE, NULL, 200, "RevisionList", "400 404"},
+    {"PUT", "/api/missions/{id}", "A new revision (If-Match: the revision it changes, or ?revision=)", 0, "revision:i:1:9007199254740991", "Mission", 200, "MissionSaved", "400 404 409 413 415 422"},
+    {"DELETE", "/api/missions/{id}", "Delete a mission with its plans and runs", 0, NULL, NULL, 200, "Deleted", "400 404 409"},
+    {"GET", "/api/missions/{id}/plans", "The mission's plans", 0, PAGE, NULL, 200, "PlanList", "400 404"},
+    {"POST", "/api/missions/{id}/plans", "Run the planners on the current revision", 0, NULL, NULL, 201, "PlanCreated", "400 404 422"},
+    {"GET", "/api/plans/{id}", "A plan (legs, summary and the mission it was made from)", 0, NULL, NULL, 200, "Plan", "400 404"},
+    {"GET", "/api/plans/{id}/export", "The plan as geojson (layer), kml, csv or qgc (vehicle 1..N or all: a zip; firmware, fence)", 0, "format:e:geojson|kml|csv|qgc;layer:e:all|polygons|lines;vehicle:s;firmware:e:ardusub|generic;fence:e:areas", NULL, 200, "export", "400 404 422"},
+    {"POST", "/api/plans/{id}/runs", "Fly the plan: {seed, time_scale, rate_hz, faults}", 0, NULL, "RunRequest", 201, "RunCreated", "400 404 413 415 422"},
+    {"GET", "/api/runs", "Runs, newest first", 0, PAGE, NULL, 200, "RunList", "400"},
+    {"GET", "/api/runs/{id}", "A run's state and figures", 0, NULL, NULL, 200, "Run", "400 404"},
+    {"POST", "/api/runs/{id}/pause", "Pause a flying run", 0, NULL, NULL, 200, "Requested", "400 404 409"},
+    {"POST", "/api/runs/{id}/resume", "Resume a paused run", 0, NULL, NULL, 200, "Requested", "400 404 409"},
+    {"POST", "/api/runs/{id}/stop", "End a run where it is", 0, NULL, NULL, 200, "Requested", "400 404 409"},
     {"POST", "/api/runs/{id}/commands",
      "An operator command sent over the modelled links (202): {command: abort|hold|resume}, {command: return|auto, "
      "vehicle}, {command: gains, vehicle, gains}, {command: teleop, vehicle, rudder_deg, stern_deg, rpm}, {command: "
-     "waypoints, vehicle, waypoints: [{lon, lat, depth_m}]}", 0},
-    {"GET", "/api/runs/{id}/vehicles/{v}/gains", "The autopilot gains a vehicle of a flying run flies now", 0},
-    {"GET", "/api/runs/{id}/events", "The run's events (after, limit)", 0},
-    {"GET", "/api/runs/{id}/telemetry", "Stored frames (from, to, vehicle, limit)", 0},
-    {"GET", "/api/runs/{id}/summary", "The run's summary (final once it ended)", 0},
-    {"GET", "/api/runs/{id}/contacts", "Contacts the vehicles reported (from, to, limit)", 0},
-    {"GET", "/api/relays", "Relays heard from", 0},
-    {"GET", "/api/relays/{name}/telemetry", "A relay's stored fixes (from, to, limit)", 0},
-    {"POST", "/api/relays/{name}/telemetry", "Relayed fixes: JSON frames or NMEA 0183 lines (GGA RMC HDT VTG DPT DBT)", 0},
+     "waypoints, vehicle, waypoints: [{lon, lat, depth_m}]}", 0, NULL, "Command", 202, "CommandAccepted", "400 404 409 413 415 422"},
+    {"POST", "/api/runs/{id}/faults", "Faults into a flying run now (202): {faults: \"KIND:VEHICLE,…\"} or a list of such strings or {kind, vehicle}; KIND thruster|comms|nav|battery, VEHICLE 1-based", 0, NULL, "LiveFaults", 202, "FaultsInjected", "400 404 409 413 415 422"},
+    {"GET", "/api/runs/{id}/vehicles/{v}/gains", "The autopilot gains a vehicle of a flying run flies now", 0, NULL, NULL, 200, "VehicleGains", "400 404 409"},
+    {"GET", "/api/runs/{id}/events", "The run's events after seq", 0, "after:i:0:9007199254740991;limit:i:1:1000", NULL, 200, "Events", "400 404"},
+    {"GET", "/api/runs/{id}/telemetry", "Stored frames (from ≤ t_s < to; one vehicle or all)", 0, SPAN ";vehicle:i:1:16;limit:i:1:1000", NULL, 200, "Telemetry", "400 404"},
+    {"GET", "/api/runs/{id}/summary", "The run's summary (final once it ended)", 0, NULL, NULL, 200, "RunSummary", "400 404 409"},
+    {"GET", "/api/runs/{id}/contacts", "Contacts the vehicles reported (from ≤ t_s < to)", 0, SPAN ";limit:i:1:1000", NULL, 200, "Contacts", "400 404"},
+    {"GET", "/api/relays", "Relays heard from", 0, NULL, NULL, 200, "RelayList", ""},
+    {"GET", "/api/relays/{name}/telemetry", "A relay's stored fixes (from ≤ t_s < to)", 0, SPAN ";limit:i:1:1000", NULL, 200, "Telemetry", "400 404"},
+    {"POST", "/api/relays/{name}/telemetry", "Relayed fixes: JSON frames or NMEA 0183 lines (GGA RMC HDT VTG DPT DBT)", 0, NULL, "relay", 202, "RelayAccepted", "400 413 415 422"},
     /* a computation that stores nothing: a viewer may run it */
-    {"POST", "/api/import/areas", "Search areas from GeoJSON or KML (body as text): area features for a mission and what was skipped, with the reason", 'V'},
-    {"POST", "/api/identify/{kind}", "Identify from a trial log (text/csv body): kind yaw|pitch|surge|geometry|validate; the CLI's options as the query", 'V'},
-    {"GET", "/api/openapi.json", "This description", 0},
-    {"GET", "/tiles/{z}/{x}/{y}", "A chart tile (XYZ) from the server's MBTiles file (--tiles); blank=1: a transparent tile where the chart has none", 0},
-    {"GET", "/metrics", "Prometheus metrics", 0},
+    {"POST", "/api/import/areas", "Search areas from GeoJSON or KML (body as text): area features for a mission and what was skipped, with the reason", 'V', NULL, "areas", 200, "ImportedAreas", "400 413 415 422"},
+    {"POST", "/api/identify/{kind}", "Identify from a trial log (text/csv body); the CLI's options as the query (_ for -)", 'V', IDENT_Q, "csv", 200, "Identification", "400 404 413 415 422"},
+    {"GET", "/api/openapi.json", "This description", 0, NULL, NULL, 200, "OpenAPI", ""},
+    {"GET", "/tiles/{z}/{x}/{y}", "A chart tile (XYZ) from the server's MBTiles file (--tiles); blank=1: a transparent tile where the chart has none", 0, "blank:b", NULL, 200, "tile", "400 404"},
+    {"GET", "/metrics", "Prometheus metrics", 0, NULL, NULL, 200, "text", ""},
 };
 
 /* ---- access --------------------------------------------------------------------------- */
@@ -1427,8 +1744,14 @@ static int gate(api *a, const http_req *rq, http_res *res, char need, auth_role 
     shl_err e;
     shl_err_clear(&e);
     *role = need == 'P' ? AUTH_OPEN : api_authenticate(a, token, who, &e);
-    if (a->limiter) {
-        /* a known token is one client wherever it comes from; others are their address */
+    if (who->id)
+        snprintf(res->who, sizeof res->who, "%s", who->name); /* the access log's: the name, never the token */
+    /* health and metrics are what monitoring polls, often from one address for many
+     * checks: never limited, so a client over its limit cannot make shoald look down */
+    int exempt = !strcmp(rq->path, "/api/health") || !strcmp(rq->path, "/metrics");
+    if (a->limiter && !exempt) {
+        /* a known token is one client wherever it comes from; others are their address
+         * (the client's behind a trusted proxy: http.h) */
         char key[64];
         if (who->id)
             snprintf(key, sizeof key, "t%lld", (long long)who->id);
@@ -1436,15 +1759,17 @@ static int gate(api *a, const http_req *rq, http_res *res, char need, auth_role 
             snprintf(key, sizeof key, "a%s", rq->peer);
         double retry = 0;
         if (!auth_limiter_take(a->limiter, key, mono_s(), &retry)) {
-            snprintf(res->route, sizeof res->route, "429");
-            res->retry_after = (int)ceil(retry);
-            reply_error(res, 429, "ERANGE", "rate", "more than %g requests a second from this client: retry in %.1f s",
-                        a->rate_limit, retry);
+            /* whole seconds, at least 1: what Retry-After can say, and the message says the same */
+            int secs = (int)ceil(retry);
+            if (secs < 1)
+                secs = 1;
+            res->retry_after = secs;
+            reply_error(res, 429, "ERANGE", "rate", "more than %g requests a second from this client: retry in %d s",
+                        a->rate_limit, secs);
             return 0;
         }
     }
     if (*role == AUTH_NONE) {
-        snprintf(res->route, sizeof res->route, "401");
         if (!strcmp(e.field, "db")) {
             reply_shl(res, &e);
             return 0;
@@ -1455,7 +1780,6 @@ static int gate(api *a, const http_req *rq, http_res *res, char need, auth_role 
         return 0;
     }
     if (need == 'O' && *role == AUTH_VIEWER) {
-        snprintf(res->route, sizeof res->route, "403");
         reply_error(res, 403, "EPERM", "token", "token \"%s\" is a viewer's: %s needs an operator's", who->name,
                     rq->method);
         return 0;
@@ -1475,115 +1799,9 @@ static int matches(const char *tmpl, char segs[][128], int n)
     return i == n;
 }
 
-static void openapi(api *a, http_res *res)
+static void openapi(http_res *res)
 {
-    json_t *paths = json_object();
-    for (size_t i = 0; i < sizeof ROUTES / sizeof ROUTES[0]; i++) {
-        json_t *p = json_object_get(paths, ROUTES[i].path);
-        if (!p) {
-            p = json_object();
-            json_object_set_new(paths, ROUTES[i].path, p);
-        }
-        char m[8];
-        snprintf(m, sizeof m, "%s", ROUTES[i].method);
-        for (char *c = m; *c; c++)
-            *c = (char)(*c - 'A' + 'a');
-        json_t *params = json_array();
-        if (strstr(ROUTES[i].path, "{id}"))
-            json_array_append_new(params, json_pack("{s:s,s:s,s:b,s:{s:s}}", "name", "id", "in", "path", "required", 1,
-                                                    "schema", "type", "integer"));
-        if (strstr(ROUTES[i].path, "{v}"))
-            json_array_append_new(params, json_pack("{s:s,s:s,s:b,s:{s:s,s:i}}", "name", "v", "in", "path", "required", 1,
-                                                    "schema", "type", "integer", "minimum", 1));
-        if (strstr(ROUTES[i].path, "{name}"))
-            json_array_append_new(params, json_pack("{s:s,s:s,s:b,s:{s:s}}", "name", "name", "in", "path", "required", 1,
-                                                    "schema", "type", "string"));
-        json_t *op = json_pack("{s:s,s:o,s:{s:{s:s},s:{s:s,s:{s:{s:{s:s}}}}}}", "summary", ROUTES[i].summary,
-                               "parameters", params, "responses", "2XX", "description", "success", "default",
-                               "description", "an error", "content", "application/json", "schema", "$ref",
-                               "#/components/schemas/Error");
-        json_t *body = NULL;
-        if (!strcmp(ROUTES[i].path, "/api/missions") || !strcmp(ROUTES[i].path, "/api/missions/{id}"))
-            body = json_pack("{s:{s:{s:{s:s}}}}", "content", "application/json", "schema", "$ref",
-                             "#/components/schemas/Mission");
-        else if (!strcmp(ROUTES[i].path, "/api/plans/{id}/runs"))
-            body = json_pack("{s:{s:{s:{s:s}}}}", "content", "application/json", "schema", "$ref",
-                             "#/components/schemas/RunRequest");
-        else if (!strcmp(ROUTES[i].path, "/api/runs/{id}/commands"))
-            body = json_pack("{s:{s:{s:{s:s}}}}", "content", "application/json", "schema", "$ref",
-                             "#/components/schemas/Command");
-        else if (!strcmp(ROUTES[i].path, "/api/relays/{name}/telemetry") && !strcmp(ROUTES[i].method, "POST"))
-            body = json_pack("{s:{s:{s:{s:s}},s:{s:{s:s,s:s}}}}", "content", "application/json", "schema", "$ref",
-                             "#/components/schemas/RelayFrames", "text/plain", "schema", "type", "string",
-                             "description", "NMEA 0183 lines with checksums: GGA RMC HDT VTG DPT DBT");
-        if (body && strcmp(ROUTES[i].method, "GET") && strcmp(ROUTES[i].method, "DELETE"))
-            json_object_set_new(op, "requestBody", body);
-        else
-            json_decref(body);
-        /* the public routes need no token; the rest the document's default (below) */
-        if (ROUTES[i].need == 'P')
-            json_object_set_new(op, "security", json_array());
-        json_object_set_new(p, m, op);
-    }
-    json_t *schemas = json_pack(
-        "{s:{s:s,s:{s:{s:s,s:{s:{s:s},s:{s:s},s:{s:s}}}}},"
-        "s:{s:s,s:s,s:[s,s,s,s,s,s,s,s]},"
-        "s:{s:s,s:b,s:{s:{s:s,s:i},s:{s:s,s:i,s:f},s:{s:s,s:f,s:f},s:{s:s,s:s}}},"
-        "s:{s:s,s:s}}",
-        "Error", "type", "object", "properties", "error", "type", "object", "properties", "code", "type", "string",
-        "message", "type", "string", "field", "type", "string",
-        "Mission", "type", "object", "description",
-        "The mission document (README, engine/mission.c): areas as a GeoJSON FeatureCollection, transit hydrology, "
-        "objects, requirements and fleet",
-        "required", "name", "origin", "launch", "areas", "transit_hydrology", "objects", "requirements", "fleet",
-        "RunRequest", "type", "object", "additionalProperties", 0, "properties", "seed", "type", "integer", "minimum", 0,
-        "time_scale", "type", "number", "minimum", 0, "maximum", 1e6, "rate_hz", "type", "number", "minimum", 0.0,
-        "maximum", 100.0, "faults", "type", "string", "example", "thruster:2@1800,comms:1@600",
-        "RelayFrames", "type", "object", "description",
-        "one frame {vehicle, t, lat, lon, depth_m, altitude_m, heading_deg, speed_mps, course_deg} or {\"frames\": [...]}");
-
-    json_t *num = json_pack("{s:s}", "type", "number");
-    json_t *pid = json_pack("{s:s,s:{s:O,s:O,s:O}}", "type", "object", "properties", "kp", num, "ki", num, "kd", num);
-    json_object_set_new(
-        schemas, "Gains",
-        json_pack("{s:s,s:s,s:{s:O,s:O,s:O,s:{s:s,s:{s:O,s:O}}}}", "type", "object", "description",
-                  "Autopilot gains by loop, in the vehicle files' units; absent or null: unchanged. heading and pitch: "
-                  "kp (rad of fin per rad), ki (per rad s), kd (per rad/s); depth: kp (rad of pitch per m), ki (per m s), "
-                  "kd (per m/s of heave); speed: kp (rpm per m/s), ki (rpm per m)",
-                  "properties", "heading", pid, "pitch", pid, "depth", pid, "speed", "type", "object", "properties", "kp",
-                  num, "ki", num));
-    json_object_set_new(
-        schemas, "Command",
-        json_pack("{s:s,s:[s],s:s,s:{s:{s:s,s:[s,s,s,s,s,s,s,s]},s:{s:s,s:i},s:{s:s},s:O,s:O,s:O,s:{s:s,s:i,s:i,"
-                  "s:{s:s,s:{s:O,s:O,s:O}}}}}",
-                  "type", "object", "required", "command", "description",
-                  "vehicle is 1-based (1 is the leader), required from return on; rudder_deg and stern_deg within the "
-                  "drives' limits, rpm within ± the shaft's; waypoints' depth_m from 0 to 2 m above the sea floor there",
-                  "properties", "command", "type", "string", "enum", "abort", "hold", "resume", "return", "gains", "teleop",
-                  "auto", "waypoints", "vehicle", "type", "integer", "minimum", 1, "gains", "$ref",
-                  "#/components/schemas/Gains", "rudder_deg", num, "stern_deg", num, "rpm", num, "waypoints", "type",
-                  "array", "minItems", 1, "maxItems", GRP_CMD_MAX_WAYPOINTS, "items", "type", "object", "properties", "lon",
-                  num, "lat", num, "depth_m", num));
-    json_decref(pid);
-    json_decref(num);
-    json_t *doc = json_pack(
-        "{s:s,s:{s:s,s:s,s:s},s:o,s:{s:{s:s,s:s}}}", "openapi", "3.0.3", "info", "title", "Shoal", "version", "1",
-        "description",
-        "Planning, simulating and monitoring underwater search missions. Errors are {\"error\": {\"code\", "
-        "\"message\", \"field\"}}; bodies are JSON up to 4 MiB. Telemetry streams over a websocket on the port "
-        "GET /api/config gives: send {\"type\":\"subscribe\",\"run\":ID} or {\"type\":\"subscribe\",\"relay\":NAME}; "
-        "the server sends JSON objects of type hello, subscribed, frame, event, status, summary or error. A watcher "
-        "that does not keep up loses its oldest frames (never events, status or summaries).",
-        "paths", paths, "x-websocket", "subscribe", "send", "{\"type\":\"subscribe\",\"run\":ID}", "messages",
-        "hello, subscribed, frame, event, status, summary, error");
-    json_object_set_new(doc, "components",
-                        json_pack("{s:o,s:{s:{s:s,s:s,s:s}}}", "schemas", schemas, "securitySchemes", "bearer", "type",
-                                  "http", "scheme", "bearer", "description",
-                                  "an access token from `shoald token create` (also as ?access_token=); not needed "
-                                  "while the server holds none and listens on loopback only"));
-    json_object_set_new(doc, "security", json_pack("[{s:[]}]", "bearer"));
-    (void)a;
-    reply_json(res, 200, doc);
+    reply_json(res, 200, apidoc_openapi(ROUTES, sizeof ROUTES / sizeof ROUTES[0]));
 }
 
 void api_handle(void *ctx, const http_req *rq, http_res *res)
@@ -1598,8 +1816,10 @@ void api_handle(void *ctx, const http_req *rq, http_res *res)
         if (!*p)
             break;
         size_t len = strcspn(p, "/");
-        if (n == MAX_SEGMENTS || len >= sizeof segs[0])
+        if (n == MAX_SEGMENTS || len >= sizeof segs[0]) {
+            snprintf(res->route, sizeof res->route, "unmatched");
             return reply_error(res, 404, "ENOTFOUND", "path", "no such route");
+        }
         memcpy(segs[n], p, len);
         segs[n++][len] = '\0';
         p += len;
@@ -1615,6 +1835,12 @@ void api_handle(void *ctx, const http_req *rq, http_res *res)
         }
     /* who asks, before anything about the route is told: an unknown path answers 401
      * like a known one, so routes cannot be probed without a token */
+    /* the metrics' and the access log's route: the template, refused or not; "unmatched"
+     * for a path no route takes (its own text would let clients mint label values) */
+    if (hit)
+        snprintf(res->route, sizeof res->route, "%s %s", hit->method, hit->path);
+    else
+        snprintf(res->route, sizeof res->route, "unmatched");
     char need = hit ? (hit->need ? hit->need : (!strcmp(hit->method, "GET") ? 'V' : 'O')) : 'V';
     db_token who;
     memset(&who, 0, sizeof who);
@@ -1624,13 +1850,10 @@ void api_handle(void *ctx, const http_req *rq, http_res *res)
     if (!hit) {
         if (allow[0]) {
             snprintf(res->allow, sizeof res->allow, "%s", allow);
-            snprintf(res->route, sizeof res->route, "405");
             return reply_error(res, 405, "EINVAL", "method", "%s is not allowed here (%s)", rq->method, allow);
         }
-        snprintf(res->route, sizeof res->route, "404");
         return reply_error(res, 404, "ENOTFOUND", "path", "no such route: %.200s", rq->path);
     }
-    snprintf(res->route, sizeof res->route, "%s %s", hit->method, hit->path);
     int64_t id = 0;
     if (strstr(hit->path, "{id}") && !parse_id(segs[2], &id))
         return reply_error(res, 400, "EINVAL", "id", "\"%.40s\" is not an id (a positive integer)", segs[2]);
@@ -1643,8 +1866,8 @@ void api_handle(void *ctx, const http_req *rq, http_res *res)
     if (!strcmp(path, "/api/health"))
         health(a, res);
     else if (!strcmp(path, "/api/whoami"))
-        reply_json(res, 200, json_pack("{s:s,s:s?,s:I}", "role", auth_role_name(role), "name", who.id ? who.name : NULL,
-                                       "token_id", (json_int_t)who.id));
+        reply_json(res, 200, json_pack("{s:s,s:s?,s:I,s:s}", "role", auth_role_name(role), "name", who.id ? who.name : NULL,
+                                       "token_id", (json_int_t)who.id, "client", rq->peer));
     else if (!strcmp(path, "/api/config"))
         /* tiles: the UI offers the chart layer only when there is one */
         config(a, res);
@@ -1674,7 +1897,11 @@ void api_handle(void *ctx, const http_req *rq, http_res *res)
     else if (!strcmp(path, "/api/missions/{id}") && !strcmp(method, "PUT"))
         mission_put(a, rq, id, res);
     else if (!strcmp(path, "/api/missions/{id}")) {
-        if (db_mission_delete(a->d, id, &e) != SHL_OK)
+        shl_code drc = db_mission_delete(a->d, id, &e);
+        /* after the write: an answer read before it and kept after is refused (cache.h) */
+        if (a->answers)
+            cache_drop_group(a->answers, id); /* with its plans */
+        if (drc != SHL_OK)
             reply_shl(res, &e);
         else
             reply_json(res, 200, json_pack("{s:I,s:b}", "id", (json_int_t)id, "deleted", 1));
@@ -1694,7 +1921,7 @@ void api_handle(void *ctx, const http_req *rq, http_res *res)
     } else if (!strcmp(path, "/api/missions/{id}/plans"))
         plan_create(a, id, res);
     else if (!strcmp(path, "/api/plans/{id}"))
-        plan_get(a, id, res);
+        plan_get(a, rq, id, res);
     else if (!strcmp(path, "/api/plans/{id}/export"))
         plan_export(a, rq, id, res);
     else if (!strcmp(path, "/api/plans/{id}/runs"))
@@ -1713,6 +1940,8 @@ void api_handle(void *ctx, const http_req *rq, http_res *res)
         run_control(a, id, segs[3], res);
     else if (!strcmp(path, "/api/runs/{id}/commands"))
         run_command_post(a, rq, id, res);
+    else if (!strcmp(path, "/api/runs/{id}/faults"))
+        run_faults_post(a, rq, id, res);
     else if (!strcmp(path, "/api/runs/{id}/vehicles/{v}/gains"))
         run_gains_get(a, id, segs[4], res);
     else if (!strcmp(path, "/api/runs/{id}/events"))
@@ -1739,7 +1968,7 @@ void api_handle(void *ctx, const http_req *rq, http_res *res)
     else if (!strcmp(path, "/api/import/areas"))
         import_areas_post(rq, res);
     else if (!strcmp(path, "/api/openapi.json"))
-        openapi(a, res);
+        openapi(res);
     else if (!strcmp(path, "/metrics"))
         metrics(a, res);
     else

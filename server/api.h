@@ -23,6 +23,7 @@
 #define SHOAL_SERVER_API_H
 
 #include "auth.h"
+#include "cache.h"
 #include "../db/db.h"
 #include "http.h"
 #include "hub.h"
@@ -38,11 +39,13 @@ typedef struct api {
     int ws_port;
     char ws_url[256]; /* the websocket as the browser should open it ("": ws://host:ws_port/) */
     double started;   /* monotonic seconds at start */
+    double started_unix; /* the same moment in Unix seconds (process_start_time_seconds) */
     tile_set *tiles;  /* a chart for /tiles, or NULL */
     auth_limiter *limiter; /* requests per second per client, or NULL for none */
     double rate_limit;     /* the limiter's rate, for its message */
     int open_ok;      /* listening on loopback only: a store without tokens serves without them */
     int ws_per_token; /* websocket watchers one token may hold (told to the UI in /api/config) */
+    cache *answers;   /* rendered mission and plan GETs (cache.h), or NULL for none */
 } api;
 
 /** Who presents token (NULL: no token): AUTH_OPERATOR or AUTH_VIEWER with *who filled

@@ -243,8 +243,13 @@ static shl_code activate(rm *o, rrun *r, shl_err *e)
         rc = pln_plan_mission(r->m, r->vm, r->p, e);
     grp_def d = grp_def_default(r->seed);
     d.threat_rules = o->threat;
-    if (!rc && run.faults && run.faults[0])
-        rc = rep_parse_faults(run.faults, r->p->n_vehicles, &d, e);
+    if (!rc && run.faults && run.faults[0]) {
+        /* the column holds the CLI's text as a JSON string (api.c); a row from before
+         * that holds the text itself */
+        json_t *fj = json_loads(run.faults, JSON_DECODE_ANY, NULL);
+        rc = rep_parse_faults(json_is_string(fj) ? json_string_value(fj) : run.faults, r->p->n_vehicles, &d, e);
+        json_decref(fj);
+    }
     db_run_free(&run);
     if (rc)
         return rc;
@@ -473,6 +478,14 @@ shl_code rm_command(rm *o, int64_t id, grp_command_arg *a, const double (*lonlat
         exp_ned(r->m, lonlat[i][0], lonlat[i][1], &a->waypoints[i].x_m, &a->waypoints[i].y_m);
     if (r)
         rc = run_command_args(r->ctl, a, e);
+    pthread_mutex_unlock(&o->lock);
+    return rc;
+}
+
+shl_code rm_fault(rm *o, int64_t id, grp_fault_kind kind, int vehicle, shl_err *e)
+{
+    rrun *r = flying(o, id, e);
+    shl_code rc = r ? run_fault(r->ctl, kind, vehicle, e) : e->code;
     pthread_mutex_unlock(&o->lock);
     return rc;
 }

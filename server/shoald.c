@@ -32,9 +32,11 @@
 
 typedef struct config {
     int port, ws_port, workers, rate_limit, ws_per_token;
+    int head_timeout, min_body_rate, per_ip;
     char cors_origin[256];
     char bind[64], db[PATH_MAX], web_root[PATH_MAX], migrations[PATH_MAX], vehicles[PATH_MAX], rules[PATH_MAX];
     char demo[PATH_MAX], log_level[16], ws_url[256], tiles[PATH_MAX];
+    char trusted_proxy[1024], access_log[PATH_MAX];
 } config;
 
 typedef struct option {
@@ -62,6 +64,11 @@ static const option OPTIONS[] = {
     OPT_S("--tiles", "SHOAL_TILES", "tiles", "an MBTiles chart served at /tiles/{z}/{x}/{y}", tiles),
     OPT_S("--cors-origin", "SHOAL_CORS_ORIGIN", "cors_origin", "an origin allowed to call the API from its pages (\"*\": any; \"\": none)", cors_origin),
     OPT_I("--rate-limit", "SHOAL_RATE_LIMIT", "rate_limit", "API requests a second per client, bursts of twice that (0: no limit)", rate_limit),
+    OPT_S("--trusted-proxy", "SHOAL_TRUSTED_PROXY", "trusted_proxy", "CIDR[,…] of proxies whose X-Forwarded-For / X-Real-IP name the client (nginx on this machine: 127.0.0.1/32,::1/128)", trusted_proxy),
+    OPT_S("--access-log", "SHOAL_ACCESS_LOG", "access_log", "a file for the access log, one line a request (reopened on SIGHUP); without: stderr at log level info and above", access_log),
+    OPT_I("--head-timeout", "SHOAL_HEAD_TIMEOUT", "head_timeout", "seconds a request head may take, from the connection or the last answer (0: 10)", head_timeout),
+    OPT_I("--min-body-rate", "SHOAL_MIN_BODY_RATE", "min_body_rate", "bytes a second a request body must average after head_timeout (0: 1024)", min_body_rate),
+    OPT_I("--max-conns-per-ip", "SHOAL_MAX_CONNS_PER_IP", "max_conns_per_ip", "connections one address may hold, trusted proxies aside (0: 64)", per_ip),
     OPT_I("--ws-per-token", "SHOAL_WS_PER_TOKEN", "ws_per_token", "websocket watchers one token may hold at once", ws_per_token),
 };
 #define N_OPTIONS (sizeof OPTIONS / sizeof OPTIONS[0])
@@ -101,8 +108,8 @@ static void usage(FILE *f)
                "  $SHOAL_CONFIG; lines `key = value`, # comments); flags win over the environment, which\n"
                "  wins over the file.\n\n");
     for (size_t i = 0; i < N_OPTIONS; i++)
-        fprintf(f, "  %-14s %-18s %-11s %s\n", OPTIONS[i].flag, OPTIONS[i].env, OPTIONS[i].key, OPTIONS[i].help);
-    fprintf(f, "  %-14s %-18s %-11s %s\n", "--config", "SHOAL_CONFIG", "", "config file");
+        fprintf(f, "  %-18s %-22s %-16s %s\n", OPTIONS[i].flag, OPTIONS[i].env, OPTIONS[i].key, OPTIONS[i].help);
+    fprintf(f, "  %-18s %-22s %-16s %s\n", "--config", "SHOAL_CONFIG", "", "config file");
 }
 
 static int set_option(const option *o, const char *value, const char *from)
@@ -407,6 +414,35 @@ static int ws_auth(void *ctx, const char *token, int64_t *key)
     return r != AUTH_NONE;
 }
 
+/* Which watchers' keys still stand: a token not revoked; no token (key 0) while the
+ * store still serves without one. One look at the tokens for the lot. */
+static void ws_alive(void *ctx, const int64_t *keys, int n, unsigned char *alive)
+{
+    api *a = ctx;
+    shl_err e;
+    char *list = NULL;
+    if (db_token_list(a->d, &list, &e) != SHL_OK)
+        return; /* the store failed: nobody is closed for that */
+    json_t *arr = json_loads(list, 0, NULL);
+    free(list);
+    int64_t live = 0;
+    size_t i;
+    json_t *t;
+    json_array_foreach(arr, i, t)
+        live += json_is_null(json_object_get(t, "revoked_at")) || !json_object_get(t, "revoked_at");
+    for (int k = 0; k < n; k++) {
+        if (keys[k] == 0) {
+            alive[k] = live == 0 && a->open_ok;
+            continue;
+        }
+        alive[k] = 0;
+        json_array_foreach(arr, i, t)
+            if (json_integer_value(json_object_get(t, "id")) == keys[k] && !json_string_value(json_object_get(t, "revoked_at")))
+                alive[k] = 1;
+    }
+    json_decref(arr);
+}
+
 int main(int argc, char **argv)
 {
     if (argc > 1 && !strcmp(argv[1], "token"))
@@ -422,6 +458,7 @@ int main(int argc, char **argv)
     sigemptyset(&set);
     sigaddset(&set, SIGINT);
     sigaddset(&set, SIGTERM);
+    sigaddset(&set, SIGHUP);
     pthread_sigmask(SIG_BLOCK, &set, NULL);
     shl_err e;
     shl_err_clear(&e);
@@ -464,8 +501,9 @@ int main(int argc, char **argv)
         return 1;
     }
     a.d = d;
+    a.answers = cache_new(); /* NULL (no memory): every GET is rendered afresh */
     const char *iface = strcmp(cfg.bind, "0.0.0.0") ? cfg.bind : NULL;
-    hub *h = hub_start(iface, cfg.ws_port, ws_auth, &a, cfg.ws_per_token, &e);
+    hub *h = hub_start(iface, cfg.ws_port, ws_auth, ws_alive, &a, cfg.ws_per_token, &e);
     if (!h) {
         logf_(0, "%s: %s", e.field, e.msg);
         db_close(d);
@@ -486,6 +524,9 @@ int main(int argc, char **argv)
     struct timespec ts;
     clock_gettime(CLOCK_MONOTONIC, &ts);
     a.started = ts.tv_sec + 1e-9 * ts.tv_nsec;
+    struct timespec wall;
+    clock_gettime(CLOCK_REALTIME, &wall);
+    a.started_unix = wall.tv_sec + 1e-9 * wall.tv_nsec;
     if (cfg.tiles[0] && !(a.tiles = tile_open(cfg.tiles, &e))) {
         logf_(0, "%s: %s", e.field, e.msg);
         rm_destroy(runs);
@@ -493,7 +534,12 @@ int main(int argc, char **argv)
         db_close(d);
         return 1;
     }
-    http_server *hs = http_start(iface, cfg.port, 2, cfg.web_root, cfg.cors_origin, api_handle, &a, &e);
+    http_config hc = {.iface = iface, .port = cfg.port, .threads = 2, .web_root = cfg.web_root,
+                      .cors_origin = cfg.cors_origin, .trusted_proxies = cfg.trusted_proxy,
+                      .head_timeout_s = (unsigned)cfg.head_timeout, .min_body_rate = (unsigned)cfg.min_body_rate,
+                      .per_ip_connections = (unsigned)cfg.per_ip, .access_log = cfg.access_log,
+                      .access_log_stderr = log_rank(cfg.log_level) >= 2};
+    http_server *hs = http_start(&hc, api_handle, &a, &e);
     if (!hs) {
         logf_(0, "%s: %s", e.field, e.msg);
         rm_destroy(runs);
@@ -508,13 +554,23 @@ int main(int argc, char **argv)
     printf("shoald: http://%s:%d/\n", cfg.bind, cfg.port);
     fflush(stdout);
     int sig = 0;
-    sigwait(&set, &sig);
+    for (;;) {
+        sigwait(&set, &sig);
+        if (sig != SIGHUP)
+            break;
+        /* logrotate has moved the access log: a new file from here on */
+        if (http_access_log_reopen(hs))
+            logf_(1, "SIGHUP: cannot reopen the access log %s: %s", cfg.access_log, strerror(errno));
+        else if (cfg.access_log[0])
+            logf_(2, "SIGHUP: access log %s reopened", cfg.access_log);
+    }
     logf_(2, "signal %d: stopping", sig);
     http_stop(hs);
     rm_destroy(runs);
     hub_stop(h);
     tile_close(a.tiles);
     auth_limiter_free(a.limiter);
+    cache_free(a.answers);
     db_close(d);
     return 0;
 }

@@ -1,10 +1,15 @@
 /* SPDX-License-Identifier: MIT
  * bench_server.c — the server half of `make bench` and `make soak`, against the real
  * shoald on loopback ports with a temp database.
- * `make bench`: (1) GET /api/missions/{id} under wrk (2 threads, 64 connections, 10 s;
- * the target is ≥ 10,000 requests/s with its p99), and (2) 200 websocket watchers of a
+ * `make bench`: (1) GET /api/missions/{id} and GET /api/plans/{id} under wrk (2 threads,
+ * 64 connections), each beside a bare libmicrohttpd responder with shoald's daemon
+ * flags serving a body of the same bytes — the ceiling on this machine now — measured
+ * in turns (shoald, bare, shoald, bare: 5 s each) in the same run, and the ratio
+ * printed (targets: ≥ 50 % of the ceiling for missions, ≥ 30 % for plans; issue 18);
+ * and (2) 1,000 websocket watchers of a
  * 6-vehicle run at 10 frames per second, each measuring the delay from a frame's sent_ms
- * to its arrival (target: p99 under 100 ms, no drops for watchers that keep up).
+ * to its arrival (target: p99 under 50 ms, no drops for watchers that keep up; p50,
+ * p99, max and drops printed).
  * `make soak` (--soak SECONDS): wrk on five GET routes and 200 watchers of 6-vehicle
  * runs flown one after another, for the whole period, shoald's VmRSS sampled; it fails
  * on any HTTP error, any message a watcher missed, any dropped frame, or memory growth
@@ -12,6 +17,8 @@
 #define _GNU_SOURCE
 #include <arpa/inet.h>
 #include <dirent.h>
+#include <dlfcn.h>
+#include <microhttpd.h>
 #include <fcntl.h>
 #include <netinet/in.h>
 #include <poll.h>
@@ -25,7 +32,8 @@
 #include <time.h>
 #include <unistd.h>
 
-#define WATCHERS 200
+#define WATCHERS 1000     /* make bench: the issue's 1,000 watchers of a 6-vehicle run */
+#define SOAK_WATCHERS 200 /* make soak: beside its wrk load for the whole period */
 #define WATCH_S 20.0
 #define DELAY_MS_MAX 10000 /* a frame's delay is kept in 1 ms buckets up to here */
 
@@ -38,6 +46,7 @@
 #define SOAK_WRK "-t2 -c32"
 
 static int port, ws_port;
+static int n_watchers = WATCHERS; /* this run's (the soak's fewer) */
 static pid_t server_pid;
 static char server_dir[] = "/tmp/shoal-bench-XXXXXX";
 
@@ -352,14 +361,14 @@ static void ws_pump(watcher *w, int n, int ms, long *hist)
 static int connect_watchers(watcher *w)
 {
     int connected = 0;
-    for (int i = 0; i < WATCHERS; i++)
+    for (int i = 0; i < n_watchers; i++)
         connected += ws_connect(&w[i]) == 0;
     return connected;
 }
 
 static void close_watchers(watcher *w)
 {
-    for (int i = 0; i < WATCHERS; i++)
+    for (int i = 0; i < n_watchers; i++)
         if (w[i].fd >= 0)
             close(w[i].fd);
 }
@@ -368,7 +377,7 @@ static void subscribe_all(watcher *w, long run)
 {
     char sub[64];
     snprintf(sub, sizeof sub, "{\"type\":\"subscribe\",\"run\":%ld}", run);
-    for (int i = 0; i < WATCHERS; i++)
+    for (int i = 0; i < n_watchers; i++)
         if (w[i].fd >= 0)
             ws_text(&w[i], sub);
 }
@@ -403,35 +412,189 @@ static long metric(const char *text, const char *name)
 
 /* ---- make bench --------------------------------------------------------------------- */
 
+typedef struct wrk_result {
+    long requests, non2xx, sock_errors;
+    double rps;
+    char p50[32], p99[32];
+    int ran;
+} wrk_result;
+
+static void wrk_parse(FILE *wp, wrk_result *r)
+{
+    char line[512];
+    snprintf(r->p50, sizeof r->p50, "?");
+    snprintf(r->p99, sizeof r->p99, "?");
+    while (fgets(line, sizeof line, wp)) {
+        long c, rd, wr, to;
+        if (!strncmp(line, "Requests/sec:", 13))
+            r->rps = atof(line + 13);
+        else if (strstr(line, " requests in "))
+            r->requests = atol(line);
+        else if (sscanf(line, " Non-2xx or 3xx responses: %ld", &c) == 1)
+            r->non2xx = c;
+        else if (sscanf(line, " Socket errors: connect %ld, read %ld, write %ld, timeout %ld", &c, &rd, &wr, &to) == 4)
+            r->sock_errors = c + rd + wr + to;
+        else if (strstr(line, " 50%"))
+            sscanf(line, " 50%% %31s", r->p50);
+        else if (strstr(line, " 99%"))
+            sscanf(line, " 99%% %31s", r->p99);
+    }
+}
+
+/* ---- the ceiling: a bare libmicrohttpd responder ------------------------------------------ */
+
+/* libmicrohttpd is reached through dlopen: the benchmark's build links nothing, and the
+ * bare responder must be the same library shoald runs on. */
+typedef struct MHD_Daemon *(*start_fn)(unsigned int, uint16_t, MHD_AcceptPolicyCallback, void *,
+                                       MHD_AccessHandlerCallback, void *, ...);
+typedef struct MHD_Response *(*buffer_fn)(size_t, void *, enum MHD_ResponseMemoryMode);
+typedef enum MHD_Result (*queue_fn)(struct MHD_Connection *, unsigned int, struct MHD_Response *);
+typedef void (*destroy_fn)(struct MHD_Response *);
+typedef enum MHD_Result (*header_fn)(struct MHD_Response *, const char *, const char *);
+
+static struct {
+    buffer_fn buffer;
+    queue_fn queue;
+    destroy_fn destroy;
+    header_fn header;
+    char *body;
+    size_t len;
+} bare;
+
+/* Every request answered 200 with the body, as shoald answers a cached GET: a response
+ * made per request from the bytes (not copied), its content type and nosniff. */
+static enum MHD_Result bare_handle(void *cls, struct MHD_Connection *c, const char *url, const char *method,
+                                   const char *version, const char *upload, size_t *upload_size, void **con_cls)
+{
+    (void)cls, (void)url, (void)method, (void)version, (void)upload, (void)upload_size;
+    if (!*con_cls) {
+        *con_cls = (void *)1;
+        return MHD_YES;
+    }
+    struct MHD_Response *r = bare.buffer(bare.len, bare.body, MHD_RESPMEM_PERSISTENT);
+    bare.header(r, MHD_HTTP_HEADER_CONTENT_TYPE, "application/json");
+    bare.header(r, "X-Content-Type-Options", "nosniff");
+    enum MHD_Result ok = bare.queue(c, 200, r);
+    bare.destroy(r);
+    return ok;
+}
+
+/* A child process serving body on 127.0.0.1:bport with shoald's daemon flags (http.c:
+ * internal polling thread, epoll, a pool of 2, the same timeout and limits); its pid,
+ * or -1. */
+static pid_t bare_start(int bport, const char *body, size_t len)
+{
+    pid_t pid = fork();
+    if (pid != 0)
+        return pid;
+    void *lib = dlopen("libmicrohttpd.so.12", RTLD_NOW);
+    start_fn start = lib ? (start_fn)dlsym(lib, "MHD_start_daemon") : NULL;
+    bare.buffer = lib ? (buffer_fn)dlsym(lib, "MHD_create_response_from_buffer") : NULL;
+    bare.queue = lib ? (queue_fn)dlsym(lib, "MHD_queue_response") : NULL;
+    bare.destroy = lib ? (destroy_fn)dlsym(lib, "MHD_destroy_response") : NULL;
+    bare.header = lib ? (header_fn)dlsym(lib, "MHD_add_response_header") : NULL;
+    bare.body = malloc(len + 1);
+    if (!start || !bare.buffer || !bare.queue || !bare.destroy || !bare.header || !bare.body)
+        _exit(3);
+    memcpy(bare.body, body, len);
+    bare.len = len;
+    struct sockaddr_in sa = {.sin_family = AF_INET, .sin_port = htons((uint16_t)bport),
+                             .sin_addr.s_addr = htonl(INADDR_LOOPBACK)};
+    struct MHD_Daemon *d = start(MHD_USE_INTERNAL_POLLING_THREAD | MHD_USE_EPOLL | MHD_USE_ITC, (uint16_t)bport, NULL,
+                                 NULL, bare_handle, NULL, MHD_OPTION_THREAD_POOL_SIZE, (unsigned)2,
+                                 MHD_OPTION_CONNECTION_TIMEOUT, (unsigned)30, MHD_OPTION_CONNECTION_LIMIT, (unsigned)2000,
+                                 MHD_OPTION_CONNECTION_MEMORY_LIMIT, (size_t)(64 * 1024), MHD_OPTION_SOCK_ADDR,
+                                 (struct sockaddr *)&sa, MHD_OPTION_END);
+    if (!d)
+        _exit(4);
+    for (;;)
+        pause(); /* until the benchmark kills it */
+}
+
+/* wrk on url for seconds: requests/s and p99 (into p99, "?" when not given). */
+static double wrk_once(const char *url, int seconds, char *p99, size_t n)
+{
+    char cmd[512];
+    snprintf(cmd, sizeof cmd, "wrk -t2 -c64 -d%ds --latency %s 2>&1", seconds, url);
+    FILE *wp = popen(cmd, "r");
+    wrk_result r = {0};
+    if (wp) {
+        wrk_parse(wp, &r);
+        if (pclose(wp) != 0 || r.non2xx || r.sock_errors)
+            r.rps = -1;
+    }
+    snprintf(p99, n, "%s", r.p99);
+    return wp ? r.rps : -1;
+}
+
+/* GET path on shoald beside the bare responder with its answer's bytes, in turns. */
+static void ceiling(const char *path, double target)
+{
+    char *body = NULL;
+    if (http("GET", path, NULL, &body) != 200 || !body) {
+        printf("GET %s: no answer to measure\n", path);
+        free(body);
+        return;
+    }
+    size_t len = strlen(body);
+    int bport = free_port();
+    pid_t bpid = bare_start(bport, body, len);
+    free(body);
+    char url_s[128], url_b[128], p99s[32] = "?", p99b[32] = "?";
+    snprintf(url_s, sizeof url_s, "http://127.0.0.1:%d%s", port, path);
+    snprintf(url_b, sizeof url_b, "http://127.0.0.1:%d/", bport);
+    int up = 0;
+    for (int i = 0; i < 100 && !up && bpid > 0; i++) {
+        int fd = connect_to(bport);
+        up = fd >= 0;
+        if (fd >= 0)
+            close(fd);
+        else
+            usleep(50000);
+    }
+    double s_sum = 0, b_sum = 0;
+    int turns = 2, ok = up;
+    for (int t = 0; t < turns && ok; t++) {
+        double rs = wrk_once(url_s, 5, p99s, sizeof p99s), rb = wrk_once(url_b, 5, p99b, sizeof p99b);
+        ok = rs > 0 && rb > 0;
+        s_sum += rs;
+        b_sum += rb;
+    }
+    if (bpid > 0) {
+        kill(bpid, SIGKILL);
+        waitpid(bpid, NULL, 0);
+    }
+    if (!ok) {
+        printf("GET %s: %s\n", path, up ? "wrk failed or saw errors (deploy/install-deps.sh installs wrk)"
+                                         : "the bare responder did not start");
+        return;
+    }
+    double ratio = s_sum / b_sum;
+    printf("GET %-22s %7zu B  shoald %8.0f req/s (p99 %s)  bare libmicrohttpd %8.0f req/s (p99 %s)  %5.1f %% of the "
+           "ceiling  %s (target %.0f %%)\n",
+           path, len, s_sum / turns, p99s, b_sum / turns, p99b, 100 * ratio, ratio >= target ? "met" : "MISSED",
+           100 * target);
+}
+
 static int bench(void)
 {
     long mission;
-    char *out = NULL, *doc = read_all("examples/missions/convex.json");
+    /* the demo mission: a 4.2 KB answer, its plan ~110 KB (what the issue measured) */
+    char *out = NULL, *doc = read_all("examples/missions/three-areas.json");
     mission = doc ? post_id("/api/missions", doc) : -1;
     free(doc);
     if (mission < 0)
         return 1;
     printf("\nshoald (loopback, 2 cores shared by server and clients)\n");
-    /* (1) wrk */
-    char cmd[512];
-    snprintf(cmd, sizeof cmd, "wrk -t2 -c64 -d10s --latency http://127.0.0.1:%d/api/missions/%ld 2>&1", port, mission);
-    FILE *wp = popen(cmd, "r");
-    char line[512];
-    double rps = 0;
-    char p99[32] = "?";
-    while (wp && fgets(line, sizeof line, wp)) {
-        if (!strncmp(line, "Requests/sec:", 13))
-            rps = atof(line + 13);
-        if (strstr(line, " 99%"))
-            sscanf(line, " 99%% %31s", p99);
-    }
-    if (!wp || pclose(wp) != 0) {
-        printf("GET /api/missions/{id}: wrk not available (deploy/install-deps.sh installs it)\n");
-    } else {
-        printf("GET /api/missions/{id}  %10.0f requests/s, p99 %s  %s\n", rps, p99,
-               rps >= 10000 ? "met (target 10,000/s)" : "MISSED (target 10,000/s)");
-    }
-    /* (2) 200 watchers of a 6-vehicle run at 10 Hz */
+    /* (1) cached GETs beside the ceiling */
+    long mplan = mission_plan("examples/missions/three-areas.json", NULL);
+    char mpath[64], ppath[64];
+    snprintf(mpath, sizeof mpath, "/api/missions/%ld", mission);
+    snprintf(ppath, sizeof ppath, "/api/plans/%ld", mplan);
+    ceiling(mpath, 0.5);
+    if (mplan > 0)
+        ceiling(ppath, 0.3);
+    /* (2) 1,000 watchers of a 6-vehicle run at 10 Hz */
     long plan = mission_plan("examples/missions/holes-20km2.json", NULL);
     static watcher w[WATCHERS];
     int connected = connect_watchers(w);
@@ -445,11 +608,11 @@ static int bench(void)
     static long hist[DELAY_MS_MAX + 1];
     double t0 = now_s();
     while (now_s() - t0 < WATCH_S)
-        ws_pump(w, WATCHERS, 100, hist);
+        ws_pump(w, n_watchers, 100, hist);
     snprintf(url, sizeof url, "/api/runs/%ld/stop", run);
     http("POST", url, NULL, NULL);
     long lo = -1, hi = 0, nd = 0;
-    for (int i = 0; i < WATCHERS; i++) {
+    for (int i = 0; i < n_watchers; i++) {
         lo = lo < 0 || w[i].frames < lo ? w[i].frames : lo;
         hi = w[i].frames > hi ? w[i].frames : hi;
     }
@@ -463,7 +626,7 @@ static int bench(void)
         printf("websocket fan-out: %d watchers of a 6-vehicle run at 10 Hz for %.0f s: %ld frames (%ld..%ld per "
                "watcher), delay p50 %ld ms, p99 %ld ms, max %ld ms, %ld dropped  %s\n",
                connected, WATCH_S, nd, lo, hi, p50, p99w, hist_max(hist), dropped,
-               p99w < 100 && dropped == 0 ? "met (p99 < 100 ms, no drops)" : "MISSED (p99 < 100 ms, no drops)");
+               p99w < 50 && dropped == 0 ? "met (p99 < 50 ms, no drops)" : "MISSED (p99 < 50 ms, no drops)");
     close_watchers(w);
     return 0;
 }
@@ -506,35 +669,6 @@ static long http_errors(const char *metrics)
     return n;
 }
 
-typedef struct wrk_result {
-    long requests, non2xx, sock_errors;
-    double rps;
-    char p50[32], p99[32];
-    int ran;
-} wrk_result;
-
-static void wrk_parse(FILE *wp, wrk_result *r)
-{
-    char line[512];
-    snprintf(r->p50, sizeof r->p50, "?");
-    snprintf(r->p99, sizeof r->p99, "?");
-    while (fgets(line, sizeof line, wp)) {
-        long c, rd, wr, to;
-        if (!strncmp(line, "Requests/sec:", 13))
-            r->rps = atof(line + 13);
-        else if (strstr(line, " requests in "))
-            r->requests = atol(line);
-        else if (sscanf(line, " Non-2xx or 3xx responses: %ld", &c) == 1)
-            r->non2xx = c;
-        else if (sscanf(line, " Socket errors: connect %ld, read %ld, write %ld, timeout %ld", &c, &rd, &wr, &to) == 4)
-            r->sock_errors = c + rd + wr + to;
-        else if (strstr(line, " 50%"))
-            sscanf(line, " 50%% %31s", r->p50);
-        else if (strstr(line, " 99%"))
-            sscanf(line, " 99%% %31s", r->p99);
-    }
-}
-
 typedef struct soak_state {
     watcher *w;
     long *hist;
@@ -548,16 +682,16 @@ typedef struct soak_state {
 static int soak_next_run(soak_state *s)
 {
     long next = s->run + 1; /* a fresh database numbers runs 1, 2, … */
-    for (int i = 0; i < WATCHERS; i++) {
+    for (int i = 0; i < n_watchers; i++) {
         s->w[i].ended = s->w[i].summary = 0;
         s->w[i].run_msgs = 0;
     }
     subscribe_all(s->w, next);
     double t = now_s();
     for (int all = 0; !all && now_s() - t < 10;) {
-        ws_pump(s->w, WATCHERS, 50, s->hist);
+        ws_pump(s->w, n_watchers, 50, s->hist);
         all = 1;
-        for (int i = 0; i < WATCHERS; i++)
+        for (int i = 0; i < n_watchers; i++)
             all &= s->w[i].subscribed_to == next;
     }
     char url[64], body[128];
@@ -581,7 +715,7 @@ static int soak_next_run(soak_state *s)
 static int soak_run_over(soak_state *s)
 {
     int ended = 1, summaries = 1;
-    for (int i = 0; i < WATCHERS; i++) {
+    for (int i = 0; i < n_watchers; i++) {
         ended &= s->w[i].ended || s->w[i].closed;
         summaries &= s->w[i].summary || s->w[i].closed;
     }
@@ -612,7 +746,7 @@ static int soak(double seconds)
     int fds0 = 0, fds_end = 0;
     long rss0 = server_rss_kib(&fds0);
     int connected = connect_watchers(w);
-    if (s.plan < 0 || connected < WATCHERS || soak_next_run(&s)) {
+    if (s.plan < 0 || connected < n_watchers || soak_next_run(&s)) {
         fprintf(stderr, "soak: set-up failed (plan %ld, %d watchers)\n", s.plan, connected);
         return 1;
     }
@@ -626,7 +760,7 @@ static int soak(double seconds)
     float rss_at_30[64];
     int n_at_30 = 0, wrk_ok = wp != NULL;
     while (now_s() - t0 < seconds) {
-        ws_pump(w, WATCHERS, 100, hist);
+        ws_pump(w, n_watchers, 100, hist);
         double t = now_s();
         if (t >= next_sample) {
             int fds;
@@ -651,7 +785,7 @@ static int soak(double seconds)
     /* the last run stopped; every watcher reads to its summary */
     soak_stop_run(&s);
     for (double t = now_s(); !soak_run_over(&s) && now_s() - t < 15;)
-        ws_pump(w, WATCHERS, 100, hist);
+        ws_pump(w, n_watchers, 100, hist);
     wrk_result wr = {0};
     if (wp) {
         wrk_parse(wp, &wr);
@@ -673,7 +807,7 @@ static int soak(double seconds)
     free(out);
 
     long lo = -1, hi = 0, frames = 0, received = 0, short_of = 0, closed = 0, bad = 0, pings = 0;
-    for (int i = 0; i < WATCHERS; i++) {
+    for (int i = 0; i < n_watchers; i++) {
         lo = lo < 0 || w[i].frames < lo ? w[i].frames : lo;
         hi = w[i].frames > hi ? w[i].frames : hi;
         frames += w[i].frames;
@@ -695,14 +829,14 @@ static int soak(double seconds)
     printf("load      wrk %s on GET /api/missions, /api/missions/{id}, /api/runs/{id}, /api/health, /metrics;\n"
            "          %d websocket watchers of 6-vehicle runs at 10 Hz (time scale %d), each run stopped after "
            "%.0f s and the next started (%ld runs)\n",
-           SOAK_WRK, WATCHERS, SOAK_TIME_SCALE, SOAK_RUN_S, s.runs);
+           SOAK_WRK, n_watchers, SOAK_TIME_SCALE, SOAK_RUN_S, s.runs);
     printf("http      %ld requests, %.0f/s, latency p50 %s, p99 %s; %ld non-2xx, %ld socket errors, %ld answers >= 400 "
            "in /metrics  %s\n",
            wr.requests, wr.rps, wr.p50, wr.p99, wr.non2xx, wr.sock_errors, errors, http_ok ? "ok" : "FAILED");
     printf("websocket %ld messages published, each received by all %d watchers (%ld short); %ld frames, %ld..%ld per "
            "watcher; delay p50 %ld ms, p99 %ld ms, max %ld ms; %ld dropped, %ld received of %ld sent, %ld closed, "
            "%ld pings answered, %ld failed runs  %s\n",
-           published, WATCHERS, short_of, frames, lo, hi, hist_quantile(hist, 0.5), hist_quantile(hist, 0.99),
+           published, n_watchers, short_of, frames, lo, hi, hist_quantile(hist, 0.5), hist_quantile(hist, 0.99),
            hist_max(hist), dropped, received, sent, closed, pings, s.failed_runs, ws_ok ? "ok" : "FAILED");
     printf("memory    VmRSS idle %.1f MiB, after the %.0f-s warm-up %.1f MiB, max %.1f MiB, end %.1f MiB; growth after "
            "the warm-up %.1f MiB (bound %.0f MiB)  %s\n",
@@ -735,6 +869,8 @@ int main(int argc, char **argv)
         stop_server();
         return 1;
     }
+    if (soak_s > 0)
+        n_watchers = SOAK_WATCHERS;
     int rc = soak_s > 0 ? soak(soak_s) : bench();
     int srv = stop_server();
     if (soak_s > 0 && srv != 0) {
