@@ -501,7 +501,9 @@ static shl_code plan_once(const ply_polygon *p, const cov_def *d, cov_plan *out,
                 int keep = 1;
                 if (ks) {
                     ply_pt mid = {0.5 * (a.x + b.x), 0.5 * (a.y + b.y)};
-                    int in = ply_contains(p, mid.x, mid.y) || ply_contains(p, a.x, a.y) || ply_contains(p, b.x, b.y);
+                    /* a piece just outside still images the area's edge within half a spacing */
+                    int in = ply_contains(p, mid.x, mid.y) || ply_contains(p, a.x, a.y) || ply_contains(p, b.x, b.y) ||
+                             ply_boundary_distance(p, mid.x, mid.y) < 0.5 * dd;
                     keep = in && ko_segment_clear(ks, a, b, -KO_TOLERANCE_M);
                     out->loops_dropped += in && !keep;
                 }

@@ -73,10 +73,11 @@
 #define GRP_MAX_FAULTS 32
 #define GRP_COLLISION_M 2.0      /* closer than this (centre to centre) is a collision */
 /* A vehicle is in a keep-out when its true position comes within the zone's clearance
- * less KO_GUIDANCE_M (the share of the clearance that is the guidance's allowance, so
- * for the default the vehicle's length and the navigation margin); it is out again
- * GRP_KEEPOUT_EXIT_M beyond that. While in, its heading is set straight away from the
- * zone. */
+ * less KO_GUIDANCE_M (the share of the clearance that is the guidance's allowance: for
+ * the default clearance, the vehicle's length and any navigation margin beyond 5 m
+ * are left); it is out again GRP_KEEPOUT_EXIT_M beyond that. While in, a vehicle on its
+ * autopilot is set a heading straight out of the zone (from the true position: the
+ * alarm is the simulation's truth). */
 #define GRP_KEEPOUT_EXIT_M 2.0
 
 typedef enum grp_fault_kind { GRP_FAULT_THRUSTER = 0, GRP_FAULT_COMMS, GRP_FAULT_NAV, GRP_FAULT_BATTERY } grp_fault_kind;
