@@ -158,6 +158,14 @@ e2e: deps
 	@$(MAKE) --no-print-directory e2e-run
 e2e-run:
 	@E2E_OUT=$(BUILD)/test-output/e2e SHOALD_BIN=$(BUILD)/shoald_san SHOAL_BIN=$(BUILD)/shoal node --test --test-reporter=spec tests/e2e/
+# make e2e-bench: the operator post in Chromium against the optimised shoald
+# (bench/replay.mjs): a long 6-vehicle run's replay opened, the time to its first view
+# and to the whole track, and the long tasks meanwhile, with a performance trace in
+# build/bench/ (targets: < 2 s, no task over 200 ms; timings never go in the tests)
+.PHONY: e2e-bench
+e2e-bench:
+	@$(MAKE) --no-print-directory all web
+	@node bench/replay.mjs
 
 valgrind: deps
 	@$(MAKE) --no-print-directory all $(BUILD)/test_shoal

@@ -31,7 +31,7 @@ export function drawLegs(plan, opts = {}) {
         turn: { color: c, weight: 1.2, opacity: opts.faint ? 0.25 : 0.6 },
         document: { color: '#111', weight: 2, dashArray: '2 4', opacity: 0.9 },
       }[leg.kind] || { color: c, weight: 1 };
-      const line = L.polyline(ll, { ...style, interactive: !opts.faint });
+      const line = L.polyline(ll, { ...style, interactive: !opts.faint, renderer: opts.renderer });
       if (!opts.faint) line.bindTooltip(`vehicle ${v.id + 1} · ${leg.kind}${leg.area ? ` in ${leg.area}` : ''} · ${fmt(leg.length_m, 0)} m · ${fmtDuration(leg.t_start_s)}–${fmtDuration(leg.t_end_s)}`, { sticky: true });
       g.addLayer(line);
       if (leg.kind === 'lane' && !opts.faint && leg.path.length >= 2 && lane++ % 2 === 0) {

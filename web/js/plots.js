@@ -59,21 +59,23 @@ export class Plots {
   }
   setSelected(k) { this.selected = k; }
   // one frame: vehicles with id 1..n
-  push(t, vehicles) {
+  push(t, vehicles, cap = true) {
+    const byId = [];
+    for (const v of vehicles) byId[v.id] = v;
     for (let ci = 0; ci < this.charts.length; ci++) {
       const spec = this.charts[ci].spec, d = this.data[ci];
       d[0].push(t);
       for (let k = 0; k < this.n; k++) {
-        const v = vehicles.find((x) => x.id === k + 1);
+        const v = byId[k + 1];
         const y = v && v.mode !== 'deck' ? spec.get(v) : null;
         d[k + 1].push(y === undefined ? null : y);
       }
       if (spec.sp) {
-        const v = vehicles.find((x) => x.id === this.selected + 1);
+        const v = byId[this.selected + 1];
         const y = v ? spec.sp(v) : null;
         d[this.n + 1].push(y === undefined ? null : y);
       }
-      if (d[0].length > CAP) {
+      if (cap && d[0].length > CAP) {
         const half = d[0].length - CAP / 2;
         for (const arr of d) {
           const old = arr.splice(0, half);
@@ -82,6 +84,16 @@ export class Plots {
       }
     }
     this.dirty = true;
+  }
+  // A whole track at once (a replay opened or jumped): every stride-th frame and the
+  // last, so that no more than CAP samples are kept.
+  load(frames) {
+    for (const d of this.data) for (const arr of d) arr.length = 0;
+    const stride = Math.max(1, Math.ceil(frames.length / CAP));
+    for (let i = 0; i < frames.length; i += stride) this.push(frames[i].t_s, frames[i].vehicles, false);
+    if (frames.length && (frames.length - 1) % stride) this.push(frames[frames.length - 1].t_s, frames[frames.length - 1].vehicles, false);
+    this.dirty = true;
+    this.flush();
   }
   reset() { for (const d of this.data) for (const arr of d) arr.length = 0; this.dirty = true; this.flush(); }
   flush() {

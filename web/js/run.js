@@ -7,7 +7,8 @@
 // station: each variable against its set-point, the autopilot's gains, tele-operation
 // (rudder, stern plane, rpm) and its remaining waypoints.
 /* global L */
-import { get, post, getAllTelemetry, Telemetry } from './api.js';
+import { get, post, Telemetry } from './api.js';
+import { loadTrack } from './track.js';
 import { h, fill, $, $$, fmt, fmtDuration, notice, showFieldErrors } from './ui.js';
 import { Scene } from './scene.js';
 import { Plots } from './plots.js';
@@ -30,16 +31,38 @@ export async function enterRun(ctx, params) {
   // the drives' limits bound the tele-operation sliders
   const limits = await get(`/api/vehicles/${encodeURIComponent(mission.fleet.vehicle)}`).then((vd) => vd.limits).catch(() => null);
   drawMission(base, mission);
-  drawLegs(plan, { faint: true }).forEach((g) => g.addTo(base));
-  const fitTo = L.featureGroup(); drawMission(fitTo, mission);
-  if (fitTo.getBounds().isValid()) map.fitBounds(fitTo.getBounds().pad(0.08));
 
+  let left = false; // the operator moved to another screen
   const st = { limits, live: ['queued', 'running', 'paused'].includes(run.state), state: run.state, t: 0, follow: false, sel: null, events: [], frames: 0, summary: run.summary || null, lastFrame: null, wpMode: false, waypoints: [] };
   const scene = new Scene(map, { swathRange: mission.requirements.range_m, altitude: mission.requirements.altitude_m, onSelect: (v) => selectVehicle(v) });
   bottom.hidden = false;
   fill(bottom, h('div', { id: 'plots', class: 'plots' }), h('div', { id: 'events', class: 'events' }));
   const plots = new Plots($('#plots', bottom), nv);
+  // fitted with the plots open, to the map that is left above them
+  map.invalidateSize({ pan: false });
+  const fitTo = L.featureGroup(); drawMission(fitTo, mission);
+  const fitBounds = fitTo.getBounds();
+  if (fitBounds.isValid()) map.fitBounds(fitBounds.pad(0.08), { animate: false });
+  // the first vehicles drawn (and, while a replay loads, the last): the view takes them
+  // in too when they are outside it, until the operator moves the map
+  let fittedVehicles = false, mapTouched = false;
+  const touch = () => { mapTouched = true; };
+  map.on('dragstart', touch);
+  map.getContainer().addEventListener('wheel', touch, { passive: true });
+  function fitVehicles(vs) {
+    fittedVehicles = true;
+    if (mapTouched || st.follow) return;
+    const b = L.latLngBounds(fitBounds.isValid() ? [fitBounds.getSouthWest(), fitBounds.getNorthEast()] : []);
+    for (const v of vs) if (isFinite(v.lat)) b.extend([v.lat, v.lon]);
+    if (b.isValid() && !map.getBounds().contains(b)) map.fitBounds(b.pad(0.08), { animate: false });
+  }
   const wpLayer = L.layerGroup().addTo(map);
+  ctx.run = { scene, plots, st }; // for the browser console (and the browser tests)
+
+  // the planned legs after the fit (projected once), in a task of their own, on one
+  // canvas: hundreds of legs as SVG paths slow every frame of the map
+  await new Promise((res) => setTimeout(res, 0));
+  drawLegs(plan, { faint: true, renderer: L.canvas({ padding: 0.3 }) }).forEach((g) => g.addTo(base));
 
   // -- panel --
   fill(panel,
@@ -80,16 +103,17 @@ export async function enterRun(ctx, params) {
     fill(list, ...shown.filter(filterOk).slice(-600).map(eventRow));
     list.scrollTop = list.scrollHeight;
   }
+  // one event or several at once (one layout however many)
   function appendEventRow(e) {
     const list = $('#event-list', evBox);
     const stick = list.scrollTop + list.clientHeight >= list.scrollHeight - 20;
-    list.append(eventRow(e));
+    list.append(...(Array.isArray(e) ? e : [e]).map(eventRow));
     while (list.childElementCount > 600) list.firstChild.remove();
     if (stick) list.scrollTop = list.scrollHeight;
   }
   // the contacts so far, newest first: what was found where, and whether documented
   const contacts = [];
-  function addContact(e) {
+  function addContact(e, render = true) {
     if (e.kind === 'detection') {
       // one contact per object however often the swaths see it (the event names the
       // object); false alarms within 25 m of one another are one, as the leader has it
@@ -101,6 +125,9 @@ export async function enterRun(ctx, params) {
       const c = contacts.find((x) => x.obj === e.other && e.other >= 0);
       if (c) c.doc = true; else contacts.push({ t: e.t_s, v: e.vehicle, lat: e.lat, lon: e.lon, fa: false, obj: e.other, text: e.text, doc: true, hits: 0 });
     }
+    if (render) renderContacts();
+  }
+  function renderContacts() {
     const real = contacts.filter((c) => !c.fa);
     $('#contact-count', panel).textContent = `${real.length} detected · ${real.filter((c) => c.doc).length} documented · ${contacts.length - real.length} false alarms`;
     fill($('#contact-table', panel), contacts.slice(-12).reverse().map((c) => h('tr', { class: 'clickable', onclick: () => map.setView([c.lat, c.lon], Math.max(map.getZoom(), 17)) },
@@ -118,13 +145,18 @@ export async function enterRun(ctx, params) {
   }
 
   // -- frames --
-  function showFrame(fr, toPlots = true) {
+  // draw false: the frame only goes to the track and the plots (frames passed over in
+  // one step of the player); toScene false: the scene has it already (a bulk load)
+  function showFrame(fr, toPlots = true, draw = true, toScene = true) {
     st.t = fr.t_s;
     st.lastFrame = fr;
-    scene.update(fr.t_s, fr.vehicles, fr.rhab);
+    st.frames++;
+    if (toScene) scene.update(fr.t_s, fr.vehicles, fr.rhab, draw);
     if (toPlots) plots.push(fr.t_s, fr.vehicles);
+    if (!draw) return;
+    if (!fittedVehicles || (player.loading && !player.moved)) fitVehicles(fr.vehicles);
     $('#sim-time', panel).textContent = fmtDuration(fr.t_s);
-    $('#frames', panel).textContent = ++st.frames;
+    $('#frames', panel).textContent = st.frames;
     if (fr.coverage_fraction !== undefined) $('#coverage', panel).textContent = `${fmt(100 * fr.coverage_fraction, 1)} %`;
     for (const v of fr.vehicles) {
       const row = panel.querySelector(`#vehicle-table tr[data-vehicle="${v.id}"]`);
@@ -163,7 +195,7 @@ export async function enterRun(ctx, params) {
   }
 
   // -- transport: live controls or the replay player --
-  const player = { playing: false, speed: 60, frames: [], idx: 0, ev: 0, raf: 0, wall: 0, duration: 0 };
+  const player = st.player = { playing: false, speed: 60, frames: [], idx: 0, ev: 0, raf: 0, wall: 0, duration: 0 };
   function renderTransport() {
     const tr = $('#transport', panel), gc = $('#group-commands', panel);
     // live controls are writes: a viewer's page hides them (body[data-role=viewer] .write)
@@ -183,7 +215,7 @@ export async function enterRun(ctx, params) {
       gc.replaceChildren();
       fill(tr,
         h('button', { id: 'play', onclick: togglePlay }, player.playing ? '❚❚' : '▶'),
-        h('input', { id: 'scrubber', type: 'range', min: 0, max: Math.max(1, player.duration), step: 1, value: st.t, oninput: (e) => seek(Number(e.target.value)) }),
+        h('input', { id: 'scrubber', type: 'range', min: 0, max: Math.max(1, player.duration), step: 'any', value: st.t, oninput: (e) => { player.moved = true; seek(Number(e.target.value)); } }),
         h('select', { id: 'speed', onchange: (e) => { player.speed = Number(e.target.value); } }, [10, 30, 60, 120, 300, 600, 1200].map((x) => h('option', { value: x, selected: x === player.speed }, `${x}×`))));
     }
   }
@@ -197,6 +229,7 @@ export async function enterRun(ctx, params) {
   function togglePlay() {
     if (st.live) { if (st.state === 'running') runAction('pause'); else if (st.state === 'paused') runAction('resume'); return; }
     player.playing = !player.playing;
+    player.moved = true;
     if (player.playing && player.idx >= player.frames.length) seek(0);
     player.wall = performance.now();
     $('#play', panel).textContent = player.playing ? '❚❚' : '▶';
@@ -212,23 +245,45 @@ export async function enterRun(ctx, params) {
   }
   // replay: frames and events up to t, from where the player stands
   function advanceTo(t) {
-    while (player.idx < player.frames.length && player.frames[player.idx].t_s <= t) showFrame(player.frames[player.idx++]);
+    while (player.idx < player.frames.length && player.frames[player.idx].t_s <= t) {
+      const last = player.idx + 1 >= player.frames.length || player.frames[player.idx + 1].t_s > t;
+      showFrame(player.frames[player.idx++], true, last);
+    }
+    const rows = [];
+    let found = false;
     while (player.ev < st.events.length && st.events[player.ev].t_s <= t) {
       const e = st.events[player.ev++];
-      if (e.kind === 'detection' || e.kind === 'documented') { scene.contact(e); addContact(e); }
-      if (filterOk(e)) appendEventRow(e);
+      if (e.kind === 'detection' || e.kind === 'documented') { scene.contact(e); addContact(e, false); found = true; }
+      if (filterOk(e)) rows.push(e);
     }
+    if (found) renderContacts();
+    // while a replay loads, the log waits for the end (its layout costs more than a part)
+    if (player.loading) { /* renderEvents() when it is in */ } else if (rows.length > 40) renderEvents(); // many at once: the list anew
+    else if (rows.length) appendEventRow(rows);
     st.t = Math.max(st.t, Math.min(t, player.duration));
     const sc = $('#scrubber', panel);
     if (sc) sc.value = st.t;
     $('#sim-time', panel).textContent = fmtDuration(st.t);
   }
+  // the first index in list (sorted by t_s) past t
+  const after = (list, t) => { let lo = 0, hi = list.length; while (lo < hi) { const m = (lo + hi) >> 1; if (list[m].t_s <= t) lo = m + 1; else hi = m; } return lo; };
+  // a jump (back, or far ahead): the track up to t drawn at once, then played on from there
   function seek(t) {
-    if (t < st.t || player.idx === 0) {
-      scene.clear(); plots.reset();
-      player.idx = 0; player.ev = 0; st.frames = 0; st.t = 0;
-      resetContacts();
-      $('#event-list', evBox).replaceChildren();
+    const to = after(player.frames, t);
+    if (t < st.t || player.idx === 0 || to - player.idx > 30) {
+      scene.clear(); resetContacts();
+      const upto = player.frames.slice(0, to);
+      scene.load(upto); plots.load(upto);
+      player.idx = to; st.frames = Math.max(0, to - 1);
+      player.ev = after(st.events, t);
+      for (let k = 0; k < player.ev; k++) {
+        const e = st.events[k];
+        if (e.kind === 'detection' || e.kind === 'documented') { scene.contact(e); addContact(e, false); }
+      }
+      renderContacts();
+      renderEvents();
+      if (to) showFrame(player.frames[to - 1], false, true, false);
+      else { st.t = 0; st.lastFrame = null; }
     }
     advanceTo(t);
     st.t = t;
@@ -365,7 +420,7 @@ export async function enterRun(ctx, params) {
   });
 
   // -- data --
-  let ws = null;
+  let ws = null, track = null;
   async function loadEvents() {
     let after = 0;
     for (let i = 0; i < 50; i++) {
@@ -376,15 +431,6 @@ export async function enterRun(ctx, params) {
     }
     renderEvents();
   }
-  function framesOf(rows) {
-    const out = [];
-    for (const r of rows) {
-      let f = out[out.length - 1];
-      if (!f || f.t_s !== r.t_s) { f = { t_s: r.t_s, vehicles: [] }; out.push(f); }
-      f.vehicles.push(r.body);
-    }
-    return out;
-  }
   if (st.live) {
     let lastT = -1;
     const seenSeq = new Set();
@@ -393,8 +439,13 @@ export async function enterRun(ctx, params) {
     }, (s) => ctx.setWsState(s));
     // what happened before we came: the stored track, then the live frames after it
     try {
-      const rows = await getAllTelemetry(`/api/runs/${id}/telemetry`, 100000);
-      for (const f of framesOf(rows)) if (f.t_s > lastT) { showFrame(f); lastT = f.t_s; }
+      track = loadTrack(id, 0);
+      const frames = await track;
+      if (frames.length) {
+        scene.load(frames); plots.load(frames); st.frames = frames.length - 1;
+        showFrame(frames[frames.length - 1], false, true, false);
+        lastT = frames[frames.length - 1].t_s;
+      }
       const evs = await get(`/api/runs/${id}/events?after=0&limit=1000`);
       for (const r of evs) if (!seenSeq.has(r.seq)) { seenSeq.add(r.seq); addEvent({ ...r.body }, false); }
       renderEvents();
@@ -403,23 +454,63 @@ export async function enterRun(ctx, params) {
     setState(run.state);
   } else {
     panel.querySelector('.clock').append(h('span', { id: 'loading', class: 'muted' }, ' · loading the stored track…'));
-    try {
-      await loadEvents();
-      const rows = await getAllTelemetry(`/api/runs/${id}/telemetry`, 400000, (n) => { const l = $('#loading', panel); if (l) l.textContent = ` · loading ${n} rows…`; });
-      player.frames = framesOf(rows);
-      player.duration = player.frames.length ? player.frames[player.frames.length - 1].t_s : 0;
-      const l = $('#loading', panel); if (l) l.remove();
+    // not awaited: the screen is ready at once and fills in as the track comes
+    (async () => { try {
+      // the track parsed off the page's thread (track.js), drawn part by part as it
+      // comes, in time order; the view follows the loaded end until the operator takes
+      // the scrubber or plays
+      const take = (frames) => {
+        if (!frames.length) return;
+        for (const f of frames) player.frames.push(f);
+        player.duration = player.frames[player.frames.length - 1].t_s;
+        const sc = $('#scrubber', panel);
+        if (sc) sc.max = Math.max(1, player.duration);
+        if (!player.playing && !player.moved) advanceTo(player.duration);
+      };
+      // one part per task: the page answers between them
+      const pending = [];
+      let pumping = false, evReady = false, trackDone = false, finish;
+      const finished = new Promise((res) => { finish = res; });
+      const pump = () => {
+        if (left) return;
+        if (!evReady || !pending.length) { pumping = false; if (evReady && trackDone) finish(); return; }
+        take(pending.shift());
+        setTimeout(pump, 0);
+      };
+      const queue = (frames) => { pending.push(frames); if (!pumping) { pumping = true; setTimeout(pump, 0); } };
+      player.loading = true;
       setState(run.state);
       showSummary(run.summary);
+      track = loadTrack(id, run.summary?.duration_s || 0, nv, (frames, n) => {
+        const l = $('#loading', panel); if (l) l.textContent = ` · loading ${n} rows…`;
+        queue(frames);
+      });
+      const evs = loadEvents();
+      await evs;
+      evReady = true; // with the events in, the parts so far, then each as it comes
+      queue([]);
+      await track;
+      trackDone = true;
+      queue([]);
+      await finished;
+      player.loading = false;
+      renderEvents();
+      const l = $('#loading', panel); if (l) l.remove();
       if (run.summary) $('#coverage', panel).textContent = `${fmt(100 * run.summary.coverage_fraction, 1)} % at the end`;
-      seek(player.duration); // show the whole run; play starts from the scrubber's place
-    } catch (e) { notice(e.message, 'error'); }
+      panel.dataset.track = 'loaded';
+    } catch (e) { if (!left) notice(e.message, 'error'); } })();
   }
 
   return () => {
+    left = true;
+    delete ctx.run;
+    delete panel.dataset.track;
     player.playing = false; cancelAnimationFrame(player.raf);
     if (ws) ws.close();
+    if (track) track.cancel();
     map.off('click', onMapClick);
+    map.off('dragstart', touch);
+    map.getContainer().removeEventListener('wheel', touch);
     map.getContainer().classList.remove('picking');
     plots.destroy(); scene.destroy(); base.remove(); wpLayer.remove();
     bottom.hidden = true; bottom.replaceChildren();

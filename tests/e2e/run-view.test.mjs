@@ -1,0 +1,113 @@
+// run-view.test.mjs — the Run screen on stored runs (issue 19), in Debian's Chromium
+// against a real shoald: a long run's replay loaded by a Web Worker part by part and
+// drawn decimated by zoom, the map fitted above the plots, the event log's threat
+// noise collapsed, vehicles back on deck shown as such, an aborted run shown as
+// aborted, and the plots' legends, readout, zoom and pop-out. No timings here (they are
+// bench/replay.mjs's): every step waits for what it checks.
+import { test, before, after } from 'node:test';
+import assert from 'node:assert/strict';
+import { mkdtempSync, mkdirSync, rmSync, readFileSync } from 'node:fs';
+import { tmpdir } from 'node:os';
+import { join } from 'node:path';
+import { ROOT, OUT, startShoald, stopShoald, launchChromium, openPage } from './lib.mjs';
+
+let server, dir, base, browser, page;
+const problems = [];
+const workers = [];
+const S = {};
+
+const shot = (name) => page.screenshot({ path: join(OUT, `${name}.png`) });
+const api = async (method, path, body) => {
+  const r = await fetch(base + path, { method, headers: body ? { 'Content-Type': 'application/json' } : {}, body: body ? (typeof body === 'string' ? body : JSON.stringify(body)) : undefined });
+  return { status: r.status, json: await r.json().catch(() => null) };
+};
+const ended = async (id) => {
+  for (;;) {
+    const r = await api('GET', `/api/runs/${id}`);
+    if (!['queued', 'running', 'paused'].includes(r.json.state)) return r.json;
+    await new Promise((res) => setTimeout(res, 200));
+  }
+};
+const screenReady = (hash) => page.waitForFunction((h) => document.body.dataset.ready === h, hash, { timeout: 30000 });
+const trackLoaded = () => page.waitForFunction(() => document.querySelector('#panel').dataset.track === 'loaded', null, { timeout: 60000 });
+async function openReplay(id) {
+  await page.goto(`${base}/#/runs`);
+  await screenReady('#/runs');
+  await page.evaluate((i) => { location.hash = `#/runs/${i}`; }, id);
+  await screenReady(`#/runs/${id}`);
+  await trackLoaded();
+}
+
+before(async () => {
+  mkdirSync(OUT, { recursive: true });
+  dir = mkdtempSync(join(tmpdir(), 'shoal-e2e-run-'));
+  ({ server, base } = await startShoald(join(dir, 'shoal.db')));
+  // three vehicles over three areas, flown as fast as shoald goes: a long stored run
+  const doc = JSON.parse(readFileSync(join(ROOT, 'examples', 'missions', 'three-areas.json'), 'utf8'));
+  doc.fleet.count = 3;
+  const m = await api('POST', '/api/missions', doc);
+  const p = await api('POST', `/api/missions/${m.json.id}/plans`);
+  S.plan = p.json.id;
+  const r = await api('POST', `/api/plans/${S.plan}/runs`, { seed: 3, time_scale: 0, rate_hz: 1 });
+  S.run = (await ended(r.json.id));
+  browser = await launchChromium();
+  page = await openPage(browser, [1600, 1000], /^$/, problems);
+  page.on('worker', (w) => workers.push(w.url()));
+});
+
+after(async () => {
+  if (browser) await browser.close();
+  await stopShoald(server);
+  if (dir) rmSync(dir, { recursive: true, force: true });
+});
+
+test('a long replay: the track fetched and parsed by a Web Worker, drawn part by part, decimated by zoom', async () => {
+  const id = S.run.id;
+  // what the store holds: its first and last instants
+  const first = (await api('GET', `/api/runs/${id}/telemetry?limit=1`)).json[0].t_s;
+  const tail = (await api('GET', `/api/runs/${id}/telemetry?from=${Math.max(0, S.run.summary.duration_s - 120)}&limit=1000`)).json;
+  const last = tail[tail.length - 1].t_s;
+  await openReplay(id);
+  assert.ok(workers.some((u) => /track-worker\.js$/.test(u)), `the track came through the worker (${workers.join(', ')})`);
+  const got = await page.evaluate(() => ({ frames: window.shoal.run.st.player.frames.map((f) => f.t_s), max: Number(document.querySelector('#scrubber').max), value: Number(document.querySelector('#scrubber').value), loading: !!document.querySelector('#loading') }));
+  assert.ok(got.frames.length > 1000, `a long run (${got.frames.length} frames)`);
+  assert.equal(got.frames[0], first);
+  assert.equal(got.frames[got.frames.length - 1], last);
+  assert.ok(got.frames.every((t, k) => !k || t > got.frames[k - 1]), 'the parts in time order, none twice');
+  assert.ok(Math.abs(got.max - last) < 1 && got.value >= got.max - 1, 'the scrubber spans the run and stands at its end');
+  assert.equal(got.loading, false);
+  await shot('20-replay-long-loaded');
+  // decimated by zoom: closer in, more of the stored points are drawn; all are kept
+  const drawn = () => page.evaluate(() => { const s = window.shoal.run.scene.v.get(1); return { shown: s.trail.list.reduce((a, p) => a + p.pts.length, 0), kept: s.pts.length }; });
+  const far = await drawn();
+  await page.evaluate(() => { const m = window.shoal.map; m.setZoom(m.getZoom() + 3, { animate: false }); });
+  await page.waitForFunction((n) => window.shoal.run.scene.v.get(1).trail.list.reduce((a, p) => a + p.pts.length, 0) > n, far.shown);
+  const near = await drawn();
+  assert.equal(near.kept, far.kept);
+  assert.ok(far.shown < far.kept, `fewer points drawn far out (${far.shown} of ${far.kept})`);
+  // scrubbing back and forth redraws the track to that time
+  const scrub = (t) => page.evaluate((v) => { const sc = document.querySelector('#scrubber'); sc.value = v; sc.dispatchEvent(new Event('input')); }, t);
+  await scrub(Math.round(got.max / 2));
+  await page.waitForFunction(() => window.shoal.run.st.player.idx < window.shoal.run.st.player.frames.length);
+  await scrub(got.max);
+  await page.waitForFunction(() => window.shoal.run.st.player.idx === window.shoal.run.st.player.frames.length);
+});
+
+test('the run view is fitted above the plots: the launch and the vehicles in sight', async () => {
+  await openReplay(S.run.id);
+  const map = await page.locator('#map').boundingBox();
+  const bottom = await page.locator('#bottom').boundingBox();
+  assert.ok(map.y + map.height <= bottom.y + 1, 'the map ends where the plots begin');
+  const inMap = async (sel) => {
+    const boxes = await page.locator(sel).evaluateAll((els) => els.map((e) => { const r = e.getBoundingClientRect(); return { x: r.x + r.width / 2, y: r.y + r.height / 2 }; }));
+    assert.ok(boxes.length > 0, `${sel} drawn`);
+    for (const b of boxes) assert.ok(b.x > map.x && b.x < map.x + map.width && b.y > map.y && b.y < map.y + map.height, `${sel} at ${b.x}, ${b.y} is inside the map (${JSON.stringify(map)})`);
+  };
+  await inMap('.launch-icon');
+  await inMap('.veh-icon');
+  await shot('21-replay-fitted');
+});
+
+test('no console errors on the run screens', () => {
+  assert.deepEqual(problems, []);
+});
