@@ -76,7 +76,7 @@ test('a long replay: the track fetched and parsed by a Web Worker, drawn part by
   assert.ok(got.frames.every((t, k) => !k || t > got.frames[k - 1]), 'the parts in time order, none twice');
   assert.ok(Math.abs(got.max - last) < 1 && got.value >= got.max - 1, 'the scrubber spans the run and stands at its end');
   assert.equal(got.loading, false);
-  await shot('20-replay-long-loaded');
+  await shot('run-01-replay-long-loaded');
   // decimated by zoom: closer in, more of the stored points are drawn; all are kept
   const drawn = () => page.evaluate(() => { const s = window.shoal.run.scene.v.get(1); return { shown: s.trail.list.reduce((a, p) => a + p.pts.length, 0), kept: s.pts.length }; });
   const far = await drawn();
@@ -105,7 +105,7 @@ test('the run view is fitted above the plots: the launch and the vehicles in sig
   };
   await inMap('.launch-icon');
   await inMap('.veh-icon');
-  await shot('21-replay-fitted');
+  await shot('run-02-replay-fitted');
 });
 
 test('no console errors on the run screens', () => {

@@ -66,7 +66,17 @@ async function main() {
   try { config = await get('/api/config'); } catch (e) { config = { ws_port: Number(location.port) + 1, ws_path: '/' }; notice(`No server configuration: ${e.message}`, 'error'); }
   const me = config.auth === 'token' ? await signIn('') : { role: 'open', name: null };
   showWho(me, config);
-  $('#sign-out').addEventListener('click', () => { auth.token = ''; location.reload(); });
+  // the screen's question before it is left (the editor's unsaved work): asked on a move
+  // to another screen of the app and before signing out, not only on a reload
+  let guard = null;
+  const mayLeave = () => { const q = guard && guard(); return !q || window.confirm(q); };
+  $('#sign-out').addEventListener('click', () => {
+    if (!mayLeave()) return;
+    guard = null;
+    ctx.leaveConfirmed = true; // the page's own beforeunload question is answered
+    auth.token = '';
+    location.reload();
+  });
   // a token revoked while the page is open: ask again, then redraw the screen
   let asking = false;
   window.addEventListener('shoal-unauthorized', async (ev) => {
@@ -85,14 +95,22 @@ async function main() {
     config, map: mapApi.map, mapApi, panel, bottom,
     setMapMode(mode) { document.body.dataset.mode = mode; setTimeout(() => mapApi.map.invalidateSize(), 0); },
     setKeys(fn) { keys = fn; },
+    // fn() → a question while the screen has work that leaving would lose, else null
+    setGuard(fn) { guard = fn; },
     setWsState(s) { const el = $('#ws-state'); el.textContent = `telemetry ${s}`; el.className = `ws-${s}`; },
   };
   window.shoal = ctx; // for the browser console (and the browser tests)
   // Geoman's toolbar stays off: the editor's own buttons drive it, so it shows only there
   if (mapApi.map.pm) mapApi.map.pm.removeControls();
 
-  let leave = null, seq = 0;
+  let leave = null, seq = 0, shown = null;
   async function route() {
+    if (shown !== null && location.hash !== shown && !mayLeave()) {
+      history.replaceState(null, '', shown); // stay: the address goes back without a new route
+      return;
+    }
+    shown = location.hash;
+    guard = null;
     const my = ++seq;
     delete document.body.dataset.ready;
     if (leave) { try { leave(); } catch (e) { console.warn(e); } leave = null; }

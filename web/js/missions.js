@@ -525,7 +525,8 @@ ${feats.map(pm).join('\n')}</Document></kml>`;
 
   drawShapes(true);
   renderPanel();
-  const beforeUnload = (e) => { if (st.dirty) { e.preventDefault(); e.returnValue = ''; } };
+  const beforeUnload = (e) => { if (st.dirty && !ctx.leaveConfirmed) { e.preventDefault(); e.returnValue = ''; } };
+  ctx.setGuard(() => (st.dirty ? `"${doc().name || 'This mission'}" has unsaved changes. Leave and lose them?` : null));
   window.addEventListener('beforeunload', beforeUnload);
   return () => {
     map.off('pm:create', onCreate); map.off('pm:cut', onCut); map.off('click', onMapClick);

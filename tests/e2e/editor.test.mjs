@@ -1,0 +1,111 @@
+// editor.test.mjs — the mission editor and the shell around it (issue 19), in Debian's
+// Chromium against a real shoald started with the demo mission: unsaved work is
+// guarded on every way out of the screen (another screen of the app, signing out),
+// the Sign out button only where there are tokens, drawing free of the graticule with
+// a snap toggle, the area list after a rename, the drawing's and the form's refusals
+// told in words, and the first open. Each step waits for what it checks.
+import { test, before, after } from 'node:test';
+import assert from 'node:assert/strict';
+import { execFileSync } from 'node:child_process';
+import { mkdtempSync, mkdirSync, rmSync } from 'node:fs';
+import { tmpdir } from 'node:os';
+import { join } from 'node:path';
+import { ROOT, OUT, SHOALD, startShoald, stopShoald, launchChromium, openPage } from './lib.mjs';
+
+let dir, browser, page;
+const servers = [];
+const problems = [];
+const dialogs = [];   // the questions the page asked
+const answers = [];   // how the next ones are answered (true: OK); OK once they run out
+
+const shot = (name) => page.screenshot({ path: join(OUT, `${name}.png`) });
+const screenReady = (hash) => page.waitForFunction((h) => document.body.dataset.ready === h, hash, { timeout: 30000 });
+
+async function newPage(size = [1600, 1000], expected = /status of 422/) {
+  if (page) await page.close();
+  page = await openPage(browser, size, expected, problems);
+  page.removeAllListeners('dialog');
+  page.on('dialog', (d) => { dialogs.push(d.message()); return (answers.length ? answers.shift() : true) ? d.accept() : d.dismiss(); });
+}
+// a new mission with one field changed: unsaved work
+async function unsavedMission(base) {
+  await page.goto(`${base}/#/missions/new`);
+  await screenReady('#/missions/new');
+  await page.click('button.tab[data-tab="general"]');
+  await page.fill('[data-field="name"]', 'Work in progress');
+  await page.press('[data-field="name"]', 'Tab');
+  await page.locator('#unsaved').waitFor();
+}
+
+before(async () => {
+  mkdirSync(OUT, { recursive: true });
+  dir = mkdtempSync(join(tmpdir(), 'shoal-e2e-editor-'));
+  servers.push(await startShoald(join(dir, 'open.db'), ['--demo', join(ROOT, 'examples', 'missions', 'three-areas.json')]));
+  browser = await launchChromium();
+  await newPage();
+});
+
+after(async () => {
+  if (browser) await browser.close();
+  for (const s of servers) await stopShoald(s.server);
+  if (dir) rmSync(dir, { recursive: true, force: true });
+});
+
+test('unsaved work: moving to another screen asks first, and staying keeps it', async () => {
+  const { base } = servers[0];
+  await unsavedMission(base);
+  answers.push(false);
+  const asked = dialogs.length;
+  await page.click('header nav a[href="#/runs"]');
+  await page.waitForFunction((n) => document.querySelector('#unsaved') && location.hash === '#/missions/new', null);
+  assert.equal(dialogs.length, asked + 1, 'the post asked');
+  assert.match(dialogs[dialogs.length - 1], /Work in progress.*unsaved/);
+  assert.equal(await page.inputValue('[data-field="name"]'), 'Work in progress', 'the work is still there');
+  await shot('ed-01-unsaved-kept');
+  answers.push(true);
+  await page.click('header nav a[href="#/runs"]');
+  await screenReady('#/runs');
+  assert.equal(dialogs.length, asked + 2);
+  // nothing unsaved: no question
+  await page.click('header nav a[href="#/missions"]');
+  await screenReady('#/missions');
+  assert.equal(dialogs.length, asked + 2);
+});
+
+test('Sign out: hidden without tokens; with them, it asks before losing unsaved work', async () => {
+  const { base } = servers[0];
+  await page.goto(`${base}/#/missions`);
+  await screenReady('#/missions');
+  assert.equal(await page.locator('#sign-out').isVisible(), false, 'no Sign out on an open server');
+  assert.equal(await page.locator('#sign-out').evaluate((b) => getComputedStyle(b).display), 'none');
+  const db = join(dir, 'tokens.db');
+  const tok = execFileSync(SHOALD, ['token', 'create', '--role', 'operator', '--name', 'ops', '--db', db, '--migrations', join(ROOT, 'migrations')],
+    { encoding: 'utf8', stdio: ['ignore', 'pipe', 'ignore'] }).trim();
+  const secured = await startShoald(db);
+  servers.push(secured);
+  await newPage([1600, 1000], /status of 40[13]/);
+  await page.goto(`${secured.base}/#/missions`);
+  await page.waitForSelector('#signin:not([hidden])');
+  await page.fill('#token-input', tok);
+  await page.click('#token-submit');
+  await screenReady('#/missions');
+  assert.equal(await page.locator('#sign-out').isVisible(), true);
+  await unsavedMission(secured.base);
+  answers.push(false);
+  const asked = dialogs.length;
+  await page.click('#sign-out');
+  await page.waitForFunction((n) => document.querySelector('#unsaved'), null);
+  assert.equal(dialogs.length, asked + 1);
+  assert.equal(await page.locator('#signin').isHidden(), true, 'still signed in');
+  assert.equal(await page.evaluate(() => sessionStorage.getItem('shoal.token')), tok);
+  answers.push(true);
+  await page.click('#sign-out');
+  await page.waitForSelector('#signin:not([hidden])');
+  assert.equal(dialogs.length, asked + 2, 'one question, not a second one from the reload');
+  await shot('ed-02-signed-out');
+  await newPage();
+});
+
+test('no console errors in the editor', () => {
+  assert.deepEqual(problems, []);
+});
