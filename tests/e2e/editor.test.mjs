@@ -106,6 +106,61 @@ test('Sign out: hidden without tokens; with them, it asks before losing unsaved 
   await newPage();
 });
 
+// an area drawn by clicks at these offsets from the map's middle, each click waited
+// for (Geoman puts a marker on each corner it takes)
+async function drawArea(corners) {
+  const box = await page.locator('#map').boundingBox();
+  const cx = box.x + box.width / 2, cy = box.y + box.height / 2;
+  await page.click('#draw-area');
+  for (const [dx, dy] of corners) {
+    const n = await page.locator('.leaflet-marker-pane .marker-icon').count();
+    await page.mouse.click(cx + dx, cy + dy);
+    await page.waitForFunction((k) => document.querySelectorAll('.leaflet-marker-pane .marker-icon').length > k, n);
+  }
+  await page.mouse.click(cx + corners[0][0], cy + corners[0][1]);
+}
+
+test('drawing ignores the graticule: no snapping onto its lines, no handles on them; snapping to shapes is a toggle', async () => {
+  const { base } = servers[0];
+  await page.goto(`${base}/#/missions/new`);
+  await screenReady('#/missions/new');
+  await page.evaluate(() => { const m = window.shoal.map; m.setView([50.31, -4.16], 15, { animate: false }); });
+  await page.click('button.tab[data-tab="areas"]');
+  assert.equal(await page.isChecked('#snap'), true, 'snapping to shapes is on by default');
+  // a graticule line of latitude across the map, and a corner clicked 6 px off it
+  const line = await page.evaluate(() => {
+    const paths = [...document.querySelectorAll('.leaflet-overlay-pane path')].filter((p) => p.getAttribute('stroke') === '#6b8aa8');
+    const r = paths.map((p) => p.getBoundingClientRect()).find((b) => b.height < 3 && b.width > 300 && b.y > 300 && b.y < 700);
+    return r && { y: r.y + r.height / 2 };
+  });
+  assert.ok(line, 'a graticule line of latitude in the middle of the map');
+  const box = await page.locator('#map').boundingBox();
+  const cx = box.x + box.width / 2;
+  const dy = line.y + 6 - (box.y + box.height / 2);
+  const corners = [[-150, dy], [150, dy - 40], [170, dy + 180], [-140, dy + 170]];
+  await drawArea(corners);
+  await page.locator('#area-list li').first().waitFor();
+  const [stored, expected] = await page.evaluate(([x, y]) => {
+    const m = window.shoal.map, r = m.getContainer().getBoundingClientRect();
+    const ll = m.containerPointToLatLng([x - r.x, y - r.y]);
+    return [window.shoal.editor.doc().areas.features[0].geometry.coordinates[0][0], [ll.lng, ll.lat]];
+  }, [cx + corners[0][0], line.y + 6]);
+  const mPerPx = await page.evaluate(() => window.shoal.map.metresPerPixel());
+  const off = Math.hypot((stored[0] - expected[0]) * 111320 * Math.cos((50.31 * Math.PI) / 180), (stored[1] - expected[1]) * 111320) / mPerPx;
+  assert.ok(off < 1.5, `the corner stays where it was clicked (${off.toFixed(2)} px off), not on the graticule 6 px away`);
+  // Edit vertices: handles on the area's four corners only
+  await page.click('button:has-text("Edit vertices")');
+  await page.waitForFunction(() => document.querySelectorAll('.marker-icon:not(.marker-icon-middle)').length > 0);
+  assert.equal(await page.locator('.marker-icon:not(.marker-icon-middle)').count(), 4, 'four vertex handles');
+  await shot('ed-03-edit-vertices-no-graticule-handles');
+  await page.click('button:has-text("Edit vertices")');
+  // the toggle: off, Geoman does not snap; kept for the next visit
+  await page.uncheck('#snap');
+  assert.equal(await page.evaluate(() => window.shoal.map.pm.getGlobalOptions().snappable), false);
+  await page.check('#snap');
+  assert.equal(await page.evaluate(() => window.shoal.map.pm.getGlobalOptions().snappable), true);
+});
+
 test('no console errors in the editor', () => {
   assert.deepEqual(problems, []);
 });

@@ -38,13 +38,14 @@ const Graticule = L.LayerGroup.extend({
     const b = map.getBounds();
     const span = Math.max(b.getEast() - b.getWest(), b.getNorth() - b.getSouth());
     const step = STEPS.find((s) => span / s >= 4) || STEPS[STEPS.length - 1];
-    const style = { color: '#6b8aa8', weight: 1, opacity: 0.55, interactive: false };
+    // not Geoman's: drawing never snaps to it, "Edit vertices" never gives it handles
+    const style = { color: '#6b8aa8', weight: 1, opacity: 0.55, interactive: false, pmIgnore: true, snapIgnore: true };
     const s0 = Math.max(-85, b.getSouth()), n0 = Math.min(85, b.getNorth());
     for (let lat = Math.ceil(s0 / step) * step; lat <= n0; lat += step) {
       this.addLayer(L.polyline([[lat, b.getWest()], [lat, b.getEast()]], style));
       const p = map.latLngToContainerPoint([lat, b.getWest()]);
       this.addLayer(L.marker(map.containerPointToLatLng([4, p.y]), {
-        interactive: false, keyboard: false,
+        interactive: false, keyboard: false, pmIgnore: true, snapIgnore: true,
         icon: L.divIcon({ className: 'grat-label', html: fmtDeg(lat, 'N', 'S', step), iconSize: null }),
       }));
     }
@@ -53,7 +54,7 @@ const Graticule = L.LayerGroup.extend({
       const size = map.getSize();
       const p = map.latLngToContainerPoint([b.getSouth(), lon]);
       this.addLayer(L.marker(map.containerPointToLatLng([p.x + 3, size.y - 16]), {
-        interactive: false, keyboard: false,
+        interactive: false, keyboard: false, pmIgnore: true, snapIgnore: true,
         icon: L.divIcon({ className: 'grat-label', html: fmtDeg(lon, 'E', 'W', step), iconSize: null }),
       }));
     }
@@ -80,7 +81,7 @@ export function createMap(el, config) {
   const chosen = localStorage.getItem('shoal.base');
   (bases[chosen] || bases['Chart (local MBTiles)'] || bases['Graticule only (offline)']).addTo(map);
   const overlays = { Graticule: graticule };
-  const coast = L.geoJSON(null, { style: { color: '#7a6a3a', weight: 1.2, fillColor: '#e8dfc0', fillOpacity: 0.6 }, interactive: false });
+  const coast = L.geoJSON(null, { style: { color: '#7a6a3a', weight: 1.2, fillColor: '#e8dfc0', fillOpacity: 0.6 }, interactive: false, pmIgnore: true, snapIgnore: true });
   const saved = localStorage.getItem('shoal.coastline');
   if (saved) {
     try { coast.addData(JSON.parse(saved)); coast.addTo(map); } catch { localStorage.removeItem('shoal.coastline'); }

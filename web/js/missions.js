@@ -126,6 +126,7 @@ export async function enterEditor(ctx, params) {
     } catch (e) { fill(panel, h('h2', {}, 'Mission'), h('p', { class: 'error' }, e.message)); return () => layers.remove(); }
   }
   const doc = () => st.doc;
+  ctx.editor = { st, doc }; // for the browser console (and the browser tests)
   const markDirty = () => { st.dirty = true; renderHeader(); };
 
   // -- map side --
@@ -231,7 +232,10 @@ export async function enterEditor(ctx, params) {
   map.on('pm:cut', onCut);
   map.on('click', onMapClick);
   layers.on('pm:edit pm:dragend', onEdit);
-  map.pm.setGlobalOptions({ layerGroup: layers, snappable: true, allowSelfIntersection: false });
+  // snapping to the mission's own shapes only (the graticule and the coastline are not
+  // Geoman's: map.js), and only while the operator wants it
+  const snapOn = () => localStorage.getItem('shoal.snap') !== 'off';
+  map.pm.setGlobalOptions({ layerGroup: layers, snappable: snapOn(), snapDistance: 15, allowSelfIntersection: false });
 
   function select(kind, index) {
     st.sel = { kind, index };
@@ -319,7 +323,9 @@ export async function enterEditor(ctx, params) {
       h('button', { id: 'draw-area', onclick: () => set('area') }, '+ Search area'),
       h('button', { id: 'draw-exclusion', onclick: () => set('exclusion') }, '+ Exclusion zone'),
       h('button', { title: 'Cut a hole (an island or shoal) out of a shape', onclick: () => { map.pm.enableGlobalCutMode(); notice('Draw the hole over the shape'); } }, 'Cut a hole'),
-      h('button', { title: 'Drag vertices; click a midpoint to add one, right-click a vertex to remove it', onclick: () => { map.pm.toggleGlobalEditMode(); } }, 'Edit vertices'));
+      h('button', { title: 'Drag vertices; click a midpoint to add one, right-click a vertex to remove it', onclick: () => { map.pm.toggleGlobalEditMode(); } }, 'Edit vertices'),
+      h('label', { class: 'check', title: 'While drawing or dragging, a vertex within 15 px of another shape\'s vertex or edge jumps onto it' },
+        h('input', { type: 'checkbox', id: 'snap', checked: snapOn(), onchange: (e) => { localStorage.setItem('shoal.snap', e.target.checked ? 'on' : 'off'); map.pm.setGlobalOptions({ snappable: e.target.checked }); } }), ' Snap to shapes'));
   }
   function areasTab() {
     const d = doc();
@@ -533,6 +539,7 @@ ${feats.map(pm).join('\n')}</Document></kml>`;
     map.pm.disableDraw(); if (map.pm.globalEditModeEnabled()) map.pm.disableGlobalEditMode();
     if (map.pm.globalCutModeEnabled && map.pm.globalCutModeEnabled()) map.pm.disableGlobalCutMode();
     window.removeEventListener('beforeunload', beforeUnload);
+    delete ctx.editor;
     layers.remove();
   };
 }
