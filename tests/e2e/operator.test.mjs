@@ -272,10 +272,11 @@ test('the vehicle panel: variables against set-points, commands over the links',
   const r = await api('POST', `/api/runs/${S.run}/commands`, { command: 'hold' });
   assert.equal(r.status, 202);
   await page.waitForFunction(() => [...document.querySelectorAll('#event-list .ev .k')].some((k) => k.textContent === 'command'), null, { timeout: 30000 });
-  await page.selectOption('#ev-kind', 'command');
+  await page.dblclick('#ev-chips .chip[data-kind="command"]'); // that kind only
   assert.ok(await page.locator('#event-list .ev').count() >= 1, 'the filtered log shows the command');
+  assert.equal(await page.locator('#event-list .ev:not(.ev-command)').count(), 0, 'and nothing else');
   await shot('09-event-log-filtered');
-  await page.selectOption('#ev-kind', '');
+  await page.dblclick('#ev-chips .chip[data-kind="command"]'); // every kind again
 });
 
 test('stop the run and open its replay: scrubber and speed', async () => {

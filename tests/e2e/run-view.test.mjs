@@ -108,6 +108,52 @@ test('the run view is fitted above the plots: the launch and the vehicles in sig
   await shot('run-02-replay-fitted');
 });
 
+test('the event log: threat chatter collapsed, repeats folded, chips by kind, rows whole, positions in lat/lon', async () => {
+  await openReplay(S.run.id);
+  const events = [];
+  for (let after = 0; ;) {
+    const pg = (await api('GET', `/api/runs/${S.run.id}/events?after=${after}&limit=1000`)).json;
+    events.push(...pg);
+    if (pg.length < 1000) break;
+    after = pg[pg.length - 1].seq;
+  }
+  const threats = events.filter((e) => e.body.kind === 'threat').length;
+  const rows = () => page.evaluate(() => [...document.querySelectorAll('#event-list .ev')].map((r) => ({ k: r.querySelector('.k').textContent, x: r.querySelector('.x').textContent, rep: r.querySelector('.rep').textContent })));
+  let shown = await rows();
+  const threatRows = shown.filter((r) => r.k === 'threat');
+  assert.ok(threats > 100 && threatRows.length < threats / 3, `threat changes collapsed (${threatRows.length} rows of ${threats})`);
+  const rises = threatRows.filter((r) => /^threat (high|critical)/.test(r.x)).length;
+  assert.ok(threatRows.length - rises <= rises, 'the others are falls back from high or critical');
+  assert.ok(!shown.some((r) => /threat low/.test(r.x) && !threatRows.length), 'no low-threat chatter');
+  assert.ok(shown.some((r) => /×\d+/.test(r.rep)), 'repeats of one event folded into one row with a count');
+  // positions in latitude and longitude, not the engine's local metres
+  const det = shown.filter((r) => r.k === 'detection');
+  assert.ok(det.length > 0);
+  for (const r of det) assert.match(r.x, /\d+\.\d{5}° [NS], \d+\.\d{5}° [EW]/);
+  assert.ok(!shown.some((r) => /\(-?\d+, -?\d+\)/.test(r.x)), 'no "(x, y)" in metres left');
+  // rows wrap: nothing cut at the pane's edge
+  const cut = await page.evaluate(() => [...document.querySelectorAll('#event-list .ev .x')].filter((x) => x.scrollWidth > x.clientWidth + 1).length);
+  assert.equal(cut, 0, 'no row cut');
+  const wide = await page.evaluate(() => { const l = document.querySelector('#event-list'); return l.scrollWidth > l.clientWidth + 1; });
+  assert.equal(wide, false, 'the list does not scroll sideways');
+  await shot('run-03-event-log');
+  // every threat change, when asked
+  await page.check('#ev-all-threats');
+  await page.waitForFunction((n) => [...document.querySelectorAll('#event-list .ev .k')].filter((k) => k.textContent === 'threat').length > n, threatRows.length);
+  await page.uncheck('#ev-all-threats');
+  // chips: a kind off, then one kind only, then all again
+  await page.click('#ev-chips .chip[data-kind="threat"]');
+  await page.waitForFunction(() => ![...document.querySelectorAll('#event-list .ev .k')].some((k) => k.textContent === 'threat'));
+  assert.match(await page.locator('#ev-chips .chip[data-kind="threat"]').getAttribute('aria-pressed'), /false/);
+  await page.dblclick('#ev-chips .chip[data-kind="detection"]');
+  await page.waitForFunction(() => { const k = [...document.querySelectorAll('#event-list .ev .k')]; return k.length > 0 && k.every((x) => x.textContent === 'detection'); });
+  await shot('run-04-event-log-detections-only');
+  await page.dblclick('#ev-chips .chip[data-kind="detection"]');
+  await page.waitForFunction(() => [...document.querySelectorAll('#event-list .ev .k')].some((k) => k.textContent !== 'detection'));
+  shown = await rows();
+  assert.ok(shown.some((r) => r.k === 'threat'), 'every kind back');
+});
+
 test('no console errors on the run screens', () => {
   assert.deepEqual(problems, []);
 });

@@ -9,9 +9,10 @@
 /* global L */
 import { get, post, Telemetry } from './api.js';
 import { loadTrack } from './track.js';
-import { h, fill, $, $$, fmt, fmtDuration, notice, showFieldErrors } from './ui.js';
+import { h, fill, $, $$, fmt, fmtDuration, fmtLatLon, notice, showFieldErrors } from './ui.js';
 import { Scene } from './scene.js';
 import { Plots } from './plots.js';
+import { EventLog } from './eventlog.js';
 import { drawMission, drawLegs } from './plan.js';
 import { vehicleColour } from './map.js';
 
@@ -82,35 +83,10 @@ export async function enterRun(ctx, params) {
     h('p', { class: 'help' }, 'Keys: space play/pause · f follow the chosen vehicle · 1–9 choose a vehicle · Esc stop following'));
 
   // -- event log --
-  const evBox = $('#events', bottom);
-  const kinds = new Set();
-  fill(evBox, h('div', { class: 'toolbar' },
-    h('select', { id: 'ev-kind', onchange: renderEvents }, h('option', { value: '' }, 'every kind')),
-    h('select', { id: 'ev-vehicle', onchange: renderEvents }, h('option', { value: '' }, 'every vehicle'), plan.vehicles.map((v) => h('option', { value: v.id + 1 }, `vehicle ${v.id + 1}`)), h('option', { value: '-1' }, 'the group')),
-    h('input', { id: 'ev-text', type: 'search', placeholder: 'filter…', oninput: renderEvents })),
-  h('div', { class: 'event-list', id: 'event-list' }));
-  function eventRow(e) {
-    return h('div', { class: `ev ev-${e.kind}`, onclick: () => { if (isFinite(e.lat)) map.panTo([e.lat, e.lon]); } },
-      h('span', { class: 't' }, fmtDuration(e.t_s)), h('span', { class: 'k' }, e.kind), h('span', { class: 'v' }, e.vehicle > 0 ? `#${e.vehicle}` : 'group'), h('span', {}, e.text || ''));
-  }
-  function filterOk(e) {
-    const k = $('#ev-kind', evBox).value, v = $('#ev-vehicle', evBox).value, q = $('#ev-text', evBox).value.toLowerCase();
-    return (!k || e.kind === k) && (!v || String(e.vehicle) === v) && (!q || `${e.kind} ${e.text}`.toLowerCase().includes(q));
-  }
-  function renderEvents() {
-    const list = $('#event-list', evBox);
-    const shown = st.live ? st.events : st.events.slice(0, player.ev);
-    fill(list, ...shown.filter(filterOk).slice(-600).map(eventRow));
-    list.scrollTop = list.scrollHeight;
-  }
-  // one event or several at once (one layout however many)
-  function appendEventRow(e) {
-    const list = $('#event-list', evBox);
-    const stick = list.scrollTop + list.clientHeight >= list.scrollHeight - 20;
-    list.append(...(Array.isArray(e) ? e : [e]).map(eventRow));
-    while (list.childElementCount > 600) list.firstChild.remove();
-    if (stick) list.scrollTop = list.scrollHeight;
-  }
+  const log = new EventLog($('#events', bottom), { vehicles: plan.vehicles.map((v) => v.id + 1), onPick: (e) => { if (isFinite(e.lat)) map.panTo([e.lat, e.lon]); } });
+  // live: every event; replay: those the player has passed
+  log.setSource(() => (st.live ? st.events : st.events.slice(0, player.ev)));
+  const renderEvents = () => log.rerender();
   // the contacts so far, newest first: what was found where, and whether documented
   const contacts = [];
   function addContact(e, render = true) {
@@ -131,17 +107,17 @@ export async function enterRun(ctx, params) {
     const real = contacts.filter((c) => !c.fa);
     $('#contact-count', panel).textContent = `${real.length} detected · ${real.filter((c) => c.doc).length} documented · ${contacts.length - real.length} false alarms`;
     fill($('#contact-table', panel), contacts.slice(-12).reverse().map((c) => h('tr', { class: 'clickable', onclick: () => map.setView([c.lat, c.lon], Math.max(map.getZoom(), 17)) },
-      h('td', { class: 'muted' }, fmtDuration(c.t)), h('td', {}, `#${c.v}`), h('td', {}, c.fa ? 'false alarm' : c.doc ? 'documented' : 'detected', c.hits > 1 ? h('span', { class: 'muted' }, ` ×${c.hits}`) : null), h('td', { class: 'muted' }, `${fmt(c.lat, 5)}, ${fmt(c.lon, 5)}`))));
+      h('td', { class: 'muted' }, fmtDuration(c.t)), h('td', {}, `#${c.v}`), h('td', {}, c.fa ? 'false alarm' : c.doc ? 'documented' : 'detected', c.hits > 1 ? h('span', { class: 'muted' }, ` ×${c.hits}`) : null), h('td', { class: 'muted' }, fmtLatLon(c.lat, c.lon)))));
   }
   function resetContacts() { contacts.length = 0; fill($('#contact-table', panel)); $('#contact-count', panel).textContent = ''; }
   // live: every event as it comes; replay: kept, and shown as the player passes it
   function addEvent(e, render = true) {
     st.events.push(e);
     if (st.events.length > EVENT_CAP) st.events.splice(0, st.events.length - EVENT_CAP);
-    if (!kinds.has(e.kind)) { kinds.add(e.kind); $('#ev-kind', evBox).append(h('option', { value: e.kind }, e.kind)); }
+    log.count(e);
     if (!st.live) return;
     if (e.kind === 'detection' || e.kind === 'documented') { scene.contact(e); addContact(e); }
-    if (render && filterOk(e)) appendEventRow(e);
+    if (render) log.append([e]);
   }
 
   // -- frames --
@@ -254,12 +230,12 @@ export async function enterRun(ctx, params) {
     while (player.ev < st.events.length && st.events[player.ev].t_s <= t) {
       const e = st.events[player.ev++];
       if (e.kind === 'detection' || e.kind === 'documented') { scene.contact(e); addContact(e, false); found = true; }
-      if (filterOk(e)) rows.push(e);
+      rows.push(e);
     }
     if (found) renderContacts();
     // while a replay loads, the log waits for the end (its layout costs more than a part)
     if (player.loading) { /* renderEvents() when it is in */ } else if (rows.length > 40) renderEvents(); // many at once: the list anew
-    else if (rows.length) appendEventRow(rows);
+    else if (rows.length) log.append(rows);
     st.t = Math.max(st.t, Math.min(t, player.duration));
     const sc = $('#scrubber', panel);
     if (sc) sc.value = st.t;

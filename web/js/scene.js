@@ -7,7 +7,7 @@
 // and contacts as the events report them.
 /* global L */
 import { vehicleColour, vehicleIcon } from './map.js';
-import { fmt, fmtDuration } from './ui.js';
+import { fmt, fmtDuration, fmtLatLon } from './ui.js';
 
 const TRAIL_MIN_M = 4;        // a trail point only every few metres
 const SHOWN_PX = 2;           // drawn points at least this many pixels apart: decimated by zoom
@@ -209,7 +209,7 @@ export class Scene {
     const m = L.circleMarker([ev.lat, ev.lon], {
       radius: documented ? 7 : 5, color: documented ? '#1b5e20' : fa ? '#757575' : '#e65100', weight: 2,
       fillColor: documented ? '#66bb6a' : fa ? '#bdbdbd' : '#ffb74d', fillOpacity: 0.9,
-    }).bindTooltip(`${ev.kind} by vehicle ${ev.vehicle} at ${fmtDuration(ev.t_s)}: ${ev.text || ''}`);
+    }).bindTooltip(`${fa ? 'false alarm' : ev.kind} by vehicle ${ev.vehicle} at ${fmtDuration(ev.t_s)}: ${fmtLatLon(ev.lat, ev.lon)}`);
     m.addTo(this.contactLayer);
   }
   select(id) {

@@ -36,6 +36,8 @@ export function fmtDuration(s) {
 }
 export const fmt = (v, d = 1) => (v === null || v === undefined || (typeof v === 'number' && !isFinite(v)) ? '–' : Number(v).toFixed(d));
 export const km = (m) => fmt(m / 1000, 2);
+// a position as the operator reads it: 50.30818° N, 4.13693° W
+export const fmtLatLon = (lat, lon, d = 5) => `${Math.abs(lat).toFixed(d)}° ${lat >= 0 ? 'N' : 'S'}, ${Math.abs(lon).toFixed(d)}° ${lon >= 0 ? 'E' : 'W'}`;
 
 let noticeTimer = null;
 export function notice(text, kind = 'info') {
