@@ -154,6 +154,55 @@ test('the event log: threat chatter collapsed, repeats folded, chips by kind, ro
   assert.ok(shown.some((r) => r.k === 'threat'), 'every kind back');
 });
 
+test('after the end: vehicles back on deck show no stale depth, speed, link or threat; one still out says so', async () => {
+  await openReplay(S.run.id);
+  const rows = await page.evaluate(() => [...document.querySelectorAll('#vehicle-table tr[data-vehicle]')].map((r) => ({
+    v: r.dataset.vehicle, mode: r.querySelector('.mode').textContent, depth: r.querySelector('.depth').textContent, speed: r.querySelector('.speed').textContent,
+    link: r.querySelector('.link').textContent, linkBad: r.querySelector('.link').classList.contains('bad'), threat: r.querySelector('.threat').textContent })));
+  const last = await page.evaluate(() => window.shoal.run.st.player.frames.at(-1).vehicles.map((v) => ({ id: v.id, mode: v.mode })));
+  for (const r of rows) {
+    const mode = last.find((v) => String(v.id) === r.v).mode;
+    if (mode === 'done') assert.deepEqual([r.mode, r.depth, r.speed, r.link, r.threat, r.linkBad], ['recovered', '–', '–', '–', '–', false], `vehicle ${r.v} back on deck`);
+    else assert.match(r.mode, /^(ended in|adrift)/, `vehicle ${r.v} still out when the run ended: "${r.mode}", not "${mode}" as if flying`);
+  }
+  assert.ok(rows.some((r) => r.mode === 'recovered'));
+  await page.click('#vehicle-table tr[data-vehicle="2"]');
+  await page.locator('#vehicle-vars').waitFor();
+  assert.doesNotMatch(await page.locator('#vehicle-vars').innerText(), /Leader heard|Depth/, 'no link ages or depth for a vehicle on deck');
+  await shot('run-05-ended-vehicles');
+});
+
+test('an aborted run: shown as aborted, with what was flown, and no commands once it has ended', async () => {
+  const r = await api('POST', `/api/plans/${S.plan}/runs`, { seed: 4, time_scale: 150, rate_hz: 2 });
+  const id = r.json.id;
+  await page.goto(`${base}/#/runs`);
+  await screenReady('#/runs');
+  await page.evaluate((i) => { location.hash = `#/runs/${i}`; }, id);
+  await screenReady(`#/runs/${id}`);
+  assert.equal(await page.locator('#run-mode').innerText(), 'live');
+  await page.waitForFunction(() => document.querySelector('#run-state').textContent === 'running' && Number(document.querySelector('#frames').textContent) > 3, null, { timeout: 30000 });
+  await page.click('#vehicle-table tr[data-vehicle="2"]');
+  await page.locator('#send-home').waitFor();
+  await page.waitForFunction(() => !document.querySelector('#send-home').disabled);
+  await page.click('#group-commands button:has-text("Abort")'); // the confirm is accepted
+  await page.waitForFunction(() => document.querySelector('#run-state').textContent === 'aborted', null, { timeout: 60000 });
+  const run = (await api('GET', `/api/runs/${id}`)).json;
+  assert.equal(run.state, 'finished', 'the server calls it finished…');
+  assert.equal(run.summary.finished, true);
+  assert.ok(run.summary.lanes_done < run.summary.lanes_total);
+  assert.equal(await page.locator('#run-state').getAttribute('title'), "the server's state: finished");
+  await page.locator('#summary-table').waitFor();
+  const outcome = await page.locator('#summary-table tr:has(th:text-is("Outcome")) td').innerText();
+  assert.match(outcome, /^aborted at \d+:\d\d:\d\d: every vehicle sent home — \d+ of \d+ lanes flown, [\d.]+ % covered$/, '…the post says what happened');
+  assert.equal(await page.locator('#summary-table th:text-is("Finished")').count(), 0, 'no "Finished: yes"');
+  assert.ok(await page.locator('#send-home').isDisabled(), 'Send home is off once the run has ended');
+  assert.equal(await page.locator('#group-commands button:not([disabled])').count(), 0, 'and the group commands');
+  await shot('run-06-aborted');
+  // and so in its replay
+  await openReplay(id);
+  assert.equal(await page.locator('#run-state').innerText(), 'aborted');
+});
+
 test('no console errors on the run screens', () => {
   assert.deepEqual(problems, []);
 });

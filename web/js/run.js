@@ -115,6 +115,7 @@ export async function enterRun(ctx, params) {
     st.events.push(e);
     if (st.events.length > EVENT_CAP) st.events.splice(0, st.events.length - EVENT_CAP);
     log.count(e);
+    if (e.kind === 'recovered') { recoveredT.set(e.vehicle, e.t_s); if (st.live) showVehicleRows(st.lastFrame); }
     if (!st.live) return;
     if (e.kind === 'detection' || e.kind === 'documented') { scene.contact(e); addContact(e); }
     if (render) log.append([e]);
@@ -134,28 +135,65 @@ export async function enterRun(ctx, params) {
     $('#sim-time', panel).textContent = fmtDuration(fr.t_s);
     $('#frames', panel).textContent = st.frames;
     if (fr.coverage_fraction !== undefined) $('#coverage', panel).textContent = `${fmt(100 * fr.coverage_fraction, 1)} %`;
+    showVehicleRows(fr);
+    if (st.follow && st.sel) { const p = scene.position(st.sel); if (p) map.panTo(p, { animate: false }); }
+    if (st.sel) updateVehiclePanel();
+  }
+  // the run is over and this is its last frame (live, or the replay at its end)
+  const atEnd = () => !['queued', 'running', 'paused'].includes(st.state) && (st.live || player.idx >= player.frames.length);
+  // a vehicle out of the water (recovered, or on deck before launch) has no depth, speed,
+  // link or threat to show; at the end of a run one still out is adrift or was stopped
+  function vehicleMode(v) {
+    if (v.mode === 'done' || recovered(v)) return 'recovered';
+    if (v.mode === 'deck') return 'on deck';
+    if (atEnd() && v.mode !== 'adrift') return `${st.state === 'stopped' ? 'stopped' : 'ended'} in ${v.mode}`;
+    return v.mode;
+  }
+  // a "recovered" event may come after the last frame that shows the vehicle
+  const recoveredT = new Map();
+  const recovered = (v) => recoveredT.has(v.id) && (st.live || recoveredT.get(v.id) <= st.t + 1e-6);
+  const outOfWater = (v) => v.mode === 'done' || v.mode === 'deck' || recovered(v);
+  function showVehicleRows(fr) {
+    if (!fr) return;
     for (const v of fr.vehicles) {
       const row = panel.querySelector(`#vehicle-table tr[data-vehicle="${v.id}"]`);
       if (!row) continue;
-      row.querySelector('.mode').textContent = v.mode;
-      row.querySelector('.depth').textContent = `${fmt(v.depth_m, 1)} m`;
-      row.querySelector('.speed').textContent = `${fmt(v.u_mps, 2)}`;
+      const dry = outOfWater(v);
+      row.classList.toggle('dry', dry);
+      row.querySelector('.mode').textContent = vehicleMode(v);
+      row.querySelector('.depth').textContent = dry ? '–' : `${fmt(v.depth_m, 1)} m`;
+      row.querySelector('.speed').textContent = dry ? '–' : `${fmt(v.u_mps, 2)}`;
       row.querySelector('.battery').textContent = `${fmt(v.battery_wh, 0)} Wh`;
-      const age = v.id === 1 ? v.post?.age_s : v.leader_age_s;
+      const age = dry ? undefined : v.id === 1 ? v.post?.age_s : v.leader_age_s;
       const link = row.querySelector('.link');
       link.textContent = age === undefined || age === null || age < 0 ? '–' : `${fmt(age, 0)} s`;
-      link.className = `link ${age < 0 || age === undefined ? '' : age <= 20 ? 'ok' : age <= 90 ? 'warn' : 'bad'}`;
+      link.className = `link ${age === null || age < 0 || age === undefined ? '' : age <= 20 ? 'ok' : age <= 90 ? 'warn' : 'bad'}`;
       const th = row.querySelector('.threat');
-      th.textContent = v.threat; th.className = `threat thr-${v.threat}`;
+      th.textContent = dry ? '–' : v.threat; th.className = `threat thr-${dry ? 'none' : v.threat}`;
     }
-    if (st.follow && st.sel) { const p = scene.position(st.sel); if (p) map.panTo(p, { animate: false }); }
-    if (st.sel) updateVehiclePanel();
+  }
+  // what became of the run, from what the server says: its state, the summary's figures
+  // and the events (an abort reaches the vehicles as a "command" event; the run then
+  // "finishes" when all are home, with most of the plan undone)
+  function outcome() {
+    const s = st.summary, state = st.state;
+    const abort = st.events.find((e) => (e.kind === 'command' || e.kind === 'sent') && /abort/.test(e.text || ''));
+    const lanes = s && s.lanes_total ? `${s.lanes_done} of ${s.lanes_total} lanes flown` : '';
+    const cov = s ? `${fmt(100 * s.coverage_fraction, 1)} % covered` : '';
+    const tail = [lanes, cov].filter(Boolean).join(', ');
+    if (state === 'failed') return { word: 'failed', cls: 'failed', text: `failed${run.error ? `: ${run.error}` : ''}` };
+    if (state === 'stopped') return { word: 'stopped', cls: 'stopped', text: `stopped by the operator${tail ? ` — ${tail}` : ''}` };
+    if (state !== 'finished') return { word: state, cls: state, text: state };
+    if (abort) return { word: 'aborted', cls: 'failed', text: `aborted at ${fmtDuration(abort.t_s)}: every vehicle sent home${tail ? ` — ${tail}` : ''}` };
+    if (s && !s.finished) return { word: 'ended', cls: 'stopped', text: `the time ran out before every vehicle was back${tail ? ` — ${tail}` : ''}` };
+    if (s && s.lanes_total && s.lanes_done < s.lanes_total) return { word: 'finished short', cls: 'paused', text: `every vehicle back, the plan not all flown — ${tail}` };
+    return { word: 'finished', cls: 'finished', text: `the plan flown and every vehicle back${tail ? ` — ${tail}` : ''}` };
   }
   function showSummary(s) {
     if (!s) return;
     st.summary = s;
     fill($('#run-summary', panel), h('h4', {}, 'Summary'), h('table', { class: 'kv', id: 'summary-table' },
-      [['Duration', `${fmtDuration(s.duration_s)} (planned ${fmtDuration(s.planned_duration_s)})`], ['Finished', s.finished ? 'yes' : 'no'],
+      [['Duration', `${fmtDuration(s.duration_s)} (planned ${fmtDuration(s.planned_duration_s)})`], ['Outcome', outcome().text],
         ['Recovered / adrift', `${s.vehicles_recovered} / ${s.vehicles_adrift}`], ['Coverage', `${fmt(100 * s.coverage_fraction, 2)} %`],
         ['Objects found', `${s.contacts_detected} of ${s.objects_placed} (${s.contacts_documented} documented, ${s.false_alarms} false alarms)`],
         ['pod achieved / expected', `${fmt(s.pod_achieved, 3)} / ${fmt(s.pod_expected, 3)}`], ['Closest approach', `${fmt(s.min_separation_m, 1)} m · ${s.collisions} collisions · ${s.floor_contacts} floor contacts`],
@@ -165,9 +203,15 @@ export async function enterRun(ctx, params) {
   }
   function setState(s) {
     st.state = s;
-    const b = $('#run-state', panel);
-    b.textContent = s; b.className = `badge state-${s}`;
+    const b = $('#run-state', panel), o = outcome();
+    b.textContent = o.word; b.className = `badge state-${o.cls}`;
+    b.title = `the server's state: ${s}`;
     renderTransport();
+    // commands only to a flying run: the vehicle panel's buttons follow the state
+    const can = st.live && s === 'running';
+    $$('#vehicle-panel button.cmd', panel).forEach((x) => { x.disabled = !can || (x.dataset.flying === '1' && outOfWater(st.lastFrame?.vehicles.find((v) => v.id === st.sel) || {})); });
+    showVehicleRows(st.lastFrame);
+    if (st.summary) showSummary(st.summary);
   }
 
   // -- transport: live controls or the replay player --
@@ -283,12 +327,13 @@ export async function enterRun(ctx, params) {
     const v = st.sel;
     if (!v) { box.replaceChildren(); return; }
     const canCommand = st.live && st.state === 'running';
+    const lastV = st.lastFrame?.vehicles.find((x) => x.id === v);
     fill(box, h('div', { class: 'card', id: 'vehicle-card' },
       h('h4', {}, h('span', { class: 'swatch', style: { background: vehicleColour(v - 1) } }), ` Vehicle ${v}${v === 1 ? ' (leader)' : ''}`,
         h('button', { class: 'small', id: 'follow', onclick: () => setFollow(!st.follow) }, st.follow ? 'following' : 'follow')),
       h('table', { class: 'kv', id: 'vehicle-vars' }),
       st.live ? [
-        h('div', { class: 'toolbar write' }, h('button', { disabled: !canCommand, onclick: () => command({ command: 'return', vehicle: v }) }, 'Send home')),
+        h('div', { class: 'toolbar write' }, h('button', { id: 'send-home', class: 'cmd', dataset: { flying: '1' }, disabled: !canCommand || (lastV && outOfWater(lastV)), onclick: () => command({ command: 'return', vehicle: v }) }, 'Send home')),
         h('details', { id: 'gains-box', class: 'write' }, h('summary', {}, 'Autopilot gains'), h('div', { id: 'gains' }, 'Loading…')),
         h('details', { id: 'teleop-box', class: 'write' }, h('summary', {}, 'Tele-operation'), teleopForm(v, canCommand)),
         h('details', { id: 'waypoints-box', class: 'write' }, h('summary', {}, 'Remaining waypoints'), waypointForm(v, canCommand))] : null));
@@ -301,8 +346,9 @@ export async function enterRun(ctx, params) {
     const f = st.lastFrame.vehicles.find((x) => x.id === st.sel);
     if (!f) return;
     const sp = (x, d, u) => (x === null || x === undefined ? '–' : `${fmt(x, d)} ${u}`);
-    const rows = [
-      ['Mode', f.mode, ''], ['Heading', `${fmt(f.heading_deg, 1)}°`, f.heading_sp_deg !== undefined ? sp(f.heading_sp_deg, 1, '°') : ''],
+    // out of the water: what was flown and what is left, not the last depth or link ages
+    const rows = outOfWater(f) ? [['Mode', vehicleMode(f), ''], ['Position', fmtLatLon(f.lat, f.lon), ''], ['Battery', `${fmt(f.battery_wh, 0)} Wh`, `${fmt(f.energy_wh, 0)} Wh used`], ['Plan progress τ', fmtDuration(f.tau_s), '']] : [
+      ['Mode', vehicleMode(f), ''], ['Heading', `${fmt(f.heading_deg, 1)}°`, f.heading_sp_deg !== undefined ? sp(f.heading_sp_deg, 1, '°') : ''],
       ['Depth', `${fmt(f.depth_m, 2)} m`, f.depth_sp_m !== undefined ? sp(f.depth_sp_m, 2, 'm') : ''],
       ['Speed', `${fmt(f.u_mps, 2)} m/s`, f.speed_sp_mps !== undefined ? sp(f.speed_sp_mps, 2, 'm/s') : ''],
       ['Altitude', `${fmt(f.altitude_m, 1)} m`, `${fmt(mission.requirements.altitude_m, 1)} m`],
@@ -327,7 +373,7 @@ export async function enterRun(ctx, params) {
       await command({ command: 'gains', vehicle: v, gains: out });
     } }, h('table', { class: 'gains' }, h('tr', {}, h('th', {}, 'loop'), Object.keys(gains[loops[0]] || {}).map((k) => h('th', {}, k))),
       loops.map((l) => h('tr', {}, h('th', {}, l), Object.entries(gains[l]).map(([k, x]) => h('td', {}, h('input', { type: 'number', step: 'any', min: 0, name: `${l}.${k}`, value: x, dataset: { field: `gains.${l}.${k}` } })))))),
-    h('button', { type: 'submit', disabled: !canCommand }, 'Send gains')));
+    h('button', { type: 'submit', class: 'cmd', disabled: !canCommand }, 'Send gains')));
   }
   function teleopForm(v, canCommand) {
     const lim = st.limits || { rudder_deg: 13, stern_deg: 13, rpm: 1500 };
@@ -339,7 +385,7 @@ export async function enterRun(ctx, params) {
       slider('rudder', 'Rudder', -Math.floor(lim.rudder_deg * 2) / 2, Math.floor(lim.rudder_deg * 2) / 2, Math.round(f.rudder_deg || 0), '°'),
       slider('stern', 'Stern plane', -Math.floor(lim.stern_deg * 2) / 2, Math.floor(lim.stern_deg * 2) / 2, Math.round(f.stern_deg || 0), '°'),
       slider('rpm', 'Propeller', 0, Math.floor(lim.rpm / 10) * 10, Math.min(Math.floor(lim.rpm / 10) * 10, Math.round((f.rpm || 0) / 10) * 10), 'rpm'),
-      h('div', { class: 'toolbar' }, h('button', { type: 'submit', disabled: !canCommand }, 'Take control / send'), h('button', { type: 'button', disabled: !canCommand, onclick: () => command({ command: 'auto', vehicle: v }) }, 'Back to autopilot')));
+      h('div', { class: 'toolbar' }, h('button', { type: 'submit', class: 'cmd', disabled: !canCommand }, 'Take control / send'), h('button', { type: 'button', class: 'cmd', disabled: !canCommand, onclick: () => command({ command: 'auto', vehicle: v }) }, 'Back to autopilot')));
   }
   function waypointForm(v, canCommand) {
     const list = h('ol', { id: 'waypoint-list' });
@@ -363,7 +409,7 @@ export async function enterRun(ctx, params) {
         h('button', { id: 'wp-add', onclick: () => { st.wpMode = !st.wpMode; map.getContainer().classList.toggle('picking', st.wpMode); notice(st.wpMode ? 'Click the map to add waypoints' : 'Waypoint clicks off'); } }, 'Add on the map'),
         h('button', { id: 'wp-remaining', title: 'The corners of the legs it has left, as planned, to edit', onclick: () => { loadRemaining(v); redraw(); } }, 'Its remaining plan'),
         h('button', { onclick: () => { st.waypoints = []; redraw(); } }, 'Clear'),
-        h('button', { disabled: !canCommand, onclick: async () => { if (!st.waypoints.length) return notice('Add waypoints first', 'error'); if (await command({ command: 'waypoints', vehicle: v, waypoints: st.waypoints.map((w) => ({ lon: w.lon, lat: w.lat, depth_m: w.depth_m })) })) { st.wpMode = false; map.getContainer().classList.remove('picking'); } } }, 'Send waypoints')),
+        h('button', { class: 'cmd', disabled: !canCommand, onclick: async () => { if (!st.waypoints.length) return notice('Add waypoints first', 'error'); if (await command({ command: 'waypoints', vehicle: v, waypoints: st.waypoints.map((w) => ({ lon: w.lon, lat: w.lat, depth_m: w.depth_m })) })) { st.wpMode = false; map.getContainer().classList.remove('picking'); } } }, 'Send waypoints')),
       list);
   }
   // The vehicle's legs still ahead of it (plan time after its progress τ), as planned
@@ -463,6 +509,7 @@ export async function enterRun(ctx, params) {
       });
       const evs = loadEvents();
       await evs;
+      setState(run.state); // the outcome reads the events (an abort)
       evReady = true; // with the events in, the parts so far, then each as it comes
       queue([]);
       await track;
