@@ -161,6 +161,89 @@ test('drawing ignores the graticule: no snapping onto its lines, no handles on t
   assert.equal(await page.evaluate(() => window.shoal.map.pm.getGlobalOptions().snappable), true);
 });
 
+test('a rename shows in the area list and on the map at once', async () => {
+  const { base } = servers[0];
+  await page.goto(`${base}/#/missions/1`);
+  await screenReady('#/missions/1');
+  await page.click('button.tab[data-tab="areas"]');
+  await page.click('#area-list li >> nth=0');
+  await page.locator('#area-form').waitFor();
+  await page.fill('[data-field="areas.features[0].properties.name"]', 'u-bank');
+  await page.press('[data-field="areas.features[0].properties.name"]', 'Tab');
+  await page.fill('[data-field="areas.features[0].properties.hydrology.depth_m"]', '32');
+  await page.press('[data-field="areas.features[0].properties.hydrology.depth_m"]', 'Tab');
+  await page.waitForFunction(() => /^u-bank · priority \d+ · 32 m/.test(document.querySelector('#area-list li').textContent));
+  assert.equal(await page.evaluate(() => window.shoal.editor.doc().areas.features[0].properties.name), 'u-bank');
+  const tip = await page.evaluate(() => { let t = ''; window.shoal.map.eachLayer((l) => { if (l._shoal?.kind === 'area' && l._shoal.index === 0) t = l.getTooltip().getContent(); }); return t; });
+  assert.equal(tip, 'area "u-bank"');
+  await shot('ed-04-renamed-in-list');
+  answers.push(true); // leave without saving
+  await page.goto(`${base}/#/missions`);
+  await screenReady('#/missions');
+});
+
+test('drawing: a corner that would cross the outline is refused with a word; the area keeps its corners', async () => {
+  const { base } = servers[0];
+  await page.goto(`${base}/#/missions/new`);
+  await screenReady('#/missions/new');
+  await page.evaluate(() => { const m = window.shoal.map; m.setView([50.31, -4.16], 15, { animate: false }); });
+  await page.click('button.tab[data-tab="areas"]');
+  const box = await page.locator('#map').boundingBox();
+  const cx = box.x + box.width / 2, cy = box.y + box.height / 2;
+  await page.click('#draw-area');
+  const corner = async (dx, dy) => {
+    const n = await page.locator('.leaflet-marker-pane .marker-icon').count();
+    await page.mouse.click(cx + dx, cy + dy);
+    await page.waitForFunction((k) => document.querySelectorAll('.leaflet-marker-pane .marker-icon').length > k, n);
+  };
+  await corner(-150, -100);
+  await corner(150, 100);
+  await corner(150, -100);
+  // across the first edge: Geoman will not take it
+  const n = await page.locator('.leaflet-marker-pane .marker-icon').count();
+  await page.mouse.move(cx - 140, cy + 90);
+  await page.mouse.click(cx - 150, cy + 100);
+  await page.waitForFunction(() => /cross itself/.test(document.querySelector('#notice').textContent) && !document.querySelector('#notice').hidden);
+  assert.equal(await page.locator('.leaflet-marker-pane .marker-icon').count(), n, 'not added');
+  await shot('ed-05-self-crossing-refused');
+  await corner(0, -200);
+  await page.mouse.click(cx - 150, cy - 100);
+  await page.locator('#area-list li').first().waitFor();
+  assert.equal(await page.evaluate(() => window.shoal.editor.doc().areas.features[0].geometry.coordinates[0].length), 5, 'four corners and the closing one');
+});
+
+test('the form: a name of only spaces refused before saving, the server\'s problems in words that wrap, and errors left on their screen', async () => {
+  const { base } = servers[0];
+  // (the area drawn by the test before is still there, unsaved)
+  await page.click('#area-list li');
+  await page.locator('#area-form').waitFor();
+  await page.fill('[data-field="areas.features[0].properties.name"]', '    ');
+  await page.press('[data-field="areas.features[0].properties.name"]', 'Tab');
+  await page.click('#save');
+  await page.locator('.error-box').waitFor();
+  assert.match(await page.locator('.error-box').innerText(), /Before saving 1 problem[\s\S]*area "1" › name: an area needs a name/);
+  assert.match(await page.locator('[data-field="areas.features[0].properties.name"] ~ .field-error').innerText(), /not only spaces/);
+  assert.equal(await page.evaluate(() => location.hash), '#/missions/new', 'not created');
+  // a problem the server finds: its path read as words
+  await page.fill('[data-field="areas.features[0].properties.name"]', 'north-spit');
+  await page.press('[data-field="areas.features[0].properties.name"]', 'Tab');
+  await page.fill('[data-field="areas.features[0].properties.hydrology.depth_m"]', '-5');
+  await page.press('[data-field="areas.features[0].properties.hydrology.depth_m"]', 'Tab');
+  await page.click('#save');
+  await page.waitForFunction(() => /The server found/.test(document.querySelector('.error-box')?.textContent || ''));
+  const boxText = await page.locator('.error-box').innerText();
+  assert.match(boxText, /area "north-spit" › hydrology › water depth/);
+  assert.doesNotMatch(boxText, /features\[0\]/, 'no raw JSON path');
+  assert.equal(await page.locator('.error-box').evaluate((b) => b.scrollWidth <= b.clientWidth + 1), true, 'nothing overflows the box');
+  await shot('ed-06-errors-in-words');
+  assert.equal(await page.locator('#notice.error').isVisible(), true);
+  answers.push(true); // leave without saving
+  await page.click('header nav a[href="#/runs"]');
+  await screenReady('#/runs');
+  assert.equal(await page.locator('#notice').isHidden(), true, 'the editor\'s error toast stayed with the editor');
+  await shot('ed-07-next-screen-no-stale-toast');
+});
+
 test('no console errors in the editor', () => {
   assert.deepEqual(problems, []);
 });

@@ -3,7 +3,7 @@
 // #/plans/ID, #/runs, #/runs/ID, #/relays, #/relays/NAME, #/identify). A screen's enter() returns
 // the function that takes its layers, timers and sockets down again.
 import { get, auth, withToken } from './api.js';
-import { $, notice, readFile } from './ui.js';
+import { $, notice, clearNotice, readFile } from './ui.js';
 import { createMap } from './map.js';
 import { enterList, enterEditor } from './missions.js';
 import { enterPlan } from './plan.js';
@@ -109,6 +109,7 @@ async function main() {
       history.replaceState(null, '', shown); // stay: the address goes back without a new route
       return;
     }
+    if (shown !== location.hash) clearNotice();
     shown = location.hash;
     guard = null;
     const my = ++seq;

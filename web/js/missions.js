@@ -134,7 +134,7 @@ export async function enterEditor(ctx, params) {
     const lyr = L.geoJSON(feat, { style: kind === 'area' ? AREA_STYLE : EXCL_STYLE }).getLayers()[0];
     if (!lyr) return null;
     lyr._shoal = { kind, index: i };
-    lyr.bindTooltip(kind === 'area' ? (feat.properties?.name || `area ${i + 1}`) : `exclusion: ${feat.properties?.name || i + 1}`, { sticky: true });
+    lyr.bindTooltip(shapeName(kind, i, feat), { sticky: true });
     lyr.on('click', () => { select(kind, i); });
     return lyr;
   }
@@ -221,7 +221,14 @@ export async function enterEditor(ctx, params) {
     syncFromLayers();
   };
   const onEdit = () => syncFromLayers();
+  // Geoman refuses a corner that would make the outline cross itself (its hint line turns
+  // red) without a word: say why the click did nothing
   const onMapClick = (e) => {
+    const poly = map.pm.Draw.Polygon;
+    if (poly && poly.enabled() && poly._doesSelfIntersect) {
+      notice('That corner would make the outline cross itself, so it was not added: put it where the red line turns back to its normal colour', 'warn');
+      return;
+    }
     if (!pickLaunch) return;
     pickLaunch = false;
     map.getContainer().classList.remove('picking');
@@ -290,8 +297,9 @@ export async function enterEditor(ctx, params) {
     renderHeader();
     const rest = showFieldErrors(panel, st.errors);
     if (st.errors.length) {
-      errs.append(h('div', { class: 'error-box' }, h('strong', {}, `The server found ${st.errors.length} problem${st.errors.length > 1 ? 's' : ''}`),
-        h('ul', {}, st.errors.map((er) => h('li', {}, h('a', { href: '#', onclick: (ev) => { ev.preventDefault(); gotoField(er.field); } }, h('code', {}, er.field || '(document)')), ': ', er.message)))));
+      const who = st.errors.local ? 'Before saving' : 'The server found';
+      errs.append(h('div', { class: 'error-box' }, h('strong', {}, `${who} ${st.errors.length} problem${st.errors.length > 1 ? 's' : ''}`),
+        h('ul', {}, st.errors.map((er) => h('li', {}, h('a', { href: '#', title: er.field || '', onclick: (ev) => { ev.preventDefault(); gotoField(er.field); } }, fieldLabel(doc(), er.field)), ': ', er.message)))));
     }
     return rest;
   }
@@ -304,7 +312,23 @@ export async function enterEditor(ctx, params) {
     const input = panel.querySelector(`[data-field="${CSS.escape(f)}"]`);
     if (input) input.focus();
   }
-  const F = (spec, base) => field(doc(), base, spec, markDirty);
+  // a change to an area's name, priority or depth shows in the list and on the map at once
+  const F = (spec, base) => field(doc(), base, spec, (path, v) => {
+    if (spec.type === 'text' && typeof v === 'string' && v !== v.trim()) { setPath(doc(), path, v.trim()); }
+    markDirty();
+    if (/^(areas|exclusions)\.features\[\d+\]\.properties\./.test(path)) refreshShapeList();
+  });
+  function refreshShapeList() {
+    for (const [id, make] of [['area-list', areaList], ['exclusion-list', exclusionList]]) {
+      const el = $(`#${id}`, panel), fresh = make();
+      if (el && fresh) el.replaceWith(fresh);
+    }
+    layers.eachLayer((l) => {
+      if (!l._shoal) return;
+      const f = doc()[l._shoal.kind === 'area' ? 'areas' : 'exclusions']?.features[l._shoal.index];
+      if (f) l.setTooltipContent(shapeName(l._shoal.kind, l._shoal.index, f));
+    });
+  }
 
   function generalTab() {
     return [
@@ -327,19 +351,26 @@ export async function enterEditor(ctx, params) {
       h('label', { class: 'check', title: 'While drawing or dragging, a vertex within 15 px of another shape\'s vertex or edge jumps onto it' },
         h('input', { type: 'checkbox', id: 'snap', checked: snapOn(), onchange: (e) => { localStorage.setItem('shoal.snap', e.target.checked ? 'on' : 'off'); map.pm.setGlobalOptions({ snappable: e.target.checked }); } }), ' Snap to shapes'));
   }
-  function areasTab() {
+  function areaList() {
     const d = doc();
-    const areaErr = (i) => st.errors.some((e) => e.field.startsWith(`areas.features[${i}]`));
+    const areaErr = (i) => st.errors.some((e) => (e.field || '').startsWith(`areas.features[${i}]`));
     const items = (d.areas?.features || []).map((f, i) => h('li', {
       class: `${st.sel?.kind === 'area' && st.sel.index === i ? 'selected' : ''}${areaErr(i) ? ' has-error' : ''}`,
       onclick: () => { select('area', i); const l = layers.getLayers().find((x) => x._shoal?.kind === 'area' && x._shoal.index === i); if (l) map.fitBounds(l.getBounds().pad(0.3)); },
     }, h('span', { class: 'swatch area' }), f.properties?.name || `area ${i + 1}`, h('span', { class: 'muted' }, ` · priority ${f.properties?.priority ?? 1} · ${f.properties?.hydrology?.depth_m ?? '?'} m`),
     f.geometry?.coordinates?.length > 1 ? h('span', { class: 'muted' }, ` · ${f.geometry.coordinates.length - 1} hole(s)`) : null));
-    const excl = (d.exclusions?.features || []).map((f, i) => h('li', {
+    return items.length ? h('ul', { class: 'pick', id: 'area-list' }, items) : null;
+  }
+  function exclusionList() {
+    const excl = (doc().exclusions?.features || []).map((f, i) => h('li', {
       class: st.sel?.kind === 'exclusion' && st.sel.index === i ? 'selected' : '', onclick: () => select('exclusion', i),
     }, h('span', { class: 'swatch excl' }), f.properties?.name || `exclusion ${i + 1}`));
-    const out = [drawButtons(), h('h4', {}, 'Search areas'), items.length ? h('ul', { class: 'pick', id: 'area-list' }, items) : h('p', { class: 'help' }, 'None yet: draw one on the map.'),
-      h('h4', {}, 'Exclusion zones'), excl.length ? h('ul', { class: 'pick' }, excl) : h('p', { class: 'help' }, 'None.')];
+    return excl.length ? h('ul', { class: 'pick', id: 'exclusion-list' }, excl) : null;
+  }
+  function areasTab() {
+    const d = doc();
+    const out = [drawButtons(), h('h4', {}, 'Search areas'), areaList() || h('p', { class: 'help' }, 'None yet: draw one on the map.'),
+      h('h4', {}, 'Exclusion zones'), exclusionList() || h('p', { class: 'help' }, 'None.')];
     if (st.sel?.kind === 'area' && d.areas.features[st.sel.index]) {
       const i = st.sel.index, base = `areas.features[${i}].properties`;
       out.push(h('div', { class: 'card', id: 'area-form' }, h('h4', {}, 'Selected area'),
@@ -430,7 +461,22 @@ export async function enterEditor(ctx, params) {
   }
 
   // -- actions --
+  // what the server would refuse or accept wrongly, told before sending: names of only spaces
+  function localProblems() {
+    const d = doc(), out = [];
+    const blank = (v) => typeof v !== 'string' || v.trim() === '';
+    if (blank(d.name)) out.push({ field: 'name', message: 'a name needs a letter or a digit, not only spaces' });
+    (d.areas?.features || []).forEach((f, i) => { if (blank(f.properties?.name)) out.push({ field: `areas.features[${i}].properties.name`, message: 'an area needs a name with a letter or a digit, not only spaces' }); });
+    return out;
+  }
   async function save() {
+    const local = localProblems();
+    if (local.length) {
+      st.errors = Object.assign(local, { local: true });
+      renderPanel();
+      notice(`Not saved: ${local.length} problem(s), shown next to their fields`, 'error');
+      return false;
+    }
     try {
       if (st.id === null) {
         const r = await post('/api/missions', doc());
@@ -545,3 +591,45 @@ ${feats.map(pm).join('\n')}</Document></kml>`;
 }
 
 export function slug(s) { return String(s || 'mission').toLowerCase().replace(/[^a-z0-9]+/g, '-').replace(/^-|-$/g, '').slice(0, 60) || 'mission'; }
+
+// what the editor calls a shape (its list, tooltips, errors)
+function shapeName(kind, i, feat) {
+  const n = feat?.properties?.name;
+  return kind === 'area' ? `area "${n || i + 1}"` : `exclusion zone "${n || i + 1}"`;
+}
+const KEY_WORDS = {
+  depth_m: 'water depth', speed_mps: 'speed', toward_deg: 'direction', sound_speed_mps: 'sound speed', sea_state: 'sea state',
+  range_m: 'range', altitude_m: 'altitude', pod: 'probability of detection', overlap: 'overlap', energy_reserve: 'energy reserve',
+  max_duration_h: 'time limit', nadir_gap_m: 'nadir gap', margin_m: 'margin', cruise_speed_mps: 'cruise speed', endurance_wh: 'endurance',
+  hotel_w: 'hotel load', payload_w: 'payload', count: 'number of vehicles', expected_count: 'expected count', size_m: 'size',
+  current_profile: 'current profile', sound_speed_profile: 'sound-speed profile', transit_hydrology: 'transit hydrology',
+  requirements: 'survey', fleet: 'fleet', objects: 'object', origin: 'origin', launch: 'launch point', lat: 'latitude', lon: 'longitude',
+  geometry: 'outline', name: 'name', priority: 'priority', hydrology: 'hydrology', current: 'current', bottom: 'bottom', reason: 'reason',
+  class: 'class', detectability: 'detectability', areas: 'areas', sensor: 'sensor', formation: 'formation', vehicle: 'vehicle model',
+};
+// "areas.features[0].properties.hydrology.depth_m" as the operator reads it:
+// area "east-bank" › hydrology › water depth
+export function fieldLabel(d, path) {
+  if (!path) return 'the mission';
+  const parts = [];
+  let rest = path;
+  const shape = /^(areas|exclusions)\.features\[(\d+)\]\.?/.exec(rest);
+  if (shape) {
+    const i = Number(shape[2]);
+    parts.push(shapeName(shape[1] === 'areas' ? 'area' : 'exclusion', i, d?.[shape[1]]?.features?.[i]));
+    rest = rest.slice(shape[0].length).replace(/^properties\.?/, '');
+  }
+  const ring = /^geometry\.coordinates\[(\d+)\](?:\[(\d+)\])?/.exec(rest);
+  if (ring) {
+    parts.push(Number(ring[1]) === 0 ? 'outline' : `hole ${ring[1]}`);
+    if (ring[2] !== undefined) parts.push(`corner ${Number(ring[2]) + 1}`);
+    rest = rest.slice(ring[0].length).replace(/^\.?/, '');
+  }
+  for (const seg of rest.split('.').filter(Boolean)) {
+    const m = /^([^[]+)((?:\[\d+\])*)$/.exec(seg) || [seg, seg, ''];
+    const idx = [...m[2].matchAll(/\[(\d+)\]/g)].map((x) => Number(x[1]) + 1);
+    const word = KEY_WORDS[m[1]] || m[1].replace(/_/g, ' ');
+    parts.push(idx.length ? `${word} ${idx.join('.')}` : word);
+  }
+  return parts.join(' › ');
+}

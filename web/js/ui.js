@@ -49,6 +49,13 @@ export function notice(text, kind = 'info') {
   noticeTimer = setTimeout(() => { el.hidden = true; }, kind === 'error' ? 9000 : 4000);
 }
 
+// A screen left: its errors and warnings go with it (a message about the move itself,
+// "Created mission 3", stays)
+export function clearNotice() {
+  const el = document.getElementById('notice');
+  if (el && !el.hidden && /\b(error|warn)\b/.test(el.className)) { el.hidden = true; clearTimeout(noticeTimer); }
+}
+
 // Reads and writes a value at a dotted path with [i] indices ("areas.features[2].properties.name").
 export function pathParts(path) {
   return path.replace(/\[(\d+)\]/g, '.$1').split('.').filter((p) => p !== '');
