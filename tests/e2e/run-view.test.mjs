@@ -203,6 +203,46 @@ test('an aborted run: shown as aborted, with what was flown, and no commands onc
   assert.equal(await page.locator('#run-state').innerText(), 'aborted');
 });
 
+test('the plots: chosen by chips, side by side and readable, ticks, a legend that reads under the cursor, zoom and a pop-out', async () => {
+  await page.evaluate(() => localStorage.removeItem('shoal.plots.sep,rudder,rpm,depth,speed,nav'));
+  await openReplay(S.run.id);
+  assert.equal(await page.locator('#plots .plot').count(), 3, 'three at first');
+  for (const b of await page.locator('#plots .plot canvas').evaluateAll((cs) => cs.map((c) => c.getBoundingClientRect()).map((r) => ({ w: r.width, h: r.height })))) {
+    assert.ok(b.w >= 250 && b.h >= 150, `a plot ${b.w} × ${b.h} px`);
+  }
+  const ticks = await page.evaluate(() => window.shoal.run.plots.charts.filter((c) => c.u).map((c) => c.u.axes[1]._splits?.length || 0));
+  assert.ok(ticks.every((n) => n >= 3), `three or more y ticks on each (${ticks})`);
+  // the legend: each vehicle by its colour, and the values under the cursor
+  const depth = page.locator('#plots .plot[data-chart="depth"]');
+  assert.match(await depth.locator('.u-legend').innerText(), /time[\s\S]*1[\s\S]*2[\s\S]*3/);
+  const over = await depth.locator('.u-over').boundingBox();
+  await page.mouse.move(over.x + over.width * 0.4, over.y + over.height / 2);
+  await page.waitForFunction(() => /\d:\d\d:\d\d/.test(document.querySelector('#plots .plot[data-chart="depth"] .u-legend .u-series:first-child .u-value').textContent));
+  const v1 = await depth.locator('.u-legend .u-series:nth-child(2) .u-value').innerText();
+  assert.match(v1, /^-?\d+(\.\d+)?$/, `vehicle 1's depth under the cursor (${v1})`);
+  await shot('run-07-plots-hover');
+  // zoom with the wheel, all again with a double click
+  const span = () => page.evaluate(() => { const u = window.shoal.run.plots.charts.find((c) => c.spec.key === 'depth').u; return u.scales.x.max - u.scales.x.min; });
+  const all = await span();
+  await page.mouse.wheel(0, -300);
+  await page.waitForFunction((a) => { const u = window.shoal.run.plots.charts.find((c) => c.spec.key === 'depth').u; return u.scales.x.max - u.scales.x.min < a * 0.95; }, all);
+  await page.mouse.dblclick(over.x + over.width * 0.4, over.y + over.height / 2);
+  await page.waitForFunction((a) => { const u = window.shoal.run.plots.charts.find((c) => c.spec.key === 'depth').u; return u.scales.x.max - u.scales.x.min >= a * 0.99; }, all);
+  assert.ok((await span()) >= all * 0.99);
+  // another variable
+  await page.click('#plots .plot-choice .chip[data-chart="rudder"]');
+  await page.waitForFunction(() => document.querySelectorAll('#plots .plot').length === 4);
+  // full size
+  await depth.locator('.pop-out').click();
+  await page.locator('.plot-pop canvas').first().waitFor();
+  const big = await page.locator('.plot-pop canvas').first().boundingBox();
+  assert.ok(big.width > 1200 && big.height > 500, `the pop-out is large (${big.width} × ${big.height})`);
+  await shot('run-08-plot-pop-out');
+  await page.keyboard.press('Escape');
+  await page.waitForFunction(() => !document.querySelector('.plot-pop'));
+  await page.click('#plots .plot-choice .chip[data-chart="rudder"]');
+});
+
 test('no console errors on the run screens', () => {
   assert.deepEqual(problems, []);
 });

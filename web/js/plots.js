@@ -1,8 +1,11 @@
 // plots.js — the run's time series with uPlot, after seed 000 Figs. 2.12–2.14: the
 // distance of each vehicle to its neighbour (the leader, for a follower) and the
-// control action (rudder, rpm), plus depth, speed and navigation error. Buffers are
-// capped: past the cap every other old sample is dropped, so a long run keeps its
-// shape at a bounded cost. Redraws are batched to a few per second.
+// control action (rudder, rpm), plus depth, speed and navigation error. The operator
+// chooses which show (chips; three by default, side by side), each with axis ticks, a
+// legend that reads the values under the cursor, zoom (drag, wheel) and pan
+// (Shift+wheel), and a full-size pop-out. Buffers are capped: past the cap every other
+// old sample is dropped, so a long run keeps its shape at a bounded cost. Redraws are
+// batched to a few per second.
 /* global uPlot */
 import { vehicleColour, distanceM } from './map.js';
 
@@ -17,44 +20,171 @@ export const CHARTS = [
   { key: 'nav', title: 'Navigation error (m)', get: (v) => (isFinite(v.est_lat) ? distanceM(v.lon, v.lat, v.est_lon, v.est_lat) : null) },
 ];
 
+const DEFAULT_SHOWN = ['sep', 'depth', 'speed'];
+const fmtT = (s) => `${Math.floor(s / 3600)}:${String(Math.floor((s % 3600) / 60)).padStart(2, '0')}:${String(Math.floor(s % 60)).padStart(2, '0')}`;
+
+// The x range zoomed by the wheel about the cursor, panned with Shift+wheel; a drag
+// zooms to the dragged span, a double click shows everything again (uPlot's own).
+function wheelZoom(onZoom) {
+  return {
+    hooks: {
+      ready: (u) => {
+        u.over.addEventListener('wheel', (e) => {
+          e.preventDefault();
+          const { min, max } = u.scales.x;
+          if (min === null || max === null || !(max > min)) return;
+          const span = max - min;
+          let lo, hi;
+          if (e.shiftKey) { const d = (e.deltaY > 0 ? 0.15 : -0.15) * span; lo = min + d; hi = max + d; } else {
+            const at = u.posToVal(e.offsetX, 'x'), k = e.deltaY > 0 ? 1.25 : 0.8;
+            lo = at - (at - min) * k; hi = at + (max - at) * k;
+          }
+          const all = u.data[0];
+          if (all.length) { lo = Math.max(lo, all[0]); hi = Math.min(hi, all[all.length - 1]); }
+          if (hi - lo > 1) { u.setScale('x', { min: lo, max: hi }); onZoom(true); }
+        }, { passive: false });
+        u.over.addEventListener('dblclick', () => onZoom(false));
+      },
+      setSelect: (u) => { if (u.select.width > 2) onZoom(true); },
+    },
+  };
+}
+
 export class Plots {
+  // opts.charts: the charts to choose from (CHARTS); opts.shown: the keys shown at first.
+  // The choice is kept in the browser.
   constructor(el, nVehicles, opts = {}) {
     this.el = el;
     this.n = nVehicles;
+    this.specs = opts.charts || CHARTS;
     this.charts = [];
     this.data = [];
     this.dirty = false;
     this.selected = 0;
+    this.zoomed = new Set();
+    this.pop = null;
+    const kept = (localStorage.getItem(`shoal.plots.${this.specs.map((c) => c.key).join(',')}`) || '').split(',').filter((k) => this.specs.some((c) => c.key === k));
+    this.shown = new Set(kept.length ? kept : opts.shown || this.specs.filter((c) => DEFAULT_SHOWN.includes(c.key)).map((c) => c.key));
+    if (!this.shown.size) this.specs.slice(0, 3).forEach((c) => this.shown.add(c.key));
     el.replaceChildren();
-    for (const c of opts.charts || CHARTS) {
-      const box = document.createElement('div');
-      box.className = 'plot';
-      box.dataset.chart = c.key;
-      el.append(box);
-      const series = [{}];
-      for (let k = 0; k < nVehicles; k++) series.push({ label: `${k + 1}`, stroke: vehicleColour(k), width: 1.2, spanGaps: true });
-      if (c.sp) series.push({ label: 'set-point', stroke: '#000', width: 1, dash: [4, 3], spanGaps: true });
-      const d = series.map(() => []);
-      const u = new uPlot({
-        title: c.title, width: 300, height: 150, series, legend: { show: false },
-        scales: { x: { time: false }, y: c.invert ? { dir: -1 } : {} },
-        axes: [{ values: (u_, vals) => vals.map((s) => `${Math.floor(s / 3600)}:${String(Math.floor((s % 3600) / 60)).padStart(2, '0')}`) }, { size: 52 }],
-        cursor: { drag: { x: true, y: false } },
-      }, d, box);
-      this.charts.push({ spec: c, u, box });
-      this.data.push(d);
-    }
-    this.resize();
+    this.bar = document.createElement('div');
+    this.bar.className = 'plot-choice';
+    this.grid = document.createElement('div');
+    this.grid.className = 'plot-grid';
+    el.append(this.bar, this.grid);
+    this.specs.forEach((c, ci) => {
+      const b = document.createElement('button');
+      b.className = 'chip';
+      b.dataset.chart = c.key;
+      b.textContent = c.title.replace(/ \(.*\)$/, '');
+      b.title = `Show or hide: ${c.title}`;
+      b.onclick = () => this.toggle(c.key);
+      this.bar.append(b);
+      this.data.push(this.emptyData());
+      this.charts.push({ spec: c, index: ci, u: null, box: null });
+    });
+    this.layout();
     this.ro = new ResizeObserver(() => this.resize());
     this.ro.observe(el);
     this.timer = setInterval(() => this.flush(), 400);
   }
-  destroy() { clearInterval(this.timer); this.ro.disconnect(); this.charts.forEach((c) => c.u.destroy()); this.el.replaceChildren(); }
+  emptyData() { return Array.from({ length: this.n + 1 + 1 }, () => []); }
+  series(c) {
+    const s = [{ label: 'time', value: (u, v) => (v === null || v === undefined ? '–' : fmtT(v)) }];
+    for (let k = 0; k < this.n; k++) s.push({ label: `${k + 1}`, stroke: vehicleColour(k), width: 1.4, spanGaps: true, value: (u, v) => (v === null || v === undefined ? '–' : v.toFixed(Math.abs(v) >= 100 ? 0 : Math.abs(v) >= 10 ? 1 : 2)) });
+    s.push({ label: 'set-point', stroke: '#000', width: 1, dash: [4, 3], spanGaps: true, show: !!c.sp });
+    return s;
+  }
+  make(c, box, width, height) {
+    return new uPlot({
+      width, height, series: this.series(c.spec), legend: { show: true, live: true },
+      scales: { x: { time: false }, y: c.spec.invert ? { dir: -1 } : {} },
+      axes: [{ space: 60, values: (u_, vals) => vals.map((v) => fmtT(v).replace(/:\d\d$/, '')), grid: { stroke: '#eef1f4' } },
+        { size: 50, space: 24, grid: { stroke: '#eef1f4' } }],
+      cursor: { drag: { x: true, y: false }, focus: { prox: 16 } },
+      focus: { alpha: 0.35 },
+      plugins: [wheelZoom((on) => { if (on) this.zoomed.add(c.spec.key); else this.zoomed.delete(c.spec.key); })],
+    }, this.data[c.index], box);
+  }
+  // the shown charts, side by side, each with its title and pop-out button
+  layout() {
+    for (const c of this.charts) if (c.u) { c.u.destroy(); c.u = null; }
+    this.grid.replaceChildren();
+    this.bar.querySelectorAll('.chip').forEach((b) => { const on = this.shown.has(b.dataset.chart); b.classList.toggle('on', on); b.setAttribute('aria-pressed', String(on)); });
+    const list = this.charts.filter((c) => this.shown.has(c.spec.key));
+    this.grid.style.gridTemplateColumns = `repeat(${Math.max(1, list.length)}, minmax(0, 1fr))`;
+    for (const c of list) {
+      const box = document.createElement('div');
+      box.className = 'plot';
+      box.dataset.chart = c.spec.key;
+      const head = document.createElement('div');
+      head.className = 'plot-head';
+      const t = document.createElement('span');
+      t.textContent = c.spec.title;
+      const pop = document.createElement('button');
+      pop.className = 'small pop-out';
+      pop.title = 'Full size (Esc closes)';
+      pop.textContent = '⤢';
+      pop.onclick = () => this.popOut(c);
+      head.append(t, pop);
+      const body = document.createElement('div');
+      body.className = 'plot-body';
+      box.append(head, body);
+      this.grid.append(box);
+      c.box = body;
+      c.u = this.make(c, body, 300, 120);
+    }
+    this.resize();
+  }
+  toggle(key) {
+    if (this.shown.has(key)) { if (this.shown.size > 1) this.shown.delete(key); } else this.shown.add(key);
+    localStorage.setItem(`shoal.plots.${this.specs.map((c) => c.key).join(',')}`, [...this.shown].join(','));
+    this.layout();
+  }
+  popOut(c) {
+    this.closePop();
+    const wrap = document.createElement('div');
+    wrap.className = 'plot-pop';
+    wrap.dataset.chart = c.spec.key;
+    const card = document.createElement('div');
+    card.className = 'card';
+    const head = document.createElement('div');
+    head.className = 'plot-head';
+    const t = document.createElement('strong');
+    t.textContent = c.spec.title;
+    const help = document.createElement('span');
+    help.className = 'muted';
+    help.textContent = ' · drag: zoom · wheel: zoom · Shift+wheel: pan · double-click: all';
+    const close = document.createElement('button');
+    close.className = 'small';
+    close.textContent = 'Close';
+    close.onclick = () => this.closePop();
+    head.append(t, help, close);
+    const body = document.createElement('div');
+    card.append(head, body);
+    wrap.append(card);
+    wrap.addEventListener('click', (e) => { if (e.target === wrap) this.closePop(); });
+    document.body.append(wrap);
+    const u = this.make(c, body, Math.round(window.innerWidth * 0.86), Math.round(window.innerHeight * 0.62));
+    this.onKey = (e) => { if (e.key === 'Escape') this.closePop(); };
+    document.addEventListener('keydown', this.onKey);
+    this.pop = { c, u, wrap };
+  }
+  closePop() {
+    if (!this.pop) return;
+    this.pop.u.destroy(); this.pop.wrap.remove();
+    document.removeEventListener('keydown', this.onKey);
+    this.zoomed.delete(this.pop.c.spec.key);
+    this.pop = null;
+  }
+  destroy() { clearInterval(this.timer); this.ro.disconnect(); this.closePop(); this.charts.forEach((c) => c.u && c.u.destroy()); this.el.replaceChildren(); }
   resize() {
     for (const c of this.charts) {
-      // uPlot's height is the canvas and axes; its title and legend sit outside it
-      const w = c.box.clientWidth || 300, extra = 26;
-      c.u.setSize({ width: w, height: Math.max(60, (c.box.clientHeight || 160) - extra) });
+      if (!c.u) continue;
+      // uPlot's height is the canvas and axes; the legend sits below it
+      const legend = c.u.root.querySelector('.u-legend');
+      const w = c.box.clientWidth || 300, extra = (legend ? legend.offsetHeight : 20) + 4;
+      c.u.setSize({ width: w, height: Math.max(80, (c.box.clientHeight || 160) - extra) });
     }
   }
   setSelected(k) { this.selected = k; }
@@ -70,11 +200,9 @@ export class Plots {
         const y = v && v.mode !== 'deck' ? spec.get(v) : null;
         d[k + 1].push(y === undefined ? null : y);
       }
-      if (spec.sp) {
-        const v = byId[this.selected + 1];
-        const y = v ? spec.sp(v) : null;
-        d[this.n + 1].push(y === undefined ? null : y);
-      }
+      const sv = spec.sp ? byId[this.selected + 1] : null;
+      const sy = sv ? spec.sp(sv) : null;
+      d[this.n + 1].push(sy === undefined ? null : sy);
       if (cap && d[0].length > CAP) {
         const half = d[0].length - CAP / 2;
         for (const arr of d) {
@@ -99,6 +227,8 @@ export class Plots {
   flush() {
     if (!this.dirty) return;
     this.dirty = false;
-    this.charts.forEach((c, i) => c.u.setData(this.data[i]));
+    // a chart the operator zoomed keeps its range as data comes
+    this.charts.forEach((c, i) => { if (c.u) c.u.setData(this.data[i], !this.zoomed.has(c.spec.key)); });
+    if (this.pop) this.pop.u.setData(this.data[this.pop.c.index], !this.zoomed.has(this.pop.c.spec.key));
   }
 }

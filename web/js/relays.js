@@ -51,7 +51,7 @@ export async function enterRelay(ctx, params) {
   function show(t, fixes) {
     const vs = fixes.map((f) => ({ ...f, id: idOf(f.vehicle), mode: 'relay' }));
     scene.update(t, vs);
-    if (!plots || plots.n < names.length) { if (plots) plots.destroy(); plots = new Plots($('#plots', bottom), Math.max(1, names.length), { charts }); }
+    if (!plots || plots.n < names.length) { if (plots) plots.destroy(); plots = new Plots($('#plots', bottom), Math.max(1, names.length), { charts, shown: charts.map((c) => c.key) }); }
     if (t0 === null) t0 = t;
     plots.push(t - t0, vs);
     count += fixes.length;
