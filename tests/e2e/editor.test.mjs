@@ -51,6 +51,26 @@ after(async () => {
   if (dir) rmSync(dir, { recursive: true, force: true });
 });
 
+test('first open: the demo mission\'s areas drawn and in view, and what to do next', async () => {
+  const { base } = servers[0];
+  await page.goto(`${base}/`);
+  await screenReady('#/missions');
+  await page.waitForFunction(() => document.querySelectorAll('.leaflet-overlay-pane path.leaflet-interactive[stroke="#1565c0"]').length >= 3);
+  const doc = (await (await fetch(`${base}/api/missions/1`)).json()).document;
+  const inView = await page.evaluate((fc) => {
+    const b = window.shoal.map.getBounds();
+    return fc.features.every((f) => f.geometry.coordinates[0].every(([lon, lat]) => b.contains([lat, lon])));
+  }, doc.areas);
+  assert.ok(inView, 'the map is fitted to the areas');
+  const hint = await page.locator('#first-steps').innerText();
+  assert.match(hint, /What next[\s\S]*Open Plymouth approaches[\s\S]*Plan ▶[\s\S]*Start run/);
+  await shot('ed-00-first-open');
+  // an area on the map opens its mission
+  const p = await page.locator('.leaflet-overlay-pane path.leaflet-interactive[stroke="#1565c0"]').first().boundingBox();
+  await page.mouse.click(p.x + p.width / 2, p.y + p.height / 2);
+  await screenReady('#/missions/1');
+});
+
 test('unsaved work: moving to another screen asks first, and staying keeps it', async () => {
   const { base } = servers[0];
   await unsavedMission(base);

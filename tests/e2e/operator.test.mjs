@@ -86,6 +86,8 @@ test('the missions list shows the demo mission', async () => {
 
 test('the map: the local chart where it has tiles, a coastline GeoJSON loaded from a file', async () => {
   const { z, x, y } = CHART_TILE;
+  // the list fits the map to the demo's areas: back to the chart's one zoom level
+  await page.evaluate((zz) => { window.shoal.map.setView([50.31, -4.16], zz, { animate: false }); }, z);
   const sel = `.leaflet-tile-pane img[src*="/tiles/${z}/${x}/${y}?"]`;
   await page.waitForFunction((s) => { const i = document.querySelector(s); return i && i.complete && i.naturalWidth === 256; }, sel);
   const blanks = await page.evaluate(() => [...document.querySelectorAll('.leaflet-tile-pane img')].filter((i) => i.complete && i.naturalWidth === 1).length);

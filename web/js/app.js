@@ -105,6 +105,7 @@ async function main() {
 
   let leave = null, seq = 0, shown = null;
   async function route() {
+    if (!location.hash) history.replaceState(null, '', '#/missions'); // the first screen, by name
     if (shown !== null && location.hash !== shown && !mayLeave()) {
       history.replaceState(null, '', shown); // stay: the address goes back without a new route
       return;

@@ -22,17 +22,55 @@ export async function enterList(ctx) {
     h('div', { class: 'toolbar' },
       h('a', { class: 'button primary write', href: '#/missions/new', id: 'new-mission' }, 'New mission'),
       h('button', { class: 'write', onclick: () => importDocument(ctx) }, 'Import mission JSON…')),
-    h('div', { id: 'mission-list' }, 'Loading…'));
+    h('div', { id: 'mission-list' }, 'Loading…'),
+    h('div', { id: 'first-steps' }));
   ctx.setMapMode('plain');
-  await renderList(ctx);
-  return () => {};
+  const layer = L.featureGroup().addTo(ctx.map);
+  const data = await renderList(ctx);
+  if (data) await drawMissions(ctx, layer, data.missions);
+  return () => layer.remove();
+}
+
+// The missions' areas on the map (the newest twenty), each shape opening its mission,
+// the map fitted to them; and a word on what to do next.
+async function drawMissions(ctx, layer, missions) {
+  const hint = $('#first-steps', ctx.panel);
+  const shown = missions.slice(0, 20);
+  const docs = await Promise.all(shown.map((m) => get(`/api/missions/${m.id}`).then((r) => r.document).catch(() => null)));
+  docs.forEach((d, k) => {
+    if (!d) return;
+    const m = shown[k], open = () => { location.hash = `#/missions/${m.id}`; };
+    const g = L.featureGroup().addTo(layer), areas = [];
+    L.geoJSON(d.areas, { style: AREA_STYLE, pmIgnore: true }).eachLayer((l) => {
+      l.bindTooltip(`${m.name}: ${l.feature.properties?.name || 'area'} — click to open`, { sticky: true });
+      l.on('click', open);
+      g.addLayer(l);
+      areas.push(l);
+    });
+    if (d.exclusions) L.geoJSON(d.exclusions, { style: EXCL_STYLE, interactive: false, pmIgnore: true }).addTo(g);
+    if (d.launch) L.marker([d.launch.lat, d.launch.lon], { interactive: false, keyboard: false, pmIgnore: true, icon: L.divIcon({ className: 'launch-icon', html: '⚓', iconSize: [24, 24], iconAnchor: [12, 12] }) }).addTo(g);
+    const row = ctx.panel.querySelector(`#mission-list tr[data-id="${m.id}"]`);
+    if (row) {
+      row.addEventListener('mouseenter', () => areas.forEach((l) => l.setStyle(AREA_SELECTED)));
+      row.addEventListener('mouseleave', () => areas.forEach((l) => l.setStyle(AREA_STYLE)));
+    }
+  });
+  if (layer.getBounds().isValid()) ctx.map.fitBounds(layer.getBounds().pad(0.1), { animate: false });
+  const first = missions[0];
+  fill(hint, h('div', { class: 'card hint' }, h('h4', {}, 'What next'),
+    first ? h('ol', {},
+      h('li', {}, 'Open ', h('a', { href: `#/missions/${first.id}` }, first.name), ' (or click its areas on the map) to see and edit its search areas, exclusion zones and survey settings.'),
+      h('li', {}, h('strong', {}, 'Plan ▶'), ' in the editor lays out the lanes for the fleet and checks time and energy.'),
+      h('li', {}, 'On the plan, ', h('strong', {}, 'Start run'), ' flies it in the simulator; ', h('a', { href: '#/runs' }, 'Runs'), ' has the live and stored ones.'),
+      h('li', { class: 'write' }, h('a', { href: '#/missions/new' }, 'New mission'), ' draws one from scratch on the map.'))
+      : h('p', {}, h('a', { href: '#/missions/new', class: 'write' }, 'New mission'), ' draws the search areas on the map; or import a mission document (JSON).')));
 }
 
 async function renderList(ctx) {
   const box = $('#mission-list', ctx.panel);
   let data;
-  try { data = await get('/api/missions?limit=200'); } catch (e) { box.textContent = e.message; return; }
-  if (!data.missions.length) { fill(box, h('p', {}, 'No missions yet: start a new one, or import a mission document.')); return; }
+  try { data = await get('/api/missions?limit=200'); } catch (e) { box.textContent = e.message; return null; }
+  if (!data.missions.length) { fill(box, h('p', {}, 'No missions yet: start a new one, or import a mission document.')); return data; }
   fill(box, h('table', { class: 'list' },
     h('thead', {}, h('tr', {}, h('th', {}, 'Mission'), h('th', {}, 'Rev.'), h('th', {}, 'Updated'), h('th', {}))),
     h('tbody', {}, data.missions.map((m) => h('tr', { dataset: { id: m.id } },
@@ -43,6 +81,7 @@ async function renderList(ctx) {
         h('button', { class: 'write', title: 'Copy as a new mission', onclick: () => duplicate(ctx, m.id) }, 'Duplicate'),
         h('button', { class: 'danger write', title: 'Delete with its plans and runs', onclick: () => remove(ctx, m) }, 'Delete')))))),
   h('p', { class: 'muted' }, `${data.total} mission${data.total === 1 ? '' : 's'}`));
+  return data;
 }
 
 async function duplicate(ctx, id) {
