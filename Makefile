@@ -70,7 +70,12 @@ deps:
 # web/vendor/, which shoald serves with the rest of web/.
 WEB_VENDOR := web/vendor
 web: $(WEB_VENDOR)/.stamp
-$(WEB_VENDOR)/.stamp: package-lock.json
+# a fresh clone has no node_modules: npm ci first (as deploy/install-deps.sh does), or
+# say what is missing; npm writes node_modules/.package-lock.json after the install
+node_modules/.package-lock.json: package-lock.json
+	@command -v npm >/dev/null 2>&1 || { echo "make web: npm is not installed; run deploy/install-deps.sh (Node.js, npm and the pinned front-end libraries)" >&2; exit 1; }
+	npm ci --no-audit --no-fund --loglevel=error || { echo "make web: npm ci failed (offline?): the libraries come from the npm registry at the versions package-lock.json pins; run deploy/install-deps.sh where the registry is reachable" >&2; exit 1; }
+$(WEB_VENDOR)/.stamp: package-lock.json node_modules/.package-lock.json
 	@mkdir -p $(WEB_VENDOR)/images
 	cp node_modules/leaflet/dist/leaflet.js node_modules/leaflet/dist/leaflet.css $(WEB_VENDOR)/
 	cp node_modules/leaflet/dist/images/*.png $(WEB_VENDOR)/images/
