@@ -264,6 +264,49 @@ test('the form: a name of only spaces refused before saving, the server\'s probl
   await shot('ed-07-next-screen-no-stale-toast');
 });
 
+test('map tools: the cursor\'s position, a distance and bearing measured, each area\'s name and km² on the map', async () => {
+  const { base } = servers[0];
+  answers.push(true);
+  await page.goto(`${base}/#/missions/1`);
+  await screenReady('#/missions/1');
+  // every area labelled with its surface, as the editor computes it on the sphere
+  const labels = await page.locator('.area-label').allInnerTexts();
+  const doc = (await (await fetch(`${base}/api/missions/1`)).json()).document;
+  assert.equal(labels.length, doc.areas.features.length);
+  for (const f of doc.areas.features) assert.ok(labels.some((t) => t.startsWith(`${f.properties.name} · `) && / · \d+\.\d{2,3} km²$/.test(t)), `${f.properties.name} labelled (${labels})`);
+  // the cursor readout: where the mouse is, in degrees and minutes, or decimal on a click
+  const box = await page.locator('#map').boundingBox();
+  const at = { x: box.x + box.width * 0.7, y: box.y + box.height * 0.3 };
+  await page.mouse.move(at.x, at.y);
+  const want = await page.evaluate(([x, y]) => { const m = window.shoal.map, r = m.getContainer().getBoundingClientRect(); const ll = m.containerPointToLatLng([x - r.x, y - r.y]); return [ll.lat, ll.lng]; }, [at.x, at.y]);
+  await page.waitForFunction(() => /°\d\d\.\d{3}′[NS] \d+°\d\d\.\d{3}′[EW]/.test(document.querySelector('#cursor-pos').textContent));
+  const ddm = await page.locator('#cursor-pos').innerText();
+  const m = /(\d+)°(\d\d\.\d{3})′([NS]) (\d+)°(\d\d\.\d{3})′([EW])/.exec(ddm);
+  const lat = (Number(m[1]) + Number(m[2]) / 60) * (m[3] === 'S' ? -1 : 1), lon = (Number(m[4]) + Number(m[5]) / 60) * (m[6] === 'W' ? -1 : 1);
+  assert.ok(Math.abs(lat - want[0]) < 1e-4 && Math.abs(lon - want[1]) < 1e-4, `${ddm} is the cursor's ${want}`);
+  await page.click('#cursor-pos');
+  assert.match(await page.locator('#cursor-pos').innerText(), /^-?\d+\.\d{6}, -?\d+\.\d{6}$/);
+  await page.click('#cursor-pos');
+  // measure: two legs; the total is the sum of their great-circle lengths
+  await page.click('#measure');
+  const p = [[0.3, 0.5], [0.6, 0.5], [0.6, 0.8]].map(([fx, fy]) => ({ x: box.x + box.width * fx, y: box.y + box.height * fy }));
+  for (const q of p) await page.mouse.click(q.x, q.y);
+  await page.waitForFunction(() => window.shoal.map.measured?.legs === 2);
+  const lls = await page.evaluate((pts) => { const m = window.shoal.map, r = m.getContainer().getBoundingClientRect(); return pts.map((q) => m.containerPointToLatLng([q.x - r.x, q.y - r.y])); }, p);
+  const hav = (a, b) => { const r = Math.PI / 180, dl = (b.lat - a.lat) * r, dn = (b.lng - a.lng) * r; const x = Math.sin(dl / 2) ** 2 + Math.cos(a.lat * r) * Math.cos(b.lat * r) * Math.sin(dn / 2) ** 2; return 2 * 6371008.8 * Math.asin(Math.sqrt(x)); };
+  const total = hav(lls[0], lls[1]) + hav(lls[1], lls[2]);
+  const shown = await page.locator('.measure-label').allInnerTexts();
+  assert.equal(shown.length, 2);
+  assert.match(shown[0], /^[\d.]+ (m|km) · 09\d°$/, `the first leg runs east (${shown[0]})`);
+  assert.match(shown[1], /· 18\d°\ntotal ([\d.]+) (m|km)$/);
+  const [, n, unit] = /total ([\d.]+) (m|km)/.exec(shown[1]);
+  assert.ok(Math.abs(Number(n) * (unit === 'km' ? 1000 : 1) - total) < 15, `total ${shown[1]} ≈ ${total.toFixed(0)} m`);
+  assert.equal(await page.evaluate(() => window.shoal.editor.st.dirty), false, 'measuring is not an edit');
+  await shot('ed-08-measure-and-area-labels');
+  await page.keyboard.press('Escape');
+  await page.waitForFunction(() => !document.querySelector('.measure-label'));
+});
+
 test('no console errors in the editor', () => {
   assert.deepEqual(problems, []);
 });

@@ -204,6 +204,7 @@ test('an aborted run: shown as aborted, with what was flown, and no commands onc
 });
 
 test('the plots: chosen by chips, side by side and readable, ticks, a legend that reads under the cursor, zoom and a pop-out', async () => {
+  await page.goto(`${base}/#/runs`); // (a page of the post: about:blank has no storage)
   await page.evaluate(() => localStorage.removeItem('shoal.plots.sep,rudder,rpm,depth,speed,nav'));
   await openReplay(S.run.id);
   assert.equal(await page.locator('#plots .plot').count(), 3, 'three at first');
@@ -241,6 +242,30 @@ test('the plots: chosen by chips, side by side and readable, ticks, a legend tha
   await page.keyboard.press('Escape');
   await page.waitForFunction(() => !document.querySelector('.plot-pop'));
   await page.click('#plots .plot-choice .chip[data-chart="rudder"]');
+});
+
+test('the run\'s layers on and off: trails, swaths, links, planned legs, contacts (kept for the next run opened)', async () => {
+  await page.goto(`${base}/#/runs`); // (a page of the post: about:blank has no storage)
+  await page.evaluate(() => localStorage.removeItem('shoal.runLayersOff'));
+  await openReplay(S.run.id);
+  const ctl = page.locator('#run-layers');
+  const names = await ctl.locator('label').allInnerTexts();
+  for (const n of ['Planned legs', 'Trails', 'Swaths', 'Links and estimates', 'Contacts']) assert.ok(names.some((t) => t.trim() === n), `${n} toggle (${names})`);
+  const onMap = () => page.evaluate(() => { const r = window.shoal.run.scene; return { trails: window.shoal.map.hasLayer(r.trailLayer), swaths: window.shoal.map.hasLayer(r.swathLayer), contacts: window.shoal.map.hasLayer(r.contactLayer) }; });
+  assert.deepEqual(await onMap(), { trails: true, swaths: true, contacts: true });
+  const contacts = await page.locator('.leaflet-overlay-pane path.leaflet-interactive').count();
+  await ctl.locator('label:has-text("Trails") input').uncheck();
+  await ctl.locator('label:has-text("Contacts") input').uncheck();
+  assert.deepEqual(await onMap(), { trails: false, swaths: true, contacts: false });
+  assert.ok(await page.locator('.leaflet-overlay-pane path.leaflet-interactive').count() < contacts, 'the contact markers are gone');
+  await shot('run-09-layers-toggled');
+  // the choice holds for the next run screen
+  await openReplay(S.run.id);
+  assert.deepEqual(await onMap(), { trails: false, swaths: true, contacts: false });
+  assert.equal(await page.locator('#run-layers label:has-text("Trails") input').isChecked(), false);
+  await page.locator('#run-layers label:has-text("Trails") input').check();
+  await page.locator('#run-layers label:has-text("Contacts") input').check();
+  assert.deepEqual(await onMap(), { trails: true, swaths: true, contacts: true });
 });
 
 test('no console errors on the run screens', () => {

@@ -69,6 +69,8 @@ export function createMap(el, config) {
   new ResizeObserver(() => map.invalidateSize({ pan: false })).observe(el);
   const graticule = new Graticule().addTo(map);
   L.control.scale({ imperial: false, maxWidth: 160 }).addTo(map);
+  cursorReadout().addTo(map);
+  measureTool().addTo(map);
   const bases = { 'Graticule only (offline)': L.layerGroup() };
   if (config.tiles) {
     bases['Chart (local MBTiles)'] = L.tileLayer(withToken('/tiles/{z}/{x}/{y}?blank=1'), {
@@ -111,6 +113,74 @@ export function createMap(el, config) {
   };
 }
 
+// Degrees and decimal minutes, as charts and GPS read them: 50°18.234′N
+export function fmtDDM(v, pos, neg) {
+  const a = Math.abs(v), d = Math.floor(a), m = (a - d) * 60;
+  return `${d}°${m.toFixed(3).padStart(6, '0')}′${v >= 0 ? pos : neg}`;
+}
+// The cursor's position under the map, in degrees and minutes or decimal degrees (a
+// click on it switches, kept in the browser).
+function cursorReadout() {
+  const C = L.Control.extend({
+    options: { position: 'bottomleft' },
+    onAdd(map) {
+      const el = L.DomUtil.create('div', 'cursor-readout leaflet-bar');
+      el.id = 'cursor-pos';
+      el.title = 'The cursor\'s position (click: degrees and minutes / decimal degrees)';
+      let dd = localStorage.getItem('shoal.coordFormat') === 'dd', last = null;
+      const show = () => {
+        if (!last) { el.textContent = '–'; return; }
+        el.textContent = dd ? `${last.lat.toFixed(6)}, ${last.lng.toFixed(6)}` : `${fmtDDM(last.lat, 'N', 'S')} ${fmtDDM(last.lng, 'E', 'W')}`;
+      };
+      map.on('mousemove', (e) => { last = e.latlng; show(); });
+      L.DomEvent.on(el, 'click', (e) => { L.DomEvent.stop(e); dd = !dd; localStorage.setItem('shoal.coordFormat', dd ? 'dd' : 'ddm'); show(); });
+      L.DomEvent.disableClickPropagation(el);
+      show();
+      return el;
+    },
+  });
+  return new C();
+}
+// Distance and bearing: clicks on the map lay a line, each leg and the total labelled
+// (metres or km, and the bearing, true); the button or Esc ends it.
+function measureTool() {
+  const C = L.Control.extend({
+    options: { position: 'topleft' },
+    onAdd(map) {
+      const bar = L.DomUtil.create('div', 'leaflet-bar measure-control');
+      const a = L.DomUtil.create('a', '', bar);
+      a.href = '#'; a.id = 'measure'; a.title = 'Measure distance and bearing (click points; Esc or this button ends)'; a.setAttribute('role', 'button');
+      a.innerHTML = '<svg width="18" height="18" viewBox="0 0 18 18" style="vertical-align:middle"><path d="M2 12 L12 2 L16 6 L6 16 Z" fill="none" stroke="#333" stroke-width="1.4"/><path d="M5 9 l2 2 M7 7 l1.5 1.5 M9 5 l2 2 M11 3 l1.5 1.5" stroke="#333" stroke-width="1.2"/></svg>';
+      const layer = L.layerGroup();
+      let pts = [], on = false;
+      const fmtLen = (m) => (m >= 1000 ? `${(m / 1000).toFixed(2)} km` : `${m.toFixed(0)} m`);
+      const redraw = () => {
+        layer.clearLayers();
+        if (!pts.length) return;
+        L.polyline(pts, { color: '#000', weight: 2, dashArray: '6 4', interactive: false, pmIgnore: true, snapIgnore: true }).addTo(layer);
+        let total = 0;
+        pts.forEach((p, k) => {
+          L.circleMarker(p, { radius: 3, color: '#000', weight: 1.5, fillColor: '#fff', fillOpacity: 1, interactive: false, pmIgnore: true, snapIgnore: true }).addTo(layer);
+          if (!k) return;
+          const d = distanceM(pts[k - 1].lng, pts[k - 1].lat, p.lng, p.lat);
+          total += d;
+          const b = bearingDeg([pts[k - 1].lng, pts[k - 1].lat], [p.lng, p.lat]);
+          L.marker(p, { interactive: false, keyboard: false, pmIgnore: true, icon: L.divIcon({ className: 'measure-label', html: `${fmtLen(d)} · ${b.toFixed(0).padStart(3, '0')}°${k > 1 ? `<br>total ${fmtLen(total)}` : ''}`, iconSize: null, iconAnchor: [-6, 8] }) }).addTo(layer);
+        });
+        map.measured = { total, legs: pts.length - 1 };
+      };
+      const click = (e) => { pts.push(e.latlng); redraw(); };
+      const key = (e) => { if (e.key === 'Escape') stop(); };
+      function start() { on = true; pts = []; map.measured = { total: 0, legs: 0 }; layer.addTo(map); map.on('click', click); document.addEventListener('keydown', key); a.classList.add('active'); map.getContainer().classList.add('picking'); }
+      function stop() { on = false; map.off('click', click); document.removeEventListener('keydown', key); a.classList.remove('active'); map.getContainer().classList.remove('picking'); layer.clearLayers(); layer.remove(); }
+      L.DomEvent.on(a, 'click', (e) => { L.DomEvent.stop(e); if (on) stop(); else start(); });
+      L.DomEvent.disableClickPropagation(bar);
+      return bar;
+    },
+  });
+  return new C();
+}
+
 // A vehicle: an arrow pointing along its heading, ringed by its threat level.
 export function vehicleIcon(i, headingDeg, threat, label, selected) {
   const c = vehicleColour(i);
@@ -136,6 +206,24 @@ export function bearingDeg(a, b) {
   const y = Math.sin((b[0] - a[0]) * r) * Math.cos(b[1] * r);
   const x = Math.cos(a[1] * r) * Math.sin(b[1] * r) - Math.sin(a[1] * r) * Math.cos(b[1] * r) * Math.cos((b[0] - a[0]) * r);
   return ((Math.atan2(y, x) / r) + 360) % 360;
+}
+
+// The area in m² of a GeoJSON polygon's rings ([lon, lat]; holes taken off), on the
+// sphere of the mean Earth radius.
+export function polygonAreaM2(rings) {
+  const R = 6371008.8, r = Math.PI / 180;
+  const ring = (c) => {
+    let s = 0;
+    for (let k = 0; k < c.length - 1; k++) s += (c[k + 1][0] - c[k][0]) * r * (2 + Math.sin(c[k][1] * r) + Math.sin(c[k + 1][1] * r));
+    return Math.abs((s * R * R) / 2);
+  };
+  return (rings || []).reduce((a, c, k) => a + (k ? -1 : 1) * ring(c), 0);
+}
+export const fmtArea = (m2) => `${(m2 / 1e6).toFixed(m2 >= 1e6 ? 2 : 3)} km²`;
+// A name and an area on the map, at the shape's middle.
+export const areaLabelIcon = (html) => L.divIcon({ className: 'area-label', html, iconSize: null, iconAnchor: [0, 0] });
+export function areaLabel(layer, html) {
+  return L.marker(layer.getBounds().getCenter(), { interactive: false, keyboard: false, pmIgnore: true, snapIgnore: true, icon: areaLabelIcon(html) });
 }
 
 // Distance in metres between two lon/lat points (haversine; the mean Earth radius).

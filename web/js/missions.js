@@ -8,6 +8,11 @@
 /* global L, toGeoJSON */
 import { api, get, post, ApiError } from './api.js';
 import { h, fill, $, field, showFieldErrors, notice, download, readFile, getPath, setPath } from './ui.js';
+import { polygonAreaM2, fmtArea, areaLabel, areaLabelIcon } from './map.js';
+
+const escapeHtml = (t) => String(t ?? '').replace(/[<>&"]/g, (c) => ({ '<': '&lt;', '>': '&gt;', '&': '&amp;', '"': '&quot;' }[c]));
+// an area's label on the map: its name and its surface
+const labelHtml = (f, i) => `${escapeHtml(f.properties?.name || `area ${i + 1}`)} · ${fmtArea(polygonAreaM2(f.geometry?.coordinates))}`;
 
 const AREA_STYLE = { color: '#1565c0', weight: 2, fillOpacity: 0.12 };
 const AREA_SELECTED = { color: '#0d47a1', weight: 4, fillOpacity: 0.22 };
@@ -145,6 +150,7 @@ export async function enterEditor(ctx, params) {
     tab: 'areas', sel: null, errors: [], drawKind: 'area', viewingRevision: null, vehicles: [],
   };
   const layers = L.featureGroup().addTo(map);
+  const labels = L.layerGroup().addTo(map); // names and km² (not Geoman's layers: not edited)
   let launchMarker = null, pickLaunch = false;
   try { st.vehicles = (await get('/api/vehicles')).vehicles.map((v) => v.name); } catch { st.vehicles = ['remus100']; }
 
@@ -179,7 +185,13 @@ export async function enterEditor(ctx, params) {
   }
   function drawShapes(fit) {
     layers.clearLayers();
-    (doc().areas?.features || []).forEach((f, i) => { const l = featureLayer('area', i, f); if (l) layers.addLayer(l); });
+    labels.clearLayers();
+    (doc().areas?.features || []).forEach((f, i) => {
+      const l = featureLayer('area', i, f);
+      if (!l) return;
+      layers.addLayer(l);
+      l._label = areaLabel(l, labelHtml(f, i)).addTo(labels);
+    });
     (doc().exclusions?.features || []).forEach((f, i) => { const l = featureLayer('exclusion', i, f); if (l) layers.addLayer(l); });
     highlight();
     if (launchMarker) launchMarker.remove();
@@ -366,6 +378,7 @@ export async function enterEditor(ctx, params) {
       if (!l._shoal) return;
       const f = doc()[l._shoal.kind === 'area' ? 'areas' : 'exclusions']?.features[l._shoal.index];
       if (f) l.setTooltipContent(shapeName(l._shoal.kind, l._shoal.index, f));
+      if (f && l._label) l._label.setIcon(areaLabelIcon(labelHtml(f, l._shoal.index)));
     });
   }
 
@@ -601,7 +614,7 @@ export async function enterEditor(ctx, params) {
     const feats = [...(d.areas?.features || []).map((f) => ({ ...f, properties: { ...f.properties, role: 'area' } })),
       ...(d.exclusions?.features || []).map((f) => ({ ...f, properties: { ...(f.properties || {}), role: 'exclusion' } }))];
     if (kind === 'geojson') return download(`${slug(d.name)}.geojson`, JSON.stringify({ type: 'FeatureCollection', features: feats }, null, 1), 'application/geo+json');
-    const esc = (s) => String(s ?? '').replace(/[<>&"]/g, (c) => ({ '<': '&lt;', '>': '&gt;', '&': '&amp;', '"': '&quot;' }[c]));
+    const esc = escapeHtml;
     const ring = (r) => r.map(([x, y]) => `${x},${y},0`).join(' ');
     const pm = (f) => `<Placemark><name>${esc(f.properties.name)}</name><styleUrl>#${f.properties.role}</styleUrl>
 <ExtendedData><Data name="role"><value>${f.properties.role}</value></Data>${f.properties.priority ? `<Data name="priority"><value>${f.properties.priority}</value></Data>` : ''}</ExtendedData>
@@ -625,7 +638,7 @@ ${feats.map(pm).join('\n')}</Document></kml>`;
     if (map.pm.globalCutModeEnabled && map.pm.globalCutModeEnabled()) map.pm.disableGlobalCutMode();
     window.removeEventListener('beforeunload', beforeUnload);
     delete ctx.editor;
-    layers.remove();
+    layers.remove(); labels.remove();
   };
 }
 

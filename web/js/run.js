@@ -63,7 +63,20 @@ export async function enterRun(ctx, params) {
   // the planned legs after the fit (projected once), in a task of their own, on one
   // canvas: hundreds of legs as SVG paths slow every frame of the map
   await new Promise((res) => setTimeout(res, 0));
-  drawLegs(plan, { faint: true, renderer: L.canvas({ padding: 0.3 }) }).forEach((g) => g.addTo(base));
+  const legs = L.layerGroup().addTo(map);
+  drawLegs(plan, { faint: true, renderer: L.canvas({ padding: 0.3 }) }).forEach((g) => g.addTo(legs));
+  // the run's layers, each on or off (kept in the browser)
+  const runLayers = { 'Planned legs': legs, Trails: scene.trailLayer, Swaths: scene.swathLayer, 'Links and estimates': scene.linkLayer, Contacts: scene.contactLayer };
+  const offLayers = new Set(JSON.parse(localStorage.getItem('shoal.runLayersOff') || '[]'));
+  for (const [name, l] of Object.entries(runLayers)) if (offLayers.has(name)) map.removeLayer(l);
+  const layerCtl = L.control.layers(null, runLayers, { collapsed: false, position: 'topright' }).addTo(map);
+  layerCtl.getContainer().id = 'run-layers';
+  const onOverlay = (e) => {
+    if (!(e.name in runLayers)) return;
+    if (e.type === 'overlayremove') offLayers.add(e.name); else offLayers.delete(e.name);
+    localStorage.setItem('shoal.runLayersOff', JSON.stringify([...offLayers]));
+  };
+  map.on('overlayadd overlayremove', onOverlay);
 
   // -- panel --
   fill(panel,
@@ -535,7 +548,9 @@ export async function enterRun(ctx, params) {
     map.off('dragstart', touch);
     map.getContainer().removeEventListener('wheel', touch);
     map.getContainer().classList.remove('picking');
-    plots.destroy(); scene.destroy(); base.remove(); wpLayer.remove();
+    // the toggles first: the layers going with the screen are not the operator's choice
+    map.off('overlayadd overlayremove', onOverlay); layerCtl.remove();
+    plots.destroy(); scene.destroy(); base.remove(); wpLayer.remove(); legs.remove();
     bottom.hidden = true; bottom.replaceChildren();
     ctx.setKeys(null);
   };
