@@ -307,6 +307,40 @@ test('map tools: the cursor\'s position, a distance and bearing measured, each a
   await page.waitForFunction(() => !document.querySelector('.measure-label'));
 });
 
+test('undo and redo: a drawn area, a rename and a deletion taken back and forth (Ctrl+Z, Ctrl+Y, the buttons)', async () => {
+  const { base } = servers[0];
+  answers.push(true);
+  await page.goto(`${base}/#/missions/new`);
+  await screenReady('#/missions/new');
+  await page.evaluate(() => { window.shoal.map.setView([50.31, -4.16], 15, { animate: false }); });
+  await page.click('button.tab[data-tab="areas"]');
+  assert.equal(await page.isDisabled('#undo'), true, 'nothing to undo yet');
+  await drawArea([[-150, -100], [150, -100], [150, 100], [-150, 100]]);
+  await page.locator('#area-list li').first().waitFor();
+  const areas = () => page.evaluate(() => window.shoal.editor.doc().areas.features.map((f) => f.properties.name));
+  await page.fill('[data-field="areas.features[0].properties.name"]', 'renamed');
+  await page.press('[data-field="areas.features[0].properties.name"]', 'Tab');
+  assert.deepEqual(await areas(), ['renamed']);
+  await page.click('button:has-text("Delete this area")');
+  assert.deepEqual(await areas(), []);
+  await page.locator('#map').click({ position: { x: 5, y: 300 } }); // the keys go to the page, not a field
+  await page.keyboard.press('Control+z');
+  await page.waitForFunction(() => window.shoal.editor.doc().areas.features.length === 1);
+  assert.deepEqual(await areas(), ['renamed']);
+  assert.equal(await page.locator('#area-list li').count(), 1, 'the list and the map follow');
+  await page.keyboard.press('Control+z');
+  assert.deepEqual(await areas(), ['area-1']);
+  await page.click('#undo');
+  assert.deepEqual(await areas(), []);
+  assert.equal(await page.locator('#unsaved').count(), 0, 'back to the start: nothing unsaved');
+  await page.click('#redo');
+  assert.deepEqual(await areas(), ['area-1']);
+  await page.keyboard.press('Control+y');
+  assert.deepEqual(await areas(), ['renamed']);
+  await page.locator('#unsaved').waitFor();
+  await shot('ed-09-undo-redo');
+});
+
 test('no console errors in the editor', () => {
   assert.deepEqual(problems, []);
 });

@@ -172,7 +172,33 @@ export async function enterEditor(ctx, params) {
   }
   const doc = () => st.doc;
   ctx.editor = { st, doc }; // for the browser console (and the browser tests)
-  const markDirty = () => { st.dirty = true; renderHeader(); };
+  // undo and redo: the document as it was after each change (drawn, dragged, cut, typed)
+  const hist = { past: [], future: [], now: JSON.stringify(st.doc), saved: st.dirty ? null : JSON.stringify(st.doc) };
+  const markDirty = () => {
+    const j = JSON.stringify(st.doc);
+    if (j !== hist.now) { hist.past.push(hist.now); if (hist.past.length > 100) hist.past.shift(); hist.future = []; hist.now = j; }
+    st.dirty = hist.now !== hist.saved;
+    renderHeader();
+  };
+  function travel(from, to) {
+    if (!from.length) return notice(from === hist.past ? 'Nothing to undo' : 'Nothing to redo');
+    to.push(hist.now);
+    hist.now = from.pop();
+    st.doc = JSON.parse(hist.now);
+    st.dirty = hist.now !== hist.saved;
+    if (st.sel && !doc()[st.sel.kind === 'area' ? 'areas' : 'exclusions']?.features[st.sel.index]) st.sel = null;
+    if (map.pm.globalEditModeEnabled()) map.pm.disableGlobalEditMode();
+    drawShapes(false); renderPanel();
+  }
+  const undo = () => travel(hist.past, hist.future);
+  const redo = () => travel(hist.future, hist.past);
+  const onUndoKey = (e) => {
+    if (!(e.ctrlKey || e.metaKey) || e.target.closest('input, select, textarea')) return; // a field keeps its own undo
+    const k = e.key.toLowerCase();
+    if (k === 'z' && !e.shiftKey) { e.preventDefault(); undo(); } else if (k === 'y' || (k === 'z' && e.shiftKey)) { e.preventDefault(); redo(); }
+  };
+  document.addEventListener('keydown', onUndoKey);
+  const savedNow = () => { hist.saved = JSON.stringify(st.doc); hist.now = hist.saved; };
 
   // -- map side --
   function featureLayer(kind, i, feat) {
@@ -309,6 +335,9 @@ export async function enterEditor(ctx, params) {
     const title = st.id === null ? 'New mission' : `Mission ${st.id}`;
     fill(hd, h('h2', {}, title, st.viewingRevision ? ` — revision ${st.viewingRevision}` : (st.revision ? ` · rev. ${st.revision}` : ''),
       st.dirty ? h('span', { class: 'badge warn', id: 'unsaved' }, 'unsaved') : null));
+    const u = $('#undo', panel), r = $('#redo', panel);
+    if (u) u.disabled = !hist.past.length;
+    if (r) r.disabled = !hist.future.length;
   }
   function tabButton(id, label) {
     const bad = st.errors.some((e) => tabOf(e.field) === id);
@@ -336,6 +365,8 @@ export async function enterEditor(ctx, params) {
       h('div', { class: 'toolbar' },
         h('button', { class: 'primary write', id: 'save', onclick: save, disabled: !!st.viewingRevision }, st.id === null ? 'Create' : 'Save'),
         h('button', { id: 'plan', class: 'write', onclick: plan, disabled: !!st.viewingRevision }, 'Plan ▶'),
+        h('button', { id: 'undo', title: 'Undo (Ctrl+Z)', onclick: undo, disabled: !hist.past.length }, '↶'),
+        h('button', { id: 'redo', title: 'Redo (Ctrl+Y, Ctrl+Shift+Z)', onclick: redo, disabled: !hist.future.length }, '↷'),
         h('span', { class: 'sep' }),
         h('button', { onclick: importShapes, title: 'Areas and exclusions from a GeoJSON or KML file' }, 'Import…'),
         h('button', { onclick: () => exportShapes('geojson') }, 'GeoJSON'),
@@ -539,6 +570,7 @@ export async function enterEditor(ctx, params) {
       }
       const r = await api('PUT', `/api/missions/${st.id}`, doc(), { 'If-Match': String(st.revision) });
       st.revision = r.revision; st.current = r.revision; st.dirty = false; st.errors = [];
+      savedNow();
       notice(`Saved revision ${r.revision}`);
       renderPanel();
       return true;
@@ -583,7 +615,7 @@ export async function enterEditor(ctx, params) {
         gj = toGeoJSON.kml(xml);
       } else gj = JSON.parse(f.text);
     } catch (e) { return notice(`${f.name}: ${e.message}`, 'error'); }
-    if (gj.areas && gj.fleet) { st.doc = gj; st.dirty = true; drawShapes(true); renderPanel(); return notice('Loaded the whole mission document: save to keep it'); }
+    if (gj.areas && gj.fleet) { st.doc = gj; markDirty(); drawShapes(true); renderPanel(); return notice('Loaded the whole mission document: save to keep it'); }
     const feats = gj.type === 'FeatureCollection' ? gj.features : gj.type === 'Feature' ? [gj] : [{ type: 'Feature', properties: {}, geometry: gj }];
     let na = 0, ne = 0;
     const d = doc();
@@ -637,6 +669,7 @@ ${feats.map(pm).join('\n')}</Document></kml>`;
     map.pm.disableDraw(); if (map.pm.globalEditModeEnabled()) map.pm.disableGlobalEditMode();
     if (map.pm.globalCutModeEnabled && map.pm.globalCutModeEnabled()) map.pm.disableGlobalCutMode();
     window.removeEventListener('beforeunload', beforeUnload);
+    document.removeEventListener('keydown', onUndoKey);
     delete ctx.editor;
     layers.remove(); labels.remove();
   };
