@@ -341,6 +341,39 @@ test('undo and redo: a drawn area, a rename and a deletion taken back and forth 
   await shot('ed-09-undo-redo');
 });
 
+test('the corners typed in: decimal degrees, degrees and minutes, degrees minutes seconds; nonsense refused', async () => {
+  const { base } = servers[0];
+  answers.push(true);
+  await page.goto(`${base}/#/missions/1`);
+  await screenReady('#/missions/1');
+  await page.click('button.tab[data-tab="areas"]');
+  await page.click('#area-list li >> nth=0');
+  await page.click('#vertex-table summary');
+  const ring = () => page.evaluate(() => window.shoal.editor.doc().areas.features[0].geometry.coordinates[0]);
+  const n = (await ring()).length;
+  assert.equal(await page.locator('#vertex-table tr').count(), n, 'a row per corner, and the head');
+  const lat0 = '[data-field="areas.features[0].geometry.coordinates[0][0][1]"]', lon0 = '[data-field="areas.features[0].geometry.coordinates[0][0][0]"]';
+  assert.match(await page.inputValue(lat0), /^\d+°\d\d\.\d{4}′N$/, 'shown in degrees and minutes');
+  await page.fill(lat0, '50°18.000′N');
+  await page.press(lat0, 'Tab');
+  await page.waitForFunction(() => window.shoal.editor.doc().areas.features[0].geometry.coordinates[0][0][1] === 50.3);
+  await page.fill(lon0, '4 10 30 W');
+  await page.press(lon0, 'Tab');
+  await page.waitForFunction(() => window.shoal.editor.doc().areas.features[0].geometry.coordinates[0][0][0] === -4.175);
+  let r = await ring();
+  assert.deepEqual(r[r.length - 1], [-4.175, 50.3], 'the ring stays closed');
+  const lat1 = '[data-field="areas.features[0].geometry.coordinates[0][1][1]"]';
+  await page.fill(lat1, '50.29876');
+  await page.press(lat1, 'Tab');
+  await page.waitForFunction(() => window.shoal.editor.doc().areas.features[0].geometry.coordinates[0][1][1] === 50.29876);
+  const before = JSON.stringify(await ring());
+  await page.fill(lat1, '95 N');
+  await page.press(lat1, 'Tab');
+  await page.waitForFunction((s) => /not a latitude/.test(document.querySelector(`${s} ~ .field-error`).textContent), lat1);
+  assert.equal(JSON.stringify(await ring()), before, 'nonsense changes nothing');
+  await shot('ed-10-vertex-table');
+});
+
 test('no console errors in the editor', () => {
   assert.deepEqual(problems, []);
 });

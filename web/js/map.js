@@ -114,9 +114,29 @@ export function createMap(el, config) {
 }
 
 // Degrees and decimal minutes, as charts and GPS read them: 50°18.234′N
-export function fmtDDM(v, pos, neg) {
-  const a = Math.abs(v), d = Math.floor(a), m = (a - d) * 60;
-  return `${d}°${m.toFixed(3).padStart(6, '0')}′${v >= 0 ? pos : neg}`;
+export function fmtDDM(v, pos, neg, dec = 3) {
+  const a = Math.abs(v);
+  let d = Math.floor(a), m = Number(((a - d) * 60).toFixed(dec));
+  if (m >= 60) { d += 1; m = 0; }
+  return `${d}°${m.toFixed(dec).padStart(3 + dec, '0')}′${v >= 0 ? pos : neg}`;
+}
+// A latitude or longitude as typed: decimal degrees (-4.169483), degrees and decimal
+// minutes (50°18.234′N, 50 18.234 N) or degrees, minutes and seconds (4°10′30″W,
+// 4 10 30 W); null when it is none of them or out of range.
+export function parseCoord(text, kind) {
+  const s = String(text).trim().toUpperCase().replace(/,/g, '.');
+  const hemi = (s.match(/[NSEW]/) || [])[0];
+  const nums = s.match(/-?\d+(\.\d+)?/g) || [];
+  if (!nums.length || nums.length > 3 || /[^-\d.\sNSEW°′″'"]/.test(s)) return null;
+  const [d, m = 0, sec = 0] = nums.map(Number);
+  if (m < 0 || m >= 60 || sec < 0 || sec >= 60 || (nums.length > 1 && !Number.isInteger(d))) return null;
+  let neg = nums[0].startsWith('-');
+  if (hemi) {
+    if ((kind === 'lat') !== 'NS'.includes(hemi) || neg) return null;
+    neg = hemi === 'S' || hemi === 'W';
+  }
+  const v = (Math.abs(d) + m / 60 + sec / 3600) * (neg ? -1 : 1);
+  return Math.abs(v) <= (kind === 'lat' ? 90 : 180) ? v : null;
 }
 // The cursor's position under the map, in degrees and minutes or decimal degrees (a
 // click on it switches, kept in the browser).

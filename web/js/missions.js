@@ -8,7 +8,7 @@
 /* global L, toGeoJSON */
 import { api, get, post, ApiError } from './api.js';
 import { h, fill, $, field, showFieldErrors, notice, download, readFile, getPath, setPath } from './ui.js';
-import { polygonAreaM2, fmtArea, areaLabel, areaLabelIcon } from './map.js';
+import { polygonAreaM2, fmtArea, areaLabel, areaLabelIcon, fmtDDM, parseCoord } from './map.js';
 
 const escapeHtml = (t) => String(t ?? '').replace(/[<>&"]/g, (c) => ({ '<': '&lt;', '>': '&gt;', '&': '&amp;', '"': '&quot;' }[c]));
 // an area's label on the map: its name and its surface
@@ -459,6 +459,7 @@ export async function enterEditor(ctx, params) {
       out.push(h('div', { class: 'card', id: 'area-form' }, h('h4', {}, 'Selected area'),
         F({ path: 'name', label: 'Name', type: 'text' }, base),
         F({ path: 'priority', label: 'Priority', type: 'int', min: 1, max: 100, help: '1 is searched first; the lowest priority goes first when time or energy run short' }, base),
+        vertexTable('areas', i),
         hydrologyForm(`${base}.hydrology`, 'Hydrology of this area'),
         h('button', { class: 'danger', onclick: () => { d.areas.features.splice(i, 1); st.sel = null; markDirty(); drawShapes(false); renderPanel(); } }, 'Delete this area')));
     } else if (st.sel?.kind === 'exclusion' && d.exclusions.features[st.sel.index]) {
@@ -469,6 +470,33 @@ export async function enterEditor(ctx, params) {
         h('button', { class: 'danger', onclick: () => { d.exclusions.features.splice(i, 1); st.sel = null; markDirty(); drawShapes(false); renderPanel(); } }, 'Delete this zone')));
     }
     return out;
+  }
+  // The outline's corners typed as numbers: decimal degrees, or degrees and minutes (the
+  // cursor readout's choice), either taken as typed, or degrees, minutes and seconds
+  function vertexTable(key, i) {
+    const ring = doc()[key].features[i].geometry.coordinates[0];
+    const dd = localStorage.getItem('shoal.coordFormat') === 'dd';
+    const cell = (k, j, kind) => {
+      const v = ring[k][j];
+      const input = h('input', {
+        type: 'text', value: dd ? v.toFixed(7) : fmtDDM(v, ...(j === 1 ? ['N', 'S'] : ['E', 'W']), 4), spellcheck: 'false',
+        dataset: { field: `${key}.features[${i}].geometry.coordinates[0][${k}][${j}]` },
+        onchange: (e) => {
+          const x = parseCoord(e.target.value, kind);
+          const err = e.target.parentElement.querySelector('.field-error');
+          if (x === null) { e.target.classList.add('invalid'); err.textContent = `not a ${kind === 'lat' ? 'latitude' : 'longitude'}: try 50.30123, 50°18.074′N or 50 18 04.4 N`; return; }
+          ring[k][j] = round7(x);
+          if (k === 0) ring[ring.length - 1][j] = ring[0][j]; // the ring stays closed
+          st.vertexOpen = true;
+          markDirty(); drawShapes(false); renderPanel();
+        },
+      });
+      return h('td', { class: 'field' }, input, h('span', { class: 'field-error' }));
+    };
+    return h('details', { id: 'vertex-table', open: !!st.vertexOpen, ontoggle: (e) => { st.vertexOpen = e.target.open; } },
+      h('summary', {}, `Corners (${ring.length - 1})`),
+      h('table', { class: 'vertices' }, h('tr', {}, h('th', {}, '#'), h('th', {}, 'latitude'), h('th', {}, 'longitude')),
+        ring.slice(0, -1).map((_, k) => h('tr', {}, h('td', { class: 'muted' }, k + 1), cell(k, 1, 'lat'), cell(k, 0, 'lon')))));
   }
   function profileTable(base, key, cols, dflt) {
     const rows = getPath(doc(), `${base}.${key}`) || [];
