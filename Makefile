@@ -75,13 +75,14 @@ web: $(WEB_VENDOR)/.stamp
 node_modules/.package-lock.json: package-lock.json
 	@command -v npm >/dev/null 2>&1 || { echo "make web: npm is not installed; run deploy/install-deps.sh (Node.js, npm and the pinned front-end libraries)" >&2; exit 1; }
 	npm ci --no-audit --no-fund --loglevel=error || { echo "make web: npm ci failed (offline?): the libraries come from the npm registry at the versions package-lock.json pins; run deploy/install-deps.sh where the registry is reachable" >&2; exit 1; }
-$(WEB_VENDOR)/.stamp: package-lock.json node_modules/.package-lock.json
+$(WEB_VENDOR)/.stamp: package-lock.json node_modules/.package-lock.json web/tools/land.mjs
 	@mkdir -p $(WEB_VENDOR)/images
 	cp node_modules/leaflet/dist/leaflet.js node_modules/leaflet/dist/leaflet.css $(WEB_VENDOR)/
 	cp node_modules/leaflet/dist/images/*.png $(WEB_VENDOR)/images/
 	cp node_modules/@geoman-io/leaflet-geoman-free/dist/leaflet-geoman.js node_modules/@geoman-io/leaflet-geoman-free/dist/leaflet-geoman.css $(WEB_VENDOR)/
 	cp node_modules/uplot/dist/uPlot.iife.min.js node_modules/uplot/dist/uPlot.min.css $(WEB_VENDOR)/
 	cp node_modules/@tmcw/togeojson/dist/togeojson.umd.js $(WEB_VENDOR)/
+	node web/tools/land.mjs $(WEB_VENDOR)/land
 	@touch $@
 
 $(BUILD)/obj/%.o: %.c

@@ -71,6 +71,30 @@ test('first open: the demo mission\'s areas drawn and in view, and what to do ne
   await screenReady('#/missions/1');
 });
 
+test('land from Natural Earth, offline: Plymouth on land, the Sound in the water; the world below zoom 6', async () => {
+  const { base } = servers[0];
+  await page.goto(`${base}/#/missions`);
+  await screenReady('#/missions');
+  await page.evaluate(() => window.shoal.map.setView([50.33, -4.15], 11, { animate: false }));
+  await page.waitForFunction(() => window.shoal.mapApi.land.cellsLoaded().includes('50_-5'));
+  // the land canvas's pixel under a point: opaque on land, clear on the water
+  await page.evaluate(() => {
+    window.landAlpha = (la, lo) => {
+      const m = window.shoal.map, c = m.getPane('land').querySelector('canvas');
+      if (!c) return -1;
+      const p = m.latLngToContainerPoint([la, lo]), mr = m.getContainer().getBoundingClientRect(), cr = c.getBoundingClientRect();
+      const k = c.width / cr.width;
+      return c.getContext('2d').getImageData(Math.round((p.x + mr.x - cr.x) * k), Math.round((p.y + mr.y - cr.y) * k), 1, 1).data[3];
+    };
+  });
+  await page.waitForFunction(() => window.landAlpha(50.395, -4.125) > 200); // Plymouth is land
+  assert.equal(await page.evaluate(() => window.landAlpha(50.25, -4.15)), 0, 'south of the breakwater is sea');
+  await shot('ed-11-land-plymouth');
+  await page.evaluate(() => window.shoal.map.setView([50, -4], 4, { animate: false }));
+  await page.waitForFunction(() => window.landAlpha(48.5, 2.5) > 200); // France, from the 1:50m world
+  assert.equal(await page.evaluate(() => window.landAlpha(45, -20)), 0, 'the Atlantic');
+});
+
 test('unsaved work: moving to another screen asks first, and staying keeps it', async () => {
   const { base } = servers[0];
   await unsavedMission(base);

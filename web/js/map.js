@@ -1,5 +1,6 @@
 // map.js — the one Leaflet map every screen draws on. Offline first: the default base is
-// a lon/lat graticule with a scale bar and nothing fetched; the operator may add raster
+// a lon/lat graticule with a scale bar over Natural Earth's land (built into web/vendor
+// by make web), the cursor's position and a measuring tool, nothing fetched from away; the operator may add raster
 // charts served by shoald from a local MBTiles file (/tiles/{z}/{x}/{y}), a tile URL of
 // their own (kept in this browser), and a coastline or chart GeoJSON loaded from a file.
 /* global L */
@@ -61,6 +62,52 @@ const Graticule = L.LayerGroup.extend({
   },
 });
 
+// Land from Natural Earth, built into web/vendor/land/ by `make web` (web/tools/land.mjs):
+// the 1:10m cells of 5° in view from zoom 6, the 1:50m world below; filled on a canvas
+// in a pane under the charts' tiles, so a chart covers it where it has tiles.
+function landLayer(map) {
+  const pane = map.createPane('land');
+  pane.style.zIndex = 150;
+  pane.style.pointerEvents = 'none';
+  const style = { renderer: L.canvas({ pane: 'land', padding: 0.2 }), pane: 'land', stroke: false, fillColor: '#ece3c6', fillOpacity: 1, interactive: false, pmIgnore: true, snapIgnore: true };
+  const group = L.layerGroup();
+  const cells = new Map();
+  let index = null, world = null, cell = 5;
+  const load = (name) => fetch(`vendor/land/${name}.json`).then((r) => (r.ok ? r.json() : Promise.reject(new Error(`land ${name}: ${r.status}`))));
+  const layerOf = (gj) => L.geoJSON(gj, { style: () => style, pmIgnore: true, snapIgnore: true, interactive: false });
+  async function update() {
+    if (!map.hasLayer(group)) return;
+    if (!index) {
+      index = await load('index').catch(() => ({ cells: [] }));
+      index.set = new Set(index.cells);
+      cell = index.cell || 5;
+    }
+    const fine = map.getZoom() >= 6;
+    if (!fine) {
+      for (const l of cells.values()) if (l !== 'loading') group.removeLayer(l);
+      if (!world) { world = 'loading'; load('world-50m').then((gj) => { world = layerOf(gj); if (map.getZoom() < 6) group.addLayer(world); }).catch(() => { world = null; }); } else if (world !== 'loading') group.addLayer(world);
+      return;
+    }
+    if (world && world !== 'loading') group.removeLayer(world);
+    const b = map.getBounds();
+    for (let y = Math.floor(b.getSouth() / cell) * cell; y < b.getNorth(); y += cell) {
+      for (let x = Math.floor(b.getWest() / cell) * cell; x < b.getEast(); x += cell) {
+        const key = `${y}_${x}`;
+        if (!index.set.has(key)) continue;
+        const l = cells.get(key);
+        if (!l) {
+          cells.set(key, 'loading');
+          load(key).then((gj) => { const ly = layerOf(gj); cells.set(key, ly); if (map.getZoom() >= 6) group.addLayer(ly); }).catch(() => cells.delete(key));
+        } else if (l !== 'loading') group.addLayer(l);
+      }
+    }
+  }
+  map.on('moveend', update);
+  group.on('add', update);
+  group.cellsLoaded = () => [...cells.entries()].filter(([, l]) => l !== 'loading').map(([k]) => k);
+  return group;
+}
+
 export function createMap(el, config) {
   const map = L.map(el, { zoomControl: true, preferCanvas: false, worldCopyJump: false, keyboard: false })
     .setView([50.31, -4.16], 12);
@@ -82,7 +129,8 @@ export function createMap(el, config) {
   if (custom) bases['Custom tiles'] = L.tileLayer(custom, { maxZoom: 20 });
   const chosen = localStorage.getItem('shoal.base');
   (bases[chosen] || bases['Chart (local MBTiles)'] || bases['Graticule only (offline)']).addTo(map);
-  const overlays = { Graticule: graticule };
+  const land = landLayer(map).addTo(map);
+  const overlays = { 'Land (Natural Earth, offline)': land, Graticule: graticule };
   const coast = L.geoJSON(null, { style: { color: '#7a6a3a', weight: 1.2, fillColor: '#e8dfc0', fillOpacity: 0.6 }, interactive: false, pmIgnore: true, snapIgnore: true });
   const saved = localStorage.getItem('shoal.coastline');
   if (saved) {
@@ -97,7 +145,7 @@ export function createMap(el, config) {
     return 40075016.686 * Math.cos((c.lat * Math.PI) / 180) / (256 * 2 ** map.getZoom());
   };
   return {
-    map,
+    map, land,
     loadCoastline(geojson) {
       coast.clearLayers();
       coast.addData(geojson);
