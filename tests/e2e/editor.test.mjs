@@ -27,13 +27,23 @@ async function newPage(size = [1600, 1000], expected = /status of 422/) {
   page.removeAllListeners('dialog');
   page.on('dialog', (d) => { dialogs.push(d.message()); return (answers.length ? answers.shift() : true) ? d.accept() : d.dismiss(); });
 }
+// a mission's editor (unsaved work on the screen before is left: the question is
+// answered OK when no answer is queued)
+async function openEditor(base, id) {
+  await page.goto(`${base}/#/missions/${id}`);
+  await screenReady(`#/missions/${id}`);
+}
+// a field typed and left, as the operator does (the change is taken on leaving it)
+async function typeField(field, value) {
+  const sel = `[data-field="${field}"]`;
+  await page.fill(sel, value);
+  await page.press(sel, 'Tab');
+}
 // a new mission with one field changed: unsaved work
 async function unsavedMission(base) {
-  await page.goto(`${base}/#/missions/new`);
-  await screenReady('#/missions/new');
+  await openEditor(base, 'new');
   await page.click('button.tab[data-tab="general"]');
-  await page.fill('[data-field="name"]', 'Work in progress');
-  await page.press('[data-field="name"]', 'Tab');
+  await typeField('name', 'Work in progress');
   await page.locator('#unsaved').waitFor();
 }
 
@@ -166,8 +176,7 @@ async function drawArea(corners) {
 
 test('drawing ignores the graticule: no snapping onto its lines, no handles on them; snapping to shapes is a toggle', async () => {
   const { base } = servers[0];
-  await page.goto(`${base}/#/missions/new`);
-  await screenReady('#/missions/new');
+  await openEditor(base, 'new');
   await page.evaluate(() => { const m = window.shoal.map; m.setView([50.31, -4.16], 15, { animate: false }); });
   await page.click('button.tab[data-tab="areas"]');
   assert.equal(await page.isChecked('#snap'), true, 'snapping to shapes is on by default');
@@ -207,15 +216,12 @@ test('drawing ignores the graticule: no snapping onto its lines, no handles on t
 
 test('a rename shows in the area list and on the map at once', async () => {
   const { base } = servers[0];
-  await page.goto(`${base}/#/missions/1`);
-  await screenReady('#/missions/1');
+  await openEditor(base, 1);
   await page.click('button.tab[data-tab="areas"]');
   await page.click('#area-list li >> nth=0');
   await page.locator('#area-form').waitFor();
-  await page.fill('[data-field="areas.features[0].properties.name"]', 'u-bank');
-  await page.press('[data-field="areas.features[0].properties.name"]', 'Tab');
-  await page.fill('[data-field="areas.features[0].properties.hydrology.depth_m"]', '32');
-  await page.press('[data-field="areas.features[0].properties.hydrology.depth_m"]', 'Tab');
+  await typeField('areas.features[0].properties.name', 'u-bank');
+  await typeField('areas.features[0].properties.hydrology.depth_m', '32');
   await page.waitForFunction(() => /^u-bank · priority \d+ · 32 m/.test(document.querySelector('#area-list li').textContent));
   assert.equal(await page.evaluate(() => window.shoal.editor.doc().areas.features[0].properties.name), 'u-bank');
   const tip = await page.evaluate(() => { let t = ''; window.shoal.map.eachLayer((l) => { if (l._shoal?.kind === 'area' && l._shoal.index === 0) t = l.getTooltip().getContent(); }); return t; });
@@ -228,8 +234,7 @@ test('a rename shows in the area list and on the map at once', async () => {
 
 test('drawing: a corner that would cross the outline is refused with a word; the area keeps its corners', async () => {
   const { base } = servers[0];
-  await page.goto(`${base}/#/missions/new`);
-  await screenReady('#/missions/new');
+  await openEditor(base, 'new');
   await page.evaluate(() => { const m = window.shoal.map; m.setView([50.31, -4.16], 15, { animate: false }); });
   await page.click('button.tab[data-tab="areas"]');
   const box = await page.locator('#map').boundingBox();
@@ -261,18 +266,15 @@ test('the form: a name of only spaces refused before saving, the server\'s probl
   // (the area drawn by the test before is still there, unsaved)
   await page.click('#area-list li');
   await page.locator('#area-form').waitFor();
-  await page.fill('[data-field="areas.features[0].properties.name"]', '    ');
-  await page.press('[data-field="areas.features[0].properties.name"]', 'Tab');
+  await typeField('areas.features[0].properties.name', '    ');
   await page.click('#save');
   await page.locator('.error-box').waitFor();
   assert.match(await page.locator('.error-box').innerText(), /Before saving 1 problem[\s\S]*area "1" › name: an area needs a name/);
   assert.match(await page.locator('[data-field="areas.features[0].properties.name"] ~ .field-error').innerText(), /not only spaces/);
   assert.equal(await page.evaluate(() => location.hash), '#/missions/new', 'not created');
   // a problem the server finds: its path read as words
-  await page.fill('[data-field="areas.features[0].properties.name"]', 'north-spit');
-  await page.press('[data-field="areas.features[0].properties.name"]', 'Tab');
-  await page.fill('[data-field="areas.features[0].properties.hydrology.depth_m"]', '-5');
-  await page.press('[data-field="areas.features[0].properties.hydrology.depth_m"]', 'Tab');
+  await typeField('areas.features[0].properties.name', 'north-spit');
+  await typeField('areas.features[0].properties.hydrology.depth_m', '-5');
   await page.click('#save');
   await page.waitForFunction(() => /The server found/.test(document.querySelector('.error-box')?.textContent || ''));
   const boxText = await page.locator('.error-box').innerText();
@@ -290,9 +292,7 @@ test('the form: a name of only spaces refused before saving, the server\'s probl
 
 test('map tools: the cursor\'s position, a distance and bearing measured, each area\'s name and km² on the map', async () => {
   const { base } = servers[0];
-  answers.push(true);
-  await page.goto(`${base}/#/missions/1`);
-  await screenReady('#/missions/1');
+  await openEditor(base, 1);
   // every area labelled with its surface, as the editor computes it on the sphere
   const labels = await page.locator('.area-label').allInnerTexts();
   const doc = (await (await fetch(`${base}/api/missions/1`)).json()).document;
@@ -333,17 +333,14 @@ test('map tools: the cursor\'s position, a distance and bearing measured, each a
 
 test('undo and redo: a drawn area, a rename and a deletion taken back and forth (Ctrl+Z, Ctrl+Y, the buttons)', async () => {
   const { base } = servers[0];
-  answers.push(true);
-  await page.goto(`${base}/#/missions/new`);
-  await screenReady('#/missions/new');
+  await openEditor(base, 'new');
   await page.evaluate(() => { window.shoal.map.setView([50.31, -4.16], 15, { animate: false }); });
   await page.click('button.tab[data-tab="areas"]');
   assert.equal(await page.isDisabled('#undo'), true, 'nothing to undo yet');
   await drawArea([[-150, -100], [150, -100], [150, 100], [-150, 100]]);
   await page.locator('#area-list li').first().waitFor();
   const areas = () => page.evaluate(() => window.shoal.editor.doc().areas.features.map((f) => f.properties.name));
-  await page.fill('[data-field="areas.features[0].properties.name"]', 'renamed');
-  await page.press('[data-field="areas.features[0].properties.name"]', 'Tab');
+  await typeField('areas.features[0].properties.name', 'renamed');
   assert.deepEqual(await areas(), ['renamed']);
   await page.click('button:has-text("Delete this area")');
   assert.deepEqual(await areas(), []);
@@ -367,9 +364,7 @@ test('undo and redo: a drawn area, a rename and a deletion taken back and forth 
 
 test('the corners typed in: decimal degrees, degrees and minutes, degrees minutes seconds; nonsense refused', async () => {
   const { base } = servers[0];
-  answers.push(true);
-  await page.goto(`${base}/#/missions/1`);
-  await screenReady('#/missions/1');
+  await openEditor(base, 1);
   await page.click('button.tab[data-tab="areas"]');
   await page.click('#area-list li >> nth=0');
   await page.click('#vertex-table summary');

@@ -147,7 +147,7 @@ test('a new mission: draw an area by clicking on the map, fill the forms, see a 
   await err.waitFor();
   assert.match(await err.innerText(), /\(0, 1\)/);
   assert.ok(await page.locator('[data-field="requirements.pod"].invalid').count() === 1, 'the pod input is marked');
-  assert.match(await text('.error-box'), /requirements\.pod/);
+  assert.match(await text('.error-box'), /survey › probability of detection/); // the path read as words
   await shot('03-editor-validation-error');
 
   await page.fill('[data-field="requirements.pod"]', '0.9');

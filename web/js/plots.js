@@ -8,6 +8,7 @@
 // batched to a few per second.
 /* global uPlot */
 import { vehicleColour, distanceM } from './map.js';
+import { h } from './ui.js';
 
 const CAP = 4000;
 
@@ -67,19 +68,11 @@ export class Plots {
     this.shown = new Set(kept.length ? kept : opts.shown || this.specs.filter((c) => DEFAULT_SHOWN.includes(c.key)).map((c) => c.key));
     if (!this.shown.size) this.specs.slice(0, 3).forEach((c) => this.shown.add(c.key));
     el.replaceChildren();
-    this.bar = document.createElement('div');
-    this.bar.className = 'plot-choice';
-    this.grid = document.createElement('div');
-    this.grid.className = 'plot-grid';
+    this.bar = h('div', { class: 'plot-choice' });
+    this.grid = h('div', { class: 'plot-grid' });
     el.append(this.bar, this.grid);
     this.specs.forEach((c, ci) => {
-      const b = document.createElement('button');
-      b.className = 'chip';
-      b.dataset.chart = c.key;
-      b.textContent = c.title.replace(/ \(.*\)$/, '');
-      b.title = `Show or hide: ${c.title}`;
-      b.onclick = () => this.toggle(c.key);
-      this.bar.append(b);
+      this.bar.append(h('button', { class: 'chip', dataset: { chart: c.key }, title: `Show or hide: ${c.title}`, onclick: () => this.toggle(c.key) }, c.title.replace(/ \(.*\)$/, '')));
       this.data.push(this.emptyData());
       this.charts.push({ spec: c, index: ci, u: null, box: null });
     });
@@ -114,25 +107,11 @@ export class Plots {
     const list = this.charts.filter((c) => this.shown.has(c.spec.key));
     this.grid.style.gridTemplateColumns = `repeat(${Math.max(1, list.length)}, minmax(0, 1fr))`;
     for (const c of list) {
-      const box = document.createElement('div');
-      box.className = 'plot';
-      box.dataset.chart = c.spec.key;
-      const head = document.createElement('div');
-      head.className = 'plot-head';
-      const t = document.createElement('span');
-      t.textContent = c.spec.title;
-      const pop = document.createElement('button');
-      pop.className = 'small pop-out';
-      pop.title = 'Full size (Esc closes)';
-      pop.textContent = '⤢';
-      pop.onclick = () => this.popOut(c);
-      head.append(t, pop);
-      const body = document.createElement('div');
-      body.className = 'plot-body';
-      box.append(head, body);
-      this.grid.append(box);
-      c.box = body;
-      c.u = this.make(c, body, 300, 120);
+      c.box = h('div', { class: 'plot-body' });
+      this.grid.append(h('div', { class: 'plot', dataset: { chart: c.spec.key } },
+        h('div', { class: 'plot-head' }, h('span', {}, c.spec.title), h('button', { class: 'small pop-out', title: 'Full size (Esc closes)', onclick: () => this.popOut(c) }, '⤢')),
+        c.box));
+      c.u = this.make(c, c.box, 300, 120);
     }
     this.resize();
   }
@@ -143,27 +122,12 @@ export class Plots {
   }
   popOut(c) {
     this.closePop();
-    const wrap = document.createElement('div');
-    wrap.className = 'plot-pop';
-    wrap.dataset.chart = c.spec.key;
-    const card = document.createElement('div');
-    card.className = 'card';
-    const head = document.createElement('div');
-    head.className = 'plot-head';
-    const t = document.createElement('strong');
-    t.textContent = c.spec.title;
-    const help = document.createElement('span');
-    help.className = 'muted';
-    help.textContent = ' · drag: zoom · wheel: zoom · Shift+wheel: pan · double-click: all';
-    const close = document.createElement('button');
-    close.className = 'small';
-    close.textContent = 'Close';
-    close.onclick = () => this.closePop();
-    head.append(t, help, close);
-    const body = document.createElement('div');
-    card.append(head, body);
-    wrap.append(card);
-    wrap.addEventListener('click', (e) => { if (e.target === wrap) this.closePop(); });
+    const body = h('div');
+    const wrap = h('div', { class: 'plot-pop', dataset: { chart: c.spec.key }, onclick: (e) => { if (e.target === wrap) this.closePop(); } },
+      h('div', { class: 'card' },
+        h('div', { class: 'plot-head' }, h('strong', {}, c.spec.title), h('span', { class: 'muted' }, ' · drag: zoom · wheel: zoom · Shift+wheel: pan · double-click: all'),
+          h('button', { class: 'small', onclick: () => this.closePop() }, 'Close')),
+        body));
     document.body.append(wrap);
     const u = this.make(c, body, Math.round(window.innerWidth * 0.86), Math.round(window.innerHeight * 0.62));
     this.onKey = (e) => { if (e.key === 'Escape') this.closePop(); };
