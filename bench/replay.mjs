@@ -3,7 +3,8 @@
 // (run 1 stopped after 6 simulated hours, the issue's case; run 2 to its end, about
 // 18 h) are stored, then each replay is opened in Debian's Chromium, with a long-task
 // observer and a Chromium performance trace (build/bench/replay-trace-runN.json, for
-// DevTools' Performance panel). Prints the time from the click to the whole track drawn and
+// DevTools' Performance panel). Then a live run of the same plan at 600× for
+// BENCH_LIVE_S (20) wall seconds: the map's frame intervals (target p95 < 33 ms). Prints the time from the click to the whole track drawn and
 // the long tasks (main-thread tasks over 50 ms) meanwhile; exits non-zero past the
 // targets (< 2 s, no task over 200 ms). Timings live here, never in the tests.
 import { mkdirSync, readFileSync, existsSync } from 'node:fs';
@@ -84,6 +85,38 @@ async function openOnce(browser, base, run, tracePath) {
   return { first: tFirst - t0, open: t1 - t0, worst: lt.reduce((a, e) => Math.max(a, e.ms), 0), n50: lt.length, n200: lt.filter((e) => e.ms > TASK_TARGET_MS).length, total: lt.reduce((a, e) => a + e.ms, 0) };
 }
 
+// A live run of the plan at 600× opened in a page: the intervals between the map's
+// animation frames over LIVE_S wall seconds (p50, p95, p99) and the long tasks meanwhile.
+const LIVE_S = Number(process.env.BENCH_LIVE_S || 20), FRAME_TARGET_MS = 33;
+async function liveOnce(browser, base, planId) {
+  const r = await api(base, 'POST', `/api/plans/${planId}/runs`, { seed: 9, time_scale: 600, rate_hz: 2 });
+  const page = await browser.newPage({ viewport: { width: 1600, height: 1000 } });
+  await page.addInitScript(() => {
+    window.__longTasks = [];
+    new PerformanceObserver((l) => { for (const e of l.getEntries()) window.__longTasks.push({ start: e.startTime, ms: e.duration }); }).observe({ type: 'longtask', buffered: true });
+  });
+  try {
+    await page.goto(`${base}/#/runs/${r.id}`);
+    await page.waitForFunction(() => Number(document.querySelector('#frames')?.textContent) > 5, null, { timeout: 60000 });
+    const res = await page.evaluate((ms) => new Promise((done) => {
+      const gaps = [], t0 = performance.now(); let last = t0;
+      window.__longTasks = [];
+      const f0 = Number(document.querySelector('#frames').textContent);
+      const step = (now) => {
+        gaps.push(now - last); last = now;
+        if (now - t0 < ms) requestAnimationFrame(step);
+        else done({ gaps, frames: Number(document.querySelector('#frames').textContent) - f0, lt: window.__longTasks.map((e) => e.ms) });
+      };
+      requestAnimationFrame(step);
+    }), LIVE_S * 1000);
+    const g = res.gaps.slice(1).sort((a, b) => a - b), q = (x) => g[Math.min(g.length - 1, Math.floor(x * g.length))];
+    return { p50: q(0.5), p95: q(0.95), p99: q(0.99), telemetry: res.frames, n50: res.lt.length, worst: Math.max(0, ...res.lt) };
+  } finally {
+    await api(base, 'POST', `/api/runs/${r.id}/stop`).catch(() => {});
+    await page.close();
+  }
+}
+
 async function main() {
   mkdirSync(OUT, { recursive: true });
   // the stored run is kept (build/bench/replay.db) for the next time: flying it takes minutes
@@ -107,6 +140,11 @@ async function main() {
       const open = med((r) => r.open), worst = Math.max(...results.map((r) => r.worst));
       console.log(`  run ${run.id}: first view (median) ${med((r) => r.first).toFixed(0)} ms · whole track (median of ${results.length}) ${open.toFixed(0)} ms (target < ${OPEN_TARGET_MS}) · longest task ${worst.toFixed(0)} ms (target < ${TASK_TARGET_MS}) · trace ${join(OUT, `replay-trace-run${run.id}.json`)}`);
       failed = failed || open >= OPEN_TARGET_MS || worst >= TASK_TARGET_MS;
+    }
+    if (LIVE_S > 0) {
+      const lv = await liveOnce(browser, base, list[0].plan_id);
+      console.log(`live run at 600× (6 vehicles, ${LIVE_S} s): map frame p50 ${lv.p50.toFixed(1)} ms · p95 ${lv.p95.toFixed(1)} ms (target < ${FRAME_TARGET_MS}) · p99 ${lv.p99.toFixed(1)} ms · ${lv.telemetry} telemetry frames shown · ${lv.n50} long tasks, the longest ${lv.worst.toFixed(0)} ms`);
+      failed = failed || lv.p95 >= FRAME_TARGET_MS;
     }
   } finally {
     if (browser) await browser.close();

@@ -22,9 +22,13 @@ const api = async (method, path, body) => {
   return { status: r.status, json: await r.json().catch(() => null) };
 };
 const ended = async (id) => {
+  let seen = 0;
   for (;;) {
     const r = await api('GET', `/api/runs/${id}`);
-    if (!['queued', 'running', 'paused'].includes(r.json.state)) return r.json;
+    // ended, with its summary (stored with the final state; a failed run has none)
+    if (!['queued', 'running', 'paused'].includes(r.json.state)) {
+      if (r.json.summary || r.json.state === 'failed' || seen++ > 50) return r.json;
+    }
     await new Promise((res) => setTimeout(res, 200));
   }
 };
@@ -49,7 +53,8 @@ before(async () => {
   const p = await api('POST', `/api/missions/${m.json.id}/plans`);
   S.plan = p.json.id;
   const r = await api('POST', `/api/plans/${S.plan}/runs`, { seed: 3, time_scale: 0, rate_hz: 1 });
-  S.run = (await ended(r.json.id));
+  S.run = await ended(r.json.id);
+  assert.ok(S.run.state === 'finished' && S.run.summary, `the long run flew to its end (${S.run.state}: ${S.run.error || ''}, summary ${!!S.run.summary})`);
   browser = await launchChromium();
   page = await openPage(browser, [1600, 1000], /^$/, problems);
   page.on('worker', (w) => workers.push(w.url()));
