@@ -64,7 +64,7 @@ export async function enterRun(ctx, params) {
   // canvas: hundreds of legs as SVG paths slow every frame of the map
   await new Promise((res) => setTimeout(res, 0));
   const legs = L.layerGroup().addTo(map);
-  drawLegs(plan, { faint: true, renderer: L.canvas({ padding: 0.3 }) }).forEach((g) => g.addTo(legs));
+  drawLegs(plan, { faint: true, renderer: L.canvas({ padding: 0.1 }) }).forEach((g) => g.addTo(legs));
   // the run's layers, each on or off (kept in the browser)
   const runLayers = { 'Planned legs': legs, Trails: scene.trailLayer, Swaths: scene.swathLayer, 'Links and estimates': scene.linkLayer, Contacts: scene.contactLayer };
   const offLayers = new Set(JSON.parse(localStorage.getItem('shoal.runLayersOff') || '[]'));

@@ -58,8 +58,8 @@ export class Scene {
     this.map = map;
     this.opts = opts;
     this.layer = L.layerGroup().addTo(map);
-    this.swathRenderer = L.canvas({ padding: 0.3 });
-    this.trailRenderer = L.canvas({ padding: 0.3 });
+    this.swathRenderer = L.canvas({ padding: 0.1 });
+    this.trailRenderer = L.canvas({ padding: 0.1 });
     this.swathLayer = L.layerGroup().addTo(this.layer);
     this.trailLayer = L.layerGroup().addTo(this.layer);
     this.linkLayer = L.layerGroup().addTo(this.layer);
