@@ -70,13 +70,19 @@ deps:
 # web/vendor/, which shoald serves with the rest of web/.
 WEB_VENDOR := web/vendor
 web: $(WEB_VENDOR)/.stamp
-$(WEB_VENDOR)/.stamp: package-lock.json
+# a fresh clone has no node_modules: npm ci first (as deploy/install-deps.sh does), or
+# say what is missing; npm writes node_modules/.package-lock.json after the install
+node_modules/.package-lock.json: package-lock.json
+	@command -v npm >/dev/null 2>&1 || { echo "make web: npm is not installed; run deploy/install-deps.sh (Node.js, npm and the pinned front-end libraries)" >&2; exit 1; }
+	npm ci --no-audit --no-fund --loglevel=error || { echo "make web: npm ci failed (offline?): the libraries come from the npm registry at the versions package-lock.json pins; run deploy/install-deps.sh where the registry is reachable" >&2; exit 1; }
+$(WEB_VENDOR)/.stamp: package-lock.json node_modules/.package-lock.json web/tools/land.mjs
 	@mkdir -p $(WEB_VENDOR)/images
 	cp node_modules/leaflet/dist/leaflet.js node_modules/leaflet/dist/leaflet.css $(WEB_VENDOR)/
 	cp node_modules/leaflet/dist/images/*.png $(WEB_VENDOR)/images/
 	cp node_modules/@geoman-io/leaflet-geoman-free/dist/leaflet-geoman.js node_modules/@geoman-io/leaflet-geoman-free/dist/leaflet-geoman.css $(WEB_VENDOR)/
 	cp node_modules/uplot/dist/uPlot.iife.min.js node_modules/uplot/dist/uPlot.min.css $(WEB_VENDOR)/
 	cp node_modules/@tmcw/togeojson/dist/togeojson.umd.js $(WEB_VENDOR)/
+	node web/tools/land.mjs $(WEB_VENDOR)/land
 	@touch $@
 
 $(BUILD)/obj/%.o: %.c
@@ -158,6 +164,14 @@ e2e: deps
 	@$(MAKE) --no-print-directory e2e-run
 e2e-run:
 	@E2E_OUT=$(BUILD)/test-output/e2e SHOALD_BIN=$(BUILD)/shoald_san SHOAL_BIN=$(BUILD)/shoal node --test --test-reporter=spec tests/e2e/
+# make e2e-bench: the operator post in Chromium against the optimised shoald
+# (bench/replay.mjs): a long 6-vehicle run's replay opened, the time to its first view
+# and to the whole track, and the long tasks meanwhile, with a performance trace in
+# build/bench/ (targets: < 2 s, no task over 200 ms; timings never go in the tests)
+.PHONY: e2e-bench
+e2e-bench:
+	@$(MAKE) --no-print-directory all web
+	@node bench/replay.mjs
 
 valgrind: deps
 	@$(MAKE) --no-print-directory all $(BUILD)/test_shoal

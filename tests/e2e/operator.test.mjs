@@ -86,6 +86,8 @@ test('the missions list shows the demo mission', async () => {
 
 test('the map: the local chart where it has tiles, a coastline GeoJSON loaded from a file', async () => {
   const { z, x, y } = CHART_TILE;
+  // the list fits the map to the demo's areas: back to the chart's one zoom level
+  await page.evaluate((zz) => { window.shoal.map.setView([50.31, -4.16], zz, { animate: false }); }, z);
   const sel = `.leaflet-tile-pane img[src*="/tiles/${z}/${x}/${y}?"]`;
   await page.waitForFunction((s) => { const i = document.querySelector(s); return i && i.complete && i.naturalWidth === 256; }, sel);
   const blanks = await page.evaluate(() => [...document.querySelectorAll('.leaflet-tile-pane img')].filter((i) => i.complete && i.naturalWidth === 1).length);
@@ -145,7 +147,7 @@ test('a new mission: draw an area by clicking on the map, fill the forms, see a 
   await err.waitFor();
   assert.match(await err.innerText(), /\(0, 1\)/);
   assert.ok(await page.locator('[data-field="requirements.pod"].invalid').count() === 1, 'the pod input is marked');
-  assert.match(await text('.error-box'), /requirements\.pod/);
+  assert.match(await text('.error-box'), /survey › probability of detection/); // the path read as words
   await shot('03-editor-validation-error');
 
   await page.fill('[data-field="requirements.pod"]', '0.9');
@@ -272,10 +274,11 @@ test('the vehicle panel: variables against set-points, commands over the links',
   const r = await api('POST', `/api/runs/${S.run}/commands`, { command: 'hold' });
   assert.equal(r.status, 202);
   await page.waitForFunction(() => [...document.querySelectorAll('#event-list .ev .k')].some((k) => k.textContent === 'command'), null, { timeout: 30000 });
-  await page.selectOption('#ev-kind', 'command');
+  await page.dblclick('#ev-chips .chip[data-kind="command"]'); // that kind only
   assert.ok(await page.locator('#event-list .ev').count() >= 1, 'the filtered log shows the command');
+  assert.equal(await page.locator('#event-list .ev:not(.ev-command)').count(), 0, 'and nothing else');
   await shot('09-event-log-filtered');
-  await page.selectOption('#ev-kind', '');
+  await page.dblclick('#ev-chips .chip[data-kind="command"]'); // every kind again
 });
 
 test('stop the run and open its replay: scrubber and speed', async () => {

@@ -8,6 +8,11 @@
 /* global L, toGeoJSON */
 import { api, get, post, ApiError } from './api.js';
 import { h, fill, $, field, showFieldErrors, notice, download, readFile, getPath, setPath } from './ui.js';
+import { polygonAreaM2, fmtArea, areaLabel, areaLabelIcon, fmtDDM, parseCoord } from './map.js';
+
+const escapeHtml = (t) => String(t ?? '').replace(/[<>&"]/g, (c) => ({ '<': '&lt;', '>': '&gt;', '&': '&amp;', '"': '&quot;' }[c]));
+// an area's label on the map: its name and its surface
+const labelHtml = (f, i) => `${escapeHtml(f.properties?.name || `area ${i + 1}`)} · ${fmtArea(polygonAreaM2(f.geometry?.coordinates))}`;
 
 const AREA_STYLE = { color: '#1565c0', weight: 2, fillOpacity: 0.12 };
 const AREA_SELECTED = { color: '#0d47a1', weight: 4, fillOpacity: 0.22 };
@@ -22,17 +27,55 @@ export async function enterList(ctx) {
     h('div', { class: 'toolbar' },
       h('a', { class: 'button primary write', href: '#/missions/new', id: 'new-mission' }, 'New mission'),
       h('button', { class: 'write', onclick: () => importDocument(ctx) }, 'Import mission JSON…')),
-    h('div', { id: 'mission-list' }, 'Loading…'));
+    h('div', { id: 'mission-list' }, 'Loading…'),
+    h('div', { id: 'first-steps' }));
   ctx.setMapMode('plain');
-  await renderList(ctx);
-  return () => {};
+  const layer = L.featureGroup().addTo(ctx.map);
+  const data = await renderList(ctx);
+  if (data) await drawMissions(ctx, layer, data.missions);
+  return () => layer.remove();
+}
+
+// The missions' areas on the map (the newest twenty), each shape opening its mission,
+// the map fitted to them; and a word on what to do next.
+async function drawMissions(ctx, layer, missions) {
+  const hint = $('#first-steps', ctx.panel);
+  const shown = missions.slice(0, 20);
+  const docs = await Promise.all(shown.map((m) => get(`/api/missions/${m.id}`).then((r) => r.document).catch(() => null)));
+  docs.forEach((d, k) => {
+    if (!d) return;
+    const m = shown[k], open = () => { location.hash = `#/missions/${m.id}`; };
+    const g = L.featureGroup().addTo(layer), areas = [];
+    L.geoJSON(d.areas, { style: AREA_STYLE, pmIgnore: true }).eachLayer((l) => {
+      l.bindTooltip(`${m.name}: ${l.feature.properties?.name || 'area'} — click to open`, { sticky: true });
+      l.on('click', open);
+      g.addLayer(l);
+      areas.push(l);
+    });
+    if (d.exclusions) L.geoJSON(d.exclusions, { style: EXCL_STYLE, interactive: false, pmIgnore: true }).addTo(g);
+    if (d.launch) L.marker([d.launch.lat, d.launch.lon], { interactive: false, keyboard: false, pmIgnore: true, icon: L.divIcon({ className: 'launch-icon', html: '⚓', iconSize: [24, 24], iconAnchor: [12, 12] }) }).addTo(g);
+    const row = ctx.panel.querySelector(`#mission-list tr[data-id="${m.id}"]`);
+    if (row) {
+      row.addEventListener('mouseenter', () => areas.forEach((l) => l.setStyle(AREA_SELECTED)));
+      row.addEventListener('mouseleave', () => areas.forEach((l) => l.setStyle(AREA_STYLE)));
+    }
+  });
+  if (layer.getBounds().isValid()) ctx.map.fitBounds(layer.getBounds().pad(0.1), { animate: false });
+  const first = missions[0];
+  fill(hint, h('div', { class: 'card hint' }, h('h4', {}, 'What next'),
+    first ? h('ol', {},
+      h('li', {}, 'Open ', h('a', { href: `#/missions/${first.id}` }, first.name), ' (or click its areas on the map) to see and edit its search areas, exclusion zones and survey settings.'),
+      h('li', {}, h('strong', {}, 'Plan ▶'), ' in the editor lays out the lanes for the fleet and checks time and energy.'),
+      h('li', {}, 'On the plan, ', h('strong', {}, 'Start run'), ' flies it in the simulator; ', h('a', { href: '#/runs' }, 'Runs'), ' has the live and stored ones.'),
+      h('li', { class: 'write' }, h('a', { href: '#/missions/new' }, 'New mission'), ' draws one from scratch on the map.'))
+      : h('p', {}, h('a', { href: '#/missions/new', class: 'write' }, 'New mission'), ' draws the search areas on the map; or import a mission document (JSON).')));
 }
 
 async function renderList(ctx) {
   const box = $('#mission-list', ctx.panel);
   let data;
-  try { data = await get('/api/missions?limit=200'); } catch (e) { box.textContent = e.message; return; }
-  if (!data.missions.length) { fill(box, h('p', {}, 'No missions yet: start a new one, or import a mission document.')); return; }
+  try { data = await get('/api/missions?limit=200'); } catch (e) { box.textContent = e.message; return null; }
+  if (!data.missions.length) { fill(box, h('p', {}, 'No missions yet: start a new one, or import a mission document.')); return data; }
   fill(box, h('table', { class: 'list' },
     h('thead', {}, h('tr', {}, h('th', {}, 'Mission'), h('th', {}, 'Rev.'), h('th', {}, 'Updated'), h('th', {}))),
     h('tbody', {}, data.missions.map((m) => h('tr', { dataset: { id: m.id } },
@@ -43,6 +86,7 @@ async function renderList(ctx) {
         h('button', { class: 'write', title: 'Copy as a new mission', onclick: () => duplicate(ctx, m.id) }, 'Duplicate'),
         h('button', { class: 'danger write', title: 'Delete with its plans and runs', onclick: () => remove(ctx, m) }, 'Delete')))))),
   h('p', { class: 'muted' }, `${data.total} mission${data.total === 1 ? '' : 's'}`));
+  return data;
 }
 
 async function duplicate(ctx, id) {
@@ -106,6 +150,7 @@ export async function enterEditor(ctx, params) {
     tab: 'areas', sel: null, errors: [], drawKind: 'area', viewingRevision: null, vehicles: [],
   };
   const layers = L.featureGroup().addTo(map);
+  const labels = L.layerGroup().addTo(map); // names and km² (not Geoman's layers: not edited)
   let launchMarker = null, pickLaunch = false;
   try { st.vehicles = (await get('/api/vehicles')).vehicles.map((v) => v.name); } catch { st.vehicles = ['remus100']; }
 
@@ -126,20 +171,53 @@ export async function enterEditor(ctx, params) {
     } catch (e) { fill(panel, h('h2', {}, 'Mission'), h('p', { class: 'error' }, e.message)); return () => layers.remove(); }
   }
   const doc = () => st.doc;
-  const markDirty = () => { st.dirty = true; renderHeader(); };
+  ctx.editor = { st, doc }; // for the browser console (and the browser tests)
+  // undo and redo: the document as it was after each change (drawn, dragged, cut, typed)
+  const hist = { past: [], future: [], now: JSON.stringify(st.doc), saved: st.dirty ? null : JSON.stringify(st.doc) };
+  const markDirty = () => {
+    const j = JSON.stringify(st.doc);
+    if (j !== hist.now) { hist.past.push(hist.now); if (hist.past.length > 100) hist.past.shift(); hist.future = []; hist.now = j; }
+    st.dirty = hist.now !== hist.saved;
+    renderHeader();
+  };
+  function travel(from, to) {
+    if (!from.length) return notice(from === hist.past ? 'Nothing to undo' : 'Nothing to redo');
+    to.push(hist.now);
+    hist.now = from.pop();
+    st.doc = JSON.parse(hist.now);
+    st.dirty = hist.now !== hist.saved;
+    if (st.sel && !doc()[st.sel.kind === 'area' ? 'areas' : 'exclusions']?.features[st.sel.index]) st.sel = null;
+    if (map.pm.globalEditModeEnabled()) map.pm.disableGlobalEditMode();
+    drawShapes(false); renderPanel();
+  }
+  const undo = () => travel(hist.past, hist.future);
+  const redo = () => travel(hist.future, hist.past);
+  const onUndoKey = (e) => {
+    if (!(e.ctrlKey || e.metaKey) || e.target.closest('input, select, textarea')) return; // a field keeps its own undo
+    const k = e.key.toLowerCase();
+    if (k === 'z' && !e.shiftKey) { e.preventDefault(); undo(); } else if (k === 'y' || (k === 'z' && e.shiftKey)) { e.preventDefault(); redo(); }
+  };
+  document.addEventListener('keydown', onUndoKey);
+  const savedNow = () => { hist.saved = JSON.stringify(st.doc); hist.now = hist.saved; };
 
   // -- map side --
   function featureLayer(kind, i, feat) {
     const lyr = L.geoJSON(feat, { style: kind === 'area' ? AREA_STYLE : EXCL_STYLE }).getLayers()[0];
     if (!lyr) return null;
     lyr._shoal = { kind, index: i };
-    lyr.bindTooltip(kind === 'area' ? (feat.properties?.name || `area ${i + 1}`) : `exclusion: ${feat.properties?.name || i + 1}`, { sticky: true });
+    lyr.bindTooltip(shapeName(kind, i, feat), { sticky: true });
     lyr.on('click', () => { select(kind, i); });
     return lyr;
   }
   function drawShapes(fit) {
     layers.clearLayers();
-    (doc().areas?.features || []).forEach((f, i) => { const l = featureLayer('area', i, f); if (l) layers.addLayer(l); });
+    labels.clearLayers();
+    (doc().areas?.features || []).forEach((f, i) => {
+      const l = featureLayer('area', i, f);
+      if (!l) return;
+      layers.addLayer(l);
+      l._label = areaLabel(l, labelHtml(f, i)).addTo(labels);
+    });
     (doc().exclusions?.features || []).forEach((f, i) => { const l = featureLayer('exclusion', i, f); if (l) layers.addLayer(l); });
     highlight();
     if (launchMarker) launchMarker.remove();
@@ -220,7 +298,14 @@ export async function enterEditor(ctx, params) {
     syncFromLayers();
   };
   const onEdit = () => syncFromLayers();
+  // Geoman refuses a corner that would make the outline cross itself (its hint line turns
+  // red) without a word: say why the click did nothing
   const onMapClick = (e) => {
+    const poly = map.pm.Draw.Polygon;
+    if (poly && poly.enabled() && poly._doesSelfIntersect) {
+      notice('That corner would make the outline cross itself, so it was not added: put it where the red line turns back to its normal colour', 'warn');
+      return;
+    }
     if (!pickLaunch) return;
     pickLaunch = false;
     map.getContainer().classList.remove('picking');
@@ -231,7 +316,10 @@ export async function enterEditor(ctx, params) {
   map.on('pm:cut', onCut);
   map.on('click', onMapClick);
   layers.on('pm:edit pm:dragend', onEdit);
-  map.pm.setGlobalOptions({ layerGroup: layers, snappable: true, allowSelfIntersection: false });
+  // snapping to the mission's own shapes only (the graticule and the coastline are not
+  // Geoman's: map.js), and only while the operator wants it
+  const snapOn = () => localStorage.getItem('shoal.snap') !== 'off';
+  map.pm.setGlobalOptions({ layerGroup: layers, snappable: snapOn(), snapDistance: 15, allowSelfIntersection: false });
 
   function select(kind, index) {
     st.sel = { kind, index };
@@ -247,6 +335,9 @@ export async function enterEditor(ctx, params) {
     const title = st.id === null ? 'New mission' : `Mission ${st.id}`;
     fill(hd, h('h2', {}, title, st.viewingRevision ? ` — revision ${st.viewingRevision}` : (st.revision ? ` · rev. ${st.revision}` : ''),
       st.dirty ? h('span', { class: 'badge warn', id: 'unsaved' }, 'unsaved') : null));
+    const u = $('#undo', panel), r = $('#redo', panel);
+    if (u) u.disabled = !hist.past.length;
+    if (r) r.disabled = !hist.future.length;
   }
   function tabButton(id, label) {
     const bad = st.errors.some((e) => tabOf(e.field) === id);
@@ -274,6 +365,8 @@ export async function enterEditor(ctx, params) {
       h('div', { class: 'toolbar' },
         h('button', { class: 'primary write', id: 'save', onclick: save, disabled: !!st.viewingRevision }, st.id === null ? 'Create' : 'Save'),
         h('button', { id: 'plan', class: 'write', onclick: plan, disabled: !!st.viewingRevision }, 'Plan ▶'),
+        h('button', { id: 'undo', title: 'Undo (Ctrl+Z)', onclick: undo, disabled: !hist.past.length }, '↶'),
+        h('button', { id: 'redo', title: 'Redo (Ctrl+Y, Ctrl+Shift+Z)', onclick: redo, disabled: !hist.future.length }, '↷'),
         h('span', { class: 'sep' }),
         h('button', { onclick: importShapes, title: 'Areas and exclusions from a GeoJSON or KML file' }, 'Import…'),
         h('button', { onclick: () => exportShapes('geojson') }, 'GeoJSON'),
@@ -286,8 +379,9 @@ export async function enterEditor(ctx, params) {
     renderHeader();
     const rest = showFieldErrors(panel, st.errors);
     if (st.errors.length) {
-      errs.append(h('div', { class: 'error-box' }, h('strong', {}, `The server found ${st.errors.length} problem${st.errors.length > 1 ? 's' : ''}`),
-        h('ul', {}, st.errors.map((er) => h('li', {}, h('a', { href: '#', onclick: (ev) => { ev.preventDefault(); gotoField(er.field); } }, h('code', {}, er.field || '(document)')), ': ', er.message)))));
+      const who = st.errors.local ? 'Before saving' : 'The server found';
+      errs.append(h('div', { class: 'error-box' }, h('strong', {}, `${who} ${st.errors.length} problem${st.errors.length > 1 ? 's' : ''}`),
+        h('ul', {}, st.errors.map((er) => h('li', {}, h('a', { href: '#', title: er.field || '', onclick: (ev) => { ev.preventDefault(); gotoField(er.field); } }, fieldLabel(doc(), er.field)), ': ', er.message)))));
     }
     return rest;
   }
@@ -300,7 +394,24 @@ export async function enterEditor(ctx, params) {
     const input = panel.querySelector(`[data-field="${CSS.escape(f)}"]`);
     if (input) input.focus();
   }
-  const F = (spec, base) => field(doc(), base, spec, markDirty);
+  // a change to an area's name, priority or depth shows in the list and on the map at once
+  const F = (spec, base) => field(doc(), base, spec, (path, v) => {
+    if (spec.type === 'text' && typeof v === 'string' && v !== v.trim()) { setPath(doc(), path, v.trim()); }
+    markDirty();
+    if (/^(areas|exclusions)\.features\[\d+\]\.properties\./.test(path)) refreshShapeList();
+  });
+  function refreshShapeList() {
+    for (const [id, make] of [['area-list', areaList], ['exclusion-list', exclusionList]]) {
+      const el = $(`#${id}`, panel), fresh = make();
+      if (el && fresh) el.replaceWith(fresh);
+    }
+    layers.eachLayer((l) => {
+      if (!l._shoal) return;
+      const f = doc()[l._shoal.kind === 'area' ? 'areas' : 'exclusions']?.features[l._shoal.index];
+      if (f) l.setTooltipContent(shapeName(l._shoal.kind, l._shoal.index, f));
+      if (f && l._label) l._label.setIcon(areaLabelIcon(labelHtml(f, l._shoal.index)));
+    });
+  }
 
   function generalTab() {
     return [
@@ -319,26 +430,36 @@ export async function enterEditor(ctx, params) {
       h('button', { id: 'draw-area', onclick: () => set('area') }, '+ Search area'),
       h('button', { id: 'draw-exclusion', onclick: () => set('exclusion') }, '+ Exclusion zone'),
       h('button', { title: 'Cut a hole (an island or shoal) out of a shape', onclick: () => { map.pm.enableGlobalCutMode(); notice('Draw the hole over the shape'); } }, 'Cut a hole'),
-      h('button', { title: 'Drag vertices; click a midpoint to add one, right-click a vertex to remove it', onclick: () => { map.pm.toggleGlobalEditMode(); } }, 'Edit vertices'));
+      h('button', { title: 'Drag vertices; click a midpoint to add one, right-click a vertex to remove it', onclick: () => { map.pm.toggleGlobalEditMode(); } }, 'Edit vertices'),
+      h('label', { class: 'check', title: 'While drawing or dragging, a vertex within 15 px of another shape\'s vertex or edge jumps onto it' },
+        h('input', { type: 'checkbox', id: 'snap', checked: snapOn(), onchange: (e) => { localStorage.setItem('shoal.snap', e.target.checked ? 'on' : 'off'); map.pm.setGlobalOptions({ snappable: e.target.checked }); } }), ' Snap to shapes'));
   }
-  function areasTab() {
+  function areaList() {
     const d = doc();
-    const areaErr = (i) => st.errors.some((e) => e.field.startsWith(`areas.features[${i}]`));
+    const areaErr = (i) => st.errors.some((e) => (e.field || '').startsWith(`areas.features[${i}]`));
     const items = (d.areas?.features || []).map((f, i) => h('li', {
       class: `${st.sel?.kind === 'area' && st.sel.index === i ? 'selected' : ''}${areaErr(i) ? ' has-error' : ''}`,
       onclick: () => { select('area', i); const l = layers.getLayers().find((x) => x._shoal?.kind === 'area' && x._shoal.index === i); if (l) map.fitBounds(l.getBounds().pad(0.3)); },
     }, h('span', { class: 'swatch area' }), f.properties?.name || `area ${i + 1}`, h('span', { class: 'muted' }, ` · priority ${f.properties?.priority ?? 1} · ${f.properties?.hydrology?.depth_m ?? '?'} m`),
     f.geometry?.coordinates?.length > 1 ? h('span', { class: 'muted' }, ` · ${f.geometry.coordinates.length - 1} hole(s)`) : null));
-    const excl = (d.exclusions?.features || []).map((f, i) => h('li', {
+    return items.length ? h('ul', { class: 'pick', id: 'area-list' }, items) : null;
+  }
+  function exclusionList() {
+    const excl = (doc().exclusions?.features || []).map((f, i) => h('li', {
       class: st.sel?.kind === 'exclusion' && st.sel.index === i ? 'selected' : '', onclick: () => select('exclusion', i),
     }, h('span', { class: 'swatch excl' }), f.properties?.name || `exclusion ${i + 1}`));
-    const out = [drawButtons(), h('h4', {}, 'Search areas'), items.length ? h('ul', { class: 'pick', id: 'area-list' }, items) : h('p', { class: 'help' }, 'None yet: draw one on the map.'),
-      h('h4', {}, 'Exclusion zones'), excl.length ? h('ul', { class: 'pick' }, excl) : h('p', { class: 'help' }, 'None.')];
+    return excl.length ? h('ul', { class: 'pick', id: 'exclusion-list' }, excl) : null;
+  }
+  function areasTab() {
+    const d = doc();
+    const out = [drawButtons(), h('h4', {}, 'Search areas'), areaList() || h('p', { class: 'help' }, 'None yet: draw one on the map.'),
+      h('h4', {}, 'Exclusion zones'), exclusionList() || h('p', { class: 'help' }, 'None.')];
     if (st.sel?.kind === 'area' && d.areas.features[st.sel.index]) {
       const i = st.sel.index, base = `areas.features[${i}].properties`;
       out.push(h('div', { class: 'card', id: 'area-form' }, h('h4', {}, 'Selected area'),
         F({ path: 'name', label: 'Name', type: 'text' }, base),
         F({ path: 'priority', label: 'Priority', type: 'int', min: 1, max: 100, help: '1 is searched first; the lowest priority goes first when time or energy run short' }, base),
+        vertexTable('areas', i),
         hydrologyForm(`${base}.hydrology`, 'Hydrology of this area'),
         h('button', { class: 'danger', onclick: () => { d.areas.features.splice(i, 1); st.sel = null; markDirty(); drawShapes(false); renderPanel(); } }, 'Delete this area')));
     } else if (st.sel?.kind === 'exclusion' && d.exclusions.features[st.sel.index]) {
@@ -349,6 +470,33 @@ export async function enterEditor(ctx, params) {
         h('button', { class: 'danger', onclick: () => { d.exclusions.features.splice(i, 1); st.sel = null; markDirty(); drawShapes(false); renderPanel(); } }, 'Delete this zone')));
     }
     return out;
+  }
+  // The outline's corners typed as numbers: decimal degrees, or degrees and minutes (the
+  // cursor readout's choice), either taken as typed, or degrees, minutes and seconds
+  function vertexTable(key, i) {
+    const ring = doc()[key].features[i].geometry.coordinates[0];
+    const dd = localStorage.getItem('shoal.coordFormat') === 'dd';
+    const cell = (k, j, kind) => {
+      const v = ring[k][j];
+      const input = h('input', {
+        type: 'text', value: dd ? v.toFixed(7) : fmtDDM(v, ...(j === 1 ? ['N', 'S'] : ['E', 'W']), 4), spellcheck: 'false',
+        dataset: { field: `${key}.features[${i}].geometry.coordinates[0][${k}][${j}]` },
+        onchange: (e) => {
+          const x = parseCoord(e.target.value, kind);
+          const err = e.target.parentElement.querySelector('.field-error');
+          if (x === null) { e.target.classList.add('invalid'); err.textContent = `not a ${kind === 'lat' ? 'latitude' : 'longitude'}: try 50.30123, 50°18.074′N or 50 18 04.4 N`; return; }
+          ring[k][j] = round7(x);
+          if (k === 0) ring[ring.length - 1][j] = ring[0][j]; // the ring stays closed
+          st.vertexOpen = true;
+          markDirty(); drawShapes(false); renderPanel();
+        },
+      });
+      return h('td', { class: 'field' }, input, h('span', { class: 'field-error' }));
+    };
+    return h('details', { id: 'vertex-table', open: !!st.vertexOpen, ontoggle: (e) => { st.vertexOpen = e.target.open; } },
+      h('summary', {}, `Corners (${ring.length - 1})`),
+      h('table', { class: 'vertices' }, h('tr', {}, h('th', {}, '#'), h('th', {}, 'latitude'), h('th', {}, 'longitude')),
+        ring.slice(0, -1).map((_, k) => h('tr', {}, h('td', { class: 'muted' }, k + 1), cell(k, 1, 'lat'), cell(k, 0, 'lon')))));
   }
   function profileTable(base, key, cols, dflt) {
     const rows = getPath(doc(), `${base}.${key}`) || [];
@@ -424,7 +572,22 @@ export async function enterEditor(ctx, params) {
   }
 
   // -- actions --
+  // what the server would refuse or accept wrongly, told before sending: names of only spaces
+  function localProblems() {
+    const d = doc(), out = [];
+    const blank = (v) => typeof v !== 'string' || v.trim() === '';
+    if (blank(d.name)) out.push({ field: 'name', message: 'a name needs a letter or a digit, not only spaces' });
+    (d.areas?.features || []).forEach((f, i) => { if (blank(f.properties?.name)) out.push({ field: `areas.features[${i}].properties.name`, message: 'an area needs a name with a letter or a digit, not only spaces' }); });
+    return out;
+  }
   async function save() {
+    const local = localProblems();
+    if (local.length) {
+      st.errors = Object.assign(local, { local: true });
+      renderPanel();
+      notice(`Not saved: ${local.length} problem(s), shown next to their fields`, 'error');
+      return false;
+    }
     try {
       if (st.id === null) {
         const r = await post('/api/missions', doc());
@@ -435,6 +598,7 @@ export async function enterEditor(ctx, params) {
       }
       const r = await api('PUT', `/api/missions/${st.id}`, doc(), { 'If-Match': String(st.revision) });
       st.revision = r.revision; st.current = r.revision; st.dirty = false; st.errors = [];
+      savedNow();
       notice(`Saved revision ${r.revision}`);
       renderPanel();
       return true;
@@ -479,7 +643,7 @@ export async function enterEditor(ctx, params) {
         gj = toGeoJSON.kml(xml);
       } else gj = JSON.parse(f.text);
     } catch (e) { return notice(`${f.name}: ${e.message}`, 'error'); }
-    if (gj.areas && gj.fleet) { st.doc = gj; st.dirty = true; drawShapes(true); renderPanel(); return notice('Loaded the whole mission document: save to keep it'); }
+    if (gj.areas && gj.fleet) { st.doc = gj; markDirty(); drawShapes(true); renderPanel(); return notice('Loaded the whole mission document: save to keep it'); }
     const feats = gj.type === 'FeatureCollection' ? gj.features : gj.type === 'Feature' ? [gj] : [{ type: 'Feature', properties: {}, geometry: gj }];
     let na = 0, ne = 0;
     const d = doc();
@@ -510,7 +674,7 @@ export async function enterEditor(ctx, params) {
     const feats = [...(d.areas?.features || []).map((f) => ({ ...f, properties: { ...f.properties, role: 'area' } })),
       ...(d.exclusions?.features || []).map((f) => ({ ...f, properties: { ...(f.properties || {}), role: 'exclusion' } }))];
     if (kind === 'geojson') return download(`${slug(d.name)}.geojson`, JSON.stringify({ type: 'FeatureCollection', features: feats }, null, 1), 'application/geo+json');
-    const esc = (s) => String(s ?? '').replace(/[<>&"]/g, (c) => ({ '<': '&lt;', '>': '&gt;', '&': '&amp;', '"': '&quot;' }[c]));
+    const esc = escapeHtml;
     const ring = (r) => r.map(([x, y]) => `${x},${y},0`).join(' ');
     const pm = (f) => `<Placemark><name>${esc(f.properties.name)}</name><styleUrl>#${f.properties.role}</styleUrl>
 <ExtendedData><Data name="role"><value>${f.properties.role}</value></Data>${f.properties.priority ? `<Data name="priority"><value>${f.properties.priority}</value></Data>` : ''}</ExtendedData>
@@ -525,15 +689,60 @@ ${feats.map(pm).join('\n')}</Document></kml>`;
 
   drawShapes(true);
   renderPanel();
-  const beforeUnload = (e) => { if (st.dirty) { e.preventDefault(); e.returnValue = ''; } };
+  const beforeUnload = (e) => { if (st.dirty && !ctx.leaveConfirmed) { e.preventDefault(); e.returnValue = ''; } };
+  ctx.setGuard(() => (st.dirty ? `"${doc().name || 'This mission'}" has unsaved changes. Leave and lose them?` : null));
   window.addEventListener('beforeunload', beforeUnload);
   return () => {
     map.off('pm:create', onCreate); map.off('pm:cut', onCut); map.off('click', onMapClick);
     map.pm.disableDraw(); if (map.pm.globalEditModeEnabled()) map.pm.disableGlobalEditMode();
     if (map.pm.globalCutModeEnabled && map.pm.globalCutModeEnabled()) map.pm.disableGlobalCutMode();
     window.removeEventListener('beforeunload', beforeUnload);
-    layers.remove();
+    document.removeEventListener('keydown', onUndoKey);
+    delete ctx.editor;
+    layers.remove(); labels.remove();
   };
 }
 
 export function slug(s) { return String(s || 'mission').toLowerCase().replace(/[^a-z0-9]+/g, '-').replace(/^-|-$/g, '').slice(0, 60) || 'mission'; }
+
+// what the editor calls a shape (its list, tooltips, errors)
+function shapeName(kind, i, feat) {
+  const n = feat?.properties?.name;
+  return kind === 'area' ? `area "${n || i + 1}"` : `exclusion zone "${n || i + 1}"`;
+}
+const KEY_WORDS = {
+  depth_m: 'water depth', speed_mps: 'speed', toward_deg: 'direction', sound_speed_mps: 'sound speed', sea_state: 'sea state',
+  range_m: 'range', altitude_m: 'altitude', pod: 'probability of detection', overlap: 'overlap', energy_reserve: 'energy reserve',
+  max_duration_h: 'time limit', nadir_gap_m: 'nadir gap', margin_m: 'margin', cruise_speed_mps: 'cruise speed', endurance_wh: 'endurance',
+  hotel_w: 'hotel load', payload_w: 'payload', count: 'number of vehicles', expected_count: 'expected count', size_m: 'size',
+  current_profile: 'current profile', sound_speed_profile: 'sound-speed profile', transit_hydrology: 'transit hydrology',
+  requirements: 'survey', fleet: 'fleet', objects: 'object', origin: 'origin', launch: 'launch point', lat: 'latitude', lon: 'longitude',
+  geometry: 'outline', name: 'name', priority: 'priority', hydrology: 'hydrology', current: 'current', bottom: 'bottom', reason: 'reason',
+  class: 'class', detectability: 'detectability', areas: 'areas', sensor: 'sensor', formation: 'formation', vehicle: 'vehicle model',
+};
+// "areas.features[0].properties.hydrology.depth_m" as the operator reads it:
+// area "east-bank" › hydrology › water depth
+export function fieldLabel(d, path) {
+  if (!path) return 'the mission';
+  const parts = [];
+  let rest = path;
+  const shape = /^(areas|exclusions)\.features\[(\d+)\]\.?/.exec(rest);
+  if (shape) {
+    const i = Number(shape[2]);
+    parts.push(shapeName(shape[1] === 'areas' ? 'area' : 'exclusion', i, d?.[shape[1]]?.features?.[i]));
+    rest = rest.slice(shape[0].length).replace(/^properties\.?/, '');
+  }
+  const ring = /^geometry\.coordinates\[(\d+)\](?:\[(\d+)\])?/.exec(rest);
+  if (ring) {
+    parts.push(Number(ring[1]) === 0 ? 'outline' : `hole ${ring[1]}`);
+    if (ring[2] !== undefined) parts.push(`corner ${Number(ring[2]) + 1}`);
+    rest = rest.slice(ring[0].length).replace(/^\.?/, '');
+  }
+  for (const seg of rest.split('.').filter(Boolean)) {
+    const m = /^([^[]+)((?:\[\d+\])*)$/.exec(seg) || [seg, seg, ''];
+    const idx = [...m[2].matchAll(/\[(\d+)\]/g)].map((x) => Number(x[1]) + 1);
+    const word = KEY_WORDS[m[1]] || m[1].replace(/_/g, ' ');
+    parts.push(idx.length ? `${word} ${idx.join('.')}` : word);
+  }
+  return parts.join(' › ');
+}

@@ -7,10 +7,12 @@
 // station: each variable against its set-point, the autopilot's gains, tele-operation
 // (rudder, stern plane, rpm) and its remaining waypoints.
 /* global L */
-import { get, post, getAllTelemetry, Telemetry } from './api.js';
-import { h, fill, $, $$, fmt, fmtDuration, notice, showFieldErrors } from './ui.js';
+import { get, post, Telemetry } from './api.js';
+import { loadTrack } from './track.js';
+import { h, fill, $, $$, fmt, fmtDuration, fmtLatLon, notice, showFieldErrors } from './ui.js';
 import { Scene } from './scene.js';
 import { Plots } from './plots.js';
+import { EventLog } from './eventlog.js';
 import { drawMission, drawLegs } from './plan.js';
 import { vehicleColour } from './map.js';
 
@@ -30,16 +32,51 @@ export async function enterRun(ctx, params) {
   // the drives' limits bound the tele-operation sliders
   const limits = await get(`/api/vehicles/${encodeURIComponent(mission.fleet.vehicle)}`).then((vd) => vd.limits).catch(() => null);
   drawMission(base, mission);
-  drawLegs(plan, { faint: true }).forEach((g) => g.addTo(base));
-  const fitTo = L.featureGroup(); drawMission(fitTo, mission);
-  if (fitTo.getBounds().isValid()) map.fitBounds(fitTo.getBounds().pad(0.08));
 
+  let left = false; // the operator moved to another screen
   const st = { limits, live: ['queued', 'running', 'paused'].includes(run.state), state: run.state, t: 0, follow: false, sel: null, events: [], frames: 0, summary: run.summary || null, lastFrame: null, wpMode: false, waypoints: [] };
   const scene = new Scene(map, { swathRange: mission.requirements.range_m, altitude: mission.requirements.altitude_m, onSelect: (v) => selectVehicle(v) });
   bottom.hidden = false;
   fill(bottom, h('div', { id: 'plots', class: 'plots' }), h('div', { id: 'events', class: 'events' }));
   const plots = new Plots($('#plots', bottom), nv);
+  // fitted with the plots open, to the map that is left above them
+  map.invalidateSize({ pan: false });
+  const fitTo = L.featureGroup(); drawMission(fitTo, mission);
+  const fitBounds = fitTo.getBounds();
+  if (fitBounds.isValid()) map.fitBounds(fitBounds.pad(0.08), { animate: false });
+  // the first vehicles drawn (and, while a replay loads, the last): the view takes them
+  // in too when they are outside it, until the operator moves the map
+  let fittedVehicles = false, mapTouched = false;
+  const touch = () => { mapTouched = true; };
+  map.on('dragstart', touch);
+  map.getContainer().addEventListener('wheel', touch, { passive: true });
+  function fitVehicles(vs) {
+    fittedVehicles = true;
+    if (mapTouched || st.follow) return;
+    const b = L.latLngBounds(fitBounds.isValid() ? [fitBounds.getSouthWest(), fitBounds.getNorthEast()] : []);
+    for (const v of vs) if (isFinite(v.lat)) b.extend([v.lat, v.lon]);
+    if (b.isValid() && !map.getBounds().contains(b)) map.fitBounds(b.pad(0.08), { animate: false });
+  }
   const wpLayer = L.layerGroup().addTo(map);
+  ctx.run = { scene, plots, st }; // for the browser console (and the browser tests)
+
+  // the planned legs after the fit (projected once), in a task of their own, on one
+  // canvas: hundreds of legs as SVG paths slow every frame of the map
+  await new Promise((res) => setTimeout(res, 0));
+  const legs = L.layerGroup().addTo(map);
+  drawLegs(plan, { faint: true, renderer: L.canvas({ padding: 0.1 }) }).forEach((g) => g.addTo(legs));
+  // the run's layers, each on or off (kept in the browser)
+  const runLayers = { 'Planned legs': legs, Trails: scene.trailLayer, Swaths: scene.swathLayer, 'Links and estimates': scene.linkLayer, Contacts: scene.contactLayer };
+  const offLayers = new Set(JSON.parse(localStorage.getItem('shoal.runLayersOff') || '[]'));
+  for (const [name, l] of Object.entries(runLayers)) if (offLayers.has(name)) map.removeLayer(l);
+  const layerCtl = L.control.layers(null, runLayers, { collapsed: false, position: 'topright' }).addTo(map);
+  layerCtl.getContainer().id = 'run-layers';
+  const onOverlay = (e) => {
+    if (!(e.name in runLayers)) return;
+    if (e.type === 'overlayremove') offLayers.add(e.name); else offLayers.delete(e.name);
+    localStorage.setItem('shoal.runLayersOff', JSON.stringify([...offLayers]));
+  };
+  map.on('overlayadd overlayremove', onOverlay);
 
   // -- panel --
   fill(panel,
@@ -59,37 +96,13 @@ export async function enterRun(ctx, params) {
     h('p', { class: 'help' }, 'Keys: space play/pause · f follow the chosen vehicle · 1–9 choose a vehicle · Esc stop following'));
 
   // -- event log --
-  const evBox = $('#events', bottom);
-  const kinds = new Set();
-  fill(evBox, h('div', { class: 'toolbar' },
-    h('select', { id: 'ev-kind', onchange: renderEvents }, h('option', { value: '' }, 'every kind')),
-    h('select', { id: 'ev-vehicle', onchange: renderEvents }, h('option', { value: '' }, 'every vehicle'), plan.vehicles.map((v) => h('option', { value: v.id + 1 }, `vehicle ${v.id + 1}`)), h('option', { value: '-1' }, 'the group')),
-    h('input', { id: 'ev-text', type: 'search', placeholder: 'filter…', oninput: renderEvents })),
-  h('div', { class: 'event-list', id: 'event-list' }));
-  function eventRow(e) {
-    return h('div', { class: `ev ev-${e.kind}`, onclick: () => { if (isFinite(e.lat)) map.panTo([e.lat, e.lon]); } },
-      h('span', { class: 't' }, fmtDuration(e.t_s)), h('span', { class: 'k' }, e.kind), h('span', { class: 'v' }, e.vehicle > 0 ? `#${e.vehicle}` : 'group'), h('span', {}, e.text || ''));
-  }
-  function filterOk(e) {
-    const k = $('#ev-kind', evBox).value, v = $('#ev-vehicle', evBox).value, q = $('#ev-text', evBox).value.toLowerCase();
-    return (!k || e.kind === k) && (!v || String(e.vehicle) === v) && (!q || `${e.kind} ${e.text}`.toLowerCase().includes(q));
-  }
-  function renderEvents() {
-    const list = $('#event-list', evBox);
-    const shown = st.live ? st.events : st.events.slice(0, player.ev);
-    fill(list, ...shown.filter(filterOk).slice(-600).map(eventRow));
-    list.scrollTop = list.scrollHeight;
-  }
-  function appendEventRow(e) {
-    const list = $('#event-list', evBox);
-    const stick = list.scrollTop + list.clientHeight >= list.scrollHeight - 20;
-    list.append(eventRow(e));
-    while (list.childElementCount > 600) list.firstChild.remove();
-    if (stick) list.scrollTop = list.scrollHeight;
-  }
+  const log = new EventLog($('#events', bottom), { vehicles: plan.vehicles.map((v) => v.id + 1), onPick: (e) => { if (isFinite(e.lat)) map.panTo([e.lat, e.lon]); } });
+  // live: every event; replay: those the player has passed
+  log.setSource(() => (st.live ? st.events : st.events.slice(0, player.ev)));
+  const renderEvents = () => log.rerender();
   // the contacts so far, newest first: what was found where, and whether documented
   const contacts = [];
-  function addContact(e) {
+  function addContact(e, render = true) {
     if (e.kind === 'detection') {
       // one contact per object however often the swaths see it (the event names the
       // object); false alarms within 25 m of one another are one, as the leader has it
@@ -101,53 +114,99 @@ export async function enterRun(ctx, params) {
       const c = contacts.find((x) => x.obj === e.other && e.other >= 0);
       if (c) c.doc = true; else contacts.push({ t: e.t_s, v: e.vehicle, lat: e.lat, lon: e.lon, fa: false, obj: e.other, text: e.text, doc: true, hits: 0 });
     }
+    if (render) renderContacts();
+  }
+  function renderContacts() {
     const real = contacts.filter((c) => !c.fa);
     $('#contact-count', panel).textContent = `${real.length} detected · ${real.filter((c) => c.doc).length} documented · ${contacts.length - real.length} false alarms`;
     fill($('#contact-table', panel), contacts.slice(-12).reverse().map((c) => h('tr', { class: 'clickable', onclick: () => map.setView([c.lat, c.lon], Math.max(map.getZoom(), 17)) },
-      h('td', { class: 'muted' }, fmtDuration(c.t)), h('td', {}, `#${c.v}`), h('td', {}, c.fa ? 'false alarm' : c.doc ? 'documented' : 'detected', c.hits > 1 ? h('span', { class: 'muted' }, ` ×${c.hits}`) : null), h('td', { class: 'muted' }, `${fmt(c.lat, 5)}, ${fmt(c.lon, 5)}`))));
+      h('td', { class: 'muted' }, fmtDuration(c.t)), h('td', {}, `#${c.v}`), h('td', {}, c.fa ? 'false alarm' : c.doc ? 'documented' : 'detected', c.hits > 1 ? h('span', { class: 'muted' }, ` ×${c.hits}`) : null), h('td', { class: 'muted' }, fmtLatLon(c.lat, c.lon)))));
   }
   function resetContacts() { contacts.length = 0; fill($('#contact-table', panel)); $('#contact-count', panel).textContent = ''; }
   // live: every event as it comes; replay: kept, and shown as the player passes it
   function addEvent(e, render = true) {
     st.events.push(e);
     if (st.events.length > EVENT_CAP) st.events.splice(0, st.events.length - EVENT_CAP);
-    if (!kinds.has(e.kind)) { kinds.add(e.kind); $('#ev-kind', evBox).append(h('option', { value: e.kind }, e.kind)); }
+    log.count(e);
+    if (e.kind === 'recovered') { recoveredT.set(e.vehicle, e.t_s); if (st.live) showVehicleRows(st.lastFrame); }
     if (!st.live) return;
     if (e.kind === 'detection' || e.kind === 'documented') { scene.contact(e); addContact(e); }
-    if (render && filterOk(e)) appendEventRow(e);
+    if (render) log.append([e]);
   }
 
   // -- frames --
-  function showFrame(fr, toPlots = true) {
+  // draw false: the frame only goes to the track and the plots (frames passed over in
+  // one step of the player); toScene false: the scene has it already (a bulk load)
+  function showFrame(fr, toPlots = true, draw = true, toScene = true) {
     st.t = fr.t_s;
     st.lastFrame = fr;
-    scene.update(fr.t_s, fr.vehicles, fr.rhab);
+    st.frames++;
+    if (toScene) scene.update(fr.t_s, fr.vehicles, fr.rhab, draw);
     if (toPlots) plots.push(fr.t_s, fr.vehicles);
+    if (!draw) return;
+    if (!fittedVehicles || (player.loading && !player.moved)) fitVehicles(fr.vehicles);
     $('#sim-time', panel).textContent = fmtDuration(fr.t_s);
-    $('#frames', panel).textContent = ++st.frames;
+    $('#frames', panel).textContent = st.frames;
     if (fr.coverage_fraction !== undefined) $('#coverage', panel).textContent = `${fmt(100 * fr.coverage_fraction, 1)} %`;
+    showVehicleRows(fr);
+    if (st.follow && st.sel) { const p = scene.position(st.sel); if (p) map.panTo(p, { animate: false }); }
+    if (st.sel) updateVehiclePanel();
+  }
+  // the run is over and this is its last frame (live, or the replay at its end)
+  const atEnd = () => !['queued', 'running', 'paused'].includes(st.state) && (st.live || player.idx >= player.frames.length);
+  // a vehicle out of the water (recovered, or on deck before launch) has no depth, speed,
+  // link or threat to show; at the end of a run one still out is adrift or was stopped
+  function vehicleMode(v) {
+    if (v.mode === 'done' || recovered(v)) return 'recovered';
+    if (v.mode === 'deck') return 'on deck';
+    if (atEnd() && v.mode !== 'adrift') return `${st.state === 'stopped' ? 'stopped' : 'ended'} in ${v.mode}`;
+    return v.mode;
+  }
+  // a "recovered" event may come after the last frame that shows the vehicle
+  const recoveredT = new Map();
+  const recovered = (v) => recoveredT.has(v.id) && (st.live || recoveredT.get(v.id) <= st.t + 1e-6);
+  const outOfWater = (v) => v.mode === 'done' || v.mode === 'deck' || recovered(v);
+  function showVehicleRows(fr) {
+    if (!fr) return;
     for (const v of fr.vehicles) {
       const row = panel.querySelector(`#vehicle-table tr[data-vehicle="${v.id}"]`);
       if (!row) continue;
-      row.querySelector('.mode').textContent = v.mode;
-      row.querySelector('.depth').textContent = `${fmt(v.depth_m, 1)} m`;
-      row.querySelector('.speed').textContent = `${fmt(v.u_mps, 2)}`;
+      const dry = outOfWater(v);
+      row.classList.toggle('dry', dry);
+      row.querySelector('.mode').textContent = vehicleMode(v);
+      row.querySelector('.depth').textContent = dry ? '–' : `${fmt(v.depth_m, 1)} m`;
+      row.querySelector('.speed').textContent = dry ? '–' : `${fmt(v.u_mps, 2)}`;
       row.querySelector('.battery').textContent = `${fmt(v.battery_wh, 0)} Wh`;
-      const age = v.id === 1 ? v.post?.age_s : v.leader_age_s;
+      const age = dry ? undefined : v.id === 1 ? v.post?.age_s : v.leader_age_s;
       const link = row.querySelector('.link');
       link.textContent = age === undefined || age === null || age < 0 ? '–' : `${fmt(age, 0)} s`;
-      link.className = `link ${age < 0 || age === undefined ? '' : age <= 20 ? 'ok' : age <= 90 ? 'warn' : 'bad'}`;
+      link.className = `link ${age === null || age < 0 || age === undefined ? '' : age <= 20 ? 'ok' : age <= 90 ? 'warn' : 'bad'}`;
       const th = row.querySelector('.threat');
-      th.textContent = v.threat; th.className = `threat thr-${v.threat}`;
+      th.textContent = dry ? '–' : v.threat; th.className = `threat thr-${dry ? 'none' : v.threat}`;
     }
-    if (st.follow && st.sel) { const p = scene.position(st.sel); if (p) map.panTo(p, { animate: false }); }
-    if (st.sel) updateVehiclePanel();
+  }
+  // what became of the run, from what the server says: its state, the summary's figures
+  // and the events (an abort reaches the vehicles as a "command" event; the run then
+  // "finishes" when all are home, with most of the plan undone)
+  function outcome() {
+    const s = st.summary, state = st.state;
+    const abort = st.events.find((e) => (e.kind === 'command' || e.kind === 'sent') && /abort/.test(e.text || ''));
+    const lanes = s && s.lanes_total ? `${s.lanes_done} of ${s.lanes_total} lanes flown` : '';
+    const cov = s ? `${fmt(100 * s.coverage_fraction, 1)} % covered` : '';
+    const tail = [lanes, cov].filter(Boolean).join(', ');
+    if (state === 'failed') return { word: 'failed', cls: 'failed', text: `failed${run.error ? `: ${run.error}` : ''}` };
+    if (state === 'stopped') return { word: 'stopped', cls: 'stopped', text: `stopped by the operator${tail ? ` — ${tail}` : ''}` };
+    if (state !== 'finished') return { word: state, cls: state, text: state };
+    if (abort) return { word: 'aborted', cls: 'failed', text: `aborted at ${fmtDuration(abort.t_s)}: every vehicle sent home${tail ? ` — ${tail}` : ''}` };
+    if (s && !s.finished) return { word: 'ended', cls: 'stopped', text: `the time ran out before every vehicle was back${tail ? ` — ${tail}` : ''}` };
+    if (s && s.lanes_total && s.lanes_done < s.lanes_total) return { word: 'finished short', cls: 'paused', text: `every vehicle back, the plan not all flown — ${tail}` };
+    return { word: 'finished', cls: 'finished', text: `the plan flown and every vehicle back${tail ? ` — ${tail}` : ''}` };
   }
   function showSummary(s) {
     if (!s) return;
     st.summary = s;
     fill($('#run-summary', panel), h('h4', {}, 'Summary'), h('table', { class: 'kv', id: 'summary-table' },
-      [['Duration', `${fmtDuration(s.duration_s)} (planned ${fmtDuration(s.planned_duration_s)})`], ['Finished', s.finished ? 'yes' : 'no'],
+      [['Duration', `${fmtDuration(s.duration_s)} (planned ${fmtDuration(s.planned_duration_s)})`], ['Outcome', outcome().text],
         ['Recovered / adrift', `${s.vehicles_recovered} / ${s.vehicles_adrift}`], ['Coverage', `${fmt(100 * s.coverage_fraction, 2)} %`],
         ['Objects found', `${s.contacts_detected} of ${s.objects_placed} (${s.contacts_documented} documented, ${s.false_alarms} false alarms)`],
         ['pod achieved / expected', `${fmt(s.pod_achieved, 3)} / ${fmt(s.pod_expected, 3)}`], ['Closest approach', `${fmt(s.min_separation_m, 1)} m · ${s.collisions} collisions · ${s.floor_contacts} floor contacts`],
@@ -157,13 +216,19 @@ export async function enterRun(ctx, params) {
   }
   function setState(s) {
     st.state = s;
-    const b = $('#run-state', panel);
-    b.textContent = s; b.className = `badge state-${s}`;
+    const b = $('#run-state', panel), o = outcome();
+    b.textContent = o.word; b.className = `badge state-${o.cls}`;
+    b.title = `the server's state: ${s}`;
     renderTransport();
+    // commands only to a flying run: the vehicle panel's buttons follow the state
+    const can = st.live && s === 'running';
+    $$('#vehicle-panel button.cmd', panel).forEach((x) => { x.disabled = !can || (x.dataset.flying === '1' && outOfWater(st.lastFrame?.vehicles.find((v) => v.id === st.sel) || {})); });
+    showVehicleRows(st.lastFrame);
+    if (st.summary) showSummary(st.summary);
   }
 
   // -- transport: live controls or the replay player --
-  const player = { playing: false, speed: 60, frames: [], idx: 0, ev: 0, raf: 0, wall: 0, duration: 0 };
+  const player = st.player = { playing: false, speed: 60, frames: [], idx: 0, ev: 0, raf: 0, wall: 0, duration: 0 };
   function renderTransport() {
     const tr = $('#transport', panel), gc = $('#group-commands', panel);
     // live controls are writes: a viewer's page hides them (body[data-role=viewer] .write)
@@ -183,7 +248,7 @@ export async function enterRun(ctx, params) {
       gc.replaceChildren();
       fill(tr,
         h('button', { id: 'play', onclick: togglePlay }, player.playing ? '❚❚' : '▶'),
-        h('input', { id: 'scrubber', type: 'range', min: 0, max: Math.max(1, player.duration), step: 1, value: st.t, oninput: (e) => seek(Number(e.target.value)) }),
+        h('input', { id: 'scrubber', type: 'range', min: 0, max: Math.max(1, player.duration), step: 'any', value: st.t, oninput: (e) => { player.moved = true; seek(Number(e.target.value)); } }),
         h('select', { id: 'speed', onchange: (e) => { player.speed = Number(e.target.value); } }, [10, 30, 60, 120, 300, 600, 1200].map((x) => h('option', { value: x, selected: x === player.speed }, `${x}×`))));
     }
   }
@@ -197,6 +262,7 @@ export async function enterRun(ctx, params) {
   function togglePlay() {
     if (st.live) { if (st.state === 'running') runAction('pause'); else if (st.state === 'paused') runAction('resume'); return; }
     player.playing = !player.playing;
+    player.moved = true;
     if (player.playing && player.idx >= player.frames.length) seek(0);
     player.wall = performance.now();
     $('#play', panel).textContent = player.playing ? '❚❚' : '▶';
@@ -212,23 +278,45 @@ export async function enterRun(ctx, params) {
   }
   // replay: frames and events up to t, from where the player stands
   function advanceTo(t) {
-    while (player.idx < player.frames.length && player.frames[player.idx].t_s <= t) showFrame(player.frames[player.idx++]);
+    while (player.idx < player.frames.length && player.frames[player.idx].t_s <= t) {
+      const last = player.idx + 1 >= player.frames.length || player.frames[player.idx + 1].t_s > t;
+      showFrame(player.frames[player.idx++], true, last);
+    }
+    const rows = [];
+    let found = false;
     while (player.ev < st.events.length && st.events[player.ev].t_s <= t) {
       const e = st.events[player.ev++];
-      if (e.kind === 'detection' || e.kind === 'documented') { scene.contact(e); addContact(e); }
-      if (filterOk(e)) appendEventRow(e);
+      if (e.kind === 'detection' || e.kind === 'documented') { scene.contact(e); addContact(e, false); found = true; }
+      rows.push(e);
     }
+    if (found) renderContacts();
+    // while a replay loads, the log waits for the end (its layout costs more than a part)
+    if (player.loading) { /* renderEvents() when it is in */ } else if (rows.length > 40) renderEvents(); // many at once: the list anew
+    else if (rows.length) log.append(rows);
     st.t = Math.max(st.t, Math.min(t, player.duration));
     const sc = $('#scrubber', panel);
     if (sc) sc.value = st.t;
     $('#sim-time', panel).textContent = fmtDuration(st.t);
   }
+  // the first index in list (sorted by t_s) past t
+  const after = (list, t) => { let lo = 0, hi = list.length; while (lo < hi) { const m = (lo + hi) >> 1; if (list[m].t_s <= t) lo = m + 1; else hi = m; } return lo; };
+  // a jump (back, or far ahead): the track up to t drawn at once, then played on from there
   function seek(t) {
-    if (t < st.t || player.idx === 0) {
-      scene.clear(); plots.reset();
-      player.idx = 0; player.ev = 0; st.frames = 0; st.t = 0;
-      resetContacts();
-      $('#event-list', evBox).replaceChildren();
+    const to = after(player.frames, t);
+    if (t < st.t || player.idx === 0 || to - player.idx > 30) {
+      scene.clear(); resetContacts();
+      const upto = player.frames.slice(0, to);
+      scene.load(upto); plots.load(upto);
+      player.idx = to; st.frames = Math.max(0, to - 1);
+      player.ev = after(st.events, t);
+      for (let k = 0; k < player.ev; k++) {
+        const e = st.events[k];
+        if (e.kind === 'detection' || e.kind === 'documented') { scene.contact(e); addContact(e, false); }
+      }
+      renderContacts();
+      renderEvents();
+      if (to) showFrame(player.frames[to - 1], false, true, false);
+      else { st.t = 0; st.lastFrame = null; }
     }
     advanceTo(t);
     st.t = t;
@@ -252,12 +340,13 @@ export async function enterRun(ctx, params) {
     const v = st.sel;
     if (!v) { box.replaceChildren(); return; }
     const canCommand = st.live && st.state === 'running';
+    const lastV = st.lastFrame?.vehicles.find((x) => x.id === v);
     fill(box, h('div', { class: 'card', id: 'vehicle-card' },
       h('h4', {}, h('span', { class: 'swatch', style: { background: vehicleColour(v - 1) } }), ` Vehicle ${v}${v === 1 ? ' (leader)' : ''}`,
         h('button', { class: 'small', id: 'follow', onclick: () => setFollow(!st.follow) }, st.follow ? 'following' : 'follow')),
       h('table', { class: 'kv', id: 'vehicle-vars' }),
       st.live ? [
-        h('div', { class: 'toolbar write' }, h('button', { disabled: !canCommand, onclick: () => command({ command: 'return', vehicle: v }) }, 'Send home')),
+        h('div', { class: 'toolbar write' }, h('button', { id: 'send-home', class: 'cmd', dataset: { flying: '1' }, disabled: !canCommand || (lastV && outOfWater(lastV)), onclick: () => command({ command: 'return', vehicle: v }) }, 'Send home')),
         h('details', { id: 'gains-box', class: 'write' }, h('summary', {}, 'Autopilot gains'), h('div', { id: 'gains' }, 'Loading…')),
         h('details', { id: 'teleop-box', class: 'write' }, h('summary', {}, 'Tele-operation'), teleopForm(v, canCommand)),
         h('details', { id: 'waypoints-box', class: 'write' }, h('summary', {}, 'Remaining waypoints'), waypointForm(v, canCommand))] : null));
@@ -270,8 +359,9 @@ export async function enterRun(ctx, params) {
     const f = st.lastFrame.vehicles.find((x) => x.id === st.sel);
     if (!f) return;
     const sp = (x, d, u) => (x === null || x === undefined ? '–' : `${fmt(x, d)} ${u}`);
-    const rows = [
-      ['Mode', f.mode, ''], ['Heading', `${fmt(f.heading_deg, 1)}°`, f.heading_sp_deg !== undefined ? sp(f.heading_sp_deg, 1, '°') : ''],
+    // out of the water: what was flown and what is left, not the last depth or link ages
+    const rows = outOfWater(f) ? [['Mode', vehicleMode(f), ''], ['Position', fmtLatLon(f.lat, f.lon), ''], ['Battery', `${fmt(f.battery_wh, 0)} Wh`, `${fmt(f.energy_wh, 0)} Wh used`], ['Plan progress τ', fmtDuration(f.tau_s), '']] : [
+      ['Mode', vehicleMode(f), ''], ['Heading', `${fmt(f.heading_deg, 1)}°`, f.heading_sp_deg !== undefined ? sp(f.heading_sp_deg, 1, '°') : ''],
       ['Depth', `${fmt(f.depth_m, 2)} m`, f.depth_sp_m !== undefined ? sp(f.depth_sp_m, 2, 'm') : ''],
       ['Speed', `${fmt(f.u_mps, 2)} m/s`, f.speed_sp_mps !== undefined ? sp(f.speed_sp_mps, 2, 'm/s') : ''],
       ['Altitude', `${fmt(f.altitude_m, 1)} m`, `${fmt(mission.requirements.altitude_m, 1)} m`],
@@ -296,7 +386,7 @@ export async function enterRun(ctx, params) {
       await command({ command: 'gains', vehicle: v, gains: out });
     } }, h('table', { class: 'gains' }, h('tr', {}, h('th', {}, 'loop'), Object.keys(gains[loops[0]] || {}).map((k) => h('th', {}, k))),
       loops.map((l) => h('tr', {}, h('th', {}, l), Object.entries(gains[l]).map(([k, x]) => h('td', {}, h('input', { type: 'number', step: 'any', min: 0, name: `${l}.${k}`, value: x, dataset: { field: `gains.${l}.${k}` } })))))),
-    h('button', { type: 'submit', disabled: !canCommand }, 'Send gains')));
+    h('button', { type: 'submit', class: 'cmd', disabled: !canCommand }, 'Send gains')));
   }
   function teleopForm(v, canCommand) {
     const lim = st.limits || { rudder_deg: 13, stern_deg: 13, rpm: 1500 };
@@ -308,7 +398,7 @@ export async function enterRun(ctx, params) {
       slider('rudder', 'Rudder', -Math.floor(lim.rudder_deg * 2) / 2, Math.floor(lim.rudder_deg * 2) / 2, Math.round(f.rudder_deg || 0), '°'),
       slider('stern', 'Stern plane', -Math.floor(lim.stern_deg * 2) / 2, Math.floor(lim.stern_deg * 2) / 2, Math.round(f.stern_deg || 0), '°'),
       slider('rpm', 'Propeller', 0, Math.floor(lim.rpm / 10) * 10, Math.min(Math.floor(lim.rpm / 10) * 10, Math.round((f.rpm || 0) / 10) * 10), 'rpm'),
-      h('div', { class: 'toolbar' }, h('button', { type: 'submit', disabled: !canCommand }, 'Take control / send'), h('button', { type: 'button', disabled: !canCommand, onclick: () => command({ command: 'auto', vehicle: v }) }, 'Back to autopilot')));
+      h('div', { class: 'toolbar' }, h('button', { type: 'submit', class: 'cmd', disabled: !canCommand }, 'Take control / send'), h('button', { type: 'button', class: 'cmd', disabled: !canCommand, onclick: () => command({ command: 'auto', vehicle: v }) }, 'Back to autopilot')));
   }
   function waypointForm(v, canCommand) {
     const list = h('ol', { id: 'waypoint-list' });
@@ -332,7 +422,7 @@ export async function enterRun(ctx, params) {
         h('button', { id: 'wp-add', onclick: () => { st.wpMode = !st.wpMode; map.getContainer().classList.toggle('picking', st.wpMode); notice(st.wpMode ? 'Click the map to add waypoints' : 'Waypoint clicks off'); } }, 'Add on the map'),
         h('button', { id: 'wp-remaining', title: 'The corners of the legs it has left, as planned, to edit', onclick: () => { loadRemaining(v); redraw(); } }, 'Its remaining plan'),
         h('button', { onclick: () => { st.waypoints = []; redraw(); } }, 'Clear'),
-        h('button', { disabled: !canCommand, onclick: async () => { if (!st.waypoints.length) return notice('Add waypoints first', 'error'); if (await command({ command: 'waypoints', vehicle: v, waypoints: st.waypoints.map((w) => ({ lon: w.lon, lat: w.lat, depth_m: w.depth_m })) })) { st.wpMode = false; map.getContainer().classList.remove('picking'); } } }, 'Send waypoints')),
+        h('button', { class: 'cmd', disabled: !canCommand, onclick: async () => { if (!st.waypoints.length) return notice('Add waypoints first', 'error'); if (await command({ command: 'waypoints', vehicle: v, waypoints: st.waypoints.map((w) => ({ lon: w.lon, lat: w.lat, depth_m: w.depth_m })) })) { st.wpMode = false; map.getContainer().classList.remove('picking'); } } }, 'Send waypoints')),
       list);
   }
   // The vehicle's legs still ahead of it (plan time after its progress τ), as planned
@@ -365,7 +455,7 @@ export async function enterRun(ctx, params) {
   });
 
   // -- data --
-  let ws = null;
+  let ws = null, track = null;
   async function loadEvents() {
     let after = 0;
     for (let i = 0; i < 50; i++) {
@@ -376,15 +466,6 @@ export async function enterRun(ctx, params) {
     }
     renderEvents();
   }
-  function framesOf(rows) {
-    const out = [];
-    for (const r of rows) {
-      let f = out[out.length - 1];
-      if (!f || f.t_s !== r.t_s) { f = { t_s: r.t_s, vehicles: [] }; out.push(f); }
-      f.vehicles.push(r.body);
-    }
-    return out;
-  }
   if (st.live) {
     let lastT = -1;
     const seenSeq = new Set();
@@ -393,8 +474,13 @@ export async function enterRun(ctx, params) {
     }, (s) => ctx.setWsState(s));
     // what happened before we came: the stored track, then the live frames after it
     try {
-      const rows = await getAllTelemetry(`/api/runs/${id}/telemetry`, 100000);
-      for (const f of framesOf(rows)) if (f.t_s > lastT) { showFrame(f); lastT = f.t_s; }
+      track = loadTrack(id, 0);
+      const frames = await track;
+      if (frames.length) {
+        scene.load(frames); plots.load(frames); st.frames = frames.length - 1;
+        showFrame(frames[frames.length - 1], false, true, false);
+        lastT = frames[frames.length - 1].t_s;
+      }
       const evs = await get(`/api/runs/${id}/events?after=0&limit=1000`);
       for (const r of evs) if (!seenSeq.has(r.seq)) { seenSeq.add(r.seq); addEvent({ ...r.body }, false); }
       renderEvents();
@@ -403,25 +489,68 @@ export async function enterRun(ctx, params) {
     setState(run.state);
   } else {
     panel.querySelector('.clock').append(h('span', { id: 'loading', class: 'muted' }, ' · loading the stored track…'));
-    try {
-      await loadEvents();
-      const rows = await getAllTelemetry(`/api/runs/${id}/telemetry`, 400000, (n) => { const l = $('#loading', panel); if (l) l.textContent = ` · loading ${n} rows…`; });
-      player.frames = framesOf(rows);
-      player.duration = player.frames.length ? player.frames[player.frames.length - 1].t_s : 0;
-      const l = $('#loading', panel); if (l) l.remove();
+    // not awaited: the screen is ready at once and fills in as the track comes
+    (async () => { try {
+      // the track parsed off the page's thread (track.js), drawn part by part as it
+      // comes, in time order; the view follows the loaded end until the operator takes
+      // the scrubber or plays
+      const take = (frames) => {
+        if (!frames.length) return;
+        for (const f of frames) player.frames.push(f);
+        player.duration = player.frames[player.frames.length - 1].t_s;
+        const sc = $('#scrubber', panel);
+        if (sc) sc.max = Math.max(1, player.duration);
+        if (!player.playing && !player.moved) advanceTo(player.duration);
+      };
+      // one part per task: the page answers between them
+      const pending = [];
+      let pumping = false, evReady = false, trackDone = false, finish;
+      const finished = new Promise((res) => { finish = res; });
+      const pump = () => {
+        if (left) return;
+        if (!evReady || !pending.length) { pumping = false; if (evReady && trackDone) finish(); return; }
+        take(pending.shift());
+        setTimeout(pump, 0);
+      };
+      const queue = (frames) => { pending.push(frames); if (!pumping) { pumping = true; setTimeout(pump, 0); } };
+      player.loading = true;
       setState(run.state);
       showSummary(run.summary);
+      track = loadTrack(id, run.summary?.duration_s || 0, nv, (frames, n) => {
+        const l = $('#loading', panel); if (l) l.textContent = ` · loading ${n} rows…`;
+        queue(frames);
+      });
+      const evs = loadEvents();
+      await evs;
+      setState(run.state); // the outcome reads the events (an abort)
+      evReady = true; // with the events in, the parts so far, then each as it comes
+      queue([]);
+      await track;
+      trackDone = true;
+      queue([]);
+      await finished;
+      player.loading = false;
+      renderEvents();
+      const l = $('#loading', panel); if (l) l.remove();
       if (run.summary) $('#coverage', panel).textContent = `${fmt(100 * run.summary.coverage_fraction, 1)} % at the end`;
-      seek(player.duration); // show the whole run; play starts from the scrubber's place
-    } catch (e) { notice(e.message, 'error'); }
+      panel.dataset.track = 'loaded';
+    } catch (e) { if (!left) notice(e.message, 'error'); } })();
   }
 
   return () => {
+    left = true;
+    delete ctx.run;
+    delete panel.dataset.track;
     player.playing = false; cancelAnimationFrame(player.raf);
     if (ws) ws.close();
+    if (track) track.cancel();
     map.off('click', onMapClick);
+    map.off('dragstart', touch);
+    map.getContainer().removeEventListener('wheel', touch);
     map.getContainer().classList.remove('picking');
-    plots.destroy(); scene.destroy(); base.remove(); wpLayer.remove();
+    // the toggles first: the layers going with the screen are not the operator's choice
+    map.off('overlayadd overlayremove', onOverlay); layerCtl.remove();
+    plots.destroy(); scene.destroy(); base.remove(); wpLayer.remove(); legs.remove();
     bottom.hidden = true; bottom.replaceChildren();
     ctx.setKeys(null);
   };

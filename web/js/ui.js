@@ -36,6 +36,8 @@ export function fmtDuration(s) {
 }
 export const fmt = (v, d = 1) => (v === null || v === undefined || (typeof v === 'number' && !isFinite(v)) ? '–' : Number(v).toFixed(d));
 export const km = (m) => fmt(m / 1000, 2);
+// a position as the operator reads it: 50.30818° N, 4.13693° W
+export const fmtLatLon = (lat, lon, d = 5) => `${Math.abs(lat).toFixed(d)}° ${lat >= 0 ? 'N' : 'S'}, ${Math.abs(lon).toFixed(d)}° ${lon >= 0 ? 'E' : 'W'}`;
 
 let noticeTimer = null;
 export function notice(text, kind = 'info') {
@@ -45,6 +47,13 @@ export function notice(text, kind = 'info') {
   el.hidden = false;
   clearTimeout(noticeTimer);
   noticeTimer = setTimeout(() => { el.hidden = true; }, kind === 'error' ? 9000 : 4000);
+}
+
+// A screen left: its errors and warnings go with it (a message about the move itself,
+// "Created mission 3", stays)
+export function clearNotice() {
+  const el = document.getElementById('notice');
+  if (el && !el.hidden && /\b(error|warn)\b/.test(el.className)) { el.hidden = true; clearTimeout(noticeTimer); }
 }
 
 // Reads and writes a value at a dotted path with [i] indices ("areas.features[2].properties.name").
