@@ -1,12 +1,18 @@
 // plan.js — the Plan screen: what the global planner made of a mission revision. Lanes
 // per vehicle in their colours with the sweep direction, transits dashed, turns thin,
 // camera documentation dotted; the summary (duration, lengths, energy per vehicle
-// against the budget, pod per area, warnings, feasibility and the proposed fix); the
+// against the budget, pod per area, warnings, feasibility beside whether the requirements
+// are met, the keep-outs' clearance and what they take of each area, the proposed fix); the
 // exports the server writes; and the form that starts a simulated run of the plan.
 /* global L */
 import { get, post, withToken } from './api.js';
 import { h, fill, $, fmt, fmtDuration, km, notice } from './ui.js';
 import { vehicleColour, arrowIcon, bearingDeg } from './map.js';
+
+// the areas whose pod as laid falls short of the required, for the badge
+const shortAreas = (s) => (s.areas || []).filter((a) => a.pod_shortfall > 0).map((a) => a.name).join(', ');
+// an area in m² or km², as operators read them
+const m2 = (x) => (!(x > 0) ? '0' : x >= 1e5 ? `${fmt(x / 1e6, 2)} km²` : `${fmt(x, 0)} m²`);
 
 export function drawMission(layer, mission) {
   L.geoJSON(mission.areas, { style: { color: '#1565c0', weight: 2, fillOpacity: 0.06 }, interactive: false }).addTo(layer);
@@ -79,7 +85,10 @@ export async function enterPlan(ctx, params) {
     h('td', { class: 'num' }, `${fmt(e, 0)} Wh`)));
   const fix = s.proposed_fix;
   fill(panel,
-    h('h2', {}, `Plan ${id}`, h('span', { class: `badge ${s.feasible ? 'ok' : 'bad'}`, id: 'feasible' }, s.feasible ? 'feasible' : 'not feasible')),
+    h('h2', {}, `Plan ${id}`, h('span', { class: `badge ${s.feasible ? 'ok' : 'bad'}`, id: 'feasible', title: 'Can be flown as laid: energy, duration, currents and keep-outs' }, s.feasible ? 'feasible' : 'not feasible'),
+      // as prominent as feasibility: a plan can be flyable and still fall short of the pod
+      s.meets_requirements === undefined ? null : h('span', { class: `badge ${s.meets_requirements ? 'ok' : 'warn'}`, id: 'meets', title: 'Every area\'s pod as laid reaches the required pod' },
+        s.meets_requirements ? 'meets the requirements' : `short of the requirements${shortAreas(s) ? ` in ${shortAreas(s)}` : ''}`)),
     h('p', { class: 'muted' }, h('a', { href: `#/missions/${p.mission_id}` }, m.name), ` · revision ${p.revision} · ${p.created_at.replace('T', ' ').slice(0, 16)}`),
     s.warnings?.length ? h('div', { class: 'error-box warn' }, h('strong', {}, 'Warnings'), h('ul', {}, s.warnings.map((w) => h('li', {}, w)))) : null,
     fix ? h('div', { class: 'card', id: 'proposed-fix' }, h('h4', {}, 'Proposed fix'), h('ul', {},
@@ -94,15 +103,18 @@ export async function enterPlan(ctx, params) {
       h('tr', {}, h('th', {}, 'Transits'), h('td', {}, `${km(s.transit_length_m)} km`)),
       h('tr', {}, h('th', {}, 'Turns'), h('td', {}, `${s.turns} (radius ${fmt(s.turn_radius_m, 1)} m)`)),
       h('tr', {}, h('th', {}, 'Sweep width'), h('td', {}, `${fmt(s.sweep_width_m, 1)} m`)),
+      s.clearance_m === undefined ? null : h('tr', { id: 'plan-keepouts' }, h('th', {}, 'Keep-outs'), h('td', { class: s.keepout_m > 0 ? 'bad' : '' },
+        `clearance ${fmt(s.clearance_m, 1)} m · ${s.keepout_m > 0 ? `${fmt(s.keepout_m, 0)} m of ${s.keepout_legs} legs within it` : 'no leg within it'}`)),
       s.documentation_m ? h('tr', {}, h('th', {}, 'Documentation'), h('td', {}, `${km(s.documentation_m)} km, ${fmtDuration(s.documentation_s)}`)) : null,
       h('tr', {}, h('th', {}, 'P(all found)'), h('td', {}, fmt(s.p_all_found, 3))),
       h('tr', {}, h('th', {}, 'Expected detections'), h('td', {}, fmt(s.expected_detections, 2)))),
     h('h4', {}, `Energy per vehicle (budget ${fmt(budget, 0)} Wh after the reserve)`),
     h('table', { class: 'energy' }, energyRows),
     h('h4', {}, 'Areas'),
-    h('table', { class: 'list', id: 'plan-areas' }, h('tr', {}, h('th', {}, 'Area'), h('th', {}, 'Lanes'), h('th', {}, 'Spacing'), h('th', {}, 'Sweep'), h('th', {}, 'pod')),
+    h('table', { class: 'list', id: 'plan-areas' }, h('tr', {}, h('th', {}, 'Area'), h('th', {}, 'Lanes'), h('th', {}, 'Spacing'), h('th', {}, 'Sweep'), h('th', {}, 'pod'), h('th', { title: 'Within a keep-out\'s clearance / outside, but reached by no lane' }, 'kept out / unreached')),
       (s.areas || []).map((a) => h('tr', {}, h('td', {}, a.name), h('td', { class: 'num' }, a.lanes), h('td', { class: 'num' }, `${fmt(a.line_spacing_m, 1)} m`),
-        h('td', { class: 'num' }, `${fmt(a.sweep_angle_deg, 0)}°`), h('td', { class: 'num', title: (a.objects || []).map((o) => `${o.class}: ${o.pod}`).join(', ') }, fmt(a.pod_expected, 3))))),
+        h('td', { class: 'num' }, `${fmt(a.sweep_angle_deg, 0)}°`), h('td', { class: `num${a.pod_shortfall > 0 ? ' bad' : ''}`, title: (a.objects || []).map((o) => `${o.class}: ${o.pod}`).join(', ') + (a.pod_shortfall > 0 ? ` · ${fmt(a.pod_shortfall, 3)} short of the required pod` : '') }, fmt(a.pod_expected, 3)),
+        h('td', { class: 'num' }, a.keepout_m2 === undefined ? '–' : `${m2(a.keepout_m2)} / ${m2(a.unreached_m2)}`)))),
     h('h4', {}, 'Export'),
     h('div', { class: 'toolbar' }, ['geojson', 'kml', 'csv'].map((f) => h('a', { class: 'button', href: withToken(`/api/plans/${id}/export?format=${f}`), download: `plan-${id}.${f}` }, f.toUpperCase())),
       qgcExport(id, (plan.vehicles || []).length)),

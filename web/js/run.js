@@ -82,6 +82,7 @@ export async function enterRun(ctx, params) {
   fill(panel,
     h('h2', {}, `Run ${id} `, h('span', { class: 'badge', id: 'run-state' }, run.state), h('span', { class: 'badge', id: 'run-mode' }, st.live ? 'live' : 'replay')),
     h('p', { class: 'muted' }, h('a', { href: `#/plans/${run.plan_id}` }, `plan ${run.plan_id}`), ` · `, h('a', { href: `#/missions/${run.mission_id}` }, mission.name), ` · seed ${run.seed}`, run.faults ? ` · faults ${run.faults}` : ''),
+    h('div', { id: 'keepout-alarm', class: 'error-box alarm', hidden: true }),
     h('div', { class: 'clock' }, h('span', { id: 'sim-time' }, '0:00:00'), h('span', { class: 'muted' }, ' simulated · '), h('span', { id: 'frames' }, '0'), h('span', { class: 'muted' }, ' frames · coverage '), h('span', { id: 'coverage' }, '–')),
     h('div', { id: 'transport', class: 'toolbar' }),
     h('div', { id: 'group-commands', class: 'toolbar' }),
@@ -130,8 +131,19 @@ export async function enterRun(ctx, params) {
     log.count(e);
     if (e.kind === 'recovered') { recoveredT.set(e.vehicle, e.t_s); if (st.live) showVehicleRows(st.lastFrame); }
     if (!st.live) return;
+    if (e.kind === 'keepout' || e.kind === 'keepout_exit') keepoutAlarm(e);
     if (e.kind === 'detection' || e.kind === 'documented') { scene.contact(e); addContact(e); }
     if (render) log.append([e]);
+  }
+
+  // a vehicle inside a keep-out is an alarm until it is out again (the events carry the
+  // hysteresis); live only: a replay's log has them
+  const inside = new Map();
+  function keepoutAlarm(e) {
+    if (e.kind === 'keepout') inside.set(e.vehicle, e); else inside.delete(e.vehicle);
+    const box = $('#keepout-alarm', panel);
+    box.hidden = inside.size === 0;
+    fill(box, h('strong', {}, 'Keep-out'), h('ul', {}, [...inside.values()].map((x) => h('li', {}, `${fmtDuration(x.t_s)}: ${x.text}`))));
   }
 
   // -- frames --
@@ -210,6 +222,7 @@ export async function enterRun(ctx, params) {
         ['Recovered / adrift', `${s.vehicles_recovered} / ${s.vehicles_adrift}`], ['Coverage', `${fmt(100 * s.coverage_fraction, 2)} %`],
         ['Objects found', `${s.contacts_detected} of ${s.objects_placed} (${s.contacts_documented} documented, ${s.false_alarms} false alarms)`],
         ['pod achieved / expected', `${fmt(s.pod_achieved, 3)} / ${fmt(s.pod_expected, 3)}`], ['Closest approach', `${fmt(s.min_separation_m, 1)} m · ${s.collisions} collisions · ${s.floor_contacts} floor contacts`],
+        ['Keep-outs', s.keepout_entries === undefined ? '–' : s.keepout_entries ? `${s.keepout_entries} entries, ${fmt(s.keepout_s, 0)} s inside` : 'never entered'],
         ['Navigation error', `${fmt(s.nav_error_rms_m, 1)} m rms, ${fmt(s.nav_error_max_m, 1)} m max`],
         ['Energy', (s.energy_wh || []).map((e, i) => `${i + 1}: ${fmt(e, 0)} Wh`).join(' · ')],
         ['Replans', `${s.replans ?? '–'} · lanes orphaned ${s.lanes_orphaned ?? '–'}, recovered ${s.lanes_recovered ?? '–'}`]].map(([k, v]) => h('tr', {}, h('th', {}, k), h('td', {}, v)))));

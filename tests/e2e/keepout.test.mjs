@@ -1,0 +1,71 @@
+// keepout.test.mjs — keep-outs on the post (issue 16), in Debian's Chromium against a
+// real shoald: the plan screen says whether the plan meets the requirements beside
+// whether it is feasible, with the clearance and what the keep-outs take of each area;
+// a run whose vehicle drifts into a keep-out shows it in the summary and the log. The
+// mission is tests/data/wreck-current.json (a wreck inside the area, a 1.1 m/s current
+// across the lanes); the drift comes from a navigation fault over the API.
+import { test, before, after } from 'node:test';
+import assert from 'node:assert/strict';
+import { mkdtempSync, readFileSync, rmSync } from 'node:fs';
+import { tmpdir } from 'node:os';
+import { join } from 'node:path';
+import { ROOT, OUT, startShoald, stopShoald, launchChromium, openPage } from './lib.mjs';
+
+let dir, srv, browser, page;
+const problems = [];
+
+const api = async (method, path, body) => {
+  const r = await fetch(`${srv.base}${path}`, { method, headers: body ? { 'Content-Type': 'application/json' } : {}, body: body ? JSON.stringify(body) : undefined });
+  const j = await r.json();
+  if (!r.ok) throw new Error(`${method} ${path}: ${r.status} ${JSON.stringify(j)}`);
+  return j;
+};
+const screenReady = (hash) => page.waitForFunction((h) => document.body.dataset.ready === h, hash, { timeout: 30000 });
+
+before(async () => {
+  dir = mkdtempSync(join(tmpdir(), 'shoal-e2e-ko-'));
+  srv = await startShoald(join(dir, 'shoal.db'), ['--demo', '']);
+  browser = await launchChromium();
+  page = await openPage(browser, [1600, 1000], /^$/, problems);
+});
+after(async () => {
+  await browser?.close();
+  await stopShoald(srv?.server);
+  if (dir) rmSync(dir, { recursive: true, force: true });
+});
+
+test('keep-outs: the plan meets or misses the requirements apart from feasibility; a drift in is counted and logged', async () => {
+  const doc = JSON.parse(readFileSync(join(ROOT, 'tests', 'data', 'wreck-current.json'), 'utf8'));
+  const m = await api('POST', '/api/missions', doc);
+  const plan = await api('POST', `/api/missions/${m.id}/plans`);
+  assert.equal(plan.summary.keepout_m, 0, 'no leg within a clearance');
+  await page.goto(`${srv.base}/#/plans/${plan.id}`);
+  await screenReady(`#/plans/${plan.id}`);
+  assert.equal(await page.locator('#feasible').innerText(), plan.summary.feasible ? 'feasible' : 'not feasible');
+  const meets = await page.locator('#meets').innerText();
+  assert.match(meets, plan.summary.meets_requirements ? /^meets the requirements$/ : /^short of the requirements in shelf-box$/);
+  assert.match(await page.locator('#plan-keepouts td').innerText(), /clearance 6\.3 m · no leg within it/);
+  assert.match(await page.locator('#plan-areas tr:nth-child(2) td:last-child').innerText(), /m² \/ /);
+  await page.screenshot({ path: join(OUT, 'ko-01-plan.png') });
+
+  // the run: flat out, the navigation fault at 20,500 s pushes vehicle 1 into the wreck
+  const run = await api('POST', `/api/plans/${plan.id}/runs`, { seed: 1, time_scale: 0, rate_hz: 1, faults: 'nav:1@20500' });
+  const end = Date.now() + 120000;
+  let s;
+  for (;;) {
+    const r = await api('GET', `/api/runs/${run.id}`);
+    if (['finished', 'failed', 'stopped'].includes(r.state)) { s = r.summary; break; }
+    assert.ok(Date.now() < end, `run ${run.id} still ${r.state}`);
+    await new Promise((res) => setTimeout(res, 250));
+  }
+  assert.ok(s.keepout_entries >= 1 && s.keepout_s > 0, JSON.stringify(s));
+  await page.goto(`${srv.base}/#/runs/${run.id}`);
+  await screenReady(`#/runs/${run.id}`);
+  await page.locator('#summary-table').waitFor();
+  const row = await page.locator('#summary-table tr:has(th:text-is("Keep-outs")) td').innerText();
+  assert.match(row, new RegExp(`^${s.keepout_entries} entries, \\d+ s inside$`));
+  // the log has the entries (a kind of its own, in the alarm colour)
+  await page.waitForFunction(() => document.querySelector('#ev-chips')?.textContent.includes('keepout'));
+  await page.screenshot({ path: join(OUT, 'ko-02-run.png') });
+  assert.deepEqual(problems, []);
+});
