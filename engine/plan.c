@@ -603,7 +603,7 @@ static void assess(const msn_mission *m, pln_plan *out)
                     out->unsearchable == 0;
     out->meets_requirements = out->feasible;
     for (int i = 0; i < out->n_areas; i++)
-        if (out->areas[i].pod_shortfall > 0)
+        if (out->areas[i].pod_shortfall > 0 || out->areas[i].unreached_short)
             out->meets_requirements = 0;
     if (out->shortfall_wh > 0 || out->shortfall_s > 0 || out->cross_infeasible) {
         /* the work that scales with the coverage: lanes and turns per area */
@@ -999,6 +999,16 @@ shl_code pln_plan_mission(const msn_mission *m, const veh_model *vm, pln_plan *o
                      m->areas[as->area].name, as->pod_expected, rq->pod, as->pod_interior,
                      as->keepout_m2 > 0 ? "; keep-outs take part of the area" : ": the edge strips see fewer swaths");
             warn(out, w);
+        }
+        /* what the strips leave of the part the keep-outs allow, when more than the
+         * PLN_UNREACHED_MAX a survey can shrug off: said, and the requirements not met */
+        double allowed = m->areas[as->area].area_m2 - as->keepout_m2;
+        if (allowed > 0 && as->unreached_m2 > PLN_UNREACHED_MAX * allowed) {
+            char w[160];
+            snprintf(w, sizeof w, "%.60s: %.0f m² (%.2f %%) outside the keep-outs is reached by no lane", m->areas[as->area].name,
+                     as->unreached_m2, 100 * as->unreached_m2 / allowed);
+            warn(out, w);
+            as->unreached_short = 1;
         }
     }
     /* an object class counted once, at the weakest pod among the areas it may be in

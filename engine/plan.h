@@ -57,6 +57,7 @@
 #define PLN_MAX_WARNINGS 16
 #define PLN_POD_SAMPLES 4096 /* points per area for the pod as laid */
 #define PLN_TURN_NEST_M 12    /* a formation's turns: each outer turn runs out this much farther */
+#define PLN_UNREACHED_MAX 0.001 /* of an area outside its keep-outs, what no lane may leave unreached */
 
 typedef enum pln_leg_kind { PLN_TRANSIT = 0, PLN_LANE, PLN_TURN, PLN_DOCUMENT } pln_leg_kind;
 
@@ -93,6 +94,7 @@ typedef struct pln_area_summary {
     double formation_makespan_m, partition_makespan_m; /* the two ways of sharing it */
     double keepout_m2;       /* of the area, within a keep-out's clearance: not to be flown */
     double unreached_m2;     /* of the rest, outside every lane's strip (half a spacing each side) */
+    int unreached_short;     /* unreached_m2 over PLN_UNREACHED_MAX of the rest: requirements not met */
     double pod_shortfall;    /* required pod − pod as laid, when positive (0: met) */
     int n_objects;           /* object classes expected here */
     int object[MSN_MAX_OBJECTS];        /* their indices in the mission */
@@ -108,7 +110,9 @@ typedef struct pln_plan {
     pln_area_summary areas[MSN_MAX_AREAS];
     /* feasible: the plan can be flown as laid — within energy, duration and currents,
      * and with no leg inside a keep-out. meets_requirements: besides, every area's pod
-     * as laid reaches the required pod (areas[].pod_shortfall says by how much not).
+     * as laid reaches the required pod (areas[].pod_shortfall says by how much not)
+     * and the lanes' strips leave at most PLN_UNREACHED_MAX of what the keep-outs allow
+     * unreached (areas[].unreached_m2).
      * The two are separate because a plan that falls short of the pod may still be the
      * best that can be flown; the summary, the API and the post show both. */
     int feasible;

@@ -343,7 +343,7 @@ START_TEST(random_missions_never_enter_a_keepout)
     veh_model *vm = tu_load_model(base->fleet.vehicle);
     rng g;
     rng_seed(&g, 16, 0);
-    int planned = 0, clean = 0, flagged = 0, refused = 0, strip_short = 0;
+    int planned = 0, clean = 0, flagged = 0, refused = 0, strip_short = 0, unreached_said = 0;
     double worst_in = 0, worst_strip = 1, worst_ms = 0;
     char worst_case[260] = "none";
     for (int i = 0; i < 500; i++) {
@@ -393,12 +393,18 @@ START_TEST(random_missions_never_enter_a_keepout)
                     m->n_exclusions, p->clearance_m);
         worst_strip = fmin(worst_strip, me.strip);
         strip_short += me.strip < 0.999;
+        /* what the strips leave is said: a plan that leaves more than 0.2 % unreached
+         * (the two estimates sample differently) does not claim to meet the requirements */
+        if (me.strip < 0.998) {
+            ck_assert_msg(!p->meets_requirements, "mission %d: strip %.4f yet meets the requirements", i, me.strip);
+            unreached_said++;
+        }
     }
     fprintf(stderr,
             "keepout: 500 random missions: %d planned (%d with 0 m in any keep-out, %d flagged infeasible), "
-            "%d refused; worst %.1f m: %s; strip cover of the allowed region: worst %.4f, %d below 0.999; "
-            "worst planning time %.0f ms\n",
-            planned, clean, flagged, refused, worst_in, worst_case, worst_strip, strip_short, worst_ms);
+            "%d refused; worst %.1f m: %s; strip cover of the allowed region: worst %.4f, %d below 0.999 (%d below "
+            "0.998, each saying it misses the requirements); worst planning time %.0f ms\n",
+            planned, clean, flagged, refused, worst_in, worst_case, worst_strip, strip_short, unreached_said, worst_ms);
     ck_assert_int_ge(planned, 400);
     free(vm);
     free(p);
