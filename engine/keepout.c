@@ -116,8 +116,8 @@ static int iv_merge(ko_iv *v, int n)
  * rule on the side coordinate counts a vertex on the line once. */
 static int ring_inside(const ply_pt *q, int n, ply_pt o, ply_pt u, ko_iv *out, int max)
 {
-    double t[2 * RING_IV];
-    int k = 0;
+    double t[2 * RING_IV], lo = INFINITY, hi = -INFINITY;
+    int k = 0, over = 0;
     for (int i = 0, j = n - 1; i < n; j = i++) {
         /* side coordinate (left of u) and along coordinate of both ends */
         double si = -(q[i].x - o.x) * u.y + (q[i].y - o.y) * u.x;
@@ -126,8 +126,23 @@ static int ring_inside(const ply_pt *q, int n, ply_pt o, ply_pt u, ko_iv *out, i
             continue;
         double ai = (q[i].x - o.x) * u.x + (q[i].y - o.y) * u.y;
         double aj = (q[j].x - o.x) * u.x + (q[j].y - o.y) * u.y;
-        if (k < 2 * RING_IV)
-            t[k++] = aj + (ai - aj) * sj / (sj - si);
+        double x = aj + (ai - aj) * sj / (sj - si);
+        if (k < 2 * RING_IV) {
+            t[k++] = x;
+        } else { /* more crossings than kept: the whole span is taken as inside, which
+                  * only keeps more out */
+            over = 1;
+            lo = fmin(lo, x);
+            hi = fmax(hi, x);
+        }
+    }
+    if (over) {
+        for (int i = 0; i < k; i++) {
+            lo = fmin(lo, t[i]);
+            hi = fmax(hi, t[i]);
+        }
+        out[0] = (ko_iv){lo, hi};
+        return max > 0;
     }
     for (int i = 1; i < k; i++) {
         double x = t[i];
