@@ -3,7 +3,8 @@
 // whether it is feasible, with the clearance and what the keep-outs take of each area;
 // a run whose vehicle drifts into a keep-out shows it in the summary and the log. The
 // mission is tests/data/wreck-current.json (a wreck inside the area, a 1.1 m/s current
-// across the lanes); the drift comes from a navigation fault over the API.
+// across the lanes); the drift comes from a navigation fault over the API. Beside it, a
+// fault injected from the live run screen reaches the run (POST /api/runs/{id}/faults).
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
 import { mkdtempSync, readFileSync, rmSync } from 'node:fs';
@@ -67,5 +68,29 @@ test('keep-outs: the plan meets or misses the requirements apart from feasibilit
   // the log has the entries (a kind of its own, in the alarm colour)
   await page.waitForFunction(() => document.querySelector('#ev-chips')?.textContent.includes('keepout'));
   await page.screenshot({ path: join(OUT, 'ko-02-run.png') });
+  assert.deepEqual(problems, []);
+});
+
+test('a fault injected from the live run screen happens to that vehicle', async () => {
+  const doc = JSON.parse(readFileSync(join(ROOT, 'tests', 'data', 'wreck-current.json'), 'utf8'));
+  const m = await api('POST', '/api/missions', doc);
+  const plan = await api('POST', `/api/missions/${m.id}/plans`);
+  const run = await api('POST', `/api/plans/${plan.id}/runs`, { seed: 2, time_scale: 20, rate_hz: 2 });
+  await page.goto(`${srv.base}/#/runs/${run.id}`);
+  await screenReady(`#/runs/${run.id}`);
+  await page.locator('#inject-fault:not([disabled])').waitFor();
+  await page.selectOption('#fault-kind', 'comms');
+  await page.selectOption('#fault-vehicle', '1');
+  await page.click('#inject-fault');
+  // the run's own events say it: vehicle 1's modem falls silent
+  const end = Date.now() + 60000;
+  for (;;) {
+    const evs = await api('GET', `/api/runs/${run.id}/events?after=0&limit=1000`);
+    if (evs.some((e) => e.body.kind === 'fault' && /^vehicle 1: modem silent/.test(e.body.text))) break;
+    assert.ok(Date.now() < end, `no comms fault in the events: ${JSON.stringify(evs.filter((e) => e.body.kind === 'fault'))}`);
+    await new Promise((res) => setTimeout(res, 200));
+  }
+  await page.screenshot({ path: join(OUT, 'ko-03-fault-injected.png') });
+  await api('POST', `/api/runs/${run.id}/stop`);
   assert.deepEqual(problems, []);
 });

@@ -256,7 +256,12 @@ export async function enterRun(ctx, params) {
       fill(gc, h('span', { class: 'muted' }, 'Group: '),
         h('button', { disabled: !flying, title: 'Every vehicle circles where it is', onclick: () => command({ command: 'hold' }) }, 'Hold'),
         h('button', { disabled: !flying, onclick: () => command({ command: 'resume' }) }, 'Resume plan'),
-        h('button', { disabled: !flying, class: 'danger', title: 'Every vehicle straight back to the launch', onclick: () => { if (confirm('Abort: every vehicle home now?')) command({ command: 'abort' }); } }, 'Abort'));
+        h('button', { disabled: !flying, class: 'danger', title: 'Every vehicle straight back to the launch', onclick: () => { if (confirm('Abort: every vehicle home now?')) command({ command: 'abort' }); } }, 'Abort'),
+        // a rehearsal's fault now, as the plan's faults field schedules them (POST /api/runs/{id}/faults)
+        h('span', { class: 'muted' }, ' Fault: '),
+        h('select', { id: 'fault-kind', disabled: !flying }, ['thruster', 'comms', 'nav', 'battery'].map((k) => h('option', { value: k }, k))),
+        h('select', { id: 'fault-vehicle', disabled: !flying }, plan.vehicles.map((v) => h('option', { value: v.id + 1 }, `vehicle ${v.id + 1}`))),
+        h('button', { id: 'inject-fault', disabled: !flying, class: 'danger', title: 'The fault happens now, to that vehicle, as a scheduled one would', onclick: injectFault }, 'Inject'));
     } else {
       gc.replaceChildren();
       fill(tr,
@@ -264,6 +269,10 @@ export async function enterRun(ctx, params) {
         h('input', { id: 'scrubber', type: 'range', min: 0, max: Math.max(1, player.duration), step: 'any', value: st.t, oninput: (e) => { player.moved = true; seek(Number(e.target.value)); } }),
         h('select', { id: 'speed', onchange: (e) => { player.speed = Number(e.target.value); } }, [10, 30, 60, 120, 300, 600, 1200].map((x) => h('option', { value: x, selected: x === player.speed }, `${x}×`))));
     }
+  }
+  async function injectFault() {
+    const spec = `${$('#fault-kind', panel).value}:${$('#fault-vehicle', panel).value}`;
+    try { await post(`/api/runs/${id}/faults`, { faults: spec }); notice(`Fault ${spec} injected: its effects show in the events`); } catch (e) { notice(`${e.field ? `${e.field}: ` : ''}${e.message}`, 'error'); }
   }
   async function runAction(a) {
     try { const r = await post(`/api/runs/${id}/${a}`); if (r && r.state) setState(r.state); } catch (e) { notice(e.message, 'error'); }
