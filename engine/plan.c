@@ -366,29 +366,23 @@ static int add_leg(builder *b, pln_leg_kind kind, int area, const ply_pt *pts, i
     return p->n_legs - 1;
 }
 
-static void add_transit(builder *b, ply_pt from, ply_pt to, double depth)
+/* A leg of kind from one point to another, routed round the keep-outs; the index of
+ * the leg added, or −1. A documentation link is one too (kind PLN_DOCUMENT). */
+static int add_routed(builder *b, pln_leg_kind kind, int area, ply_pt from, ply_pt to, double depth)
 {
     ply_pt pts[64];
     double len;
     int n = route(b->ko, b->margin, from, to, pts, 64, &len);
     if (n < 0) {
-        warn(b->p, "a transit could not be routed around the keep-outs and crosses one (the self-check names it)");
+        warn(b->p, "a leg could not be routed around the keep-outs and crosses one (the self-check names it)");
         n = 2;
     }
-    add_leg(b, PLN_TRANSIT, -1, pts, n, depth, len);
+    return add_leg(b, kind, area, pts, n, depth, len);
 }
 
-/* A documentation link from one point to another for vehicle k, round the keep-outs. */
-static void add_routed(builder *b, int k, int area, ply_pt from, ply_pt to, double depth)
+static void add_transit(builder *b, ply_pt from, ply_pt to, double depth)
 {
-    ply_pt pts[64];
-    double len;
-    int n = route(b->ko, b->margin, from, to, pts, 64, &len);
-    if (n < 0)
-        n = 2; /* no way round: the self-check names it */
-    int at = add_leg(b, PLN_DOCUMENT, area, pts, n, depth, len);
-    if (at >= 0)
-        b->p->legs[at].vehicle = k;
+    add_routed(b, PLN_TRANSIT, -1, from, to, depth);
 }
 
 /* 1 when every segment of pts stays extra beyond the keep-outs' clearances. */
@@ -1383,18 +1377,20 @@ shl_code pln_insert_document(const msn_mission *m, pln_plan *plan, int vehicle, 
              * camera sees what it can from outside */
             if (!ko_segment_clear(b.ko, a, z, -KO_TOLERANCE_M))
                 continue;
-            add_routed(&b, k, area, from, a, depth);
+            int at = add_routed(&b, PLN_DOCUMENT, area, from, a, depth);
+            if (at >= 0)
+                plan->legs[at].vehicle = k;
             ply_pt seg[2] = {a, z};
-            int at = add_leg(&b, PLN_DOCUMENT, area, seg, 2, depth, 2 * half);
+            at = add_leg(&b, PLN_DOCUMENT, area, seg, 2, depth, 2 * half);
             if (at >= 0)
                 plan->legs[at].vehicle = k;
             from = z;
             flown++;
         }
-        if (flown)
-            add_routed(&b, k, area, from, resume, depth);
-        else
-            clipped = 1;
+        int at = flown ? add_routed(&b, PLN_DOCUMENT, area, from, resume, depth) : -1;
+        if (at >= 0)
+            plan->legs[at].vehicle = k;
+        clipped = !flown;
         copy_legs(&b, src, split + 1, v->first_leg + v->n_legs);
     }
     shl_code rc = rebuild_end(m, plan, src, &b, e);
