@@ -504,7 +504,12 @@ json_t *rm_live(rm *o, int64_t id, int with_summary)
     rrun *r = find(o, id);
     json_t *j = NULL;
     if (r && r->active) {
-        j = json_pack("{s:s,s:f,s:f}", "state", run_state_name(run_get_state(r->ctl)), "t_s", run_sim_time(r->ctl),
+        /* A run whose thread has ended but whose figures the monitor has not stored yet
+         * (up to one monitor tick) is still "running" to readers: "finished" must come
+         * with its summary, or a poller that sees the state change reads a null one. */
+        run_state st = run_get_state(r->ctl);
+        int ended = st == RUN_FINISHED || st == RUN_STOPPED || st == RUN_FAILED;
+        j = json_pack("{s:s,s:f,s:f}", "state", ended ? "running" : run_state_name(st), "t_s", run_sim_time(r->ctl),
                       "planned_s", r->p->duration_s);
         if (with_summary) {
             grp_summary s;

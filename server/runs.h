@@ -57,7 +57,8 @@ shl_code rm_gains(rm *r, int64_t id, int k, ctl_autopilot_def *out, shl_err *e);
 
 /** The run's live state as JSON (state, t_s, planned_s, and with with_summary the
  *  figures so far — built only when asked: polling a run should be cheap); NULL when
- *  the run is neither flying nor queued. */
+ *  the run is neither flying nor queued. A run that has ended but is not yet stored
+ *  reads "running": a terminal state is only ever reported with its stored figures. */
 json_t *rm_live(rm *r, int64_t id, int with_summary);
 
 /** Flying and queued runs. */
