@@ -35,6 +35,8 @@
 #include "identify.h"
 #include "mcmpi.h"
 #include "../engine/report.h"
+#include "../engine/rehearse.h"
+#include "../runtime/batch.h"
 #include "../runtime/runner.h"
 #include "../runtime/vdir.h"
 
@@ -744,9 +746,9 @@ static int write_text(const char *path, const char *text, const char *tail)
     return 0;
 }
 
-static int write_json(const char *path, json_t *j)
+static int write_json_as(const char *path, json_t *j, size_t flags)
 {
-    char *txt = j ? json_dumps(j, JSON_INDENT(1) | JSON_PRESERVE_ORDER | JSON_REAL_PRECISION(10)) : NULL;
+    char *txt = j ? json_dumps(j, flags) : NULL;
     json_decref(j);
     if (!txt) {
         fprintf(stderr, "shoal: out of memory writing %s\n", path);
@@ -755,6 +757,12 @@ static int write_json(const char *path, json_t *j)
     int rc = write_text(path, txt, "\n");
     free(txt);
     return rc;
+}
+
+/* Figures for people: ten significant digits. */
+static int write_json(const char *path, json_t *j)
+{
+    return write_json_as(path, j, JSON_INDENT(1) | JSON_PRESERVE_ORDER | JSON_REAL_PRECISION(10));
 }
 
 #define PLAN_FILE_MAX (MSN_MAX_BYTES + (size_t)PLN_MAX_POINTS * 160)
@@ -1285,150 +1293,27 @@ static int cmd_run(int argc, char **argv)
 static void usage_montecarlo(FILE *f)
 {
     fprintf(f, "usage: shoal montecarlo PLAN.json --runs N [--threads T] [--seed S] [--faults SPEC] [--comms-off]\n"
+               "                        [--json-runs FILE]\n"
                "  Flies the plan N times with seeds S, S+1, … (default 1) on T threads (default: every\n"
                "  core it may use) and prints, as JSON, the mean, p5 and p95 of the run's figures, and\n"
                "  the pod the runs measured (objects found over objects placed, with its binomial\n"
                "  standard error) beside the planner's pod_expected. Under mpirun -n K the seeds are\n"
                "  split into K blocks, each rank flies its block on T threads of its own (default:\n"
                "  its share of its host's cores), and rank 0 prints the same summary (only \"ranks\",\n"
-               "  \"threads\" and the timings differ); rank 0 reads PLAN.json and sends it on.\n");
-}
-
-typedef struct mc_job {
-    const msn_mission *m;
-    const pln_plan *p;
-    const veh_model *vm;
-    const ctl_autopilot_def *ap;
-    grp_def base;
-    int first, runs; /* this rank's runs: seeds base.seed + first … + first + runs − 1 */
-    grp_summary *out;
-    pthread_mutex_t lock;
-    int next, failed;
-    char why[512];
-} mc_job;
-
-static void *mc_worker(void *arg)
-{
-    mc_job *j = arg;
-    for (;;) {
-        pthread_mutex_lock(&j->lock);
-        int i = j->failed ? j->runs : j->next++;
-        pthread_mutex_unlock(&j->lock);
-        if (i >= j->runs)
-            return NULL;
-        grp_def d = j->base;
-        d.seed = j->base.seed + (uint64_t)(j->first + i);
-        d.nav.seed = d.seed;
-        shl_err e;
-        shl_err_clear(&e);
-        if (grp_run(j->m, j->p, j->vm, j->ap, &d, &j->out[i], &e) != SHL_OK) {
-            pthread_mutex_lock(&j->lock);
-            j->failed = 1;
-            snprintf(j->why, sizeof j->why, "seed %llu: %s: %s", (unsigned long long)d.seed, e.field, e.msg);
-            pthread_mutex_unlock(&j->lock);
-        }
-    }
-}
-
-static double max_energy(const grp_summary *s)
-{
-    double mx = 0;
-    for (int k = 0; k < s->n_vehicles; k++)
-        mx = fmax(mx, s->energy_wh[k]);
-    return mx;
-}
-
-static int cmp_double(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return x < y ? -1 : x > y;
-}
-
-/* mean, p5, p95 of n values (NaNs left out) */
-static json_t *distribution(double *v, int n)
-{
-    int k = 0;
-    double sum = 0;
-    for (int i = 0; i < n; i++)
-        if (isfinite(v[i])) {
-            v[k++] = v[i];
-            sum += v[i];
-        }
-    if (!k)
-        return json_null();
-    qsort(v, (size_t)k, sizeof *v, cmp_double);
-    int i5 = (int)floor(0.05 * (k - 1) + 0.5), i95 = (int)floor(0.95 * (k - 1) + 0.5);
-    return json_pack("{s:f,s:f,s:f,s:f,s:f}", "mean", sum / k, "p5", v[i5], "p95", v[i95], "min", v[0], "max", v[k - 1]);
+               "  \"threads\" and the timings differ); rank 0 reads PLAN.json and sends it on.\n"
+               "  --json-runs FILE writes every seed's result (the records shoald stores for a\n"
+               "  rehearsal; POST /api/plans/{id}/rehearsals/import takes the file back).\n");
 }
 
 typedef struct mc_opts {
-    const char *path, *faults;
+    const char *path, *faults, *json_runs;
     int runs, threads, comms_off;
     uint64_t seed;
 } mc_opts;
 
-/* The batch's summary from every run's result, in seed order (so it is the same however
- * the runs were shared out); vals is scratch of o->runs. */
-static json_t *mc_summary(const msn_mission *m, const mc_opts *o, const grp_summary *out, double *vals, int ranks,
-                          int threads, double wall)
-{
-    int runs = o->runs;
-    long placed = 0, found = 0, collisions = 0, finished = 0, keepouts = 0, keepout_runs = 0;
-    double sim = 0;
-    for (int i = 0; i < runs; i++) {
-        placed += out[i].objects_placed;
-        found += out[i].contacts_detected;
-        collisions += out[i].collisions;
-        keepouts += out[i].keepout_entries;
-        keepout_runs += out[i].keepout_entries > 0;
-        finished += out[i].finished;
-        sim += out[i].duration_s;
-    }
-    json_t *r = json_object();
-    json_object_set_new(r, "mission", json_string(m->name));
-    json_object_set_new(r, "runs", json_integer(runs));
-    json_object_set_new(r, "ranks", json_integer(ranks));
-    json_object_set_new(r, "threads", json_integer(threads));
-    json_object_set_new(r, "first_seed", json_integer((json_int_t)o->seed));
-    json_object_set_new(r, "finished", json_integer(finished));
-    json_object_set_new(r, "collisions", json_integer(collisions));
-    json_object_set_new(r, "keepout_entries", json_integer(keepouts));
-    json_object_set_new(r, "runs_with_keepout_entries", json_integer(keepout_runs));
-    double pod = placed ? (double)found / placed : NAN;
-    double se = placed ? sqrt(pod * (1 - pod) / placed) : NAN;
-    json_object_set_new(r, "objects_placed", json_integer(placed));
-    json_object_set_new(r, "objects_found", json_integer(found));
-    json_object_set_new(r, "pod_measured", num_or_null(pod));
-    json_object_set_new(r, "pod_standard_error", num_or_null(se));
-    json_object_set_new(r, "pod_expected", num_or_null(out[0].pod_expected));
-    json_object_set_new(r, "pod_z", num_or_null(se > 0 ? (pod - out[0].pod_expected) / se : NAN));
-#define DIST(name, expr)                                                                                               \
-    do {                                                                                                              \
-        for (int i = 0; i < runs; i++)                                                                               \
-            vals[i] = (expr);                                                                                        \
-        json_object_set_new(r, name, distribution(vals, runs));                                                      \
-    } while (0)
-    DIST("duration_s", out[i].duration_s);
-    DIST("coverage_fraction", out[i].coverage_fraction);
-    DIST("pod_achieved", out[i].pod_achieved);
-    DIST("contacts_detected", out[i].contacts_detected);
-    DIST("contacts_documented", out[i].contacts_documented);
-    DIST("keepout_s", out[i].keepout_s);
-    DIST("false_alarms", out[i].false_alarms);
-    DIST("min_separation_m", out[i].min_separation_m);
-    DIST("nav_error_rms_m", out[i].nav_error_rms_m);
-    DIST("nav_error_max_m", out[i].nav_error_max_m);
-    DIST("messages_lost_share", out[i].messages_sent ? (double)out[i].messages_lost / out[i].messages_sent : NAN);
-    DIST("energy_wh_max", max_energy(&out[i]));
-#undef DIST
-    json_object_set_new(r, "wall_s", json_real(wall));
-    json_object_set_new(r, "real_time_factor", json_real(wall > 0 ? sim / wall : 0));
-    return r;
-}
-
 /* The plan from its text, the threat rules and the batch's run definition in j->base. */
 static int mc_load(const mc_opts *o, const char *text, size_t len, msn_mission *m, veh_model *vm,
-                   ctl_autopilot_def *ap, pln_plan *p, fz_system *threat, mc_job *j)
+                   ctl_autopilot_def *ap, pln_plan *p, fz_system *threat, bat_job *j)
 {
     int rc = mission_and_plan_of("montecarlo", o->path, text, len, NULL, m, vm, ap, p, NULL);
     if (rc)
@@ -1445,6 +1330,21 @@ static int mc_load(const mc_opts *o, const char *text, size_t len, msn_mission *
     return 0;
 }
 
+/* --json-runs: every seed's result in seed order, what shoald stores for a rehearsal
+ * and takes back through POST /api/plans/{id}/rehearsals/import. */
+static json_t *mc_runs_json(const msn_mission *m, const mc_opts *o, const grp_summary *out)
+{
+    json_t *list = json_array();
+    for (int i = 0; list && i < o->runs; i++)
+        if (json_array_append_new(list, reh_seed_json(o->seed + (uint64_t)i, &out[i]))) {
+            json_decref(list);
+            list = NULL;
+        }
+    return list ? json_pack("{s:s,s:I,s:s?,s:o}", "mission", m->name, "first_seed", (json_int_t)o->seed, "faults",
+                            o->faults, "runs", list)
+                : NULL;
+}
+
 /* This rank's share of the batch (all of it without mpirun). Rank 0 reads and plans
  * first, so a bad file is reported once; the others plan from its bytes and must get
  * the same plan. Every step that can fail on some ranks only ends in an agreed status,
@@ -1459,14 +1359,12 @@ static int mc_batch(const mcm_world *w, const mc_opts *o)
     static veh_model vm;
     static fz_system threat;
     ctl_autopilot_def ap;
-    mc_job *j = calloc(1, sizeof *j);
+    bat_job *j = calloc(1, sizeof *j);
     /* rank 0 flies the first block straight into the whole batch's array */
     grp_summary *out = calloc((size_t)(w->rank == 0 ? o->runs : count > 0 ? count : 1), sizeof *out);
-    pthread_t *th = calloc((size_t)threads, sizeof *th);
-    double *vals = w->rank == 0 ? calloc((size_t)o->runs, sizeof *vals) : NULL;
     char *text = NULL;
     size_t len = 0;
-    int rc = !m || !p || !j || !out || !th || (w->rank == 0 && !vals);
+    int rc = !m || !p || !j || !out;
     if (rc)
         fprintf(stderr, "shoal: montecarlo: out of memory\n");
     if ((rc = mcm_agree(w, rc)))
@@ -1513,32 +1411,30 @@ static int mc_batch(const mcm_world *w, const mc_opts *o)
     j->first = first;
     j->runs = count;
     j->out = out;
-    pthread_mutex_init(&j->lock, NULL);
+    j->threads = threads;
     double t0 = wall_now();
-    int started = 0;
-    for (int i = 0; i < threads && count > 0; i++)
-        if (pthread_create(&th[started], NULL, mc_worker, j) == 0)
-            started++;
-    if (!started)
-        mc_worker(j);
-    for (int i = 0; i < started; i++)
-        pthread_join(th[i], NULL);
-    pthread_mutex_destroy(&j->lock);
-    if (j->failed)
-        fprintf(stderr, "shoal: montecarlo: %s\n", j->why);
-    if ((rc = mcm_agree(w, j->failed)))
+    shl_err why;
+    shl_err_clear(&why);
+    int failed = bat_run(j, NULL, &why) != SHL_OK;
+    if (failed)
+        fprintf(stderr, "shoal: montecarlo: %s\n", why.msg);
+    if ((rc = mcm_agree(w, failed)))
         goto done;
     if (mcm_gather(w, out, sizeof *out, out, o->runs, &e) != SHL_OK) {
         fprintf(stderr, "shoal: montecarlo: rank %d: %s\n", w->rank, e.msg);
         mcm_abort(w, 1);
     }
     double wall = wall_now() - t0;
-    if (w->rank == 0)
-        rc = write_json("-", mc_summary(m, o, out, vals, w->size, started ? started : 1, wall));
+    if (w->rank == 0 && o->json_runs)
+        rc = write_json_as(o->json_runs, mc_runs_json(m, o, out), JSON_PRESERVE_ORDER); /* every bit: re-read exactly */
+    if (w->rank == 0 && !rc) {
+        json_t *sum = reh_summary_json(m->name, o->runs, o->seed, out, w->size, threads, wall);
+        if (!sum)
+            fprintf(stderr, "shoal: montecarlo: out of memory\n");
+        rc = sum ? write_json("-", sum) : 1;
+    }
 done:
     free(text);
-    free(vals);
-    free(th);
     free(out);
     free(j);
     free(m);
@@ -1565,6 +1461,8 @@ static int cmd_montecarlo(int argc, char **argv)
             o.faults = run_value(argc, argv, &i);
         else if (!strcmp(a, "--comms-off"))
             o.comms_off = 1;
+        else if (!strcmp(a, "--json-runs"))
+            o.json_runs = run_value(argc, argv, &i);
         else
             die_usage("montecarlo: unknown option \"%s\" (shoal montecarlo --help)", a);
     }

@@ -50,6 +50,8 @@ enum {
     Q_RELAY_TOUCH, Q_RELAY_EXISTS, Q_RELAY_LIST,
     Q_TOKEN_INSERT, Q_TOKEN_LIST, Q_TOKEN_REVOKE, Q_TOKEN_LIVE, Q_TOKEN_PREFIX,
     Q_SV_CREATE, Q_SV_MAX, Q_SV_NAME, Q_SV_INSERT,
+    Q_REH_INSERT, Q_REH_STATE, Q_REH_SET, Q_REH_GET, Q_REH_EXISTS, Q_REH_COUNT, Q_REH_PAGE, Q_REH_RUN_INSERT,
+    Q_REH_RUNS, Q_REH_DELETE, Q_REHS_INTERRUPT,
     Q_COUNT
 };
 
@@ -145,10 +147,32 @@ static const char *const SQL[Q_COUNT] = {
     [Q_SV_MAX] = "SELECT coalesce(max(version), 0) FROM schema_version",
     [Q_SV_NAME] = "SELECT name FROM schema_version WHERE version = ?1",
     [Q_SV_INSERT] = "INSERT INTO schema_version(version, name, applied_at) VALUES(?1, ?2, " NOW ")",
+    [Q_REH_INSERT] = "INSERT INTO rehearsals(plan_id, runs, first_seed, faults, where_run, state, created_at) "
+                     "VALUES(?1, ?2, ?3, ?4, ?5, 'queued', " NOW ")",
+    [Q_REH_STATE] = "SELECT state FROM rehearsals WHERE id = ?1",
+    [Q_REH_SET] = "UPDATE rehearsals SET state = ?2, summary = COALESCE(?3, summary), error = COALESCE(?4, error), "
+                  "started_at = CASE WHEN ?2 = 'running' THEN COALESCE(started_at, " NOW ") ELSE started_at END, "
+                  "ended_at = CASE WHEN ?2 IN ('stopped', 'finished', 'failed', 'interrupted') THEN " NOW
+                  " ELSE ended_at END WHERE id = ?1",
+    [Q_REH_GET] = "SELECT h.id, h.plan_id, p.mission_id, h.runs, h.first_seed, h.faults, h.where_run, h.state, "
+                  "h.created_at, h.started_at, h.ended_at, h.summary, h.error, "
+                  "(SELECT count(*) FROM rehearsal_runs WHERE rehearsal_id = h.id) FROM rehearsals h "
+                  "JOIN plans p ON p.id = h.plan_id WHERE h.id = ?1",
+    [Q_REH_EXISTS] = "SELECT 1 FROM rehearsals WHERE id = ?1",
+    [Q_REH_COUNT] = "SELECT count(*) FROM rehearsals WHERE plan_id = ?1",
+    [Q_REH_PAGE] = "SELECT h.id, h.plan_id, h.runs, h.first_seed, h.where_run, h.state, h.created_at, h.started_at, "
+                   "h.ended_at, h.error, (SELECT count(*) FROM rehearsal_runs WHERE rehearsal_id = h.id) AS done "
+                   "FROM rehearsals h WHERE h.plan_id = ?1 ORDER BY h.id DESC LIMIT ?2 OFFSET ?3",
+    [Q_REH_RUN_INSERT] = "INSERT INTO rehearsal_runs(rehearsal_id, seed, result) VALUES(?1, ?2, ?3)",
+    [Q_REH_RUNS] = "SELECT result FROM rehearsal_runs WHERE rehearsal_id = ?1 ORDER BY seed LIMIT ?2 OFFSET ?3",
+    [Q_REH_DELETE] = "DELETE FROM rehearsals WHERE id = ?1",
+    [Q_REHS_INTERRUPT] = "UPDATE rehearsals SET state = 'interrupted', ended_at = " NOW ", "
+                         "error = COALESCE(error, 'the server restarted before the rehearsal ended') "
+                         "WHERE state IN ('queued', 'running')",
 };
 
 /* Columns whose text is JSON (emitted as JSON, not as a string) or 0/1 (a boolean). */
-static const char *const JSON_COLUMNS[] = {"body", "summary", "faults"};
+static const char *const JSON_COLUMNS[] = {"body", "summary", "faults", "result"};
 static const char *const BOOL_COLUMNS[] = {"documented"};
 
 static const char *const STATES[] = {"queued", "running", "paused", "stopped", "finished", "failed", "interrupted"};
@@ -1021,6 +1045,8 @@ static shl_code start(db *d, const char *migrations_dir, shl_err *e)
     if (rc == SHL_OK && !d->beside && (rc = tx_open(d, e)) == SHL_OK) {
         rc = exec_q(&d->w, Q_RUNS_INTERRUPT, NULL, e, NULL);
         d->interrupted = rc == SHL_OK ? sqlite3_changes(d->w.h) : 0;
+        if (rc == SHL_OK)
+            rc = exec_q(&d->w, Q_REHS_INTERRUPT, NULL, e, NULL);
         rc = tx_close(d, rc, e);
     }
     for (int i = 0; rc == SHL_OK && i < N_READERS; i++) {
@@ -1441,17 +1467,19 @@ shl_code db_run_create(db *d, int64_t plan_id, uint64_t seed, double time_scale,
     return rc;
 }
 
-/* Whether run id may move to state index to (NEXT); wmu held, in a transaction. */
-static shl_code check_transition(db *d, int64_t id, int to, shl_err *e)
+/* Whether run (or rehearsal, per q_state) id may move to state index to (NEXT); wmu
+ * held, in a transaction. */
+static shl_code check_transition(db *d, int q_state, int64_t id, int to, shl_err *e)
 {
     sqlite3_stmt *st;
     shl_code rc;
-    if ((rc = bind(&d->w, Q_RUN_STATE, &st, e, "i", id)) || (rc = step_one(&d->w, st, "id", id, e)))
+    if ((rc = bind(&d->w, q_state, &st, e, "i", id)) || (rc = step_one(&d->w, st, "id", id, e)))
         return rc;
     int from = state_index((const char *)sqlite3_column_text(st, 0));
     finish(st);
     if (from < 0 || !(NEXT[from] & BIT(to)))
-        return shl_fail(e, SHL_ESTATE, "state", "run %lld is %s: it cannot become %s", (long long)id,
+        return shl_fail(e, SHL_ESTATE, "state", "%s %lld is %s: it cannot become %s",
+                        q_state == Q_RUN_STATE ? "run" : "rehearsal", (long long)id,
                         from < 0 ? "in an unknown state" : STATES[from], STATES[to]);
     return SHL_OK;
 }
@@ -1470,7 +1498,7 @@ shl_code db_run_set_state(db *d, int64_t id, const char *state, const char *summ
     if ((rc = check_json(summary_json, DB_MAX_DOC, 1, 1, "summary", e)) ||
         (rc = check_text(error, DB_MAX_ERROR, "error", e)) || (rc = tx_begin(d, e)))
         return rc;
-    rc = check_transition(d, id, to, e);
+    rc = check_transition(d, Q_RUN_STATE, id, to, e);
     if (rc == SHL_OK)
         rc = exec_q(&d->w, Q_RUN_SET, NULL, e, "ittt", id, STATES[to], summary_json, error);
     return tx_end(d, rc, e);
@@ -1519,6 +1547,148 @@ shl_code db_run_list(db *d, int64_t offset, int limit, char **json, int64_t *tot
     return rc ? rc
               : read_json(d, -1, NULL, Q_RUN_COUNT, total, Q_RUN_PAGE, json, e, "ini", (int64_t)0, clamp_limit(limit),
                           offset);
+}
+
+/* ---- rehearsals -------------------------------------------------------------------------- */
+
+shl_code db_rehearsal_create(db *d, int64_t plan_id, int runs, uint64_t first_seed, const char *faults,
+                             const char *where, int64_t *id, shl_err *e)
+{
+    shl_code rc;
+    if ((rc = check_db(d, e)) || (rc = check_out(id, "id", e)) || (rc = check_id(plan_id, "plan_id", e)) ||
+        (rc = check_text(faults, DB_MAX_BODY, "faults", e)))
+        return rc;
+    if (runs < 1 || runs > DB_MAX_REHEARSAL_RUNS)
+        return shl_fail(e, SHL_ERANGE, "runs", "must be 1..%d, got %d", DB_MAX_REHEARSAL_RUNS, runs);
+    if (first_seed > (uint64_t)INT64_MAX - (uint64_t)runs)
+        return shl_fail(e, SHL_ERANGE, "first_seed", "must leave room for %d seeds below 2^63", runs);
+    if (!where || (strcmp(where, "threads") && strcmp(where, "mpi") && strcmp(where, "import")))
+        return shl_fail(e, SHL_EINVAL, "where", "must be threads, mpi or import");
+    if ((rc = tx_begin(d, e)))
+        return rc;
+    int found;
+    rc = lookup(&d->w, Q_PLAN_EXISTS, NULL, &found, e, "i", plan_id);
+    if (rc == SHL_OK && !found)
+        rc = not_found(e, "plan_id", plan_id);
+    if (rc == SHL_OK)
+        rc = exec_q(&d->w, Q_REH_INSERT, NULL, e, "iiitt", plan_id, (int64_t)runs, (int64_t)first_seed, faults, where);
+    int64_t rid = sqlite3_last_insert_rowid(d->w.h);
+    if ((rc = tx_end(d, rc, e)) == SHL_OK)
+        *id = rid;
+    return rc;
+}
+
+shl_code db_rehearsal_set_state(db *d, int64_t id, const char *state, const char *summary_json, const char *error,
+                                shl_err *e)
+{
+    int to = state_index(state);
+    shl_code rc;
+    if ((rc = check_db(d, e)) || (rc = check_id(id, "id", e)))
+        return rc;
+    if (to < 0 || to == S_PAUSED)
+        return shl_fail(e, SHL_EINVAL, "state",
+                        "unknown rehearsal state \"%s\" (queued, running, stopped, finished, failed, interrupted)",
+                        state ? state : "(null)");
+    if ((rc = check_json(summary_json, DB_MAX_DOC, 1, 1, "summary", e)) ||
+        (rc = check_text(error, DB_MAX_ERROR, "error", e)) || (rc = tx_begin(d, e)))
+        return rc;
+    rc = check_transition(d, Q_REH_STATE, id, to, e);
+    if (rc == SHL_OK)
+        rc = exec_q(&d->w, Q_REH_SET, NULL, e, "ittt", id, STATES[to], summary_json, error);
+    return tx_end(d, rc, e);
+}
+
+shl_code db_rehearsal_add_run(db *d, int64_t id, uint64_t seed, const char *result_json, shl_err *e)
+{
+    shl_code rc;
+    if ((rc = check_db(d, e)) || (rc = check_id(id, "id", e)) ||
+        (rc = check_json(result_json, DB_MAX_BODY, 1, 0, "result", e)))
+        return rc;
+    if (seed > (uint64_t)INT64_MAX)
+        return shl_fail(e, SHL_ERANGE, "seed", "must be below 2^63");
+    if ((rc = tx_begin(d, e)))
+        return rc;
+    int found;
+    rc = lookup(&d->w, Q_REH_EXISTS, NULL, &found, e, "i", id);
+    if (rc == SHL_OK && !found)
+        rc = not_found(e, "id", id);
+    if (rc == SHL_OK)
+        rc = exec_q(&d->w, Q_REH_RUN_INSERT, NULL, e, "iit", id, (int64_t)seed, result_json);
+    return tx_end(d, rc, e);
+}
+
+static shl_code fill_rehearsal(sqlite3_stmt *st, void *out)
+{
+    db_rehearsal *r = out;
+    shl_code rc = SHL_OK;
+    r->id = sqlite3_column_int64(st, 0);
+    r->plan_id = sqlite3_column_int64(st, 1);
+    r->mission_id = sqlite3_column_int64(st, 2);
+    r->runs = sqlite3_column_int(st, 3);
+    r->first_seed = (uint64_t)sqlite3_column_int64(st, 4);
+    r->faults = dup_col(st, 5, &rc);
+    copy_col(st, 6, r->where, sizeof r->where);
+    copy_col(st, 7, r->state, sizeof r->state);
+    copy_col(st, 8, r->created_at, sizeof r->created_at);
+    copy_col(st, 9, r->started_at, sizeof r->started_at);
+    copy_col(st, 10, r->ended_at, sizeof r->ended_at);
+    r->summary = dup_col(st, 11, &rc);
+    r->error = dup_col(st, 12, &rc);
+    r->done = sqlite3_column_int(st, 13);
+    if (rc != SHL_OK)
+        db_rehearsal_free(r);
+    return rc;
+}
+
+shl_code db_rehearsal_get(db *d, int64_t id, db_rehearsal *out, shl_err *e)
+{
+    return get_row(d, Q_REH_GET, id, fill_rehearsal, out, sizeof *out, e);
+}
+
+void db_rehearsal_free(db_rehearsal *r)
+{
+    if (r) {
+        free(r->faults);
+        free(r->summary);
+        free(r->error);
+        r->faults = r->summary = r->error = NULL;
+    }
+}
+
+shl_code db_rehearsal_list_for_plan(db *d, int64_t plan_id, int64_t offset, int limit, char **json, int64_t *total,
+                                    shl_err *e)
+{
+    shl_code rc = check_page(d, offset, json, e);
+    return rc ? rc
+              : read_json(d, Q_PLAN_EXISTS, "plan_id", Q_REH_COUNT, total, Q_REH_PAGE, json, e, "iii", plan_id,
+                          clamp_limit(limit), offset);
+}
+
+shl_code db_rehearsal_runs(db *d, int64_t id, int64_t offset, int limit, char **json, shl_err *e)
+{
+    shl_code rc = check_page(d, offset, json, e);
+    if (rc)
+        return rc;
+    if (limit < 1 || limit > DB_MAX_REHEARSAL_RUNS)
+        limit = DB_MAX_REHEARSAL_RUNS;
+    return read_json(d, Q_REH_EXISTS, "id", -1, NULL, Q_REH_RUNS, json, e, "iii", id, (int64_t)limit, offset);
+}
+
+shl_code db_rehearsal_delete(db *d, int64_t id, shl_err *e)
+{
+    shl_code rc;
+    if ((rc = check_db(d, e)) || (rc = check_id(id, "id", e)) || (rc = tx_begin(d, e)))
+        return rc;
+    sqlite3_stmt *st;
+    if ((rc = bind(&d->w, Q_REH_STATE, &st, e, "i", id)) == SHL_OK && (rc = step_one(&d->w, st, "id", id, e)) == SHL_OK) {
+        int from = state_index((const char *)sqlite3_column_text(st, 0));
+        finish(st);
+        if (from == S_QUEUED || from == S_RUNNING)
+            rc = shl_fail(e, SHL_ESTATE, "state", "rehearsal %lld is %s: stop it first", (long long)id, STATES[from]);
+    }
+    if (rc == SHL_OK)
+        rc = exec_q(&d->w, Q_REH_DELETE, NULL, e, "i", id);
+    return tx_end(d, rc, e);
 }
 
 /* ---- batched rows ------------------------------------------------------------------------ */

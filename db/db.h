@@ -202,6 +202,49 @@ void db_run_free(db_run *r);
  *  where not set). */
 shl_code db_run_list(db *d, int64_t offset, int limit, char **json, int64_t *total, shl_err *e);
 
+/* ---- rehearsals (issue 25) ---------------------------------------------------------- */
+
+/* A Monte Carlo batch of one plan: its seeds' results are rows of their own, stored as
+ * each ends. States as runs' without paused: queued → running → finished; queued or
+ * running → stopped, failed or interrupted (db_open marks queued and running ones
+ * interrupted: their stored seeds stay). */
+
+#define DB_MAX_REHEARSAL_RUNS 10000
+
+typedef struct db_rehearsal {
+    int64_t id, plan_id, mission_id;
+    int runs, done;                    /* seeds asked for; seeds stored */
+    uint64_t first_seed;
+    char where[8];                     /* threads, mpi or import */
+    char state[16];
+    char created_at[DB_TS], started_at[DB_TS], ended_at[DB_TS];
+    char *faults;                      /* the CLI's fault text or NULL */
+    char *summary;                     /* JSON object text or NULL */
+    char *error;
+} db_rehearsal;
+
+/** A 'queued' rehearsal of runs (1..DB_MAX_REHEARSAL_RUNS) seeds from first_seed;
+ *  where: "threads", "mpi" or "import". SHL_ENOTFOUND "plan_id". */
+shl_code db_rehearsal_create(db *d, int64_t plan_id, int runs, uint64_t first_seed, const char *faults,
+                             const char *where, int64_t *id, shl_err *e);
+/** As db_run_set_state, for a rehearsal. */
+shl_code db_rehearsal_set_state(db *d, int64_t id, const char *state, const char *summary_json, const char *error,
+                                shl_err *e);
+/** One seed's result (a JSON object); the store's refusal (a failure naming the
+ *  constraint) when that seed is already stored. SHL_ENOTFOUND "id". */
+shl_code db_rehearsal_add_run(db *d, int64_t id, uint64_t seed, const char *result_json, shl_err *e);
+shl_code db_rehearsal_get(db *d, int64_t id, db_rehearsal *out, shl_err *e);
+void db_rehearsal_free(db_rehearsal *r);
+/** A page of a plan's rehearsals, newest first ({"id","plan_id","runs","first_seed",
+ *  "where_run","state","created_at","started_at","ended_at","error","done"}). */
+shl_code db_rehearsal_list_for_plan(db *d, int64_t plan_id, int64_t offset, int limit, char **json, int64_t *total,
+                                    shl_err *e);
+/** The stored seeds' results in seed order, as a JSON array of {"result": {…}}
+ *  (limit < 1: all of them). SHL_ENOTFOUND "id". */
+shl_code db_rehearsal_runs(db *d, int64_t id, int64_t offset, int limit, char **json, shl_err *e);
+/** Deletes a rehearsal that is not queued or running (SHL_ESTATE "state"). */
+shl_code db_rehearsal_delete(db *d, int64_t id, shl_err *e);
+
 /* ---- batched rows of the run hot path ------------------------------------------- */
 
 /* Each call validates and copies its row into the queue and returns at once (unless

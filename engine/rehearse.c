@@ -1,0 +1,208 @@
+/* SPDX-License-Identifier: MIT
+ * rehearse.c — a rehearsal's figures (see rehearse.h): the per-seed result record and
+ * the batch summary. The summary is computed from the records in seed order only, so
+ * `shoal montecarlo` on one host, the same under mpirun, shoald's worker threads and an
+ * imported batch all print the same figures for the same seeds. */
+#include "rehearse.h"
+
+#include <math.h>
+#include <stddef.h>
+#include <stdlib.h>
+#include <string.h>
+
+static json_t *num_or_null(double v) { return isfinite(v) ? json_real(v) : json_null(); }
+
+/* The integer and real fields of a seed's record, in the order written. */
+typedef struct field {
+    const char *key;
+    size_t off;
+    char type; /* 'i' int, 'l' long, 'd' double */
+} field;
+
+#define F(k, t) {#k, offsetof(grp_summary, k), t}
+static const field FIELDS[] = {
+    F(finished, 'i'),           F(duration_s, 'd'),         F(coverage_fraction, 'd'),
+    F(pod_achieved, 'd'),       F(pod_expected, 'd'),       F(objects_placed, 'i'),
+    F(contacts_detected, 'i'),  F(contacts_documented, 'i'), F(false_alarms, 'i'),
+    F(min_separation_m, 'd'),   F(collisions, 'i'),         F(floor_contacts, 'i'),
+    F(keepout_entries, 'i'),    F(keepout_s, 'd'),          F(nav_error_rms_m, 'd'),
+    F(nav_error_max_m, 'd'),    F(messages_sent, 'l'),      F(messages_delivered, 'l'),
+    F(messages_lost, 'l'),      F(vehicles_recovered, 'i'), F(vehicles_adrift, 'i'),
+    F(lanes_total, 'i'),        F(lanes_done, 'i'),
+};
+#undef F
+#define N_FIELDS (sizeof FIELDS / sizeof FIELDS[0])
+
+json_t *reh_seed_json(uint64_t seed, const grp_summary *s)
+{
+    json_t *j = json_object();
+    json_t *en = json_array();
+    if (!j || !en) {
+        json_decref(j);
+        json_decref(en);
+        return NULL;
+    }
+    json_object_set_new(j, "seed", json_integer((json_int_t)seed));
+    const char *base = (const char *)s;
+    for (size_t i = 0; i < N_FIELDS; i++) {
+        const void *p = base + FIELDS[i].off;
+        json_t *v = FIELDS[i].type == 'i'   ? json_integer(*(const int *)p)
+                    : FIELDS[i].type == 'l' ? json_integer(*(const long *)p)
+                                            : num_or_null(*(const double *)p);
+        json_object_set_new(j, FIELDS[i].key, v);
+    }
+    for (int k = 0; k < s->n_vehicles && k < PLN_MAX_VEHICLES; k++)
+        json_array_append_new(en, num_or_null(s->energy_wh[k]));
+    json_object_set_new(j, "energy_wh", en);
+    return j;
+}
+
+shl_code reh_seed_parse(const json_t *j, uint64_t *seed, grp_summary *out, shl_err *e)
+{
+    memset(out, 0, sizeof *out);
+    if (!json_is_object(j))
+        return shl_fail(e, SHL_EINVAL, "result", "must be an object");
+    json_t *sv = json_object_get(j, "seed");
+    if (!json_is_integer(sv) || json_integer_value(sv) < 0)
+        return shl_fail(e, SHL_EINVAL, "seed", "must be an integer ≥ 0");
+    *seed = (uint64_t)json_integer_value(sv);
+    char *base = (char *)out;
+    for (size_t i = 0; i < N_FIELDS; i++) {
+        json_t *v = json_object_get(j, FIELDS[i].key);
+        void *p = base + FIELDS[i].off;
+        if (FIELDS[i].type == 'd') {
+            if (!json_is_number(v) && !json_is_null(v))
+                return shl_fail(e, SHL_EINVAL, FIELDS[i].key, "must be a number or null");
+            *(double *)p = json_is_null(v) ? NAN : json_number_value(v);
+        } else {
+            if (!json_is_integer(v) || json_integer_value(v) < 0 || json_integer_value(v) > 2000000000000LL)
+                return shl_fail(e, SHL_EINVAL, FIELDS[i].key, "must be an integer ≥ 0");
+            if (FIELDS[i].type == 'i' && json_integer_value(v) > 2000000000)
+                return shl_fail(e, SHL_EINVAL, FIELDS[i].key, "must be at most 2000000000");
+            if (FIELDS[i].type == 'i')
+                *(int *)p = (int)json_integer_value(v);
+            else
+                *(long *)p = (long)json_integer_value(v);
+        }
+    }
+    if (out->finished > 1)
+        return shl_fail(e, SHL_EINVAL, "finished", "must be 0 or 1");
+    json_t *en = json_object_get(j, "energy_wh");
+    if (!json_is_array(en) || json_array_size(en) < 1 || json_array_size(en) > PLN_MAX_VEHICLES)
+        return shl_fail(e, SHL_EINVAL, "energy_wh", "must be a list of 1..%d numbers (one per vehicle)",
+                        PLN_MAX_VEHICLES);
+    out->n_vehicles = (int)json_array_size(en);
+    for (int k = 0; k < out->n_vehicles; k++) {
+        json_t *v = json_array_get(en, (size_t)k);
+        if (!json_is_number(v) && !json_is_null(v))
+            return shl_fail(e, SHL_EINVAL, "energy_wh", "item %d must be a number or null", k + 1);
+        out->energy_wh[k] = json_is_null(v) ? NAN : json_number_value(v);
+    }
+    return SHL_OK;
+}
+
+static double max_energy(const grp_summary *s)
+{
+    double mx = 0;
+    for (int k = 0; k < s->n_vehicles; k++)
+        mx = fmax(mx, s->energy_wh[k]);
+    return mx;
+}
+
+static int cmp_double(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return x < y ? -1 : x > y;
+}
+
+/* mean, p5, p95, min, max of n values (NaNs left out; v is reordered) */
+static json_t *distribution(double *v, int n)
+{
+    int k = 0;
+    double sum = 0;
+    for (int i = 0; i < n; i++)
+        if (isfinite(v[i])) {
+            v[k++] = v[i];
+            sum += v[i];
+        }
+    if (!k)
+        return json_null();
+    qsort(v, (size_t)k, sizeof *v, cmp_double);
+    int i5 = (int)floor(0.05 * (k - 1) + 0.5), i95 = (int)floor(0.95 * (k - 1) + 0.5);
+    return json_pack("{s:f,s:f,s:f,s:f,s:f}", "mean", sum / k, "p5", v[i5], "p95", v[i95], "min", v[0], "max", v[k - 1]);
+}
+
+json_t *reh_summary_json(const char *mission, int runs, uint64_t first_seed, const grp_summary *out, int ranks,
+                         int threads, double wall)
+{
+    double *vals = calloc((size_t)(runs > 0 ? runs : 1), sizeof *vals);
+    json_t *r = json_object(), *unfinished = json_array(), *collided = json_array();
+    if (!vals || !r || !unfinished || !collided) {
+        free(vals);
+        json_decref(r);
+        json_decref(unfinished);
+        json_decref(collided);
+        return NULL;
+    }
+    long placed = 0, found = 0, collisions = 0, finished = 0, keepouts = 0, keepout_runs = 0, floor = 0;
+    double sim = 0;
+    for (int i = 0; i < runs; i++) {
+        placed += out[i].objects_placed;
+        found += out[i].contacts_detected;
+        collisions += out[i].collisions;
+        keepouts += out[i].keepout_entries;
+        keepout_runs += out[i].keepout_entries > 0;
+        finished += out[i].finished;
+        floor += out[i].floor_contacts;
+        sim += out[i].duration_s;
+        /* the seeds a user replays to see what went wrong */
+        if (!out[i].finished && json_array_size(unfinished) < REH_MAX_LISTED)
+            json_array_append_new(unfinished, json_integer((json_int_t)(first_seed + (uint64_t)i)));
+        if (out[i].collisions && json_array_size(collided) < REH_MAX_LISTED)
+            json_array_append_new(collided, json_integer((json_int_t)(first_seed + (uint64_t)i)));
+    }
+    json_object_set_new(r, "mission", json_string(mission ? mission : ""));
+    json_object_set_new(r, "runs", json_integer(runs));
+    json_object_set_new(r, "ranks", json_integer(ranks));
+    json_object_set_new(r, "threads", json_integer(threads));
+    json_object_set_new(r, "first_seed", json_integer((json_int_t)first_seed));
+    json_object_set_new(r, "finished", json_integer(finished));
+    json_object_set_new(r, "collisions", json_integer(collisions));
+    json_object_set_new(r, "floor_contacts", json_integer(floor));
+    json_object_set_new(r, "keepout_entries", json_integer(keepouts));
+    json_object_set_new(r, "runs_with_keepout_entries", json_integer(keepout_runs));
+    json_object_set_new(r, "seeds_not_finished", unfinished);
+    json_object_set_new(r, "seeds_with_collisions", collided);
+    double pod = placed ? (double)found / placed : NAN;
+    double se = placed ? sqrt(pod * (1 - pod) / placed) : NAN;
+    double expected = runs > 0 ? out[0].pod_expected : NAN;
+    json_object_set_new(r, "objects_placed", json_integer(placed));
+    json_object_set_new(r, "objects_found", json_integer(found));
+    json_object_set_new(r, "pod_measured", num_or_null(pod));
+    json_object_set_new(r, "pod_standard_error", num_or_null(se));
+    json_object_set_new(r, "pod_expected", num_or_null(expected));
+    json_object_set_new(r, "pod_z", num_or_null(se > 0 ? (pod - expected) / se : NAN));
+#define DIST(name, expr)                                                                                               \
+    do {                                                                                                              \
+        for (int i = 0; i < runs; i++)                                                                               \
+            vals[i] = (expr);                                                                                        \
+        json_object_set_new(r, name, distribution(vals, runs));                                                      \
+    } while (0)
+    DIST("duration_s", out[i].duration_s);
+    DIST("coverage_fraction", out[i].coverage_fraction);
+    DIST("pod_achieved", out[i].pod_achieved);
+    DIST("contacts_detected", out[i].contacts_detected);
+    DIST("contacts_documented", out[i].contacts_documented);
+    DIST("keepout_s", out[i].keepout_s);
+    DIST("false_alarms", out[i].false_alarms);
+    DIST("min_separation_m", out[i].min_separation_m);
+    DIST("nav_error_rms_m", out[i].nav_error_rms_m);
+    DIST("nav_error_max_m", out[i].nav_error_max_m);
+    DIST("messages_lost_share", out[i].messages_sent ? (double)out[i].messages_lost / out[i].messages_sent : NAN);
+    DIST("energy_wh_max", max_energy(&out[i]));
+#undef DIST
+    json_object_set_new(r, "wall_s", json_real(wall));
+    json_object_set_new(r, "real_time_factor", json_real(wall > 0 ? sim / wall : 0));
+    free(vals);
+    return r;
+}
