@@ -164,7 +164,9 @@ static const char *const SQL[Q_COUNT] = {
                    "h.ended_at, h.error, (SELECT count(*) FROM rehearsal_runs WHERE rehearsal_id = h.id) AS done "
                    "FROM rehearsals h WHERE h.plan_id = ?1 ORDER BY h.id DESC LIMIT ?2 OFFSET ?3",
     [Q_REH_RUN_INSERT] = "INSERT INTO rehearsal_runs(rehearsal_id, seed, result) VALUES(?1, ?2, ?3)",
-    [Q_REH_RUNS] = "SELECT result FROM rehearsal_runs WHERE rehearsal_id = ?1 ORDER BY seed LIMIT ?2 OFFSET ?3",
+    /* the stored text itself, joined: a result read back is the same bits (no re-dump) */
+    [Q_REH_RUNS] = "SELECT '[' || coalesce(group_concat(result, ','), '') || ']' FROM (SELECT result FROM "
+                   "rehearsal_runs WHERE rehearsal_id = ?1 ORDER BY seed LIMIT ?2 OFFSET ?3)",
     [Q_REH_DELETE] = "DELETE FROM rehearsals WHERE id = ?1",
     [Q_REHS_INTERRUPT] = "UPDATE rehearsals SET state = 'interrupted', ended_at = " NOW ", "
                          "error = COALESCE(error, 'the server restarted before the rehearsal ended') "
@@ -1669,9 +1671,26 @@ shl_code db_rehearsal_runs(db *d, int64_t id, int64_t offset, int limit, char **
     shl_code rc = check_page(d, offset, json, e);
     if (rc)
         return rc;
+    *json = NULL;
     if (limit < 1 || limit > DB_MAX_REHEARSAL_RUNS)
         limit = DB_MAX_REHEARSAL_RUNS;
-    return read_json(d, Q_REH_EXISTS, "id", -1, NULL, Q_REH_RUNS, json, e, "iii", id, (int64_t)limit, offset);
+    conn *c = reader_get(d);
+    int found = 0;
+    sqlite3_stmt *st;
+    rc = exec_q(c, Q_RBEGIN, NULL, e, NULL);
+    if (rc == SHL_OK && (rc = lookup(c, Q_REH_EXISTS, NULL, &found, e, "i", id)) == SHL_OK && !found)
+        rc = not_found(e, "id", id);
+    if (rc == SHL_OK && (rc = bind(c, Q_REH_RUNS, &st, e, "iii", id, (int64_t)limit, offset)) == SHL_OK &&
+        (rc = step_one(c, st, "id", id, e)) == SHL_OK) {
+        *json = dup_col(st, 0, &rc);
+        finish(st);
+        if (rc == SHL_OK && !*json)
+            rc = SHL_ENOMEM;
+        if (rc != SHL_OK)
+            shl_fail(e, rc, "db", "out of memory");
+    }
+    reader_put(d, c);
+    return rc;
 }
 
 shl_code db_rehearsal_delete(db *d, int64_t id, shl_err *e)

@@ -239,8 +239,9 @@ void db_rehearsal_free(db_rehearsal *r);
  *  "where_run","state","created_at","started_at","ended_at","error","done"}). */
 shl_code db_rehearsal_list_for_plan(db *d, int64_t plan_id, int64_t offset, int limit, char **json, int64_t *total,
                                     shl_err *e);
-/** The stored seeds' results in seed order, as a JSON array of {"result": {…}}
- *  (limit < 1: all of them). SHL_ENOTFOUND "id". */
+/** The stored seeds' results in seed order, as a JSON array of the result objects
+ *  exactly as stored (limit < 1: all of them); the caller frees *json. SHL_ENOTFOUND
+ *  "id". */
 shl_code db_rehearsal_runs(db *d, int64_t id, int64_t offset, int limit, char **json, shl_err *e);
 /** Deletes a rehearsal that is not queued or running (SHL_ESTATE "state"). */
 shl_code db_rehearsal_delete(db *d, int64_t id, shl_err *e);

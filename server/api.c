@@ -24,6 +24,7 @@
 #include "../engine/mission.h"
 #include "../engine/plan.h"
 #include "../engine/export.h"
+#include "../engine/rehearse.h"
 #include "../engine/import.h"
 #include "../engine/idfit.h"
 #include "apidoc.h"
@@ -198,6 +199,29 @@ static int query_num(const http_req *rq, http_res *res, const char *key, double 
         return 0;
     }
     *out = d;
+    return 1;
+}
+
+/* 1 when every key of j is in keys (NULL-ended); else replies 422 naming the first
+ * stranger, with the list, and returns 0 (j is still the caller's). */
+static int only_keys(json_t *j, const char *const *keys, http_res *res)
+{
+    const char *key;
+    json_t *val;
+    json_object_foreach(j, key, val)
+    {
+        int known = 0;
+        char list[160] = "";
+        size_t w = 0;
+        for (int i = 0; keys[i]; i++) {
+            known |= !strcmp(key, keys[i]);
+            w += (size_t)snprintf(list + w, w < sizeof list ? sizeof list - w : 0, "%s%s", i ? ", " : "", keys[i]);
+        }
+        if (!known) {
+            reply_error(res, 422, "EINVAL", key, "unknown field (%s)", list);
+            return 0;
+        }
+    }
     return 1;
 }
 
@@ -791,16 +815,10 @@ static void run_faults_post(api *a, const http_req *rq, int64_t id, http_res *re
     db_run r;
     shl_err e;
     char spec[REP_MAX_FAULT_SPEC + 1];
-    const char *key;
-    json_t *val;
-    json_object_foreach(j, key, val)
-    {
-        if (strcmp(key, "faults")) {
-            char k[64];
-            snprintf(k, sizeof k, "%s", key);
-            json_decref(j);
-            return reply_error(res, 422, "EINVAL", k, "unknown field (faults)");
-        }
+    static const char *const keys[] = {"faults", NULL};
+    if (!only_keys(j, keys, res)) {
+        json_decref(j);
+        return;
     }
     json_t *f = json_object_get(j, "faults");
     if (!f || !(json_is_string(f) || json_is_array(f))) {
@@ -854,19 +872,9 @@ static void run_create(api *a, const http_req *rq, int64_t plan_id, http_res *re
     if (!j)
         return;
     static const char *const keys[] = {"seed", "time_scale", "rate_hz", "faults", NULL};
-    const char *key;
-    json_t *val;
-    json_object_foreach(j, key, val)
-    {
-        int known = 0;
-        for (int i = 0; keys[i]; i++)
-            known |= !strcmp(key, keys[i]);
-        if (!known) {
-            char k[64];
-            snprintf(k, sizeof k, "%s", key); /* key dies with j */
-            json_decref(j);
-            return reply_error(res, 422, "EINVAL", k, "unknown field (seed, time_scale, rate_hz, faults)");
-        }
+    if (!only_keys(j, keys, res)) {
+        json_decref(j);
+        return;
     }
     json_t *seed = json_object_get(j, "seed"), *ts = json_object_get(j, "time_scale"), *rate = json_object_get(j, "rate_hz"),
            *faults = json_object_get(j, "faults");
@@ -1643,6 +1651,237 @@ static void metrics(api *a, http_res *res)
     reply_text(res, 200, all, "text/plain; version=0.0.4; charset=utf-8");
 }
 
+/* ---- rehearsals (issue 25) -------------------------------------------------------------- */
+
+static json_t *rehearsal_json(api *a, const db_rehearsal *r)
+{
+    json_t *j = json_pack("{s:I,s:I,s:I,s:i,s:I,s:s,s:s,s:i,s:s,s:s?,s:s?}", "id", (json_int_t)r->id, "plan_id",
+                          (json_int_t)r->plan_id, "mission_id", (json_int_t)r->mission_id, "runs", r->runs,
+                          "first_seed", (json_int_t)r->first_seed, "where", r->where, "state", r->state, "done",
+                          r->done, "created_at", r->created_at, "started_at", r->started_at[0] ? r->started_at : NULL,
+                          "ended_at", r->ended_at[0] ? r->ended_at : NULL);
+    json_object_set_new(j, "faults", r->faults ? json_string(r->faults) : json_null());
+    json_object_set_new(j, "error", r->error ? json_string(r->error) : json_null());
+    json_object_set_new(j, "summary", parsed_or_null(r->summary));
+    json_object_set_new(j, "eta_s", json_null());
+    json_t *live = a->rehearsals ? rj_live(a->rehearsals, r->id) : NULL;
+    if (live && !strcmp(json_string_value(json_object_get(live, "state")), "running")) {
+        /* the seeds counted live: a row read mid-store may lag by one */
+        json_object_set(j, "done", json_object_get(live, "done"));
+        json_object_set(j, "eta_s", json_object_get(live, "eta_s"));
+    }
+    json_decref(live);
+    return j;
+}
+
+static void rehearsal_get(api *a, int64_t id, http_res *res)
+{
+    db_rehearsal r;
+    shl_err e;
+    if (db_rehearsal_get(a->d, id, &r, &e) != SHL_OK)
+        return reply_shl(res, &e);
+    reply_json(res, 200, rehearsal_json(a, &r));
+    db_rehearsal_free(&r);
+}
+
+/* A new rehearsal's answer (201): the row, and how to watch it. */
+static void rehearsal_created(api *a, int64_t id, http_res *res)
+{
+    db_rehearsal r;
+    shl_err e;
+    if (db_rehearsal_get(a->d, id, &r, &e) != SHL_OK)
+        return reply_shl(res, &e);
+    json_t *j = rehearsal_json(a, &r);
+    json_object_set_new(j, "ws", json_pack("{s:i,s:{s:s,s:I}}", "port", a->ws_port, "subscribe", "type", "subscribe",
+                                           "rehearsal", (json_int_t)id));
+    snprintf(res->location, sizeof res->location, "/api/rehearsals/%lld", (long long)id);
+    reply_json(res, 201, j);
+    db_rehearsal_free(&r);
+}
+
+/* POST /api/plans/{id}/rehearsals {runs, first_seed, faults}: queued for the job thread. */
+static void rehearsal_create(api *a, const http_req *rq, int64_t plan_id, http_res *res)
+{
+    json_t *j = body_object(rq, res);
+    if (!j)
+        return;
+    static const char *const keys[] = {"runs", "first_seed", "faults", NULL};
+    if (!only_keys(j, keys, res)) {
+        json_decref(j);
+        return;
+    }
+    json_t *runs = json_object_get(j, "runs"), *seed = json_object_get(j, "first_seed"),
+           *faults = json_object_get(j, "faults");
+    if (!json_is_integer(runs) || json_integer_value(runs) < 1 || json_integer_value(runs) > DB_MAX_REHEARSAL_RUNS) {
+        json_decref(j);
+        return reply_error(res, 422, "EINVAL", "runs", "must be an integer 1..%d (the seeds to fly)",
+                           DB_MAX_REHEARSAL_RUNS);
+    }
+    if (seed && (!json_is_integer(seed) || json_integer_value(seed) < 0)) {
+        json_decref(j);
+        return reply_error(res, 422, "EINVAL", "first_seed", "must be an integer ≥ 0");
+    }
+    int nv = 0;
+    char *mtext = plan_mission_text(a, plan_id, &nv, res);
+    char fs[REP_MAX_FAULT_SPEC + 1];
+    int ok = mtext && faults_text(faults, nv, 0, fs, res);
+    free(mtext);
+    if (!ok) {
+        json_decref(j);
+        return;
+    }
+    shl_err e;
+    int64_t id;
+    if (db_rehearsal_create(a->d, plan_id, (int)json_integer_value(runs), seed ? (uint64_t)json_integer_value(seed) : 1,
+                            fs[0] ? fs : NULL, rj_where(a->rehearsals), &id, &e) != SHL_OK) {
+        json_decref(j);
+        return reply_shl(res, &e);
+    }
+    json_decref(j);
+    if (rj_start(a->rehearsals, id, &e) != SHL_OK) {
+        /* the row must not wait as queued for a thread that will never take it */
+        (void)db_rehearsal_set_state(a->d, id, "failed", NULL, e.msg, NULL);
+        res->retry_after = 30;
+        return reply_error(res, 429, "ERANGE", e.field, "%s", e.msg);
+    }
+    rehearsal_created(a, id, res);
+}
+
+/* POST /api/plans/{id}/rehearsals/import: a batch flown elsewhere (`shoal montecarlo
+ * --json-runs`), its seeds checked one by one against the plan, stored whole or not at
+ * all, and summed up as the server's own jobs are. */
+static void rehearsal_import(api *a, const http_req *rq, int64_t plan_id, http_res *res)
+{
+    json_t *j = body_object(rq, res);
+    if (!j)
+        return;
+    static const char *const keys[] = {"mission", "first_seed", "faults", "runs", NULL};
+    json_t *list = json_object_get(j, "runs"), *seed = json_object_get(j, "first_seed");
+    json_t *faults = json_object_get(j, "faults");
+    int nv = 0;
+    char *mtext = NULL;
+    size_t n = json_array_size(list);
+    char field[48] = "";
+    shl_err e;
+    shl_err_clear(&e);
+    if (!only_keys(j, keys, res))
+        goto out;
+    if (!json_is_integer(seed) || json_integer_value(seed) < 0) {
+        reply_error(res, 422, "EINVAL", "first_seed", "must be an integer ≥ 0 (the batch's first seed)");
+        goto out;
+    }
+    if (!json_is_array(list) || n < 1 || n > DB_MAX_REHEARSAL_RUNS) {
+        reply_error(res, 422, "EINVAL", "runs", "must be a list of 1..%d seed results (shoal montecarlo --json-runs)",
+                    DB_MAX_REHEARSAL_RUNS);
+        goto out;
+    }
+    if (faults && !json_is_null(faults) && (!json_is_string(faults) || strlen(json_string_value(faults)) > REP_MAX_FAULT_SPEC)) {
+        reply_error(res, 422, "EINVAL", "faults", "must be null or the CLI's fault text (at most %d characters)",
+                    REP_MAX_FAULT_SPEC);
+        goto out;
+    }
+    if (!(mtext = plan_mission_text(a, plan_id, &nv, res)))
+        goto out;
+    uint64_t first = (uint64_t)json_integer_value(seed);
+    grp_summary *out = calloc(n, sizeof *out);
+    if (!out) {
+        reply_error(res, 503, "ENOMEM", "", "out of memory");
+        goto out;
+    }
+    for (size_t i = 0; i < n && !field[0]; i++) {
+        uint64_t s;
+        if (reh_seed_parse(json_array_get(list, i), &s, &out[i], &e) != SHL_OK)
+            snprintf(field, sizeof field, "runs[%zu].%.30s", i, e.field);
+        else if (s != first + i)
+            snprintf(field, sizeof field, "runs[%zu].seed", i), snprintf(e.msg, sizeof e.msg, "is %llu: seed %llu belongs here (the seeds run on from first_seed)",
+                                                                       (unsigned long long)s, (unsigned long long)(first + i));
+        else if (out[i].n_vehicles != nv)
+            snprintf(field, sizeof field, "runs[%zu].energy_wh", i), snprintf(e.msg, sizeof e.msg, "has %d vehicles: the plan has %d", out[i].n_vehicles, nv);
+    }
+    int64_t id = 0;
+    if (field[0]) {
+        reply_error(res, 422, "EINVAL", field, "%s", e.msg);
+    } else if (db_rehearsal_create(a->d, plan_id, (int)n, first, json_string_value(faults), "import", &id, &e) != SHL_OK) {
+        reply_shl(res, &e);
+    } else {
+        shl_code rc = db_rehearsal_set_state(a->d, id, "running", NULL, NULL, &e);
+        for (size_t i = 0; !rc && i < n; i++) {
+            char *one = json_dumps(json_array_get(list, i), JSON_COMPACT | JSON_PRESERVE_ORDER);
+            rc = one ? db_rehearsal_add_run(a->d, id, first + i, one, &e) : shl_fail(&e, SHL_ENOMEM, "db", "out of memory");
+            free(one);
+        }
+        json_t *sum = rc ? NULL : reh_summary_json(json_string_value(json_object_get(j, "mission")), (int)n, first, out, 1, 0, 0);
+        char *text = sum ? json_dumps(sum, JSON_COMPACT | JSON_PRESERVE_ORDER | JSON_REAL_PRECISION(10)) : NULL;
+        json_decref(sum);
+        if (!rc && !text)
+            rc = shl_fail(&e, SHL_ENOMEM, "db", "out of memory");
+        if (!rc)
+            rc = db_rehearsal_set_state(a->d, id, "finished", text, NULL, &e);
+        free(text);
+        if (rc) {
+            /* nothing half-imported stays behind */
+            shl_err de;
+            (void)db_rehearsal_set_state(a->d, id, "failed", NULL, e.msg, &de);
+            (void)db_rehearsal_delete(a->d, id, &de);
+            reply_shl(res, &e);
+        } else {
+            rehearsal_created(a, id, res);
+        }
+    }
+    free(out);
+out:
+    free(mtext);
+    json_decref(j);
+}
+
+/* GET /api/rehearsals/{id}/runs: the stored seeds' results, in seed order. */
+static void rehearsal_runs(api *a, const http_req *rq, int64_t id, http_res *res)
+{
+    int64_t off;
+    int lim;
+    double l;
+    if (!query_num(rq, res, "offset", 0, 9e15, 0, &l))
+        return;
+    off = (int64_t)l;
+    if (!query_num(rq, res, "limit", 1, DB_MAX_REHEARSAL_RUNS, DB_MAX_REHEARSAL_RUNS, &l))
+        return;
+    lim = (int)l;
+    char *json = NULL;
+    shl_err e;
+    if (db_rehearsal_runs(a->d, id, off, lim, &json, &e) != SHL_OK)
+        return reply_shl(res, &e);
+    /* the stored text as it is: every bit of each figure, as `--json-runs` writes it */
+    size_t n = strlen(json) + 96;
+    char *body = malloc(n);
+    if (!body) {
+        free(json);
+        return reply_error(res, 503, "ENOMEM", "", "out of memory");
+    }
+    snprintf(body, n, "{\"rehearsal\":%lld,\"offset\":%lld,\"results\":%s}", (long long)id, (long long)off, json);
+    free(json);
+    reply_text(res, 200, body, "application/json");
+}
+
+static void rehearsal_stop(api *a, int64_t id, http_res *res)
+{
+    db_rehearsal r;
+    shl_err e;
+    if (db_rehearsal_get(a->d, id, &r, &e) != SHL_OK)
+        return reply_shl(res, &e);
+    db_rehearsal_free(&r);
+    if (rj_stop(a->rehearsals, id, &e) != SHL_OK)
+        return reply_shl(res, &e);
+    reply_json(res, 200, json_pack("{s:I,s:s}", "id", (json_int_t)id, "requested", "stop"));
+}
+
+static void rehearsal_delete(api *a, int64_t id, http_res *res)
+{
+    shl_err e;
+    if (db_rehearsal_delete(a->d, id, &e) != SHL_OK)
+        return reply_shl(res, &e);
+    reply_json(res, 200, json_pack("{s:I,s:b}", "id", (json_int_t)id, "deleted", 1));
+}
+
 /* ---- routing ---------------------------------------------------------------------------- */
 
 /* The API as a table (apidoc.h): what routing answers 405 from and checks access with,
@@ -1673,6 +1912,13 @@ static const route ROUTES[] = {
     {"GET", "/api/plans/{id}", "A plan (legs, summary and the mission it was made from)", 0, NULL, NULL, 200, "Plan", "400 404"},
     {"GET", "/api/plans/{id}/export", "The plan as geojson (layer), kml, csv or qgc (vehicle 1..N or all: a zip; firmware, fence)", 0, "format:e:geojson|kml|csv|qgc;layer:e:all|polygons|lines;vehicle:s;firmware:e:ardusub|generic;fence:e:areas", NULL, 200, "export", "400 404 422"},
     {"POST", "/api/plans/{id}/runs", "Fly the plan: {seed, time_scale, rate_hz, faults}", 0, NULL, "RunRequest", 201, "RunCreated", "400 404 413 415 422"},
+    {"GET", "/api/plans/{id}/rehearsals", "The plan's rehearsals, newest first", 0, PAGE, NULL, 200, "RehearsalList", "400 404"},
+    {"POST", "/api/plans/{id}/rehearsals", "Rehearse the plan: {runs, first_seed, faults} — a Monte Carlo batch queued for the server's rehearsal threads (or mpirun)", 0, NULL, "RehearsalRequest", 201, "Rehearsal", "400 404 413 415 422"},
+    {"POST", "/api/plans/{id}/rehearsals/import", "A batch flown elsewhere: the file `shoal montecarlo --json-runs` writes", 0, NULL, "RehearsalImport", 201, "Rehearsal", "400 404 413 415 422"},
+    {"GET", "/api/rehearsals/{id}", "A rehearsal's state, progress (done of runs, ETA) and, once finished, the montecarlo summary", 0, NULL, NULL, 200, "Rehearsal", "400 404"},
+    {"GET", "/api/rehearsals/{id}/runs", "The rehearsal's stored per-seed results, in seed order", 0, "offset:i:0:9007199254740991;limit:i:1:10000", NULL, 200, "RehearsalRuns", "400 404"},
+    {"POST", "/api/rehearsals/{id}/stop", "Stop a queued or flying rehearsal (the seeds already flown stay)", 0, NULL, NULL, 200, "Requested", "400 404 409"},
+    {"DELETE", "/api/rehearsals/{id}", "Delete a rehearsal that has ended, with its results", 0, NULL, NULL, 200, "Deleted", "400 404 409"},
     {"GET", "/api/runs", "Runs, newest first", 0, PAGE, NULL, 200, "RunList", "400"},
     {"GET", "/api/runs/{id}", "A run's state and figures", 0, NULL, NULL, 200, "Run", "400 404"},
     {"POST", "/api/runs/{id}/pause", "Pause a flying run", 0, NULL, NULL, 200, "Requested", "400 404 409"},
@@ -1926,6 +2172,25 @@ void api_handle(void *ctx, const http_req *rq, http_res *res)
         plan_export(a, rq, id, res);
     else if (!strcmp(path, "/api/plans/{id}/runs"))
         run_create(a, rq, id, res);
+    else if (!strcmp(path, "/api/plans/{id}/rehearsals") && !strcmp(method, "GET")) {
+        if (paging(rq, res, &off, &lim)) {
+            if (db_rehearsal_list_for_plan(a->d, id, off, lim, &json, &total, &e) != SHL_OK)
+                reply_shl(res, &e);
+            else
+                list_reply(res, json, total, off, lim, "rehearsals");
+        }
+    } else if (!strcmp(path, "/api/plans/{id}/rehearsals"))
+        rehearsal_create(a, rq, id, res);
+    else if (!strcmp(path, "/api/plans/{id}/rehearsals/import"))
+        rehearsal_import(a, rq, id, res);
+    else if (!strcmp(path, "/api/rehearsals/{id}") && !strcmp(method, "GET"))
+        rehearsal_get(a, id, res);
+    else if (!strcmp(path, "/api/rehearsals/{id}"))
+        rehearsal_delete(a, id, res);
+    else if (!strcmp(path, "/api/rehearsals/{id}/runs"))
+        rehearsal_runs(a, rq, id, res);
+    else if (!strcmp(path, "/api/rehearsals/{id}/stop"))
+        rehearsal_stop(a, id, res);
     else if (!strcmp(path, "/api/runs")) {
         if (paging(rq, res, &off, &lim)) {
             if (db_run_list(a->d, off, lim, &json, &total, &e) != SHL_OK)

@@ -27,12 +27,14 @@
 #include "../db/db.h"
 #include "http.h"
 #include "hub.h"
+#include "rehearsals.h"
 #include "runs.h"
 #include "tiles.h"
 
 typedef struct api {
     db *d;
     rm *runs;
+    rj *rehearsals;
     hub *h;
     http_server *http;
     char vehicle_dir[4096];

@@ -189,15 +189,19 @@ static void on_message(hub *h, client *c)
         c->topic[0] = '\0';
         reply(h, c, json_pack("{s:s}", "type", "unsubscribed"));
     } else if (!strcmp(type, "subscribe")) {
-        json_t *run = json_object_get(j, "run"), *relay = json_object_get(j, "relay");
-        if (json_is_integer(run) && !relay && json_integer_value(run) > 0) {
+        json_t *run = json_object_get(j, "run"), *relay = json_object_get(j, "relay"),
+               *reh = json_object_get(j, "rehearsal");
+        if (json_is_integer(reh) && !run && !relay && json_integer_value(reh) > 0) {
+            snprintf(c->topic, sizeof c->topic, "rehearsal:%lld", (long long)json_integer_value(reh));
+            reply(h, c, json_pack("{s:s,s:I}", "type", "subscribed", "rehearsal", json_integer_value(reh)));
+        } else if (json_is_integer(run) && !relay && !reh && json_integer_value(run) > 0) {
             snprintf(c->topic, sizeof c->topic, "run:%lld", (long long)json_integer_value(run));
             reply(h, c, json_pack("{s:s,s:I}", "type", "subscribed", "run", json_integer_value(run)));
-        } else if (json_is_string(relay) && !run && rly_valid_name(json_string_value(relay), RLY_RELAY_NAME_MAX)) {
+        } else if (json_is_string(relay) && !run && !reh && rly_valid_name(json_string_value(relay), RLY_RELAY_NAME_MAX)) {
             snprintf(c->topic, sizeof c->topic, "relay:%s", json_string_value(relay));
             reply(h, c, json_pack("{s:s,s:s}", "type", "subscribed", "relay", json_string_value(relay)));
         } else {
-            snprintf(err, sizeof err, "subscribe needs \"run\": a positive id, or \"relay\": a name of letters, digits, '-', '_', '.'");
+            snprintf(err, sizeof err, "subscribe needs one of \"run\" or \"rehearsal\": a positive id, or \"relay\": a name of letters, digits, '-', '_', '.'");
         }
         for (int i = 0; !err[0] && i < h->n_status; i++)
             if (!strcmp(h->status[i].topic, c->topic))

@@ -209,38 +209,58 @@ static void release(rrun *r)
     memset(r, 0, sizeof *r);
 }
 
+shl_code rm_load_plan(db *d, const char *vehicle_dir, int64_t plan_id, msn_mission *m, pln_plan *p, veh_model *vm,
+                      ctl_autopilot_def *ap, char **plan_json, shl_err *e)
+{
+    if (plan_json)
+        *plan_json = NULL;
+    db_plan plan;
+    memset(&plan, 0, sizeof plan);
+    shl_code rc = db_plan_get(d, plan_id, &plan, e);
+    json_t *pj = rc ? NULL : json_loads(plan.plan, 0, NULL);
+    json_t *mj = pj ? json_object_get(pj, "mission") : NULL;
+    char *mtext = mj ? json_dumps(mj, JSON_COMPACT) : NULL;
+    json_decref(pj);
+    if (!rc && !mtext)
+        rc = shl_fail(e, mj ? SHL_ENOMEM : SHL_EINVAL, "plan", mj ? "out of memory" : "the plan carries no mission");
+    if (!rc && plan_json) {
+        *plan_json = plan.plan; /* handed over */
+        plan.plan = NULL;
+    }
+    db_plan_free(&plan);
+    msn_errors errs;
+    if (!rc && msn_parse(mtext, strlen(mtext), m, &errs) != SHL_OK)
+        rc = shl_fail(e, SHL_EINVAL, "plan.mission", "%s: %s", errs.err[0].field, errs.err[0].msg);
+    free(mtext);
+    if (!rc)
+        rc = vdir_load_vehicle(vehicle_dir, m->fleet.vehicle, vm, NULL, ap, e);
+    if (!rc)
+        rc = pln_plan_mission(m, vm, p, e);
+    if (rc && plan_json) {
+        free(*plan_json);
+        *plan_json = NULL;
+    }
+    return rc;
+}
+
 /* Builds run r (its id set) from the store and starts it flying. */
 static shl_code activate(rm *o, rrun *r, shl_err *e)
 {
     db_run run;
-    db_plan plan;
-    memset(&plan, 0, sizeof plan);
     shl_code rc = db_run_get(o->d, r->id, &run, e);
     if (rc)
         return rc;
     r->seed = run.seed;
     r->time_scale = run.time_scale;
     r->rate_hz = run.rate_hz;
-    rc = db_plan_get(o->d, run.plan_id, &plan, e);
-    json_t *pj = rc ? NULL : json_loads(plan.plan, 0, NULL);
-    json_t *mj = pj ? json_object_get(pj, "mission") : NULL;
-    char *mtext = mj ? json_dumps(mj, JSON_COMPACT) : NULL;
-    json_decref(pj);
-    db_plan_free(&plan);
     r->m = malloc(sizeof *r->m);
     r->p = malloc(sizeof *r->p);
     r->vm = malloc(sizeof *r->vm);
     r->buf = malloc(FRAME_BUF);
-    if (!rc && (!mtext || !r->m || !r->p || !r->vm || !r->buf))
-        rc = shl_fail(e, mtext ? SHL_ENOMEM : SHL_EINVAL, "plan", mtext ? "out of memory" : "the plan carries no mission");
-    msn_errors errs;
-    if (!rc && msn_parse(mtext, strlen(mtext), r->m, &errs) != SHL_OK)
-        rc = shl_fail(e, SHL_EINVAL, "plan.mission", "%s: %s", errs.err[0].field, errs.err[0].msg);
-    free(mtext);
+    if (!r->m || !r->p || !r->vm || !r->buf)
+        rc = shl_fail(e, SHL_ENOMEM, "plan", "out of memory");
     if (!rc)
-        rc = vdir_load_vehicle(o->vehicle_dir, r->m->fleet.vehicle, r->vm, NULL, &r->ap, e);
-    if (!rc)
-        rc = pln_plan_mission(r->m, r->vm, r->p, e);
+        rc = rm_load_plan(o->d, o->vehicle_dir, run.plan_id, r->m, r->p, r->vm, &r->ap, NULL, e);
     grp_def d = grp_def_default(r->seed);
     d.threat_rules = o->threat;
     if (!rc && run.faults && run.faults[0]) {

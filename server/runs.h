@@ -55,6 +55,14 @@ shl_code rm_fault(rm *r, int64_t id, grp_fault_kind kind, int vehicle, shl_err *
  *  the run is not flying, SHL_EINVAL (field "vehicle") for a bad k. */
 shl_code rm_gains(rm *r, int64_t id, int k, ctl_autopilot_def *out, shl_err *e);
 
+/** A stored plan made ready to fly: its mission parsed, its vehicle file loaded from
+ *  vehicle_dir and the plan made again from them (the planner is deterministic, so it
+ *  is the plan that was stored). plan_json (may be NULL) gets the stored plan's text,
+ *  the caller's to free. SHL_ENOTFOUND "id" for no such plan; the parse or planning
+ *  failure otherwise. */
+shl_code rm_load_plan(db *d, const char *vehicle_dir, int64_t plan_id, msn_mission *m, pln_plan *p, veh_model *vm,
+                      ctl_autopilot_def *ap, char **plan_json, shl_err *e);
+
 /** The run's live state as JSON (state, t_s, planned_s, and with with_summary the
  *  figures so far — built only when asked: polling a run should be cheap); NULL when
  *  the run is neither flying nor queued. A run that has ended but is not yet stored

@@ -27,12 +27,15 @@
 #include "../db/db.h"
 #include "http.h"
 #include "hub.h"
+#include "rehearsals.h"
 #include "runs.h"
 #include "../runtime/vdir.h"
 
 typedef struct config {
     int port, ws_port, workers, rate_limit, ws_per_token;
     int head_timeout, min_body_rate, per_ip;
+    int reh_threads, reh_nice, reh_queue, mpi_ranks;
+    char mpi_hostfile[PATH_MAX], shoal_bin[PATH_MAX];
     char cors_origin[256];
     char bind[64], db[PATH_MAX], web_root[PATH_MAX], migrations[PATH_MAX], vehicles[PATH_MAX], rules[PATH_MAX];
     char demo[PATH_MAX], log_level[16], ws_url[256], tiles[PATH_MAX];
@@ -58,6 +61,12 @@ static const option OPTIONS[] = {
     OPT_S("--vehicles", "SHOAL_VEHICLE_DIR", "vehicles", "directory of the vehicle files", vehicles),
     OPT_S("--rules", "SHOAL_RULES_DIR", "rules", "directory of the fuzzy rule files", rules),
     OPT_I("--workers", "SHOAL_WORKERS", "workers", "runs flying at once (the rest queue)", workers),
+    OPT_I("--rehearsal-threads", "SHOAL_REHEARSAL_THREADS", "rehearsal_threads", "threads a rehearsal flies its seeds on (0: every core but one)", reh_threads),
+    OPT_I("--rehearsal-nice", "SHOAL_REHEARSAL_NICE", "rehearsal_nice", "how far the rehearsal threads' priority is lowered below the live runs' (0..19)", reh_nice),
+    OPT_I("--rehearsal-queue", "SHOAL_REHEARSAL_QUEUE", "rehearsal_queue", "rehearsals that may wait behind the flying one", reh_queue),
+    OPT_S("--mpi-hostfile", "SHOAL_MPI_HOSTFILE", "mpi_hostfile", "fly rehearsals with mpirun on the hosts of this OpenMPI hostfile (\"\": on shoald's threads)", mpi_hostfile),
+    OPT_I("--mpi-ranks", "SHOAL_MPI_RANKS", "mpi_ranks", "mpirun -n for rehearsals (with --mpi-hostfile)", mpi_ranks),
+    OPT_S("--shoal-bin", "SHOAL_BIN", "shoal_bin", "the shoal tool mpirun starts on every host (\"\": the one beside shoald)", shoal_bin),
     OPT_S("--demo", "SHOAL_DEMO", "demo", "mission loaded into an empty database (\"\": none)", demo),
     OPT_S("--log-level", "SHOAL_LOG_LEVEL", "log_level", "error, warn, info or debug", log_level),
     OPT_S("--ws-url", "SHOAL_WS_URL", "ws_url", "websocket URL the browser is told (behind a proxy, e.g. /ws)", ws_url),
@@ -195,6 +204,9 @@ static void default_paths(void)
     cfg.port = 8080;
     cfg.ws_port = 8081;
     cfg.workers = 2;
+    cfg.reh_nice = 10;
+    cfg.reh_queue = 8;
+    cfg.mpi_ranks = 2;
     cfg.rate_limit = 200;
     cfg.ws_per_token = 64;
     snprintf(cfg.bind, sizeof cfg.bind, "127.0.0.1");
@@ -516,6 +528,18 @@ int main(int argc, char **argv)
         db_close(d);
         return 1;
     }
+    rj_opts ro = {.threads = cfg.reh_threads, .nice = cfg.reh_nice, .max_queued = cfg.reh_queue,
+                  .mpi_hostfile = cfg.mpi_hostfile, .mpi_ranks = cfg.mpi_ranks, .shoal_bin = cfg.shoal_bin,
+                  .vehicle_dir = cfg.vehicles, .rules_dir = cfg.rules};
+    rj *rehearsals = rj_create(d, h, &ro, &e);
+    if (!rehearsals) {
+        logf_(0, "%s: %s", e.field, e.msg);
+        rm_destroy(runs);
+        hub_stop(h);
+        db_close(d);
+        return 1;
+    }
+    a.rehearsals = rehearsals;
     a.runs = runs;
     a.h = h;
     a.ws_port = hub_port(h);
@@ -529,6 +553,7 @@ int main(int argc, char **argv)
     a.started_unix = wall.tv_sec + 1e-9 * wall.tv_nsec;
     if (cfg.tiles[0] && !(a.tiles = tile_open(cfg.tiles, &e))) {
         logf_(0, "%s: %s", e.field, e.msg);
+        rj_destroy(rehearsals);
         rm_destroy(runs);
         hub_stop(h);
         db_close(d);
@@ -542,6 +567,7 @@ int main(int argc, char **argv)
     http_server *hs = http_start(&hc, api_handle, &a, &e);
     if (!hs) {
         logf_(0, "%s: %s", e.field, e.msg);
+        rj_destroy(rehearsals);
         rm_destroy(runs);
         hub_stop(h);
         tile_close(a.tiles);
@@ -566,6 +592,7 @@ int main(int argc, char **argv)
     }
     logf_(2, "signal %d: stopping", sig);
     http_stop(hs);
+    rj_destroy(rehearsals);
     rm_destroy(runs);
     hub_stop(h);
     tile_close(a.tiles);
