@@ -179,18 +179,21 @@ static char *read_file(const char *path, long max, size_t *len)
     return buf;
 }
 
-/* The last line of mpirun's or the ranks' complaints, for the job's error. */
-static void last_line(const char *path, char *out, size_t n)
+/* The first line of mpirun's or the ranks' complaints that says something (its
+ * banners are rows of dashes), for the job's error. */
+static void first_line(const char *path, char *out, size_t n)
 {
-    size_t len = 0;
-    char *t = read_file(path, 1 << 20, &len);
+    char *t = read_file(path, 1 << 20, NULL);
     out[0] = '\0';
-    if (!t)
-        return;
-    while (len && (t[len - 1] == '\n' || t[len - 1] == '\r' || t[len - 1] == ' '))
-        t[--len] = '\0';
-    char *nl = strrchr(t, '\n');
-    snprintf(out, n, "%s", nl ? nl + 1 : t);
+    for (char *line = t, *next; line && *line && !out[0]; line = next) {
+        next = strchr(line, '\n');
+        if (next)
+            *next++ = '\0';
+        while (*line == ' ' || *line == '\t')
+            line++;
+        if (*line && *line != '-')
+            snprintf(out, n, "%s", line);
+    }
     free(t);
 }
 
@@ -315,7 +318,7 @@ static shl_code fly_mpi(rj *o, int64_t id, const db_rehearsal *rh, const char *p
     }
     if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) {
         char why[200];
-        last_line(se, why, sizeof why);
+        first_line(se, why, sizeof why);
         remove_dir(dir);
         return shl_fail(e, SHL_EINVAL, "mpi", "mpirun %s %d%s%s",
                         WIFEXITED(status) ? "exited with status" : "was killed by signal",

@@ -387,3 +387,17 @@ void tu_wait_state(const tu_server *s, int64_t id, const char *state, double tim
         usleep(100000);
     }
 }
+
+void tu_make_token(const tu_server *s, const char *role, const char *name, char out[64])
+{
+    const char *bin = getenv("SHOALD_BIN");
+    char cmd[1024];
+    snprintf(cmd, sizeof cmd, "%s token create --role %s --name %s --db %s/shoal.db 2>/dev/null",
+             bin ? bin : "build/shoald", role, name, s->dir);
+    FILE *p = popen(cmd, "r");
+    ck_assert_ptr_nonnull(p);
+    ck_assert_ptr_nonnull(fgets(out, 64, p));
+    ck_assert_int_eq(pclose(p), 0);
+    out[strcspn(out, "\n")] = '\0';
+    ck_assert_msg(strlen(out) == 54 && !strncmp(out, "shoal_", 6), "not a token: %s", out);
+}

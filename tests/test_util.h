@@ -103,6 +103,10 @@ json_t *tu_run_state(const tu_server *s, int64_t id);
 /** Polls the run until its state is `state`; fails the test after timeout_s. */
 void tu_wait_state(const tu_server *s, int64_t id, const char *state, double timeout_s);
 
+/** A token of role ("operator" or "viewer") named name in s's store, made with
+ *  `shoald token create` as an administrator would, into out. */
+void tu_make_token(const tu_server *s, const char *role, const char *name, char out[64]);
+
 Suite *suite_geo(void);
 Suite *suite_vehicle(void);
 Suite *suite_env(void);
@@ -135,6 +139,7 @@ Suite *suite_ident(void);
 Suite *suite_auth(void);
 Suite *suite_tlog(void);
 Suite *suite_crash(void);
+Suite *suite_rehearsal(void);
 Suite *suite_fuzz(void);
 
 #endif

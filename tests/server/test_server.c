@@ -790,20 +790,6 @@ END_TEST
 /* ---- access, limits ------------------------------------------------------------------- */
 
 /* `shoald token create` on the server's database, while it runs: the token. */
-static void make_token(const tu_server *s, const char *role, const char *name, char out[64])
-{
-    const char *bin = getenv("SHOALD_BIN");
-    char cmd[1024];
-    snprintf(cmd, sizeof cmd, "%s token create --role %s --name %s --db %s/shoal.db 2>/dev/null",
-             bin ? bin : "build/shoald", role, name, s->dir);
-    FILE *p = popen(cmd, "r");
-    ck_assert_ptr_nonnull(p);
-    ck_assert_ptr_nonnull(fgets(out, 64, p));
-    ck_assert_int_eq(pclose(p), 0);
-    out[strcspn(out, "\n")] = '\0';
-    ck_assert_msg(strlen(out) == 54 && !strncmp(out, "shoal_", 6), "not a token: %s", out);
-}
-
 static int shoald_tool(const tu_server *s, const char *args)
 {
     const char *bin = getenv("SHOALD_BIN");
@@ -850,8 +836,8 @@ START_TEST(access_tokens_and_roles)
 
     /* tokens made beside the running server take effect at once */
     char op[64], vw[64];
-    make_token(&s, "operator", "ops", op);
-    make_token(&s, "viewer", "screen", vw);
+    tu_make_token(&s, "operator", "ops", op);
+    tu_make_token(&s, "viewer", "screen", vw);
     ck_assert_int_ne(shoald_tool(&s, "token create --role viewer --name screen"), 0); /* a live name */
     ck_assert_int_ne(shoald_tool(&s, "token create --role admin --name x"), 0);
     j = tu_http_json(&s, "GET", "/api/config", NULL, 200);
@@ -976,8 +962,8 @@ START_TEST(websocket_port_and_revocation)
 
     /* revoking a token closes its watchers (policy violation), not the others' */
     char op[64], vw[64];
-    make_token(&s, "operator", "ops", op);
-    make_token(&s, "viewer", "screen", vw);
+    tu_make_token(&s, "operator", "ops", op);
+    tu_make_token(&s, "viewer", "screen", vw);
     char hdr[128];
     snprintf(hdr, sizeof hdr, "Authorization: Bearer %s\r\n", vw);
     ws *gone = ws_try(&s, 0, "/", hdr, line, sizeof line);
@@ -1045,7 +1031,7 @@ START_TEST(access_log_lines)
     snprintf(moved, sizeof moved, "%s.1", logp);
     snprintf(extra, sizeof extra, "--demo '' --access-log %s", logp);
     char op[64];
-    make_token(&s, "operator", "ops", op);
+    tu_make_token(&s, "operator", "ops", op);
     tu_start(&s, 0, extra);
     char hdr[128], path[128];
     snprintf(hdr, sizeof hdr, "Authorization: Bearer %s\r\n", op);
@@ -1161,14 +1147,14 @@ START_TEST(limits_rate_cors_and_bind)
     /* no token: other interfaces are refused at start-up; with one, allowed */
     ck_assert_int_eq(exit_status_of(&s, "--bind 0.0.0.0 --demo ''"), 2);
     char op[64];
-    make_token(&s, "operator", "ops", op);
+    tu_make_token(&s, "operator", "ops", op);
     tu_start(&s, 0, "--bind 0.0.0.0 --demo '' --rate-limit 0 --workers 1");
     ck_assert_int_eq(status_as(&s, "GET", "/api/missions", NULL, NULL), 401);
     ck_assert_int_eq(status_as(&s, "GET", "/api/missions", op, NULL), 200);
     /* revoking the last token on a server bound beyond loopback does not open it */
     ck_assert_int_eq(shoald_tool(&s, "token revoke ops"), 0);
     expect_error(&s, "GET", "/api/missions", NULL, NULL, 0, NULL, 401, "token");
-    make_token(&s, "operator", "ops", op);
+    tu_make_token(&s, "operator", "ops", op);
 
     /* a body of too many values is refused before it is parsed */
     size_t n = 400001;
