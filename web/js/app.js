@@ -1,6 +1,6 @@
 // app.js — the operator post's shell: loads the server's configuration, builds the map
 // once, and routes the location hash to a screen (#/missions, #/missions/ID,
-// #/plans/ID, #/runs, #/runs/ID, #/relays, #/relays/NAME, #/identify). A screen's enter() returns
+// #/plans/ID, #/runs, #/runs/ID, #/rehearsals/ID, #/relays, #/relays/NAME, #/identify). A screen's enter() returns
 // the function that takes its layers, timers and sockets down again.
 import { get, auth, withToken } from './api.js';
 import { $, notice, clearNotice, readFile } from './ui.js';
@@ -10,6 +10,7 @@ import { enterPlan } from './plan.js';
 import { enterRun } from './run.js';
 import { enterRuns, enterRelays, enterRelay } from './relays.js';
 import { enterIdentify } from './identify.js';
+import { enterRehearsal } from './rehearsal.js';
 
 const ROUTES = [
   [/^#\/missions\/?$/, enterList, []],
@@ -17,6 +18,7 @@ const ROUTES = [
   [/^#\/plans\/(\d+)$/, enterPlan, ['id']],
   [/^#\/runs\/?$/, enterRuns, []],
   [/^#\/runs\/(\d+)$/, enterRun, ['id']],
+  [/^#\/rehearsals\/(\d+)$/, enterRehearsal, ['id']],
   [/^#\/relays\/?$/, enterRelays, []],
   [/^#\/relays\/([A-Za-z0-9._-]+)$/, enterRelay, ['name']],
   [/^#\/identify\/?$/, enterIdentify, []],

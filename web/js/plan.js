@@ -3,11 +3,13 @@
 // camera documentation dotted; the summary (duration, lengths, energy per vehicle
 // against the budget, pod per area, warnings, feasibility beside whether the requirements
 // are met, the keep-outs' clearance and what they take of each area, the proposed fix); the
-// exports the server writes; and the form that starts a simulated run of the plan.
+// exports the server writes; the form that starts a simulated run of the plan, and the
+// one that rehearses it over many seeds (rehearsal.js).
 /* global L */
 import { get, post, withToken } from './api.js';
 import { h, fill, $, fmt, fmtDuration, km, notice } from './ui.js';
 import { vehicleColour, arrowIcon, bearingDeg } from './map.js';
+import { rehearsalPanel } from './rehearsal.js';
 
 // the areas whose pod as laid falls short of the required, for the badge
 const shortAreas = (s) => (s.areas || []).filter((a) => a.pod_shortfall > 0).map((a) => a.name).join(', ');
@@ -128,7 +130,8 @@ export async function enterPlan(ctx, params) {
         h('label', { class: 'field' }, h('span', { class: 'label' }, 'Frames'), h('input', { name: 'rate_hz', type: 'number', min: 0, step: 'any', value: 4, dataset: { field: 'rate_hz' } }), h('span', { class: 'unit' }, 'per s'), h('span', { class: 'field-error' }))),
       h('label', { class: 'field wide' }, h('span', { class: 'label' }, 'Faults'), h('input', { name: 'faults', type: 'text', placeholder: 'e.g. thruster:2@1800, comms:1@600 (kind thruster|comms|nav|battery : vehicle @ s)', dataset: { field: 'faults' } }), h('span', { class: 'field-error' })),
       h('button', { class: 'primary', type: 'submit', id: 'start-run' }, 'Start run ▶')),
-    h('h4', {}, 'Runs of this plan'), h('div', { id: 'plan-runs' }, '…'));
+    h('h4', {}, 'Runs of this plan'), h('div', { id: 'plan-runs' }, '…'),
+    h('h4', {}, 'Rehearsal: many seeds'), rehearsalPanel(id));
 
   async function replan() {
     try { const r = await post(`/api/missions/${p.mission_id}/plans`); location.hash = `#/plans/${r.id}`; } catch (e) { notice(e.message, 'error'); }
