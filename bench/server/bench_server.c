@@ -9,7 +9,11 @@
  * and (2) 1,000 websocket watchers of a
  * 6-vehicle run at 10 frames per second, each measuring the delay from a frame's sent_ms
  * to its arrival (target: p99 under 50 ms, no drops for watchers that keep up; p50,
- * p99, max and drops printed).
+ * p99, max and drops printed); and (3) a rehearsal of the demo mission on shoald's
+ * two rehearsal threads against `shoal montecarlo --threads 2` on the same seeds (target:
+ * within 10 %), then a live 6-vehicle run's frame delay to 10 watchers while a
+ * rehearsal flies (target: p99 under 100 ms). $REHEARSAL_RUNS seeds (default 20; the
+ * issue's figure is 200, about an hour here).
  * `make soak` (--soak SECONDS): wrk on five GET routes and 200 watchers of 6-vehicle
  * runs flown one after another, for the whole period, shoald's VmRSS sampled; it fails
  * on any HTTP error, any message a watcher missed, any dropped frame, or memory growth
@@ -20,6 +24,7 @@
 #include <dlfcn.h>
 #include <microhttpd.h>
 #include <fcntl.h>
+#include <math.h>
 #include <netinet/in.h>
 #include <poll.h>
 #include <signal.h>
@@ -168,7 +173,8 @@ static int start_server(void)
     /* wrk and the watchers are one client from one address: shoald's per-client rate
      * limit off, or it would be what is measured */
     snprintf(cmd, sizeof cmd,
-             "exec build/shoald --port %d --ws-port %d --db %s/b.db --demo '' --log-level error --workers 2 --rate-limit 0",
+             "exec build/shoald --port %d --ws-port %d --db %s/b.db --demo '' --log-level error --workers 2 --rate-limit 0 "
+             "--rehearsal-threads 2",
              port, ws_port, server_dir);
     server_pid = fork();
     if (server_pid == 0) {
@@ -576,6 +582,8 @@ static void ceiling(const char *path, double target)
            100 * target);
 }
 
+static int rehearsal_bench(void);
+
 static int bench(void)
 {
     long mission;
@@ -628,6 +636,103 @@ static int bench(void)
                connected, WATCH_S, nd, lo, hi, p50, p99w, hist_max(hist), dropped,
                p99w < 50 && dropped == 0 ? "met (p99 < 50 ms, no drops)" : "MISSED (p99 < 50 ms, no drops)");
     close_watchers(w);
+    return rehearsal_bench();
+}
+
+/* ---- (3) rehearsals ------------------------------------------------------------------- */
+
+#define LIVE_WATCHERS 10
+
+/* A number after "key": in a JSON text (NAN when absent). */
+static double json_num(const char *text, const char *key)
+{
+    char k[64];
+    snprintf(k, sizeof k, "\"%s\":", key);
+    const char *p = text ? strstr(text, k) : NULL;
+    return p ? atof(p + strlen(k)) : NAN;
+}
+
+static int rehearsal_state_is(long id, const char *state)
+{
+    char url[64], *out = NULL, want[48];
+    snprintf(url, sizeof url, "/api/rehearsals/%ld", id);
+    snprintf(want, sizeof want, "\"state\":\"%s\"", state);
+    int ok = http("GET", url, NULL, &out) == 200 && out && strstr(out, want);
+    free(out);
+    return ok;
+}
+
+static int rehearsal_bench(void)
+{
+    const char *env = getenv("REHEARSAL_RUNS");
+    int runs = env && atoi(env) > 0 ? atoi(env) : 20;
+    const char *mission = "examples/missions/three-areas.json";
+    long plan = mission_plan(mission, NULL);
+    if (plan < 0)
+        return 1;
+    /* the CLI on the same seeds, two threads */
+    char cmd[256];
+    snprintf(cmd, sizeof cmd, "SHOAL_VEHICLE_DIR=engine/vehicles build/shoal montecarlo %s --runs %d --threads 2 "
+             ">/dev/null", mission, runs);
+    double t0 = now_s();
+    if (system(cmd) != 0)
+        return 1;
+    double cli = now_s() - t0;
+    char url[96], body[96], *out = NULL;
+    snprintf(url, sizeof url, "/api/plans/%ld/rehearsals", plan);
+    snprintf(body, sizeof body, "{\"runs\":%d,\"first_seed\":1}", runs);
+    long id = post_id(url, body);
+    if (id < 0)
+        return 1;
+    t0 = now_s();
+    while (!rehearsal_state_is(id, "finished")) {
+        if (now_s() - t0 > 36000)
+            return 1;
+        usleep(200000);
+    }
+    double poll_wall = now_s() - t0;
+    snprintf(url, sizeof url, "/api/rehearsals/%ld", id);
+    http("GET", url, NULL, &out);
+    double wall = json_num(out ? strstr(out, "\"summary\"") : NULL, "wall_s");
+    free(out);
+    double ratio = wall / cli;
+    printf("rehearsal: %d seeds of the demo mission (6 vehicles): shoald's 2 rehearsal threads %.1f s (%.1f s to "
+           "the finished state by polling), shoal montecarlo --threads 2 %.1f s: %.2f×  %s\n",
+           runs, wall, poll_wall, cli, ratio, ratio <= 1.10 ? "met (within 10 %)" : "MISSED (within 10 %)");
+
+    /* a live run watched while a long rehearsal flies at its lowered priority */
+    snprintf(url, sizeof url, "/api/plans/%ld/rehearsals", plan);
+    long bg = post_id(url, "{\"runs\":10000}");
+    long live_plan = mission_plan("examples/missions/holes-20km2.json", NULL);
+    static watcher w[LIVE_WATCHERS];
+    int n_saved = n_watchers, connected = 0;
+    n_watchers = LIVE_WATCHERS;
+    connected = connect_watchers(w);
+    snprintf(url, sizeof url, "/api/plans/%ld/runs", live_plan);
+    long run = bg < 0 || live_plan < 0 ? -1 : post_id(url, "{\"seed\": 1, \"time_scale\": 60, \"rate_hz\": 10}");
+    static long hist[DELAY_MS_MAX + 1];
+    if (run >= 0) {
+        subscribe_all(w, run);
+        t0 = now_s();
+        while (now_s() - t0 < WATCH_S)
+            ws_pump(w, n_watchers, 100, hist);
+        snprintf(url, sizeof url, "/api/runs/%ld/stop", run);
+        http("POST", url, NULL, NULL);
+    }
+    snprintf(url, sizeof url, "/api/rehearsals/%ld/stop", bg);
+    http("POST", url, NULL, NULL);
+    close_watchers(w);
+    n_watchers = n_saved;
+    long nd = 0;
+    for (int i = 0; i <= DELAY_MS_MAX; i++)
+        nd += hist[i];
+    if (run < 0 || nd == 0)
+        return 1;
+    long p99 = hist_quantile(hist, 0.99);
+    printf("rehearsal: a live 6-vehicle run at 60x, 10 Hz, to %d watchers while a rehearsal flies: %ld frames, delay "
+           "p50 %ld ms, p99 %ld ms, max %ld ms  %s\n",
+           connected, nd, hist_quantile(hist, 0.5), p99, hist_max(hist),
+           p99 < 100 ? "met (p99 < 100 ms)" : "MISSED (p99 < 100 ms)");
     return 0;
 }
 
