@@ -5,6 +5,7 @@
  * loader requires, the turn simplification, the fences) and the stored zip that carries
  * one .plan per vehicle. Everything is built in memory; the callers write it. */
 #include "export.h"
+#include "sonar.h"
 
 #include <math.h>
 #include <stdarg.h>
@@ -134,6 +135,15 @@ json_t *exp_plan_json(const msn_mission *m, const pln_plan *p)
         json_object_set_new(ja, "area_m2", num(m->areas[a->area].area_m2));
         json_object_set_new(ja, "sweep_angle_deg", num(a->sweep_angle_rad * R2D));
         json_object_set_new(ja, "line_spacing_m", num(a->line_spacing_m));
+        if (a->sonar_limit >= 0) {
+            /* what the water lets the side-scan see here (sonar.h) */
+            json_object_set_new(ja, "sonar", json_pack("{s:o,s:o,s:o,s:o,s:s,s:o}", "range_m", num(a->sonar_range_m),
+                                                       "acoustic_range_m", num(a->sonar_acoustic_m), "geometric_range_m",
+                                                       num(a->sonar_geometric_m), "absorption_db_km",
+                                                       num(a->sonar_absorption_db_km), "limited_by",
+                                                       son_limit_name((son_limit)a->sonar_limit), "planned_with_m",
+                                                       num(a->range_planned_m)));
+        }
         json_object_set_new(ja, "lanes", json_integer(a->lanes));
         json_object_set_new(ja, "cells", json_integer(a->cells));
         json_object_set_new(ja, "coverage_factor", num(a->coverage_factor));

@@ -429,6 +429,10 @@ static json_t *hydrology_json(const msn_hydrology *h)
     json_object_set_new(o, "sea_state", json_integer(h->sea_state));
     if (h->bottom[0])
         json_object_set_new(o, "bottom", json_string(h->bottom));
+    if (isfinite(h->temperature_c))
+        json_object_set_new(o, "temperature_c", num(h->temperature_c));
+    if (isfinite(h->salinity_psu))
+        json_object_set_new(o, "salinity_psu", num(h->salinity_psu));
     return o;
 }
 

@@ -27,7 +27,8 @@
  *   hydrology: depth_m R (0, 11000]; current {speed_mps, toward_deg} or current_profile
  *     [{depth_m, speed_mps, toward_deg}…] (depths increasing, not below the floor)
  *     [still water]; sound_speed_mps [1500, or the profile's mean over the column];
- *     sound_speed_profile [{depth_m, speed_mps}…]; sea_state [0] 0..9; bottom ["unknown"]
+ *     sound_speed_profile [{depth_m, speed_mps}…]; sea_state [0] 0..9; bottom ["unknown"];
+ *     temperature_c [10] −2..35 and salinity_psu [35] 0..42 (the sonar's absorption)
  *   objects R: 1..MSN_MAX_OBJECTS {class R, size_m R [l, w, h], expected_count R,
  *     areas [all], detectability [1] (0, 2], truth [none]: 1..MSN_MAX_TRUTH [lon, lat]
  *     inside the object's areas — where a simulated run places them; the planner
@@ -36,7 +37,8 @@
  *     (0, 1), overlap R [0, 1), document_contacts R, energy_reserve R [0, 1),
  *     max_duration_h [0 = none], pod_law [exponential], nadir_gap_m [2·altitude for
  *     side-scan, else 0; below 2·range], margin_m [0; below range], camera_fov_deg
- *     [[60, 45]], clearance_m [derived from the vehicle: plan.h] 0..2000
+ *     [[60, 45]], clearance_m [derived from the vehicle: plan.h] 0..2000,
+ *     range_from_water [false] (side-scan: plan with the range the water allows, sonar.h)
  *   fleet R: vehicle R (a file name), count R 1..16, formation R, cruise_speed_mps R
  *     (0, 10], endurance_wh R, hotel_w [15], payload_w [20] */
 #include "mission.h"
@@ -569,9 +571,11 @@ static void parse_hydrology(ctx *c, json_t *h, const char *base, msn_hydrology *
     char p[128], rp[128];
     memset(hy, 0, sizeof *hy);
     hy->sound_speed_mps = 1500;
+    hy->temperature_c = hy->salinity_psu = NAN;
     snprintf(hy->bottom, sizeof hy->bottom, "unknown");
     static const char *const keys[] = {"depth_m", "current", "current_profile", "sound_speed_mps",
-                                       "sound_speed_profile", "sea_state", "bottom", NULL};
+                                       "sound_speed_profile", "sea_state", "bottom", "temperature_c",
+                                       "salinity_psu", NULL};
     check_keys(c, h, base, keys);
     get_num(c, h, base, "depth_m", &hy->depth_m, 0, MSN_MAX_DEPTH_M, REQ | LO_OPEN);
 
@@ -674,6 +678,9 @@ static void parse_hydrology(ctx *c, json_t *h, const char *base, msn_hydrology *
     }
     get_int(c, h, base, "sea_state", &hy->sea_state, 0, 9, 0);
     get_string(c, h, base, "bottom", hy->bottom, sizeof hy->bottom, 0);
+    /* the ranges Francois & Garrison fitted over (sonar.c) */
+    get_num(c, h, base, "temperature_c", &hy->temperature_c, -2, 35, 0);
+    get_num(c, h, base, "salinity_psu", &hy->salinity_psu, 0, 42, 0);
 }
 
 /* ---- sections ------------------------------------------------------------------------ */
@@ -865,7 +872,8 @@ static void parse_requirements(ctx *c, json_t *root)
         return;
     static const char *const keys[] = {"sensor", "range_m", "altitude_m", "pod", "overlap",
                                        "document_contacts", "max_duration_h", "energy_reserve", "pod_law",
-                                       "nadir_gap_m", "margin_m", "camera_fov_deg", "clearance_m", NULL};
+                                       "nadir_gap_m", "margin_m", "camera_fov_deg", "clearance_m",
+                                       "range_from_water", NULL};
     check_keys(c, o, b, keys);
     static const char *const sensors[] = {"sidescan", "camera", "magnetometer", NULL};
     int sensor = 0;
@@ -876,6 +884,7 @@ static void parse_requirements(ctx *c, json_t *root)
     get_num(c, o, b, "pod", &r->pod, 0, 1, REQ | LO_OPEN | HI_OPEN);
     get_num(c, o, b, "overlap", &r->overlap, 0, 1, REQ | HI_OPEN);
     get_bool(c, o, b, "document_contacts", &r->document_contacts, REQ);
+    get_bool(c, o, b, "range_from_water", &r->range_from_water, 0);
     get_num(c, o, b, "max_duration_h", &r->max_duration_h, 0, 10000, 0);
     get_num(c, o, b, "energy_reserve", &r->energy_reserve, 0, 1, REQ | HI_OPEN);
     static const char *const laws[] = {"exponential", "inverse-cube", "definite-range", NULL};

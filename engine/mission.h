@@ -47,6 +47,8 @@ typedef struct msn_hydrology {
     double ssp_depth_m[MSN_MAX_SSP], ssp_speed_mps[MSN_MAX_SSP];
     int sea_state;           /* Douglas 0..9 */
     char bottom[24];         /* "mud", "sand", "gravel", "rock", "mixed", … */
+    /* for the sonar's absorption (sonar.h); NAN when not given */
+    double temperature_c, salinity_psu;
 } msn_hydrology;
 
 typedef struct msn_area {
@@ -89,6 +91,9 @@ typedef struct msn_requirements {
     /* keep-outs (area holes, exclusions) are inflated by this much for every leg; NAN
      * when not given: the planner derives it from the vehicle (plan.h) */
     double clearance_m;
+    /* side-scan: plan each area's spacing and pod from the range the water allows there
+     * (sonar.h) when below range_m; 0: report that range only (the default for now) */
+    int range_from_water;
 } msn_requirements;
 
 /* An exclusion zone's properties: a wreck, a cable, a no-go box — or land (reason

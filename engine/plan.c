@@ -11,6 +11,7 @@
 #include "detect.h"
 #include "env.h"
 #include "sim.h"
+#include "sonar.h"
 
 #define ZONE_MARGIN_M 5.0 /* transits route this far beyond a keep-out's clearance and a turn */
 
@@ -809,15 +810,35 @@ shl_code pln_plan_mission(const msn_mission *m, const veh_model *vm, pln_plan *o
     int nest = fl->formation != MSN_PARTITION && fl->formation != MSN_COLUMN && nv > 1
                    ? (nv < PLN_FORMATION_MAX ? nv : PLN_FORMATION_MAX) - 1 : 0;
     double turn_reach = fmax(turn_reach_m(spacing, r), r) + PLN_TURN_NEST_M * nest + r + 1.0;
+    son_def sonar = son_def_default();
     for (int oi = 0; oi < m->n_areas && !b.failed; oi++) {
         int ai = order[oi];
         const msn_area *ar = &m->areas[ai];
         double depth = ar->hydrology.depth_m - rq->altitude_m; /* fly at the survey altitude */
         if (depth < 1)
             depth = 1;
+        /* what the water lets the side-scan see here (sonar.h): reported, and planned
+         * with when the mission asks and it is less than the setting */
+        son_perf sp_w;
+        int have_w = sidescan && son_performance(&sonar, &ar->hydrology, rq->altitude_m, rq->range_m, &sp_w, e) == SHL_OK;
+        shl_err_clear(e);
+        msn_requirements rq_area = *rq;
+        double spacing_area = spacing;
+        if (have_w && rq->range_from_water && sp_w.range_m < rq->range_m) {
+            rq_area.range_m = sp_w.range_m;
+            if (rq_area.nadir_gap_m >= 2 * rq_area.range_m)
+                rq_area.nadir_gap_m = rq_area.range_m;
+            msn_requirements rl = rq_look;
+            rl.range_m = rq_area.range_m;
+            rl.nadir_gap_m = rq_area.nadir_gap_m;
+            spacing_area = det_spacing_sidescan(&rl, 1.0);
+            for (int i = 0; i < m->n_objects; i++)
+                spacing_area = fmin(spacing_area, det_spacing_sidescan(&rl, m->objects[i].detectability));
+            spacing_area = fmin(spacing_area, spacing);
+        }
         cov_def cd;
         memset(&cd, 0, sizeof cd);
-        cd.spacing_m = spacing;
+        cd.spacing_m = spacing_area;
         cd.turn_radius_m = r;
         cd.start_x = pos[0].x;
         cd.start_y = pos[0].y;
@@ -847,7 +868,19 @@ shl_code pln_plan_mission(const msn_mission *m, const veh_model *vm, pln_plan *o
         as->sweep_angle_rad = cp->theta;
         as->line_spacing_m = sp;
         as->coverage_factor = W / sp;
-        double one = sidescan ? det_pod_sidescan(rq->law, rq->range_m, rq->nadir_gap_m, sp, 1.0)
+        as->sonar_limit = have_w ? (int)sp_w.limit : -1;
+        as->sonar_range_m = have_w ? sp_w.range_m : NAN;
+        as->sonar_acoustic_m = have_w ? sp_w.acoustic_range_m : NAN;
+        as->sonar_geometric_m = have_w ? sp_w.geometric_range_m : NAN;
+        as->sonar_absorption_db_km = have_w ? sp_w.absorption_db_km : NAN;
+        as->range_planned_m = rq_area.range_m;
+        if (have_w && rq->range_from_water && sp_w.range_m < rq->range_m) {
+            char w[160];
+            snprintf(w, sizeof w, "%.40s: the water lets the side-scan see %.0f of its %.0f m (%s): planned with it",
+                     ar->name, sp_w.range_m, rq->range_m, son_limit_name(sp_w.limit));
+            warn(out, w);
+        }
+        double one = sidescan ? det_pod_sidescan(rq->law, rq_area.range_m, rq_area.nadir_gap_m, sp, 1.0)
                               : det_pod(rq->law, W / sp);
         as->pod_interior = 1 - pow(1 - one, looks);
         as->lanes = cp->n_lanes;
@@ -865,7 +898,7 @@ shl_code pln_plan_mission(const msn_mission *m, const veh_model *vm, pln_plan *o
                 here |= ob->area[q] == ai;
             if (!here)
                 continue;
-            double one_o = sidescan ? det_pod_sidescan(rq->law, rq->range_m, rq->nadir_gap_m, sp, ob->detectability)
+            double one_o = sidescan ? det_pod_sidescan(rq->law, rq_area.range_m, rq_area.nadir_gap_m, sp, ob->detectability)
                                     : det_pod(rq->law, det_sweep_width(rq, ob) / sp);
             double pod = 1 - pow(1 - one_o, looks);
             as->object[as->n_objects] = o;
@@ -1154,8 +1187,15 @@ double pln_laid_pod(const msn_mission *m, const pln_plan *p, int a, double detec
     int sidescan = rq->sensor == MSN_SIDESCAN;
     double R, g;
     if (sidescan) {
-        R = det_sidescan_range(rq->range_m, rq->nadir_gap_m, detectability);
-        g = rq->nadir_gap_m;
+        /* the range the area was planned with (the water's, when the mission asks) */
+        double Rset = rq->range_m, gset = rq->nadir_gap_m;
+        for (int i = 0; i < p->n_areas; i++)
+            if (p->areas[i].area == a && p->areas[i].range_planned_m > 0 && p->areas[i].range_planned_m < Rset) {
+                Rset = p->areas[i].range_planned_m;
+                gset = gset >= 2 * Rset ? Rset : gset;
+            }
+        R = det_sidescan_range(Rset, gset, detectability);
+        g = gset;
     } else {
         msn_object o;
         memset(&o, 0, sizeof o);

@@ -100,6 +100,11 @@ typedef struct pln_area_summary {
     int object[MSN_MAX_OBJECTS];        /* their indices in the mission */
     double object_pod[MSN_MAX_OBJECTS]; /* pod of each, as laid */
     double object_pod_interior[MSN_MAX_OBJECTS];
+    /* side-scan: what the water allows here (sonar.h) — the effective range per side and
+     * what limits it; planned with when requirements.range_from_water, else reported */
+    double sonar_range_m, sonar_acoustic_m, sonar_geometric_m, sonar_absorption_db_km;
+    int sonar_limit;         /* son_limit; −1 for other sensors */
+    double range_planned_m;  /* the range the spacing and pod were planned with */
 } pln_area_summary;
 
 typedef struct pln_plan {

@@ -140,6 +140,7 @@ Suite *suite_auth(void);
 Suite *suite_tlog(void);
 Suite *suite_crash(void);
 Suite *suite_rehearsal(void);
+Suite *suite_sonar(void);
 Suite *suite_fuzz(void);
 
 #endif
