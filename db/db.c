@@ -1486,24 +1486,32 @@ static shl_code check_transition(db *d, int q_state, int64_t id, int to, shl_err
     return SHL_OK;
 }
 
-shl_code db_run_set_state(db *d, int64_t id, const char *state, const char *summary_json, const char *error,
-                          shl_err *e)
+/* A run's or a rehearsal's state change (q_state reads the present one, q_set writes),
+ * checked against NEXT in one transaction. */
+static shl_code set_state(db *d, int q_state, int q_set, int64_t id, const char *state, const char *summary_json,
+                          const char *error, shl_err *e)
 {
     int to = state_index(state);
+    int rehearsal = q_state == Q_REH_STATE;
     shl_code rc;
     if ((rc = check_db(d, e)) || (rc = check_id(id, "id", e)))
         return rc;
-    if (to < 0)
-        return shl_fail(e, SHL_EINVAL, "state",
-                        "unknown run state \"%s\" (queued, running, paused, stopped, finished, failed, interrupted)",
-                        state ? state : "(null)");
+    if (to < 0 || (rehearsal && to == S_PAUSED))
+        return shl_fail(e, SHL_EINVAL, "state", "unknown %s state \"%s\" (queued, running, %sstopped, finished, failed, interrupted)",
+                        rehearsal ? "rehearsal" : "run", state ? state : "(null)", rehearsal ? "" : "paused, ");
     if ((rc = check_json(summary_json, DB_MAX_DOC, 1, 1, "summary", e)) ||
         (rc = check_text(error, DB_MAX_ERROR, "error", e)) || (rc = tx_begin(d, e)))
         return rc;
-    rc = check_transition(d, Q_RUN_STATE, id, to, e);
+    rc = check_transition(d, q_state, id, to, e);
     if (rc == SHL_OK)
-        rc = exec_q(&d->w, Q_RUN_SET, NULL, e, "ittt", id, STATES[to], summary_json, error);
+        rc = exec_q(&d->w, q_set, NULL, e, "ittt", id, STATES[to], summary_json, error);
     return tx_end(d, rc, e);
+}
+
+shl_code db_run_set_state(db *d, int64_t id, const char *state, const char *summary_json, const char *error,
+                          shl_err *e)
+{
+    return set_state(d, Q_RUN_STATE, Q_RUN_SET, id, state, summary_json, error, e);
 }
 
 static shl_code fill_run(sqlite3_stmt *st, void *out)
@@ -1583,21 +1591,7 @@ shl_code db_rehearsal_create(db *d, int64_t plan_id, int runs, uint64_t first_se
 shl_code db_rehearsal_set_state(db *d, int64_t id, const char *state, const char *summary_json, const char *error,
                                 shl_err *e)
 {
-    int to = state_index(state);
-    shl_code rc;
-    if ((rc = check_db(d, e)) || (rc = check_id(id, "id", e)))
-        return rc;
-    if (to < 0 || to == S_PAUSED)
-        return shl_fail(e, SHL_EINVAL, "state",
-                        "unknown rehearsal state \"%s\" (queued, running, stopped, finished, failed, interrupted)",
-                        state ? state : "(null)");
-    if ((rc = check_json(summary_json, DB_MAX_DOC, 1, 1, "summary", e)) ||
-        (rc = check_text(error, DB_MAX_ERROR, "error", e)) || (rc = tx_begin(d, e)))
-        return rc;
-    rc = check_transition(d, Q_REH_STATE, id, to, e);
-    if (rc == SHL_OK)
-        rc = exec_q(&d->w, Q_REH_SET, NULL, e, "ittt", id, STATES[to], summary_json, error);
-    return tx_end(d, rc, e);
+    return set_state(d, Q_REH_STATE, Q_REH_SET, id, state, summary_json, error, e);
 }
 
 shl_code db_rehearsal_add_run(db *d, int64_t id, uint64_t seed, const char *result_json, shl_err *e)
