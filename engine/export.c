@@ -127,6 +127,26 @@ json_t *exp_plan_json(const msn_mission *m, const pln_plan *p)
         json_object_set_new(fix, "vehicles", p->fix_vehicles ? json_integer(p->fix_vehicles) : json_null());
         json_object_set_new(s, "proposed_fix", fix);
     }
+    /* the navigation budget (navplan.h) */
+    json_t *nav = json_pack("{s:o,s:o,s:o,s:o,s:b,s:i,s:o,s:o}", "budget_m", num(p->nav.budget_m), "predicted_rms_m",
+                            num(p->nav.predicted_rms_m), "predicted_max_m", num(p->nav.predicted_max_m), "usbl_share",
+                            num(p->nav.usbl_share), "within_budget", p->nav.within_budget, "surfacings",
+                            p->nav.n_surfacings, "surfacing_s", num(p->nav.surfacing_s), "surfacing_wh",
+                            num(p->nav.surfacing_wh));
+    json_t *vmax = json_array(), *sched = json_array();
+    for (int k = 0; k < p->n_vehicles; k++)
+        json_array_append_new(vmax, num(p->nav.vehicle_max_m[k]));
+    for (int i = 0; i < p->nav.n_surfacings && i < PLN_MAX_SURFACINGS; i++) {
+        const pln_surfacing *f = &p->nav.surfacing[i];
+        double lon, lat;
+        exp_lonlat(m, f->x, f->y, &lon, &lat);
+        json_array_append_new(sched, json_pack("{s:i,s:o,s:o,s:o,s:o,s:o,s:o}", "vehicle", f->vehicle + 1, "t_s",
+                                               num(f->t_s), "lon", json_real(lon), "lat", json_real(lat), "depth_m",
+                                               num(f->depth_m), "cost_s", num(f->cost_s), "cost_wh", num(f->cost_wh)));
+    }
+    json_object_set_new(nav, "vehicle_max_m", vmax);
+    json_object_set_new(nav, "fix_schedule", sched);
+    json_object_set_new(s, "navigation", nav);
     json_t *as = json_array();
     for (int i = 0; i < p->n_areas; i++) {
         const pln_area_summary *a = &p->areas[i];

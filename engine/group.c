@@ -61,7 +61,7 @@ grp_def grp_def_default(uint64_t seed)
     d.false_per_km2 = 0.5;
     d.nav = nav_def_default();
     d.nav.seed = seed;
-    d.acoustic_fix_s = 120;
+    d.acoustic_fix_s = NAV_USBL_FIX_S;
     d.acoustic = com_def_acoustic();
     d.acoustic.slot_s = 4;
     d.radio = com_def_radio();
@@ -379,6 +379,7 @@ grp_sim *grp_create(const msn_mission *m, const pln_plan *p, const veh_model *vm
         }
     }
     g->sum.pod_expected = count > 0 ? expect / count : NAN;
+    g->sum.nav_error_planned_m = p->nav.predicted_rms_m;
     return g;
 }
 

@@ -243,6 +243,7 @@ typedef struct grp_summary {
     int objects_placed, contacts_detected, contacts_documented, false_alarms;
     double pod_achieved;      /* detected / placed; NAN with nothing placed */
     double pod_expected;      /* the planner's Σ pod·count / Σ count */
+    double nav_error_planned_m; /* the plan's predicted rms navigation error (navplan.h) */
     double min_separation_m;  /* closest approach of any two vehicles; INFINITY alone */
     int collisions;           /* pairs of vehicles that came within GRP_COLLISION_M */
     int floor_contacts;

@@ -94,6 +94,9 @@ typedef struct msn_requirements {
     /* side-scan: plan each area's spacing and pod from the range the water allows there
      * (sonar.h) when below range_m; 0: report that range only (the default for now) */
     int range_from_water;
+    /* the navigation error (2σ) the plan keeps each vehicle's estimate within (navplan.h);
+     * NAN when not given: where neighbouring swaths stop overlapping (navplan.h) */
+    double max_position_error_m;
 } msn_requirements;
 
 /* An exclusion zone's properties: a wreck, a cable, a no-go box — or land (reason

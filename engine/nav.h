@@ -19,6 +19,10 @@
 #include "rng.h"
 #include "shl.h"
 
+/* the RHAB buoy's USBL fixes: at most one per vehicle this often (group runs, and the
+ * plan's prediction of them: navplan.h) */
+#define NAV_USBL_FIX_S 120.0
+
 typedef struct nav_def {
     double dvl_bias_sigma_mps;  /* per-axis constant bias, drawn per run */
     double dvl_noise_mps;       /* white noise per sample */

@@ -11,6 +11,7 @@
 #include "detect.h"
 #include "env.h"
 #include "sim.h"
+#include "navplan.h"
 #include "sonar.h"
 
 #define ZONE_MARGIN_M 5.0 /* transits route this far beyond a keep-out's clearance and a turn */
@@ -1082,6 +1083,17 @@ shl_code pln_plan_mission(const msn_mission *m, const veh_model *vm, pln_plan *o
     check_keepouts(ko, out);
     free(ko);
     assess(m, out);
+    /* the navigation budget along the legs as timed (navplan.h) */
+    nav_def nd = nav_def_default();
+    com_def ac = com_def_acoustic();
+    npl_predict(m, out, &nd, &ac, NAV_USBL_FIX_S);
+    if (out->nav.n_surfacings > 0) {
+        char w[160];
+        snprintf(w, sizeof w, "navigation: %d GNSS surfacings keep the error within %.1f m where the buoy cannot reach "
+                              "(%.0f s, %.0f Wh; the simulated runs do not fly them yet)",
+                 out->nav.n_surfacings, out->nav.budget_m, out->nav.surfacing_s, out->nav.surfacing_wh);
+        warn(out, w);
+    }
     return SHL_OK;
 }
 

@@ -107,6 +107,29 @@ typedef struct pln_area_summary {
     double range_planned_m;  /* the range the spacing and pod were planned with */
 } pln_area_summary;
 
+#define PLN_MAX_SURFACINGS 64
+
+/* A GNSS surfacing the navigation budget needs (navplan.h): where and when, and what
+ * it costs in time and energy. */
+typedef struct pln_surfacing {
+    int vehicle;
+    double t_s, x, y, depth_m;
+    double cost_s, cost_wh;
+} pln_surfacing;
+
+/* The plan's navigation-error budget and its prediction (navplan.h); errors at 2σ. */
+typedef struct pln_nav {
+    double budget_m;            /* requirements.max_position_error_m, or the default share of the spacing */
+    double predicted_rms_m;     /* 1σ, time-averaged over every vehicle */
+    double predicted_max_m;     /* 2σ: the largest along any vehicle's legs, surfacings included */
+    double vehicle_max_m[PLN_MAX_VEHICLES];
+    double usbl_share;          /* of vehicle-time within the buoy's modem range */
+    int within_budget;
+    int n_surfacings;
+    pln_surfacing surfacing[PLN_MAX_SURFACINGS];
+    double surfacing_s, surfacing_wh; /* their cost, all vehicles (not in duration_s) */
+} pln_nav;
+
 typedef struct pln_plan {
     int n_vehicles;
     pln_vehicle vehicles[PLN_MAX_VEHICLES];
@@ -150,6 +173,7 @@ typedef struct pln_plan {
     int fix_vehicles;    /* vehicles that would do (0: none up to PLN_MAX_VEHICLES) */
     int cross_infeasible; /* some leg's cross-current reaches the cruise speed */
     double spacing_m;
+    pln_nav nav;
     int lost[PLN_MAX_VEHICLES]; /* vehicles taken out by pln_replan_lost */
     int n_points;
     pln_leg legs[PLN_MAX_LEGS];

@@ -22,7 +22,8 @@ typedef struct field {
 #define F(k, t) {#k, offsetof(grp_summary, k), t}
 static const field FIELDS[] = {
     F(finished, 'i'),           F(duration_s, 'd'),         F(coverage_fraction, 'd'),
-    F(pod_achieved, 'd'),       F(pod_expected, 'd'),       F(objects_placed, 'i'),
+    F(pod_achieved, 'd'),       F(pod_expected, 'd'),       F(nav_error_planned_m, 'd'),
+    F(objects_placed, 'i'),
     F(contacts_detected, 'i'),  F(contacts_documented, 'i'), F(false_alarms, 'i'),
     F(min_separation_m, 'd'),   F(collisions, 'i'),         F(floor_contacts, 'i'),
     F(keepout_entries, 'i'),    F(keepout_s, 'd'),          F(nav_error_rms_m, 'd'),
@@ -201,6 +202,28 @@ json_t *reh_summary_json(const char *mission, int runs, uint64_t first_seed, con
     DIST("messages_lost_share", out[i].messages_sent ? (double)out[i].messages_lost / out[i].messages_sent : NAN);
     DIST("energy_wh_max", max_energy(&out[i]));
 #undef DIST
+    /* the plan's navigation prediction against what the runs achieved (navplan.h):
+     * the difference and its standard error over the seeds */
+    {
+        double sum = 0, sq = 0;
+        int k = 0;
+        for (int i = 0; i < runs; i++)
+            if (isfinite(out[i].nav_error_rms_m)) {
+                sum += out[i].nav_error_rms_m;
+                sq += out[i].nav_error_rms_m * out[i].nav_error_rms_m;
+                k++;
+            }
+        double planned = runs > 0 ? out[0].nav_error_planned_m : NAN;
+        double mean = k ? sum / k : NAN, sd = k > 1 ? sqrt(fmax(0, (sq - k * mean * mean) / (k - 1))) : NAN;
+        double sem = k > 1 ? sd / sqrt(k) : NAN, z = sem > 0 ? (mean - planned) / sem : NAN;
+        json_t *nav = json_pack("{s:o,s:o,s:o,s:o,s:o,s:o}", "planned_rms_m", num_or_null(planned), "achieved_mean_m",
+                                num_or_null(mean), "achieved_sd_m", num_or_null(sd), "standard_error_m",
+                                num_or_null(sem), "relative_difference", num_or_null(planned > 0 ? mean / planned - 1 : NAN),
+                                "z", num_or_null(z));
+        json_object_set_new(nav, "within_statistical_error",
+                            isfinite(z) ? json_boolean(fabs(z) <= 1.96) : json_null());
+        json_object_set_new(r, "nav_error_planned_vs_achieved", nav);
+    }
     json_object_set_new(r, "wall_s", json_real(wall));
     json_object_set_new(r, "real_time_factor", json_real(wall > 0 ? sim / wall : 0));
     free(vals);
