@@ -46,7 +46,10 @@ test('keep-outs: the plan meets or misses the requirements apart from feasibilit
   const meets = await page.locator('#meets').innerText();
   assert.match(meets, plan.summary.meets_requirements ? /^meets the requirements$/ : /^short of the requirements in shelf-box$/);
   assert.match(await page.locator('#plan-keepouts td').innerText(), /clearance 6\.3 m · no leg within it/);
-  assert.match(await page.locator('#plan-areas tr:nth-child(2) td:last-child').innerText(), /m² \/ /);
+  assert.match(await page.locator('#plan-areas tr:nth-child(2) td:nth-last-child(2)').innerText(), /m² \/ /);
+  // what the water lets the side-scan see there, and the navigation budget (issue 22)
+  assert.match(await page.locator('#plan-areas tr:nth-child(2) td.sonar-range').innerText(), /^\d+\.\d m · (the range setting|noise|surface reverberation|refraction)/);
+  assert.match(await page.locator('#plan-navigation td').innerText(), /m at worst \(2σ\), .* budget \d+\.\d m · USBL reach \d+ %/);
   await page.screenshot({ path: join(OUT, 'ko-01-plan.png') });
 
   // the run: flat out, the navigation fault at 20,500 s pushes vehicle 1 into the wreck

@@ -77,6 +77,11 @@ export async function enterPlan(ctx, params) {
   drawMission(layer, m);
   const groups = drawLegs(plan);
   groups.forEach((g) => g.addTo(layer));
+  // the GNSS surfacings the navigation budget asks for, where and when
+  for (const f of s.navigation?.fix_schedule || []) {
+    L.circleMarker([f.lat, f.lon], { radius: 4, color: '#6a1b9a', weight: 2, fillOpacity: 0.6, className: 'fix-surfacing' })
+      .bindTooltip(`vehicle ${f.vehicle}: surface for a GNSS fix at ${fmtDuration(f.t_s)} (from ${fmt(f.depth_m, 0)} m; ${fmt(f.cost_s, 0)} s, ${fmt(f.cost_wh, 1)} Wh)`).addTo(layer);
+  }
   if (layer.getBounds().isValid()) map.fitBounds(layer.getBounds().pad(0.08));
 
   const budget = s.energy_budget_wh;
@@ -107,6 +112,9 @@ export async function enterPlan(ctx, params) {
       h('tr', {}, h('th', {}, 'Sweep width'), h('td', {}, `${fmt(s.sweep_width_m, 1)} m`)),
       s.clearance_m === undefined ? null : h('tr', { id: 'plan-keepouts' }, h('th', {}, 'Keep-outs'), h('td', { class: s.keepout_m > 0 ? 'bad' : '' },
         `clearance ${fmt(s.clearance_m, 1)} m · ${s.keepout_m > 0 ? `${fmt(s.keepout_m, 0)} m of ${s.keepout_legs} legs within it` : 'no leg within it'}`)),
+      s.navigation ? h('tr', { id: 'plan-navigation' }, h('th', { title: 'The navigation error predicted along the legs (2σ) against the budget: the buoy\'s USBL fixes while in modem range, GNSS surfacings where it cannot reach' }, 'Navigation'),
+        h('td', { class: s.navigation.within_budget ? '' : 'bad' }, `${fmt(s.navigation.predicted_max_m, 1)} m at worst (2σ), ${fmt(s.navigation.predicted_rms_m, 1)} m rms · budget ${fmt(s.navigation.budget_m, 1)} m · USBL reach ${fmt(100 * s.navigation.usbl_share, 0)} % of the time`
+          + (s.navigation.surfacings ? ` · ${s.navigation.surfacings} GNSS surfacings (${fmtDuration(s.navigation.surfacing_s)}, ${fmt(s.navigation.surfacing_wh, 0)} Wh)` : ''))) : null,
       s.documentation_m ? h('tr', {}, h('th', {}, 'Documentation'), h('td', {}, `${km(s.documentation_m)} km, ${fmtDuration(s.documentation_s)}`)) : null,
       h('tr', {}, h('th', {}, 'P(all found)'), h('td', {}, fmt(s.p_all_found, 3))),
       h('tr', {}, h('th', {}, 'Expected detections'), h('td', {}, fmt(s.expected_detections, 2)))),
