@@ -372,7 +372,6 @@ static void fly(rj *o, int64_t id)
         return;
     }
     pthread_mutex_lock(&o->lock);
-    o->cur = id;
     o->done = 0;
     o->runs = rh.runs;
     o->t0 = o->last_pub = wall_now();
@@ -463,10 +462,14 @@ static void *job_thread(void *arg)
             break;
         int64_t id = o->queue[0];
         memmove(o->queue, o->queue + 1, (size_t)(--o->n_queue) * sizeof o->queue[0]);
+        /* flying from here on for rj_stop and rj_live, so no stop falls between */
         o->stop = 0;
+        o->cur = id;
+        o->done = o->runs = 0;
         pthread_mutex_unlock(&o->lock);
         fly(o, id);
         pthread_mutex_lock(&o->lock);
+        o->cur = 0;
     }
     pthread_mutex_unlock(&o->lock);
     return NULL;
