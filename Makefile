@@ -56,7 +56,7 @@ ENGINE_SAN_OBJ := $(call san,$(ENGINE_SRC))
 RUNTIME_LIB    := $(BUILD)/libshoal_runtime.a
 DB_LIB         := $(BUILD)/libshoal_db.a
 # the suites call the server's pure modules directly (the rest is tested through shoald)
-TEST_SERVER    := server/relay.c server/auth.c
+TEST_SERVER    := server/relay.c server/auth.c server/mavlink.c
 TEST_SAN_OBJ   := $(call san,$(TEST_SRC) $(RUNTIME_SRC) $(DB_SRC) $(TEST_SERVER))
 TEST_OBJ       := $(call obj,$(TEST_SRC) $(TEST_SERVER))
 

@@ -27,6 +27,7 @@
 #include "../engine/import.h"
 #include "../engine/idfit.h"
 #include "apidoc.h"
+#include "listen.h"
 #include "relay.h"
 #include "../engine/report.h"
 #include "../runtime/vdir.h"
@@ -639,6 +640,92 @@ static void plan_export(api *a, const http_req *rq, int64_t id, http_res *res)
                 else
                     reply_json(res, 200, exp_plan_qgc(m, p, (int)v - 1, &qo));
             }
+        }
+    } else if (!m || !p) {
+        reply_error(res, 503, "ENOMEM", "", "out of memory");
+    }
+    free(m);
+    free(p);
+    free(mtext);
+}
+
+/* POST /api/plans/{id}/upload {vehicle, target: {sysid, compid}, firmware?, fence?}: the
+ * vehicle's .plan as the export makes it (one source), turned into mission items and a
+ * fence (listen.h) and sent over the MAVLink mission protocol. A bounded wait: the answer
+ * comes when the vehicle has accepted or refused, or after UPLOAD_WAIT_S with state
+ * "running" (202) while the transfer goes on and its events reach the relay's stream. */
+#define UPLOAD_WAIT_S 10.0
+static void plan_upload(api *a, const http_req *rq, int64_t id, http_res *res)
+{
+    json_t *j = body_object(rq, res);
+    if (!j)
+        return;
+    const char *key, *bad = NULL, *why = NULL;
+    json_t *val;
+    json_object_foreach(j, key, val) {
+        if (strcmp(key, "vehicle") && strcmp(key, "target") && strcmp(key, "firmware") && strcmp(key, "fence"))
+            bad = key, why = "unknown field (vehicle, target, firmware, fence)";
+    }
+    json_t *vj = json_object_get(j, "vehicle"), *tj = json_object_get(j, "target");
+    json_t *sj = json_object_get(tj, "sysid"), *cj = json_object_get(tj, "compid");
+    const char *fw = json_string_value(json_object_get(j, "firmware")), *fe = json_string_value(json_object_get(j, "fence"));
+    if (bad)
+        ;
+    else if (!json_is_integer(vj) || json_integer_value(vj) < 1)
+        bad = "vehicle", why = "the plan's vehicle number 1..N is required";
+    else if (!json_is_object(tj) || !json_is_integer(sj) || json_integer_value(sj) < 1 || json_integer_value(sj) > 255)
+        bad = "target.sysid", why = "the vehicle's MAVLink system id 1..255 is required";
+    else if (cj && (!json_is_integer(cj) || json_integer_value(cj) < 0 || json_integer_value(cj) > 255))
+        bad = "target.compid", why = "a component id 0..255 (default 1, the autopilot)";
+    else if (json_object_get(j, "firmware") && (!fw || (strcmp(fw, "ardusub") && strcmp(fw, "generic"))))
+        bad = "firmware", why = "ardusub (home as item 0) or generic";
+    else if (json_object_get(j, "fence") && (!fe || (strcmp(fe, "areas") && strcmp(fe, "none"))))
+        bad = "fence", why = "areas (each area an inclusion fence) or none (the keep-outs only)";
+    char badbuf[64] = "";
+    if (bad) {
+        snprintf(badbuf, sizeof badbuf, "%s", bad); /* key dies with j */
+        json_decref(j);
+        return reply_error(res, 422, "EINVAL", badbuf, "%s", why);
+    }
+    int vehicle = (int)json_integer_value(vj), sysid = (int)json_integer_value(sj);
+    int compid = cj ? (int)json_integer_value(cj) : 1;
+    exp_qgc_opts qo = {.generic = fw && !strcmp(fw, "generic"), .area_fence = fe && !strcmp(fe, "areas")};
+    json_decref(j);
+    int nv = 0;
+    char *mtext = plan_mission_text(a, id, &nv, res);
+    if (!mtext)
+        return;
+    if (vehicle > nv) {
+        free(mtext);
+        return reply_error(res, 422, "EINVAL", "vehicle", "the plan has vehicles 1..%d", nv);
+    }
+    msn_mission *m = malloc(sizeof *m);
+    pln_plan *p = malloc(sizeof *p);
+    if (m && p && plan_text(a, mtext, m, p, res)) {
+        json_t *qgc = exp_plan_qgc(m, p, vehicle - 1, &qo);
+        mav_mission_item_int *mi = NULL, *fi = NULL;
+        int nm = 0, nf = 0;
+        shl_err e;
+        json_t *answer = NULL;
+        shl_code rc = !qgc ? shl_fail(&e, SHL_ENOMEM, "", "out of memory")
+                           : lsn_items_from_qgc(qgc, &mi, &nm, &fi, &nf, &e);
+        if (rc == SHL_OK)
+            rc = lsn_upload(a->listen, sysid, compid, mi, nm, fi, nf, UPLOAD_WAIT_S, &answer, &e);
+        json_decref(qgc);
+        free(mi);
+        free(fi);
+        if (rc == SHL_ESTATE)
+            reply_error(res, 409, "ESTATE", e.field, "%s", e.msg);
+        else if (rc != SHL_OK)
+            reply_shl(res, &e);
+        else {
+            const char *st = json_string_value(json_object_get(answer, "state"));
+            json_object_set_new(answer, "plan", json_integer(id));
+            json_object_set_new(answer, "plan_vehicle", json_integer(vehicle));
+            json_object_set_new(answer, "mission_items", json_integer(nm));
+            json_object_set_new(answer, "fence_items", json_integer(nf));
+            /* 200 accepted, 502 the vehicle refused or never answered, 202 still going */
+            reply_json(res, !strcmp(st, "accepted") ? 200 : !strcmp(st, "failed") ? 502 : 202, answer);
         }
     } else if (!m || !p) {
         reply_error(res, 503, "ENOMEM", "", "out of memory");
@@ -1293,46 +1380,11 @@ static void relay_post(api *a, const http_req *rq, const char *name, http_res *r
         rly_batch_free(&b);
         return reply_error(res, rc == SHL_ERANGE ? 413 : 422, shl_code_name(rc), e.field, "%s", e.msg);
     }
-    /* a time of day alone is dated by the clock here: the day whose such time is
-     * nearest to now */
-    time_t now = time(NULL);
-    double day0 = floor((double)now / 86400) * 86400;
-    char topic[HUB_TOPIC];
-    snprintf(topic, sizeof topic, "relay:%.40s", name); /* rly_valid_name: at most 40 */
-    int stored = 0;
-    for (int i = 0; i < b.n; i++) {
-        rly_fix *f = &b.fix[i];
-        if (!(f->has & RLY_HAS_VEHICLE)) {
-            snprintf(f->vehicle, sizeof f->vehicle, "%.32s", name);
-            f->has |= RLY_HAS_VEHICLE;
-        }
-        double t = f->t_s;
-        if (!(f->has & RLY_HAS_TIME)) {
-            t = day0 + f->tod_s;
-            if (t > (double)now + 43200)
-                t -= 86400;
-            else if (t < (double)now - 43200)
-                t += 86400;
-        }
-        json_t *fj = rly_fix_json(f);
-        char *ft = fj ? json_dumps(fj, JSON_COMPACT | JSON_REAL_PRECISION(15)) : NULL;
-        json_decref(fj);
-        if (!ft)
-            continue;
-        if (db_batch_telemetry(a->d, 0, name, t, 0, ft, &e) == SHL_OK)
-            stored++;
-        size_t n = strlen(ft) + 128;
-        char *msg = malloc(n);
-        if (msg) {
-            int w = snprintf(msg, n, "{\"type\":\"frame\",\"relay\":\"%s\",\"t_s\":%.3f,\"vehicles\":[%s]}", name, t, ft);
-            hub_publish(a->h, topic, msg, (size_t)w, 1, 0);
-            free(msg);
-        }
-        free(ft);
-    }
-    int sentences = b.sentences, skipped = b.skipped;
+    /* stored and streamed as the UDP and TCP listeners store theirs (listen.h) */
+    int stored = 0, sentences = b.sentences, skipped = b.skipped;
+    rc = lsn_store_batch(a->d, a->h, name, &b, &stored, &e);
     rly_batch_free(&b);
-    if (db_relay_touch(a->d, name, stored, &e) != SHL_OK)
+    if (rc != SHL_OK)
         return reply_shl(res, &e);
     reply_json(res, 202, json_pack("{s:s,s:i,s:i,s:i}", "relay", name, "accepted", stored, "sentences", sentences,
                                    "skipped", skipped));
@@ -1632,6 +1684,7 @@ static void metrics(api *a, http_res *res)
     }
     if (n > 0 && (size_t)n < sizeof buf)
         n += process_metrics(a, buf + n, sizeof buf - (size_t)n);
+    lsn_metrics(a->listen, &out, &len, &cap); /* the vehicle listeners' counters */
     size_t add = n > 0 && (size_t)n < sizeof buf ? (size_t)n : 0;
     char *all = realloc(out, len + add + 1);
     if (!all) {
@@ -1672,6 +1725,7 @@ static const route ROUTES[] = {
     {"POST", "/api/missions/{id}/plans", "Run the planners on the current revision", 0, NULL, NULL, 201, "PlanCreated", "400 404 422"},
     {"GET", "/api/plans/{id}", "A plan (legs, summary and the mission it was made from)", 0, NULL, NULL, 200, "Plan", "400 404"},
     {"GET", "/api/plans/{id}/export", "The plan as geojson (layer), kml, csv or qgc (vehicle 1..N or all: a zip; firmware, fence)", 0, "format:e:geojson|kml|csv|qgc;layer:e:all|polygons|lines;vehicle:s;firmware:e:ardusub|generic;fence:e:areas", NULL, 200, "export", "400 404 422"},
+    {"POST", "/api/plans/{id}/upload", "Send a vehicle's plan (the .plan export's items) and the keep-outs as a fence to a real vehicle over the MAVLink mission protocol: {vehicle, target: {sysid, compid}}; waits up to 10 s for its answer (202 while still going)", 0, NULL, "UploadRequest", 200, "UploadState", "400 404 409 413 415 422 502"},
     {"POST", "/api/plans/{id}/runs", "Fly the plan: {seed, time_scale, rate_hz, faults}", 0, NULL, "RunRequest", 201, "RunCreated", "400 404 413 415 422"},
     {"GET", "/api/runs", "Runs, newest first", 0, PAGE, NULL, 200, "RunList", "400"},
     {"GET", "/api/runs/{id}", "A run's state and figures", 0, NULL, NULL, 200, "Run", "400 404"},
@@ -1926,6 +1980,8 @@ void api_handle(void *ctx, const http_req *rq, http_res *res)
         plan_export(a, rq, id, res);
     else if (!strcmp(path, "/api/plans/{id}/runs"))
         run_create(a, rq, id, res);
+    else if (!strcmp(path, "/api/plans/{id}/upload"))
+        plan_upload(a, rq, id, res);
     else if (!strcmp(path, "/api/runs")) {
         if (paging(rq, res, &off, &lim)) {
             if (db_run_list(a->d, off, lim, &json, &total, &e) != SHL_OK)

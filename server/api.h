@@ -27,6 +27,7 @@
 #include "../db/db.h"
 #include "http.h"
 #include "hub.h"
+#include "listen.h"
 #include "runs.h"
 #include "tiles.h"
 
@@ -46,6 +47,7 @@ typedef struct api {
     int open_ok;      /* listening on loopback only: a store without tokens serves without them */
     int ws_per_token; /* websocket watchers one token may hold (told to the UI in /api/config) */
     cache *answers;   /* rendered mission and plan GETs (cache.h), or NULL for none */
+    lsn *listen;      /* the vehicle listeners (listen.h): MAVLink uploads go through it; NULL: none */
 } api;
 
 /** Who presents token (NULL: no token): AUTH_OPERATOR or AUTH_VIEWER with *who filled

@@ -57,6 +57,10 @@ static const real_field reals[] = {
     {"speed_mps", RLY_HAS_SPEED, offsetof(rly_fix, speed_mps), 0, MAX_SPEED_MPS, true},
     {"height_msl_m", RLY_HAS_HEIGHT, offsetof(rly_fix, height_msl_m), MIN_HEIGHT_M, MAX_HEIGHT_M, false},
     {"hdop", RLY_HAS_HDOP, offsetof(rly_fix, hdop), 0, MAX_HDOP, false},
+    {"roll_deg", RLY_HAS_ROLL, offsetof(rly_fix, roll_deg), -180, 180, false},
+    {"pitch_deg", RLY_HAS_PITCH, offsetof(rly_fix, pitch_deg), -180, 180, false},
+    {"battery_v", RLY_HAS_BATTERY_V, offsetof(rly_fix, battery_v), 0, 1000, false},
+    {"battery_pct", RLY_HAS_BATTERY_PCT, offsetof(rly_fix, battery_pct), 0, 100, false},
 };
 #define N_REALS (sizeof reals / sizeof reals[0])
 
@@ -908,6 +912,10 @@ json_t *rly_fix_json(const rly_fix *f)
         failed |= json_object_set_new(o, "quality", json_integer(f->quality));
     if (f->has & RLY_HAS_SATS)
         failed |= json_object_set_new(o, "satellites", json_integer(f->satellites));
+    if (f->has & RLY_HAS_MODE)
+        failed |= json_object_set_new(o, "mode", json_string(f->mode));
+    if (f->has & RLY_HAS_ARMED)
+        failed |= json_object_set_new(o, "armed", json_boolean(f->armed));
     failed |= json_object_set_new(o, "valid", json_boolean(f->valid));
     if (failed) {
         json_decref(o);

@@ -126,8 +126,17 @@ enum {
     RLY_HAS_HEIGHT = 1u << 9,   /* height_msl_m */
     RLY_HAS_QUALITY = 1u << 10,
     RLY_HAS_SATS = 1u << 11,
-    RLY_HAS_HDOP = 1u << 12
+    RLY_HAS_HDOP = 1u << 12,
+    /* the MAVLink listener's (listen.h); neither parser sets these */
+    RLY_HAS_ROLL = 1u << 13,
+    RLY_HAS_PITCH = 1u << 14,
+    RLY_HAS_BATTERY_V = 1u << 15,
+    RLY_HAS_BATTERY_PCT = 1u << 16,
+    RLY_HAS_MODE = 1u << 17,    /* mode */
+    RLY_HAS_ARMED = 1u << 18    /* armed */
 };
+
+#define RLY_MODE_MAX 23            /* bytes of a flight mode's name */
 
 /** One telemetry record (see the top of this file for units and time). */
 typedef struct rly_fix {
@@ -146,6 +155,11 @@ typedef struct rly_fix {
     int quality;                      /* GGA fix quality 0..8 (0 none, 1 GPS, 2 DGPS, 4 RTK, …) */
     int satellites;                   /* in use, 0..99 */
     double hdop;
+    double roll_deg, pitch_deg;       /* attitude, degrees (MAVLink ATTITUDE) */
+    double battery_v;                 /* battery voltage, V */
+    double battery_pct;               /* battery remaining, 0..100 */
+    char mode[RLY_MODE_MAX + 1];      /* flight mode ("AUTO", "MANUAL", or its number) */
+    bool armed;
 } rly_fix;
 
 /** A parsed request: fix[0 .. n) in input order (malloc'd, see Ownership above). */
@@ -181,7 +195,8 @@ void rly_batch_free(rly_batch *b);
 /** The record as stored and streamed, a new object with the present fields only:
  *  {"vehicle", "t_s" (or "tod_s" when only that is known), "lat", "lon", "depth_m",
  *   "altitude_m", "heading_deg", "course_deg", "speed_mps", "height_msl_m", "quality",
- *   "satellites", "hdop", "valid"} — "valid" always. t_s needs 13 significant digits
+ *   "satellites", "hdop", "roll_deg", "pitch_deg", "battery_v", "battery_pct", "mode",
+ *   "armed", "valid"} — "valid" always. t_s needs 13 significant digits
  *  for milliseconds: dump with JSON_REAL_PRECISION(13) or more (10 would round it to
  *  seconds). NULL when f is NULL, on allocation failure, or for a vehicle name that is
  *  not UTF-8 (the parsers only give ASCII). */

@@ -26,6 +26,7 @@
 #include "../db/backup.h"
 #include "../db/db.h"
 #include "http.h"
+#include "listen.h"
 #include "hub.h"
 #include "runs.h"
 #include "../runtime/vdir.h"
@@ -37,6 +38,10 @@ typedef struct config {
     char bind[64], db[PATH_MAX], web_root[PATH_MAX], migrations[PATH_MAX], vehicles[PATH_MAX], rules[PATH_MAX];
     char demo[PATH_MAX], log_level[16], ws_url[256], tiles[PATH_MAX];
     char trusted_proxy[1024], access_log[PATH_MAX];
+    /* the vehicle listeners (listen.h) */
+    char mavlink_udp[128], nmea_udp[128], nmea_tcp[128], nmea_relay[48], listen_allow[1024];
+    char mavlink_key[80], mavlink_names[2048], water_density[32], atm_pressure[32];
+    int listen_rate;
 } config;
 
 typedef struct option {
@@ -70,6 +75,16 @@ static const option OPTIONS[] = {
     OPT_I("--min-body-rate", "SHOAL_MIN_BODY_RATE", "min_body_rate", "bytes a second a request body must average after head_timeout (0: 1024)", min_body_rate),
     OPT_I("--max-conns-per-ip", "SHOAL_MAX_CONNS_PER_IP", "max_conns_per_ip", "connections one address may hold, trusted proxies aside (0: 64)", per_ip),
     OPT_I("--ws-per-token", "SHOAL_WS_PER_TOKEN", "ws_per_token", "websocket watchers one token may hold at once", ws_per_token),
+    OPT_S("--mavlink-udp", "SHOAL_MAVLINK_UDP", "mavlink_udp", "HOST:PORT to hear MAVLink vehicles on (UDP; 14550 by convention; \"\": off)", mavlink_udp),
+    OPT_S("--nmea-udp", "SHOAL_NMEA_UDP", "nmea_udp", "HOST:PORT to hear NMEA 0183 on (UDP; \"\": off)", nmea_udp),
+    OPT_S("--nmea-tcp", "SHOAL_NMEA_TCP", "nmea_tcp", "HOST:PORT of an NMEA 0183 TCP source shoald connects to, reconnecting with back-off (\"\": off)", nmea_tcp),
+    OPT_S("--nmea-relay", "SHOAL_NMEA_RELAY", "nmea_relay", "the relay NMEA from UDP and TCP is stored under (default nmea)", nmea_relay),
+    OPT_S("--listen-allow", "SHOAL_LISTEN_ALLOW", "listen_allow", "IPv4 CIDR[,…] the UDP listeners take datagrams from (\"\": any)", listen_allow),
+    OPT_I("--listen-rate", "SHOAL_LISTEN_RATE", "listen_rate", "UDP datagrams a second per source address, bursts of twice that (0: no limit)", listen_rate),
+    OPT_S("--mavlink-key", "SHOAL_MAVLINK_KEY", "mavlink_key", "MAVLink 2 signing key, 64 hex digits: unsigned frames are then refused and uploads signed", mavlink_key),
+    OPT_S("--mavlink-names", "SHOAL_MAVLINK_NAMES", "mavlink_names", "SYSID=NAME[,…]: relay names of MAVLink systems (default mavlink-SYSID)", mavlink_names),
+    OPT_S("--water-density", "SHOAL_WATER_DENSITY", "water_density", "kg/m³ for depth from pressure (default 1025; fresh water 997)", water_density),
+    OPT_S("--atm-pressure", "SHOAL_ATM_PRESSURE", "atm_pressure", "atmospheric pressure at the surface, Pa, for depth from pressure (default 101325)", atm_pressure),
 };
 #define N_OPTIONS (sizeof OPTIONS / sizeof OPTIONS[0])
 
@@ -197,6 +212,7 @@ static void default_paths(void)
     cfg.workers = 2;
     cfg.rate_limit = 200;
     cfg.ws_per_token = 64;
+    cfg.listen_rate = 200;
     snprintf(cfg.bind, sizeof cfg.bind, "127.0.0.1");
     snprintf(cfg.db, sizeof cfg.db, "shoal.db");
     snprintf(cfg.web_root, sizeof cfg.web_root, "%.*s/web", PATH_MAX - 8, base);
@@ -256,6 +272,16 @@ static int configure(int argc, char **argv)
     if (cfg.ws_per_token < 1 || cfg.ws_per_token > HUB_MAX_CLIENTS) {
         fprintf(stderr, "shoald: --ws-per-token must be 1..%d\n", HUB_MAX_CLIENTS);
         return -1;
+    }
+    for (int k = 0; k < 2; k++) {
+        const char *v = k ? cfg.atm_pressure : cfg.water_density;
+        double lo = k ? 50000 : 900, hi = k ? 120000 : 1100;
+        char *end;
+        double x = *v ? strtod(v, &end) : lo;
+        if (*v && (*end || !(x >= lo && x <= hi))) {
+            fprintf(stderr, "shoald: %s must be a number in [%g, %g]\n", k ? "--atm-pressure" : "--water-density", lo, hi);
+            return -1;
+        }
     }
     if (log_rank(cfg.log_level) < 0) {
         fprintf(stderr, "shoald: --log-level must be error, warn, info or debug\n");
@@ -534,6 +560,24 @@ int main(int argc, char **argv)
         db_close(d);
         return 1;
     }
+    lsn_config lc = {.mavlink_udp = cfg.mavlink_udp, .nmea_udp = cfg.nmea_udp, .nmea_tcp = cfg.nmea_tcp,
+                     .nmea_relay = cfg.nmea_relay, .allow = cfg.listen_allow, .rate = cfg.listen_rate,
+                     .key_hex = cfg.mavlink_key, .names = cfg.mavlink_names,
+                     .density = cfg.water_density[0] ? strtod(cfg.water_density, NULL) : 0,
+                     .atm_pa = cfg.atm_pressure[0] ? strtod(cfg.atm_pressure, NULL) : 0};
+    if (!(a.listen = lsn_start(&lc, d, h, &e))) {
+        logf_(0, "%s: %s", e.field, e.msg);
+        rm_destroy(runs);
+        hub_stop(h);
+        tile_close(a.tiles);
+        db_close(d);
+        return 1;
+    }
+    if (lsn_mavlink_port(a.listen))
+        logf_(2, "MAVLink on udp %s (port %d)%s", cfg.mavlink_udp, lsn_mavlink_port(a.listen),
+              cfg.mavlink_key[0] ? ", signed frames only" : "");
+    if (lsn_nmea_udp_port(a.listen))
+        logf_(2, "NMEA on udp %s (port %d)", cfg.nmea_udp, lsn_nmea_udp_port(a.listen));
     http_config hc = {.iface = iface, .port = cfg.port, .threads = 2, .web_root = cfg.web_root,
                       .cors_origin = cfg.cors_origin, .trusted_proxies = cfg.trusted_proxy,
                       .head_timeout_s = (unsigned)cfg.head_timeout, .min_body_rate = (unsigned)cfg.min_body_rate,
@@ -542,6 +586,7 @@ int main(int argc, char **argv)
     http_server *hs = http_start(&hc, api_handle, &a, &e);
     if (!hs) {
         logf_(0, "%s: %s", e.field, e.msg);
+        lsn_stop(a.listen);
         rm_destroy(runs);
         hub_stop(h);
         tile_close(a.tiles);
@@ -566,6 +611,7 @@ int main(int argc, char **argv)
     }
     logf_(2, "signal %d: stopping", sig);
     http_stop(hs);
+    lsn_stop(a.listen); /* after HTTP: an upload's handler may wait on it */
     rm_destroy(runs);
     hub_stop(h);
     tile_close(a.tiles);
