@@ -438,7 +438,7 @@ static veh *vehicle(lsn *l, uint8_t sysid)
     snprintf(v->fix.vehicle, sizeof v->fix.vehicle, "%.32s", v->name);
     v->fix.has = RLY_HAS_VEHICLE;
     v->armed = -1;
-    v->touched = mono();
+    v->touched = -INFINITY; /* the first record touches the relay at once: it is listed */
     l->v[sysid] = v;
     return v;
 }
