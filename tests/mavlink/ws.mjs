@@ -25,9 +25,8 @@ export function connectWs(port, path = '/') {
         const hit = messages.find(pred);
         if (hit) return Promise.resolve(hit);
         return new Promise((res, rej) => {
-          const w = { pred, res };
-          waiters.push(w);
-          setTimeout(() => rej(new Error(`no such websocket message in ${ms} ms; got ${JSON.stringify(messages.slice(-5))}`)), ms);
+          const timer = setTimeout(() => rej(new Error(`no such websocket message in ${ms} ms; got ${JSON.stringify(messages.slice(-5))}`)), ms);
+          waiters.push({ pred, res: (m) => { clearTimeout(timer); res(m); } });
         });
       },
       close() { sock.destroy(); },
