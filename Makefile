@@ -205,10 +205,10 @@ soak: deps
 # goes to tests/fuzz/crashes/NAME/. FUZZ_MERGE=1 adds new coverage to the kept corpus.
 FUZZ_CC      ?= clang
 FUZZ_TIME    ?= 600
-FUZZ_TARGETS ?= mission geojson nmea relay_json vfile fuzzy tlog
+FUZZ_TARGETS ?= mission geojson nmea relay_json vfile fuzzy tlog mavlink
 FUZZ_CFLAGS  := $(STD) $(WARN) -O1 -g -fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer \
                 -fno-sanitize-recover=all $(PKG_CFLAGS)
-FUZZ_OBJ     := $(addprefix $(BUILD)/fuzz/obj/,$(ENGINE_SRC:%.c=%.o) server/relay.o tests/fuzz/targets.o)
+FUZZ_OBJ     := $(addprefix $(BUILD)/fuzz/obj/,$(ENGINE_SRC:%.c=%.o) server/relay.o server/mavlink.o server/auth.o tests/fuzz/targets.o)
 
 $(BUILD)/fuzz/obj/%.o: %.c
 	@mkdir -p $(dir $@)

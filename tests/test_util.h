@@ -133,6 +133,7 @@ Suite *suite_server(void);
 TCase *tcase_abuse(void);
 Suite *suite_ident(void);
 Suite *suite_auth(void);
+Suite *suite_mavlink(void);
 Suite *suite_tlog(void);
 Suite *suite_crash(void);
 Suite *suite_fuzz(void);

@@ -22,7 +22,7 @@ max_len() {
         mission | geojson | vfile) echo 16384 ;;
         tlog) echo 8192 ;;
         relay_json | fuzzy) echo 4096 ;;
-        nmea) echo 2048 ;;
+        nmea | mavlink) echo 2048 ;;
         *) echo 4096 ;;
     esac
 }

@@ -23,6 +23,7 @@
 #include "../../engine/mission.h"
 #include "../../engine/vfile.h"
 #include "../../engine/gaps.h"
+#include "../../server/mavlink.h"
 #include "../../server/relay.h"
 #include "../../engine/tlog.h"
 
@@ -422,9 +423,66 @@ int fuzz_tlog(const uint8_t *data, size_t size)
     return 0;
 }
 
+/* The MAVLink decoder as the UDP listener runs it: frame after frame over the datagram,
+ * with no key and with one; every frame it takes is unpacked as its message, and a v2
+ * frame re-encoded from its payload decodes to the same payload (truncation undone). */
+static void mavlink_pass(const uint8_t *data, size_t size, const uint8_t *key)
+{
+    size_t at = 0, used;
+    int guard = 0;
+    while (at < size) {
+        mav_frame f;
+        mav_status s = mav_decode(data + at, size - at, key, &f, &used);
+        REQUIRE(used >= 1 && used <= size - at);
+        REQUIRE(++guard <= (int)size);
+        at += used;
+        if (s != MAV_OK)
+            continue;
+        uint8_t crc, len, min;
+        REQUIRE(mav_message_info(f.msgid, &crc, &len, &min) && f.len <= len);
+        union {
+            mav_heartbeat hb; mav_sys_status ss; mav_gps_raw_int gps; mav_scaled_pressure sp; mav_attitude att;
+            mav_global_position_int gpi; mav_vfr_hud hud; mav_distance_sensor ds; mav_battery_status bs;
+            mav_statustext st; mav_mission_count mc; mav_mission_request mr; mav_mission_item_int mi; mav_mission_ack ma;
+        } u;
+        switch (f.msgid) {
+        case MAV_MSG_HEARTBEAT: mav_unpack_heartbeat(&f, &u.hb); break;
+        case MAV_MSG_SYS_STATUS: mav_unpack_sys_status(&f, &u.ss); break;
+        case MAV_MSG_GPS_RAW_INT: mav_unpack_gps_raw_int(&f, &u.gps); break;
+        case MAV_MSG_SCALED_PRESSURE: case MAV_MSG_SCALED_PRESSURE2: mav_unpack_scaled_pressure(&f, &u.sp); break;
+        case MAV_MSG_ATTITUDE: mav_unpack_attitude(&f, &u.att); break;
+        case MAV_MSG_GLOBAL_POSITION_INT: mav_unpack_global_position_int(&f, &u.gpi); break;
+        case MAV_MSG_VFR_HUD: mav_unpack_vfr_hud(&f, &u.hud); break;
+        case MAV_MSG_DISTANCE_SENSOR: mav_unpack_distance_sensor(&f, &u.ds); break;
+        case MAV_MSG_BATTERY_STATUS: mav_unpack_battery_status(&f, &u.bs); break;
+        case MAV_MSG_STATUSTEXT: mav_unpack_statustext(&f, &u.st); REQUIRE(strlen(u.st.text) <= 50); break;
+        case MAV_MSG_MISSION_COUNT: mav_unpack_mission_count(&f, &u.mc); break;
+        case MAV_MSG_MISSION_REQUEST: case MAV_MSG_MISSION_REQUEST_INT: mav_unpack_mission_request(&f, &u.mr); break;
+        case MAV_MSG_MISSION_ITEM_INT: mav_unpack_mission_item_int(&f, &u.mi); break;
+        case MAV_MSG_MISSION_ACK: mav_unpack_mission_ack(&f, &u.ma); break;
+        default: break;
+        }
+        uint8_t out[MAV_MAX_FRAME];
+        size_t n = mav_encode(out, f.seq, f.sysid, f.compid, f.msgid, f.payload, len, NULL);
+        REQUIRE(n > 0);
+        mav_frame g;
+        REQUIRE(mav_decode(out, n, NULL, &g, &used) == MAV_OK && used == n);
+        REQUIRE(g.msgid == f.msgid && !memcmp(g.payload, f.payload, len));
+    }
+}
+
+int fuzz_mavlink(const uint8_t *data, size_t size)
+{
+    static const uint8_t key[32] = {7, 7, 7, 7, 7, 7, 7, 7, 7, 7, 7, 7, 7, 7, 7, 7,
+                                    7, 7, 7, 7, 7, 7, 7, 7, 7, 7, 7, 7, 7, 7, 7, 7};
+    mavlink_pass(data, size, NULL);
+    mavlink_pass(data, size, key);
+    return 0;
+}
+
 const fuzz_target fuzz_targets[] = {
     {"mission", fuzz_mission}, {"geojson", fuzz_geojson}, {"nmea", fuzz_nmea},
     {"relay_json", fuzz_relay_json}, {"vfile", fuzz_vfile}, {"fuzzy", fuzz_fuzzy},
-    {"tlog", fuzz_tlog},
+    {"tlog", fuzz_tlog}, {"mavlink", fuzz_mavlink},
 };
 const int fuzz_n_targets = (int)(sizeof fuzz_targets / sizeof fuzz_targets[0]);

@@ -22,6 +22,7 @@ int fuzz_relay_json(const uint8_t *data, size_t size); /* rly_parse_json */
 int fuzz_vfile(const uint8_t *data, size_t size);      /* vfile_parse, veh_model_init, vfile_parse_autopilot */
 int fuzz_fuzzy(const uint8_t *data, size_t size);      /* fz_parse, then fz_eval */
 int fuzz_tlog(const uint8_t *data, size_t size);       /* tlog_parse, then the yaw and surge fits */
+int fuzz_mavlink(const uint8_t *data, size_t size);    /* mav_decode frame by frame, unpacked, re-encoded */
 
 /** One target by name, for the replay. */
 typedef struct fuzz_target {
