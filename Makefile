@@ -128,6 +128,10 @@ $(BUILD)/bench_shoal: $(BENCH_SRC:%.c=$(BUILD)/obj/%.o) $(BUILD)/libshoal_engine
 $(BUILD)/bench_server: $(BUILD)/obj/bench/server/bench_server.o
 	$(CC) -o $@ $^
 
+# MAVLink frames through shoald's UDP listener (bench/server/bench_mavlink.c)
+$(BUILD)/bench_mavlink: $(BUILD)/obj/bench/server/bench_mavlink.o $(BUILD)/obj/server/mavlink.o $(BUILD)/obj/server/auth.o $(BUILD)/libshoal_engine.a
+	$(CC) -o $@ $^ -pthread
+
 # make install [PREFIX=/opt/shoal] [DESTDIR=]: the layout shoald finds its files in by
 # itself, beside its bin/ (web/, migrations/, engine/vehicles, engine/fuzzy, the demo
 # missions); deploy/ (systemd unit, Dockerfile) assumes PREFIX=/opt/shoal.
@@ -189,9 +193,10 @@ valgrind-server: deps
 	  $(BUILD)/test_shoal; rc=$$?; cat $(BUILD)/vg-shoald.*.log; exit $$rc
 
 bench: deps
-	@$(MAKE) --no-print-directory all $(BUILD)/bench_shoal $(BUILD)/bench_server
+	@$(MAKE) --no-print-directory all $(BUILD)/bench_shoal $(BUILD)/bench_server $(BUILD)/bench_mavlink
 	@SHOAL_VEHICLE_DIR=engine/vehicles $(BUILD)/bench_shoal
 	@$(BUILD)/bench_server
+	@$(BUILD)/bench_mavlink
 
 # make soak [SOAK_SECONDS=300]: wrk on the API and 200 websocket watchers against one
 # shoald for the whole period, its memory sampled; non-zero exit when a bound is broken.

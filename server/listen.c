@@ -6,6 +6,7 @@
  * is a small state machine on the same thread, so the socket has one owner and the
  * protocol's timers are the poll's timeout. The HTTP thread only queues an upload and
  * waits (bounded) on a condition variable for its outcome. */
+#define _GNU_SOURCE /* recvmmsg */
 #include "listen.h"
 
 #include <arpa/inet.h>
@@ -35,6 +36,9 @@
 #define ROUND_MAX 512              /* datagrams read from one socket per poll round */
 #define TOUCH_EVERY_S 1.0          /* db_relay_touch is durable: about once a second */
 #define MAV_SENSOR_ROTATION_PITCH_270 25 /* a rangefinder looking down */
+#define BATCH 32                   /* datagrams one recvmmsg takes */
+#define FIX_TEXT 768               /* bytes of a MAVLink record's JSON, with room to spare */
+#define STREAM_EVERY_S 0.05        /* a vehicle's records reach the websocket at most 20 times a second */
 
 typedef struct allow_net {
     uint32_t net, mask;
@@ -52,6 +56,10 @@ typedef struct veh {
     uint64_t last_ts[256];       /* the newest signature timestamp of each link */
     int untouched;               /* stored since the last db_relay_touch */
     double touched;
+    double streamed;             /* when its last record went to the websocket */
+    int pending;                 /* a newer record than that waits in msg */
+    size_t msg_len;
+    char msg[FIX_TEXT + 128];
 } veh;
 
 enum { ST_MAV_OK, ST_MAV_DROP, ST_NMEA_OK, ST_NMEA_DROP, N_SRC };
@@ -109,6 +117,10 @@ struct lsn {
     double density, atm_pa;
     veh *v[256];
     counters c;
+    struct mmsghdr mm[BATCH];
+    struct iovec iov[BATCH];
+    struct sockaddr_in from[BATCH];
+    uint8_t rx[BATCH][LSN_MAX_DATAGRAM + 1];
     pthread_t thread;
     int running;
     pthread_mutex_t mu; /* guards job, next_job and stop */
@@ -438,7 +450,7 @@ static veh *vehicle(lsn *l, uint8_t sysid)
     snprintf(v->fix.vehicle, sizeof v->fix.vehicle, "%.32s", v->name);
     v->fix.has = RLY_HAS_VEHICLE;
     v->armed = -1;
-    v->touched = -INFINITY; /* the first record touches the relay at once: it is listed */
+    v->touched = v->streamed = -INFINITY; /* the first record is listed and streamed at once */
     l->v[sysid] = v;
     return v;
 }
@@ -455,17 +467,119 @@ static void publish_event(lsn *l, const veh *v, json_t *ev)
     json_decref(ev);
 }
 
+/* v's digits, fixed-point with dec decimals (dec ≤ 7, |v| < 1e11): the hot path's JSON
+ * numbers without printf, which formatting 50,000 records a second would be most of. */
+static char *put_fixed(char *p, double v, int dec)
+{
+    static const uint64_t P10[] = {1, 10, 100, 1000, 10000, 100000, 1000000, 10000000};
+    if (v < 0)
+        *p++ = '-', v = -v;
+    uint64_t u = (uint64_t)llround(v * (double)P10[dec]), ip = u / P10[dec], fp = u % P10[dec];
+    char tmp[24];
+    int n = 0;
+    do
+        tmp[n++] = (char)('0' + ip % 10);
+    while ((ip /= 10) && n < 20);
+    while (n)
+        *p++ = tmp[--n];
+    if (dec) {
+        *p++ = '.';
+        for (int i = dec - 1; i >= 0; i--, fp /= 10)
+            p[i] = (char)('0' + fp % 10);
+        p += dec;
+    }
+    return p;
+}
+
+static char *put_str(char *p, const char *s)
+{
+    size_t n = strlen(s);
+    memcpy(p, s, n);
+    return p + n;
+}
+
+/* The record as rly_fix_json writes it (same keys), formatted directly; names and modes
+ * here are [A-Za-z0-9._-] only, so nothing needs escaping. Returns its length. */
+static size_t fix_text(const rly_fix *f, char *out)
+{
+    static const struct {
+        const char *key;
+        unsigned bit;
+        size_t off;
+        int dec;
+    } F[] = {
+        {",\"lat\":", RLY_HAS_POS, offsetof(rly_fix, lat_deg), 7},
+        {",\"lon\":", RLY_HAS_POS, offsetof(rly_fix, lon_deg), 7},
+        {",\"depth_m\":", RLY_HAS_DEPTH, offsetof(rly_fix, depth_m), 3},
+        {",\"altitude_m\":", RLY_HAS_ALTITUDE, offsetof(rly_fix, altitude_m), 2},
+        {",\"heading_deg\":", RLY_HAS_HEADING, offsetof(rly_fix, heading_deg), 2},
+        {",\"course_deg\":", RLY_HAS_COURSE, offsetof(rly_fix, course_deg), 2},
+        {",\"speed_mps\":", RLY_HAS_SPEED, offsetof(rly_fix, speed_mps), 3},
+        {",\"hdop\":", RLY_HAS_HDOP, offsetof(rly_fix, hdop), 2},
+        {",\"roll_deg\":", RLY_HAS_ROLL, offsetof(rly_fix, roll_deg), 3},
+        {",\"pitch_deg\":", RLY_HAS_PITCH, offsetof(rly_fix, pitch_deg), 3},
+        {",\"battery_v\":", RLY_HAS_BATTERY_V, offsetof(rly_fix, battery_v), 3},
+        {",\"battery_pct\":", RLY_HAS_BATTERY_PCT, offsetof(rly_fix, battery_pct), 0},
+    };
+    char *p = out;
+    p = put_str(p, "{\"vehicle\":\"");
+    p = put_str(p, f->vehicle);
+    p = put_str(p, "\",\"t_s\":");
+    p = put_fixed(p, f->t_s, 3);
+    for (size_t i = 0; i < sizeof F / sizeof F[0]; i++) {
+        double v = *(const double *)((const char *)f + F[i].off);
+        if ((f->has & F[i].bit) && isfinite(v)) {
+            p = put_str(p, F[i].key);
+            p = put_fixed(p, v, F[i].dec);
+        }
+    }
+    if (f->has & RLY_HAS_QUALITY)
+        p = put_fixed(put_str(p, ",\"quality\":"), f->quality, 0);
+    if (f->has & RLY_HAS_SATS)
+        p = put_fixed(put_str(p, ",\"satellites\":"), f->satellites, 0);
+    if (f->has & RLY_HAS_MODE)
+        p = put_str(put_str(put_str(p, ",\"mode\":\""), f->mode), "\"");
+    if (f->has & RLY_HAS_ARMED)
+        p = put_str(p, f->armed ? ",\"armed\":true" : ",\"armed\":false");
+    p = put_str(p, f->valid ? ",\"valid\":true}" : ",\"valid\":false}");
+    *p = '\0';
+    return (size_t)(p - out);
+}
+
+static void stream(lsn *l, veh *v, double now)
+{
+    hub_publish(l->h, v->topic, v->msg, v->msg_len, 1, 0);
+    v->pending = 0;
+    v->streamed = now;
+}
+
+/* One record of v's state: stored every time, streamed at most every STREAM_EVERY_S (the
+ * newest waits and goes when that has passed: the post never misses the last state). */
 static void emit(lsn *l, veh *v, double now)
 {
     shl_err e;
     v->fix.t_s = wall();
     v->fix.tod_s = fmod(v->fix.t_s, 86400);
     v->fix.has |= RLY_HAS_TIME | RLY_HAS_TOD | RLY_HAS_VEHICLE;
-    rly_fix f = v->fix;
-    if (store_fix(l->d, l->h, v->name, v->topic, &f, &e)) {
+    char text[FIX_TEXT];
+    size_t n = fix_text(&v->fix, text);
+    if (db_batch_telemetry(l->d, 0, v->name, v->fix.t_s, 0, text, &e) == SHL_OK) {
         v->untouched++;
         atomic_fetch_add(&l->c.stored[L_MAV], 1);
     }
+    char *p = v->msg;
+    p = put_str(p, "{\"type\":\"frame\",\"relay\":\"");
+    p = put_str(p, v->name);
+    p = put_str(p, "\",\"t_s\":");
+    p = put_fixed(p, v->fix.t_s, 3);
+    p = put_str(p, ",\"vehicles\":[");
+    memcpy(p, text, n);
+    p += n;
+    p = put_str(p, "]}");
+    v->msg_len = (size_t)(p - v->msg);
+    v->pending = 1;
+    if (now - v->streamed >= STREAM_EVERY_S)
+        stream(l, v, now);
     if (now - v->touched >= TOUCH_EVERY_S) {
         (void)db_relay_touch(l->d, v->name, v->untouched, &e);
         v->untouched = 0;
@@ -654,34 +768,43 @@ static void on_frame(lsn *l, const mav_frame *f, const struct sockaddr_in *from,
 
 static void read_mavlink(lsn *l, double now)
 {
-    uint8_t buf[LSN_MAX_DATAGRAM + 1];
-    for (int k = 0; k < ROUND_MAX; k++) {
-        struct sockaddr_in from;
-        socklen_t fl = sizeof from;
-        ssize_t n = recvfrom(l->mav_fd, buf, sizeof buf, MSG_TRUNC, (struct sockaddr *)&from, &fl);
-        if (n < 0)
-            return;
-        atomic_fetch_add(&l->c.datagrams[L_MAV], 1);
-        if (judge_source(l, L_MAV, &from, (size_t)n, now))
-            continue;
-        size_t at = 0, used;
-        int bad = 0;
-        while (at < (size_t)n) {
-            mav_frame f;
-            mav_status s = mav_decode(buf + at, (size_t)n - at, l->have_key ? l->key : NULL, &f, &used);
-            at += used;
-            if (s == MAV_E_MAGIC) {
-                bad = 1; /* garbage before a frame: skip to the next magic */
-                continue;
-            }
-            atomic_fetch_add(&l->c.frames[s], s == MAV_OK ? 0 : 1);
-            if (s == MAV_OK)
-                on_frame(l, &f, &from, now);
-            else
-                bad = 1;
+    for (int round = 0; round < ROUND_MAX / BATCH; round++) {
+        for (int i = 0; i < BATCH; i++) {
+            l->iov[i] = (struct iovec){l->rx[i], sizeof l->rx[i]};
+            l->mm[i].msg_hdr = (struct msghdr){.msg_name = &l->from[i], .msg_namelen = sizeof l->from[i],
+                                                .msg_iov = &l->iov[i], .msg_iovlen = 1};
         }
-        if (bad)
-            atomic_fetch_add(&l->c.dropped[L_MAV][R_MALFORMED], 1);
+        int got = recvmmsg(l->mav_fd, l->mm, BATCH, MSG_DONTWAIT, NULL);
+        if (got <= 0)
+            return;
+        for (int i = 0; i < got; i++) {
+            size_t n = l->mm[i].msg_len;
+            if (l->mm[i].msg_hdr.msg_flags & MSG_TRUNC)
+                n = LSN_MAX_DATAGRAM + 1; /* longer than the buffer: oversize */
+            atomic_fetch_add(&l->c.datagrams[L_MAV], 1);
+            if (judge_source(l, L_MAV, &l->from[i], n, now))
+                continue;
+            const uint8_t *buf = l->rx[i];
+            size_t at = 0, used;
+            int bad = 0;
+            while (at < n) {
+                mav_frame f;
+                mav_status s = mav_decode(buf + at, n - at, l->have_key ? l->key : NULL, &f, &used);
+                at += used;
+                if (s == MAV_E_MAGIC) {
+                    bad = 1; /* garbage before a frame: skip to the next magic */
+                    continue;
+                }
+                if (s == MAV_OK)
+                    on_frame(l, &f, &l->from[i], now);
+                else
+                    atomic_fetch_add(&l->c.frames[s], 1), bad = 1;
+            }
+            if (bad)
+                atomic_fetch_add(&l->c.dropped[L_MAV][R_MALFORMED], 1);
+        }
+        if (got < BATCH)
+            return;
     }
 }
 
@@ -1128,6 +1251,9 @@ static void *run(void *arg)
             i_tcp = n, pf[n++] = (struct pollfd){l->tcp_fd, (short)(l->tcp_connecting ? POLLOUT : POLLIN), 0};
         if (l->tcp_on && l->tcp_fd < 0 && l->tcp_next < next)
             next = l->tcp_next;
+        for (int s = 0; s < 256; s++)
+            if (l->v[s] && l->v[s]->pending && l->v[s]->streamed + STREAM_EVERY_S < next)
+                next = l->v[s]->streamed + STREAM_EVERY_S;
         double wait = fmin(next - now, 0.5); /* touch and stop checks at least twice a second */
         int ms = wait <= 0 ? 0 : (int)ceil(wait * 1000);
         if (poll(pf, (nfds_t)n, ms) < 0 && errno != EINTR)
@@ -1147,6 +1273,8 @@ static void *run(void *arg)
         shl_err e;
         for (int s = 0; s < 256; s++) {
             veh *v = l->v[s];
+            if (v && v->pending && now - v->streamed >= STREAM_EVERY_S)
+                stream(l, v, now);
             if (v && v->untouched && now - v->touched >= TOUCH_EVERY_S) {
                 (void)db_relay_touch(l->d, v->name, v->untouched, &e);
                 v->untouched = 0;

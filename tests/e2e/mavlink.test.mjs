@@ -21,6 +21,8 @@ import { connectWs } from '../mavlink/ws.mjs';
 const KEY = Buffer.from('00112233445566778899aabbccddeeff00112233445566778899aabbccddeeff', 'hex');
 let dir, main, signed, tcpServer, tcpPort, mavPort, nmeaPort, sMavPort;
 const tcpSockets = [];
+const opened = []; // sockets a failed test left open: closed in after(), so the file ends
+const track = (x) => { opened.push(x); return x; };
 
 function freeUdpPort() {
   return new Promise((r) => { const s = dgram.createSocket('udp4'); s.bind(0, '127.0.0.1', () => { const p = s.address().port; s.close(() => r(p)); }); });
@@ -58,6 +60,7 @@ before(async () => {
 });
 
 after(async () => {
+  for (const x of opened) { try { x.close(); } catch { /* closed already */ } }
   await stopShoald(main?.server);
   await stopShoald(signed?.server);
   for (const s of tcpSockets) s.destroy();
@@ -77,10 +80,10 @@ test('CRC_EXTRA of every message the decoder knows equals mavlink-mappings\'', (
 });
 
 test('telemetry from a vehicle: on the websocket and in the store with the right values', async () => {
-  const ws = await connectWs(main.wsPort);
+  const ws = track(await connectWs(main.wsPort));
   ws.send({ type: 'subscribe', relay: 'bluerov' });
   await ws.waitFor((m) => m.type === 'subscribed');
-  const v = await new Vehicle({ sysid: 9, to: { host: '127.0.0.1', port: mavPort } }).open();
+  const v = track(await new Vehicle({ sysid: 9, to: { host: '127.0.0.1', port: mavPort } }).open());
   for (const m of telemetry()) { await v.send(m); await sleep(5); }
   const f = await ws.waitFor((m) => m.type === 'frame' && m.relay === 'bluerov');
   const x = f.vehicles[0];
@@ -92,7 +95,7 @@ test('telemetry from a vehicle: on the websocket and in the store with the right
   assert.equal(x.altitude_m, 3.5);
   assert.equal(x.battery_v, 15.8);
   assert.equal(x.battery_pct, 76);
-  assert.ok(Math.abs(x.roll_deg - 0.1 * 180 / Math.PI) < 1e-4 && Math.abs(x.pitch_deg + 0.05 * 180 / Math.PI) < 1e-4);
+  assert.ok(Math.abs(x.roll_deg - 0.1 * 180 / Math.PI) < 1e-3 && Math.abs(x.pitch_deg + 0.05 * 180 / Math.PI) < 1e-3);
   assert.equal(x.mode, 'AUTO');
   assert.equal(x.armed, true);
   const modeEv = await ws.waitFor((m) => m.type === 'event' && m.kind === 'mode');
@@ -126,13 +129,13 @@ async function demoPlan(srv) {
 
 test('mission upload: the export\'s items and the keep-outs as a fence, through a lost count and a lost item', async () => {
   const planId = await demoPlan(main);
-  const v = await new Vehicle({ sysid: 9, to: { host: '127.0.0.1', port: mavPort } }).open();
+  const v = track(await new Vehicle({ sysid: 9, to: { host: '127.0.0.1', port: mavPort } }).open());
   await v.send(telemetry()[0]); // heard from: the upload goes to this address
   await until('the heartbeat', async () => (await api(main, 'GET', '/metrics')).text.match(/shoal_mavlink_frames_total\{status="ok"\} ([1-9]\d*)/));
   await sleep(100);
   v.faults.dropCount = 1;             // the first MISSION_COUNT is "lost"
   v.faults.dropItem.add('0:2');       // and the first copy of mission item 2
-  const ws = await connectWs(main.wsPort);
+  const ws = track(await connectWs(main.wsPort));
   ws.send({ type: 'subscribe', relay: 'bluerov' });
   await ws.waitFor((m) => m.type === 'subscribed');
   const r = await api(main, 'POST', `/api/plans/${planId}/upload`, { vehicle: 1, target: { sysid: 9, compid: 1 } });
@@ -180,9 +183,9 @@ test('mission upload: the export\'s items and the keep-outs as a fence, through 
 });
 
 test('signing: signed frames are taken, unsigned and badly signed ones refused; the upload is signed', async () => {
-  const good = await new Vehicle({ sysid: 3, to: { host: '127.0.0.1', port: sMavPort }, key: KEY }).open();
-  const plain = await new Vehicle({ sysid: 4, to: { host: '127.0.0.1', port: sMavPort } }).open();
-  const forger = await new Vehicle({ sysid: 5, to: { host: '127.0.0.1', port: sMavPort }, key: Buffer.alloc(32, 1) }).open();
+  const good = track(await new Vehicle({ sysid: 3, to: { host: '127.0.0.1', port: sMavPort }, key: KEY }).open());
+  const plain = track(await new Vehicle({ sysid: 4, to: { host: '127.0.0.1', port: sMavPort } }).open());
+  const forger = track(await new Vehicle({ sysid: 5, to: { host: '127.0.0.1', port: sMavPort }, key: Buffer.alloc(32, 1) }).open());
   for (const m of telemetry()) { await good.send(m); await plain.send(m); await forger.send(m); }
   await until('the signed vehicle stored', async () => (await api(signed, 'GET', '/api/relays/mavlink-3/telemetry')).json?.length);
   const mt = (await api(signed, 'GET', '/metrics')).text;
@@ -209,7 +212,7 @@ test('signing: signed frames are taken, unsigned and badly signed ones refused; 
 
 test('bad input: wrong CRC, truncated, unknown id, garbage, a flood — counted, dropped, the server answers', async () => {
   const before_ = (await api(main, 'GET', '/metrics')).text;
-  const v = await new Vehicle({ sysid: 11, to: { host: '127.0.0.1', port: mavPort } }).open();
+  const v = track(await new Vehicle({ sysid: 11, to: { host: '127.0.0.1', port: mavPort } }).open());
   const good = v.frame(telemetry()[6]);
   const badCrc = Buffer.from(good); badCrc[12] ^= 0xff;
   const unknown = Buffer.from(good); unknown[7] = 0xe7; unknown[8] = 0x03; // msgid 999
@@ -227,7 +230,7 @@ test('bad input: wrong CRC, truncated, unknown id, garbage, a flood — counted,
   });
   assert.ok(metric(m1, 'shoal_listen_dropped_total{listener="mavlink-udp",reason="malformed"}') >= 4);
   // a flood from one address: over the rate, dropped and counted
-  const flood = dgram.createSocket('udp4');
+  const flood = track(dgram.createSocket('udp4'));
   for (let i = 0; i < 3000; i++) flood.send(good, mavPort, '127.0.0.1');
   await until('the flood counted', async () => metric((await api(main, 'GET', '/metrics')).text, 'shoal_listen_dropped_total{listener="mavlink-udp",reason="rate"}') > 0);
   flood.close();
@@ -242,7 +245,7 @@ test('bad input: wrong CRC, truncated, unknown id, garbage, a flood — counted,
 
 test('NMEA over UDP and over TCP (with a reconnect) into the same relay', async () => {
   const gga = (hh) => { const body = `GPGGA,${hh}0000.00,4807.038,N,01131.000,E,1,08,0.9,545.4,M,46.9,M,,`; let c = 0; for (const ch of body) c ^= ch.charCodeAt(0); return `$${body}*${c.toString(16).toUpperCase().padStart(2, '0')}\r\n`; };
-  const u = dgram.createSocket('udp4');
+  const u = track(dgram.createSocket('udp4'));
   await new Promise((r) => u.send(Buffer.from(gga('10')), nmeaPort, '127.0.0.1', r));
   await until('the UDP fix', async () => (await api(main, 'GET', '/api/relays/gnss/telemetry')).json?.length === 1);
   await new Promise((r) => u.send(Buffer.from('$GPGGA,garbage*00\r\n'), nmeaPort, '127.0.0.1', r));
