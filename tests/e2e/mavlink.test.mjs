@@ -14,7 +14,7 @@ import { mkdtempSync, readFileSync, rmSync, writeFileSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import { join } from 'node:path';
 import mm from 'mavlink-mappings';
-import { ROOT, startShoald, stopShoald } from './lib.mjs';
+import { ROOT, OUT, startShoald, stopShoald, launchChromium, openPage } from './lib.mjs';
 import { Vehicle, telemetry, common, minimal } from '../mavlink/vehicle.mjs';
 import { connectWs } from '../mavlink/ws.mjs';
 
@@ -179,6 +179,31 @@ test('mission upload: the export\'s items and the keep-outs as a fence, through 
   assert.equal((await api(main, 'POST', `/api/plans/${planId}/upload`, { vehicle: 1 })).status, 422);
   assert.equal((await api(main, 'POST', `/api/plans/${planId}/upload`, { vehicle: 99, target: { sysid: 9 } })).status, 422);
   ws.close();
+  v.close();
+});
+
+test('the post: a MAVLink vehicle\'s mode, armed and link age on the relay screen; "Upload to vehicle" with its answer', async () => {
+  const v = track(await new Vehicle({ sysid: 9, to: { host: '127.0.0.1', port: mavPort } }).open());
+  for (const m of telemetry()) await v.send(m);
+  const browser = await launchChromium();
+  opened.push(browser);
+  const problems = [];
+  const page = await openPage(browser, [1400, 900], /^$/, problems);
+  await page.goto(`${main.base}/#/relays/bluerov`);
+  await page.waitForFunction(() => /AUTO · armed/.test(document.querySelector('#relay-vehicles')?.textContent || ''));
+  await page.waitForFunction(() => /\d+ s/.test(document.querySelector('#relay-vehicles .link-age')?.textContent || ''));
+  assert.match(await page.textContent('#relay-vehicles'), /15\.8 V · 76 %/);
+  await page.screenshot({ path: join(OUT, '20-mavlink-relay.png') });
+  const planId = await demoPlan(main);
+  await page.goto(`${main.base}/#/plans/${planId}`);
+  await page.waitForSelector('#upload-form');
+  await page.fill('#upload-form input[name=sysid]', '9');
+  await page.click('#upload-vehicle');
+  await page.waitForFunction(() => /accepted/.test(document.querySelector('#upload-state')?.textContent || ''), null, { timeout: 60000 });
+  assert.match(await page.textContent('#upload-state'), /bluerov: accepted · fence · \d+\/\d+ items \(100 %\) · MAV_MISSION_ACCEPTED/);
+  await page.screenshot({ path: join(OUT, '20-mavlink-upload.png') });
+  assert.deepEqual(problems, []);
+  await browser.close();
   v.close();
 });
 

@@ -3,9 +3,10 @@
 // camera documentation dotted; the summary (duration, lengths, energy per vehicle
 // against the budget, pod per area, warnings, feasibility beside whether the requirements
 // are met, the keep-outs' clearance and what they take of each area, the proposed fix); the
-// exports the server writes; and the form that starts a simulated run of the plan.
+// exports the server writes; the upload of a vehicle's plan to a real vehicle over MAVLink;
+// and the form that starts a simulated run of the plan.
 /* global L */
-import { get, post, withToken } from './api.js';
+import { get, post, withToken, authHeaders, Telemetry } from './api.js';
 import { h, fill, $, fmt, fmtDuration, km, notice } from './ui.js';
 import { vehicleColour, arrowIcon, bearingDeg } from './map.js';
 
@@ -64,6 +65,47 @@ function qgcExport(id, n) {
   return h('span', { class: 'qgc-export' }, link, pick);
 }
 
+// "Upload to vehicle" (issue 20): one vehicle's plan and the keep-outs as a fence sent by
+// shoald over the MAVLink mission protocol to a system it hears (--mavlink-udp). The
+// server answers when the vehicle has accepted or refused (or after 10 s with "running":
+// then the upload's events on the vehicle's relay stream carry it on); the vehicle's
+// answer — MAV_MISSION_ACCEPTED or its refusal — is shown as it said it.
+function vehicleUpload(ctx, id, n) {
+  const out = h('div', { id: 'upload-state', class: 'help', role: 'status' });
+  let ws = null;
+  const show = (a) => {
+    const pct = a.total ? Math.round((100 * a.sent) / a.total) : 0;
+    out.className = a.state === 'accepted' ? 'ok' : a.state === 'failed' ? 'error' : 'help';
+    out.textContent = `${a.vehicle}: ${a.state} · ${a.phase} · ${a.sent}/${a.total} items (${pct} %)${a.retries ? ` · ${a.retries} retries` : ''}${a.result ? ` · ${a.result}` : ''} — ${a.message}`;
+    if (a.state !== 'running' && ws) { ws.close(); ws = null; }
+  };
+  async function send(e) {
+    e.preventDefault();
+    const f = e.target;
+    const body = { vehicle: Number(f.vehicle.value), target: { sysid: Number(f.sysid.value), compid: Number(f.compid.value) } };
+    out.className = 'help';
+    out.textContent = 'sending…';
+    let r, a;
+    try {
+      r = await fetch(`/api/plans/${id}/upload`, { method: 'POST', headers: authHeaders({ 'Content-Type': 'application/json' }), body: JSON.stringify(body) });
+      a = await r.json();
+    } catch (err) { out.className = 'error'; out.textContent = `the server did not answer (${err.message})`; return; }
+    if (a.error) { out.className = 'error'; out.textContent = a.error.message; return; }
+    show(a);
+    if (a.state === 'running') {
+      ws = new Telemetry(ctx.config, (m) => { if (m.type === 'event' && m.kind === 'upload' && m.upload === a.upload) show(m); }, () => {});
+      ws.subscribe({ relay: a.vehicle });
+    }
+  }
+  const form = h('form', { id: 'upload-form', class: 'card write', onsubmit: send },
+    h('div', { class: 'row' },
+      h('label', { class: 'field' }, h('span', { class: 'label' }, 'Plan of'), h('select', { name: 'vehicle' }, Array.from({ length: n }, (_, i) => h('option', { value: String(i + 1) }, `vehicle ${i + 1}${i === 0 ? ' (leader)' : ''}`)))),
+      h('label', { class: 'field' }, h('span', { class: 'label' }, 'System id'), h('input', { name: 'sysid', type: 'number', min: 1, max: 255, step: 1, value: 1 })),
+      h('label', { class: 'field' }, h('span', { class: 'label' }, 'Component'), h('input', { name: 'compid', type: 'number', min: 0, max: 255, step: 1, value: 1 }))),
+    h('button', { class: 'primary', type: 'submit', id: 'upload-vehicle' }, 'Upload to vehicle'), out);
+  return { form, stop: () => { if (ws) ws.close(); } };
+}
+
 export async function enterPlan(ctx, params) {
   const { map, panel } = ctx;
   ctx.setMapMode('plain');
@@ -77,6 +119,7 @@ export async function enterPlan(ctx, params) {
   groups.forEach((g) => g.addTo(layer));
   if (layer.getBounds().isValid()) map.fitBounds(layer.getBounds().pad(0.08));
 
+  const upload = vehicleUpload(ctx, id, (plan.vehicles || []).length);
   const budget = s.energy_budget_wh;
   const energyRows = (s.energy_wh || []).map((e, i) => h('tr', {},
     h('td', {}, h('label', {}, h('input', { type: 'checkbox', checked: true, onchange: (ev) => (ev.target.checked ? groups[i].addTo(layer) : groups[i].remove()) }),
@@ -120,6 +163,7 @@ export async function enterPlan(ctx, params) {
       qgcExport(id, (plan.vehicles || []).length)),
     h('div', { class: 'toolbar' }, h('button', { id: 'replan', class: 'write', title: 'Run the planners again on the mission as it is now', onclick: replan }, 'Plan the current revision again'),
       h('a', { class: 'button', href: `#/missions/${p.mission_id}` }, 'Edit the mission')),
+    h('h4', {}, 'Real vehicle (MAVLink)'), upload.form,
     h('h4', {}, 'Simulated run'),
     h('form', { id: 'run-form', class: 'card write', onsubmit: (e) => { e.preventDefault(); startRun(); } },
       h('div', { class: 'row' },
@@ -150,5 +194,5 @@ export async function enterPlan(ctx, params) {
     const mine = r.runs.filter((x) => x.plan_id === id);
     fill($('#plan-runs', panel), mine.length ? h('ul', {}, mine.map((x) => h('li', {}, h('a', { href: `#/runs/${x.id}` }, `run ${x.id}`), ` · seed ${x.seed} · ${x.state}`))) : h('p', { class: 'help' }, 'None yet.'));
   }).catch(() => {});
-  return () => layer.remove();
+  return () => { upload.stop(); layer.remove(); };
 }
