@@ -471,12 +471,48 @@ static void mavlink_pass(const uint8_t *data, size_t size, const uint8_t *key)
     }
 }
 
+/* Rewrites the checksum of every frame-shaped run of bytes whose message is known, so
+ * that mutations get past the CRC to the lengths, flags, signatures and payloads (as
+ * fuzz_nmea fixes up NMEA checksums). Returns how many it fixed. */
+static int fix_mavlink_crcs(uint8_t *b, size_t n)
+{
+    int fixed = 0;
+    size_t at = 0;
+    while (at + 8 <= n) {
+        int v2 = b[at] == MAV_MAGIC_V2;
+        if (!v2 && b[at] != MAV_MAGIC_V1) {
+            at++;
+            continue;
+        }
+        size_t hdr = v2 ? 10 : 6, len = b[at + 1];
+        uint32_t id = v2 ? (uint32_t)b[at + 7] | (uint32_t)b[at + 8] << 8 | (uint32_t)b[at + 9] << 16 : b[at + 5];
+        uint8_t extra;
+        if (at + hdr + len + 2 > n || !mav_message_info(id, &extra, NULL, NULL)) {
+            at++;
+            continue;
+        }
+        uint16_t crc = mav_crc(mav_crc(0xFFFF, b + at + 1, hdr - 1 + len), &extra, 1);
+        b[at + hdr + len] = (uint8_t)crc;
+        b[at + hdr + len + 1] = (uint8_t)(crc >> 8);
+        fixed++;
+        at += hdr + len + 2 + (v2 && (b[at + 2] & MAV_IFLAG_SIGNED) ? MAV_SIGNATURE_LEN : 0);
+    }
+    return fixed;
+}
+
 int fuzz_mavlink(const uint8_t *data, size_t size)
 {
     static const uint8_t key[32] = {7, 7, 7, 7, 7, 7, 7, 7, 7, 7, 7, 7, 7, 7, 7, 7,
                                     7, 7, 7, 7, 7, 7, 7, 7, 7, 7, 7, 7, 7, 7, 7, 7};
     mavlink_pass(data, size, NULL);
     mavlink_pass(data, size, key);
+    uint8_t *fixed = malloc(size ? size : 1);
+    REQUIRE(fixed != NULL);
+    if (size)
+        memcpy(fixed, data, size);
+    if (fix_mavlink_crcs(fixed, size))
+        mavlink_pass(fixed, size, NULL);
+    free(fixed);
     return 0;
 }
 
