@@ -260,6 +260,15 @@ test('bad input: wrong CRC, truncated, unknown id, garbage, a flood — counted,
   await until('the flood counted', async () => metric((await api(main, 'GET', '/metrics')).text, 'shoal_listen_dropped_total{listener="mavlink-udp",reason="rate"}') > 0);
   flood.close();
   assert.equal((await api(main, 'GET', '/api/health')).status, 200);
+  // a source outside the allow list: dropped, counted, nothing stored
+  const fencedPort = await freeUdpPort();
+  const fenced = await startShoald(join(dir, 'fenced.db'), ['--mavlink-udp', `127.0.0.1:${fencedPort}`, '--listen-allow', '10.0.0.0/8,192.168.2.0/24', '--demo', '']);
+  try {
+    const w = track(await new Vehicle({ sysid: 12, to: { host: '127.0.0.1', port: fencedPort } }).open());
+    for (const m of telemetry()) await w.send(m);
+    await until('the refused source counted', async () => metric((await api(fenced, 'GET', '/metrics')).text, 'shoal_listen_dropped_total{listener="mavlink-udp",reason="source"}') >= 7);
+    assert.equal((await api(fenced, 'GET', '/api/relays')).json.relays.length, 0);
+  } finally { await stopShoald(fenced.server); }
   // the metrics as Prometheus reads them
   const text = (await api(main, 'GET', '/metrics')).text;
   writeFileSync(join(dir, 'metrics.txt'), text);
