@@ -451,7 +451,9 @@ static veh *vehicle(lsn *l, uint8_t sysid)
     v->fix.has = RLY_HAS_VEHICLE;
     v->armed = -1;
     v->touched = v->streamed = -INFINITY; /* the first record is listed and streamed at once */
+    pthread_mutex_lock(&l->mu); /* lsn_upload looks systems up from another thread */
     l->v[sysid] = v;
+    pthread_mutex_unlock(&l->mu);
     return v;
 }
 
@@ -626,7 +628,11 @@ static void on_frame(lsn *l, const mav_frame *f, const struct sockaddr_in *from,
         v->last_ts[f->link_id] = f->timestamp;
     }
     atomic_fetch_add(&l->c.frames[MAV_OK], 1);
-    v->addr = *from;
+    if (v->addr.sin_port != from->sin_port || v->addr.sin_addr.s_addr != from->sin_addr.s_addr) {
+        pthread_mutex_lock(&l->mu); /* lsn_upload reads it */
+        v->addr = *from;
+        pthread_mutex_unlock(&l->mu);
+    }
     rly_fix *x = &v->fix;
     switch (f->msgid) {
     case MAV_MSG_HEARTBEAT: {
