@@ -56,7 +56,7 @@ ENGINE_SAN_OBJ := $(call san,$(ENGINE_SRC))
 RUNTIME_LIB    := $(BUILD)/libshoal_runtime.a
 DB_LIB         := $(BUILD)/libshoal_db.a
 # the suites call the server's pure modules directly (the rest is tested through shoald)
-TEST_SERVER    := server/relay.c server/auth.c
+TEST_SERVER    := server/relay.c server/auth.c server/mavlink.c
 TEST_SAN_OBJ   := $(call san,$(TEST_SRC) $(RUNTIME_SRC) $(DB_SRC) $(TEST_SERVER))
 TEST_OBJ       := $(call obj,$(TEST_SRC) $(TEST_SERVER))
 
@@ -128,6 +128,10 @@ $(BUILD)/bench_shoal: $(BENCH_SRC:%.c=$(BUILD)/obj/%.o) $(BUILD)/libshoal_engine
 $(BUILD)/bench_server: $(BUILD)/obj/bench/server/bench_server.o
 	$(CC) -o $@ $^
 
+# MAVLink frames through shoald's UDP listener (bench/server/bench_mavlink.c)
+$(BUILD)/bench_mavlink: $(BUILD)/obj/bench/server/bench_mavlink.o $(BUILD)/obj/server/mavlink.o $(BUILD)/obj/server/auth.o $(BUILD)/libshoal_engine.a
+	$(CC) -o $@ $^ -pthread
+
 # make install [PREFIX=/opt/shoal] [DESTDIR=]: the layout shoald finds its files in by
 # itself, beside its bin/ (web/, migrations/, engine/vehicles, engine/fuzzy, the demo
 # missions); deploy/ (systemd unit, Dockerfile) assumes PREFIX=/opt/shoal.
@@ -189,9 +193,10 @@ valgrind-server: deps
 	  $(BUILD)/test_shoal; rc=$$?; cat $(BUILD)/vg-shoald.*.log; exit $$rc
 
 bench: deps
-	@$(MAKE) --no-print-directory all $(BUILD)/bench_shoal $(BUILD)/bench_server
+	@$(MAKE) --no-print-directory all $(BUILD)/bench_shoal $(BUILD)/bench_server $(BUILD)/bench_mavlink
 	@SHOAL_VEHICLE_DIR=engine/vehicles $(BUILD)/bench_shoal
 	@$(BUILD)/bench_server
+	@$(BUILD)/bench_mavlink
 
 # make soak [SOAK_SECONDS=300]: wrk on the API and 200 websocket watchers against one
 # shoald for the whole period, its memory sampled; non-zero exit when a bound is broken.
@@ -205,10 +210,10 @@ soak: deps
 # goes to tests/fuzz/crashes/NAME/. FUZZ_MERGE=1 adds new coverage to the kept corpus.
 FUZZ_CC      ?= clang
 FUZZ_TIME    ?= 600
-FUZZ_TARGETS ?= mission geojson nmea relay_json vfile fuzzy tlog
+FUZZ_TARGETS ?= mission geojson nmea relay_json vfile fuzzy tlog mavlink
 FUZZ_CFLAGS  := $(STD) $(WARN) -O1 -g -fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer \
                 -fno-sanitize-recover=all $(PKG_CFLAGS)
-FUZZ_OBJ     := $(addprefix $(BUILD)/fuzz/obj/,$(ENGINE_SRC:%.c=%.o) server/relay.o tests/fuzz/targets.o)
+FUZZ_OBJ     := $(addprefix $(BUILD)/fuzz/obj/,$(ENGINE_SRC:%.c=%.o) server/relay.o server/mavlink.o server/auth.o tests/fuzz/targets.o)
 
 $(BUILD)/fuzz/obj/%.o: %.c
 	@mkdir -p $(dir $@)
