@@ -44,7 +44,7 @@ enum {
     Q_REVISION_GET, Q_REVISION_EXISTS, Q_REVISION_COUNT, Q_REVISION_PAGE, Q_MISSION_EXISTS, Q_MISSION_ACTIVE_RUN, Q_MISSION_DELETE,
     Q_MISSION_COUNT, Q_MISSION_PAGE,
     Q_PLAN_INSERT, Q_PLAN_GET, Q_PLAN_EXISTS, Q_PLAN_COUNT, Q_PLAN_PAGE,
-    Q_RUN_INSERT, Q_RUN_STATE, Q_RUN_SET, Q_RUN_GET, Q_RUN_EXISTS, Q_RUN_COUNT, Q_RUN_PAGE, Q_RUNS_INTERRUPT,
+    Q_RUN_INSERT, Q_RUN_STATE, Q_RUN_SET, Q_RUN_GAPS_SET, Q_RUN_GAPS_GET, Q_RUN_GET, Q_RUN_EXISTS, Q_RUN_COUNT, Q_RUN_PAGE, Q_RUNS_INTERRUPT,
     Q_EVENT_INSERT, Q_TELEMETRY_INSERT, Q_RELAY_ENSURE, Q_CONTACT_INSERT,
     Q_EVENTS, Q_TELEMETRY_ALL, Q_TELEMETRY_VEHICLE, Q_CONTACTS, Q_RELAY_TELEMETRY,
     Q_RELAY_TOUCH, Q_RELAY_EXISTS, Q_RELAY_LIST,
@@ -99,6 +99,8 @@ static const char *const SQL[Q_COUNT] = {
                   "started_at = CASE WHEN ?2 = 'running' THEN COALESCE(started_at, " NOW ") ELSE started_at END, "
                   "ended_at = CASE WHEN ?2 IN ('stopped', 'finished', 'failed', 'interrupted') THEN " NOW
                   " ELSE ended_at END WHERE id = ?1",
+    [Q_RUN_GAPS_SET] = "UPDATE runs SET gaps = ?2 WHERE id = ?1",
+    [Q_RUN_GAPS_GET] = "SELECT gaps FROM runs WHERE id = ?1",
     [Q_RUN_GET] = "SELECT r.id, r.plan_id, p.mission_id, r.seed, r.time_scale, r.rate_hz, r.faults, r.state, "
                   "r.created_at, r.started_at, r.ended_at, r.summary, r.error FROM runs r "
                   "JOIN plans p ON p.id = r.plan_id WHERE r.id = ?1",
@@ -1474,6 +1476,45 @@ shl_code db_run_set_state(db *d, int64_t id, const char *state, const char *summ
     if (rc == SHL_OK)
         rc = exec_q(&d->w, Q_RUN_SET, NULL, e, "ittt", id, STATES[to], summary_json, error);
     return tx_end(d, rc, e);
+}
+
+shl_code db_run_set_gaps(db *d, int64_t id, const char *gaps_json, shl_err *e)
+{
+    shl_code rc;
+    if ((rc = check_db(d, e)) || (rc = check_id(id, "id", e)) ||
+        (rc = check_json(gaps_json, DB_MAX_DOC, 1, 0, "gaps", e)) || (rc = tx_begin(d, e)))
+        return rc;
+    sqlite3_stmt *st;
+    /* the run must exist: an UPDATE of no row is not an error to SQLite */
+    if ((rc = bind(&d->w, Q_RUN_STATE, &st, e, "i", id)) == SHL_OK && (rc = step_one(&d->w, st, "id", id, e)) == SHL_OK)
+        finish(st);
+    if (rc == SHL_OK)
+        rc = exec_q(&d->w, Q_RUN_GAPS_SET, NULL, e, "it", id, gaps_json);
+    return tx_end(d, rc, e);
+}
+
+typedef struct gaps_out {
+    char *json;
+} gaps_out;
+
+static shl_code fill_gaps(sqlite3_stmt *st, void *out)
+{
+    shl_code rc = SHL_OK;
+    ((gaps_out *)out)->json = dup_col(st, 0, &rc);
+    return rc;
+}
+
+shl_code db_run_gaps(db *d, int64_t id, char **json, shl_err *e)
+{
+    gaps_out g;
+    if (json)
+        *json = NULL;
+    shl_code rc = get_row(d, Q_RUN_GAPS_GET, id, fill_gaps, &g, sizeof g, e);
+    if (rc == SHL_OK && json)
+        *json = g.json;
+    else if (rc == SHL_OK)
+        free(g.json);
+    return rc;
 }
 
 static shl_code fill_run(sqlite3_stmt *st, void *out)

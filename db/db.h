@@ -193,6 +193,14 @@ shl_code db_run_create(db *d, int64_t plan_id, uint64_t seed, double time_scale,
 shl_code db_run_set_state(db *d, int64_t id, const char *state, const char *summary_json, const char *error,
                           shl_err *e);
 
+/** Stores the gaps of run id (gaps_json a JSON object: engine/gaps.h's FeatureCollection,
+ *  at most DB_MAX_DOC bytes), replacing any stored. SHL_ENOTFOUND "id". */
+shl_code db_run_set_gaps(db *d, int64_t id, const char *gaps_json, shl_err *e);
+
+/** The stored gaps of run id: *json a malloc'd JSON text for the caller to free, or NULL
+ *  when none are stored (the run has not ended, or failed). SHL_ENOTFOUND "id". */
+shl_code db_run_gaps(db *d, int64_t id, char **json, shl_err *e);
+
 shl_code db_run_get(db *d, int64_t id, db_run *out, shl_err *e);
 
 void db_run_free(db_run *r);

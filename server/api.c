@@ -24,6 +24,8 @@
 #include "../engine/mission.h"
 #include "../engine/plan.h"
 #include "../engine/export.h"
+#include "../engine/gaps.h"
+#include "../engine/runexp.h"
 #include "../engine/import.h"
 #include "../engine/idfit.h"
 #include "apidoc.h"
@@ -1273,6 +1275,265 @@ static void run_contacts(api *a, const http_req *rq, int64_t id, http_res *res)
     reply_text(res, 200, json, "application/json");
 }
 
+/* ---- a run's exports, gaps and the replan of its gaps (issue 19) ------------------------ */
+
+/* Every stored row of a run's telemetry (or contacts), page by page, as one array; NULL
+ * after replying. At most RXP_MAX_ROWS rows (413 past them). */
+static json_t *run_rows(api *a, int64_t id, int contacts, http_res *res)
+{
+    json_t *all = json_array();
+    double from = 0;
+    shl_err e;
+    (void)db_flush(a->d, NULL);
+    while (all) {
+        char *text = NULL;
+        shl_code rc = contacts ? db_contacts_json(a->d, id, from, INFINITY, DB_MAX_LIMIT, &text, &e)
+                               : db_telemetry_json(a->d, id, from, INFINITY, -1, DB_MAX_LIMIT, &text, &e);
+        if (rc != SHL_OK) {
+            json_decref(all);
+            reply_shl(res, &e);
+            return NULL;
+        }
+        json_t *page = json_loads(text, 0, NULL);
+        free(text);
+        size_t n = json_array_size(page);
+        if (!page) {
+            json_decref(all);
+            reply_error(res, 503, "ENOMEM", "", "out of memory");
+            return NULL;
+        }
+        /* rows of the last instant may straddle the page: that instant again, whole */
+        double last = n ? json_number_value(json_object_get(json_array_get(page, n - 1), "t_s")) : 0;
+        size_t cut = n;
+        if (n == DB_MAX_LIMIT)
+            while (cut > 0 && json_number_value(json_object_get(json_array_get(page, cut - 1), "t_s")) == last)
+                cut--;
+        if (n == DB_MAX_LIMIT && cut == 0)
+            cut = n; /* a thousand rows of one instant: take them, move past it */
+        for (size_t i = 0; i < cut; i++)
+            json_array_append(all, json_array_get(page, i));
+        json_decref(page);
+        if ((long)json_array_size(all) > RXP_MAX_ROWS) {
+            json_decref(all);
+            reply_error(res, 413, "ERANGE", "rows", "the run holds more than %ld rows: export it in parts with /telemetry",
+                        RXP_MAX_ROWS);
+            return NULL;
+        }
+        if (n < DB_MAX_LIMIT)
+            return all;
+        from = cut == n ? nextafter(last, INFINITY) : last;
+    }
+    reply_error(res, 503, "ENOMEM", "", "out of memory");
+    return NULL;
+}
+
+/* "2026-12-17T23:10:49.123Z" as Unix seconds; −1 when it is not one. */
+static double iso_unix(const char *s)
+{
+    int y, mo, d, h, mi;
+    double sec;
+    if (!s || sscanf(s, "%d-%d-%dT%d:%d:%lfZ", &y, &mo, &d, &h, &mi, &sec) != 6)
+        return -1;
+    struct tm tm = {.tm_year = y - 1900, .tm_mon = mo - 1, .tm_mday = d, .tm_hour = h, .tm_min = mi};
+    time_t t = timegm(&tm);
+    return t == (time_t)-1 ? -1 : (double)t + sec;
+}
+
+/* GET /api/runs/{id}/export?layer=tracks|telemetry|contacts&format=…: the run's stored
+ * tracks (geojson, kml, gpx), telemetry (csv) or contacts (geojson, csv), as
+ * engine/runexp.h writes them. Simulated time 0 is the run's start (started_at). */
+static void run_export(api *a, const http_req *rq, int64_t id, http_res *res)
+{
+    const char *layer = http_query(rq, "layer"), *fmt = http_query(rq, "format");
+    if (!layer)
+        layer = "tracks";
+    int tracks = !strcmp(layer, "tracks"), tele = !strcmp(layer, "telemetry"), cont = !strcmp(layer, "contacts");
+    if (!tracks && !tele && !cont)
+        return reply_error(res, 400, "EINVAL", "layer", "\"%.20s\" is not tracks, telemetry or contacts", layer);
+    if (!fmt)
+        fmt = tele ? "csv" : "geojson";
+    int ok = (tracks && (!strcmp(fmt, "geojson") || !strcmp(fmt, "kml") || !strcmp(fmt, "gpx"))) ||
+             (tele && !strcmp(fmt, "csv")) || (cont && (!strcmp(fmt, "geojson") || !strcmp(fmt, "csv")));
+    if (!ok)
+        return reply_error(res, 400, "EINVAL", "format", "%s: the formats are %s, not \"%.20s\"", layer,
+                           tracks ? "geojson, kml or gpx" : tele ? "csv" : "geojson or csv", fmt);
+    db_run run;
+    shl_err e;
+    if (db_run_get(a->d, id, &run, &e) != SHL_OK)
+        return reply_shl(res, &e);
+    /* the title: the mission's name as the plan has it */
+    char title[MSN_NAME] = "";
+    db_plan p;
+    if (db_plan_get(a->d, run.plan_id, &p, NULL) == SHL_OK) {
+        json_t *pj = json_loads(p.plan, 0, NULL);
+        const char *nm = json_string_value(json_object_get(json_object_get(pj, "mission"), "name"));
+        snprintf(title, sizeof title, "%s", nm ? nm : "");
+        json_decref(pj);
+        db_plan_free(&p);
+    }
+    rxp_run r = {.id = id, .title = title, .start_unix_s = iso_unix(run.started_at[0] ? run.started_at : NULL)};
+    db_run_free(&run);
+    json_t *rows = run_rows(a, id, cont, res);
+    if (!rows)
+        return;
+    shl_err fe;
+    shl_err_clear(&fe);
+    json_t *j = NULL;
+    char *text = NULL;
+    const char *type = "application/geo+json";
+    if (tracks && !strcmp(fmt, "geojson"))
+        j = rxp_tracks_geojson(rows, &r, &fe);
+    else if (tracks && !strcmp(fmt, "kml"))
+        text = rxp_tracks_kml(rows, &r, &fe), type = "application/vnd.google-earth.kml+xml";
+    else if (tracks)
+        text = rxp_tracks_gpx(rows, &r, &fe), type = "application/gpx+xml";
+    else if (tele)
+        text = rxp_telemetry_csv(rows, &fe), type = "text/csv; charset=utf-8";
+    else if (!strcmp(fmt, "geojson"))
+        j = rxp_contacts_geojson(rows, &r, &fe);
+    else
+        text = rxp_contacts_csv(rows, &fe), type = "text/csv; charset=utf-8";
+    json_decref(rows);
+    if (!j && !text)
+        /* the store's rows are the server's own: one that does not read is its fault */
+        return fe.code == SHL_ENOMEM ? reply_error(res, 503, "ENOMEM", "", "out of memory")
+                                     : reply_error(res, 500, shl_code_name(fe.code), fe.field, "%s", fe.msg);
+    if (j)
+        reply_json(res, 200, j);
+    else
+        reply_text(res, 200, text, "");
+    res->content_type = type;
+}
+
+/* The stored gaps of an ended run as text (malloc'd), or NULL after replying: 409 while
+ * it flies or when none were stored (it failed, or ended before they were kept). */
+static char *run_gaps_text(api *a, int64_t id, http_res *res)
+{
+    db_run run;
+    shl_err e;
+    if (db_run_get(a->d, id, &run, &e) != SHL_OK) {
+        reply_shl(res, &e);
+        return NULL;
+    }
+    char state[16];
+    snprintf(state, sizeof state, "%s", run.state);
+    db_run_free(&run);
+    char *text = NULL;
+    if (db_run_gaps(a->d, id, &text, &e) != SHL_OK) {
+        reply_shl(res, &e);
+        return NULL;
+    }
+    if (!text)
+        reply_error(res, 409, "ESTATE", "id",
+                    !strcmp(state, "queued") || !strcmp(state, "running") || !strcmp(state, "paused")
+                        ? "run %lld is %s: its gaps are known when it ends"
+                        : "run %lld is %s and has no gaps stored (a failed run, or one from before they were kept)",
+                    (long long)id, state);
+    return text;
+}
+
+/* GET /api/runs/{id}/gaps: the parts of the areas the swaths missed (engine/gaps.h). */
+static void run_gaps(api *a, int64_t id, http_res *res)
+{
+    char *text = run_gaps_text(a, id, res);
+    if (text)
+        reply_text(res, 200, text, "application/geo+json");
+}
+
+/* POST /api/runs/{id}/replan: a new mission whose areas are the run's gaps, everything
+ * else (hydrology per area, requirements, objects, fleet, exclusions) the flown plan's
+ * mission, named "<name> gaps r<id>" unless the body names it ({"name"}); then planned.
+ * 201 {mission_id, plan_id, revision, summary}. A mission that stores but does not plan
+ * stays, for the operator to edit: the reply is then the planner's error, with it named. */
+static void run_replan(api *a, const http_req *rq, int64_t id, http_res *res)
+{
+    json_t *body = rq->len ? body_object(rq, res) : json_object();
+    if (!body)
+        return;
+    json_t *nm = json_object_get(body, "name");
+    if (nm && (!json_is_string(nm) || json_string_length(nm) == 0 || json_string_length(nm) >= MSN_NAME)) {
+        json_decref(body);
+        return reply_error(res, 422, "EINVAL", "name", "name must be a string of 1..%d bytes", MSN_NAME - 1);
+    }
+    db_run run;
+    shl_err e;
+    if (db_run_get(a->d, id, &run, &e) != SHL_OK) {
+        json_decref(body);
+        return reply_shl(res, &e);
+    }
+    int64_t plan_id = run.plan_id;
+    db_run_free(&run);
+    char *gtext = run_gaps_text(a, id, res);
+    char *mtext = gtext ? plan_mission_text(a, plan_id, NULL, res) : NULL;
+    json_t *gaps = mtext ? json_loads(gtext, 0, NULL) : NULL, *mission = gaps ? json_loads(mtext, 0, NULL) : NULL;
+    free(gtext);
+    free(mtext);
+    json_t *doc = NULL;
+    if (mission) {
+        shl_err ge;
+        shl_err_clear(&ge);
+        doc = gap_splice(mission, gaps, &ge);
+        if (!doc && ge.code == SHL_EINVAL)
+            reply_error(res, 422, "EINVAL", ge.field,
+                        !strcmp(ge.field, "gaps.features") ? "nothing to replan: the swaths saw every area of run %lld"
+                                                           : "the gaps of run %lld cannot make a mission: %s",
+                        (long long)id, ge.msg);
+        else if (!doc)
+            reply_error(res, 503, "ENOMEM", "", "out of memory");
+    } else if (res->status == 0 || res->status == 200)
+        reply_error(res, 503, "ENOMEM", "", "out of memory");
+    if (doc) {
+        char name[MSN_NAME];
+        if (nm)
+            snprintf(name, sizeof name, "%s", json_string_value(nm));
+        else {
+            const char *old = json_string_value(json_object_get(mission, "name"));
+            char tail[32];
+            int t = snprintf(tail, sizeof tail, " gaps r%lld", (long long)id);
+            size_t keep = old ? strlen(old) : 0;
+            if (keep + (size_t)t >= sizeof name)
+                keep = sizeof name - 1 - (size_t)t;
+            while (keep > 0 && old && ((unsigned char)old[keep] & 0xC0) == 0x80)
+                keep--; /* at a UTF-8 boundary */
+            snprintf(name, sizeof name, "%.*s%s", (int)keep, old ? old : "", tail);
+        }
+        json_object_set_new(doc, "name", json_string(name));
+    }
+    char *text = doc ? json_dumps(doc, JSON_COMPACT | JSON_REAL_PRECISION(12)) : NULL;
+    json_decref(doc);
+    json_decref(gaps);
+    json_decref(mission);
+    json_decref(body);
+    if (doc && !text)
+        return reply_error(res, 503, "ENOMEM", "", "out of memory");
+    if (!text)
+        return;
+    msn_mission *m = malloc(sizeof *m);
+    int64_t mid = 0;
+    if (!m)
+        reply_error(res, 503, "ENOMEM", "", "out of memory");
+    else if (validate_mission(a, text, strlen(text), m, res) && db_mission_create(a->d, m->name, text, &mid, &e) != SHL_OK)
+        reply_shl(res, &e);
+    free(m);
+    free(text);
+    if (!mid)
+        return;
+    plan_create(a, mid, res);
+    if (res->status == 201 && res->body) {
+        /* the plan's answer, with the mission it made named as such */
+        json_t *pj = json_loads(res->body, 0, NULL);
+        free(res->body);
+        res->body = NULL;
+        json_t *out = pj ? json_pack("{s:I,s:O,s:O,s:O}", "mission_id", (json_int_t)mid, "plan_id",
+                                     json_object_get(pj, "id"), "revision", json_object_get(pj, "revision"), "summary",
+                                     json_object_get(pj, "summary"))
+                         : NULL;
+        json_decref(pj);
+        reply_json(res, out ? 201 : 503, out);
+        snprintf(res->location, sizeof res->location, "/api/missions/%lld", (long long)mid);
+    }
+}
+
 /* ---- relays ------------------------------------------------------------------------------ */
 
 static void relay_post(api *a, const http_req *rq, const char *name, http_res *res)
@@ -1688,6 +1949,9 @@ static const route ROUTES[] = {
     {"GET", "/api/runs/{id}/telemetry", "Stored frames (from ≤ t_s < to; one vehicle or all)", 0, SPAN ";vehicle:i:1:16;limit:i:1:1000", NULL, 200, "Telemetry", "400 404"},
     {"GET", "/api/runs/{id}/summary", "The run's summary (final once it ended)", 0, NULL, NULL, 200, "RunSummary", "400 404 409"},
     {"GET", "/api/runs/{id}/contacts", "Contacts the vehicles reported (from ≤ t_s < to)", 0, SPAN ";limit:i:1:1000", NULL, 200, "Contacts", "400 404"},
+    {"GET", "/api/runs/{id}/export", "The run's tracks (geojson, kml, gpx), telemetry (csv) or contacts (geojson, csv): vehicles 1..N, z = −depth", 0, "layer:e:tracks|telemetry|contacts;format:e:geojson|kml|gpx|csv", NULL, 200, "runexport", "400 404 413"},
+    {"GET", "/api/runs/{id}/gaps", "The parts of the areas the run's swaths did not see, as mission areas (GeoJSON; once the run has ended)", 0, NULL, NULL, 200, "RunGaps", "400 404 409"},
+    {"POST", "/api/runs/{id}/replan", "A new mission whose areas are the run's gaps (the rest as flown), planned: {name} optional", 0, NULL, "ReplanRequest", 201, "ReplanCreated", "400 404 409 413 415 422"},
     {"GET", "/api/relays", "Relays heard from", 0, NULL, NULL, 200, "RelayList", ""},
     {"GET", "/api/relays/{name}/telemetry", "A relay's stored fixes (from ≤ t_s < to)", 0, SPAN ";limit:i:1:1000", NULL, 200, "Telemetry", "400 404"},
     {"POST", "/api/relays/{name}/telemetry", "Relayed fixes: JSON frames or NMEA 0183 lines (GGA RMC HDT VTG DPT DBT)", 0, NULL, "relay", 202, "RelayAccepted", "400 413 415 422"},
@@ -1952,6 +2216,12 @@ void api_handle(void *ctx, const http_req *rq, http_res *res)
         run_summary(a, id, res);
     else if (!strcmp(path, "/api/runs/{id}/contacts"))
         run_contacts(a, rq, id, res);
+    else if (!strcmp(path, "/api/runs/{id}/export"))
+        run_export(a, rq, id, res);
+    else if (!strcmp(path, "/api/runs/{id}/gaps"))
+        run_gaps(a, id, res);
+    else if (!strcmp(path, "/api/runs/{id}/replan"))
+        run_replan(a, rq, id, res);
     else if (!strcmp(path, "/api/relays")) {
         if (db_relay_list(a->d, &json, &e) != SHL_OK)
             reply_shl(res, &e);

@@ -172,6 +172,18 @@ static const char SCHEMAS[] = "{"
     "\"Contacts\":{\"type\":\"array\",\"items\":{\"type\":\"object\",\"properties\":{\"t_s\":{\"type\":\"number\"},"
     "\"vehicle\":{\"type\":\"integer\"},\"lon\":{\"type\":\"number\"},\"lat\":{\"type\":\"number\"},\"object\":{},"
     "\"documented\":{\"type\":\"boolean\"}}},\"maxItems\":1000},"
+    "\"RunGaps\":{\"type\":\"object\",\"description\":\"engine/gaps.h: a GeoJSON FeatureCollection whose"
+    " features are mission areas (name, priority, hydrology), with the figures beside them\","
+    "\"properties\":{\"type\":{\"const\":\"FeatureCollection\"},\"features\":{\"type\":\"array\"},"
+    "\"sources\":{\"type\":\"object\"},\"gaps\":{\"type\":\"array\"},\"dropped\":{\"type\":\"object\"},"
+    "\"min_area_m2\":{\"type\":\"number\"},\"truncated\":{\"type\":\"boolean\"}},\"required\":[\"type\","
+    "\"features\",\"sources\"]},"
+    "\"ReplanRequest\":{\"type\":\"object\",\"properties\":{\"name\":{\"type\":\"string\",\"minLength\":1,"
+    "\"maxLength\":63}},\"additionalProperties\":false},"
+    "\"ReplanCreated\":{\"type\":\"object\",\"properties\":{\"mission_id\":{\"type\":\"integer\",\"minimum\":1},"
+    "\"plan_id\":{\"type\":\"integer\",\"minimum\":1},\"revision\":{\"type\":\"integer\",\"minimum\":1},"
+    "\"summary\":{\"type\":\"object\"}},\"required\":[\"mission_id\",\"plan_id\",\"revision\",\"summary\"],"
+    "\"additionalProperties\":false},"
     "\"RunSummary\":{\"type\":\"object\",\"properties\":{\"run\":{\"type\":\"integer\",\"minimum\":1},"
     "\"state\":{\"type\":\"string\"},\"final\":{\"type\":\"boolean\"},\"summary\":{\"type\":\"object\"}},"
     "\"required\":[\"run\",\"state\",\"final\",\"summary\"],\"additionalProperties\":false},"
@@ -336,6 +348,11 @@ static json_t *success_response(const api_route *r)
                             "type", "object", "application/vnd.google-earth.kml+xml", "schema", "type", "string",
                             "text/csv; charset=utf-8", "schema", "type", "string", "application/json", "schema", "type",
                             "object", "description", "format=qgc: a QGroundControl plan file");
+    else if (!strcmp(a, "runexport"))
+        content = json_pack("{s:{s:{s:s}},s:{s:{s:s}},s:{s:{s:s}},s:{s:{s:s}}}", "application/geo+json", "schema",
+                            "type", "object", "application/vnd.google-earth.kml+xml", "schema", "type", "string",
+                            "application/gpx+xml", "schema", "type", "string", "text/csv; charset=utf-8", "schema", "type",
+                            "string");
     else
         content = json_content(schema_ref(a));
     json_t *resp = json_pack("{s:s,s:o}", "description", reason(r->ok), "content", content);

@@ -13,6 +13,7 @@
 
 #include "../engine/plan.h"
 #include "../engine/export.h"
+#include "../engine/gaps.h"
 #include "../engine/report.h"
 #include "../runtime/runner.h"
 #include "../runtime/vdir.h"
@@ -30,6 +31,7 @@ typedef struct rrun {
     veh_model *vm;
     ctl_autopilot_def ap;
     run_ctl *ctl;
+    const grp_sim *g; /* the run's simulation, owned by ctl: its coverage maps at the end */
     struct rm *owner;
     char topic[HUB_TOPIC];
     double last_wire, next_store, last_status;
@@ -103,7 +105,10 @@ static int vehicle_json(const msn_mission *m, const grp_frame *fr, int k, char *
             return -1;
         w += w2;
     }
-    w2 = snprintf(out + w, n - (size_t)w, ",\"swath_m\":%.1f,\"neighbours_m\":[", v->swath_m);
+    /* the group's coverage so far, in every vehicle's row: the store keeps rows, not
+     * frames, and a replay builds the coverage up from them */
+    w2 = snprintf(out + w, n - (size_t)w, ",\"swath_m\":%.1f,\"coverage_fraction\":%.5f,\"neighbours_m\":[", v->swath_m,
+                  fr->coverage_fraction);
     w += w2;
     for (int j = 0; j < fr->n && (size_t)w + 16 < n; j++)
         w += snprintf(out + w, n - (size_t)w, "%s%.1f", j ? "," : "", isfinite(v->neighbour_m[j]) ? v->neighbour_m[j] : -1.0);
@@ -270,6 +275,7 @@ static shl_code activate(rm *o, rrun *r, shl_err *e)
         grp_destroy(g);
         return e->code ? e->code : SHL_ENOMEM;
     }
+    r->g = g;
     r->active = 1;
     r->last_state = RUN_RUNNING;
     (void)db_run_set_state(o->d, r->id, "running", NULL, NULL, NULL);
@@ -286,6 +292,26 @@ static void fail_run(rm *o, rrun *r, const shl_err *why)
     release(r);
 }
 
+/* The parts of the areas the run's swaths did not see (gaps.h), stored beside the run
+ * for the post to draw and replan (GET /api/runs/{id}/gaps). The run's thread has
+ * ended, so its maps no longer change. A failure is only logged in the run's absence
+ * of gaps: the run's figures matter more. */
+#define RM_GAPS_MIN_M2 200.0 /* as `shoal run --gaps` by default: smaller patches are noise */
+static void store_gaps(rm *o, rrun *r)
+{
+    sns_map maps[MSN_MAX_AREAS];
+    for (int a = 0; a < r->m->n_areas; a++)
+        maps[a] = *grp_map(r->g, a);
+    shl_err e;
+    shl_err_clear(&e);
+    json_t *j = gap_geojson(r->m, maps, r->m->n_areas, RM_GAPS_MIN_M2, &e);
+    char *text = j ? json_dumps(j, JSON_COMPACT | JSON_REAL_PRECISION(10)) : NULL;
+    json_decref(j);
+    if (text)
+        (void)db_run_set_gaps(o->d, r->id, text, NULL);
+    free(text);
+}
+
 /* A run that ended: its figures stored and published. */
 static void finish(rm *o, rrun *r, run_state st)
 {
@@ -299,6 +325,9 @@ static void finish(rm *o, rrun *r, run_state st)
     json_t *sj = rep_summary_json(r->m, r->p, &s, run_wall_s(r->ctl), r->seed);
     char *text = sj ? json_dumps(sj, JSON_COMPACT | JSON_REAL_PRECISION(10)) : NULL;
     json_decref(sj);
+    /* before the final state: a client that sees the run end finds its gaps */
+    if (st != RUN_FAILED)
+        store_gaps(o, r);
     (void)db_flush(o->d, NULL);
     (void)db_run_set_state(o->d, r->id, state, text, st == RUN_FAILED ? why.msg : NULL, NULL);
     publish_status(o, r, state, s.duration_s);

@@ -97,14 +97,14 @@ static void write_file(const char *dir, const char *name, const char *text)
 }
 
 /* A fresh migrations directory under f->dir holding a copy of migrations/0001_init.sql. */
-#define SHIPPED 2 /* migrations/NNNN_*.sql */
+#define SHIPPED 3 /* migrations/NNNN_*.sql */
 
 static void migrations_copy(const fx *f, const char *sub, char *out, size_t cap)
 {
     snprintf(out, cap, "%s/%s", f->dir, sub);
     ck_assert_int_eq(mkdir(out, 0700), 0);
     /* the shipped ones (SHIPPED of them), so a test's own come after them */
-    const char *const shipped[SHIPPED] = {"0001_init.sql", "0002_tokens.sql"};
+    const char *const shipped[SHIPPED] = {"0001_init.sql", "0002_tokens.sql", "0003_run_gaps.sql"};
     for (int i = 0; i < SHIPPED; i++) {
         char src[64];
         snprintf(src, sizeof src, "migrations/%s", shipped[i]);
@@ -225,7 +225,7 @@ START_TEST(migrations_applied_once_and_recorded)
     /* a later migration is applied on the next open, after the ones already there */
     char mig[128];
     migrations_copy(&f, "m2", mig, sizeof mig);
-    write_file(mig, "0003_extra.sql", "CREATE TABLE extra (a INTEGER);");
+    write_file(mig, "0004_extra.sql", "CREATE TABLE extra (a INTEGER);");
     write_file(mig, "README.md", "not a migration: ignored");
     fx_open(&f, mig);
     fx_close(&f);
@@ -244,15 +244,15 @@ START_TEST(newer_schema_refused)
     fx_init(&f);
     char mig[128];
     migrations_copy(&f, "m2", mig, sizeof mig);
-    write_file(mig, "0003_extra.sql", "CREATE TABLE extra (a INTEGER);");
+    write_file(mig, "0004_extra.sql", "CREATE TABLE extra (a INTEGER);");
     fx_open(&f, mig);
     fx_close(&f);
     expect_open_fails(f.path, "migrations", SHL_ESTATE, "schema_version", "newer");
     /* the same number under another name is not the same migration */
     char other[128];
     migrations_copy(&f, "m3", other, sizeof other);
-    write_file(other, "0003_other.sql", "CREATE TABLE other (a INTEGER);");
-    expect_open_fails(f.path, other, SHL_ESTATE, "0003_other.sql", "0003_extra.sql");
+    write_file(other, "0004_other.sql", "CREATE TABLE other (a INTEGER);");
+    expect_open_fails(f.path, other, SHL_ESTATE, "0004_other.sql", "0004_extra.sql");
     fx_free(&f);
 }
 END_TEST
@@ -270,25 +270,25 @@ START_TEST(bad_migrations_refused_and_rolled_back)
     /* SQL that fails half-way: nothing of it stays */
     char bad[128];
     migrations_copy(&f, "bad", bad, sizeof bad);
-    write_file(bad, "0003_bad.sql",
+    write_file(bad, "0004_bad.sql",
                "CREATE TABLE half (a INTEGER);\nINSERT INTO half VALUES (1);\nDELETE FROM missions;\n"
                "CREATE TABLE oops (;");
-    expect_open_fails(f.path, bad, SHL_EINVAL, "0003_bad.sql", "syntax error");
+    expect_open_fails(f.path, bad, SHL_EINVAL, "0004_bad.sql", "syntax error");
     ck_assert_int_eq(scalar(f.path, "SELECT max(version) FROM schema_version"), SHIPPED);
     ck_assert_int_eq(scalar(f.path, "SELECT count(*) FROM sqlite_master WHERE name = 'half'"), 0);
     ck_assert_int_eq(scalar(f.path, "SELECT count(*) FROM missions"), 1);
     /* a migration that commits on its own is refused too */
     char commits[128];
     migrations_copy(&f, "commits", commits, sizeof commits);
-    write_file(commits, "0003_commits.sql", "COMMIT; CREATE TABLE loose (a INTEGER);");
-    expect_open_fails(f.path, commits, SHL_EINVAL, "0003_commits.sql", NULL);
+    write_file(commits, "0004_commits.sql", "COMMIT; CREATE TABLE loose (a INTEGER);");
+    expect_open_fails(f.path, commits, SHL_EINVAL, "0004_commits.sql", NULL);
     ck_assert_int_eq(scalar(f.path, "SELECT max(version) FROM schema_version"), SHIPPED);
 
     /* names and numbering */
     char gap[128], dup[128], name[128], zero[128];
     migrations_copy(&f, "gap", gap, sizeof gap);
-    write_file(gap, "0004_skips.sql", "SELECT 1;");
-    expect_open_fails(f.path, gap, SHL_EINVAL, "0004_skips.sql", "gap");
+    write_file(gap, "0005_skips.sql", "SELECT 1;");
+    expect_open_fails(f.path, gap, SHL_EINVAL, "0005_skips.sql", "gap");
     migrations_copy(&f, "dup", dup, sizeof dup);
     write_file(dup, "0001_again.sql", "SELECT 1;");
     expect_open_fails(f.path, dup, SHL_EINVAL, "0001_init.sql", "second");

@@ -13,6 +13,7 @@
 
 #include "../../engine/export.h"
 #include "../../engine/import.h"
+#include "../../engine/runexp.h"
 #include "../qgc_check.h"
 #include "../test_util.h"
 
@@ -478,6 +479,102 @@ START_TEST(import_kml_multigeometry_and_limits)
 }
 END_TEST
 
+/* ---- a run's exports (runexp.h) --------------------------------------------------------- */
+
+/* Three stored rows of two vehicles as the store hands them out, the first vehicle's
+ * last at 12.5 m, the second one still on deck at first. */
+static json_t *rows_of_a_run(void)
+{
+    return json_loads("[{\"t_s\":0,\"vehicle\":1,\"body\":{\"mode\":\"transit\",\"lon\":-4.1,\"lat\":50.3,\"depth_m\":0,\"comm_ok\":true}},"
+                      "{\"t_s\":0,\"vehicle\":2,\"body\":{\"mode\":\"deck\",\"lon\":-4.1,\"lat\":50.3,\"depth_m\":0}},"
+                      "{\"t_s\":10,\"vehicle\":1,\"body\":{\"mode\":\"survey\",\"lon\":-4.0999,\"lat\":50.3001,\"depth_m\":12.5,"
+                      "\"threat\":\"low\",\"u_mps\":1.5}},"
+                      "{\"t_s\":10,\"vehicle\":2,\"body\":{\"mode\":\"transit\",\"lon\":-4.1001,\"lat\":50.3,\"depth_m\":3}},"
+                      "{\"t_s\":20,\"vehicle\":2,\"body\":{\"mode\":\"transit\",\"lon\":-4.1002,\"lat\":50.3,\"depth_m\":4}}]",
+                      0, NULL);
+}
+
+START_TEST(run_tracks_keep_the_conventions)
+{
+    json_t *rows = rows_of_a_run();
+    rxp_run r = {.id = 7, .title = "A & B <test>", .start_unix_s = 1800000000.0};
+    shl_err e;
+    json_t *g = rxp_tracks_geojson(rows, &r, &e);
+    ck_assert_ptr_nonnull(g);
+    json_t *fs = json_object_get(g, "features");
+    ck_assert_int_eq((int)json_array_size(fs), 2);
+    json_t *f1 = json_array_get(fs, 0), *c = json_object_get(json_object_get(f1, "geometry"), "coordinates");
+    ck_assert_int_eq((int)json_integer_value(json_object_get(json_object_get(f1, "properties"), "vehicle")), 1);
+    ck_assert_int_eq((int)json_array_size(c), 2);
+    /* z is elevation: 12.5 m deep is −12.5 */
+    ck_assert_double_eq_tol(json_number_value(json_array_get(json_array_get(c, 1), 2)), -12.5, 1e-9);
+    /* the second vehicle's deck row is not its track */
+    json_t *p2 = json_object_get(json_array_get(fs, 1), "properties");
+    ck_assert_int_eq((int)json_integer_value(json_object_get(p2, "points")), 2);
+    ck_assert_double_eq(json_number_value(json_object_get(p2, "t_start_s")), 10);
+    json_decref(g);
+
+    char *kml = rxp_tracks_kml(rows, &r, &e);
+    ck_assert_ptr_nonnull(kml);
+    ck_assert_ptr_nonnull(strstr(kml, "A &amp; B &lt;test&gt;"));
+    ck_assert_ptr_nonnull(strstr(kml, "-4.0999000,50.3001000,-12.50"));
+    ck_assert_ptr_nonnull(strstr(kml, "<altitudeMode>absolute</altitudeMode>"));
+    ck_assert_ptr_nonnull(strstr(kml, "<begin>2027-01-15T08:00:00.000Z</begin>"));
+    free(kml);
+
+    char *gpx = rxp_tracks_gpx(rows, &r, &e);
+    ck_assert_ptr_nonnull(gpx);
+    ck_assert_ptr_nonnull(strstr(gpx, "<trk><name>Vehicle 2</name><number>2</number>"));
+    ck_assert_ptr_nonnull(strstr(gpx, "<ele>-12.50</ele><time>2027-01-15T08:00:10.000Z</time>"));
+    free(gpx);
+    /* without a start: no times at all */
+    r.start_unix_s = -1;
+    gpx = rxp_tracks_gpx(rows, &r, &e);
+    ck_assert_ptr_null(strstr(gpx, "<time>"));
+    free(gpx);
+
+    char *csv = rxp_telemetry_csv(rows, &e);
+    ck_assert_ptr_nonnull(csv);
+    ck_assert_ptr_nonnull(strstr(csv, "t_s,vehicle,mode,lon,lat,depth_m,"));
+    ck_assert_ptr_nonnull(strstr(csv, "\n10.00,1,survey,-4.0999000,50.3001000,12.50,"));
+    ck_assert_ptr_nonnull(strstr(csv, "\n0.00,1,transit,-4.1000000,50.3000000,0.00,"));
+    free(csv);
+    json_decref(rows);
+}
+END_TEST
+
+START_TEST(run_contacts_and_bad_rows)
+{
+    json_t *rows = json_loads("[{\"t_s\":5,\"vehicle\":2,\"lon\":-4.1,\"lat\":50.3,\"object\":\"mine, \\\"MK3\\\"\",\"documented\":true},"
+                              "{\"t_s\":6,\"vehicle\":1,\"lon\":-4.2,\"lat\":50.4,\"object\":\"false alarm\",\"documented\":false}]",
+                              0, NULL);
+    shl_err e;
+    rxp_run r = {.id = 3, .title = NULL, .start_unix_s = -1};
+    json_t *g = rxp_contacts_geojson(rows, &r, &e);
+    ck_assert_ptr_nonnull(g);
+    json_t *p0 = json_object_get(json_array_get(json_object_get(g, "features"), 0), "properties");
+    json_t *p1 = json_object_get(json_array_get(json_object_get(g, "features"), 1), "properties");
+    ck_assert(json_is_true(json_object_get(p0, "documented")) && json_is_false(json_object_get(p0, "false_alarm")));
+    ck_assert(json_is_true(json_object_get(p1, "false_alarm")));
+    json_decref(g);
+    char *csv = rxp_contacts_csv(rows, &e);
+    ck_assert_str_eq(csv, "t_s,vehicle,lon,lat,object,documented\n5.00,2,-4.1000000,50.3000000,\"mine, \"\"MK3\"\"\",1\n"
+                          "6.00,1,-4.2000000,50.4000000,false alarm,0\n");
+    free(csv);
+    json_decref(rows);
+    /* a row that is not one is named */
+    rows = json_loads("[{\"t_s\":0,\"vehicle\":1,\"body\":{\"lon\":-4.1,\"lat\":50.3}},{\"t_s\":1,\"vehicle\":17,\"body\":{}}]", 0, NULL);
+    ck_assert_ptr_null(rxp_tracks_geojson(rows, &r, &e));
+    ck_assert_int_eq(e.code, SHL_EINVAL);
+    ck_assert_ptr_nonnull(strstr(e.msg, "rows[1].vehicle"));
+    json_decref(rows);
+    rows = json_loads("[{\"t_s\":0,\"vehicle\":1,\"body\":{\"lon\":-400,\"lat\":50.3}}]", 0, NULL);
+    ck_assert_ptr_null(rxp_tracks_kml(rows, &r, &e));
+    ck_assert_ptr_nonnull(strstr(e.msg, "rows[0].body"));
+    json_decref(rows);
+}
+END_TEST
+
 Suite *suite_export(void)
 {
     Suite *s = suite_create("export");
@@ -490,6 +587,8 @@ Suite *suite_export(void)
     tcase_add_test(tc, geojson_cuts_at_the_antimeridian);
     tcase_add_test(tc, kml_has_folders_and_names);
     tcase_add_test(tc, import_round_trip_of_the_exports);
+    tcase_add_test(tc, run_tracks_keep_the_conventions);
+    tcase_add_test(tc, run_contacts_and_bad_rows);
     tcase_add_test(tc, import_kml_multigeometry_and_limits);
     suite_add_tcase(s, tc);
     return s;

@@ -12,12 +12,17 @@ export const vehicleColour = (i) => COLOURS[i % COLOURS.length];
 
 const STEPS = [30, 10, 5, 2, 1, 0.5, 0.2, 0.1, 0.05, 0.02, 0.01, 0.005, 0.002, 0.001, 0.0005, 0.0002, 0.0001];
 
-function fmtDeg(v, pos, neg, step) {
-  const a = Math.abs(v);
-  const d = Math.floor(a + 1e-9);
-  const m = (a - d) * 60;
+// A graticule label. The line's value comes from adding steps and is a hair off the
+// round number (-122.00000000001 or -121.99999999999): rounded to the label's minutes
+// first, so it never reads "122°-0.0′W" nor "121°60.0′W".
+export function fmtDeg(v, pos, neg, step) {
   const mdec = step < 1 / 60 ? (step < 0.001 ? 2 : 1) : 0;
-  return `${d}°${m.toFixed(mdec).padStart(mdec ? 3 + mdec : 2, '0')}′${v >= 0 ? pos : neg}`;
+  const k = 10 ** mdec;
+  const tenths = Math.round(Math.abs(v) * 60 * k); // whole label units of minutes
+  const d = Math.floor(tenths / (60 * k));
+  const m = (tenths - d * 60 * k) / k;
+  const hemi = tenths === 0 ? '' : v > 0 ? pos : neg;
+  return `${d}°${m.toFixed(mdec).padStart(mdec ? 3 + mdec : 2, '0')}′${hemi}`;
 }
 
 // Lines of latitude and longitude at a spacing that gives a handful on the screen,
