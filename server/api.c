@@ -1321,7 +1321,9 @@ static json_t *run_rows(api *a, int64_t id, int contacts, http_res *res)
         }
         if (n < DB_MAX_LIMIT)
             return all;
-        from = cut == n ? nextafter(last, INFINITY) : last;
+        /* the JSON's t_s is the stored one rounded to 12 digits, maybe a hair above it:
+         * from a microsecond before (instants are seconds apart), or the instant is lost */
+        from = cut == n ? nextafter(last, INFINITY) : last - 1e-6;
     }
     reply_error(res, 503, "ENOMEM", "", "out of memory");
     return NULL;

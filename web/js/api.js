@@ -73,7 +73,7 @@ export async function getAllTelemetry(base, max = 200000, onPage = null) {
     while (cut > 0 && page[cut - 1].t_s === last) cut--;
     if (cut === 0) { from = last + 1e-6; continue; }
     out.length -= page.length - cut;
-    from = last;
+    from = last - 1e-6; // the JSON's t_s is rounded (12 digits), maybe a hair above the stored one
   }
   return out;
 }

@@ -10,6 +10,7 @@ import { enterPlan } from './plan.js';
 import { enterRun } from './run.js';
 import { enterRuns, enterRelays, enterRelay } from './relays.js';
 import { enterIdentify } from './identify.js';
+import { getUnits, setUnits } from './units.js';
 
 const ROUTES = [
   [/^#\/missions\/?$/, enterList, []],
@@ -140,6 +141,9 @@ async function main() {
     if (keys) keys(e);
   });
   $('#map-settings').addEventListener('click', () => { $('#settings').hidden = !$('#settings').hidden; });
+  // metric or nautical readouts (units.js); the screens listen for shoal-units
+  $('#units').value = getUnits();
+  $('#units').addEventListener('change', (e) => setUnits(e.target.value));
   $('#load-coast').addEventListener('click', async () => {
     const f = await readFile('.geojson,.json');
     if (!f) return;

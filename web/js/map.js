@@ -5,6 +5,7 @@
 // their own (kept in this browser), and a coastline or chart GeoJSON loaded from a file.
 /* global L */
 import { withToken } from './api.js';
+import { fmtLen, fmtArea } from './units.js';
 
 export const COLOURS = ['#1f77b4', '#d62728', '#2ca02c', '#9467bd', '#ff7f0e', '#17becf', '#8c564b', '#e377c2',
   '#7f7f7f', '#bcbd22', '#393b79', '#ad494a', '#637939', '#7b4173', '#e7ba52', '#3182bd'];
@@ -226,7 +227,6 @@ function measureTool() {
       a.innerHTML = '<svg width="18" height="18" viewBox="0 0 18 18" style="vertical-align:middle"><path d="M2 12 L12 2 L16 6 L6 16 Z" fill="none" stroke="#333" stroke-width="1.4"/><path d="M5 9 l2 2 M7 7 l1.5 1.5 M9 5 l2 2 M11 3 l1.5 1.5" stroke="#333" stroke-width="1.2"/></svg>';
       const layer = L.layerGroup();
       let pts = [], on = false;
-      const fmtLen = (m) => (m >= 1000 ? `${(m / 1000).toFixed(2)} km` : `${m.toFixed(0)} m`);
       const redraw = () => {
         layer.clearLayers();
         if (!pts.length) return;
@@ -292,7 +292,8 @@ export function polygonAreaM2(rings) {
   };
   return (rings || []).reduce((a, c, k) => a + (k ? -1 : 1) * ring(c), 0);
 }
-export const fmtArea = (m2) => `${(m2 / 1e6).toFixed(m2 >= 1e6 ? 2 : 3)} km²`;
+// areas in the operator's units (units.js), re-exported for the screens that draw them
+export { fmtArea };
 // A name and an area on the map, at the shape's middle.
 export const areaLabelIcon = (html) => L.divIcon({ className: 'area-label', html, iconSize: null, iconAnchor: [0, 0] });
 export function areaLabel(layer, html) {

@@ -15,6 +15,8 @@ import { Plots } from './plots.js';
 import { EventLog } from './eventlog.js';
 import { drawMission, drawLegs } from './plan.js';
 import { vehicleColour } from './map.js';
+import { exportBar, drawGaps, gapsText, Timeline, progressRows, Alarms } from './runtools.js';
+import { fmtDepth, fmtSpeed } from './units.js';
 
 const EVENT_CAP = 5000;
 
@@ -66,7 +68,9 @@ export async function enterRun(ctx, params) {
   const legs = L.layerGroup().addTo(map);
   drawLegs(plan, { faint: true, renderer: L.canvas({ padding: 0.1 }) }).forEach((g) => g.addTo(legs));
   // the run's layers, each on or off (kept in the browser)
-  const runLayers = { 'Planned legs': legs, Trails: scene.trailLayer, Swaths: scene.swathLayer, 'Links and estimates': scene.linkLayer, Contacts: scene.contactLayer };
+  // the gaps the swaths missed, once the run has ended (loadGaps)
+  const gapLayer = L.layerGroup().addTo(map);
+  const runLayers = { 'Planned legs': legs, Trails: scene.trailLayer, Swaths: scene.swathLayer, 'Links and estimates': scene.linkLayer, Contacts: scene.contactLayer, Gaps: gapLayer };
   const offLayers = new Set(JSON.parse(localStorage.getItem('shoal.runLayersOff') || '[]'));
   for (const [name, l] of Object.entries(runLayers)) if (offLayers.has(name)) map.removeLayer(l);
   const layerCtl = L.control.layers(null, runLayers, { collapsed: false, position: 'topright' }).addTo(map);
@@ -82,8 +86,9 @@ export async function enterRun(ctx, params) {
   fill(panel,
     h('h2', {}, `Run ${id} `, h('span', { class: 'badge', id: 'run-state' }, run.state), h('span', { class: 'badge', id: 'run-mode' }, st.live ? 'live' : 'replay')),
     h('p', { class: 'muted' }, h('a', { href: `#/plans/${run.plan_id}` }, `plan ${run.plan_id}`), ` · `, h('a', { href: `#/missions/${run.mission_id}` }, mission.name), ` · seed ${run.seed}`, run.faults ? ` · faults ${run.faults}` : ''),
-    h('div', { id: 'keepout-alarm', class: 'error-box alarm', hidden: true }),
+    h('div', { id: 'alarms', class: 'alarms' }),
     h('div', { class: 'clock' }, h('span', { id: 'sim-time' }, '0:00:00'), h('span', { class: 'muted' }, ' simulated · '), h('span', { id: 'frames' }, '0'), h('span', { class: 'muted' }, ' frames · coverage '), h('span', { id: 'coverage' }, '–')),
+    h('div', { id: 'timeline', class: 'timeline' }),
     h('div', { id: 'transport', class: 'toolbar' }),
     h('div', { id: 'group-commands', class: 'toolbar' }),
     h('h4', {}, 'Vehicles'),
@@ -91,9 +96,15 @@ export async function enterRun(ctx, params) {
       plan.vehicles.map((v) => h('tr', { dataset: { vehicle: v.id + 1 }, onclick: () => scene.select(v.id + 1) }, h('td', {}, h('span', { class: 'swatch', style: { background: vehicleColour(v.id) } }), ` ${v.id + 1}`),
         h('td', { class: 'mode' }, '–'), h('td', { class: 'num depth' }, '–'), h('td', { class: 'num speed' }, '–'), h('td', { class: 'num battery' }, '–'), h('td', { class: 'link' }, '–'), h('td', { class: 'threat' }, '–')))),
     h('div', { id: 'vehicle-panel' }),
+    h('h4', {}, 'Progress ', h('span', { class: 'muted' }, 'of each vehicle\'s plan')),
+    h('table', { class: 'list', id: 'progress-table' }),
     h('h4', {}, 'Contacts ', h('span', { class: 'muted', id: 'contact-count' }, '')),
     h('table', { class: 'list', id: 'contact-table' }),
     h('div', { id: 'run-summary' }),
+    h('h4', {}, 'Gaps ', h('a', { href: '#', class: 'muted', id: 'gaps-text', title: 'Show them on the map', onclick: (e) => { e.preventDefault(); const b = gapLayer.getLayers()[0]?.getBounds(); if (b && b.isValid()) { mapTouched = true; map.fitBounds(b.pad(0.15), { animate: false }); } } }, 'when the run has ended')),
+    h('div', { class: 'toolbar write' }, h('button', { id: 'replan-gaps', disabled: true, title: 'A new mission whose areas are the gaps, the rest as this one; planned, then its plan opens', onclick: () => replanGaps() }, 'Replan the gaps')),
+    h('h4', {}, 'Export'),
+    exportBar(id),
     h('p', { class: 'help' }, 'Keys: space play/pause · f follow the chosen vehicle · 1–9 choose a vehicle · Esc stop following'));
 
   // -- event log --
@@ -131,19 +142,39 @@ export async function enterRun(ctx, params) {
     log.count(e);
     if (e.kind === 'recovered') { recoveredT.set(e.vehicle, e.t_s); if (st.live) showVehicleRows(st.lastFrame); }
     if (!st.live) return;
-    if (e.kind === 'keepout' || e.kind === 'keepout_exit') keepoutAlarm(e);
+    alarms.feed(e, render);
     if (e.kind === 'detection' || e.kind === 'documented') { scene.contact(e); addContact(e); }
     if (render) log.append([e]);
   }
 
-  // a vehicle inside a keep-out is an alarm until it is out again (the events carry the
-  // hysteresis); live only: a replay's log has them
-  const inside = new Map();
-  function keepoutAlarm(e) {
-    if (e.kind === 'keepout') inside.set(e.vehicle, e); else inside.delete(e.vehicle);
-    const box = $('#keepout-alarm', panel);
-    box.hidden = inside.size === 0;
-    fill(box, h('strong', {}, 'Keep-out'), h('ul', {}, [...inside.values()].map((x) => h('li', {}, `${fmtDuration(x.t_s)}: ${x.text}`))));
+  // critical threat, comms loss, battery reserve and keep-out entry: raised once per
+  // state change (the events carry the hysteresis), with a tone live; a replay raises
+  // them as the player passes them, silently
+  const alarms = new Alarms($('#alarms', panel));
+  ctx.run.alarms = alarms;
+  // the run's time against the planned duration; a replay's goes where it is clicked
+  const timeline = new Timeline($('#timeline', panel), plan.summary?.duration_s || 0, st.live ? null : (t) => { player.moved = true; seek(Math.max(0, Math.min(t, player.duration))); });
+  timeline.set(0, 0, undefined);
+
+  // -- gaps: what the swaths missed, once the run has ended, and their replan --
+  let gaps = null;
+  async function loadGaps() {
+    if (gaps || left) return;
+    try { gaps = await get(`/api/runs/${id}/gaps`); } catch (e) { $('#gaps-text', panel).textContent = e.status === 409 ? 'not known for this run' : e.message; return; }
+    if (left) return;
+    drawGaps(gapLayer, gaps);
+    $('#gaps-text', panel).textContent = gapsText(gaps);
+    $('#replan-gaps', panel).disabled = !gaps.features.length;
+    panel.dataset.gaps = String(gaps.features.length);
+  }
+  async function replanGaps() {
+    const b = $('#replan-gaps', panel);
+    b.disabled = true;
+    try {
+      const r = await post(`/api/runs/${id}/replan`, {});
+      notice(`Mission ${r.mission_id} made of the gaps and planned: plan ${r.plan_id}`);
+      location.hash = `#/plans/${r.plan_id}`;
+    } catch (e) { b.disabled = false; notice(`${e.field ? `${e.field}: ` : ''}${e.message}`, 'error'); }
   }
 
   // -- frames --
@@ -159,11 +190,16 @@ export async function enterRun(ctx, params) {
     if (!fittedVehicles || (player.loading && !player.moved)) fitVehicles(fr.vehicles);
     $('#sim-time', panel).textContent = fmtDuration(fr.t_s);
     $('#frames', panel).textContent = st.frames;
-    if (fr.coverage_fraction !== undefined) $('#coverage', panel).textContent = `${fmt(100 * fr.coverage_fraction, 1)} %`;
+    const cov = coverageOf(fr);
+    if (cov !== undefined) $('#coverage', panel).textContent = `${fmt(100 * cov, 1)} %`;
+    timeline.set(fr.t_s, st.live ? fr.t_s : player.duration, cov);
     showVehicleRows(fr);
+    progressRows($('#progress-table', panel), plan, fr, fr.t_s, outOfWater);
     if (st.follow && st.sel) { const p = scene.position(st.sel); if (p) map.panTo(p, { animate: false }); }
     if (st.sel) updateVehiclePanel();
   }
+  // the group's coverage at a frame: the live frame's, or (stored rows) each vehicle's copy
+  const coverageOf = (fr) => fr.coverage_fraction ?? fr.vehicles?.[0]?.coverage_fraction;
   // the run is over and this is its last frame (live, or the replay at its end)
   const atEnd = () => !['queued', 'running', 'paused'].includes(st.state) && (st.live || player.idx >= player.frames.length);
   // a vehicle out of the water (recovered, or on deck before launch) has no depth, speed,
@@ -186,8 +222,8 @@ export async function enterRun(ctx, params) {
       const dry = outOfWater(v);
       row.classList.toggle('dry', dry);
       row.querySelector('.mode').textContent = vehicleMode(v);
-      row.querySelector('.depth').textContent = dry ? '–' : `${fmt(v.depth_m, 1)} m`;
-      row.querySelector('.speed').textContent = dry ? '–' : `${fmt(v.u_mps, 2)}`;
+      row.querySelector('.depth').textContent = dry ? '–' : fmtDepth(v.depth_m, 1);
+      row.querySelector('.speed').textContent = dry ? '–' : fmtSpeed(v.u_mps, 2);
       row.querySelector('.battery').textContent = `${fmt(v.battery_wh, 0)} Wh`;
       const age = dry ? undefined : v.id === 1 ? v.post?.age_s : v.leader_age_s;
       const link = row.querySelector('.link');
@@ -238,6 +274,7 @@ export async function enterRun(ctx, params) {
     $$('#vehicle-panel button.cmd', panel).forEach((x) => { x.disabled = !can || (x.dataset.flying === '1' && outOfWater(st.lastFrame?.vehicles.find((v) => v.id === st.sel) || {})); });
     showVehicleRows(st.lastFrame);
     if (st.summary) showSummary(st.summary);
+    if (!['queued', 'running', 'paused'].includes(s)) loadGaps();
   }
 
   // -- transport: live controls or the replay player --
@@ -309,9 +346,11 @@ export async function enterRun(ctx, params) {
     while (player.ev < st.events.length && st.events[player.ev].t_s <= t) {
       const e = st.events[player.ev++];
       if (e.kind === 'detection' || e.kind === 'documented') { scene.contact(e); addContact(e, false); found = true; }
+      alarms.feed(e, false, false);
       rows.push(e);
     }
     if (found) renderContacts();
+    if (rows.length) alarms.render();
     // while a replay loads, the log waits for the end (its layout costs more than a part)
     if (player.loading) { /* renderEvents() when it is in */ } else if (rows.length > 40) renderEvents(); // many at once: the list anew
     else if (rows.length) log.append(rows);
@@ -319,6 +358,7 @@ export async function enterRun(ctx, params) {
     const sc = $('#scrubber', panel);
     if (sc) sc.value = st.t;
     $('#sim-time', panel).textContent = fmtDuration(st.t);
+    timeline.set(st.t, player.duration, st.lastFrame ? coverageOf(st.lastFrame) : undefined);
   }
   // the first index in list (sorted by t_s) past t
   const after = (list, t) => { let lo = 0, hi = list.length; while (lo < hi) { const m = (lo + hi) >> 1; if (list[m].t_s <= t) lo = m + 1; else hi = m; } return lo; };
@@ -331,10 +371,13 @@ export async function enterRun(ctx, params) {
       scene.load(upto); plots.load(upto);
       player.idx = to; st.frames = Math.max(0, to - 1);
       player.ev = after(st.events, t);
+      alarms.reset();
       for (let k = 0; k < player.ev; k++) {
         const e = st.events[k];
         if (e.kind === 'detection' || e.kind === 'documented') { scene.contact(e); addContact(e, false); }
+        alarms.feed(e, false, false);
       }
+      alarms.render();
       renderContacts();
       renderEvents();
       if (to) showFrame(player.frames[to - 1], false, true, false);
@@ -381,12 +424,13 @@ export async function enterRun(ctx, params) {
     const f = st.lastFrame.vehicles.find((x) => x.id === st.sel);
     if (!f) return;
     const sp = (x, d, u) => (x === null || x === undefined ? '–' : `${fmt(x, d)} ${u}`);
+    const spU = (x, fn, d) => (x === undefined ? '' : x === null ? '–' : fn(x, d)); // in the operator's units
     // out of the water: what was flown and what is left, not the last depth or link ages
     const rows = outOfWater(f) ? [['Mode', vehicleMode(f), ''], ['Position', fmtLatLon(f.lat, f.lon), ''], ['Battery', `${fmt(f.battery_wh, 0)} Wh`, `${fmt(f.energy_wh, 0)} Wh used`], ['Plan progress τ', fmtDuration(f.tau_s), '']] : [
       ['Mode', vehicleMode(f), ''], ['Heading', `${fmt(f.heading_deg, 1)}°`, f.heading_sp_deg !== undefined ? sp(f.heading_sp_deg, 1, '°') : ''],
-      ['Depth', `${fmt(f.depth_m, 2)} m`, f.depth_sp_m !== undefined ? sp(f.depth_sp_m, 2, 'm') : ''],
-      ['Speed', `${fmt(f.u_mps, 2)} m/s`, f.speed_sp_mps !== undefined ? sp(f.speed_sp_mps, 2, 'm/s') : ''],
-      ['Altitude', `${fmt(f.altitude_m, 1)} m`, `${fmt(mission.requirements.altitude_m, 1)} m`],
+      ['Depth', fmtDepth(f.depth_m, 2), spU(f.depth_sp_m, fmtDepth, 2)],
+      ['Speed', fmtSpeed(f.u_mps, 2), spU(f.speed_sp_mps, fmtSpeed, 2)],
+      ['Altitude', fmtDepth(f.altitude_m, 1), fmtDepth(mission.requirements.altitude_m, 1)],
       ['Pitch / roll', `${fmt(f.pitch_deg, 1)}° / ${fmt(f.roll_deg, 1)}°`, ''], ['Propeller', `${fmt(f.rpm, 0)} rpm`, ''],
       ['Rudder / stern', `${fmt(f.rudder_deg, 1)}° / ${fmt(f.stern_deg, 1)}°`, ''], ['Battery', `${fmt(f.battery_wh, 0)} Wh`, `${fmt(f.energy_wh, 0)} Wh used`],
       ['Threat', `${f.threat} (${fmt(f.threat_value, 2)})`, ''], ['Leader heard', f.leader_age_s < 0 ? 'never' : `${fmt(f.leader_age_s, 0)} s ago`, f.comm_ok ? 'link ok' : 'on its own clock'],
@@ -470,6 +514,9 @@ export async function enterRun(ctx, params) {
     if (st.redrawWaypoints) st.redrawWaypoints();
   };
   map.on('click', onMapClick);
+  // the operator's units changed (units.js): the readouts again
+  const onUnits = () => { showVehicleRows(st.lastFrame); if (st.sel) updateVehiclePanel(); };
+  window.addEventListener('shoal-units', onUnits);
 
   // -- keys --
   ctx.setKeys((e) => {
@@ -572,7 +619,8 @@ export async function enterRun(ctx, params) {
     map.getContainer().classList.remove('picking');
     // the toggles first: the layers going with the screen are not the operator's choice
     map.off('overlayadd overlayremove', onOverlay); layerCtl.remove();
-    plots.destroy(); scene.destroy(); base.remove(); wpLayer.remove(); legs.remove();
+    plots.destroy(); scene.destroy(); base.remove(); wpLayer.remove(); legs.remove(); gapLayer.remove();
+    window.removeEventListener('shoal-units', onUnits);
     bottom.hidden = true; bottom.replaceChildren();
     ctx.setKeys(null);
   };

@@ -43,7 +43,9 @@ async function fetchWindow(url, token, from, to) {
     const last = page[page.length - 1].t_s;
     let cut = page.length;
     while (cut > 0 && page[cut - 1].t_s === last) cut--;
-    if (cut > 0) { rows.push(...page.slice(0, cut)); from = last; } else { rows.push(...page); from = last + 1e-6; }
+    // from a microsecond before it: the JSON's t_s is the stored one rounded (12
+    // digits), maybe a hair above it, and t_s >= that would skip the instant
+    if (cut > 0) { rows.push(...page.slice(0, cut)); from = last - 1e-6; } else { rows.push(...page); from = last + 1e-6; }
   }
 }
 
