@@ -9,6 +9,7 @@
 import { api, get, post, ApiError } from './api.js';
 import { h, fill, $, field, showFieldErrors, notice, download, readFile, getPath, setPath } from './ui.js';
 import { polygonAreaM2, fmtArea, areaLabel, areaLabelIcon, fmtDDM, parseCoord } from './map.js';
+import { circleRing, offsetRings } from './shapes.js';
 
 const escapeHtml = (t) => String(t ?? '').replace(/[<>&"]/g, (c) => ({ '<': '&lt;', '>': '&gt;', '&': '&amp;', '"': '&quot;' }[c]));
 // an area's label on the map: its name and its surface
@@ -268,7 +269,13 @@ export async function enterEditor(ctx, params) {
     renderPanel();
   }
   const onCreate = (e) => {
-    const g = e.layer.toGeoJSON().geometry;
+    let g = e.layer.toGeoJSON().geometry;
+    // Geoman's circle is a centre and a radius: the mission takes a polygon of the
+    // stated number of vertices (shapes.js)
+    if (e.shape === 'Circle') {
+      const c = e.layer.getLatLng(), n = circleVertices();
+      try { g = { type: 'Polygon', coordinates: [circleRing(c.lat, c.lng, e.layer.getRadius(), n)] }; } catch (err) { e.layer.remove(); notice(err.message, 'error'); return; }
+    }
     e.layer.remove();
     if (g.type !== 'Polygon') return;
     const d = doc();
@@ -281,7 +288,7 @@ export async function enterEditor(ctx, params) {
       st.sel = { kind: 'area', index: d.areas.features.length - 1 };
     } else {
       d.exclusions = d.exclusions || { type: 'FeatureCollection', features: [] };
-      d.exclusions.features.push({ type: 'Feature', properties: { name: `exclusion-${d.exclusions.features.length + 1}`, reason: '' }, geometry: { type: 'Polygon', coordinates: cleanRings(g) } });
+      d.exclusions.features.push({ type: 'Feature', properties: { name: `exclusion-${d.exclusions.features.length + 1}` }, geometry: { type: 'Polygon', coordinates: cleanRings(g) } });
       st.sel = { kind: 'exclusion', index: d.exclusions.features.length - 1 };
     }
     st.tab = 'areas';
@@ -312,6 +319,9 @@ export async function enterEditor(ctx, params) {
     doc().launch = { lat: round7(e.latlng.lat), lon: round7(e.latlng.lng) };
     markDirty(); drawShapes(false); renderPanel();
   };
+  // the operator's units changed (units.js): the areas' labels again
+  const onUnits = () => drawShapes(false);
+  window.addEventListener('shoal-units', onUnits);
   map.on('pm:create', onCreate);
   map.on('pm:cut', onCut);
   map.on('click', onMapClick);
@@ -319,6 +329,7 @@ export async function enterEditor(ctx, params) {
   // snapping to the mission's own shapes only (the graticule and the coastline are not
   // Geoman's: map.js), and only while the operator wants it
   const snapOn = () => localStorage.getItem('shoal.snap') !== 'off';
+  const circleVertices = () => { const n = Number(localStorage.getItem('shoal.circleVertices')); return n >= 3 && n <= 720 ? n : 32; };
   map.pm.setGlobalOptions({ layerGroup: layers, snappable: snapOn(), snapDistance: 15, allowSelfIntersection: false });
 
   function select(kind, index) {
@@ -426,13 +437,41 @@ export async function enterEditor(ctx, params) {
   }
   function drawButtons() {
     const set = (k) => { st.drawKind = k; map.pm.enableDraw('Polygon'); notice(`Click the map to place the ${k === 'area' ? 'search area' : 'exclusion zone'}'s corners; click the first one to close it`); };
-    return h('div', { class: 'toolbar' },
+    const kindNow = () => ($('#draw-as', panel)?.value === 'exclusion' ? 'exclusion' : 'area');
+    const shape = (tool) => {
+      st.drawKind = kindNow();
+      map.pm.enableDraw(tool);
+      notice(tool === 'Circle' ? `Click the centre, then the edge: ${st.drawKind === 'area' ? 'a search area' : 'an exclusion zone'} of ${circleVertices()} vertices` : 'Click one corner, then the opposite one');
+    };
+    return [h('div', { class: 'toolbar' },
       h('button', { id: 'draw-area', onclick: () => set('area') }, '+ Search area'),
-      h('button', { id: 'draw-exclusion', onclick: () => set('exclusion') }, '+ Exclusion zone'),
+      h('button', { id: 'draw-exclusion', onclick: () => set('exclusion') }, '+ Exclusion zone')),
+    h('div', { class: 'toolbar', id: 'shape-tools' },
+      h('button', { id: 'draw-rectangle', title: 'Two opposite corners (edges along the meridians and parallels)', onclick: () => shape('Rectangle') }, '▭ Rectangle'),
+      h('button', { id: 'draw-circle', title: 'A centre and a radius, as a polygon of the vertices given', onclick: () => shape('Circle') }, '◯ Circle'),
+      h('label', { class: 'check', title: 'A circle\'s vertices (kept in this browser)' }, 'of ', h('input', { id: 'circle-vertices', type: 'number', min: 3, max: 720, step: 1, value: circleVertices(), class: 'narrow', onchange: (e) => { const n = Math.round(Number(e.target.value)); if (n >= 3 && n <= 720) localStorage.setItem('shoal.circleVertices', String(n)); else { e.target.value = circleVertices(); notice('A circle takes 3 to 720 vertices', 'error'); } } }), ' vertices'),
+      h('label', { class: 'check' }, 'as ', h('select', { id: 'draw-as' }, h('option', { value: 'area' }, 'search area'), h('option', { value: 'exclusion' }, 'exclusion zone')))),
+    h('div', { class: 'toolbar' },
       h('button', { title: 'Cut a hole (an island or shoal) out of a shape', onclick: () => { map.pm.enableGlobalCutMode(); notice('Draw the hole over the shape'); } }, 'Cut a hole'),
       h('button', { title: 'Drag vertices; click a midpoint to add one, right-click a vertex to remove it', onclick: () => { map.pm.toggleGlobalEditMode(); } }, 'Edit vertices'),
       h('label', { class: 'check', title: 'While drawing or dragging, a vertex within 15 px of another shape\'s vertex or edge jumps onto it' },
-        h('input', { type: 'checkbox', id: 'snap', checked: snapOn(), onchange: (e) => { localStorage.setItem('shoal.snap', e.target.checked ? 'on' : 'off'); map.pm.setGlobalOptions({ snappable: e.target.checked }); } }), ' Snap to shapes'));
+        h('input', { type: 'checkbox', id: 'snap', checked: snapOn(), onchange: (e) => { localStorage.setItem('shoal.snap', e.target.checked ? 'on' : 'off'); map.pm.setGlobalOptions({ snappable: e.target.checked }); } }), ' Snap to shapes'))];
+  }
+  // Grow or shrink the chosen shape by a distance (shapes.js): the shell out, its holes in
+  function offsetForm(key, i) {
+    const apply = () => {
+      const d = Number($('#offset-m', panel).value);
+      const f = doc()[key].features[i];
+      try {
+        const r = offsetRings(f.geometry.coordinates, d);
+        f.geometry = { type: 'Polygon', coordinates: r.rings };
+        if (r.dropped) notice(`${r.dropped} hole${r.dropped > 1 ? 's' : ''} closed up and went`, 'warn');
+        markDirty(); drawShapes(false); renderPanel();
+      } catch (err) { notice(err.message, 'error'); }
+    };
+    return h('div', { class: 'toolbar', id: 'offset-form' }, h('span', { class: 'muted' }, 'Offset'),
+      h('input', { id: 'offset-m', type: 'number', step: 'any', value: 50, class: 'narrow', title: 'metres: more than 0 grows the shape, less than 0 shrinks it' }), ' m ',
+      h('button', { id: 'offset-apply', onclick: apply }, 'Grow / shrink'));
   }
   function areaList() {
     const d = doc();
@@ -460,6 +499,7 @@ export async function enterEditor(ctx, params) {
         F({ path: 'name', label: 'Name', type: 'text' }, base),
         F({ path: 'priority', label: 'Priority', type: 'int', min: 1, max: 100, help: '1 is searched first; the lowest priority goes first when time or energy run short' }, base),
         vertexTable('areas', i),
+        offsetForm('areas', i),
         hydrologyForm(`${base}.hydrology`, 'Hydrology of this area'),
         h('button', { class: 'danger', onclick: () => { d.areas.features.splice(i, 1); st.sel = null; markDirty(); drawShapes(false); renderPanel(); } }, 'Delete this area')));
     } else if (st.sel?.kind === 'exclusion' && d.exclusions.features[st.sel.index]) {
@@ -467,6 +507,7 @@ export async function enterEditor(ctx, params) {
       if (!d.exclusions.features[i].properties) d.exclusions.features[i].properties = {};
       out.push(h('div', { class: 'card' }, h('h4', {}, 'Selected exclusion zone'),
         F({ path: 'name', label: 'Name', type: 'text', optional: true }, base), F({ path: 'reason', label: 'Reason', type: 'text', optional: true }, base),
+        offsetForm('exclusions', i),
         h('button', { class: 'danger', onclick: () => { d.exclusions.features.splice(i, 1); st.sel = null; markDirty(); drawShapes(false); renderPanel(); } }, 'Delete this zone')));
     }
     return out;
@@ -656,7 +697,7 @@ export async function enterEditor(ctx, params) {
         const geom = { type: 'Polygon', coordinates: rings.map((r) => r.map(([x, y]) => [round7(x), round7(y)])) };
         if (/exclu/i.test(`${p.role || ''} ${p.kind || ''} ${p.type || ''}`)) {
           d.exclusions = d.exclusions || { type: 'FeatureCollection', features: [] };
-          d.exclusions.features.push({ type: 'Feature', properties: { name: String(p.name || `exclusion-${d.exclusions.features.length + 1}`), reason: String(p.reason || p.description || '') }, geometry: geom });
+          d.exclusions.features.push({ type: 'Feature', properties: { name: String(p.name || `exclusion-${d.exclusions.features.length + 1}`), ...(p.reason || p.description ? { reason: String(p.reason || p.description) } : {}) }, geometry: geom });
           ne++;
         } else {
           const name = String(p.name || `area-${d.areas.features.length + 1}`);
@@ -698,6 +739,7 @@ ${feats.map(pm).join('\n')}</Document></kml>`;
     if (map.pm.globalCutModeEnabled && map.pm.globalCutModeEnabled()) map.pm.disableGlobalCutMode();
     window.removeEventListener('beforeunload', beforeUnload);
     document.removeEventListener('keydown', onUndoKey);
+    window.removeEventListener('shoal-units', onUnits);
     delete ctx.editor;
     layers.remove(); labels.remove();
   };
