@@ -1163,6 +1163,110 @@ static shl_code read_json(db *d, int q_exists, const char *field, int q_count, i
     return rc;
 }
 
+/* ---- telemetry pages written from the stored texts ---------------------------------- */
+
+typedef struct rawbuf {
+    char *s;
+    size_t n, cap;
+} rawbuf;
+
+static int raw_put(rawbuf *b, const char *t, size_t n)
+{
+    if (b->n + n + 1 > b->cap) {
+        size_t cap = b->cap ? b->cap : 1 << 16;
+        while (cap < b->n + n + 1)
+            cap *= 2;
+        char *g = realloc(b->s, cap);
+        if (!g)
+            return -1;
+        b->s = g;
+        b->cap = cap;
+    }
+    memcpy(b->s + b->n, t, n);
+    b->n += n;
+    b->s[b->n] = '\0';
+    return 0;
+}
+
+/* Column i as JSON text the way rows_to_json's jansson writes it (JSON_OUT: reals to 12
+ * digits, with ".0" when they read as integers), the JSON columns as they are stored. */
+static int raw_col(rawbuf *b, sqlite3_stmt *st, int i)
+{
+    char num[40];
+    int n;
+    switch (sqlite3_column_type(st, i)) {
+    case SQLITE_INTEGER:
+        n = snprintf(num, sizeof num, "%lld", (long long)sqlite3_column_int64(st, i));
+        return raw_put(b, num, (size_t)n);
+    case SQLITE_FLOAT:
+        n = snprintf(num, sizeof num, "%.12g", sqlite3_column_double(st, i));
+        if (n > 0 && !strpbrk(num, ".eEn"))
+            n += snprintf(num + n, sizeof num - (size_t)n, ".0");
+        return raw_put(b, num, (size_t)n);
+    case SQLITE_NULL: return raw_put(b, "null", 4);
+    default: {
+        const char *t = (const char *)sqlite3_column_text(st, i);
+        if (in_list(sqlite3_column_name(st, i), JSON_COLUMNS, sizeof JSON_COLUMNS / sizeof *JSON_COLUMNS))
+            /* checked as JSON when it was stored (db_batch_telemetry) */
+            return t ? raw_put(b, t, strlen(t)) : raw_put(b, "null", 4);
+        json_t *j = json_string(t ? t : "");
+        char *q = j ? json_dumps(j, JSON_ENCODE_ANY) : NULL;
+        json_decref(j);
+        int r = q ? raw_put(b, q, strlen(q)) : -1;
+        free(q);
+        return r;
+    }
+    }
+}
+
+/* As read_json for telemetry, but the page is written straight from the stored texts:
+ * a row's body goes out as it is instead of being parsed and dumped again. A page of
+ * 1,000 six-vehicle rows is ~700 KB, and the round trip through jansson was most of its
+ * time (a long replay fetches forty of them). The same JSON as read_json makes, but for
+ * the numbers inside a body, which keep the digits they were stored with. */
+static shl_code read_rows_raw(db *d, int q_exists, const char *field, int q_rows, char **json, shl_err *e,
+                              const char *fmt, ...)
+{
+    *json = NULL;
+    conn *c = reader_get(d);
+    sqlite3_stmt *st;
+    int found = 1;
+    rawbuf b = {0};
+    va_list ap;
+    va_start(ap, fmt);
+    shl_code rc = exec_q(c, Q_RBEGIN, NULL, e, NULL);
+    if (rc == SHL_OK && q_exists >= 0 && (rc = lookup_va(c, q_exists, NULL, &found, e, fmt, ap)) == SHL_OK && !found)
+        rc = key_not_found(e, field, fmt, ap);
+    if (rc == SHL_OK && (rc = bind_va(c, q_rows, &st, e, fmt, ap)) == SHL_OK) {
+        int sr, nc = sqlite3_column_count(st), oom = raw_put(&b, "[", 1), rows = 0;
+        while (!oom && (sr = sqlite3_step(st)) == SQLITE_ROW) {
+            oom |= rows ? raw_put(&b, ",{", 2) : raw_put(&b, "{", 1);
+            rows++;
+            for (int i = 0; i < nc && !oom; i++) {
+                const char *k = sqlite3_column_name(st, i);
+                char key[48];
+                int kn = snprintf(key, sizeof key, "%s\"%s\":", i ? "," : "", k);
+                oom |= raw_put(&b, key, (size_t)kn) || raw_col(&b, st, i);
+            }
+            oom |= raw_put(&b, "}", 1);
+        }
+        if (oom)
+            rc = shl_fail(e, SHL_ENOMEM, "db", "out of memory");
+        else if (sr != SQLITE_DONE)
+            rc = sql_fail(c, sr, e);
+        finish(st);
+        if (rc == SHL_OK && raw_put(&b, "]", 1))
+            rc = shl_fail(e, SHL_ENOMEM, "db", "out of memory");
+    }
+    va_end(ap);
+    reader_put(d, c);
+    if (rc == SHL_OK)
+        *json = b.s;
+    else
+        free(b.s);
+    return rc;
+}
+
 /* The checks every JSON-returning call makes; offset ≥ 0. */
 static shl_code check_page(const db *d, int64_t offset, char **json, shl_err *e)
 {
@@ -1676,8 +1780,8 @@ shl_code db_telemetry_json(db *d, int64_t run_id, double from, double to, int ve
         return rc;
     if (vehicle < -1)
         return shl_fail(e, SHL_EINVAL, "vehicle", "vehicle must be ≥ 0, or -1 for all, got %d", vehicle);
-    return read_json(d, Q_RUN_EXISTS, "run_id", -1, NULL, vehicle < 0 ? Q_TELEMETRY_ALL : Q_TELEMETRY_VEHICLE, json, e,
-                     "iddnn", run_id, from, to, clamp_limit(limit), vehicle);
+    return read_rows_raw(d, Q_RUN_EXISTS, "run_id", vehicle < 0 ? Q_TELEMETRY_ALL : Q_TELEMETRY_VEHICLE, json, e, "iddnn",
+                         run_id, from, to, clamp_limit(limit), vehicle);
 }
 
 shl_code db_contacts_json(db *d, int64_t run_id, double from, double to, int limit, char **json, shl_err *e)
