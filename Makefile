@@ -138,7 +138,7 @@ install: all web
 	install -d $(INSTALL_DIR)/bin $(INSTALL_DIR)/web $(INSTALL_DIR)/migrations $(INSTALL_DIR)/engine/vehicles \
 	  $(INSTALL_DIR)/engine/fuzzy $(INSTALL_DIR)/examples/missions
 	install -m 755 $(BUILD)/shoald $(BUILD)/shoal deploy/shoal-backup.sh $(INSTALL_DIR)/bin/
-	cp -R web/index.html web/css web/js $(WEB_VENDOR) $(INSTALL_DIR)/web/
+	cp -R web/index.html web/report.html web/css web/js $(WEB_VENDOR) $(INSTALL_DIR)/web/
 	rm -f $(INSTALL_DIR)/web/vendor/.stamp
 	install -m 644 migrations/*.sql $(INSTALL_DIR)/migrations/
 	install -m 644 engine/vehicles/*.json $(INSTALL_DIR)/engine/vehicles/

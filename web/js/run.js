@@ -332,7 +332,8 @@ export async function enterRun(ctx, params) {
     const dt = Math.min(0.5, (now - player.wall) / 1000);
     player.wall = now;
     advanceTo(st.t + dt * player.speed);
-    if (player.idx >= player.frames.length) { player.playing = false; renderTransport(); return; }
+    // at the end of what is in: the end of the run, or (still loading) wait for more
+    if (player.idx >= player.frames.length && !player.loading) { player.playing = false; renderTransport(); return; }
     player.raf = requestAnimationFrame(tick);
   }
   // replay: frames and events up to t, from where the player stands
