@@ -30,7 +30,9 @@ async function storedRun(base, planId, seed, stopAtS) {
   for (;;) {
     const run = await api(base, 'GET', `/api/runs/${r.id}`);
     if (!['queued', 'running', 'paused'].includes(run.state)) return run;
-    if (stopAtS && (await api(base, 'GET', `/api/runs/${r.id}/telemetry?from=${stopAtS}&limit=1`)).length) await api(base, 'POST', `/api/runs/${r.id}/stop`);
+    // a second stop while the first one ends the run (its figures and gaps being
+    // stored) is a 409: the run is ending, as asked
+    if (stopAtS && (await api(base, 'GET', `/api/runs/${r.id}/telemetry?from=${stopAtS}&limit=1`)).length) await api(base, 'POST', `/api/runs/${r.id}/stop`).catch((e) => { if (!/: 409 /.test(e.message)) throw e; });
     await new Promise((res) => setTimeout(res, stopAtS ? 50 : 500));
   }
 }

@@ -618,6 +618,42 @@ static void check_telemetry(db *d, int64_t run)
     json_decref(page);
 }
 
+/* A run's gaps (migration 0003): none until stored, stored and read back as they were,
+ * a telemetry page written from the stored texts the same JSON as stored. */
+START_TEST(run_gaps_stored_and_read)
+{
+    fx f;
+    int64_t run = fx_with_run(&f);
+    shl_err e;
+    char *g = (char *)1;
+    ck_assert_int_eq(db_run_gaps(f.d, run, &g, &e), SHL_OK);
+    ck_assert_ptr_null(g);
+    const char *gaps = "{\"type\":\"FeatureCollection\",\"features\":[],\"sources\":{}}";
+    ck_assert_int_eq(db_run_set_gaps(f.d, run, gaps, &e), SHL_OK);
+    ck_assert_int_eq(db_run_gaps(f.d, run, &g, &e), SHL_OK);
+    ck_assert_str_eq(g, gaps);
+    free(g);
+    ck_assert_int_eq(db_run_set_gaps(f.d, run + 99, gaps, &e), SHL_ENOTFOUND);
+    ck_assert_str_eq(e.field, "id");
+    ck_assert_int_eq(db_run_set_gaps(f.d, run, "[1]", &e), SHL_EINVAL);
+    ck_assert_str_eq(e.field, "gaps");
+    ck_assert_int_eq(db_run_gaps(f.d, run + 99, &g, &e), SHL_ENOTFOUND);
+    /* telemetry: the body as stored, the row's numbers as jansson writes them */
+    ck_assert_int_eq(db_batch_telemetry(f.d, run, NULL, 10.0, 2, "{\"lat\":59.5000000,\"mode\":\"survey\"}", &e), SHL_OK);
+    ck_assert_int_eq(db_batch_telemetry(f.d, run, NULL, 10.25, 1, "{\"lat\":59.1}", &e), SHL_OK);
+    ck_assert_int_eq(db_flush(f.d, &e), SHL_OK);
+    char *json;
+    ck_assert_int_eq(db_telemetry_json(f.d, run, 0, INFINITY, -1, 10, &json, &e), SHL_OK);
+    ck_assert_str_eq(json, "[{\"t_s\":10.0,\"vehicle\":2,\"body\":{\"lat\":59.5000000,\"mode\":\"survey\"}},"
+                           "{\"t_s\":10.25,\"vehicle\":1,\"body\":{\"lat\":59.1}}]");
+    free(json);
+    ck_assert_int_eq(db_telemetry_json(f.d, run, 11, INFINITY, 1, 10, &json, &e), SHL_OK);
+    ck_assert_str_eq(json, "[]");
+    free(json);
+    fx_free(&f);
+}
+END_TEST
+
 START_TEST(batched_rows_all_present)
 {
     fx f;
@@ -1076,6 +1112,7 @@ Suite *suite_db(void)
     tcase_add_test(tc, delete_cascades_and_waits_for_runs);
     tcase_add_test(tc, plans_and_runs);
     tcase_add_test(tc, runs_left_running_are_interrupted);
+    tcase_add_test(tc, run_gaps_stored_and_read);
     tcase_add_test(tc, batched_rows_all_present);
     tcase_add_test(tc, batched_rows_flushed_in_background_and_at_close);
     tcase_add_test(tc, refused_rows_dropped_alone);

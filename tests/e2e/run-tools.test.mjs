@@ -242,6 +242,14 @@ test('alarms live: a comms loss raised once a vehicle with a tone, acknowledged,
   await openRun(live);
   await page.waitForFunction(() => document.querySelectorAll('#alarm-list li.alarm-comms').length >= 2, null, { timeout: 120000 });
   await api('POST', `/api/runs/${live}/pause`);
+  // while it flies its gaps are not known yet, and there is nothing to replan
+  const g409 = await api('GET', `/api/runs/${live}/gaps`);
+  assert.equal(g409.status, 409);
+  assert.match(g409.json.error.message, /its gaps are known when it ends/);
+  assert.equal((await api('POST', `/api/runs/${live}/replan`, {})).status, 409);
+  const bad = await api('GET', `/api/runs/${live}/export?layer=telemetry&format=kml`);
+  assert.equal(bad.status, 400);
+  assert.equal(bad.json.error.field, 'format');
   const s1 = await page.evaluate(() => ({ raised: window.shoal.run.alarms.raised, beeps: window.shoal.run.alarms.beeps, ringing: document.querySelector('#alarms').classList.contains('ringing'), unacked: document.querySelector('#alarms').dataset.unacked }));
   assert.equal(s1.raised, 2, 'one alarm a vehicle, once');
   assert.equal(s1.beeps, 2, 'each with its tone');

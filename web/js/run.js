@@ -343,15 +343,15 @@ export async function enterRun(ctx, params) {
       showFrame(player.frames[player.idx++], true, last);
     }
     const rows = [];
-    let found = false;
+    let found = false, alarmed = false;
     while (player.ev < st.events.length && st.events[player.ev].t_s <= t) {
       const e = st.events[player.ev++];
       if (e.kind === 'detection' || e.kind === 'documented') { scene.contact(e); addContact(e, false); found = true; }
-      alarms.feed(e, false, false);
+      alarmed = alarms.feed(e, false, false) || alarmed;
       rows.push(e);
     }
     if (found) renderContacts();
-    if (rows.length) alarms.render();
+    if (alarmed) alarms.render();
     // while a replay loads, the log waits for the end (its layout costs more than a part)
     if (player.loading) { /* renderEvents() when it is in */ } else if (rows.length > 40) renderEvents(); // many at once: the list anew
     else if (rows.length) log.append(rows);

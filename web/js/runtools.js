@@ -148,14 +148,15 @@ export class Alarms {
     this.render();
   }
   reset() { this.list = []; this.render(); }
-  // one event; sound: whether a new alarm sounds (live, not a replay)
+  // one event; sound: whether a new alarm sounds (live, not a replay); true when the
+  // alarms changed (render false: the caller renders once after many)
   feed(e, sound = false, render = true) {
     const a = alarmOf(e);
-    if (!a) return;
+    if (!a) return false;
     const [type, what] = a, key = `${type}:${e.vehicle}`;
     const on = this.list.find((x) => x.key === key && x.active);
     if (what === 'raise') {
-      if (on) return; // still raised: a state it is already in
+      if (on) return false; // still raised: a state it is already in
       this.list.push({ key, type, vehicle: e.vehicle, t: e.t_s, text: e.text || KINDS[type], active: true, acked: false });
       this.raised++;
       if (sound) this.beep(type);
@@ -163,8 +164,9 @@ export class Alarms {
       on.active = false; on.cleared_t = e.t_s;
       // cleared and seen: gone; cleared before anyone saw it: stays until acknowledged
       if (on.acked) this.list.splice(this.list.indexOf(on), 1);
-    }
+    } else return false;
     if (render) this.render();
+    return true;
   }
   ack(a) {
     a.acked = true;
