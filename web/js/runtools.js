@@ -157,7 +157,11 @@ export class Alarms {
     const on = this.list.find((x) => x.key === key && x.active);
     if (what === 'raise') {
       if (on) return false; // still raised: a state it is already in
-      this.list.push({ key, type, vehicle: e.vehicle, t: e.t_s, text: e.text || KINDS[type], active: true, acked: false });
+      // one row per vehicle and kind: raised again before anyone acknowledged it, the
+      // row counts the times (a vehicle in and out of a keep-out is one line, not ten)
+      const old = this.list.find((x) => x.key === key);
+      if (old) Object.assign(old, { t: e.t_s, text: e.text || KINDS[type], active: true, acked: false, n: (old.n || 1) + 1 });
+      else this.list.push({ key, type, vehicle: e.vehicle, t: e.t_s, text: e.text || KINDS[type], active: true, acked: false, n: 1 });
       this.raised++;
       if (sound) this.beep(type);
     } else if (on) {
@@ -204,7 +208,7 @@ export class Alarms {
         unacked ? h('button', { class: 'small', id: 'alarm-ack-all', onclick: () => this.ackAll() }, 'Acknowledge all') : null,
         h('button', { class: 'small', id: 'alarm-mute', 'aria-pressed': String(this.muted), title: 'The alarm tone on or off (kept in this browser)', onclick: () => this.setMuted(!this.muted) }, this.muted ? 'tone muted' : 'tone on')),
       this.list.length ? h('ul', { id: 'alarm-list' }, this.list.map((a) => h('li', { class: `alarm alarm-${a.type}${a.acked ? ' acked' : ''}${a.active ? '' : ' cleared'}`, dataset: { key: a.key } },
-        h('span', { class: 't' }, fmtDuration(a.t)), ' ', h('strong', {}, KINDS[a.type]), ` · #${a.vehicle} `, h('span', { class: 'muted' }, a.active ? a.text : `cleared at ${fmtDuration(a.cleared_t)}`),
+        h('span', { class: 't' }, fmtDuration(a.t)), ' ', h('strong', {}, KINDS[a.type]), ` · #${a.vehicle} `, a.n > 1 ? h('span', { class: 'count' }, `×${a.n} `) : null, h('span', { class: 'muted' }, a.active ? a.text : `cleared at ${fmtDuration(a.cleared_t)}`),
         a.acked ? null : h('button', { class: 'small ack', onclick: () => this.ack(a) }, 'Acknowledge')))) : null);
   }
 }
