@@ -450,7 +450,7 @@ export async function enterEditor(ctx, params) {
       h('button', { id: 'draw-rectangle', title: 'Two opposite corners (edges along the meridians and parallels)', onclick: () => shape('Rectangle') }, '▭ Rectangle'),
       h('button', { id: 'draw-circle', title: 'A centre and a radius, as a polygon of the vertices given', onclick: () => shape('Circle') }, '◯ Circle'),
       h('label', { class: 'check', title: 'A circle\'s vertices (kept in this browser)' }, 'of ', h('input', { id: 'circle-vertices', type: 'number', min: 3, max: 720, step: 1, value: circleVertices(), class: 'narrow', onchange: (e) => { const n = Math.round(Number(e.target.value)); if (n >= 3 && n <= 720) localStorage.setItem('shoal.circleVertices', String(n)); else { e.target.value = circleVertices(); notice('A circle takes 3 to 720 vertices', 'error'); } } }), ' vertices'),
-      h('label', { class: 'check' }, 'as ', h('select', { id: 'draw-as' }, h('option', { value: 'area' }, 'search area'), h('option', { value: 'exclusion' }, 'exclusion zone')))),
+      h('label', { class: 'check' }, 'as ', h('select', { id: 'draw-as', onchange: (e) => { st.drawAs = e.target.value; } }, h('option', { value: 'area', selected: st.drawAs !== 'exclusion' }, 'search area'), h('option', { value: 'exclusion', selected: st.drawAs === 'exclusion' }, 'exclusion zone')))),
     h('div', { class: 'toolbar' },
       h('button', { title: 'Cut a hole (an island or shoal) out of a shape', onclick: () => { map.pm.enableGlobalCutMode(); notice('Draw the hole over the shape'); } }, 'Cut a hole'),
       h('button', { title: 'Drag vertices; click a midpoint to add one, right-click a vertex to remove it', onclick: () => { map.pm.toggleGlobalEditMode(); } }, 'Edit vertices'),
