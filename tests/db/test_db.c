@@ -97,14 +97,14 @@ static void write_file(const char *dir, const char *name, const char *text)
 }
 
 /* A fresh migrations directory under f->dir holding a copy of migrations/0001_init.sql. */
-#define SHIPPED 3 /* migrations/NNNN_*.sql */
+#define SHIPPED 4 /* migrations/NNNN_*.sql */
 
 static void migrations_copy(const fx *f, const char *sub, char *out, size_t cap)
 {
     snprintf(out, cap, "%s/%s", f->dir, sub);
     ck_assert_int_eq(mkdir(out, 0700), 0);
     /* the shipped ones (SHIPPED of them), so a test's own come after them */
-    const char *const shipped[SHIPPED] = {"0001_init.sql", "0002_tokens.sql", "0003_rehearsals.sql"};
+    const char *const shipped[SHIPPED] = {"0001_init.sql", "0002_tokens.sql", "0003_run_gaps.sql", "0004_rehearsals.sql"};
     for (int i = 0; i < SHIPPED; i++) {
         char src[64];
         snprintf(src, sizeof src, "migrations/%s", shipped[i]);
@@ -225,7 +225,7 @@ START_TEST(migrations_applied_once_and_recorded)
     /* a later migration is applied on the next open, after the ones already there */
     char mig[128];
     migrations_copy(&f, "m2", mig, sizeof mig);
-    write_file(mig, "0004_extra.sql", "CREATE TABLE extra (a INTEGER);");
+    write_file(mig, "0005_extra.sql", "CREATE TABLE extra (a INTEGER);");
     write_file(mig, "README.md", "not a migration: ignored");
     fx_open(&f, mig);
     fx_close(&f);
@@ -244,15 +244,15 @@ START_TEST(newer_schema_refused)
     fx_init(&f);
     char mig[128];
     migrations_copy(&f, "m2", mig, sizeof mig);
-    write_file(mig, "0004_extra.sql", "CREATE TABLE extra (a INTEGER);");
+    write_file(mig, "0005_extra.sql", "CREATE TABLE extra (a INTEGER);");
     fx_open(&f, mig);
     fx_close(&f);
     expect_open_fails(f.path, "migrations", SHL_ESTATE, "schema_version", "newer");
     /* the same number under another name is not the same migration */
     char other[128];
     migrations_copy(&f, "m3", other, sizeof other);
-    write_file(other, "0004_other.sql", "CREATE TABLE other (a INTEGER);");
-    expect_open_fails(f.path, other, SHL_ESTATE, "0004_other.sql", "0004_extra.sql");
+    write_file(other, "0005_other.sql", "CREATE TABLE other (a INTEGER);");
+    expect_open_fails(f.path, other, SHL_ESTATE, "0005_other.sql", "0005_extra.sql");
     fx_free(&f);
 }
 END_TEST
@@ -270,25 +270,25 @@ START_TEST(bad_migrations_refused_and_rolled_back)
     /* SQL that fails half-way: nothing of it stays */
     char bad[128];
     migrations_copy(&f, "bad", bad, sizeof bad);
-    write_file(bad, "0004_bad.sql",
+    write_file(bad, "0005_bad.sql",
                "CREATE TABLE half (a INTEGER);\nINSERT INTO half VALUES (1);\nDELETE FROM missions;\n"
                "CREATE TABLE oops (;");
-    expect_open_fails(f.path, bad, SHL_EINVAL, "0004_bad.sql", "syntax error");
+    expect_open_fails(f.path, bad, SHL_EINVAL, "0005_bad.sql", "syntax error");
     ck_assert_int_eq(scalar(f.path, "SELECT max(version) FROM schema_version"), SHIPPED);
     ck_assert_int_eq(scalar(f.path, "SELECT count(*) FROM sqlite_master WHERE name = 'half'"), 0);
     ck_assert_int_eq(scalar(f.path, "SELECT count(*) FROM missions"), 1);
     /* a migration that commits on its own is refused too */
     char commits[128];
     migrations_copy(&f, "commits", commits, sizeof commits);
-    write_file(commits, "0004_commits.sql", "COMMIT; CREATE TABLE loose (a INTEGER);");
-    expect_open_fails(f.path, commits, SHL_EINVAL, "0004_commits.sql", NULL);
+    write_file(commits, "0005_commits.sql", "COMMIT; CREATE TABLE loose (a INTEGER);");
+    expect_open_fails(f.path, commits, SHL_EINVAL, "0005_commits.sql", NULL);
     ck_assert_int_eq(scalar(f.path, "SELECT max(version) FROM schema_version"), SHIPPED);
 
     /* names and numbering */
     char gap[128], dup[128], name[128], zero[128];
     migrations_copy(&f, "gap", gap, sizeof gap);
-    write_file(gap, "0005_skips.sql", "SELECT 1;");
-    expect_open_fails(f.path, gap, SHL_EINVAL, "0005_skips.sql", "gap");
+    write_file(gap, "0006_skips.sql", "SELECT 1;");
+    expect_open_fails(f.path, gap, SHL_EINVAL, "0006_skips.sql", "gap");
     migrations_copy(&f, "dup", dup, sizeof dup);
     write_file(dup, "0001_again.sql", "SELECT 1;");
     expect_open_fails(f.path, dup, SHL_EINVAL, "0001_init.sql", "second");
@@ -617,6 +617,42 @@ static void check_telemetry(db *d, int64_t run)
     ck_assert_int_eq(json_array_size(page), 3);
     json_decref(page);
 }
+
+/* A run's gaps (migration 0003): none until stored, stored and read back as they were,
+ * a telemetry page written from the stored texts the same JSON as stored. */
+START_TEST(run_gaps_stored_and_read)
+{
+    fx f;
+    int64_t run = fx_with_run(&f);
+    shl_err e;
+    char *g = (char *)1;
+    ck_assert_int_eq(db_run_gaps(f.d, run, &g, &e), SHL_OK);
+    ck_assert_ptr_null(g);
+    const char *gaps = "{\"type\":\"FeatureCollection\",\"features\":[],\"sources\":{}}";
+    ck_assert_int_eq(db_run_set_gaps(f.d, run, gaps, &e), SHL_OK);
+    ck_assert_int_eq(db_run_gaps(f.d, run, &g, &e), SHL_OK);
+    ck_assert_str_eq(g, gaps);
+    free(g);
+    ck_assert_int_eq(db_run_set_gaps(f.d, run + 99, gaps, &e), SHL_ENOTFOUND);
+    ck_assert_str_eq(e.field, "id");
+    ck_assert_int_eq(db_run_set_gaps(f.d, run, "[1]", &e), SHL_EINVAL);
+    ck_assert_str_eq(e.field, "gaps");
+    ck_assert_int_eq(db_run_gaps(f.d, run + 99, &g, &e), SHL_ENOTFOUND);
+    /* telemetry: the body as stored, the row's numbers as jansson writes them */
+    ck_assert_int_eq(db_batch_telemetry(f.d, run, NULL, 10.0, 2, "{\"lat\":59.5000000,\"mode\":\"survey\"}", &e), SHL_OK);
+    ck_assert_int_eq(db_batch_telemetry(f.d, run, NULL, 10.25, 1, "{\"lat\":59.1}", &e), SHL_OK);
+    ck_assert_int_eq(db_flush(f.d, &e), SHL_OK);
+    char *json;
+    ck_assert_int_eq(db_telemetry_json(f.d, run, 0, INFINITY, -1, 10, &json, &e), SHL_OK);
+    ck_assert_str_eq(json, "[{\"t_s\":10.0,\"vehicle\":2,\"body\":{\"lat\":59.5000000,\"mode\":\"survey\"}},"
+                           "{\"t_s\":10.25,\"vehicle\":1,\"body\":{\"lat\":59.1}}]");
+    free(json);
+    ck_assert_int_eq(db_telemetry_json(f.d, run, 11, INFINITY, 1, 10, &json, &e), SHL_OK);
+    ck_assert_str_eq(json, "[]");
+    free(json);
+    fx_free(&f);
+}
+END_TEST
 
 START_TEST(batched_rows_all_present)
 {
@@ -1076,6 +1112,7 @@ Suite *suite_db(void)
     tcase_add_test(tc, delete_cascades_and_waits_for_runs);
     tcase_add_test(tc, plans_and_runs);
     tcase_add_test(tc, runs_left_running_are_interrupted);
+    tcase_add_test(tc, run_gaps_stored_and_read);
     tcase_add_test(tc, batched_rows_all_present);
     tcase_add_test(tc, batched_rows_flushed_in_background_and_at_close);
     tcase_add_test(tc, refused_rows_dropped_alone);
