@@ -181,10 +181,15 @@ static void rigid_body_mass(const veh_def *d, double MRB[36])
 }
 
 /* Thin-foil lift with stall: below stall C_L = C_Lα α and the induced-drag polar; past
- * it a flat plate, C_L = 2 sin α cos α, C_D = 2 sin² α (+ C_D0). A logistic blend with
- * rate M = 50 /rad (about 1° wide) around the stall angle joins the two without a jump,
- * as the blended model of Beard & McLain (2012) does; at 5° below stall the flat plate
- * weighs less than 0.02 %. */
+ * it a flat plate whose force is normal to the plate, C_N = 2 sin α, so that
+ * C_L = C_N cos α = 2 sin α cos α and C_D = C_N sin α = 2 sin² α (+ C_D0) — lift and drag
+ * from the same normal force (the normal-force flat-plate model; Hoerner, Fluid-Dynamic
+ * Lift, 1985, ch. 4, gives C_N ≈ 2 sin α for a high-aspect plate). A logistic blend
+ * σ = 1 / (1 + e^{−M(α − α_stall)}), M = 50 /rad (about 1° wide), joins the two without a
+ * jump; the blend is Beard & McLain's (Small Unmanned Aircraft, 2012, eq. 4.10), but
+ * their post-stall lift term is 2 sign(α) sin²α cos α (eq. 4.9), which is NOT used here:
+ * paired with C_D = 2 sin² α it would not come from one normal force. At 5° below stall
+ * the flat plate weighs less than 0.02 %. */
 static void foil_coeffs(const veh_fin_def *f, double a, double *cl, double *cd)
 {
     if (f->n_table > 0) {
