@@ -104,7 +104,7 @@ static void water_relative_velocity(const env *en, const veh_state *s, double ou
     veh_rotation_q(s->q, R);
     for (int i = 0; i < 3; i++)
         vg[i] = R[3 * i] * s->nu[0] + R[3 * i + 1] * s->nu[1] + R[3 * i + 2] * s->nu[2];
-    env_water_velocity(en, s->eta[2], vg[2], vn, an);
+    env_water_velocity(en, 0, s->eta, vg, vn, an);
     for (int i = 0; i < 3; i++)
         out[i] = vg[i] - vn[i];
 }

@@ -519,8 +519,8 @@ static void add6(double *acc, const double *v)
 }
 
 /* The right-hand side: y = [η ν ω], dy its time derivative. */
-static void deriv(const veh_model *m, const env *en, const held *h, const double *y, double *dy,
-                  veh_loads *L)
+static void deriv(const veh_model *m, const env *en, double t_off, const held *h, const double *y,
+                  double *dy, veh_loads *L)
 {
     const veh_def *d = &m->def;
     const double *pos = y, *qa = y + 3, *nu = y + 7;
@@ -541,7 +541,7 @@ static void deriv(const veh_model *m, const env *en, const held *h, const double
 
     /* water velocity in body axes and its rate */
     double vn[3], an[3];
-    env_water_velocity(en, pos[2], dy[2], vn, an);
+    env_water_velocity(en, t_off, pos, dy, vn, an);
     double vc[3], ac[3];
     for (int i = 0; i < 3; i++) {
         vc[i] = R[i] * vn[0] + R[3 + i] * vn[1] + R[6 + i] * vn[2];
@@ -818,16 +818,16 @@ void veh_step_loads(const veh_model *m, const env *en, const veh_cmd *cmd, doubl
     double y0[NSTATE], y[NSTATE], k1[NSTATE], k2[NSTATE], k3[NSTATE], k4[NSTATE];
     pack(s, y0);
     double z_before = y0[2];
-    deriv(m, en, &h, y0, k1, L);
+    deriv(m, en, 0, &h, y0, k1, L);
     for (int i = 0; i < NSTATE; i++)
         y[i] = y0[i] + 0.5 * dt * k1[i];
-    deriv(m, en, &h, y, k2, NULL);
+    deriv(m, en, 0.5 * dt, &h, y, k2, NULL);
     for (int i = 0; i < NSTATE; i++)
         y[i] = y0[i] + 0.5 * dt * k2[i];
-    deriv(m, en, &h, y, k3, NULL);
+    deriv(m, en, 0.5 * dt, &h, y, k3, NULL);
     for (int i = 0; i < NSTATE; i++)
         y[i] = y0[i] + dt * k3[i];
-    deriv(m, en, &h, y, k4, NULL);
+    deriv(m, en, dt, &h, y, k4, NULL);
     for (int i = 0; i < NSTATE; i++)
         y[i] = y0[i] + dt / 6.0 * (k1[i] + 2 * k2[i] + 2 * k3[i] + k4[i]);
     /* renormalise the quaternion (RK4 drifts off the unit sphere by O(dt⁵)) */
@@ -862,7 +862,7 @@ void veh_water_relative(const env *en, const veh_state *s, double nu_r[6])
 {
     double R[9], vn[3], an[3];
     veh_rotation_q(s->q, R);
-    env_water_velocity(en, s->eta[2], 0, vn, an);
+    env_water_velocity(en, 0, s->eta, NULL, vn, an);
     for (int i = 0; i < 3; i++)
         nu_r[i] = s->nu[i] - (R[i] * vn[0] + R[3 + i] * vn[1] + R[6 + i] * vn[2]);
     for (int i = 3; i < 6; i++)
@@ -880,7 +880,7 @@ void veh_eval(const veh_model *m, const env *en, const veh_state *s, veh_loads *
     double y[NSTATE], dy[NSTATE];
     pack(s, y);
     veh_loads tmp;
-    deriv(m, en, &h, y, dy, L ? L : &tmp);
+    deriv(m, en, 0, &h, y, dy, L ? L : &tmp);
     if (nu_dot)
         memcpy(nu_dot, dy + 7, 6 * sizeof(double));
 }

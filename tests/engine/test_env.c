@@ -25,33 +25,148 @@ START_TEST(jonswap_m0_is_hs_squared_over_16)
 }
 END_TEST
 
-START_TEST(wave_filter_elevation_statistics)
+/* Hs from a long record of the surface elevation at one point: 4 std(ζ) within 3 % of
+ * the Hs asked for (the components carry Hs²/16 exactly; the record's finite length is
+ * what remains). Orbital velocities decay with depth as e^{−k z} per component. */
+START_TEST(wave_elevation_recovers_hs)
 {
     env_def d = env_def_default();
     d.wave_hs_m = 1.5;
     d.wave_tp_s = 7;
     d.seed = 42;
     env e;
-    ck_assert_int_eq(env_init(&e, &d, 0.02, NULL), SHL_OK);
-    double s2 = 0;
+    ck_assert_int_eq(env_init(&e, &d, 0.1, NULL), SHL_OK);
+    ck_assert_double_eq_tol(env_wave_m0(&e), 1.5 * 1.5 / 16, 1e-12);
+    double s1 = 0, s2 = 0;
     long n = 0;
-    for (long k = 0; k < 2000000; k++) { /* 40000 s */
+    for (long k = 0; k < 360000; k++) { /* 10 h */
         env_step(&e);
-        if (k > 10000) {
-            double z = env_wave_elevation(&e);
-            s2 += z * z;
-            n++;
-        }
+        double z = env_wave_elevation(&e, 0, 0);
+        s1 += z;
+        s2 += z * z;
+        n++;
     }
-    double sd = sqrt(s2 / n);
-    ck_assert_msg(fabs(sd - 1.5 / 4) < 0.1 * 1.5 / 4, "std %.4f, want Hs/4 = %.4f", sd, 1.5 / 4);
-    /* orbital velocities decay with depth as e^{-kz} */
-    double v0[3], v30[3], a[3];
-    env_water_velocity(&e, 0, 0, v0, a);
-    env_water_velocity(&e, 30, 0, v30, a);
-    double k = pow(2 * M_PI / 7, 2) / 9.81;
-    if (fabs(v0[0]) > 1e-6)
-        ck_assert_double_eq_tol(v30[0] / v0[0], exp(-k * 30), 1e-9);
+    double sd = sqrt(s2 / n - (s1 / n) * (s1 / n));
+    ck_assert_msg(fabs(4 * sd - 1.5) < 0.03 * 1.5, "Hs %.4f from the record, want 1.5", 4 * sd);
+    /* the surface elevation and the orbital velocity agree: ζ's rate is the upward
+     * velocity at z = 0 */
+    double p0[3] = {0, 0, 0}, v[3], a[3], h = 1e-4;
+    env_water_velocity(&e, 0, p0, NULL, v, a);
+    double z0 = env_wave_elevation(&e, 0, 0);
+    e.t_s += h;
+    double z1 = env_wave_elevation(&e, 0, 0);
+    e.t_s -= h;
+    ck_assert_double_eq_tol(-v[2], (z1 - z0) / h, 1e-3);
+}
+END_TEST
+
+/* The current acceleration is the exact derivative of the orbital velocity: the same
+ * sea sampled with steps from 0.005 to 0.05 s gives the same acceleration statistics
+ * (within 5 %), unlike a filter driven by white noise whose rate grows as 1/√dt. */
+static void accel_stats(double dt, double depth, double *sd_a, double *sd_v)
+{
+    env_def d = env_def_default();
+    d.wave_hs_m = 1.5;
+    d.wave_tp_s = 7;
+    d.seed = 3;
+    env e;
+    ck_assert_int_eq(env_init(&e, &d, dt, NULL), SHL_OK);
+    long steps = lround(1800 / dt);
+    double sa = 0, sv = 0, p[3] = {0, 0, depth}, v[3], a[3];
+    for (long k = 0; k < steps; k++) {
+        env_water_velocity(&e, 0, p, NULL, v, a);
+        sa += a[0] * a[0] + a[2] * a[2];
+        sv += v[0] * v[0] + v[2] * v[2];
+        env_step(&e);
+    }
+    *sd_a = sqrt(sa / steps);
+    *sd_v = sqrt(sv / steps);
+}
+
+START_TEST(wave_acceleration_does_not_depend_on_the_step)
+{
+    const double dts[3] = {0.005, 0.02, 0.05};
+    for (int z = 0; z < 2; z++) {
+        double depth = z ? 20 : 0, a0 = 0, v0 = 0;
+        for (int i = 0; i < 3; i++) {
+            double sa, sv;
+            accel_stats(dts[i], depth, &sa, &sv);
+            if (i == 0) {
+                a0 = sa;
+                v0 = sv;
+                ck_assert(sa > 0.01);
+            }
+            ck_assert_msg(fabs(sa - a0) < 0.05 * a0, "depth %g dt %g: accel std %.4f vs %.4f at 0.005 s",
+                          depth, dts[i], sa, a0);
+            ck_assert_msg(fabs(sv - v0) < 0.05 * v0, "depth %g dt %g: velocity std %.4f vs %.4f",
+                          depth, dts[i], sv, v0);
+        }
+        /* and the acceleration seen moving is the time derivative along the path */
+        env_def d = env_def_default();
+        d.wave_hs_m = 1.5;
+        d.wave_tp_s = 7;
+        env e;
+        env_init(&e, &d, 0.02, NULL);
+        double p[3] = {3, -2, depth + 1}, pd[3] = {1.5, 0.4, 0.3}, v0v[3], v1v[3], a[3], tmp[3];
+        double h = 1e-5;
+        env_water_velocity(&e, 0.3, p, pd, v0v, a);
+        double p1[3] = {p[0] + h * pd[0], p[1] + h * pd[1], p[2] + h * pd[2]};
+        env_water_velocity(&e, 0.3 + h, p1, pd, v1v, tmp);
+        for (int c = 0; c < 3; c++)
+            ck_assert_double_eq_tol(a[c], (v1v[c] - v0v[c]) / h, 1e-4);
+    }
+}
+END_TEST
+
+/* Two points 100 m apart along the waves' travel see elevations as correlated as the
+ * spectrum says: ρ(r) = ∫ S(ω) cos(k(ω) r) dω / m0 with k = ω²/g, here computed from the
+ * continuous JONSWAP spectrum and compared with a long record; 100 m across a
+ * long-crested sea they see the same wave. */
+START_TEST(vehicles_apart_see_decorrelated_waves)
+{
+    env_def d = env_def_default();
+    d.wave_hs_m = 1.5;
+    d.wave_tp_s = 7;
+    d.wave_toward_rad = 0; /* toward north: x is along the travel */
+    d.seed = 11;
+    env e;
+    ck_assert_int_eq(env_init(&e, &d, 0.1, NULL), SHL_OK);
+    const double r = 100;
+    double m0 = 0, c = 0, dw = 1e-4;
+    for (double w = dw; w < 6; w += dw) {
+        double sv = env_jonswap(1.5, 7, w);
+        m0 += sv * dw;
+        c += sv * cos(w * w / 9.81 * r) * dw;
+    }
+    double rho_theory = c / m0;
+    double saa = 0, sbb = 0, sab = 0, scc = 0, sac = 0;
+    for (long k = 0; k < 360000; k++) { /* 10 h */
+        env_step(&e);
+        double za = env_wave_elevation(&e, 0, 0), zb = env_wave_elevation(&e, r, 0);
+        double zc = env_wave_elevation(&e, 0, r);
+        saa += za * za;
+        sbb += zb * zb;
+        sab += za * zb;
+        scc += zc * zc;
+        sac += za * zc;
+    }
+    double rho = sab / sqrt(saa * sbb), rho_across = sac / sqrt(saa * scc);
+    ck_assert_msg(fabs(rho_theory) < 0.1, "theory %.3f", rho_theory);
+    ck_assert_msg(fabs(rho - rho_theory) < 0.1, "100 m along: correlation %.3f, theory %.3f", rho,
+                  rho_theory);
+    ck_assert_msg(fabs(rho - env_wave_correlation(&e, r, 0)) < 0.02, "record %.3f vs components %.3f",
+                  rho, env_wave_correlation(&e, r, 0));
+    ck_assert_msg(rho_across > 0.999, "across: %.4f", rho_across);
+    /* finite depth: with a floor at 10 m the same periods are shorter waves */
+    env_def f = d;
+    f.floor_m = 10;
+    env ef;
+    ck_assert_int_eq(env_init(&ef, &f, 0.1, NULL), SHL_OK);
+    for (int i = 0; i < ef.n_waves; i++) {
+        ck_assert(ef.wk[i] > e.wk[i]);
+        double k = ef.wk[i];
+        ck_assert_double_eq_tol(ef.ww[i] * ef.ww[i], 9.81 * k * tanh(k * 10), 1e-9);
+    }
 }
 END_TEST
 
@@ -71,8 +186,8 @@ START_TEST(waves_deterministic_per_seed)
         env_step(&a);
         env_step(&b);
         env_step(&c);
-        ck_assert(env_wave_elevation(&a) == env_wave_elevation(&b));
-        differs |= env_wave_elevation(&a) != env_wave_elevation(&c);
+        ck_assert(env_wave_elevation(&a, 5, 5) == env_wave_elevation(&b, 5, 5));
+        differs |= env_wave_elevation(&a, 5, 5) != env_wave_elevation(&c, 5, 5);
     }
     ck_assert(differs);
 }
@@ -87,11 +202,12 @@ START_TEST(layered_current_interpolates_in_depth)
     env e;
     ck_assert_int_eq(env_init(&e, &d, 0.02, NULL), SHL_OK);
     double v[3], a[3];
-    env_water_velocity(&e, 50, 1.0, v, a);
+    double p50[3] = {0, 0, 50}, pd[3] = {0, 0, 1.0}, p500[3] = {0, 0, 500};
+    env_water_velocity(&e, 0, p50, pd, v, a);
     ck_assert_double_eq_tol(v[0], 0.5, 1e-12);
     ck_assert_double_eq_tol(v[1], 0.1, 1e-12);
     ck_assert_double_eq_tol(a[0], -0.01, 1e-12); /* shear × ż */
-    env_water_velocity(&e, 500, 0, v, a);
+    env_water_velocity(&e, 0, p500, NULL, v, a);
     ck_assert_double_eq_tol(v[1], 0.2, 1e-12);
     ck_assert_double_eq_tol(v[0], 0.2 * cos(M_PI / 2), 1e-12);
 }
@@ -135,7 +251,9 @@ Suite *suite_env(void)
     TCase *tc = tcase_create("environment");
     tcase_set_timeout(tc, 120);
     tcase_add_test(tc, jonswap_m0_is_hs_squared_over_16);
-    tcase_add_test(tc, wave_filter_elevation_statistics);
+    tcase_add_test(tc, wave_elevation_recovers_hs);
+    tcase_add_test(tc, wave_acceleration_does_not_depend_on_the_step);
+    tcase_add_test(tc, vehicles_apart_see_decorrelated_waves);
     tcase_add_test(tc, waves_deterministic_per_seed);
     tcase_add_test(tc, layered_current_interpolates_in_depth);
     tcase_add_test(tc, env_rejects_bad_input);
