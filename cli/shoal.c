@@ -492,6 +492,10 @@ static int run_pair_scenario(const char *name, const veh_model *m, const ctl_aut
         json_object_set_new(j, "settling_time_s", num_or_null(S.settling_time_s));
         json_object_set_new(j, "max_error_after_settling_m", num_or_null(S.max_error_after_settling_m));
         json_object_set_new(j, "settling_band_m", num_or_null(S.band_m));
+        json_object_set_new(j, "rudder_sign_changes_per_min", num_or_null(S.rudder_sign_changes_per_min));
+        json_object_set_new(j, "rudder_reversals_per_min", num_or_null(S.rudder_reversals_per_min));
+        json_object_set_new(j, "rudder_mean_rate_dps", num_or_null(S.rudder_mean_rate_dps));
+        json_object_set_new(j, "rudder_saturated_frac", num_or_null(S.rudder_saturated_frac));
         char *txt = json_dumps(j, JSON_PRESERVE_ORDER | JSON_REAL_PRECISION(6));
         printf("%s\n", txt);
         free(txt);

@@ -16,6 +16,13 @@ agt_def agt_def_default(void)
     d.set_distance_m = 10;
     d.tolerance_m = 0.5;
     d.deriv_tau_s = 1.0;
+    /* The derivative s / (τ s + 1) alone passes sensor noise above 1/τ at gain 1/τ: the
+     * 0.035 m of the eq. 2.35 pair became 0.035 m/s of ḋ every step, 2.8° of course
+     * demand through K_d and a rudder reversing every other step. A first-order low-pass
+     * of the same 1 s ahead of it makes the derivative s / (τ s + 1)², whose white-noise
+     * gain is √(Δt / 4τ³): 0.0025 m/s at Δt = 0.02 s. Seed 000 computes ḋ "by the method
+     * [83], which involves filtering the received signals" and gives no constant. */
+    d.deriv_lp_tau_s = 1.0;
     d.course_lead_s = 2.0;
     d.max_deviation_rad = 30 * D2R;
     d.pd_kp = 20 * D2R; /* 20° per metre of distance error (tuned: 30° per m oscillates) */
@@ -102,15 +109,22 @@ void agt_step(const agt_def *d, agt_state *s, const fz_system *distance, const f
     }
     double dm = agt_select_distance(s->readings);
     s->d_m = dm;
-    /* filtered derivative s / (τ s + 1) of the distance */
+    /* filtered derivative s / (τ s + 1) of the low-passed distance (agt_def_default) */
     if (!s->started) {
-        s->filt = dm;
+        s->filt = s->lp = dm;
         s->started = 1;
     }
-    s->filt += dt / d->deriv_tau_s * (dm - s->filt);
-    s->d_rate = (dm - s->filt) / d->deriv_tau_s;
+    if (d->deriv_lp_tau_s > 0)
+        s->lp += (dt < d->deriv_lp_tau_s ? dt / d->deriv_lp_tau_s : 1.0) * (dm - s->lp);
+    else
+        s->lp = dm;
+    s->filt += dt / d->deriv_tau_s * (s->lp - s->filt);
+    s->d_rate = (s->lp - s->filt) / d->deriv_tau_s;
 
-    double e = d->set_distance_m - dm; /* > 0: too close */
+    /* the regulators see the low-passed distance: the proportional path passed the raw
+     * reading's noise on too (20°/m of K_p on 0.035 m, 1.75° of rudder through the
+     * heading loop, every step) */
+    double e = d->set_distance_m - s->lp; /* > 0: too close */
     s->mode = e > d->tolerance_m ? AGT_ADHESION : (e < -d->tolerance_m ? AGT_COHESION : AGT_ALIGNMENT);
 
     /* distance regulator: a deviation from the group course, + toward the neighbour */

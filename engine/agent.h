@@ -32,6 +32,7 @@ typedef struct agt_def {
     double set_distance_m;
     double tolerance_m;      /* alignment band, ±; the seed's accuracy is 0.5 m */
     double deriv_tau_s;      /* time constant of the filtered derivative */
+    double deriv_lp_tau_s;   /* first-order low-pass on the distance ahead of it (0 = none) */
     double course_lead_s;    /* yaw-rate lead of the course regulator's input */
     double max_deviation_rad; /* PD: limit of the course deviation */
     double pd_kp, pd_kd;     /* PD: rad per m and rad per (m/s) */
@@ -47,6 +48,7 @@ typedef struct agt_state {
     double d_m;        /* distance after eq. 2.35 */
     double d_rate;     /* filtered ḋ */
     double filt;       /* derivative filter state */
+    double lp;         /* low-passed distance fed to the derivative */
     int started;
     agt_mode mode;
     double deviation_rad; /* ψ_d from the distance regulator, + toward the neighbour */
@@ -54,7 +56,8 @@ typedef struct agt_state {
     double rudder_rad;
 } agt_state;
 
-/** Defaults: fuzzy, 10 m set distance, ±0.5 m tolerance, τ 1 s, lead 2 s, PD limit 30°,
+/** Defaults: fuzzy, 10 m set distance, ±0.5 m tolerance, τ 1 s behind a 1 s low-pass,
+ *  lead 2 s, PD limit 30°,
  *  PD 20°/m and 80°/(m/s), 0.05 m sensor noise, 2 % outliers, 2.5 m/s speed limit. */
 agt_def agt_def_default(void);
 

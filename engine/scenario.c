@@ -223,8 +223,27 @@ shl_code scn_run_pair(const veh_model *m, const ctl_autopilot_def *ap, const scn
     /* errors after settling are only known at the end: keep the running worst per
      * "last time outside the band" */
     double worst_since_out = 0;
+    /* rudder activity */
+    long crossings = 0, reversals = 0, saturated = 0, n_act = 0;
+    double rate_sum = 0, prev_delta = s.delta[VEH_RUDDER], prev_move = 0;
+    double rmax = m->def.drive[VEH_RUDDER].max_rad;
     for (long k = 0; k <= steps; k++) {
         double t = k * d->dt_s;
+        if (k > 0) {
+            double dl = s.delta[VEH_RUDDER], mv = dl - prev_delta;
+            if ((dl > 0 && prev_delta < 0) || (dl < 0 && prev_delta > 0))
+                crossings++;
+            if (fabs(mv) > 1e-9) {
+                if (mv * prev_move < 0)
+                    reversals++;
+                prev_move = mv;
+            }
+            rate_sum += fabs(mv) / d->dt_s;
+            if (fabs(dl) >= rmax * (1 - 1e-9))
+                saturated++;
+            n_act++;
+            prev_delta = dl;
+        }
         double nb_x = d->speed_mps * t, nb_y = neighbour_offset(d, t);
         double dist = hypot(nb_x - s.eta[0], nb_y - s.eta[1]);
         double err = dist - set;
@@ -268,6 +287,11 @@ shl_code scn_run_pair(const veh_model *m, const ctl_autopilot_def *ap, const scn
     S.rms_distance_error_m = n2 ? sqrt(sum2 / n2) : NAN;
     S.min_separation_m = min_sep;
     S.band_m = band;
+    double minutes = n_act * d->dt_s / 60;
+    S.rudder_sign_changes_per_min = minutes > 0 ? crossings / minutes : NAN;
+    S.rudder_reversals_per_min = minutes > 0 ? reversals / minutes : NAN;
+    S.rudder_mean_rate_dps = n_act ? rate_sum / n_act * R2D : NAN;
+    S.rudder_saturated_frac = n_act ? (double)saturated / n_act : NAN;
     S.settling_time_s = last_out >= d->duration_s - 30 ? NAN : last_out - d->disturb_at_s;
     S.max_error_after_settling_m = isfinite(S.settling_time_s) ? worst_since_out : NAN;
     if (d->kind == SCN_SINE)

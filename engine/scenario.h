@@ -113,6 +113,12 @@ typedef struct scn_pair_summary {
     double settling_time_s;        /* until |error| stays within the band (0.5 m; sine 1 m) */
     double max_error_after_settling_m;
     double band_m;
+    /* rudder activity over the whole run, on the fin angle the servo reached: zero
+     * crossings and reversals of its motion per minute, mean |δ̇|, time at the limit */
+    double rudder_sign_changes_per_min;
+    double rudder_reversals_per_min;
+    double rudder_mean_rate_dps;
+    double rudder_saturated_frac;
 } scn_pair_summary;
 
 scn_pair_def scn_pair_def_default(scn_pair_kind kind);
