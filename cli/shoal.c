@@ -467,6 +467,32 @@ static void pair_csv_sample(void *user, const scn_pair_sample *s)
             s->control_deg, agt_mode_name(s->mode));
 }
 
+/* What the sine run says against seed 000's 0.5 m control accuracy, and why it misses
+ * it when it does: the figures come from scn_run_pair. */
+static void pair_miss_note(const scn_pair_summary *S, const scn_pair_def *pd, char *buf, size_t n)
+{
+    const char *ctl = pd->agent.controller == AGT_FUZZY ? "the fuzzy distance regulator (Table 2.1)"
+                                                         : "the PD distance regulator (no integral)";
+    if (!isfinite(S->miss_m)) {
+        snprintf(buf, n, "no figure: the run is shorter than one period after the disturbance");
+    } else if (S->miss_m <= 0) {
+        snprintf(buf, n, "within the seed's 0.5 m after the first period (largest error %.2f m)",
+                 S->max_error_after_first_period_m);
+    } else {
+        char need[64];
+        if (isfinite(S->needed_error_m))
+            snprintf(need, sizeof need, "only at an error of %.2f m", S->needed_error_m);
+        else
+            snprintf(need, sizeof need, "at no error up to 10 m");
+        snprintf(buf, n,
+                 "misses the seed's 0.5 m by %.2f m (largest error %.2f m after the first period, "
+                 "%.0f %% of the time within 0.5 m): to follow the neighbour's sideways speed the "
+                 "agent must hold a %.1f deg course deviation, which %s gives %s",
+                 S->miss_m, S->max_error_after_first_period_m, 100 * S->within_band_frac,
+                 S->needed_deviation_deg, ctl, need);
+    }
+}
+
 static int run_pair_scenario(const char *name, const veh_model *m, const ctl_autopilot_def *ap,
                              const scn_rules *rules, env *en, const scn_pair_def *pd, FILE *out,
                              int want_summary)
@@ -492,6 +518,17 @@ static int run_pair_scenario(const char *name, const veh_model *m, const ctl_aut
         json_object_set_new(j, "settling_time_s", num_or_null(S.settling_time_s));
         json_object_set_new(j, "max_error_after_settling_m", num_or_null(S.max_error_after_settling_m));
         json_object_set_new(j, "settling_band_m", num_or_null(S.band_m));
+        if (pd->kind == SCN_SINE) {
+            json_object_set_new(j, "seed_accuracy_m", json_real(0.5));
+            json_object_set_new(j, "max_error_after_first_period_m", num_or_null(S.max_error_after_first_period_m));
+            json_object_set_new(j, "within_band_frac", num_or_null(S.within_band_frac));
+            json_object_set_new(j, "miss_m", num_or_null(S.miss_m));
+            json_object_set_new(j, "needed_deviation_deg", num_or_null(S.needed_deviation_deg));
+            json_object_set_new(j, "needed_error_m", num_or_null(S.needed_error_m));
+            char note[400];
+            pair_miss_note(&S, pd, note, sizeof note);
+            json_object_set_new(j, "note", json_string(note));
+        }
         json_object_set_new(j, "rudder_sign_changes_per_min", num_or_null(S.rudder_sign_changes_per_min));
         json_object_set_new(j, "rudder_reversals_per_min", num_or_null(S.rudder_reversals_per_min));
         json_object_set_new(j, "rudder_mean_rate_dps", num_or_null(S.rudder_mean_rate_dps));

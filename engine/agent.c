@@ -19,10 +19,13 @@ agt_def agt_def_default(void)
     /* The derivative s / (τ s + 1) alone passes sensor noise above 1/τ at gain 1/τ: the
      * 0.035 m of the eq. 2.35 pair became 0.035 m/s of ḋ every step, 2.8° of course
      * demand through K_d and a rudder reversing every other step. A first-order low-pass
-     * of the same 1 s ahead of it makes the derivative s / (τ s + 1)², whose white-noise
-     * gain is √(Δt / 4τ³): 0.0025 m/s at Δt = 0.02 s. Seed 000 computes ḋ "by the method
-     * [83], which involves filtering the received signals" and gives no constant. */
-    d.deriv_lp_tau_s = 1.0;
+     * τ_f = 0.5 s ahead of it makes the derivative s / ((τ s + 1)(τ_f s + 1)), whose
+     * white-noise gain is √(Δt / (2 τ τ_f (τ + τ_f))): 0.004 m/s (0.3° through K_d) at
+     * Δt = 0.02 s; the proportional path sees 0.005 m. 1 s cost the fuzzy agent 7.6 %
+     * overshoot in cohesion (lag in the loop), 0.3 s doubled the PD's rudder reversals.
+     * Seed 000 computes ḋ "by the method [83], which involves filtering the received
+     * signals" and gives no constant. */
+    d.deriv_lp_tau_s = 0.5;
     d.course_lead_s = 2.0;
     d.max_deviation_rad = 30 * D2R;
     d.pd_kp = 20 * D2R; /* 20° per metre of distance error (tuned: 30° per m oscillates) */
@@ -65,7 +68,7 @@ const char *agt_mode_name(agt_mode m)
 }
 
 double agt_course_rudder(const fz_system *course, double psi, double psi_cmd, double r,
-                         double lead_s)
+                         double lead_s, double rudder_max_rad)
 {
     /* the deviation signal: how far right of the commanded course the vehicle points,
      * led by the yaw rate; Table 2.2 answers PL with a left rudder */
@@ -74,7 +77,15 @@ double agt_course_rudder(const fz_system *course, double psi, double psi_cmd, do
     in[fz_find_var(course, "dev")] = (err + lead_s * r) * R2D;
     in[fz_find_var(course, "err")] = fabs(err) * R2D;
     fz_eval(course, in, &rud);
-    return rud * D2R;
+    if (!(rudder_max_rad > 0))
+        return rud * D2R;
+    /* Fig. 2.9 draws the output over ±6°, but a centre of gravity never reaches the
+     * edge of its universe: the largest output is the centroid of RL alone (4.95°), a
+     * third of remus100's 13.6°. The seed's terms are kept and their scale is the
+     * vehicle's: the largest output the table can give is the drive's full angle. */
+    int rl = fz_find_term(course, course->n_inputs, "RL");
+    double top = rl >= 0 ? fz_term_centroid(course, 0, rl) : course->out[0].hi;
+    return top > 0 ? rud / top * rudder_max_rad : rud * D2R;
 }
 
 void agt_fly(agt_controller c, const fz_system *course, double lead_s, const ctl_autopilot_def *ap,
@@ -90,7 +101,8 @@ void agt_fly(agt_controller c, const fz_system *course, double lead_s, const ctl
     sp.speed_mps = v_mps;
     ctl_autopilot_step(ap, a, own, &sp, dt, cmd);
     if (c == AGT_FUZZY)
-        cmd->delta_rad[VEH_RUDDER] = agt_course_rudder(course, own->psi, psi_cmd, own->r, lead_s);
+        cmd->delta_rad[VEH_RUDDER] =
+            agt_course_rudder(course, own->psi, psi_cmd, own->r, lead_s, ap->heading.out_limit);
 }
 
 void agt_step(const agt_def *d, agt_state *s, const fz_system *distance, const fz_system *course,

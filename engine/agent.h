@@ -56,7 +56,7 @@ typedef struct agt_state {
     double rudder_rad;
 } agt_state;
 
-/** Defaults: fuzzy, 10 m set distance, ±0.5 m tolerance, τ 1 s behind a 1 s low-pass,
+/** Defaults: fuzzy, 10 m set distance, ±0.5 m tolerance, τ 1 s behind a 0.5 s low-pass,
  *  lead 2 s, PD limit 30°,
  *  PD 20°/m and 80°/(m/s), 0.05 m sensor noise, 2 % outliers, 2.5 m/s speed limit. */
 agt_def agt_def_default(void);
@@ -71,9 +71,11 @@ double agt_select_distance(const double d[4]);
 const char *agt_mode_name(agt_mode m);
 
 /** Seed 000's course regulator (Table 2.2) as a rudder law: heading psi, commanded
- *  course psi_cmd, yaw rate r; the deviation input carries a yaw-rate lead of lead_s. */
+ *  course psi_cmd, yaw rate r; the deviation input carries a yaw-rate lead of lead_s.
+ *  The output is scaled so the table's largest answer is rudder_max_rad (the vehicle's
+ *  range); rudder_max_rad ≤ 0 keeps the seed's degrees of Fig. 2.9. */
 double agt_course_rudder(const fz_system *course, double psi, double psi_cmd, double r,
-                         double lead_s);
+                         double lead_s, double rudder_max_rad);
 
 /** Flies course psi_cmd at speed v_mps and depth depth_m through the executive autopilot,
  *  with its heading PID (AGT_PD) or seed 000's course regulator (AGT_FUZZY) on the

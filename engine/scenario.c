@@ -90,7 +90,8 @@ shl_code scn_run_step(const veh_model *m, const ctl_autopilot_def *ap, const scn
         ctl_autopilot_step(ap, &a, &me, &sp, d->dt_s, &cmd);
         if (d->controller == SCN_FUZZY && d->kind == SCN_HEADING_STEP) {
             cmd.delta_rad[VEH_RUDDER] =
-                agt_course_rudder(rules->course, me.psi, sp.heading_rad, me.r, d->course_lead_s);
+                agt_course_rudder(rules->course, me.psi, sp.heading_rad, me.r, d->course_lead_s,
+                                  ap->heading.out_limit);
         } else if (d->controller == SCN_FUZZY && d->kind == SCN_DEPTH_STEP) {
             double in[2], th;
             int iez = fz_find_var(rules->depth, "ez"), idz = fz_find_var(rules->depth, "dz");
@@ -214,7 +215,11 @@ shl_code scn_run_pair(const veh_model *m, const ctl_autopilot_def *ap, const scn
     ctl_autopilot_init(&a);
     veh_cmd cmd;
     memset(&cmd, 0, sizeof cmd);
-    double band = d->kind == SCN_SINE ? 1.0 : d->agent.tolerance_m;
+    /* the band is the agent's tolerance, seed 000's 0.5 m, in every scenario (the sine's
+     * used to be widened to 1 m without saying so) */
+    double band = d->agent.tolerance_m;
+    double t_period = d->disturb_at_s + d->period_s, worst_late = 0;
+    long n_late = 0, in_late = 0;
     double set = d->agent.set_distance_m;
     long steps = lround(d->duration_s / d->dt_s);
     double sum2 = 0, min_sep = INFINITY, last_out = d->disturb_at_s, over = 0;
@@ -249,6 +254,12 @@ shl_code scn_run_pair(const veh_model *m, const ctl_autopilot_def *ap, const scn
         double err = dist - set;
         if (dist < min_sep)
             min_sep = dist;
+        if (d->kind == SCN_SINE && t >= t_period) {
+            n_late++;
+            in_late += fabs(err) <= band;
+            if (fabs(err) > worst_late)
+                worst_late = fabs(err);
+        }
         if (t >= d->disturb_at_s) {
             sum2 += err * err;
             n2++;
@@ -294,8 +305,36 @@ shl_code scn_run_pair(const veh_model *m, const ctl_autopilot_def *ap, const scn
     S.rudder_saturated_frac = n_act ? (double)saturated / n_act : NAN;
     S.settling_time_s = last_out >= d->duration_s - 30 ? NAN : last_out - d->disturb_at_s;
     S.max_error_after_settling_m = isfinite(S.settling_time_s) ? worst_since_out : NAN;
+    S.max_error_after_first_period_m = S.within_band_frac = S.miss_m = NAN;
+    S.needed_deviation_deg = S.needed_error_m = NAN;
+    if (d->kind == SCN_SINE && n_late > 0) {
+        S.max_error_after_first_period_m = worst_late;
+        S.within_band_frac = (double)in_late / n_late;
+        S.miss_m = worst_late > band ? worst_late - band : 0;
+        double v_lat = 2 * M_PI * fabs(d->amplitude_m) / d->period_s;
+        double need = atan(v_lat / d->speed_mps);
+        S.needed_deviation_deg = need * R2D;
+        for (int i = 0; i <= 1000; i++) { /* e from 0 to 10 m, either side */
+            double ee = 0.01 * i, dev = 0;
+            if (d->agent.controller == AGT_FUZZY) {
+                double in[2], o1, o2;
+                in[fz_find_var(rules->distance, "dd")] = 0;
+                in[fz_find_var(rules->distance, "e")] = ee;
+                fz_eval(rules->distance, in, &o1);
+                in[fz_find_var(rules->distance, "e")] = -ee;
+                fz_eval(rules->distance, in, &o2);
+                dev = fmin(fabs(o1), fabs(o2)) * D2R;
+            } else {
+                dev = fmin(d->agent.pd_kp * ee, d->agent.max_deviation_rad);
+            }
+            if (dev >= need) {
+                S.needed_error_m = ee;
+                break;
+            }
+        }
+    }
     if (d->kind == SCN_SINE)
-        S.max_overshoot_ratio = S.max_error_after_settling_m / d->amplitude_m;
+        S.max_overshoot_ratio = S.max_error_after_first_period_m / d->amplitude_m;
     else
         S.max_overshoot_ratio = over / fabs(d->shift_m);
     *out = S;

@@ -108,11 +108,23 @@ typedef void (*scn_pair_fn)(void *user, const scn_pair_sample *s);
 typedef struct scn_pair_summary {
     double rms_distance_error_m;   /* from the disturbance to the end */
     double max_overshoot_ratio;    /* past the set distance after first regaining it, / |shift|;
-                                    * sine: largest error after settling / amplitude */
+                                    * sine: largest error after the first period / amplitude */
     double min_separation_m;
-    double settling_time_s;        /* until |error| stays within the band (0.5 m; sine 1 m) */
+    double settling_time_s;        /* until |error| stays within the band (the agent's
+                                    * tolerance, 0.5 m: seed 000's control accuracy); NAN
+                                    * when it never stays in */
     double max_error_after_settling_m;
     double band_m;
+    /* sine: how the run compares with the seed's 0.5 m (from one period after the
+     * disturbance on, when the start-up has passed) */
+    double max_error_after_first_period_m;
+    double within_band_frac;
+    double miss_m;             /* max error after the first period − band, ≥ 0 */
+    /* why: the course deviation needed to follow the neighbour's peak sideways speed
+     * (atan(v_lat / v_g), the speed being compensated), and the smallest distance error
+     * at which the distance regulator gives it with ḋ = 0 (NAN if it never does) */
+    double needed_deviation_deg;
+    double needed_error_m;
     /* rudder activity over the whole run, on the fin angle the servo reached: zero
      * crossings and reversals of its motion per minute, mean |δ̇|, time at the limit */
     double rudder_sign_changes_per_min;

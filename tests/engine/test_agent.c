@@ -81,15 +81,46 @@ START_TEST(cohesion_closes_in_again)
 }
 END_TEST
 
-/* The sinusoidal neighbour (10 m, 120 s): after settling the distance error stays
- * within ±1 m (the seed claims 0.5 m; this suite measures ≈ 0.99 m fuzzy, 0.96 m PD). */
-START_TEST(sine_neighbour_tracked_within_a_metre)
+/* The sinusoidal neighbour (10 m, 120 s), judged against the seed's 0.5 m (the band is
+ * no longer widened to 1 m). Shoal misses it, and the summary says by how much and why:
+ * following the neighbour's 0.52 m/s sideways takes a 19.2° course deviation, which
+ * either distance regulator gives only at about a metre of error. This suite measures
+ * largest errors after the first period of 1.10 m (PD) and 0.99 m (fuzzy), rms 0.67 m and
+ * 0.75 m (before the distance low-pass and the fin servos: 0.96 m and 1.00 m, rms 0.65 m
+ * and 0.73 m, against the 1 m band). */
+START_TEST(sine_neighbour_misses_the_seed_band_and_says_why)
 {
     scn_pair_summary S = run_pair(SCN_SINE, _i ? AGT_PD : AGT_FUZZY, NULL);
-    ck_assert_msg(isfinite(S.settling_time_s) && S.settling_time_s < 120, "settling %g", S.settling_time_s);
-    ck_assert(S.max_error_after_settling_m <= 1.0);
+    ck_assert_double_eq(S.band_m, 0.5);
+    ck_assert_msg(S.max_error_after_first_period_m < 1.2, "max error %g", S.max_error_after_first_period_m);
     ck_assert_msg(S.rms_distance_error_m < 0.8, "rms %g", S.rms_distance_error_m);
     ck_assert(S.min_separation_m > 8.0);
+    ck_assert_double_eq_tol(S.miss_m, S.max_error_after_first_period_m - 0.5, 1e-12);
+    ck_assert_double_eq_tol(S.needed_deviation_deg, atan(2 * M_PI * 10 / 120 / 1.5) * 180 / M_PI, 1e-9);
+    /* the explanation holds: the regulator needs more than the band to give that deviation,
+     * and about as much as the run's largest error */
+    ck_assert(S.needed_error_m > 0.5);
+    ck_assert_msg(fabs(S.needed_error_m - S.max_error_after_first_period_m) < 0.25, "needed %g, max %g",
+                  S.needed_error_m, S.max_error_after_first_period_m);
+    ck_assert(S.within_band_frac > 0.1 && S.within_band_frac < 1);
+}
+END_TEST
+
+/* Rudder activity in the agent scenarios, on the fin angle the servo reached. Before the
+ * distance low-pass and remus100's fin servo the PD agent crossed zero 1,402 times a
+ * minute (7,009 in 300 s), moved the rudder at 466 °/s on average and sat at the limit
+ * 18 % of the time; this suite measures at most 137 crossings a minute and 10 °/s. */
+START_TEST(rudder_activity_is_bounded)
+{
+    static const scn_pair_kind kinds[3] = {SCN_ADHESION, SCN_COHESION, SCN_SINE};
+    for (int k = 0; k < 3; k++) {
+        scn_pair_summary S = run_pair(kinds[k], _i ? AGT_PD : AGT_FUZZY, NULL);
+        ck_assert_msg(S.rudder_sign_changes_per_min < 200, "kind %d: %.1f sign changes/min", k,
+                      S.rudder_sign_changes_per_min);
+        ck_assert_msg(S.rudder_mean_rate_dps < 20, "kind %d: mean rudder rate %.1f deg/s", k,
+                      S.rudder_mean_rate_dps);
+        ck_assert_msg(S.rudder_saturated_frac < 0.01, "kind %d: saturated %.3f", k, S.rudder_saturated_frac);
+    }
 }
 END_TEST
 
@@ -101,7 +132,8 @@ Suite *suite_agent(void)
     tcase_add_test(tc, eq_2_35_picks_the_closest_adjacent_pair);
     tcase_add_loop_test(tc, adhesion_restores_distance_without_overshoot, 0, 2);
     tcase_add_loop_test(tc, cohesion_closes_in_again, 0, 2);
-    tcase_add_loop_test(tc, sine_neighbour_tracked_within_a_metre, 0, 2);
+    tcase_add_loop_test(tc, sine_neighbour_misses_the_seed_band_and_says_why, 0, 2);
+    tcase_add_loop_test(tc, rudder_activity_is_bounded, 0, 2);
     suite_add_tcase(s, tc);
     return s;
 }

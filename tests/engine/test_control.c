@@ -94,8 +94,9 @@ START_TEST(pd_autopilot_steps_within_bounds)
 }
 END_TEST
 
-/* The fuzzy variants: seed 000's course regulator caps the rudder at ±6° (Table 2.2's
- * output), so it is slower: settle within 30 s, overshoot < 10 %. */
+/* The fuzzy variants: seed 000's course regulator (Table 2.2) with its output scaled to
+ * the vehicle's rudder range (it used to stop at the 4.95° its ±6° universe allows):
+ * settle within 30 s, overshoot < 10 %, and the rudder never past the drive's limit. */
 START_TEST(fuzzy_steps_within_bounds)
 {
     veh_model *m = tu_load_model(vehicles[_i]);
@@ -117,7 +118,7 @@ START_TEST(fuzzy_steps_within_bounds)
         ck_assert_msg(isfinite(S.settling_time_s) && S.settling_time_s < 30, "%s kind %d settling %g",
                       vehicles[_i], kind, S.settling_time_s);
         if (kind == SCN_HEADING_STEP)
-            ck_assert(S.max_rudder_rad <= 6 * D2R + 1e-9);
+            ck_assert(S.max_rudder_rad <= m->def.drive[VEH_RUDDER].max_rad + 1e-9);
     }
     free(course);
     free(depth);
