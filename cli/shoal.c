@@ -241,6 +241,10 @@ static void usage_sim(FILE *f)
             "  --throttle U          motor signal in [-1, 1]\n"
             "  --rudder-deg D        rudder angle from the execute time (+ = turn to starboard)\n"
             "  --stern-deg S         stern-plane angle from the execute time (+ = nose down)\n"
+            "  --autopilot depth[,heading]  the vehicle file's autopilot holds the start depth\n"
+            "                        with the stern plane (the whole run) and the start heading\n"
+            "                        with the rudder until the execute time: how an open-loop\n"
+            "                        unstable vehicle such as remus100 is manoeuvred\n"
             "  --zigzag A/B          A deg rudder, reversed at each B deg change of heading\n"
             "  --execute-at T        execute time, s (default 100)\n"
             "  --duration T          length of the run, s (default: execute time + 300)\n"
@@ -265,7 +269,7 @@ static int cmd_sim(int argc, char **argv)
 {
     const char *vehicle = NULL, *csv = NULL;
     int have_rpm = 0, have_thr = 0, have_rudder = 0, have_zz = 0, want_summary = 0;
-    int have_duration = 0;
+    int have_duration = 0, have_stern = 0;
     sim_def d = sim_def_default();
     env_def ed = env_def_default();
     ed.seed = 1;
@@ -302,6 +306,23 @@ static int cmd_sim(int argc, char **argv)
         } else if (!strcmp(a, "--stern-deg")) {
             NEED_VAL();
             d.stern_rad = parse_num(a, v, -90, 90) * D2R;
+            have_stern = 1;
+        } else if (!strcmp(a, "--autopilot")) {
+            NEED_VAL();
+            if (strlen(v) > 32)
+                die_usage("%s", "sim: --autopilot takes depth, heading or depth,heading");
+            char buf[40];
+            snprintf(buf, sizeof buf, "%s", v);
+            for (char *sv = NULL, *tok = strtok_r(buf, ",", &sv); tok; tok = strtok_r(NULL, ",", &sv)) {
+                if (!strcmp(tok, "depth"))
+                    d.hold_depth = 1;
+                else if (!strcmp(tok, "heading"))
+                    d.hold_heading = 1;
+                else
+                    die_usage("sim: --autopilot: \"%s\" is not depth or heading", tok);
+            }
+            if (!d.hold_depth && !d.hold_heading)
+                die_usage("%s", "sim: --autopilot takes depth, heading or depth,heading");
         } else if (!strcmp(a, "--execute-at")) {
             NEED_VAL();
             d.execute_s = parse_num(a, v, 0, 1e6);
@@ -376,6 +397,8 @@ static int cmd_sim(int argc, char **argv)
         die_usage("%s", "sim: give --rpm N or --throttle U");
     if (have_zz && have_rudder)
         die_usage("%s", "sim: --zigzag and --rudder-deg conflict; give one");
+    if (have_stern && d.hold_depth)
+        die_usage("%s", "sim: --stern-deg and --autopilot depth conflict; the autopilot flies the stern plane");
     if (!have_duration)
         d.duration_s = d.execute_s + 300;
     if (d.execute_s >= d.duration_s)
@@ -383,7 +406,13 @@ static int cmd_sim(int argc, char **argv)
 
     static veh_model model; /* large (foil tables): keep it off the stack */
     vfile_info info;
-    load_vehicle(vehicle, &model, &info);
+    static ctl_autopilot_def sim_ap;
+    if (d.hold_depth || d.hold_heading) {
+        load_vehicle_ap(vehicle, &model, &info, &sim_ap);
+        d.ap = &sim_ap;
+    } else {
+        load_vehicle(vehicle, &model, &info);
+    }
     if (!have_rho)
         ed.rho_kgm3 = model.def.rho_kgm3;
     if (d.depth_m > 0 && ed.floor_m > 0 && d.depth_m >= ed.floor_m)
@@ -416,6 +445,16 @@ static int cmd_sim(int argc, char **argv)
         fprintf(stderr, "shoal: sim: writing %s failed: %s\n", csv, strerror(errno));
         return 1;
     }
+    if (S.rpm_reached == 0) {
+        const veh_prop_def *pp = &model.def.prop;
+        if (d.rpm > pp->max_rpm)
+            fprintf(stderr, "shoal: sim: warning: --rpm %.0f is beyond %s's max_rpm %.0f; the shaft held %.0f rpm\n",
+                    d.rpm, model.def.name, pp->max_rpm, S.steady_rpm);
+        else
+            fprintf(stderr, "shoal: sim: warning: --rpm %.0f not reached: the motor at full signal "
+                            "(%.2f N m) holds the shaft at %.0f rpm against the propeller's torque\n",
+                    d.rpm, pp->motor_gain_Nm, S.steady_rpm);
+    }
     if (want_summary) {
         json_t *j = json_object();
         json_object_set_new(j, "vehicle", json_string(model.def.name));
@@ -436,6 +475,8 @@ static int cmd_sim(int argc, char **argv)
         json_object_set_new(j, "steady_window_from_s", num_or_null(S.steady_window_s));
         json_object_set_new(j, "bottom_contacts", json_integer(S.bottom_contacts));
         json_object_set_new(j, "surfacings", json_integer(S.surfacings));
+        json_object_set_new(j, "steady_rpm", num_or_null(S.steady_rpm));
+        json_object_set_new(j, "rpm_reached", S.rpm_reached < 0 ? json_null() : json_boolean(S.rpm_reached));
         char *txt = json_dumps(j, JSON_PRESERVE_ORDER | JSON_REAL_PRECISION(6));
         printf("%s\n", txt);
         free(txt);

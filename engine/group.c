@@ -23,7 +23,7 @@
 static const char *const EVENT_NAMES[GRP_EV_COUNT] = {
     "detection", "documented", "comm_loss", "comm_restore", "threat", "surface", "dive", "lane_done",
     "area_done", "fault", "replan", "collision", "floor_contact", "command", "recovered", "finished",
-    "keepout", "keepout_exit"};
+    "keepout", "keepout_exit", "thrust_short"};
 static const char *const MODE_NAMES[] = {"survey", "hold", "return", "adrift", "avoid", "done", "deck", "teleop"};
 static const char *const FAULT_NAMES[] = {"thruster", "comms", "nav", "battery"};
 static const char *const CMD_NAMES[] = {"abort", "hold", "resume", "return", "gains", "teleop", "auto", "waypoints"};
@@ -279,6 +279,7 @@ static shl_code init_vehicle(grp_sim *g, int k, shl_err *e)
     v->next_threat = THREAT_PERIOD_S * k / (nv + 1.0);
     v->surfaced = v->s.eta[2] < 1;
     v->keepout = -1;
+    v->thrust_flip_t = -1;
     v->speed_cmd = g->m->fleet.cruise_speed_mps;
     return SHL_OK;
 }

@@ -93,6 +93,9 @@ typedef enum grp_event_kind {
     GRP_EV_SURFACE, GRP_EV_DIVE, GRP_EV_LANE_DONE, GRP_EV_AREA_DONE, GRP_EV_FAULT, GRP_EV_REPLAN,
     GRP_EV_COLLISION, GRP_EV_FLOOR_CONTACT, GRP_EV_COMMAND, GRP_EV_RECOVERED, GRP_EV_FINISHED,
     GRP_EV_KEEPOUT, GRP_EV_KEEPOUT_EXIT, /* other: the zone (keepout.h order); value: depth */
+    GRP_EV_THRUST_SHORT, /* the shaft cannot give the rpm asked (veh_thrust_short) for 10 s;
+                          * other: 1 on entry, 0 once it has followed again for 10 s;
+                          * value: the shaft's rpm */
     GRP_EV_COUNT
 } grp_event_kind;
 

@@ -129,6 +129,8 @@ typedef struct gveh {
     double next_status, next_threat;
     double launch_t;
     int surfaced, on_floor;
+    int thrust_short;          /* reported state of veh_thrust_short (group_step.c) */
+    double thrust_flip_t;      /* since when the raw state has differed from it; < 0 none */
     int keepout; /* the keep-out zone it is in, −1 */
     int hold_idx;
     double speed_cmd;

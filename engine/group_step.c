@@ -211,6 +211,33 @@ static int guide(grp_sim *g, int k, ctl_setpoint *sp)
 
 /* A state change, with hysteresis: in when the true position comes within the
  * zone's clearance less KO_GUIDANCE_M, out GRP_KEEPOUT_EXIT_M beyond that. */
+/* A requested rpm (from the speed loop) that the shaft cannot give is news once, not
+ * every step: the raw veh_thrust_short state must hold for THRUST_HOLD_S before the
+ * reported state changes, either way (a spin-up after a speed step is no event). */
+#define THRUST_HOLD_S 10.0
+
+static void watch_thrust(grp_sim *g, gveh *v, int k)
+{
+    int raw = v->mode != GRP_MODE_ADRIFT && veh_thrust_short(g->vm, &v->cmd, &v->s);
+    double t = v->s.t_s;
+    if (raw == v->thrust_short) {
+        v->thrust_flip_t = -1;
+        return;
+    }
+    if (v->thrust_flip_t < 0)
+        v->thrust_flip_t = t;
+    if (t - v->thrust_flip_t < THRUST_HOLD_S)
+        return;
+    v->thrust_short = raw;
+    v->thrust_flip_t = -1;
+    double rpm = fabs(v->s.omega_radps) * 60 / (2 * M_PI);
+    if (raw)
+        grpi_emit(g, GRP_EV_THRUST_SHORT, k, 1, rpm, "vehicle %d: %.0f rpm asked, the shaft gives %.0f rpm",
+                  k + 1, fabs(v->cmd.rpm), rpm);
+    else
+        grpi_emit(g, GRP_EV_THRUST_SHORT, k, 0, rpm, "vehicle %d: the shaft follows its rpm again", k + 1);
+}
+
 static void watch_keepouts(grp_sim *g, gveh *v, int k)
 {
     double x = v->s.eta[0], y = v->s.eta[1];
@@ -322,6 +349,7 @@ void grpi_step_vehicle(grp_sim *g, int k)
     }
     v->on_floor = on_floor;
     watch_keepouts(g, v, k);
+    watch_thrust(g, v, k);
     if (v->mode != GRP_MODE_ADRIFT)
         sense(g, k, ds, alt);
     if (v->mode == GRP_MODE_SURVEY && v->gd.wp[v->gs.leg].action == GDN_LANE && v->gs.phase == GDN_TRANSIT) {

@@ -133,6 +133,8 @@ static shl_code check(const sim_def *d, shl_err *e)
         return shl_fail(e, SHL_EINVAL, "depth", "initial depth must be 0..11000 m");
     if (d->sample_every < 1)
         return shl_fail(e, SHL_EINVAL, "sample_every", "must be ≥ 1");
+    if ((d->hold_depth || d->hold_heading) && !d->ap)
+        return shl_fail(e, SHL_EINVAL, "autopilot", "holding depth or heading needs the vehicle's autopilot");
     return SHL_OK;
 }
 
@@ -147,7 +149,7 @@ shl_code sim_run(const veh_model *m, env *en, const sim_def *d, sim_sample_fn fn
     S.approach_speed_mps = S.steady_speed_mps = S.steady_yaw_rate_dps = S.steady_roll_deg = NAN;
     S.steady_pitch_deg = S.turning_diameter_m = S.advance_m = S.transfer_m = NAN;
     S.tactical_diameter_m = S.speed_loss_ratio = S.first_overshoot_deg = NAN;
-    S.second_overshoot_deg = S.initial_turning_time_s = NAN;
+    S.second_overshoot_deg = S.initial_turning_time_s = S.steady_rpm = NAN;
 
     veh_state s = veh_state_at_rest(d->depth_m, d->psi0_rad);
     veh_cmd cmd;
@@ -168,9 +170,13 @@ shl_code sim_run(const veh_model *m, env *en, const sim_def *d, sim_sample_fn fn
     int got90 = 0, got180 = 0;
     circle_fit cf;
     memset(&cf, 0, sizeof cf);
-    double sum_u = 0, sum_r = 0, sum_phi = 0, sum_theta = 0;
+    double sum_u = 0, sum_r = 0, sum_phi = 0, sum_theta = 0, sum_rpm = 0;
+    long n_short = 0;
     long n_steady = 0;
     int zz_phase = 0; /* reversals done */
+    ctl_autopilot ap_state;
+    ctl_autopilot_init(&ap_state);
+    int manoeuvre = d->zigzag || d->rudder_rad != 0;
     double zz_rudder = d->zz_rudder_rad, zz_extreme = 0;
 
     for (long k = 0; k <= steps; k++) {
@@ -241,6 +247,8 @@ shl_code sim_run(const veh_model *m, env *en, const sim_def *d, sim_sample_fn fn
             sum_r += s.nu[5];
             sum_phi += s.eta[3];
             sum_theta += s.eta[4];
+            sum_rpm += s.omega_radps * 60 / (2 * M_PI);
+            n_short += veh_thrust_short(m, &cmd, &s);
             n_steady++;
             circle_add(&cf, xw, yw);
         }
@@ -256,6 +264,26 @@ shl_code sim_run(const veh_model *m, env *en, const sim_def *d, sim_sample_fn fn
         }
         if (k == steps)
             break;
+        if (d->ap && (d->hold_depth || d->hold_heading)) {
+            /* the autopilot's stern plane (and rudder, while it holds the heading); the
+             * thrust stays the run's */
+            veh_loads La;
+            veh_eval(m, en, &s, &La, NULL);
+            ctl_measure me = ctl_measure_from_state(&s, La.nu_r, en->def.floor_m);
+            ctl_setpoint sp;
+            memset(&sp, 0, sizeof sp);
+            sp.heading_rad = d->psi0_rad;
+            sp.vertical = CTL_DEPTH;
+            sp.depth_m = d->depth_m;
+            sp.speed = CTL_RPM;
+            sp.rpm = d->rpm;
+            veh_cmd ac = cmd;
+            ctl_autopilot_step(d->ap, &ap_state, &me, &sp, d->dt_s, &ac);
+            if (d->hold_depth)
+                cmd.delta_rad[VEH_STERN] = ac.delta_rad[VEH_STERN];
+            if (d->hold_heading && (!manoeuvre || k < k_exec))
+                cmd.delta_rad[VEH_RUDDER] = ac.delta_rad[VEH_RUDDER];
+        }
         /* water-relative position: ground velocity less the water's, averaged over the
          * step ends */
         double vr0[3], vr1[3];
@@ -279,6 +307,7 @@ shl_code sim_run(const veh_model *m, env *en, const sim_def *d, sim_sample_fn fn
         S.steady_yaw_rate_dps = sum_r / n_steady * R2D;
         S.steady_roll_deg = sum_phi / n_steady * R2D;
         S.steady_pitch_deg = sum_theta / n_steady * R2D;
+        S.steady_rpm = sum_rpm / n_steady;
         if (S.approach_speed_mps > 1e-6)
             S.speed_loss_ratio = S.steady_speed_mps / S.approach_speed_mps;
     }
@@ -287,6 +316,8 @@ shl_code sim_run(const veh_model *m, env *en, const sim_def *d, sim_sample_fn fn
     if (!d->zigzag && d->rudder_rad != 0 && window_turn > M_PI / 2)
         S.turning_diameter_m = circle_diameter(&cf);
     S.final_depth_m = s.eta[2];
+    /* short for most of the steady window: the set point is out of the shaft's reach */
+    S.rpm_reached = d->mode == VEH_CMD_RPM ? !(n_short > n_steady / 2) : -1;
     *out = S;
     return SHL_OK;
 }

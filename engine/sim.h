@@ -11,6 +11,7 @@
 #ifndef SHOAL_ENGINE_SIM_H
 #define SHOAL_ENGINE_SIM_H
 
+#include "control.h"
 #include "env.h"
 #include "vehicle.h"
 
@@ -26,6 +27,12 @@ typedef struct sim_def {
     double zz_rudder_rad, zz_switch_rad; /* A and B of an A/B zig-zag */
     double depth_m, psi0_rad;            /* initial state (at rest) */
     int sample_every;                    /* callback every k-th step; 1 = every step */
+    /* The executive autopilot (borrowed, NULL = open loop) holding the start depth with
+     * the stern plane for the whole run (hold_depth), and the start heading with the
+     * rudder until the execute time (hold_heading; the whole run when no rudder or
+     * zig-zag is asked): how an open-loop unstable vehicle is manoeuvred. */
+    const ctl_autopilot_def *ap;
+    int hold_depth, hold_heading;
 } sim_def;
 
 typedef struct sim_sample {
@@ -52,6 +59,11 @@ typedef struct sim_summary {
     double initial_turning_time_s; /* zig-zag: execute to first rudder reversal */
     double final_depth_m;
     double steady_window_s;      /* start of the steady window, s */
+    double steady_rpm;           /* mean shaft speed over the steady window */
+    int rpm_reached;             /* --rpm: 0 when the shaft could not follow the set point
+                                  * over the steady window (veh_thrust_short: beyond
+                                  * max_rpm, or the motor at full signal short of it);
+                                  * −1 for a throttle run, where no rpm is asked */
     int bottom_contacts, surfacings;
 } sim_summary;
 

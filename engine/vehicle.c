@@ -858,6 +858,18 @@ void veh_step_loads(const veh_model *m, const env *en, const veh_cmd *cmd, doubl
     s->t_s += dt;
 }
 
+int veh_thrust_short(const veh_model *m, const veh_cmd *cmd, const veh_state *s)
+{
+    const veh_prop_def *p = &m->def.prop;
+    if (p->model == VEH_PROP_NONE || cmd->mode != VEH_CMD_RPM)
+        return 0;
+    double want = fabs(cmd->rpm);
+    if (want > p->max_rpm * (1 + 1e-9))
+        return 1;
+    double have = fabs(s->omega_radps) * 60 / (2 * M_PI);
+    return p->shaft == VEH_SHAFT_MOTOR && fabs(s->motor_u) >= 1 - 1e-9 && want - have > fmax(0.01 * want, 5);
+}
+
 void veh_water_relative(const env *en, const veh_state *s, double nu_r[6])
 {
     double R[9], vn[3], an[3];

@@ -240,6 +240,13 @@ void veh_step(const veh_model *m, const env *en, const veh_cmd *cmd, double dt_s
 void veh_step_loads(const veh_model *m, const env *en, const veh_cmd *cmd, double dt_s, veh_state *s,
                     veh_loads *L);
 
+/** 1 when the shaft cannot follow the thrust command of cmd in state s: an rpm set point
+ *  beyond the shaft's max_rpm, or a motor-driven shaft whose speed loop sits at full
+ *  signal (|u| = 1) more than 1 % (and 5 rpm) short of the set point. A momentary 1
+ *  while the shaft spins up is normal; callers judge persistence (sim: the steady
+ *  window; group runs: a hold time). */
+int veh_thrust_short(const veh_model *m, const veh_cmd *cmd, const veh_state *s);
+
 /** Velocity through the water in body axes (the current, waves included, taken out of
  *  the linear part; the vertical rate of the point is not counted). */
 void veh_water_relative(const env *en, const veh_state *s, double nu_r[6]);

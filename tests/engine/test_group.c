@@ -356,6 +356,29 @@ START_TEST(operator_commands_arrive_late)
 }
 END_TEST
 
+/* A vehicle whose shaft cannot give the rpm its speed loop asks (here the model's shaft
+ * limit cut to 1,000 rpm under an autopilot that asks about 1,500 for 1.5 m/s) is
+ * reported once, as a state change after the 10 s hold, not every step; with the
+ * shaft able to follow, none. */
+START_TEST(unreachable_rpm_is_one_event)
+{
+    for (int cut = 0; cut < 2; cut++) {
+        flown f = box(2);
+        if (cut)
+            f.vm->def.prop.max_rpm = 1000;
+        run_log l;
+        grp_def d = def_with_log(5, &f, &l);
+        shl_err e;
+        grp_sim *g = grp_create(f.m, f.p, f.vm, &f.ap, &d, &e);
+        ck_assert_msg(g != NULL, "%s: %s", e.field, e.msg);
+        ck_assert_int_eq(grp_advance(g, 600, &e), 1);
+        ck_assert_int_eq(l.n[GRP_EV_THRUST_SHORT], cut ? 2 : 0); /* one per vehicle */
+        grp_destroy(g);
+        drop(&f);
+    }
+}
+END_TEST
+
 /* ---- the vehicle panel: gains, tele-operation, waypoints ------------------------------ */
 
 /* Two runs of the same seed side by side, to tell a command's effect from chance. */
@@ -660,6 +683,7 @@ Suite *suite_group(void)
     TCase *tc = tcase_create("group execution");
     tcase_set_timeout(tc, 900);
     tcase_add_test(tc, convex_flown_and_covered);
+    tcase_add_test(tc, unreachable_rpm_is_one_event);
     tcase_add_test(tc, two_vehicles_keep_apart);
     tcase_add_test(tc, six_vehicles_no_collision);
     tcase_add_test(tc, thruster_fault_recovers_lanes);

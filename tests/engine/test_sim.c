@@ -158,6 +158,75 @@ START_TEST(sim_rejects_bad_def)
 }
 END_TEST
 
+/* A set point the shaft cannot follow is reported: the scanner's 3 N·m motor tops out
+ * near 1,168 rpm (its file says so), and remus100's shaft stops at 2,000 rpm. */
+START_TEST(unreachable_rpm_is_reported)
+{
+    veh_model *sc = tu_load_model("scanner"), *rm = tu_load_model("remus100");
+    env_def ed = env_def_default();
+    sim_def d = sim_def_default();
+    d.duration_s = 250;
+    d.rpm = 1500;
+    sim_summary S = run(sc, d, ed);
+    ck_assert_int_eq(S.rpm_reached, 0);
+    ck_assert_msg(fabs(S.steady_rpm - 1168) < 10, "scanner shaft %.1f rpm", S.steady_rpm);
+    d.rpm = 1000;
+    S = run(sc, d, ed);
+    ck_assert_int_eq(S.rpm_reached, 1);
+    ck_assert_double_eq_tol(S.steady_rpm, 1000, 5);
+    d.rpm = 2500;
+    ed.rho_kgm3 = 1030;
+    S = run(rm, d, ed);
+    ck_assert_int_eq(S.rpm_reached, 0);
+    ck_assert_double_eq_tol(S.steady_rpm, 2000, 1);
+    d.mode = VEH_CMD_MOTOR;
+    d.throttle = 1;
+    S = run(sc, d, env_def_default());
+    ck_assert_int_eq(S.rpm_reached, -1);
+    free(sc);
+    free(rm);
+}
+END_TEST
+
+/* remus100 is open-loop unstable in yaw and pitch: with the fins at zero it turns about
+ * −6.1 °/s and runs at 1.40 m/s; with the autopilot holding depth and heading it runs
+ * straight at the sea trial's 1.51 m/s, and turns on a steady circle with the rudder
+ * held and the depth kept. */
+START_TEST(autopilot_holds_depth_for_an_unstable_vehicle)
+{
+    veh_model *m = tu_load_model("remus100");
+    ctl_autopilot_def ap;
+    tu_load_autopilot("remus100", m, &ap);
+    env_def ed = env_def_default();
+    ed.rho_kgm3 = 1030;
+    sim_def d = sim_def_default();
+    d.rpm = 1500;
+    sim_summary open = run(m, d, ed);
+    ck_assert_msg(fabs(open.steady_yaw_rate_dps + 6.12) < 0.2, "open loop %.3f deg/s", open.steady_yaw_rate_dps);
+    ck_assert_msg(fabs(open.steady_speed_mps - 1.40) < 0.01, "open loop %.4f m/s", open.steady_speed_mps);
+    d.ap = &ap;
+    d.hold_depth = d.hold_heading = 1;
+    sim_summary held = run(m, d, ed);
+    ck_assert_msg(fabs(held.steady_speed_mps - 1.51) < 0.005, "held %.4f m/s", held.steady_speed_mps);
+    ck_assert(fabs(held.steady_yaw_rate_dps) < 0.01);
+    ck_assert(fabs(held.final_depth_m - d.depth_m) < 0.01);
+    d.rudder_rad = 4 * M_PI / 180;
+    sim_summary turn = run(m, d, ed);
+    ck_assert_msg(fabs(turn.steady_yaw_rate_dps - 8.95) < 0.05, "turn %.3f deg/s", turn.steady_yaw_rate_dps);
+    ck_assert_msg(fabs(turn.turning_diameter_m - 17.52) < 0.1, "turn %.3f m", turn.turning_diameter_m);
+    ck_assert(fabs(turn.final_depth_m - d.depth_m) < 0.01);
+    /* without the autopilot to hold it, asking for a hold is refused */
+    d.ap = NULL;
+    env en;
+    env_init(&en, &ed, d.dt_s, NULL);
+    sim_summary S;
+    shl_err e;
+    ck_assert_int_eq(sim_run(m, &en, &d, NULL, NULL, &S, &e), SHL_EINVAL);
+    ck_assert_str_eq(e.field, "autopilot");
+    free(m);
+}
+END_TEST
+
 Suite *suite_sim(void)
 {
     Suite *s = suite_create("sim");
@@ -169,6 +238,8 @@ Suite *suite_sim(void)
     tcase_add_test(tc, turn_in_current_measured_through_water);
     tcase_add_test(tc, turning_circles_match_the_python_vehicle_simulator);
     tcase_add_test(tc, sim_rejects_bad_def);
+    tcase_add_test(tc, unreachable_rpm_is_reported);
+    tcase_add_test(tc, autopilot_holds_depth_for_an_unstable_vehicle);
     suite_add_tcase(s, tc);
     return s;
 }
