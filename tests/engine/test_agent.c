@@ -85,9 +85,9 @@ END_TEST
  * no longer widened to 1 m). Shoal misses it, and the summary says by how much and why:
  * following the neighbour's 0.52 m/s sideways takes a 19.2° course deviation, which
  * either distance regulator gives only at about a metre of error. This suite measures
- * largest errors after the first period of 1.10 m (PD) and 0.99 m (fuzzy), rms 0.67 m and
- * 0.75 m (before the distance low-pass and the fin servos: 0.96 m and 1.00 m, rms 0.65 m
- * and 0.73 m, against the 1 m band). */
+ * largest errors after the first period of 1.04 m (PD) and 0.99 m (fuzzy), rms 0.66 m and
+ * 0.75 m (before the distance low-pass: 0.96 m and 1.00 m, rms 0.65 m and 0.73 m, then
+ * against a 1 m band). */
 START_TEST(sine_neighbour_misses_the_seed_band_and_says_why)
 {
     scn_pair_summary S = run_pair(SCN_SINE, _i ? AGT_PD : AGT_FUZZY, NULL);

@@ -1,6 +1,7 @@
 /* SPDX-License-Identifier: MIT
  * test_env.c — currents, the JONSWAP spectrum and the wave filter. */
 #include <math.h>
+#include <stdio.h>
 
 #include "../../engine/env.h"
 #include "../test_util.h"
@@ -47,6 +48,7 @@ START_TEST(wave_elevation_recovers_hs)
         n++;
     }
     double sd = sqrt(s2 / n - (s1 / n) * (s1 / n));
+    printf("env waves: Hs 1.5 m, Tp 7 s, seed 42: a 10 h record gives Hs %.4f m\n", 4 * sd);
     ck_assert_msg(fabs(4 * sd - 1.5) < 0.03 * 1.5, "Hs %.4f from the record, want 1.5", 4 * sd);
     /* the surface elevation and the orbital velocity agree: ζ's rate is the upward
      * velocity at z = 0 */
@@ -96,6 +98,8 @@ START_TEST(wave_acceleration_does_not_depend_on_the_step)
                 v0 = sv;
                 ck_assert(sa > 0.01);
             }
+            printf("env waves: depth %2.0f m, dt %.3f s: acceleration std %.4f m/s², velocity std %.4f m/s\n",
+                   depth, dts[i], sa, sv);
             ck_assert_msg(fabs(sa - a0) < 0.05 * a0, "depth %g dt %g: accel std %.4f vs %.4f at 0.005 s",
                           depth, dts[i], sa, a0);
             ck_assert_msg(fabs(sv - v0) < 0.05 * v0, "depth %g dt %g: velocity std %.4f vs %.4f",
@@ -151,6 +155,8 @@ START_TEST(vehicles_apart_see_decorrelated_waves)
         sac += za * zc;
     }
     double rho = sab / sqrt(saa * sbb), rho_across = sac / sqrt(saa * scc);
+    printf("env waves: 100 m apart along the travel: correlation %.3f (spectrum %.3f), across %.4f\n", rho,
+           rho_theory, rho_across);
     ck_assert_msg(fabs(rho_theory) < 0.1, "theory %.3f", rho_theory);
     ck_assert_msg(fabs(rho - rho_theory) < 0.1, "100 m along: correlation %.3f, theory %.3f", rho,
                   rho_theory);
