@@ -258,7 +258,7 @@ static void usage_sim(FILE *f)
             "  --wind U10,FETCH_KM   JONSWAP sea grown by wind at 10 m over a fetch (seed 001)\n"
             "  --waves-toward DEG    direction the waves travel toward (default 0)\n"
             "  --rho KG_M3           water density (default: the vehicle file's)\n"
-            "  --seed K              seed of the wave noise (default 1)\n"
+            "  --seed K              seed of the wave components' frequencies and phases (default 1)\n"
             "  --csv FILE            write t,x,y,z,phi,theta,psi,u,v,w,p,q,r,rpm,delta_r,delta_s\n"
             "                        (SI, radians; '-' for stdout)\n"
             "  --csv-every K         write every K-th step (default 1)\n"
