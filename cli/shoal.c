@@ -243,6 +243,10 @@ static void usage_sim(FILE *f)
             "  --throttle U          motor signal in [-1, 1]\n"
             "  --rudder-deg D        rudder angle from the execute time (+ = turn to starboard)\n"
             "  --stern-deg S         stern-plane angle from the execute time (+ = nose down)\n"
+            "  --autopilot depth[,heading]  the vehicle file's autopilot holds the start depth\n"
+            "                        with the stern plane (the whole run) and the start heading\n"
+            "                        with the rudder until the execute time: how an open-loop\n"
+            "                        unstable vehicle such as remus100 is manoeuvred\n"
             "  --zigzag A/B          A deg rudder, reversed at each B deg change of heading\n"
             "  --execute-at T        execute time, s (default 100)\n"
             "  --duration T          length of the run, s (default: execute time + 300)\n"
@@ -256,7 +260,7 @@ static void usage_sim(FILE *f)
             "  --wind U10,FETCH_KM   JONSWAP sea grown by wind at 10 m over a fetch (seed 001)\n"
             "  --waves-toward DEG    direction the waves travel toward (default 0)\n"
             "  --rho KG_M3           water density (default: the vehicle file's)\n"
-            "  --seed K              seed of the wave noise (default 1)\n"
+            "  --seed K              seed of the wave components' frequencies and phases (default 1)\n"
             "  --csv FILE            write t,x,y,z,phi,theta,psi,u,v,w,p,q,r,rpm,delta_r,delta_s\n"
             "                        (SI, radians; '-' for stdout)\n"
             "  --csv-every K         write every K-th step (default 1)\n"
@@ -267,7 +271,7 @@ static int cmd_sim(int argc, char **argv)
 {
     const char *vehicle = NULL, *csv = NULL;
     int have_rpm = 0, have_thr = 0, have_rudder = 0, have_zz = 0, want_summary = 0;
-    int have_duration = 0;
+    int have_duration = 0, have_stern = 0;
     sim_def d = sim_def_default();
     env_def ed = env_def_default();
     ed.seed = 1;
@@ -304,6 +308,23 @@ static int cmd_sim(int argc, char **argv)
         } else if (!strcmp(a, "--stern-deg")) {
             NEED_VAL();
             d.stern_rad = parse_num(a, v, -90, 90) * D2R;
+            have_stern = 1;
+        } else if (!strcmp(a, "--autopilot")) {
+            NEED_VAL();
+            if (strlen(v) > 32)
+                die_usage("%s", "sim: --autopilot takes depth, heading or depth,heading");
+            char buf[40];
+            snprintf(buf, sizeof buf, "%s", v);
+            for (char *sv = NULL, *tok = strtok_r(buf, ",", &sv); tok; tok = strtok_r(NULL, ",", &sv)) {
+                if (!strcmp(tok, "depth"))
+                    d.hold_depth = 1;
+                else if (!strcmp(tok, "heading"))
+                    d.hold_heading = 1;
+                else
+                    die_usage("sim: --autopilot: \"%s\" is not depth or heading", tok);
+            }
+            if (!d.hold_depth && !d.hold_heading)
+                die_usage("%s", "sim: --autopilot takes depth, heading or depth,heading");
         } else if (!strcmp(a, "--execute-at")) {
             NEED_VAL();
             d.execute_s = parse_num(a, v, 0, 1e6);
@@ -378,6 +399,8 @@ static int cmd_sim(int argc, char **argv)
         die_usage("%s", "sim: give --rpm N or --throttle U");
     if (have_zz && have_rudder)
         die_usage("%s", "sim: --zigzag and --rudder-deg conflict; give one");
+    if (have_stern && d.hold_depth)
+        die_usage("%s", "sim: --stern-deg and --autopilot depth conflict; the autopilot flies the stern plane");
     if (!have_duration)
         d.duration_s = d.execute_s + 300;
     if (d.execute_s >= d.duration_s)
@@ -385,7 +408,13 @@ static int cmd_sim(int argc, char **argv)
 
     static veh_model model; /* large (foil tables): keep it off the stack */
     vfile_info info;
-    load_vehicle(vehicle, &model, &info);
+    static ctl_autopilot_def sim_ap;
+    if (d.hold_depth || d.hold_heading) {
+        load_vehicle_ap(vehicle, &model, &info, &sim_ap);
+        d.ap = &sim_ap;
+    } else {
+        load_vehicle(vehicle, &model, &info);
+    }
     if (!have_rho)
         ed.rho_kgm3 = model.def.rho_kgm3;
     if (d.depth_m > 0 && ed.floor_m > 0 && d.depth_m >= ed.floor_m)
@@ -418,6 +447,16 @@ static int cmd_sim(int argc, char **argv)
         fprintf(stderr, "shoal: sim: writing %s failed: %s\n", csv, strerror(errno));
         return 1;
     }
+    if (S.rpm_reached == 0) {
+        const veh_prop_def *pp = &model.def.prop;
+        if (d.rpm > pp->max_rpm)
+            fprintf(stderr, "shoal: sim: warning: --rpm %.0f is beyond %s's max_rpm %.0f; the shaft held %.0f rpm\n",
+                    d.rpm, model.def.name, pp->max_rpm, S.steady_rpm);
+        else
+            fprintf(stderr, "shoal: sim: warning: --rpm %.0f not reached: the motor at full signal "
+                            "(%.2f N m) holds the shaft at %.0f rpm against the propeller's torque\n",
+                    d.rpm, pp->motor_gain_Nm, S.steady_rpm);
+    }
     if (want_summary) {
         json_t *j = json_object();
         json_object_set_new(j, "vehicle", json_string(model.def.name));
@@ -438,6 +477,8 @@ static int cmd_sim(int argc, char **argv)
         json_object_set_new(j, "steady_window_from_s", num_or_null(S.steady_window_s));
         json_object_set_new(j, "bottom_contacts", json_integer(S.bottom_contacts));
         json_object_set_new(j, "surfacings", json_integer(S.surfacings));
+        json_object_set_new(j, "steady_rpm", num_or_null(S.steady_rpm));
+        json_object_set_new(j, "rpm_reached", S.rpm_reached < 0 ? json_null() : json_boolean(S.rpm_reached));
         char *txt = json_dumps(j, JSON_PRESERVE_ORDER | JSON_REAL_PRECISION(6));
         printf("%s\n", txt);
         free(txt);
@@ -469,6 +510,32 @@ static void pair_csv_sample(void *user, const scn_pair_sample *s)
             s->control_deg, agt_mode_name(s->mode));
 }
 
+/* What the sine run says against seed 000's 0.5 m control accuracy, and why it misses
+ * it when it does: the figures come from scn_run_pair. */
+static void pair_miss_note(const scn_pair_summary *S, const scn_pair_def *pd, char *buf, size_t n)
+{
+    const char *ctl = pd->agent.controller == AGT_FUZZY ? "the fuzzy distance regulator (Table 2.1)"
+                                                         : "the PD distance regulator (no integral)";
+    if (!isfinite(S->miss_m)) {
+        snprintf(buf, n, "no figure: the run is shorter than one period after the disturbance");
+    } else if (S->miss_m <= 0) {
+        snprintf(buf, n, "within the seed's 0.5 m after the first period (largest error %.2f m)",
+                 S->max_error_after_first_period_m);
+    } else {
+        char need[64];
+        if (isfinite(S->needed_error_m))
+            snprintf(need, sizeof need, "only at an error of %.2f m", S->needed_error_m);
+        else
+            snprintf(need, sizeof need, "at no error up to 10 m");
+        snprintf(buf, n,
+                 "misses the seed's 0.5 m by %.2f m (largest error %.2f m after the first period, "
+                 "%.0f %% of the time within 0.5 m): to follow the neighbour's sideways speed the "
+                 "agent must hold a %.1f deg course deviation, which %s gives %s",
+                 S->miss_m, S->max_error_after_first_period_m, 100 * S->within_band_frac,
+                 S->needed_deviation_deg, ctl, need);
+    }
+}
+
 static int run_pair_scenario(const char *name, const veh_model *m, const ctl_autopilot_def *ap,
                              const scn_rules *rules, env *en, const scn_pair_def *pd, FILE *out,
                              int want_summary)
@@ -494,6 +561,21 @@ static int run_pair_scenario(const char *name, const veh_model *m, const ctl_aut
         json_object_set_new(j, "settling_time_s", num_or_null(S.settling_time_s));
         json_object_set_new(j, "max_error_after_settling_m", num_or_null(S.max_error_after_settling_m));
         json_object_set_new(j, "settling_band_m", num_or_null(S.band_m));
+        if (pd->kind == SCN_SINE) {
+            json_object_set_new(j, "seed_accuracy_m", json_real(0.5));
+            json_object_set_new(j, "max_error_after_first_period_m", num_or_null(S.max_error_after_first_period_m));
+            json_object_set_new(j, "within_band_frac", num_or_null(S.within_band_frac));
+            json_object_set_new(j, "miss_m", num_or_null(S.miss_m));
+            json_object_set_new(j, "needed_deviation_deg", num_or_null(S.needed_deviation_deg));
+            json_object_set_new(j, "needed_error_m", num_or_null(S.needed_error_m));
+            char note[400];
+            pair_miss_note(&S, pd, note, sizeof note);
+            json_object_set_new(j, "note", json_string(note));
+        }
+        json_object_set_new(j, "rudder_sign_changes_per_min", num_or_null(S.rudder_sign_changes_per_min));
+        json_object_set_new(j, "rudder_reversals_per_min", num_or_null(S.rudder_reversals_per_min));
+        json_object_set_new(j, "rudder_mean_rate_dps", num_or_null(S.rudder_mean_rate_dps));
+        json_object_set_new(j, "rudder_saturated_frac", num_or_null(S.rudder_saturated_frac));
         char *txt = json_dumps(j, JSON_PRESERVE_ORDER | JSON_REAL_PRECISION(6));
         printf("%s\n", txt);
         free(txt);

@@ -181,10 +181,15 @@ static void rigid_body_mass(const veh_def *d, double MRB[36])
 }
 
 /* Thin-foil lift with stall: below stall C_L = C_Lα α and the induced-drag polar; past
- * it a flat plate, C_L = 2 sin α cos α, C_D = 2 sin² α (+ C_D0). A logistic blend with
- * rate M = 50 /rad (about 1° wide) around the stall angle joins the two without a jump,
- * as the blended model of Beard & McLain (2012) does; at 5° below stall the flat plate
- * weighs less than 0.02 %. */
+ * it a flat plate whose force is normal to the plate, C_N = 2 sin α, so that
+ * C_L = C_N cos α = 2 sin α cos α and C_D = C_N sin α = 2 sin² α (+ C_D0) — lift and drag
+ * from the same normal force (the normal-force flat-plate model; Hoerner, Fluid-Dynamic
+ * Lift, 1985, ch. 4, gives C_N ≈ 2 sin α for a high-aspect plate). A logistic blend
+ * σ = 1 / (1 + e^{−M(α − α_stall)}), M = 50 /rad (about 1° wide), joins the two without a
+ * jump; the blend is Beard & McLain's (Small Unmanned Aircraft, 2012, eq. 4.10), but
+ * their post-stall lift term is 2 sign(α) sin²α cos α (eq. 4.9), which is NOT used here:
+ * paired with C_D = 2 sin² α it would not come from one normal force. At 5° below stall
+ * the flat plate weighs less than 0.02 %. */
 static void foil_coeffs(const veh_fin_def *f, double a, double *cl, double *cd)
 {
     if (f->n_table > 0) {
@@ -514,8 +519,8 @@ static void add6(double *acc, const double *v)
 }
 
 /* The right-hand side: y = [η ν ω], dy its time derivative. */
-static void deriv(const veh_model *m, const env *en, const held *h, const double *y, double *dy,
-                  veh_loads *L)
+static void deriv(const veh_model *m, const env *en, double t_off, const held *h, const double *y,
+                  double *dy, veh_loads *L)
 {
     const veh_def *d = &m->def;
     const double *pos = y, *qa = y + 3, *nu = y + 7;
@@ -536,7 +541,7 @@ static void deriv(const veh_model *m, const env *en, const held *h, const double
 
     /* water velocity in body axes and its rate */
     double vn[3], an[3];
-    env_water_velocity(en, pos[2], dy[2], vn, an);
+    env_water_velocity(en, t_off, pos, dy, vn, an);
     double vc[3], ac[3];
     for (int i = 0; i < 3; i++) {
         vc[i] = R[i] * vn[0] + R[3 + i] * vn[1] + R[6 + i] * vn[2];
@@ -813,16 +818,16 @@ void veh_step_loads(const veh_model *m, const env *en, const veh_cmd *cmd, doubl
     double y0[NSTATE], y[NSTATE], k1[NSTATE], k2[NSTATE], k3[NSTATE], k4[NSTATE];
     pack(s, y0);
     double z_before = y0[2];
-    deriv(m, en, &h, y0, k1, L);
+    deriv(m, en, 0, &h, y0, k1, L);
     for (int i = 0; i < NSTATE; i++)
         y[i] = y0[i] + 0.5 * dt * k1[i];
-    deriv(m, en, &h, y, k2, NULL);
+    deriv(m, en, 0.5 * dt, &h, y, k2, NULL);
     for (int i = 0; i < NSTATE; i++)
         y[i] = y0[i] + 0.5 * dt * k2[i];
-    deriv(m, en, &h, y, k3, NULL);
+    deriv(m, en, 0.5 * dt, &h, y, k3, NULL);
     for (int i = 0; i < NSTATE; i++)
         y[i] = y0[i] + dt * k3[i];
-    deriv(m, en, &h, y, k4, NULL);
+    deriv(m, en, dt, &h, y, k4, NULL);
     for (int i = 0; i < NSTATE; i++)
         y[i] = y0[i] + dt / 6.0 * (k1[i] + 2 * k2[i] + 2 * k3[i] + k4[i]);
     /* renormalise the quaternion (RK4 drifts off the unit sphere by O(dt⁵)) */
@@ -853,11 +858,23 @@ void veh_step_loads(const veh_model *m, const env *en, const veh_cmd *cmd, doubl
     s->t_s += dt;
 }
 
+int veh_thrust_short(const veh_model *m, const veh_cmd *cmd, const veh_state *s)
+{
+    const veh_prop_def *p = &m->def.prop;
+    if (p->model == VEH_PROP_NONE || cmd->mode != VEH_CMD_RPM)
+        return 0;
+    double want = fabs(cmd->rpm);
+    if (want > p->max_rpm * (1 + 1e-9))
+        return 1;
+    double have = fabs(s->omega_radps) * 60 / (2 * M_PI);
+    return p->shaft == VEH_SHAFT_MOTOR && fabs(s->motor_u) >= 1 - 1e-9 && want - have > fmax(0.01 * want, 5);
+}
+
 void veh_water_relative(const env *en, const veh_state *s, double nu_r[6])
 {
     double R[9], vn[3], an[3];
     veh_rotation_q(s->q, R);
-    env_water_velocity(en, s->eta[2], 0, vn, an);
+    env_water_velocity(en, 0, s->eta, NULL, vn, an);
     for (int i = 0; i < 3; i++)
         nu_r[i] = s->nu[i] - (R[i] * vn[0] + R[3 + i] * vn[1] + R[6 + i] * vn[2]);
     for (int i = 3; i < 6; i++)
@@ -875,7 +892,7 @@ void veh_eval(const veh_model *m, const env *en, const veh_state *s, veh_loads *
     double y[NSTATE], dy[NSTATE];
     pack(s, y);
     veh_loads tmp;
-    deriv(m, en, &h, y, dy, L ? L : &tmp);
+    deriv(m, en, 0, &h, y, dy, L ? L : &tmp);
     if (nu_dot)
         memcpy(nu_dot, dy + 7, 6 * sizeof(double));
 }
