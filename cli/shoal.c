@@ -1369,8 +1369,22 @@ typedef struct mc_opts {
 
 /* The batch's summary from every run's result, in seed order (so it is the same however
  * the runs were shared out); vals is scratch of o->runs. */
-static json_t *mc_summary(const msn_mission *m, const mc_opts *o, const grp_summary *out, double *vals, int ranks,
-                          int threads, double wall)
+/* One line for a run that did not hold up: what became of it and its closest approach. */
+static json_t *mc_problem(uint64_t seed, const grp_summary *s)
+{
+    char line[400];
+    int n = snprintf(line, sizeof line, "%s", s->outcome[0] ? s->outcome : "finished");
+    if (s->collisions && isfinite(s->min_separation_m) && n < (int)sizeof line)
+        snprintf(line + n, sizeof line - (size_t)n, "; %d collision%s, closest %.2f m between vehicles %d and %d at %.0f s (%s, %s)",
+                 s->collisions, s->collisions > 1 ? "s" : "", s->min_separation_m, s->min_separation_pair[0] + 1,
+                 s->min_separation_pair[1] + 1, s->min_separation_t_s, grp_situation_name(s->min_separation_situation[0]),
+                 grp_situation_name(s->min_separation_situation[1]));
+    return json_pack("{s:I,s:b,s:i,s:i,s:s}", "seed", (json_int_t)seed, "finished", s->finished, "collisions",
+                     s->collisions, "floor_contacts", s->floor_contacts, "why", line);
+}
+
+static json_t *mc_summary(const msn_mission *m, const pln_plan *p, const mc_opts *o, const grp_summary *out,
+                          double *vals, int ranks, int threads, double wall)
 {
     int runs = o->runs;
     long placed = 0, found = 0, collisions = 0, finished = 0, keepouts = 0, keepout_runs = 0;
@@ -1420,6 +1434,68 @@ static json_t *mc_summary(const msn_mission *m, const mc_opts *o, const grp_summ
     DIST("nav_error_max_m", out[i].nav_error_max_m);
     DIST("messages_lost_share", out[i].messages_sent ? (double)out[i].messages_lost / out[i].messages_sent : NAN);
     DIST("energy_wh_max", max_energy(&out[i]));
+    /* issue 23: what holds up over the seeds */
+    long floor = 0, floor_runs = 0;
+    double vh = 0, planned_wh = 0;
+    long ev[GRP_EV_COUNT] = {0};
+    double ev_max[GRP_EV_COUNT] = {0};
+    for (int k = 0; k < p->n_vehicles; k++)
+        planned_wh = fmax(planned_wh, p->vehicles[k].energy_wh);
+    json_t *problems = json_array();
+    int closest = -1;
+    for (int i = 0; i < runs; i++) {
+        const grp_summary *s = &out[i];
+        floor += s->floor_contacts;
+        floor_runs += s->floor_contacts > 0;
+        vh += s->vehicle_hours;
+        for (int k = 0; k < GRP_EV_COUNT; k++) {
+            ev[k] += s->events[k];
+            if (s->vehicle_hours > 0)
+                ev_max[k] = fmax(ev_max[k], s->events[k] / s->vehicle_hours);
+        }
+        if (isfinite(s->min_separation_m) && (closest < 0 || s->min_separation_m < out[closest].min_separation_m))
+            closest = i;
+        if (!s->finished || s->collisions || s->floor_contacts)
+            json_array_append_new(problems, mc_problem(o->seed + (uint64_t)i, s));
+    }
+    json_object_set_new(r, "floor_contacts", json_integer(floor));
+    json_object_set_new(r, "runs_with_floor_contacts", json_integer(floor_runs));
+    json_object_set_new(r, "planned_duration_s", json_real(p->duration_s));
+    json_object_set_new(r, "planned_energy_wh_max", json_real(planned_wh));
+    double dsum = 0, esum = 0;
+    for (int i = 0; i < runs; i++) {
+        dsum += out[i].duration_s;
+        esum += max_energy(&out[i]);
+    }
+    json_object_set_new(r, "duration_vs_plan", num_or_null(runs && p->duration_s > 0 ? dsum / runs / p->duration_s - 1 : NAN));
+    json_object_set_new(r, "energy_vs_plan", num_or_null(runs && planned_wh > 0 ? esum / runs / planned_wh - 1 : NAN));
+    DIST("coverage_believed", out[i].coverage_believed);
+    DIST("gaps", out[i].gaps);
+    DIST("gap_m2", out[i].gap_m2);
+    json_object_set_new(r, "coverage_margin_m", num_or_null(runs ? out[0].coverage_margin_m : NAN));
+    long beyond = 0;
+    for (int i = 0; i < runs; i++)
+        beyond += out[i].nav_beyond_margin;
+    json_object_set_new(r, "runs_nav_beyond_margin", json_integer(beyond));
+    json_object_set_new(r, "vehicle_hours", json_real(vh));
+    json_t *epv = json_object();
+    for (int k = 0; k < GRP_EV_COUNT; k++)
+        if (ev[k])
+            json_object_set_new(epv, grp_event_name((grp_event_kind)k),
+                                json_pack("{s:f,s:f}", "mean", vh > 0 ? ev[k] / vh : 0.0, "max_run", ev_max[k]));
+    json_object_set_new(r, "events_per_vehicle_hour", epv);
+    if (closest >= 0) {
+        const grp_summary *s = &out[closest];
+        json_object_set_new(r, "closest_approach",
+                            json_pack("{s:I,s:f,s:f,s:[i,i],s:[s,s]}", "seed", (json_int_t)(o->seed + (uint64_t)closest),
+                                      "m", s->min_separation_m, "t_s", s->min_separation_t_s, "vehicles",
+                                      s->min_separation_pair[0] + 1, s->min_separation_pair[1] + 1, "situation",
+                                      grp_situation_name(s->min_separation_situation[0]),
+                                      grp_situation_name(s->min_separation_situation[1])));
+    } else {
+        json_object_set_new(r, "closest_approach", json_null());
+    }
+    json_object_set_new(r, "problem_runs", problems);
 #undef DIST
     json_object_set_new(r, "wall_s", json_real(wall));
     json_object_set_new(r, "real_time_factor", json_real(wall > 0 ? sim / wall : 0));
@@ -1534,7 +1610,7 @@ static int mc_batch(const mcm_world *w, const mc_opts *o)
     }
     double wall = wall_now() - t0;
     if (w->rank == 0)
-        rc = write_json("-", mc_summary(m, o, out, vals, w->size, started ? started : 1, wall));
+        rc = write_json("-", mc_summary(m, p, o, out, vals, w->size, started ? started : 1, wall));
 done:
     free(text);
     free(vals);

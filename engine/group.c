@@ -74,8 +74,28 @@ grp_def grp_def_default(uint64_t seed)
     return d;
 }
 
+static const char *const SITUATION_NAMES[] = {"none", "lane", "formation turn", "transit", "documentation",
+                                                "return", "launch", "avoidance", "other"};
+
+const char *grp_situation_name(grp_situation s)
+{
+    return s >= GRP_SIT_NONE && s <= GRP_SIT_OTHER ? SITUATION_NAMES[s] : "?";
+}
+
+void grpi_trouble(grp_sim *g, const char *fmt, ...)
+{
+    if (g->trouble[0])
+        return; /* the first cause, not its consequences */
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(g->trouble, sizeof g->trouble, fmt, ap);
+    va_end(ap);
+}
+
 void grpi_emit(grp_sim *g, grp_event_kind kind, int k, int other, double value, const char *fmt, ...)
 {
+    if (kind >= 0 && kind < GRP_EV_COUNT)
+        g->sum.events[kind]++;
     if (!g->d.on_event)
         return;
     grp_event ev;
@@ -200,13 +220,21 @@ static shl_code setup_maps(grp_sim *g, const pln_plan *p, shl_err *e)
         total += b;
     }
     g->map_buf = malloc((size_t)(total > 0 ? total : 1));
-    if (!g->map_buf)
+    g->bmap_buf = malloc((size_t)(total > 0 ? total : 1));
+    if (!g->map_buf || !g->bmap_buf)
         return shl_fail(e, SHL_ENOMEM, "group", "out of memory for the coverage maps");
     long off = 0;
     for (int a = 0; a < m->n_areas; a++) {
         sns_map_init(&g->map[a], &m->areas[a].poly, cell[a], g->map_buf + off);
+        sns_map_init(&g->bmap[a], &m->areas[a].poly, cell[a], g->bmap_buf + off);
         off += sns_map_bytes(&m->areas[a].poly, cell[a]);
     }
+    /* the lane spacing's margin of the tightest area */
+    double margin = INFINITY;
+    for (int i = 0; i < p->n_areas; i++)
+        if (p->areas[i].line_spacing_m > 0)
+            margin = fmin(margin, 0.5 * (p->sweep_width_m - p->areas[i].line_spacing_m));
+    g->sum.coverage_margin_m = isfinite(margin) ? fmax(margin, 0) : NAN;
     return SHL_OK;
 }
 
@@ -220,6 +248,7 @@ void grp_destroy(grp_sim *g)
     free(g->lg_pool);
     free(g->tmp_lg);
     free(g->map_buf);
+    free(g->bmap_buf);
     free(g->ko);
     free(g);
 }
@@ -472,6 +501,27 @@ static void step_comm_state(grp_sim *g)
     }
 }
 
+/* What vehicle k is doing now, for the closest approach's line. */
+static grp_situation situation_of(const grp_sim *g, int k)
+{
+    const gveh *v = &g->v[k];
+    if (v->mode == GRP_MODE_AVOID)
+        return GRP_SIT_AVOID;
+    if (v->mode == GRP_MODE_RETURN)
+        return GRP_SIT_RETURN;
+    if (v->mode != GRP_MODE_SURVEY)
+        return GRP_SIT_OTHER;
+    int idx = grpi_route_at(v);
+    const rleg *l = &v->lg[v->wp[idx < v->n_wp ? idx : v->n_wp - 1].lg];
+    if (l->kind == PLN_LANE)
+        return GRP_SIT_LANE;
+    if (l->kind == PLN_TURN)
+        return GRP_SIT_TURN;
+    if (l->kind == PLN_DOCUMENT)
+        return GRP_SIT_DOCUMENT;
+    return g->t - v->launch_t < 600 ? GRP_SIT_LAUNCH : GRP_SIT_TRANSIT;
+}
+
 static void check_separation(grp_sim *g)
 {
     int nv = g->nv;
@@ -482,8 +532,14 @@ static void check_separation(grp_sim *g)
             const double *a = g->v[i].s.eta, *b = g->v[j].s.eta;
             double dx = a[0] - b[0], dy = a[1] - b[1], dz = a[2] - b[2];
             double dd = sqrt(dx * dx + dy * dy + dz * dz);
-            if (dd < g->sum.min_separation_m)
+            if (dd < g->sum.min_separation_m) {
                 g->sum.min_separation_m = dd;
+                g->sum.min_separation_t_s = g->t;
+                g->sum.min_separation_pair[0] = i;
+                g->sum.min_separation_pair[1] = j;
+                g->sum.min_separation_situation[0] = situation_of(g, i);
+                g->sum.min_separation_situation[1] = situation_of(g, j);
+            }
             if (dd < GRP_COLLISION_M && !g->close[i][j]) {
                 g->close[i][j] = 1; /* one collision per pair that met */
                 g->sum.collisions++;
@@ -518,14 +574,16 @@ int grp_advance(grp_sim *g, double t_s, shl_err *e)
             gveh *v = &g->v[k];
             if (second) {
                 grpi_check_battery(g, k, e, &rc);
-                v->en.def.floor_m = grpi_floor_at(g->m, v->s.eta[0], v->s.eta[1]);
+                grpi_update_floor(g, v);
             }
             if (v->mode == GRP_MODE_DECK && g->t >= v->launch_t) {
                 v->mode = GRP_MODE_SURVEY;
                 v->lead_heard = g->t; /* its orders are fresh */
             }
-            if (grpi_in_water(v->mode))
+            if (grpi_in_water(v->mode)) {
                 grpi_step_vehicle(g, k);
+                g->sum.vehicle_hours += g->d.dt_s / 3600;
+            }
         }
         move_buoy(g);
         grpi_step_links(g, e, &rc);
@@ -558,6 +616,76 @@ const pln_plan *grp_plan(const grp_sim *g) { return g->plan; }
 const sns_map *grp_map(const grp_sim *g, int a) { return a >= 0 && a < g->m->n_areas ? &g->map[a] : NULL; }
 void grp_frame_now(const grp_sim *g, grp_frame *out) { fill_frame(g, out); }
 
+/* Unseen patches (4-connected unseen cells) of at least GRP_GAP_MIN_M2 on map m: adds
+ * their count and area. Allocates its scratch (called once, at the end of a run). */
+static void count_gaps(const sns_map *m, int *n, double *m2)
+{
+    long cells = (long)m->nx * m->ny;
+    if (cells <= 0)
+        return;
+    uint8_t *seen = calloc((size_t)cells, 1);
+    long *stack = malloc(sizeof *stack * (size_t)cells);
+    if (!seen || !stack) {
+        free(seen);
+        free(stack);
+        return;
+    }
+    double cell_m2 = m->cell_m * m->cell_m;
+    for (long c0 = 0; c0 < cells; c0++) {
+        if (m->cells[c0] != 1 || seen[c0])
+            continue;
+        long top = 0, size = 0;
+        stack[top++] = c0;
+        seen[c0] = 1;
+        while (top) {
+            long c = stack[--top];
+            size++;
+            int i = (int)(c % m->nx), j = (int)(c / m->nx);
+            long nb[4] = {i > 0 ? c - 1 : -1, i < m->nx - 1 ? c + 1 : -1, j > 0 ? c - m->nx : -1,
+                          j < m->ny - 1 ? c + m->nx : -1};
+            for (int q = 0; q < 4; q++)
+                if (nb[q] >= 0 && m->cells[nb[q]] == 1 && !seen[nb[q]]) {
+                    seen[nb[q]] = 1;
+                    stack[top++] = nb[q];
+                }
+        }
+        if (size * cell_m2 >= GRP_GAP_MIN_M2) {
+            (*n)++;
+            *m2 += size * cell_m2;
+        }
+    }
+    free(seen);
+    free(stack);
+}
+
+/* The outcome line: why the run did not finish what the plan promised. */
+static void outcome_line(const grp_sim *g, grp_summary *out)
+{
+    out->outcome[0] = '\0';
+    int short_lanes = out->lanes_done < out->lanes_total;
+    if (out->finished && !short_lanes && !out->collisions)
+        return;
+    char still[96] = "";
+    int len = 0;
+    for (int k = 0; k < g->nv && len < (int)sizeof still - 24; k++)
+        if (grpi_in_water(g->v[k].mode))
+            len += snprintf(still + len, sizeof still - (size_t)len, "%s%d (%s)", len ? ", " : "", k + 1,
+                            grp_mode_name(g->v[k].mode));
+    char what[GRP_OUTCOME_LEN];
+    if (!g->ended)
+        snprintf(what, sizeof what, "under way at %.0f s", g->t);
+    else if (!out->finished)
+        snprintf(what, sizeof what, "time limit %.0f s reached with vehicle%s %s still out", g->t,
+                 strchr(still, ',') ? "s" : "", still);
+    else
+        snprintf(what, sizeof what, "finished at %.0f s, %d of %d lanes flown", g->t, out->lanes_done,
+                 out->lanes_total);
+    if (g->trouble[0])
+        snprintf(out->outcome, sizeof out->outcome, "%.80s; %.76s", g->trouble, what);
+    else
+        snprintf(out->outcome, sizeof out->outcome, "%s", what);
+}
+
 void grp_summarize(const grp_sim *g, grp_summary *out)
 {
     *out = g->sum;
@@ -578,6 +706,16 @@ void grp_summarize(const grp_sim *g, grp_summary *out)
         total += g->m->areas[a].area_m2;
     }
     out->coverage_fraction = total > 0 ? seen / total : 0;
+    double believed = 0;
+    out->gaps = 0;
+    out->gap_m2 = 0;
+    for (int a = 0; a < g->m->n_areas; a++) {
+        believed += sns_map_fraction(&g->bmap[a]) * g->m->areas[a].area_m2;
+        if (g->ended)
+            count_gaps(&g->map[a], &out->gaps, &out->gap_m2);
+    }
+    out->coverage_believed = total > 0 ? believed / total : 0;
+    out->nav_beyond_margin = out->nav_error_max_m > out->coverage_margin_m;
     out->contacts_detected = 0;
     for (int i = 0; i < out->objects_placed; i++)
         out->contacts_detected += g->found[i];
@@ -591,6 +729,7 @@ void grp_summarize(const grp_sim *g, grp_summary *out)
     out->messages_lost = a->lost_range + a->lost_noise + a->lost_duplex + a->lost_blackout + r->lost_range +
                          r->lost_noise + r->lost_duplex + r->lost_blackout;
     out->messages_sent = out->messages_delivered + out->messages_lost;
+    outcome_line(g, out);
 }
 
 shl_code grp_run(const msn_mission *m, const pln_plan *p, const veh_model *vm, const ctl_autopilot_def *ap,

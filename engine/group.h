@@ -79,6 +79,19 @@
  * autopilot is set a heading straight out of the zone (from the true position: the
  * alarm is the simulation's truth). */
 #define GRP_KEEPOUT_EXIT_M 2.0
+/* The depth autopilot never takes a vehicle on its autopilot closer than this to the
+ * sea floor, whatever its route asks: the shallowest floor under it (its altimeter) and
+ * on the chart within GRP_FLOOR_LOOKAHEAD_S of cruise ahead bounds its depth set point.
+ * Below the camera's 3 m documentation altitude, which is flown on purpose, and above
+ * the threat identifier's 1 m floor clearance, so the emergency is the last resort. */
+#define GRP_MIN_ALTITUDE_M 2.5
+#define GRP_FLOOR_LOOKAHEAD_S 30.0
+/* A floor contact is one event until the hull has cleared the floor by this again. */
+#define GRP_FLOOR_CLEAR_M 0.5
+/* At the surface below this depth, dived again beyond GRP_DIVE_M (hysteresis: waves
+ * and the depth loop's ripple hover around one threshold). */
+#define GRP_SURFACE_M 1.0
+#define GRP_DIVE_M 1.5
 
 typedef enum grp_fault_kind { GRP_FAULT_THRUSTER = 0, GRP_FAULT_COMMS, GRP_FAULT_NAV, GRP_FAULT_BATTERY } grp_fault_kind;
 
@@ -234,6 +247,16 @@ typedef struct grp_def {
  *  1 m floor clearance (the camera flies at 3 m; rules NULL), comms faults of 900 s, launches 60 s apart, no faults, no callbacks. */
 grp_def grp_def_default(uint64_t seed);
 
+/* What two vehicles were doing where they came closest (the run's closest approach). */
+typedef enum grp_situation {
+    GRP_SIT_NONE = 0, GRP_SIT_LANE, GRP_SIT_TURN, GRP_SIT_TRANSIT, GRP_SIT_DOCUMENT, GRP_SIT_RETURN,
+    GRP_SIT_LAUNCH, GRP_SIT_AVOID, GRP_SIT_OTHER
+} grp_situation;
+/** "none", "lane", "formation turn" …: the situation's words for a summary line. */
+const char *grp_situation_name(grp_situation s);
+
+#define GRP_OUTCOME_LEN 160
+
 typedef struct grp_summary {
     double duration_s;        /* until every vehicle was recovered or adrift */
     int finished;             /* 1 when all were, before the time limit */
@@ -264,7 +287,29 @@ typedef struct grp_summary {
     int faults, replans, lanes_orphaned, lanes_recovered;
     int lanes_total, lanes_done;
     long steps;
+    /* issue 23: what holds up over seeds */
+    long events[GRP_EV_COUNT]; /* emitted, per kind (counted with or without on_event) */
+    double vehicle_hours;      /* in the water, all vehicles */
+    /* the closest approach: when, which pair (0-based), what each was doing */
+    double min_separation_t_s;
+    int min_separation_pair[2];
+    grp_situation min_separation_situation[2];
+    /* coverage as the operator would believe it: the swaths painted at the navigation
+     * estimate (coverage_fraction is painted at the true position) */
+    double coverage_believed;
+    /* the lane spacing's margin, (sweep width − line spacing) / 2 (the tightest area):
+     * a navigation error beyond it can open gaps between neighbouring lanes' sweeps */
+    double coverage_margin_m;
+    int nav_beyond_margin;     /* nav_error_max_m > coverage_margin_m */
+    /* unseen patches of at least GRP_GAP_MIN_M2 on the true map, and their area */
+    int gaps;
+    double gap_m2;
+    /* one line: why the run did not finish what the plan promised ("" when it did):
+     * which vehicle, what happened, when */
+    char outcome[GRP_OUTCOME_LEN];
 } grp_summary;
+
+#define GRP_GAP_MIN_M2 200.0
 
 typedef struct grp_sim grp_sim;
 

@@ -129,6 +129,9 @@ typedef struct gveh {
     double next_status, next_threat;
     double launch_t;
     int surfaced, on_floor;
+    double floor_min_m;     /* shallowest floor under it and ahead (GRP_FLOOR_LOOKAHEAD_S),
+                             * refreshed each second with en.def.floor_m; ≤ 0: none */
+    int bingo;              /* gone home short of battery: said once */
     int keepout; /* the keep-out zone it is in, −1 */
     int hold_idx;
     double speed_cmd;
@@ -151,6 +154,8 @@ struct grp_sim {
     sns_sonar sonar;
     sns_map map[MSN_MAX_AREAS];
     uint8_t *map_buf;
+    sns_map bmap[MSN_MAX_AREAS]; /* the same swaths painted at the navigation estimate */
+    uint8_t *bmap_buf;
     char found[SNS_MAX_OBJECTS], documented[SNS_MAX_OBJECTS];
     com_net ac, ra;
     double rhab_x, rhab_y, fix_sent[PLN_MAX_VEHICLES];
@@ -182,6 +187,7 @@ struct grp_sim {
     grp_summary sum;
     grp_frame frame;
     int event_class; /* for the next event emitted: see grp_event.object_class */
+    char trouble[GRP_OUTCOME_LEN]; /* the first thing that kept the run from its plan */
 };
 
 /* In the water: launched and not yet recovered. */
@@ -193,6 +199,9 @@ static inline int grpi_route_at(const gveh *v) { return v->base + v->gs.leg; }
 /* group.c */
 void grpi_emit(grp_sim *g, grp_event_kind kind, int k, int other, double value, const char *fmt, ...)
     __attribute__((format(printf, 6, 7)));
+
+/* Notes the first trouble of the run (kept for the summary's outcome line). */
+void grpi_trouble(grp_sim *g, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
 
 /* group_route.c */
 shl_code grpi_flatten(const pln_plan *p, int k, double transit_floor_m, rwp *wp, int cap_wp, int *n_wp, rleg *lg,
@@ -223,5 +232,6 @@ void grpi_inject(grp_sim *g, const grp_fault *f, shl_err *e, shl_code *rc);
 
 /* group_step.c */
 void grpi_step_vehicle(grp_sim *g, int k);
+void grpi_update_floor(grp_sim *g, gveh *v);
 
 #endif

@@ -223,13 +223,17 @@ static double energy_home_wh(const grp_sim *g, const gveh *v)
 void grpi_check_battery(grp_sim *g, int k, shl_err *e, shl_code *rc)
 {
     gveh *v = &g->v[k];
-    if (v->mode != GRP_MODE_SURVEY && v->mode != GRP_MODE_HOLD && v->mode != GRP_MODE_AVOID &&
-        v->mode != GRP_MODE_TELEOP)
+    /* once: a vehicle already going home for its battery (an avoidance on the way puts
+     * it back in AVOID for a while) is not news again every second */
+    if (v->bingo || (v->mode != GRP_MODE_SURVEY && v->mode != GRP_MODE_HOLD && v->mode != GRP_MODE_AVOID &&
+                     v->mode != GRP_MODE_TELEOP))
         return;
     double reserve = g->m->req.energy_reserve * g->m->fleet.endurance_wh;
     if (v->battery_wh > reserve + energy_home_wh(g, v))
         return;
+    v->bingo = 1;
     v->faults |= FAULT_BATTERY;
+    grpi_trouble(g, "vehicle %d went home short of battery (%.0f Wh) at %.0f s", k + 1, v->battery_wh, g->t);
     grpi_emit(g, GRP_EV_FAULT, k, GRP_FAULT_BATTERY, v->battery_wh, "vehicle %d: battery at %.0f Wh, the reserve and the way home: returning",
               k + 1, v->battery_wh);
     grpi_route_home(g, k);
@@ -253,10 +257,13 @@ void grpi_inject(grp_sim *g, const grp_fault *f, shl_err *e, shl_code *rc)
     case GRP_FAULT_THRUSTER:
         v->faults |= FAULT_THRUSTER;
         v->mode = GRP_MODE_ADRIFT;
+        grpi_trouble(g, "vehicle %d lost its thruster at %.0f s", k + 1, g->t);
         grpi_emit(g, GRP_EV_FAULT, k, f->kind, 0, "vehicle %d: thruster failed, adrift", k + 1);
         break;
     case GRP_FAULT_BATTERY: {
         v->faults |= FAULT_BATTERY;
+        v->bingo = 1;
+        grpi_trouble(g, "vehicle %d's battery fell short at %.0f s", k + 1, g->t);
         double keep = energy_home_wh(g, v) + g->m->req.energy_reserve * g->m->fleet.endurance_wh;
         if (keep < v->battery_wh)
             v->battery_wh = keep;

@@ -11,6 +11,7 @@
 #define SLIDE_AT (GDN_MAX_WP - 64)   /* window index at which the window moves on */
 #define NB_MAX_AGE_S 60              /* older news of a neighbour is not extrapolated */
 #define CAMERA_MAX_ALT_M 6           /* the camera sees the floor from below this */
+#define BELIEF_EVERY 10              /* steps between paintings of the believed map */
 
 /* ---- one vehicle, one step ---------------------------------------------------------- */
 
@@ -72,6 +73,11 @@ static void sense(grp_sim *g, int k, double ds, double alt)
         if (l->area >= 0 && l->kind != PLN_DOCUMENT) {
             sns_map_mark(&g->map[l->area], s->eta[0], s->eta[1], s->eta[5], 0.5 * g->m->req.nadir_gap_m,
                          g->m->req.range_m);
+            /* where the operator believes it saw: the same swath at the estimate (every
+             * BELIEF_EVERY steps: a few cm apart, far below a cell) */
+            if (g->sum.steps % BELIEF_EVERY == 0)
+                sns_map_mark(&g->bmap[l->area], v->ns.x, v->ns.y, s->eta[5] + v->ns.psi_err,
+                             0.5 * g->m->req.nadir_gap_m, g->m->req.range_m);
             v->swath_m = g->m->req.range_m;
         }
         sns_contact c[8];
@@ -188,6 +194,44 @@ static void threat_step(grp_sim *g, gveh *v, int k, const ctl_measure *me, ctl_s
         thr_emergency(&v->ts, me, 0.6 * g->m->fleet.cruise_speed_mps, 2.0, sp);
 }
 
+/* The sea floor the vehicle goes by, once a second: under it (what its altimeter
+ * reads: the floor model at the true position) and, from the chart at its estimated
+ * position, along its heading for GRP_FLOOR_LOOKAHEAD_S at cruise — the shallowest of
+ * them bounds its depth set point (floor_guard). */
+void grpi_update_floor(grp_sim *g, gveh *v)
+{
+    double here = grpi_floor_at(g->m, v->s.eta[0], v->s.eta[1]);
+    v->en.def.floor_m = here;
+    double shallowest = here;
+    double psi = v->s.eta[5] + v->ns.psi_err, reach = g->m->fleet.cruise_speed_mps * GRP_FLOOR_LOOKAHEAD_S;
+    for (int i = 1; i <= 3; i++) {
+        double d = reach * i / 3;
+        double f = grpi_floor_at(g->m, v->ns.x + d * cos(psi), v->ns.y + d * sin(psi));
+        if (f > 0 && (shallowest <= 0 || f < shallowest))
+            shallowest = f;
+    }
+    v->floor_min_m = shallowest;
+}
+
+/* The depth autopilot over the floor: no set point closer than GRP_MIN_ALTITUDE_M to
+ * the shallowest floor here and ahead. The route's depths come from the plan's flat
+ * water depths (an area's, the transit's), while the floor between an area and the
+ * transit water slopes (grpi_floor_at): a documentation pattern or a leg off the
+ * areas planned at the transit depth less its clearance can lie below that slope. */
+static void floor_guard(const gveh *v, ctl_setpoint *sp)
+{
+    if (!(v->floor_min_m > 0))
+        return;
+    if (sp->vertical == CTL_ALTITUDE) {
+        if (!(sp->altitude_m >= GRP_MIN_ALTITUDE_M))
+            sp->altitude_m = GRP_MIN_ALTITUDE_M;
+        return;
+    }
+    double deepest = fmax(v->floor_min_m - GRP_MIN_ALTITUDE_M, 0.5 * v->floor_min_m);
+    if (!(sp->depth_m <= deepest))
+        sp->depth_m = deepest;
+}
+
 /* Guidance along the route: the set point, or 0 when the vehicle has just finished. */
 static int guide(grp_sim *g, int k, ctl_setpoint *sp)
 {
@@ -256,6 +300,8 @@ void grpi_step_vehicle(grp_sim *g, int k)
             return;
         }
         threat_step(g, v, k, &me, &sp);
+        if (!manual(v))
+            floor_guard(v, &sp);
         if (v->keepout >= 0) {
             /* inside a keep-out: straight out, whatever the route says (the route is
              * clear of it; drift, a current or an avoidance put the vehicle here) */
@@ -295,7 +341,8 @@ void grpi_step_vehicle(grp_sim *g, int k)
     if (v->battery_wh <= 0 && v->mode != GRP_MODE_ADRIFT) {
         v->battery_wh = 0;
         v->mode = GRP_MODE_ADRIFT;
-            grpi_emit(g, GRP_EV_FAULT, k, GRP_FAULT_BATTERY, 0, "vehicle %d: battery empty, adrift", k + 1);
+        grpi_emit(g, GRP_EV_FAULT, k, GRP_FAULT_BATTERY, 0, "vehicle %d: battery empty, adrift", k + 1);
+        grpi_trouble(g, "vehicle %d ran its battery flat at %.0f s", k + 1, g->t);
     }
     double alt = v->en.def.floor_m - v->s.eta[2], psi = v->s.eta[5];
     double wn = cos(psi) * nu_r[0] - sin(psi) * nu_r[1], we = sin(psi) * nu_r[0] + cos(psi) * nu_r[1];
@@ -308,19 +355,22 @@ void grpi_step_vehicle(grp_sim *g, int k)
     g->nav_sq += ne * ne;
     g->nav_n++;
     g->sum.nav_error_max_m = fmax(g->sum.nav_error_max_m, ne);
-    int surfaced = v->s.eta[2] < 1;
+    int surfaced = v->surfaced ? v->s.eta[2] < GRP_DIVE_M : v->s.eta[2] < GRP_SURFACE_M;
     if (surfaced != v->surfaced) {
         v->surfaced = surfaced;
         grpi_emit(g, surfaced ? GRP_EV_SURFACE : GRP_EV_DIVE, k, 0, v->s.eta[2], surfaced ? "at the surface" : "dived");
     }
     /* a vehicle adrift resting on the floor is not news every time the floor under it
      * changes */
-    int on_floor = (v->s.events & VEH_EV_BOTTOM) != 0 && v->mode != GRP_MODE_ADRIFT;
-    if (on_floor && !v->on_floor) { /* one contact per touch-down, not per step on it */
+    int touching = (v->s.events & VEH_EV_BOTTOM) != 0 && v->mode != GRP_MODE_ADRIFT;
+    if (touching && !v->on_floor) { /* one contact per touch-down, not per step on it */
         g->sum.floor_contacts++;
         grpi_emit(g, GRP_EV_FLOOR_CONTACT, k, 0, v->s.eta[2], "touched the sea floor at %.1f m", v->s.eta[2]);
+        grpi_trouble(g, "vehicle %d touched the sea floor at %.1f m at %.0f s", k + 1, v->s.eta[2], g->t);
+        v->on_floor = 1;
+    } else if (v->on_floor && !touching && alt - g->vm->radius_m > GRP_FLOOR_CLEAR_M) {
+        v->on_floor = 0; /* clear of it again: the next touch is a new contact */
     }
-    v->on_floor = on_floor;
     watch_keepouts(g, v, k);
     if (v->mode != GRP_MODE_ADRIFT)
         sense(g, k, ds, alt);

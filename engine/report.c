@@ -70,6 +70,30 @@ json_t *rep_summary_json(const msn_mission *m, const pln_plan *p, const grp_summ
     json_object_set_new(j, "lanes_orphaned", json_integer(s->lanes_orphaned));
     json_object_set_new(j, "lanes_recovered", json_integer(s->lanes_recovered));
     json_object_set_new(j, "steps", json_integer(s->steps));
+    /* issue 23: the outcome line, the closest approach, coverage as believed, events */
+    json_object_set_new(j, "outcome", s->outcome[0] ? json_string(s->outcome) : json_null());
+    json_t *ca = json_object();
+    int far = !isfinite(s->min_separation_m);
+    json_object_set_new(ca, "m", num_or_null(s->min_separation_m));
+    json_object_set_new(ca, "t_s", far ? json_null() : json_real(s->min_separation_t_s));
+    json_object_set_new(ca, "vehicles", far ? json_null()
+                                            : json_pack("[i,i]", s->min_separation_pair[0] + 1,
+                                                        s->min_separation_pair[1] + 1));
+    json_object_set_new(ca, "situation", far ? json_null()
+                                             : json_pack("[s,s]", grp_situation_name(s->min_separation_situation[0]),
+                                                         grp_situation_name(s->min_separation_situation[1])));
+    json_object_set_new(j, "closest_approach", ca);
+    json_object_set_new(j, "coverage_believed", json_real(s->coverage_believed));
+    json_object_set_new(j, "coverage_margin_m", num_or_null(s->coverage_margin_m));
+    json_object_set_new(j, "nav_beyond_margin", json_boolean(s->nav_beyond_margin));
+    json_object_set_new(j, "gaps", json_integer(s->gaps));
+    json_object_set_new(j, "gap_m2", json_real(s->gap_m2));
+    json_object_set_new(j, "vehicle_hours", json_real(s->vehicle_hours));
+    json_t *ev = json_object();
+    for (int k = 0; k < GRP_EV_COUNT; k++)
+        if (s->events[k])
+            json_object_set_new(ev, grp_event_name((grp_event_kind)k), json_integer(s->events[k]));
+    json_object_set_new(j, "events", ev);
     json_object_set_new(j, "real_time_factor", wall_s > 0 ? json_real(s->duration_s / wall_s) : json_null());
     return j;
 }
