@@ -72,6 +72,7 @@ static void add(thr_state *s, thr_source src, int idx, double dist, double closi
     if (s->n == THR_MAX_OBJECTS)
         return;
     thr_object *o = &s->obj[s->n++];
+    o->dz_m = 0;
     o->source = src;
     o->index = idx;
     o->distance_m = dist;
@@ -95,6 +96,8 @@ void thr_update(const thr_def *d, thr_state *s, const fz_system *rules, const do
         }
         add(s, THR_NEIGHBOUR, i, dist, closing, atan2(r[1], r[0]),
             rate(rules, dist, d->safety_radius_m, closing, d->reaction_s));
+        if (s->obj[s->n - 1].source == THR_NEIGHBOUR && s->obj[s->n - 1].index == i)
+            s->obj[s->n - 1].dz_m = r[2];
     }
     if (floor_m > 0) {
         double alt = floor_m - pos[2];
@@ -156,8 +159,9 @@ void thr_emergency(const thr_state *s, const ctl_measure *own, double slow_mps, 
         sp->speed_mps = slow_mps;
     }
     /* from the floor, climb at the speed already set: slowing down would take the
-     * authority from the planes the climb needs */
+     * authority from the planes the climb needs; from a neighbour, away from its
+     * depth (a shallower one: down) */
     sp->vertical = CTL_DEPTH;
-    double z = own->z - climb_m;
+    double z = o->source == THR_NEIGHBOUR && o->dz_m < 0 ? own->z + climb_m : own->z - climb_m;
     sp->depth_m = z < 1 ? 1 : z;
 }

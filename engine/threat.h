@@ -46,6 +46,7 @@ typedef struct thr_object {
     double distance_m;   /* surface to surface for zones and floor, centre to centre for vehicles */
     double closing_mps;  /* > 0: getting closer */
     double bearing_rad;  /* direction to it (NED); the floor is straight down */
+    double dz_m;         /* a neighbour's depth less the own (> 0: it is deeper); else 0 */
     double threat;       /* 0..1 */
 } thr_object;
 
@@ -78,7 +79,11 @@ void thr_update(const thr_def *d, thr_state *s, const fz_system *rules, const do
                 const double (*nb_vel)[3], double floor_m, int n_zones, const thr_zone *zones);
 
 /** The emergency manoeuvre for the worst threat: a set point that turns away from it,
- *  slows to `slow_mps` and climbs by `climb_m` (never above 1 m depth). */
+ *  slows to `slow_mps` and moves `climb_m` vertically away from it: up from the floor
+ *  or a deeper neighbour, down from a shallower one (never above 1 m depth; the caller
+ *  bounds a descent by the floor). Climbing from every threat took a vehicle into the
+ *  layer of a neighbour just above it (issue 23: 0.89 m between two vehicles 2 m
+ *  apart in depth when the avoidance began). */
 void thr_emergency(const thr_state *s, const ctl_measure *own, double slow_mps, double climb_m,
                    ctl_setpoint *sp);
 
