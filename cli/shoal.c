@@ -1455,7 +1455,7 @@ static json_t *mc_summary(const msn_mission *m, const pln_plan *p, const mc_opts
         }
         if (isfinite(s->min_separation_m) && (closest < 0 || s->min_separation_m < out[closest].min_separation_m))
             closest = i;
-        if (!s->finished || s->collisions || s->floor_contacts)
+        if (!s->finished || s->outcome[0] || s->collisions || s->floor_contacts)
             json_array_append_new(problems, mc_problem(o->seed + (uint64_t)i, s));
     }
     json_object_set_new(r, "floor_contacts", json_integer(floor));

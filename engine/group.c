@@ -678,7 +678,7 @@ static void outcome_line(const grp_sim *g, grp_summary *out)
         snprintf(what, sizeof what, "time limit %.0f s reached with vehicle%s %s still out", g->t,
                  strchr(still, ',') ? "s" : "", still);
     else
-        snprintf(what, sizeof what, "finished at %.0f s, %d of %d lanes flown", g->t, out->lanes_done,
+        snprintf(what, sizeof what, "run over at %.0f s, %d of %d lanes flown", g->t, out->lanes_done,
                  out->lanes_total);
     if (g->trouble[0])
         snprintf(out->outcome, sizeof out->outcome, "%.80s; %.76s", g->trouble, what);

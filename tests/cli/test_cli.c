@@ -302,6 +302,116 @@ START_TEST(montecarlo_pod_agrees_with_plan)
 }
 END_TEST
 
+/* ---- rehearsals that hold up over seeds (issue 23) ---------------------------------- */
+
+/* Events per vehicle-hour no run may exceed, per kind: every kind is a state change
+ * (with hysteresis where a value hovers), so each is bounded by what happens in a
+ * vehicle-hour — a lane takes minutes, a formation turn's threat levels a handful
+ * of changes; the storms of issue 23 were 459 battery faults and 16 floor contacts
+ * per vehicle-hour. */
+static const struct {
+    const char *kind;
+    double per_vh;
+} EVENT_BOUNDS[] = {
+    {"detection", 20}, {"documented", 10}, {"comm_loss", 4}, {"comm_restore", 4}, {"threat", 60},
+    {"surface", 6},    {"dive", 6},        {"lane_done", 40}, {"area_done", 4},  {"fault", 2},
+    {"replan", 10},    {"collision", 0},   {"floor_contact", 0}, {"command", 10}, {"recovered", 2},
+    {"finished", 1},   {"keepout", 4},     {"keepout_exit", 4},
+};
+
+/* `shoal montecarlo` of an example mission: every run finished, no collision, no floor
+ * contact, no problem run listed, every kind of event within its bound. */
+static json_t *rehearse(const char *mission, int first_seed, int runs)
+{
+    char args[256];
+    snprintf(args, sizeof args, "montecarlo examples/missions/%s.json --seed %d --runs %d --threads 2", mission,
+             first_seed, runs);
+    json_t *j = summary_of(args);
+    json_t *problems = json_object_get(j, "problem_runs");
+    size_t i;
+    json_t *pr;
+    json_array_foreach(problems, i, pr)
+        fprintf(stderr, "rehearsal %s: seed %lld: %s\n", mission, json_integer_value(json_object_get(pr, "seed")),
+                json_string_value(json_object_get(pr, "why")));
+    fprintf(stderr, "rehearsal %s seeds %d..%d: %lld finished, %lld collisions, %lld floor contacts, closest %.1f m, "
+            "duration %+.1f %% and energy %+.1f %% against the plan\n", mission, first_seed, first_seed + runs - 1,
+            json_integer_value(json_object_get(j, "finished")), json_integer_value(json_object_get(j, "collisions")),
+            json_integer_value(json_object_get(j, "floor_contacts")),
+            json_real_value(json_object_get(json_object_get(j, "min_separation_m"), "min")),
+            100 * json_real_value(json_object_get(j, "duration_vs_plan")),
+            100 * json_real_value(json_object_get(j, "energy_vs_plan")));
+    ck_assert_int_eq(json_integer_value(json_object_get(j, "finished")), runs);
+    ck_assert_int_eq(json_integer_value(json_object_get(j, "collisions")), 0);
+    ck_assert_int_eq(json_integer_value(json_object_get(j, "floor_contacts")), 0);
+    ck_assert_int_eq(json_array_size(problems), 0);
+    json_t *epv = json_object_get(j, "events_per_vehicle_hour");
+    const char *kind;
+    json_t *v;
+    json_object_foreach(epv, kind, v) {
+        int known = 0;
+        for (size_t b = 0; b < sizeof EVENT_BOUNDS / sizeof EVENT_BOUNDS[0]; b++)
+            if (!strcmp(kind, EVENT_BOUNDS[b].kind)) {
+                known = 1;
+                double worst = json_real_value(json_object_get(v, "max_run"));
+                ck_assert_msg(worst <= EVENT_BOUNDS[b].per_vh, "%s: %s events at %.1f per vehicle-hour in a run (bound %g)",
+                              mission, kind, worst, EVENT_BOUNDS[b].per_vh);
+            }
+        ck_assert_msg(known, "%s: event kind %s has no bound in the test", mission, kind);
+    }
+    return j;
+}
+
+START_TEST(rehearsal_seeds_5_to_7_of_three_areas)
+{
+    /* issue 23's seeds: the leader scraped along the floor from t ≈ 43,470 s (a
+     * documentation pattern off the area planned at the transit's depth, over the
+     * shelf that slopes up to the area), burnt 922 Wh against 643 and sent 18,451
+     * battery events; now every run finishes on its plan */
+    json_t *j = rehearse("three-areas", 5, 3);
+    json_t *cov = json_object_get(j, "coverage_fraction");
+    ck_assert(json_real_value(json_object_get(cov, "min")) > 0.99);
+    json_t *bel = json_object_get(j, "coverage_believed");
+    ck_assert(json_real_value(json_object_get(bel, "min")) > 0.99);
+    json_t *ca = json_object_get(j, "closest_approach");
+    ck_assert(json_is_object(ca));
+    ck_assert(json_is_string(json_array_get(json_object_get(ca, "situation"), 0)));
+    json_decref(j);
+    /* one run alone says the same, with its outcome line empty */
+    j = summary_of("run examples/missions/three-areas.json --seed 5 --summary");
+    ck_assert(json_is_true(json_object_get(j, "finished")));
+    ck_assert_int_eq(json_integer_value(json_object_get(j, "floor_contacts")), 0);
+    ck_assert(json_is_null(json_object_get(j, "outcome")));
+    ck_assert(json_integer_value(json_object_get(json_object_get(j, "events"), "lane_done")) == 150);
+    json_decref(j);
+}
+END_TEST
+
+START_TEST(rehearsals_of_every_example)
+{
+    /* a short one here (the full one, 100 seeds each, is in make bench) */
+    static const struct {
+        const char *mission;
+        int runs;
+    } ex[] = {{"convex", 4}, {"wreck", 4}, {"coastal", 2}, {"holes-20km2", 1}};
+    for (size_t i = 0; i < sizeof ex / sizeof ex[0]; i++)
+        json_decref(rehearse(ex[i].mission, 1, ex[i].runs));
+}
+END_TEST
+
+START_TEST(an_unfinished_run_says_why)
+{
+    /* the leader's thruster fails: the run cannot finish what the plan promised, and
+     * the summary's line says which vehicle, what and when; montecarlo lists the seed */
+    json_t *j = summary_of("montecarlo tests/data/mc-box.json --runs 2 --seed 3 --faults thruster:1@300");
+    json_t *problems = json_object_get(j, "problem_runs");
+    ck_assert_int_eq(json_array_size(problems), 2);
+    const char *why = json_string_value(json_object_get(json_array_get(problems, 0), "why"));
+    ck_assert_int_eq(json_integer_value(json_object_get(json_array_get(problems, 0), "seed")), 3);
+    ck_assert_msg(why && strstr(why, "vehicle 1 lost its thruster at 300 s"), "why: %s", why);
+    json_decref(j);
+}
+END_TEST
+
 /* ---- shoal montecarlo under mpirun (OpenMPI, loopback only) ------------------------ */
 
 /* `mpirun -n N $SHOAL_BIN ARGS`: OpenMPI kept on loopback (TCP between the ranks, no
@@ -998,6 +1108,12 @@ Suite *suite_cli(void)
     tcase_add_test(tr, montecarlo_pod_agrees_with_plan);
     tcase_add_test(tr, gaps_are_a_new_area_set);
     suite_add_tcase(s, tr);
+    TCase *th = tcase_create("rehearsals");
+    tcase_set_timeout(th, 600);
+    tcase_add_test(th, rehearsal_seeds_5_to_7_of_three_areas);
+    tcase_add_test(th, rehearsals_of_every_example);
+    tcase_add_test(th, an_unfinished_run_says_why);
+    suite_add_tcase(s, th);
     if (system("command -v mpirun >/dev/null 2>&1") == 0) {
         TCase *tm = tcase_create("montecarlo_mpi");
         tcase_set_timeout(tm, 120);
