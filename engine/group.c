@@ -58,7 +58,7 @@ grp_def grp_def_default(uint64_t seed)
     d.seed = seed;
     d.dt_s = 0.02;
     d.max_time_factor = 1.5;
-    d.false_per_km2 = 0.5;
+    d.false_per_km2 = PLN_FALSE_ALARMS_PER_KM2; /* what the planner budgets documentation for */
     d.nav = nav_def_default();
     d.nav.seed = seed;
     d.acoustic_fix_s = 120;

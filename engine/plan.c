@@ -493,8 +493,18 @@ static void retime(const msn_mission *m, pln_plan *out)
         int alive = 0;
         for (int q = 0; q < out->n_vehicles; q++)
             alive += !out->lost[q];
-        if (!out->lost[k] && alive > 0)
-            clock += out->documentation_s / alive; /* the budget, until real legs exist */
+        if (!out->lost[k] && alive > 0 && !(out->documentation_n > 0)) {
+            clock += out->documentation_s / alive; /* a formation's budget, shared evenly */
+        } else if (!out->lost[k] && alive > 0) {
+            /* the budget, until real legs exist: the contacts fall on the vehicles at
+             * random (Poisson, λ = n / alive each), and the plan's duration is the
+             * unluckiest one's — λ + E[max of `alive` standard normals]·√λ (the
+             * normal approximation; Tippett's 1925 table of expected maxima) */
+            static const double emax[] = {0, 0, 0.5642, 0.8463, 1.0294, 1.1630, 1.2672, 1.3522, 1.4236};
+            double lam = out->documentation_n / alive;
+            double c = alive < 9 ? emax[alive] : sqrt(2 * log(alive));
+            clock += (lam + c * sqrt(lam)) * out->documentation_s / out->documentation_n;
+        }
         v->duration_s = clock;
         v->energy_wh = out->cruise_power_w * clock / 3600.0;
         out->duration_s = fmax(out->duration_s, clock);
@@ -1035,7 +1045,18 @@ shl_code pln_plan_mission(const msn_mission *m, const veh_model *vm, pln_plan *o
             double n = 0;
             for (int q = 0; q < as->n_objects; q++)
                 n += as->object_pod[q] * m->objects[as->object[q]].expected_count;
-            out->documentation_m += n * out->doc_pattern_m + 0.7124 * sqrt(n * m->areas[as->area].area_m2);
+            if (m->fleet.formation != MSN_PARTITION && nv > 1) {
+                /* a formation: the rehearsals achieve the pattern each plus the tour
+                 * between them (issue 23: three-areas within 2 % over seeds 5-7), the
+                 * others holding their place on the leader's progress meanwhile */
+                out->documentation_m += n * out->doc_pattern_m + 0.7124 * sqrt(n * m->areas[as->area].area_m2);
+                continue;
+            }
+            if (sidescan)
+                n += PLN_FALSE_ALARMS_PER_KM2 * as->coverage_m * (2 * rq->range_m - rq->nadir_gap_m) * 1e-6;
+            double lane = as->lanes > 0 ? as->coverage_m / as->lanes : 0;
+            out->documentation_m += n * (out->doc_pattern_m + lane);
+            out->documentation_n += n;
         }
         out->documentation_s = out->documentation_m / U;
     }

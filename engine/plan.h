@@ -79,6 +79,10 @@ typedef struct pln_vehicle {
     double duration_s, energy_wh;
 } pln_vehicle;
 
+/* Side-scan false alarms expected per km² of swath swept (what grp_def_default draws):
+ * each one is a contact to document, as a real object is. */
+#define PLN_FALSE_ALARMS_PER_KM2 0.5
+
 typedef struct pln_area_summary {
     int area;            /* mission index, in the order flown */
     double sweep_angle_rad, line_spacing_m, coverage_factor;
@@ -133,10 +137,15 @@ typedef struct pln_plan {
     double sweep_width_m, turn_radius_m, cruise_power_w;
     double p_all_found;          /* Π pod^count over every expected object, all areas */
     double expected_detections;  /* Σ pod · count */
-    /* documentation budget (requirements.document_contacts): every expected contact
-     * gets a camera pattern, toured in each area; shared evenly and added to each
-     * vehicle's time and energy until pln_insert_document puts real legs in */
+    /* documentation budget (requirements.document_contacts), added to each vehicle's
+     * time and energy (the unluckiest vehicle's share: see retime) until
+     * pln_insert_document puts real legs in. The budget (issue 23, measured against the rehearsals): every
+     * contact the leader is told of gets a pattern — the objects expected to be found
+     * and the side-scan's false alarms at PLN_FALSE_ALARMS_PER_KM2 of the swath swept —
+     * and each takes its pattern plus the way back along the lane to the contact and on
+     * to where the vehicle left off (about one mean lane length of its area) */
     double documentation_m, documentation_s;
+    double documentation_n;      /* contacts expected to be documented */
     double doc_pattern_m;        /* length of one contact's pattern */
     /* when infeasible: by how much, and the nearest feasible changes */
     double shortfall_wh, shortfall_s;

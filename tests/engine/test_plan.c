@@ -128,11 +128,15 @@ START_TEST(convex_example)
     const msn_object *o = &r.m->objects[r.p->areas[0].object[0]];
     ck_assert_double_eq_tol(r.p->p_all_found, pow(r.p->areas[0].object_pod[0], o->expected_count), 1e-12);
     ck_assert_double_eq_tol(r.p->expected_detections, r.p->areas[0].object_pod[0] * o->expected_count, 1e-12);
-    /* contacts are to be documented: a pattern each plus the tour between them */
+    /* contacts are to be documented, the objects found and the side-scan's false
+     * alarms over the swath swept: a pattern each plus the way back along a lane to it
+     * and on to where the vehicle left off (one vehicle: the whole budget is its own) */
     ck_assert(r.m->req.document_contacts);
-    double n = r.p->expected_detections;
-    ck_assert_double_eq_tol(r.p->documentation_m,
-                            n * r.p->doc_pattern_m + 0.7124 * sqrt(n * r.m->areas[0].area_m2), 1e-6);
+    const pln_area_summary *as = &r.p->areas[0];
+    double n = r.p->expected_detections +
+               PLN_FALSE_ALARMS_PER_KM2 * as->coverage_m * (2 * r.m->req.range_m - r.m->req.nadir_gap_m) * 1e-6;
+    ck_assert_double_eq_tol(r.p->documentation_n, n, 1e-9);
+    ck_assert_double_eq_tol(r.p->documentation_m, n * (r.p->doc_pattern_m + as->coverage_m / as->lanes), 1e-6);
     ck_assert(r.p->doc_pattern_m > 100 && r.p->doc_pattern_m < 1000);
     done(&r);
 }
