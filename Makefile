@@ -5,7 +5,7 @@
 #                 and the browser tests (tests/e2e: Chromium against a real shoald)
 #   make e2e      the browser tests alone
 #   make valgrind run the test suite under valgrind (plain build)
-#   make bench    benchmarks of bench/
+#   make bench    benchmarks of bench/ (ending with the rehearsals: make rehearsals)
 #   make soak     the 5-minute soak of shoald (SOAK_SECONDS=300)
 #   make install  install under PREFIX=/opt/shoal (deploy/ expects that layout)
 #   make fuzz     libFuzzer on the input parsers [FUZZ_TIME=600] [FUZZ_TARGETS="mission nmea …"]
@@ -192,6 +192,14 @@ bench: deps
 	@$(MAKE) --no-print-directory all $(BUILD)/bench_shoal $(BUILD)/bench_server
 	@SHOAL_VEHICLE_DIR=engine/vehicles $(BUILD)/bench_shoal
 	@$(BUILD)/bench_server
+	@node bench/rehearsals.mjs
+
+# make rehearsals [REHEARSAL_RUNS=100] [REHEARSAL_MISSIONS=a,b]: issue 23's Monte Carlo of
+# every example mission alone (bench/rehearsals.mjs; also the end of make bench)
+.PHONY: rehearsals
+rehearsals:
+	@$(MAKE) --no-print-directory all
+	@node bench/rehearsals.mjs
 
 # make soak [SOAK_SECONDS=300]: wrk on the API and 200 websocket watchers against one
 # shoald for the whole period, its memory sampled; non-zero exit when a bound is broken.

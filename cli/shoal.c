@@ -1460,6 +1460,7 @@ static json_t *mc_summary(const msn_mission *m, const pln_plan *p, const mc_opts
     }
     json_object_set_new(r, "floor_contacts", json_integer(floor));
     json_object_set_new(r, "runs_with_floor_contacts", json_integer(floor_runs));
+    json_object_set_new(r, "plan_feasible", json_boolean(p->feasible));
     json_object_set_new(r, "planned_duration_s", json_real(p->duration_s));
     json_object_set_new(r, "planned_energy_wh_max", json_real(planned_wh));
     double dsum = 0, esum = 0;

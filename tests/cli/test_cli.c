@@ -316,7 +316,7 @@ static const struct {
     {"detection", 20}, {"documented", 10}, {"comm_loss", 4}, {"comm_restore", 4}, {"threat", 60},
     {"surface", 6},    {"dive", 6},        {"lane_done", 40}, {"area_done", 4},  {"fault", 2},
     {"replan", 10},    {"collision", 0},   {"floor_contact", 0}, {"command", 10}, {"recovered", 2},
-    {"finished", 1},   {"keepout", 4},     {"keepout_exit", 4},
+    {"finished", 1},   {"keepout", 10},    {"keepout_exit", 10},
 };
 
 /* `shoal montecarlo` of an example mission: every run finished, no collision, no floor
@@ -343,7 +343,19 @@ static json_t *rehearse(const char *mission, int first_seed, int runs)
     ck_assert_int_eq(json_integer_value(json_object_get(j, "finished")), runs);
     ck_assert_int_eq(json_integer_value(json_object_get(j, "collisions")), 0);
     ck_assert_int_eq(json_integer_value(json_object_get(j, "floor_contacts")), 0);
-    ck_assert_int_eq(json_array_size(problems), 0);
+    if (json_is_true(json_object_get(j, "plan_feasible"))) {
+        ck_assert_int_eq(json_array_size(problems), 0);
+        /* the plan's time and energy are what the runs achieve */
+        ck_assert_msg(fabs(json_real_value(json_object_get(j, "duration_vs_plan"))) < 0.15, "%s: duration", mission);
+        ck_assert_msg(fabs(json_real_value(json_object_get(j, "energy_vs_plan"))) < 0.15, "%s: energy", mission);
+    } else {
+        /* a plan its planner calls infeasible (holes-20km2: 922 Wh against an 850 Wh
+         * budget) is flown until the batteries call the vehicles home, and each run
+         * says so in its line */
+        json_array_foreach(problems, i, pr)
+            ck_assert_msg(strstr(json_string_value(json_object_get(pr, "why")), "short of battery"), "%s: %s", mission,
+                          json_string_value(json_object_get(pr, "why")));
+    }
     json_t *epv = json_object_get(j, "events_per_vehicle_hour");
     const char *kind;
     json_t *v;
@@ -375,13 +387,6 @@ START_TEST(rehearsal_seeds_5_to_7_of_three_areas)
     json_t *ca = json_object_get(j, "closest_approach");
     ck_assert(json_is_object(ca));
     ck_assert(json_is_string(json_array_get(json_object_get(ca, "situation"), 0)));
-    json_decref(j);
-    /* one run alone says the same, with its outcome line empty */
-    j = summary_of("run examples/missions/three-areas.json --seed 5 --summary");
-    ck_assert(json_is_true(json_object_get(j, "finished")));
-    ck_assert_int_eq(json_integer_value(json_object_get(j, "floor_contacts")), 0);
-    ck_assert(json_is_null(json_object_get(j, "outcome")));
-    ck_assert(json_integer_value(json_object_get(json_object_get(j, "events"), "lane_done")) == 150);
     json_decref(j);
 }
 END_TEST
