@@ -1063,7 +1063,9 @@ static void usage_run(FILE *f)
             "  with the vehicle model's speed and the current learned from fixes. --gaps writes the\n"
             "  parts of the areas the swaths did not see (patches under A m², default 200, left\n"
             "  out) as GeoJSON whose features are mission areas: `shoal plan MISSION --areas\n"
-            "  FILE` plans the repair.\n");
+            "  FILE` plans the repair. The summary's \"outcome\" says in one line why a run did not\n"
+            "  finish what the plan promised (null when it did); \"coverage_fraction\" is painted at\n"
+            "  the true swaths, \"coverage_believed\" at the navigation estimate, with the gaps.\n");
 }
 
 typedef struct run_out {
@@ -1291,7 +1293,12 @@ static void usage_montecarlo(FILE *f)
                "  standard error) beside the planner's pod_expected. Under mpirun -n K the seeds are\n"
                "  split into K blocks, each rank flies its block on T threads of its own (default:\n"
                "  its share of its host's cores), and rank 0 prints the same summary (only \"ranks\",\n"
-               "  \"threads\" and the timings differ); rank 0 reads PLAN.json and sends it on.\n");
+               "  \"threads\" and the timings differ); rank 0 reads PLAN.json and sends it on.\n"
+               "  Beside the figures: floor contacts, the mean duration and energy against the plan's\n"
+               "  (duration_vs_plan, energy_vs_plan), events per vehicle-hour per kind (the mean and\n"
+               "  the worst run), the closest approach (seed, vehicles, what each was doing) and\n"
+               "  problem_runs: every seed that did not finish what the plan promised, collided or\n"
+               "  touched the floor, with its one-line reason (replay it with shoal run --seed S).\n");
 }
 
 typedef struct mc_job {
