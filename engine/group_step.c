@@ -12,6 +12,9 @@
 #define NB_MAX_AGE_S 60              /* older news of a neighbour is not extrapolated */
 #define CAMERA_MAX_ALT_M 6           /* the camera sees the floor from below this */
 #define BELIEF_EVERY 10              /* steps between paintings of the believed map */
+#define FLS_RANGE_M 40               /* the obstacle-avoidance sonar sees a vehicle within this */
+#define FLS_HALF_ANGLE (M_PI / 3)    /* … of the bow (±60°) */
+#define FLS_NEAR_M 8                 /* … and all round this close (the hull's own echo) */
 
 /* ---- one vehicle, one step ---------------------------------------------------------- */
 
@@ -145,6 +148,35 @@ static void set_speed(grp_sim *g, gveh *v, int k, ctl_setpoint *sp)
     sp->speed_mps = v->speed_cmd;
 }
 
+/* The obstacle-avoidance sonar: a neighbour within FLS_RANGE_M and FLS_HALF_ANGLE of the
+ * bow is seen where it is relative to the vehicle (placed in the vehicle's own
+ * estimated frame, as the reported ones are), moving as it moves. Without it the
+ * identifier knew neighbours only from their acoustic statuses — up to a cycle (12 s
+ * for two vehicles) old and extrapolated straight while they turn, tens of metres off
+ * at the distances that matter (issue 23: two vehicles documenting and surveying at
+ * one depth met at 1.8 m with the identifier reading 9 m as "medium"). */
+static int seen_ahead(const grp_sim *g, const gveh *v, int j, double pos[3], double vel[3])
+{
+    const gveh *o = &g->v[j];
+    if (!grpi_in_water(o->mode))
+        return 0;
+    double r[3] = {o->s.eta[0] - v->s.eta[0], o->s.eta[1] - v->s.eta[1], o->s.eta[2] - v->s.eta[2]};
+    double d = sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2]);
+    if (!(d <= FLS_RANGE_M))
+        return 0;
+    double bearing = ctl_wrap(atan2(r[1], r[0]) - v->s.eta[5]);
+    if (fabs(bearing) > FLS_HALF_ANGLE && d > FLS_NEAR_M)
+        return 0;
+    double po = o->s.eta[5], u = o->s.nu[0];
+    pos[0] = v->ns.x + r[0];
+    pos[1] = v->ns.y + r[1];
+    pos[2] = v->ns.z + r[2];
+    vel[0] = u * cos(po);
+    vel[1] = u * sin(po);
+    vel[2] = 0;
+    return 1;
+}
+
 static void threat_step(grp_sim *g, gveh *v, int k, const ctl_measure *me, ctl_setpoint *sp)
 {
     if (!g->d.threat_rules)
@@ -155,7 +187,13 @@ static void threat_step(grp_sim *g, gveh *v, int k, const ctl_measure *me, ctl_s
         int n = 0;
         for (int j = 0; j < g->nv; j++) {
             double age = g->t - v->nb_t[j];
-            if (j == k || !(age <= NB_MAX_AGE_S))
+            if (j == k)
+                continue;
+            if (seen_ahead(g, v, j, nb[n], nbv[n])) {
+                n++;
+                continue;
+            }
+            if (!(age <= NB_MAX_AGE_S))
                 continue;
             for (int c = 0; c < 3; c++) {
                 nb[n][c] = v->nb_pos[j][c] + v->nb_vel[j][c] * age;
