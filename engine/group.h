@@ -28,8 +28,15 @@
  * on its own clock.
  *
  * Threat identifier (threat.h, MM-4-15/16): with rules given, each vehicle rates its
- * neighbours (as last reported, extrapolated) and the sea floor once a second and flies
- * thr_emergency while the level is critical. Collisions are judged on the truth.
+ * neighbours and the sea floor once a second and flies thr_emergency while the level is
+ * critical. A neighbour within its obstacle-avoidance sonar's view (40 m, ±60° of the
+ * bow, all round within 8 m) is rated where the sonar sees it, the others as last
+ * reported, extrapolated. Collisions are judged on the truth. The depth autopilot keeps
+ * GRP_MIN_ALTITUDE_M above the shallowest floor under the vehicle and ahead of it.
+ *
+ * Events are state changes, each with its hysteresis where a value hovers (threat
+ * levels, the surface, the floor, keep-outs, the link), never per step: a battery
+ * bingo is said once, a floor contact once until the hull has cleared the floor.
  *
  * Plan changes: a contact with requirements.document_contacts set is reported to the
  * leader, which inserts a camera pattern into the finder's plan (pln_insert_document)
