@@ -393,11 +393,12 @@ END_TEST
 
 START_TEST(rehearsals_of_every_example)
 {
-    /* a short one here (the full one, 100 seeds each, is in make bench) */
+    /* a short one here, within make test's budget (the full one, 100 seeds of each,
+     * holes-20km2's 18 h of six vehicles too, is make rehearsals, the end of make bench) */
     static const struct {
         const char *mission;
         int runs;
-    } ex[] = {{"convex", 4}, {"wreck", 4}, {"coastal", 2}, {"holes-20km2", 1}};
+    } ex[] = {{"convex", 4}, {"wreck", 4}, {"coastal", 2}};
     for (size_t i = 0; i < sizeof ex / sizeof ex[0]; i++)
         json_decref(rehearse(ex[i].mission, 1, ex[i].runs));
 }
