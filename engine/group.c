@@ -603,6 +603,12 @@ int grp_advance(grp_sim *g, double t_s, shl_err *e)
             out += g->v[k].mode == GRP_MODE_DONE || g->v[k].mode == GRP_MODE_ADRIFT;
         if (out == g->nv || g->t >= g->t_max) {
             g->ended = 1;
+            /* the last frame shows how the run ended (the last vehicle home), not the
+             * frame before it */
+            if (g->d.on_frame && g->d.frame_hz > 0 && g->frame.t_s < g->t) {
+                fill_frame(g, &g->frame);
+                g->d.on_frame(g->d.ctx, &g->frame);
+            }
             grpi_emit(g, GRP_EV_FINISHED, -1, out == g->nv, g->t,
                       out == g->nv ? "run complete" : "time limit reached with vehicles still out");
         }

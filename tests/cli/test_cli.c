@@ -241,7 +241,8 @@ START_TEST(run_summary_events_csv)
     int rows = -1;
     for (char *c = csv; *c; c++)
         rows += *c == '\n';
-    ck_assert_msg(abs(rows - (int)(duration / 5)) <= 1, "%d rows in %.0f s", rows, duration);
+    /* and the last one at the end, showing how the run ended */
+    ck_assert_msg(abs(rows - (int)(duration / 5) - 1) <= 1, "%d rows in %.0f s", rows, duration);
     free(csv);
     /* the same seed from the plan file gives the same run */
     char plan[160];

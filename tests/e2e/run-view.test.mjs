@@ -130,7 +130,13 @@ test('the event log: threat chatter collapsed, repeats folded, chips by kind, ro
   const rises = threatRows.filter((r) => /^threat (high|critical)/.test(r.x)).length;
   assert.ok(threatRows.length - rises <= rises, 'the others are falls back from high or critical');
   assert.ok(!shown.some((r) => /threat low/.test(r.x) && !threatRows.length), 'no low-threat chatter');
-  assert.ok(shown.some((r) => /×\d+/.test(r.rep)), 'repeats of one event folded into one row with a count');
+  // repeats folded, where the run has any: an event right after one of its kind, vehicle
+  // and words (numbers aside) within 120 s (events are state changes since issue 23, so
+  // a run without a storm may have none)
+  const key = (b) => `${b.kind}|${b.vehicle}|${(b.text || '').replace(/[-\d.]+/g, '#')}`;
+  const repeats = events.some((e, i) => i > 0 && !['threat', 'detection', 'documented'].includes(e.body.kind) &&
+    key(e.body) === key(events[i - 1].body) && e.body.t_s - events[i - 1].body.t_s <= 120);
+  if (repeats) assert.ok(shown.some((r) => /×\d+/.test(r.rep)), 'repeats of one event folded into one row with a count');
   // positions in latitude and longitude, not the engine's local metres
   const det = shown.filter((r) => r.k === 'detection');
   assert.ok(det.length > 0);

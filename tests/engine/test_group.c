@@ -152,8 +152,8 @@ START_TEST(convex_flown_and_covered)
     /* energy counted as the planner counts it, for the route really flown */
     ck_assert_msg(fabs(s->energy_wh[0] - f.p->vehicles[0].energy_wh) < 0.25 * f.p->vehicles[0].energy_wh,
                   "%.0f Wh against %.0f planned", s->energy_wh[0], f.p->vehicles[0].energy_wh);
-    /* a telemetry frame every ten simulated seconds */
-    ck_assert_msg(abs(l.frames - (int)(s->duration_s / 10)) <= 1, "%d frames in %.0f s", l.frames, s->duration_s);
+    /* a telemetry frame every ten simulated seconds, and one at the end */
+    ck_assert_msg(abs(l.frames - (int)(s->duration_s / 10) - 1) <= 1, "%d frames in %.0f s", l.frames, s->duration_s);
     /* the same seed, the same run: figures and every event */
     grp_def d2 = def_with_log(1, &f, &l2);
     d2.frame_hz = 0.1;
