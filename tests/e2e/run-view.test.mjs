@@ -177,7 +177,10 @@ test('after the end: vehicles back on deck show no stale depth, speed, link or t
     else assert.match(r.mode, /^(ended in|adrift)/, `vehicle ${r.v} still out when the run ended: "${r.mode}", not "${mode}" as if flying`);
   }
   assert.ok(rows.some((r) => r.mode === 'recovered'));
-  await page.click('#vehicle-table tr[data-vehicle="2"]');
+  // one of those on deck (which ones depends on the run: since issue 23 the last one home
+  // may come in after the last stored frame)
+  const onDeck = last.find((v) => v.mode === 'done').id;
+  await page.click(`#vehicle-table tr[data-vehicle="${onDeck}"]`);
   await page.locator('#vehicle-vars').waitFor();
   assert.doesNotMatch(await page.locator('#vehicle-vars').innerText(), /Leader heard|Depth/, 'no link ages or depth for a vehicle on deck');
   await shot('run-05-ended-vehicles');
