@@ -1153,7 +1153,9 @@ static void usage_run(FILE *f)
             "  with the vehicle model's speed and the current learned from fixes. --gaps writes the\n"
             "  parts of the areas the swaths did not see (patches under A m², default 200, left\n"
             "  out) as GeoJSON whose features are mission areas: `shoal plan MISSION --areas\n"
-            "  FILE` plans the repair.\n");
+            "  FILE` plans the repair. The summary's \"outcome\" says in one line why a run did not\n"
+            "  finish what the plan promised (null when it did); \"coverage_fraction\" is painted at\n"
+            "  the true swaths, \"coverage_believed\" at the navigation estimate, with the gaps.\n");
 }
 
 typedef struct run_out {
@@ -1383,6 +1385,11 @@ static void usage_montecarlo(FILE *f)
                "  split into K blocks, each rank flies its block on T threads of its own (default:\n"
                "  its share of its host's cores), and rank 0 prints the same summary (only \"ranks\",\n"
                "  \"threads\" and the timings differ); rank 0 reads PLAN.json and sends it on.\n"
+               "  Beside the figures: floor contacts, the mean duration and energy against the plan's\n"
+               "  (duration_vs_plan, energy_vs_plan), events per vehicle-hour per kind (the mean and\n"
+               "  the worst run), the closest approach (seed, vehicles, what each was doing) and\n"
+               "  problem_runs: every seed that did not finish what the plan promised, collided or\n"
+               "  touched the floor, with its one-line reason (replay it with shoal run --seed S).\n"
                "  --json-runs FILE writes every seed's result (the records shoald stores for a\n"
                "  rehearsal; POST /api/plans/{id}/rehearsals/import takes the file back).\n");
 }
@@ -1510,7 +1517,7 @@ static int mc_batch(const mcm_world *w, const mc_opts *o)
     if (w->rank == 0 && o->json_runs)
         rc = write_json_as(o->json_runs, mc_runs_json(m, o, out), JSON_PRESERVE_ORDER); /* every bit: re-read exactly */
     if (w->rank == 0 && !rc) {
-        json_t *sum = reh_summary_json(m->name, o->runs, o->seed, out, w->size, threads, wall);
+        json_t *sum = reh_summary_json(m->name, p, o->runs, o->seed, out, w->size, threads, wall);
         if (!sum)
             fprintf(stderr, "shoal: montecarlo: out of memory\n");
         rc = sum ? write_json("-", sum) : 1;

@@ -11,6 +11,10 @@
 #define SLIDE_AT (GDN_MAX_WP - 64)   /* window index at which the window moves on */
 #define NB_MAX_AGE_S 60              /* older news of a neighbour is not extrapolated */
 #define CAMERA_MAX_ALT_M 6           /* the camera sees the floor from below this */
+#define BELIEF_EVERY 10              /* steps between paintings of the believed map */
+#define FLS_RANGE_M 40               /* the obstacle-avoidance sonar sees a vehicle within this */
+#define FLS_HALF_ANGLE (M_PI / 3)    /* … of the bow (±60°) */
+#define FLS_NEAR_M 8                 /* … and all round this close (the hull's own echo) */
 
 /* ---- one vehicle, one step ---------------------------------------------------------- */
 
@@ -72,6 +76,11 @@ static void sense(grp_sim *g, int k, double ds, double alt)
         if (l->area >= 0 && l->kind != PLN_DOCUMENT) {
             sns_map_mark(&g->map[l->area], s->eta[0], s->eta[1], s->eta[5], 0.5 * g->m->req.nadir_gap_m,
                          g->m->req.range_m);
+            /* where the operator believes it saw: the same swath at the estimate (every
+             * BELIEF_EVERY steps: a few cm apart, far below a cell) */
+            if (g->sum.steps % BELIEF_EVERY == 0)
+                sns_map_mark(&g->bmap[l->area], v->ns.x, v->ns.y, s->eta[5] + v->ns.psi_err,
+                             0.5 * g->m->req.nadir_gap_m, g->m->req.range_m);
             v->swath_m = g->m->req.range_m;
         }
         sns_contact c[8];
@@ -139,6 +148,35 @@ static void set_speed(grp_sim *g, gveh *v, int k, ctl_setpoint *sp)
     sp->speed_mps = v->speed_cmd;
 }
 
+/* The obstacle-avoidance sonar: a neighbour within FLS_RANGE_M and FLS_HALF_ANGLE of the
+ * bow is seen where it is relative to the vehicle (placed in the vehicle's own
+ * estimated frame, as the reported ones are), moving as it moves. Without it the
+ * identifier knew neighbours only from their acoustic statuses — up to a cycle (12 s
+ * for two vehicles) old and extrapolated straight while they turn, tens of metres off
+ * at the distances that matter (issue 23: two vehicles documenting and surveying at
+ * one depth met at 1.8 m with the identifier reading 9 m as "medium"). */
+static int seen_ahead(const grp_sim *g, const gveh *v, int j, double pos[3], double vel[3])
+{
+    const gveh *o = &g->v[j];
+    if (!grpi_in_water(o->mode))
+        return 0;
+    double r[3] = {o->s.eta[0] - v->s.eta[0], o->s.eta[1] - v->s.eta[1], o->s.eta[2] - v->s.eta[2]};
+    double d = sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2]);
+    if (!(d <= FLS_RANGE_M))
+        return 0;
+    double bearing = ctl_wrap(atan2(r[1], r[0]) - v->s.eta[5]);
+    if (fabs(bearing) > FLS_HALF_ANGLE && d > FLS_NEAR_M)
+        return 0;
+    double po = o->s.eta[5], u = o->s.nu[0];
+    pos[0] = v->ns.x + r[0];
+    pos[1] = v->ns.y + r[1];
+    pos[2] = v->ns.z + r[2];
+    vel[0] = u * cos(po);
+    vel[1] = u * sin(po);
+    vel[2] = 0;
+    return 1;
+}
+
 static void threat_step(grp_sim *g, gveh *v, int k, const ctl_measure *me, ctl_setpoint *sp)
 {
     if (!g->d.threat_rules)
@@ -149,7 +187,13 @@ static void threat_step(grp_sim *g, gveh *v, int k, const ctl_measure *me, ctl_s
         int n = 0;
         for (int j = 0; j < g->nv; j++) {
             double age = g->t - v->nb_t[j];
-            if (j == k || !(age <= NB_MAX_AGE_S))
+            if (j == k)
+                continue;
+            if (seen_ahead(g, v, j, nb[n], nbv[n])) {
+                n++;
+                continue;
+            }
+            if (!(age <= NB_MAX_AGE_S))
                 continue;
             for (int c = 0; c < 3; c++) {
                 nb[n][c] = v->nb_pos[j][c] + v->nb_vel[j][c] * age;
@@ -186,6 +230,44 @@ static void threat_step(grp_sim *g, gveh *v, int k, const ctl_measure *me, ctl_s
     }
     if (v->mode == GRP_MODE_AVOID)
         thr_emergency(&v->ts, me, 0.6 * g->m->fleet.cruise_speed_mps, 2.0, sp);
+}
+
+/* The sea floor the vehicle goes by, once a second: under it (what its altimeter
+ * reads: the floor model at the true position) and, from the chart at its estimated
+ * position, along its heading for GRP_FLOOR_LOOKAHEAD_S at cruise — the shallowest of
+ * them bounds its depth set point (floor_guard). */
+void grpi_update_floor(grp_sim *g, gveh *v)
+{
+    double here = grpi_floor_at(g->m, v->s.eta[0], v->s.eta[1]);
+    v->en.def.floor_m = here;
+    double shallowest = here;
+    double psi = v->s.eta[5] + v->ns.psi_err, reach = g->m->fleet.cruise_speed_mps * GRP_FLOOR_LOOKAHEAD_S;
+    for (int i = 1; i <= 3; i++) {
+        double d = reach * i / 3;
+        double f = grpi_floor_at(g->m, v->ns.x + d * cos(psi), v->ns.y + d * sin(psi));
+        if (f > 0 && (shallowest <= 0 || f < shallowest))
+            shallowest = f;
+    }
+    v->floor_min_m = shallowest;
+}
+
+/* The depth autopilot over the floor: no set point closer than GRP_MIN_ALTITUDE_M to
+ * the shallowest floor here and ahead. The route's depths come from the plan's flat
+ * water depths (an area's, the transit's), while the floor between an area and the
+ * transit water slopes (grpi_floor_at): a documentation pattern or a leg off the
+ * areas planned at the transit depth less its clearance can lie below that slope. */
+static void floor_guard(const gveh *v, ctl_setpoint *sp)
+{
+    if (!(v->floor_min_m > 0))
+        return;
+    if (sp->vertical == CTL_ALTITUDE) {
+        if (!(sp->altitude_m >= GRP_MIN_ALTITUDE_M))
+            sp->altitude_m = GRP_MIN_ALTITUDE_M;
+        return;
+    }
+    double deepest = fmax(v->floor_min_m - GRP_MIN_ALTITUDE_M, 0.5 * v->floor_min_m);
+    if (!(sp->depth_m <= deepest))
+        sp->depth_m = deepest;
 }
 
 /* Guidance along the route: the set point, or 0 when the vehicle has just finished. */
@@ -283,6 +365,8 @@ void grpi_step_vehicle(grp_sim *g, int k)
             return;
         }
         threat_step(g, v, k, &me, &sp);
+        if (!manual(v))
+            floor_guard(v, &sp);
         if (v->keepout >= 0) {
             /* inside a keep-out: straight out, whatever the route says (the route is
              * clear of it; drift, a current or an avoidance put the vehicle here) */
@@ -322,7 +406,8 @@ void grpi_step_vehicle(grp_sim *g, int k)
     if (v->battery_wh <= 0 && v->mode != GRP_MODE_ADRIFT) {
         v->battery_wh = 0;
         v->mode = GRP_MODE_ADRIFT;
-            grpi_emit(g, GRP_EV_FAULT, k, GRP_FAULT_BATTERY, 0, "vehicle %d: battery empty, adrift", k + 1);
+        grpi_emit(g, GRP_EV_FAULT, k, GRP_FAULT_BATTERY, 0, "vehicle %d: battery empty, adrift", k + 1);
+        grpi_trouble(g, "vehicle %d ran its battery flat at %.0f s", k + 1, g->t);
     }
     double alt = v->en.def.floor_m - v->s.eta[2], psi = v->s.eta[5];
     double wn = cos(psi) * nu_r[0] - sin(psi) * nu_r[1], we = sin(psi) * nu_r[0] + cos(psi) * nu_r[1];
@@ -335,19 +420,22 @@ void grpi_step_vehicle(grp_sim *g, int k)
     g->nav_sq += ne * ne;
     g->nav_n++;
     g->sum.nav_error_max_m = fmax(g->sum.nav_error_max_m, ne);
-    int surfaced = v->s.eta[2] < 1;
+    int surfaced = v->surfaced ? v->s.eta[2] < GRP_DIVE_M : v->s.eta[2] < GRP_SURFACE_M;
     if (surfaced != v->surfaced) {
         v->surfaced = surfaced;
         grpi_emit(g, surfaced ? GRP_EV_SURFACE : GRP_EV_DIVE, k, 0, v->s.eta[2], surfaced ? "at the surface" : "dived");
     }
     /* a vehicle adrift resting on the floor is not news every time the floor under it
      * changes */
-    int on_floor = (v->s.events & VEH_EV_BOTTOM) != 0 && v->mode != GRP_MODE_ADRIFT;
-    if (on_floor && !v->on_floor) { /* one contact per touch-down, not per step on it */
+    int touching = (v->s.events & VEH_EV_BOTTOM) != 0 && v->mode != GRP_MODE_ADRIFT;
+    if (touching && !v->on_floor) { /* one contact per touch-down, not per step on it */
         g->sum.floor_contacts++;
         grpi_emit(g, GRP_EV_FLOOR_CONTACT, k, 0, v->s.eta[2], "touched the sea floor at %.1f m", v->s.eta[2]);
+        grpi_trouble(g, "vehicle %d touched the sea floor at %.1f m at %.0f s", k + 1, v->s.eta[2], g->t);
+        v->on_floor = 1;
+    } else if (v->on_floor && !touching && alt - g->vm->radius_m > GRP_FLOOR_CLEAR_M) {
+        v->on_floor = 0; /* clear of it again: the next touch is a new contact */
     }
-    v->on_floor = on_floor;
     watch_keepouts(g, v, k);
     watch_thrust(g, v, k);
     if (v->mode != GRP_MODE_ADRIFT)

@@ -5,6 +5,8 @@
  * imported batch all print the same figures for the same seeds. */
 #include "rehearse.h"
 
+#include <stdio.h>
+
 #include <math.h>
 #include <stddef.h>
 #include <stdlib.h>
@@ -29,7 +31,9 @@ static const field FIELDS[] = {
     F(keepout_entries, 'i'),    F(keepout_s, 'd'),          F(nav_error_rms_m, 'd'),
     F(nav_error_max_m, 'd'),    F(messages_sent, 'l'),      F(messages_delivered, 'l'),
     F(messages_lost, 'l'),      F(vehicles_recovered, 'i'), F(vehicles_adrift, 'i'),
-    F(lanes_total, 'i'),        F(lanes_done, 'i'),
+    F(lanes_total, 'i'),        F(lanes_done, 'i'),         F(vehicle_hours, 'd'),
+    F(min_separation_t_s, 'd'), F(coverage_believed, 'd'),  F(coverage_margin_m, 'd'),
+    F(nav_beyond_margin, 'i'),  F(gaps, 'i'),               F(gap_m2, 'd'),
 };
 #undef F
 #define N_FIELDS (sizeof FIELDS / sizeof FIELDS[0])
@@ -55,7 +59,28 @@ json_t *reh_seed_json(uint64_t seed, const grp_summary *s)
     for (int k = 0; k < s->n_vehicles && k < PLN_MAX_VEHICLES; k++)
         json_array_append_new(en, num_or_null(s->energy_wh[k]));
     json_object_set_new(j, "energy_wh", en);
+    /* the closest approach's pair (1-based) and what each was doing, the outcome line,
+     * and the events by kind (the kinds that happened) */
+    json_object_set_new(j, "min_separation_vehicles",
+                        json_pack("[i,i]", s->min_separation_pair[0] + 1, s->min_separation_pair[1] + 1));
+    json_object_set_new(j, "min_separation_situations",
+                        json_pack("[s,s]", grp_situation_name(s->min_separation_situation[0]),
+                                  grp_situation_name(s->min_separation_situation[1])));
+    json_object_set_new(j, "outcome", json_string(s->outcome));
+    json_t *ev = json_object();
+    for (int k = 0; k < GRP_EV_COUNT; k++)
+        if (s->events[k])
+            json_object_set_new(ev, grp_event_name((grp_event_kind)k), json_integer(s->events[k]));
+    json_object_set_new(j, "events", ev);
     return j;
+}
+
+static int situation_of(const char *name)
+{
+    for (int k = 0; k <= GRP_SIT_OTHER; k++)
+        if (name && !strcmp(name, grp_situation_name((grp_situation)k)))
+            return k;
+    return -1;
 }
 
 shl_code reh_seed_parse(const json_t *j, uint64_t *seed, grp_summary *out, shl_err *e)
@@ -99,6 +124,36 @@ shl_code reh_seed_parse(const json_t *j, uint64_t *seed, grp_summary *out, shl_e
             return shl_fail(e, SHL_EINVAL, "energy_wh", "item %d must be a number or null", k + 1);
         out->energy_wh[k] = json_is_null(v) ? NAN : json_number_value(v);
     }
+    json_t *pair = json_object_get(j, "min_separation_vehicles"), *sit = json_object_get(j, "min_separation_situations");
+    for (int q = 0; q < 2; q++) {
+        json_t *pv = json_array_get(pair, (size_t)q);
+        int sk = situation_of(json_string_value(json_array_get(sit, (size_t)q)));
+        if (!json_is_integer(pv) || json_integer_value(pv) < 0 || json_integer_value(pv) > PLN_MAX_VEHICLES)
+            return shl_fail(e, SHL_EINVAL, "min_separation_vehicles", "must be two vehicle numbers");
+        if (sk < 0)
+            return shl_fail(e, SHL_EINVAL, "min_separation_situations", "must be two situations (lane, transit, …)");
+        out->min_separation_pair[q] = (int)json_integer_value(pv) - 1;
+        out->min_separation_situation[q] = (grp_situation)sk;
+    }
+    const char *oc = json_string_value(json_object_get(j, "outcome"));
+    if (!oc || strlen(oc) >= sizeof out->outcome)
+        return shl_fail(e, SHL_EINVAL, "outcome", "must be a line of at most %d characters", GRP_OUTCOME_LEN - 1);
+    snprintf(out->outcome, sizeof out->outcome, "%s", oc);
+    json_t *ev = json_object_get(j, "events");
+    if (!json_is_object(ev))
+        return shl_fail(e, SHL_EINVAL, "events", "must be an object of counts by kind");
+    const char *key;
+    json_t *val;
+    json_object_foreach(ev, key, val)
+    {
+        int kind = -1;
+        for (int k = 0; k < GRP_EV_COUNT && kind < 0; k++)
+            if (!strcmp(key, grp_event_name((grp_event_kind)k)))
+                kind = k;
+        if (kind < 0 || !json_is_integer(val) || json_integer_value(val) < 0)
+            return shl_fail(e, SHL_EINVAL, "events", "\"%.40s\": not an event kind with a count", key);
+        out->events[kind] = (long)json_integer_value(val);
+    }
     return SHL_OK;
 }
 
@@ -133,19 +188,33 @@ static json_t *distribution(double *v, int n)
     return json_pack("{s:f,s:f,s:f,s:f,s:f}", "mean", sum / k, "p5", v[i5], "p95", v[i95], "min", v[0], "max", v[k - 1]);
 }
 
-json_t *reh_summary_json(const char *mission, int runs, uint64_t first_seed, const grp_summary *out, int ranks,
-                         int threads, double wall)
+/* One line for a run that did not hold up: what became of it and its closest approach. */
+static json_t *problem(uint64_t seed, const grp_summary *s)
+{
+    char line[400];
+    int n = snprintf(line, sizeof line, "%s", s->outcome[0] ? s->outcome : "finished");
+    if (s->collisions && isfinite(s->min_separation_m) && n < (int)sizeof line)
+        snprintf(line + n, sizeof line - (size_t)n,
+                 "; %d collision%s, closest %.2f m between vehicles %d and %d at %.0f s (%s, %s)", s->collisions,
+                 s->collisions > 1 ? "s" : "", s->min_separation_m, s->min_separation_pair[0] + 1,
+                 s->min_separation_pair[1] + 1, s->min_separation_t_s, grp_situation_name(s->min_separation_situation[0]),
+                 grp_situation_name(s->min_separation_situation[1]));
+    return json_pack("{s:I,s:b,s:i,s:i,s:s}", "seed", (json_int_t)seed, "finished", s->finished, "collisions",
+                     s->collisions, "floor_contacts", s->floor_contacts, "why", line);
+}
+
+json_t *reh_summary_json(const char *mission, const pln_plan *p, int runs, uint64_t first_seed, const grp_summary *out,
+                         int ranks, int threads, double wall)
 {
     double *vals = calloc((size_t)(runs > 0 ? runs : 1), sizeof *vals);
-    json_t *r = json_object(), *unfinished = json_array(), *collided = json_array();
-    if (!vals || !r || !unfinished || !collided) {
+    json_t *r = json_object(), *problems = json_array();
+    if (!vals || !r || !problems) {
         free(vals);
         json_decref(r);
-        json_decref(unfinished);
-        json_decref(collided);
+        json_decref(problems);
         return NULL;
     }
-    long placed = 0, found = 0, collisions = 0, finished = 0, keepouts = 0, keepout_runs = 0, floor = 0;
+    long placed = 0, found = 0, collisions = 0, finished = 0, keepouts = 0, keepout_runs = 0;
     double sim = 0;
     for (int i = 0; i < runs; i++) {
         placed += out[i].objects_placed;
@@ -154,13 +223,7 @@ json_t *reh_summary_json(const char *mission, int runs, uint64_t first_seed, con
         keepouts += out[i].keepout_entries;
         keepout_runs += out[i].keepout_entries > 0;
         finished += out[i].finished;
-        floor += out[i].floor_contacts;
         sim += out[i].duration_s;
-        /* the seeds a user replays to see what went wrong */
-        if (!out[i].finished && json_array_size(unfinished) < REH_MAX_LISTED)
-            json_array_append_new(unfinished, json_integer((json_int_t)(first_seed + (uint64_t)i)));
-        if (out[i].collisions && json_array_size(collided) < REH_MAX_LISTED)
-            json_array_append_new(collided, json_integer((json_int_t)(first_seed + (uint64_t)i)));
     }
     json_object_set_new(r, "mission", json_string(mission ? mission : ""));
     json_object_set_new(r, "runs", json_integer(runs));
@@ -169,11 +232,8 @@ json_t *reh_summary_json(const char *mission, int runs, uint64_t first_seed, con
     json_object_set_new(r, "first_seed", json_integer((json_int_t)first_seed));
     json_object_set_new(r, "finished", json_integer(finished));
     json_object_set_new(r, "collisions", json_integer(collisions));
-    json_object_set_new(r, "floor_contacts", json_integer(floor));
     json_object_set_new(r, "keepout_entries", json_integer(keepouts));
     json_object_set_new(r, "runs_with_keepout_entries", json_integer(keepout_runs));
-    json_object_set_new(r, "seeds_not_finished", unfinished);
-    json_object_set_new(r, "seeds_with_collisions", collided);
     double pod = placed ? (double)found / placed : NAN;
     double se = placed ? sqrt(pod * (1 - pod) / placed) : NAN;
     double expected = runs > 0 ? out[0].pod_expected : NAN;
@@ -201,6 +261,71 @@ json_t *reh_summary_json(const char *mission, int runs, uint64_t first_seed, con
     DIST("nav_error_max_m", out[i].nav_error_max_m);
     DIST("messages_lost_share", out[i].messages_sent ? (double)out[i].messages_lost / out[i].messages_sent : NAN);
     DIST("energy_wh_max", max_energy(&out[i]));
+    /* issue 23: what holds up over the seeds — floor contacts, time and energy against
+     * the plan, events per vehicle-hour by kind, the closest approach, the problem runs */
+    long floor = 0, floor_runs = 0;
+    double vh = 0, planned_wh = 0;
+    long ev[GRP_EV_COUNT] = {0};
+    double ev_max[GRP_EV_COUNT] = {0};
+    for (int k = 0; p && k < p->n_vehicles; k++)
+        planned_wh = fmax(planned_wh, p->vehicles[k].energy_wh);
+    int closest = -1;
+    for (int i = 0; i < runs; i++) {
+        const grp_summary *s = &out[i];
+        floor += s->floor_contacts;
+        floor_runs += s->floor_contacts > 0;
+        vh += s->vehicle_hours;
+        for (int k = 0; k < GRP_EV_COUNT; k++) {
+            ev[k] += s->events[k];
+            if (s->vehicle_hours > 0)
+                ev_max[k] = fmax(ev_max[k], s->events[k] / s->vehicle_hours);
+        }
+        if (isfinite(s->min_separation_m) && (closest < 0 || s->min_separation_m < out[closest].min_separation_m))
+            closest = i;
+        if ((!s->finished || s->outcome[0] || s->collisions || s->floor_contacts) &&
+            json_array_size(problems) < REH_MAX_LISTED)
+            json_array_append_new(problems, problem(first_seed + (uint64_t)i, s));
+    }
+    json_object_set_new(r, "floor_contacts", json_integer(floor));
+    json_object_set_new(r, "runs_with_floor_contacts", json_integer(floor_runs));
+    json_object_set_new(r, "plan_feasible", p ? json_boolean(p->feasible) : json_null());
+    json_object_set_new(r, "planned_duration_s", p ? json_real(p->duration_s) : json_null());
+    json_object_set_new(r, "planned_energy_wh_max", p ? json_real(planned_wh) : json_null());
+    double dsum = 0, esum = 0;
+    for (int i = 0; i < runs; i++) {
+        dsum += out[i].duration_s;
+        esum += max_energy(&out[i]);
+    }
+    json_object_set_new(r, "duration_vs_plan",
+                        num_or_null(p && runs && p->duration_s > 0 ? dsum / runs / p->duration_s - 1 : NAN));
+    json_object_set_new(r, "energy_vs_plan", num_or_null(runs && planned_wh > 0 ? esum / runs / planned_wh - 1 : NAN));
+    DIST("coverage_believed", out[i].coverage_believed);
+    DIST("gaps", out[i].gaps);
+    DIST("gap_m2", out[i].gap_m2);
+    json_object_set_new(r, "coverage_margin_m", num_or_null(runs ? out[0].coverage_margin_m : NAN));
+    long beyond = 0;
+    for (int i = 0; i < runs; i++)
+        beyond += out[i].nav_beyond_margin;
+    json_object_set_new(r, "runs_nav_beyond_margin", json_integer(beyond));
+    json_object_set_new(r, "vehicle_hours", json_real(vh));
+    json_t *epv = json_object();
+    for (int k = 0; k < GRP_EV_COUNT; k++)
+        if (ev[k])
+            json_object_set_new(epv, grp_event_name((grp_event_kind)k),
+                                json_pack("{s:f,s:f}", "mean", vh > 0 ? ev[k] / vh : 0.0, "max_run", ev_max[k]));
+    json_object_set_new(r, "events_per_vehicle_hour", epv);
+    if (closest >= 0) {
+        const grp_summary *s = &out[closest];
+        json_object_set_new(r, "closest_approach",
+                            json_pack("{s:I,s:f,s:f,s:[i,i],s:[s,s]}", "seed", (json_int_t)(first_seed + (uint64_t)closest),
+                                      "m", s->min_separation_m, "t_s", s->min_separation_t_s, "vehicles",
+                                      s->min_separation_pair[0] + 1, s->min_separation_pair[1] + 1, "situation",
+                                      grp_situation_name(s->min_separation_situation[0]),
+                                      grp_situation_name(s->min_separation_situation[1])));
+    } else {
+        json_object_set_new(r, "closest_approach", json_null());
+    }
+    json_object_set_new(r, "problem_runs", problems);
 #undef DIST
     /* the plan's navigation prediction against what the runs achieved (navplan.h):
      * the difference and its standard error over the seeds */

@@ -18,7 +18,7 @@
 
 #include "group.h"
 
-/* the most seeds listed by name in a summary (not finished, collided) */
+/* the most problem runs a summary lists by seed */
 #define REH_MAX_LISTED 100
 
 /** One seed's result: the run's figures a batch summary reads, plus seed (1-based
@@ -32,9 +32,11 @@ json_t *reh_seed_json(uint64_t seed, const grp_summary *s);
 shl_code reh_seed_parse(const json_t *j, uint64_t *seed, grp_summary *out, shl_err *e);
 
 /** The summary of runs results out[0..runs-1], out[i] from seed first_seed + i (the
- *  same however the runs were shared out); ranks, threads and wall_s only describe how
- *  it was flown. NULL when out of memory. */
-json_t *reh_summary_json(const char *mission, int runs, uint64_t first_seed, const grp_summary *out, int ranks,
-                         int threads, double wall_s);
+ *  same however the runs were shared out), against plan p (its duration, energy and
+ *  feasibility; NULL: those figures null); ranks, threads and wall_s only describe how
+ *  it was flown. problem_runs lists at most REH_MAX_LISTED seeds. NULL when out of
+ *  memory. */
+json_t *reh_summary_json(const char *mission, const pln_plan *p, int runs, uint64_t first_seed, const grp_summary *out,
+                         int ranks, int threads, double wall_s);
 
 #endif

@@ -2126,7 +2126,19 @@ static void rehearsal_import(api *a, const http_req *rq, int64_t plan_id, http_r
             rc = one ? db_rehearsal_add_run(a->d, id, first + i, one, &e) : shl_fail(&e, SHL_ENOMEM, "db", "out of memory");
             free(one);
         }
-        json_t *sum = rc ? NULL : reh_summary_json(json_string_value(json_object_get(j, "mission")), (int)n, first, out, 1, 0, 0);
+        /* the plan made again, for the figures against it (duration, energy, feasible) */
+        msn_mission *pm = rc ? NULL : malloc(sizeof *pm);
+        pln_plan *pp = rc ? NULL : malloc(sizeof *pp);
+        veh_model *pv = rc ? NULL : malloc(sizeof *pv);
+        ctl_autopilot_def pap;
+        if (!rc && (!pm || !pp || !pv))
+            rc = shl_fail(&e, SHL_ENOMEM, "db", "out of memory");
+        if (!rc)
+            rc = rm_load_plan(a->d, a->vehicle_dir, plan_id, pm, pp, pv, &pap, NULL, &e);
+        json_t *sum = rc ? NULL : reh_summary_json(pm->name, pp, (int)n, first, out, 1, 0, 0);
+        free(pm);
+        free(pp);
+        free(pv);
         char *text = sum ? json_dumps(sum, JSON_COMPACT | JSON_PRESERVE_ORDER | JSON_REAL_PRECISION(10)) : NULL;
         json_decref(sum);
         if (!rc && !text)

@@ -434,7 +434,7 @@ static void fly(rj *o, int64_t id)
         /* the summary from the store, so it is the one an import of the same seeds gives */
         json_t *sum = NULL;
         if (stored_results(o, id, rh.first_seed, rh.runs, out, &e) == SHL_OK)
-            sum = reh_summary_json(m->name, rh.runs, rh.first_seed, out, ranks, threads, wall);
+            sum = reh_summary_json(m->name, p, rh.runs, rh.first_seed, out, ranks, threads, wall);
         char *text = sum ? json_dumps(sum, JSON_COMPACT | JSON_PRESERVE_ORDER | JSON_REAL_PRECISION(10)) : NULL;
         json_decref(sum);
         if (text)

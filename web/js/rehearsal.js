@@ -96,6 +96,7 @@ function podInWords(s) {
 
 // One line on a seed that went wrong, from its stored figures.
 function seedReason(r) {
+  if (r.outcome) return r.outcome + (r.collisions ? `; ${r.collisions} collision${r.collisions > 1 ? 's' : ''} (closest ${fmt(r.min_separation_m, 2)} m)` : '');
   const why = [];
   if (!r.finished) why.push(`did not finish: ${r.lanes_done} of ${r.lanes_total} lanes, ${r.vehicles_recovered} recovered, ${r.vehicles_adrift} adrift at ${fmtDuration(r.duration_s)}`);
   else if (r.vehicles_adrift) why.push(`${r.vehicles_adrift} vehicle${r.vehicles_adrift > 1 ? 's' : ''} adrift: ${r.lanes_done} of ${r.lanes_total} lanes flown, ended at ${fmtDuration(r.duration_s)}`);
