@@ -2,7 +2,7 @@
 // real shoald: the plan screen's Rehearse form starts a batch, the rehearsal screen's
 // progress bar follows it over the websocket to the end, the histograms are drawn with
 // the plan's figure, the pod is judged in words, and a seed that went wrong (a thruster
-// fault leaves the vehicle adrift) opens as a replayable run of that seed. The mission
+// fault, said in the run's outcome line) opens as a replayable run of that seed. The mission
 // is tests/data/mc-box.json (a small box: a seed takes a fraction of a second).
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
@@ -62,7 +62,7 @@ test('a rehearsal from the plan screen: progress to the end, histograms with the
   // every seed lost its vehicle: each is listed with its reason and a replay button
   const bad = await page.$$eval('#rehearsal-bad li', (li) => li.map((x) => x.textContent));
   assert.equal(bad.length, 12);
-  assert.match(bad[0], /^seed 1: .*adrift/);
+  assert.match(bad[0], /^seed 1: vehicle 1 lost its thruster at 600 s/); // the run's own outcome line
   await page.screenshot({ path: join(OUT, 'reh-02-results.png'), fullPage: true });
   // the API says the same as the screen
   const r = await api('GET', `/api/rehearsals/${rid}`);
