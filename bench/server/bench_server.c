@@ -13,7 +13,7 @@
  * two rehearsal threads against `shoal montecarlo --threads 2` on the same seeds (target:
  * within 10 %), then a live 6-vehicle run's frame delay to 10 watchers while a
  * rehearsal flies (target: p99 under 100 ms). $REHEARSAL_RUNS seeds (default 20; the
- * issue's figure is 200, about an hour here).
+ * issue's figure is 200, about 25 minutes here).
  * `make soak` (--soak SECONDS): wrk on five GET routes and 200 watchers of 6-vehicle
  * runs flown one after another, for the whole period, shoald's VmRSS sampled; it fails
  * on any HTTP error, any message a watcher missed, any dropped frame, or memory growth
@@ -696,7 +696,7 @@ static int rehearsal_bench(void)
     double wall = json_num(out ? strstr(out, "\"summary\"") : NULL, "wall_s");
     free(out);
     double ratio = wall / cli;
-    printf("rehearsal: %d seeds of the demo mission (6 vehicles): shoald's 2 rehearsal threads %.1f s (%.1f s to "
+    printf("rehearsal: %d seeds of the demo mission (2 vehicles): shoald's 2 rehearsal threads %.1f s (%.1f s to "
            "the finished state by polling), shoal montecarlo --threads 2 %.1f s: %.2f×  %s\n",
            runs, wall, poll_wall, cli, ratio, ratio <= 1.10 ? "met (within 10 %)" : "MISSED (within 10 %)");
 
