@@ -2074,12 +2074,16 @@ static void rehearsal_import(api *a, const http_req *rq, int64_t plan_id, http_r
     static const char *const keys[] = {"mission", "first_seed", "faults", "runs", NULL};
     json_t *list = json_object_get(j, "runs"), *seed = json_object_get(j, "first_seed");
     json_t *faults = json_object_get(j, "faults");
-    int nv = 0;
-    char *mtext = NULL;
     size_t n = json_array_size(list);
     char field[48] = "";
     shl_err e;
     shl_err_clear(&e);
+    /* the plan made once: its vehicle count checks the seeds, its figures the summary's */
+    msn_mission *pm = malloc(sizeof *pm);
+    pln_plan *pp = malloc(sizeof *pp);
+    veh_model *pv = malloc(sizeof *pv);
+    grp_summary *out = NULL;
+    ctl_autopilot_def pap;
     if (!only_keys(j, keys, res))
         goto out;
     if (!json_is_integer(seed) || json_integer_value(seed) < 0) {
@@ -2096,14 +2100,15 @@ static void rehearsal_import(api *a, const http_req *rq, int64_t plan_id, http_r
                     REP_MAX_FAULT_SPEC);
         goto out;
     }
-    if (!(mtext = plan_mission_text(a, plan_id, &nv, res)))
-        goto out;
-    uint64_t first = (uint64_t)json_integer_value(seed);
-    grp_summary *out = calloc(n, sizeof *out);
-    if (!out) {
+    if (!pm || !pp || !pv || !(out = calloc(n, sizeof *out))) {
         reply_error(res, 503, "ENOMEM", "", "out of memory");
         goto out;
     }
+    if (rm_load_plan(a->d, a->vehicle_dir, plan_id, pm, pp, pv, &pap, NULL, &e) != SHL_OK) {
+        reply_shl(res, &e);
+        goto out;
+    }
+    uint64_t first = (uint64_t)json_integer_value(seed);
     for (size_t i = 0; i < n && !field[0]; i++) {
         uint64_t s;
         if (reh_seed_parse(json_array_get(list, i), &s, &out[i], &e) != SHL_OK)
@@ -2111,8 +2116,8 @@ static void rehearsal_import(api *a, const http_req *rq, int64_t plan_id, http_r
         else if (s != first + i)
             snprintf(field, sizeof field, "runs[%zu].seed", i), snprintf(e.msg, sizeof e.msg, "is %llu: seed %llu belongs here (the seeds run on from first_seed)",
                                                                        (unsigned long long)s, (unsigned long long)(first + i));
-        else if (out[i].n_vehicles != nv)
-            snprintf(field, sizeof field, "runs[%zu].energy_wh", i), snprintf(e.msg, sizeof e.msg, "has %d vehicles: the plan has %d", out[i].n_vehicles, nv);
+        else if (out[i].n_vehicles != pp->n_vehicles)
+            snprintf(field, sizeof field, "runs[%zu].energy_wh", i), snprintf(e.msg, sizeof e.msg, "has %d vehicles: the plan has %d", out[i].n_vehicles, pp->n_vehicles);
     }
     int64_t id = 0;
     if (field[0]) {
@@ -2126,19 +2131,7 @@ static void rehearsal_import(api *a, const http_req *rq, int64_t plan_id, http_r
             rc = one ? db_rehearsal_add_run(a->d, id, first + i, one, &e) : shl_fail(&e, SHL_ENOMEM, "db", "out of memory");
             free(one);
         }
-        /* the plan made again, for the figures against it (duration, energy, feasible) */
-        msn_mission *pm = rc ? NULL : malloc(sizeof *pm);
-        pln_plan *pp = rc ? NULL : malloc(sizeof *pp);
-        veh_model *pv = rc ? NULL : malloc(sizeof *pv);
-        ctl_autopilot_def pap;
-        if (!rc && (!pm || !pp || !pv))
-            rc = shl_fail(&e, SHL_ENOMEM, "db", "out of memory");
-        if (!rc)
-            rc = rm_load_plan(a->d, a->vehicle_dir, plan_id, pm, pp, pv, &pap, NULL, &e);
         json_t *sum = rc ? NULL : reh_summary_json(pm->name, pp, (int)n, first, out, 1, 0, 0);
-        free(pm);
-        free(pp);
-        free(pv);
         char *text = sum ? json_dumps(sum, JSON_COMPACT | JSON_PRESERVE_ORDER | JSON_REAL_PRECISION(10)) : NULL;
         json_decref(sum);
         if (!rc && !text)
@@ -2156,9 +2149,11 @@ static void rehearsal_import(api *a, const http_req *rq, int64_t plan_id, http_r
             rehearsal_created(a, id, res);
         }
     }
-    free(out);
 out:
-    free(mtext);
+    free(out);
+    free(pm);
+    free(pp);
+    free(pv);
     json_decref(j);
 }
 
