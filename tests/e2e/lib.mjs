@@ -64,3 +64,17 @@ export async function openPage(browser, [width, height], expected, problems) {
   page.on('dialog', (d) => d.accept());
   return page;
 }
+
+// JSON calls to a started shoald (srv from startShoald): the answer, or a throw with
+// the status and the body when it is not 2xx.
+export function apiOf(srv) {
+  return async (method, path, body) => {
+    const r = await fetch(`${srv.base}${path}`, { method, headers: body ? { 'Content-Type': 'application/json' } : {}, body: body ? JSON.stringify(body) : undefined });
+    const j = await r.json();
+    if (!r.ok) throw new Error(`${method} ${path}: ${r.status} ${JSON.stringify(j)}`);
+    return j;
+  };
+}
+
+// Waits until the post has drawn the screen of hash (app.js sets body[data-ready]).
+export const waitScreen = (page, hash) => page.waitForFunction((h) => document.body.dataset.ready === h, hash, { timeout: 30000 });

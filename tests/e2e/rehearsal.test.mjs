@@ -9,18 +9,13 @@ import assert from 'node:assert/strict';
 import { mkdtempSync, readFileSync, rmSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import { join } from 'node:path';
-import { ROOT, OUT, startShoald, stopShoald, launchChromium, openPage } from './lib.mjs';
+import { ROOT, OUT, startShoald, stopShoald, launchChromium, openPage, apiOf, waitScreen } from './lib.mjs';
 
 let dir, srv, browser, page;
 const problems = [];
 
-const api = async (method, path, body) => {
-  const r = await fetch(`${srv.base}${path}`, { method, headers: body ? { 'Content-Type': 'application/json' } : {}, body: body ? JSON.stringify(body) : undefined });
-  const j = await r.json();
-  if (!r.ok) throw new Error(`${method} ${path}: ${r.status} ${JSON.stringify(j)}`);
-  return j;
-};
-const screenReady = (hash) => page.waitForFunction((h) => document.body.dataset.ready === h, hash, { timeout: 30000 });
+const api = (method, path, body) => apiOf(srv)(method, path, body);
+const screenReady = (hash) => waitScreen(page, hash);
 
 before(async () => {
   dir = mkdtempSync(join(tmpdir(), 'shoal-e2e-reh-'));
