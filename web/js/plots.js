@@ -79,7 +79,7 @@ export class Plots {
     this.layout();
     this.ro = new ResizeObserver(() => this.resize());
     this.ro.observe(el);
-    this.timer = setInterval(() => this.flush(), 400);
+    this.timer = setInterval(() => this.flushSpread(), 400);
   }
   emptyData() { return Array.from({ length: this.n + 1 + 1 }, () => []); }
   series(c) {
@@ -141,7 +141,7 @@ export class Plots {
     this.zoomed.delete(this.pop.c.spec.key);
     this.pop = null;
   }
-  destroy() { clearInterval(this.timer); this.ro.disconnect(); this.closePop(); this.charts.forEach((c) => c.u && c.u.destroy()); this.el.replaceChildren(); }
+  destroy() { clearInterval(this.timer); cancelAnimationFrame(this.raf); this.ro.disconnect(); this.closePop(); this.charts.forEach((c) => c.u && c.u.destroy()); this.el.replaceChildren(); }
   resize() {
     for (const c of this.charts) {
       if (!c.u) continue;
@@ -188,11 +188,31 @@ export class Plots {
     this.flush();
   }
   reset() { for (const d of this.data) for (const arr of d) arr.length = 0; this.dirty = true; this.flush(); }
+  // every chart now (a track loaded, the data reset)
   flush() {
     if (!this.dirty) return;
     this.dirty = false;
-    // a chart the operator zoomed keeps its range as data comes
-    this.charts.forEach((c, i) => { if (c.u) c.u.setData(this.data[i], !this.zoomed.has(c.spec.key)); });
-    if (this.pop) this.pop.u.setData(this.data[this.pop.c.index], !this.zoomed.has(this.pop.c.spec.key));
+    cancelAnimationFrame(this.raf); this.raf = 0;
+    for (const c of this.charts) if (c.u) this.redraw(c.u, c);
+    if (this.pop) this.redraw(this.pop.u, this.pop.c);
   }
+  // as data comes: one chart per animation frame, so a frame of the map never waits for
+  // all of them (a chart of 4,000 samples of seven series takes several ms to draw)
+  flushSpread() {
+    if (!this.dirty || this.raf) return;
+    this.dirty = false;
+    const todo = this.charts.filter((c) => c.u).map((c) => [c.u, c]);
+    if (this.pop) todo.push([this.pop.u, this.pop.c]);
+    const next = () => {
+      this.raf = 0;
+      const job = todo.shift();
+      if (!job) return;
+      // a chart closed or re-made meanwhile is left to the next round
+      if (job[0] === job[1].u || (this.pop && job[0] === this.pop.u)) this.redraw(job[0], job[1]);
+      if (todo.length) this.raf = requestAnimationFrame(next);
+    };
+    this.raf = requestAnimationFrame(next);
+  }
+  // a chart the operator zoomed keeps its range as data comes
+  redraw(u, c) { u.setData(this.data[c.index], !this.zoomed.has(c.spec.key)); }
 }

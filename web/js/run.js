@@ -136,15 +136,18 @@ export async function enterRun(ctx, params) {
   }
   function resetContacts() { contacts.length = 0; fill($('#contact-table', panel)); $('#contact-count', panel).textContent = ''; }
   // live: every event as it comes; replay: kept, and shown as the player passes it
+  // render false: kept for a later renderEvents(); live, the rows wait for the next
+  // painted frame (paintLive), so a burst of events is one layout, not one each
   function addEvent(e, render = true) {
     st.events.push(e);
     if (st.events.length > EVENT_CAP) st.events.splice(0, st.events.length - EVENT_CAP);
     log.count(e);
-    if (e.kind === 'recovered') { recoveredT.set(e.vehicle, e.t_s); if (st.live) showVehicleRows(st.lastFrame); }
+    if (e.kind === 'recovered') { recoveredT.set(e.vehicle, e.t_s); live.frame = true; }
     if (!st.live) return;
-    alarms.feed(e, render);
-    if (e.kind === 'detection' || e.kind === 'documented') { scene.contact(e); addContact(e); }
-    if (render) log.append([e]);
+    if (alarms.feed(e, render, false)) live.alarmed = true;
+    if (e.kind === 'detection' || e.kind === 'documented') { scene.contact(e); addContact(e, false); live.found = true; }
+    if (render) live.rows.push(e);
+    schedulePaint();
   }
 
   // critical threat, comms loss, battery reserve and keep-out entry: raised once per
@@ -177,6 +180,33 @@ export async function enterRun(ctx, params) {
     } catch (e) { b.disabled = false; notice(`${e.field ? `${e.field}: ` : ''}${e.message}`, 'error'); }
   }
 
+  // -- live painting --
+  // A live run at a high time scale sends frames and events faster than the screen
+  // shows them (60 a second at 600×): each goes into the track, the plots and the lists
+  // as it comes, and the map, the tables and the log are drawn once per animation frame
+  // from the latest, so a frame of the map never waits for several of the group's.
+  // The panel's figures (text nobody reads at 60 a second) at most every PANEL_MS.
+  const PANEL_MS = 250;
+  const live = { frame: false, panel: false, panelAt: 0, rows: [], found: false, alarmed: false, raf: 0 };
+  function schedulePaint() { if (!live.raf && !left) live.raf = requestAnimationFrame(paintLive); }
+  function paintLive(now) {
+    live.raf = 0;
+    if (left) return;
+    // the log first: it reads where its list is scrolled, which costs a layout of the
+    // page if anything was written before it in this frame
+    if (live.rows.length) { const rows = live.rows; live.rows = []; log.append(rows); }
+    if (live.frame && st.lastFrame) {
+      live.frame = false; live.panel = true;
+      scene.place();
+      if (st.follow && st.sel) { const p = scene.position(st.sel); if (p) map.panTo(p, { animate: false }); }
+    }
+    if (live.panel && st.lastFrame) {
+      if (now - live.panelAt >= PANEL_MS) { live.panel = false; live.panelAt = now; drawFrame(st.lastFrame); } else schedulePaint();
+    }
+    if (live.found) { live.found = false; renderContacts(); }
+    if (live.alarmed) { live.alarmed = false; alarms.render(); }
+  }
+
   // -- frames --
   // draw false: the frame only goes to the track and the plots (frames passed over in
   // one step of the player); toScene false: the scene has it already (a bulk load)
@@ -186,7 +216,10 @@ export async function enterRun(ctx, params) {
     st.frames++;
     if (toScene) scene.update(fr.t_s, fr.vehicles, fr.rhab, draw);
     if (toPlots) plots.push(fr.t_s, fr.vehicles);
-    if (!draw) return;
+    if (draw) drawFrame(fr);
+  }
+  // the panel and the view at a frame the scene has (the map drawn by scene.place())
+  function drawFrame(fr) {
     if (!fittedVehicles || (player.loading && !player.moved)) fitVehicles(fr.vehicles);
     $('#sim-time', panel).textContent = fmtDuration(fr.t_s);
     $('#frames', panel).textContent = st.frames;
@@ -540,7 +573,7 @@ export async function enterRun(ctx, params) {
     let lastT = -1;
     const seenSeq = new Set();
     ws = new Telemetry(ctx.config, (m) => {
-      if (m.type === 'frame' && m.run === id) { if (m.t_s > lastT) { lastT = m.t_s; showFrame(m); } } else if (m.type === 'event' && m.run === id) { if (!seenSeq.has(m.seq)) { seenSeq.add(m.seq); addEvent(m); } } else if (m.type === 'status' && m.run === id) { setState(m.state); } else if (m.type === 'summary' && m.run === id) { showSummary(m.summary); }
+      if (m.type === 'frame' && m.run === id) { if (m.t_s > lastT) { lastT = m.t_s; showFrame(m, true, false); live.frame = true; schedulePaint(); } } else if (m.type === 'event' && m.run === id) { if (!seenSeq.has(m.seq)) { seenSeq.add(m.seq); addEvent(m); } } else if (m.type === 'status' && m.run === id) { setState(m.state); } else if (m.type === 'summary' && m.run === id) { showSummary(m.summary); }
     }, (s) => ctx.setWsState(s));
     // what happened before we came: the stored track, then the live frames after it
     try {
@@ -600,6 +633,7 @@ export async function enterRun(ctx, params) {
       queue([]);
       await finished;
       player.loading = false;
+      scene.flush(); // the whole track drawn now, not at the next FLUSH_MS
       renderEvents();
       const l = $('#loading', panel); if (l) l.remove();
       if (run.summary) $('#coverage', panel).textContent = `${fmt(100 * run.summary.coverage_fraction, 1)} % at the end`;

@@ -123,6 +123,14 @@ export function progressRows(table, plan, frame, t, dry) {
 // -- alarms --
 
 const MUTE_KEY = 'shoal.alarmsMuted';
+// The tone's audio context, made when the page is idle after the operator's first click
+// or key: a browser lets a page sound only after a gesture, and making the context takes
+// a few hundred ms in some browsers, which a live run's first alarm should not wait for.
+let audio = null;
+const makeAudio = () => { if (!audio) try { audio = new AudioContext(); } catch { /* no audio here */ } };
+const onGesture = () => { (window.requestIdleCallback || setTimeout)(makeAudio); };
+document.addEventListener('pointerdown', onGesture, { once: true, capture: true });
+document.addEventListener('keydown', onGesture, { once: true, capture: true });
 const KINDS = { threat: 'Critical threat', comms: 'Comms loss', battery: 'Battery reserve', keepout: 'Keep-out entry' };
 
 // What an event does to the alarms: [type, 'raise' | 'clear'] or null.
@@ -183,9 +191,11 @@ export class Alarms {
   beep(type) {
     if (this.muted) return;
     this.beeps++;
+    // no gesture yet: the page may not sound (the panel still shows the alarm)
+    if (!audio && navigator.userActivation?.hasBeenActive) makeAudio();
+    if (!audio) return;
     try {
-      if (!this.ctx) this.ctx = new AudioContext();
-      const c = this.ctx, t0 = c.currentTime;
+      const c = audio, t0 = c.currentTime;
       const hi = type === 'threat' || type === 'keepout';
       for (const [i, f] of [hi ? 880 : 660, hi ? 1175 : 880].entries()) {
         const o = c.createOscillator(), g = c.createGain();

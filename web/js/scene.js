@@ -10,6 +10,10 @@ import { vehicleColour, vehicleIcon } from './map.js';
 import { fmt, fmtDuration, fmtLatLon } from './ui.js';
 
 const TRAIL_MIN_M = 4;        // a trail point only every few metres
+// Trails and swaths reach the map at most this often: a canvas change repaints and
+// uploads the whole canvas (a few ms each on a software compositor), while the icons
+// move every frame. At 2 a second the heavy frames are under 5 % of a live run's.
+const FLUSH_MS = 500;
 const SHOWN_PX = 2;           // drawn points at least this many pixels apart: decimated by zoom
 const ageColour = (s) => (s < 0 || s === undefined || s === null ? '#999' : s <= 20 ? '#2e7d32' : s <= 90 ? '#f9a825' : '#c62828');
 // the square of a short distance in metres (equirectangular: exact enough for spacing)
@@ -74,7 +78,7 @@ export class Scene {
     this.onZoom = () => { this.minM = SHOWN_PX * this.map.metresPerPixel(); this.redecimate(); };
     map.on('zoomend', this.onZoom);
   }
-  destroy() { this.map.off('zoomend', this.onZoom); this.layer.remove(); }
+  destroy() { this.map.off('zoomend', this.onZoom); clearTimeout(this.flushTimer); this.layer.remove(); }
   clear() {
     this.swathLayer.clearLayers(); this.trailLayer.clearLayers(); this.linkLayer.clearLayers(); this.contactLayer.clearLayers(); this.iconLayer.clearLayers();
     this.v.clear();
@@ -115,12 +119,13 @@ export class Scene {
   // A whole track at once (frames in time order): drawn once, at the last state of each.
   load(frames) {
     for (const fr of frames) this.update(fr.t_s, fr.vehicles, fr.rhab, false);
-    this.place();
+    this.place(true);
   }
-  place() {
+  // now: the trails and swaths drawn at once, not at the next FLUSH_MS
+  place(now = false) {
     for (const s of this.v.values()) if (s.last) this.placeOne(s);
     this.placeLinks();
-    this.flush();
+    if (now) this.flush(); else this.flushSoon();
   }
   ingest(s, f, ll) {
     if (f.mode === 'deck' || (s.lastTrail && d2(s.lastTrail, ll) < TRAIL_MIN_M * TRAIL_MIN_M)) return;
@@ -132,7 +137,9 @@ export class Scene {
   placeOne(s) {
     const f = s.last, id = s.id, ll = [f.lat, f.lon];
     const head = f.heading_deg ?? 0;
-    const key = `${Math.round(head / 3)}|${f.threat}|${this.selected === id}`;
+    // a new icon only when the threat ring or the selection changes; a turn rotates the
+    // one there (a new icon is a new element: parsed, styled and laid out again)
+    const key = `${f.threat}|${this.selected === id}`, turn = Math.round(head / 3);
     if (!s.icon) {
       s.icon = L.marker(ll, { icon: vehicleIcon(s.index, head, f.threat, s.label, this.selected === id), zIndexOffset: 1000, keyboard: false })
         .on('click', () => this.select(id)).addTo(this.iconLayer);
@@ -140,8 +147,9 @@ export class Scene {
     } else {
       s.icon.setLatLng(ll);
       if (s.iconKey !== key) s.icon.setIcon(vehicleIcon(s.index, head, f.threat, s.label, this.selected === id));
+      else if (s.iconTurn !== turn) { const svg = s.icon.getElement()?.firstElementChild; if (svg) svg.style.transform = `rotate(${head}deg)`; }
     }
-    s.iconKey = key;
+    s.iconKey = key; s.iconTurn = turn;
     s.icon.setTooltipContent(`${s.label}: ${f.mode || ''} · ${fmt(f.depth_m, 1)} m · ${fmt(f.u_mps ?? f.sog_mps, 2)} m/s${f.battery_wh !== undefined ? ` · ${fmt(f.battery_wh, 0)} Wh` : ''}`);
     if (isFinite(f.est_lat)) {
       const e = [f.est_lat, f.est_lon];
@@ -175,7 +183,16 @@ export class Scene {
   }
   far(a, b) { return !a || d2(a, b) >= this.minM * this.minM; }
   // what changed since the last flush onto the map
-  flush() { for (const s of this.v.values()) { s.trail.flush(); s.swath.flush(); } }
+  flush() {
+    clearTimeout(this.flushTimer); this.flushTimer = 0;
+    this.flushed = performance.now();
+    for (const s of this.v.values()) { s.trail.flush(); s.swath.flush(); }
+  }
+  flushSoon() {
+    if (this.flushTimer) return;
+    const wait = FLUSH_MS - (performance.now() - (this.flushed || 0));
+    if (wait <= 0) this.flush(); else this.flushTimer = setTimeout(() => this.flush(), wait);
+  }
   // the zoom changed: the drawn points again, as far apart as the new scale wants
   redecimate() {
     for (const s of this.v.values()) {
