@@ -7,7 +7,8 @@ set -euo pipefail
 
 # Build and runtime libraries of the design card, the unit-test framework (Check and its
 # subunit dependency, whose pkg-config file Check's links against), OpenMPI (shoal
-# montecarlo under mpirun) and the tools the tests, benchmarks and `make fuzz` (clang,
+# montecarlo under mpirun; openssh-client is how mpirun reaches other hosts, and a
+# rehearsal test points it at one that does not answer) and the tools the tests, benchmarks and `make fuzz` (clang,
 # for libFuzzer) use; gdal-bin's ogrinfo and ogr2ogr are the suite's independent reader
 # of the GeoJSON and KML exports, curl and unzip fetch and read the zip of .plan files;
 # Debian's python3 with shapely and pyproj measures plans against keep-outs;
@@ -16,7 +17,7 @@ PKGS=(build-essential pkg-config
       libjansson-dev libmicrohttpd-dev libsqlite3-dev sqlite3 libwebsockets-dev
       check libsubunit-dev valgrind wrk clang
       prometheus
-      openmpi-bin libopenmpi-dev
+      openmpi-bin libopenmpi-dev openssh-client
       chromium gdal-bin curl unzip python3 python3-shapely python3-pyproj)
 # Node.js runs npm and the browser tests; a machine may have it from elsewhere (with its
 # own npm), and Debian's npm package would clash with that one.
