@@ -9,10 +9,11 @@ set -euo pipefail
 # subunit dependency, whose pkg-config file Check's links against), OpenMPI (shoal
 # montecarlo under mpirun; openssh-client is how mpirun reaches other hosts, and a
 # rehearsal test points it at one that does not answer) and the tools the tests,
-# benchmarks and `make fuzz` (clang, for libFuzzer) use; gdal-bin's ogrinfo and ogr2ogr are the suite's independent reader
-# of the GeoJSON and KML exports, curl and unzip fetch and read the zip of .plan files;
-# Debian's python3 with shapely and pyproj measures plans against keep-outs;
-# prometheus for its promtool, which the server suite runs on /metrics.
+# benchmarks and `make fuzz` (clang, for libFuzzer) use; gdal-bin's ogrinfo and ogr2ogr
+# are the suite's independent reader of the GeoJSON and KML exports, curl and unzip
+# fetch and read the zip of .plan files; Debian's python3 with shapely and pyproj
+# measures plans against keep-outs; prometheus for its promtool, which the server suite
+# runs on /metrics.
 PKGS=(build-essential pkg-config
       libjansson-dev libmicrohttpd-dev libsqlite3-dev sqlite3 libwebsockets-dev
       check libsubunit-dev valgrind wrk clang
