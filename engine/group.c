@@ -333,6 +333,12 @@ grp_sim *grp_create(const msn_mission *m, const pln_plan *p, const veh_model *vm
     g->vm = vm;
     g->ap = ap;
     g->d = *d;
+    /* the floor is rated once a THREAT_PERIOD_S on a sink the operator's hard dive keeps
+     * growing, so the rated sink is up to a period old and the emergency acts up to a
+     * period after the rating (two periods); then the stern plane swings from the
+     * operator's stop to the other before it pulls up (the fin reversal) */
+    if (!(g->d.threat.floor_lead_s > 0))
+        g->d.threat.floor_lead_s = 2 * THREAT_PERIOD_S + veh_drive_reversal_s(vm, VEH_STERN);
     g->nv = nv;
     g->plan = malloc(sizeof *g->plan);
     /* a vehicle's route can grow by a lost vehicle's share or documentation patterns */

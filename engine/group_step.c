@@ -177,6 +177,17 @@ static int seen_ahead(const grp_sim *g, const gveh *v, int j, double pos[3], dou
     return 1;
 }
 
+/* The floor emergency hands a vehicle back to its operator only GRP_MIN_ALTITUDE_M
+ * above the floor, the altitude the autopilot itself keeps: handed back lower, while
+ * still pitched up and the threat falling off, the operator's hard dive comes from an
+ * altitude the planes cannot arrest it within once the fins have swung (a cycle that
+ * wins lower each time until it touches). */
+static int low(const gveh *v)
+{
+    double alt = v->en.def.floor_m - v->s.eta[2];
+    return v->en.def.floor_m > 0 && alt < GRP_MIN_ALTITUDE_M;
+}
+
 static void threat_step(grp_sim *g, gveh *v, int k, const ctl_measure *me, ctl_setpoint *sp)
 {
     if (!g->d.threat_rules)
@@ -223,7 +234,7 @@ static void threat_step(grp_sim *g, gveh *v, int k, const ctl_measure *me, ctl_s
             v->ts.level == THR_CRITICAL) {
             v->mode_before_avoid = v->mode;
             v->mode = GRP_MODE_AVOID;
-        } else if (v->mode == GRP_MODE_AVOID && v->ts.level < THR_HIGH) {
+        } else if (v->mode == GRP_MODE_AVOID && v->ts.level < THR_HIGH && !(manual(v) && low(v))) {
             v->mode = v->mode_before_avoid;
             grpi_load_window(g, v, grpi_route_at(v));
         }

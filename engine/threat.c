@@ -101,7 +101,10 @@ void thr_update(const thr_def *d, thr_state *s, const fz_system *rules, const do
     }
     if (floor_m > 0) {
         double alt = floor_m - pos[2];
-        add(s, THR_FLOOR, 0, alt, vel[2], 0, rate(rules, alt, d->floor_clearance_m, vel[2], d->reaction_s));
+        /* what the vehicle sinks before its planes can act is already lost: rated from
+         * what is left (the reported distance stays the altitude) */
+        double left = alt - (vel[2] > 0 ? vel[2] * d->floor_lead_s : 0);
+        add(s, THR_FLOOR, 0, alt, vel[2], 0, rate(rules, left, d->floor_clearance_m, vel[2], d->reaction_s));
     }
     for (int i = 0; i < n_zones; i++) {
         const thr_zone *z = &zones[i];

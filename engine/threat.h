@@ -37,6 +37,10 @@ typedef struct thr_def {
     double zone_clearance_m;  /* of an exclusion zone's edge */
     double hysteresis;        /* on the level thresholds, in threat units */
     double reaction_s;        /* t_react of the dynamic safety radius */
+    double floor_lead_s;      /* the floor is rated at the altitude left after sinking
+                               * this long: the time between a rating and the planes
+                               * acting on it (rating period, fin reversal), which the
+                               * pitch-up of t_react only starts after; 0 = none */
 } thr_def;
 
 /** One object of the navigation situation (MM-4-15). */

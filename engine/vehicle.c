@@ -56,6 +56,12 @@ double veh_drive_angle(const veh_model *m, int channel, double u)
     return a > d->max_rad ? d->max_rad : (a < -d->max_rad ? -d->max_rad : a);
 }
 
+double veh_drive_reversal_s(const veh_model *m, int channel)
+{
+    const veh_drive_def *d = &m->def.drive[channel];
+    return (d->rate_radps > 0 ? 2 * d->max_rad / d->rate_radps : 0) + d->tau_s;
+}
+
 int veh_coef_index(const veh_def *d, const char *name)
 {
     for (int i = 0; i < d->n_coefs; i++)

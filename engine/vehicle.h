@@ -211,6 +211,11 @@ typedef struct veh_loads {
  *  eq. 2.34), saturated. With seed 000's K < 0 a negative u gives a positive angle. */
 double veh_drive_angle(const veh_model *m, int channel, double u);
 
+/** The time a drive takes to swing from one stop to the other: its rate-limited travel
+ *  2 δ_max / rate plus its servo lag τ (0 for an instant drive). What a controller that
+ *  reverses a hard-over fin must allow for before the fin acts the other way. */
+double veh_drive_reversal_s(const veh_model *m, int channel);
+
 /** A def with every optional model off, ρ = 1025, drives ±30°: a base to fill. */
 veh_def veh_def_default(void);
 

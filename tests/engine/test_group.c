@@ -533,18 +533,24 @@ START_TEST(teleop_turns_circles_then_auto)
     ck_assert_int_eq(grp_command_args(g, &c, &e), SHL_OK);
     until_acted(g, l, 1, 120);
     int avoided = 0, back = 0;
+    double lowest = INFINITY;
     for (int i = 0; i < 300; i++) {
         ck_assert_int_eq(grp_advance(g, grp_time(g) + 0.5, &e), 1);
         grp_frame_now(g, &fr);
         avoided += fr.v[1].mode == GRP_MODE_AVOID;
         back += avoided && fr.v[1].mode == GRP_MODE_TELEOP;
+        lowest = fmin(lowest, fr.v[1].altitude_m);
     }
     grp_summary s;
     grp_summarize(g, &s);
-    fprintf(stderr, "panel: nose-down teleop: %d frames avoiding, %d back to the operator, %d floor contacts\n", avoided,
-            back, s.floor_contacts);
+    fprintf(stderr, "panel: nose-down teleop: %d frames avoiding, %d back to the operator, %d floor contacts, lowest %.2f m\n",
+            avoided, back, s.floor_contacts, lowest);
     ck_assert(avoided > 0 && back > 0);
     ck_assert_int_eq(s.floor_contacts, 0);
+    /* with the fins' servo lag and rate (the reversal the emergency's lead allows for)
+     * the hull keeps clear by a margin, not a whisker (0.67 m at the 0.5 s frames; it
+     * was 0.16 m with instant fins before the lead, and a contact with the servo) */
+    ck_assert_msg(lowest - p.f.vm->radius_m > 0.3, "lowest altitude %.2f m", lowest);
     pair_end(&p);
 }
 END_TEST
