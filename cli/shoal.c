@@ -576,6 +576,8 @@ static int run_pair_scenario(const char *name, const veh_model *m, const ctl_aut
         json_object_set_new(j, "rudder_reversals_per_min", num_or_null(S.rudder_reversals_per_min));
         json_object_set_new(j, "rudder_mean_rate_dps", num_or_null(S.rudder_mean_rate_dps));
         json_object_set_new(j, "rudder_saturated_frac", num_or_null(S.rudder_saturated_frac));
+        if (pd->agent.controller == AGT_FUZZY)
+            json_object_set_new(j, "course_inputs", json_string(AGT_COURSE_READING));
         char *txt = json_dumps(j, JSON_PRESERVE_ORDER | JSON_REAL_PRECISION(6));
         printf("%s\n", txt);
         free(txt);

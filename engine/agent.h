@@ -70,6 +70,18 @@ double agt_select_distance(const double d[4]);
 /** Name of a mode for telemetry ("alignment", "adhesion", "cohesion"). */
 const char *agt_mode_name(agt_mode m);
 
+/** How the fuzzy course regulator reads seed 000 Fig. 2.7/2.8, and why, with the figures
+ *  (remus100 with its fin servo; `shoal scenario sine|adhesion --controller fuzzy`).
+ *  The scenario summaries print it beside the fuzzy agent's figures. */
+#define AGT_COURSE_READING                                                                 \
+    "course set point = group course + the distance regulator's deviation angle (Fig. 2.2);" \
+    " input 1 (Fig. 2.7, +-5 deg) = the course sensor against that set point, led by the"   \
+    " yaw rate 2 s; input 2 (Fig. 2.8) = its size. Input 1 read literally as the deviation"  \
+    " angle itself gives Table 2.2's Track column Z at every error: nothing holds the"       \
+    " heading of the open-loop unstable remus100 while the distance is in band, and it"     \
+    " flies off (rms distance error 331 m in sine, 209 m in adhesion, against 0.75 m and"   \
+    " 0.18 m so read)"
+
 /** Seed 000's course regulator (Table 2.2) as a rudder law: heading psi, commanded
  *  course psi_cmd, yaw rate r; the deviation input carries a yaw-rate lead of lead_s.
  *  The output is scaled so the table's largest answer is rudder_max_rad (the vehicle's

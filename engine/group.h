@@ -90,7 +90,10 @@
  * sea floor, whatever its route asks: the shallowest floor under it (its altimeter) and
  * on the chart within GRP_FLOOR_LOOKAHEAD_S of cruise ahead bounds its depth set point.
  * Below the camera's 3 m documentation altitude, which is flown on purpose, and above
- * the threat identifier's 1 m floor clearance, so the emergency is the last resort. */
+ * the threat identifier's 1 m floor clearance, so the emergency is the last resort.
+ * The floor emergency hands a tele-operated vehicle back no lower than this either
+ * (group_step.c); it rates the floor with thr_def.floor_lead_s, which grp_create sets,
+ * when left 0, to two threat periods plus the stern plane's veh_drive_reversal_s. */
 #define GRP_MIN_ALTITUDE_M 2.5
 #define GRP_FLOOR_LOOKAHEAD_S 30.0
 /* A floor contact is one event until the hull has cleared the floor by this again. */

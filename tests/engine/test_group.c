@@ -302,13 +302,22 @@ START_TEST(ground_truth_objects_placed)
         o->truth_x[i] = cx + 20 * i;
         o->truth_y[i] = cy - 15 * i;
     }
-    run_log l;
-    grp_def d = def_with_log(6, &f, &l);
+    /* each object is found by a draw at the planned pod, so one seed's count moves with
+     * anything that shifts the track by a step (the fin servo took seed 6 from 2 of 3 to
+     * 1 of 3; over seeds 1–12 it found 32 of 36, 33 before): judged over eight seeds,
+     * at least three quarters (expected about 0.9) */
     grp_summary *s = malloc(sizeof *s);
     shl_err e;
-    ck_assert_msg(grp_run(f.m, f.p, f.vm, &f.ap, &d, s, &e) == SHL_OK, "%s: %s", e.field, e.msg);
-    ck_assert_int_eq(s->objects_placed, 3);
-    ck_assert(s->contacts_detected >= 2);
+    int detected = 0;
+    for (uint64_t seed = 1; seed <= 8; seed++) {
+        run_log l;
+        grp_def d = def_with_log(seed, &f, &l);
+        ck_assert_msg(grp_run(f.m, f.p, f.vm, &f.ap, &d, s, &e) == SHL_OK, "%s: %s", e.field, e.msg);
+        ck_assert_int_eq(s->objects_placed, 3);
+        detected += s->contacts_detected;
+    }
+    fprintf(stderr, "group ground truth: %d of 24 placed objects detected over 8 seeds\n", detected);
+    ck_assert_msg(detected >= 18, "%d of 24 detected", detected);
     free(s);
     drop(&f);
 }
