@@ -118,12 +118,31 @@ START_TEST(rudder_activity_is_bounded)
     static const scn_pair_kind kinds[3] = {SCN_ADHESION, SCN_COHESION, SCN_SINE};
     for (int k = 0; k < 3; k++) {
         scn_pair_summary S = run_pair(kinds[k], _i ? AGT_PD : AGT_FUZZY, NULL);
-        ck_assert_msg(S.rudder_sign_changes_per_min < 600, "kind %d: %.1f sign changes/min", k,
+        /* with the fin servo (remus100: 0.1 s, 30 deg/s) the busiest is the fuzzy agent in
+         * sine, 136 crossings a minute (474 with instant fins), and the PD's mean rate
+         * 10.1 deg/s (17.1): bounds with room, well under the review's 1,402 and 466 */
+        ck_assert_msg(S.rudder_sign_changes_per_min < 200, "kind %d: %.1f sign changes/min", k,
                       S.rudder_sign_changes_per_min);
-        ck_assert_msg(S.rudder_mean_rate_dps < 25, "kind %d: mean rudder rate %.1f deg/s", k,
+        ck_assert_msg(S.rudder_mean_rate_dps < 15, "kind %d: mean rudder rate %.1f deg/s", k,
                       S.rudder_mean_rate_dps);
         ck_assert_msg(S.rudder_saturated_frac < 0.01, "kind %d: saturated %.3f", k, S.rudder_saturated_frac);
     }
+}
+END_TEST
+
+/* Table 2.2's largest answers are the vehicle's full rudder, to the side that brings the
+ * course back (positive rudder = starboard), and the track answers nothing. */
+START_TEST(course_rudder_spans_the_vehicle_range)
+{
+    fz_system *course = tu_load_rules("course");
+    const double max = 13.6 * M_PI / 180, deg = M_PI / 180;
+    /* 40 deg right of the commanded course, not turning: hard to port */
+    ck_assert_double_eq_tol(agt_course_rudder(course, 40 * deg, 0, 0, 2.0, max), -max, 1e-3);
+    ck_assert_double_eq_tol(agt_course_rudder(course, -40 * deg, 0, 0, 2.0, max), max, 1e-3);
+    ck_assert_double_eq_tol(agt_course_rudder(course, 0, 0, 0, 2.0, max), 0, 1e-9);
+    /* a small error while swinging toward it fast: the lead's cell (S, NL) counter-steers */
+    ck_assert(agt_course_rudder(course, 1 * deg, 0, -4 * deg, 2.0, max) > 0);
+    free(course);
 }
 END_TEST
 
@@ -137,6 +156,7 @@ Suite *suite_agent(void)
     tcase_add_loop_test(tc, cohesion_closes_in_again, 0, 2);
     tcase_add_loop_test(tc, sine_neighbour_misses_the_seed_band_and_says_why, 0, 2);
     tcase_add_loop_test(tc, rudder_activity_is_bounded, 0, 2);
+    tcase_add_test(tc, course_rudder_spans_the_vehicle_range);
     suite_add_tcase(s, tc);
     return s;
 }
