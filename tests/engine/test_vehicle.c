@@ -126,6 +126,50 @@ START_TEST(energy_conserved_without_damping)
 }
 END_TEST
 
+/* Every shipped file gives its fins a servo, and the step enforces it whatever commands
+ * them: a hard-over reversal moves no faster than the rate limit, the first step no
+ * further than the lag allows, and the fin is at the other stop within the reversal
+ * time (veh_drive_reversal_s) plus three lag constants. */
+START_TEST(fin_drives_lag_and_rate_limit_in_every_file)
+{
+    veh_model *m = tu_load_model(vehicles[_i]);
+    env en = still_water(m->def.rho_kgm3, 0.02);
+    veh_state s = veh_state_at_rest(20, 0);
+    veh_cmd c;
+    memset(&c, 0, sizeof c);
+    c.mode = VEH_CMD_RPM;
+    const double dt = 0.02;
+    double reached[VEH_N_CHANNELS] = {NAN, NAN};
+    for (int ch = 0; ch < VEH_N_CHANNELS; ch++) {
+        const veh_drive_def *dr = &m->def.drive[ch];
+        ck_assert_msg(dr->tau_s > 0, "%s: channel %d has no servo lag", vehicles[_i], ch);
+        s.delta[ch] = -dr->max_rad;
+        c.delta_rad[ch] = dr->max_rad;
+    }
+    for (int k = 1; k <= 200; k++) {
+        double before[VEH_N_CHANNELS] = {s.delta[0], s.delta[1]};
+        veh_step(m, &en, &c, dt, &s);
+        for (int ch = 0; ch < VEH_N_CHANNELS; ch++) {
+            const veh_drive_def *dr = &m->def.drive[ch];
+            double moved = s.delta[ch] - before[ch];
+            if (dr->rate_radps > 0)
+                ck_assert_msg(moved <= dr->rate_radps * dt + 1e-12, "%s: %.4f rad in a step", vehicles[_i], moved);
+            if (k == 1)
+                ck_assert(moved <= 2 * dr->max_rad * (1 - exp(-dt / dr->tau_s)) + 1e-12);
+            if (isnan(reached[ch]) && s.delta[ch] >= dr->max_rad * 0.95)
+                reached[ch] = k * dt;
+        }
+    }
+    for (int ch = 0; ch < VEH_N_CHANNELS; ch++) {
+        const veh_drive_def *dr = &m->def.drive[ch];
+        ck_assert_msg(reached[ch] <= veh_drive_reversal_s(m, ch) + 3 * dr->tau_s, "%s: at the stop after %.2f s",
+                      vehicles[_i], reached[ch]);
+        ck_assert_double_eq_tol(s.delta[ch], dr->max_rad, 1e-6);
+    }
+    free(m);
+}
+END_TEST
+
 START_TEST(neutral_vehicle_at_rest_stays_at_rest)
 {
     veh_model *m = tu_load_model(_i == 0 ? "remus100-pvs" : "scanner");
@@ -538,6 +582,7 @@ Suite *suite_vehicle(void)
     tcase_add_test(tc, equivalent_ellipsoid_keeps_volume_and_inertia);
     tcase_add_test(tc, energy_conserved_without_damping);
     tcase_add_loop_test(tc, neutral_vehicle_at_rest_stays_at_rest, 0, 2);
+    tcase_add_loop_test(tc, fin_drives_lag_and_rate_limit_in_every_file, 0, 3);
     tcase_add_loop_test(tc, straight_run_thrust_equals_drag, 0, 2);
     tcase_add_test(tc, remus100_straight_speed_is_sea_trial);
     tcase_add_loop_test(tc, turns_mirror_exactly, 0, 2);
