@@ -302,13 +302,22 @@ START_TEST(ground_truth_objects_placed)
         o->truth_x[i] = cx + 20 * i;
         o->truth_y[i] = cy - 15 * i;
     }
-    run_log l;
-    grp_def d = def_with_log(6, &f, &l);
+    /* each object is found by a draw at the planned pod, so one seed's count moves with
+     * anything that shifts the track by a step (the fin servo took seed 6 from 2 of 3 to
+     * 1 of 3; over seeds 1–12 it found 32 of 36, 33 before): judged over eight seeds,
+     * at least three quarters (expected about 0.9) */
     grp_summary *s = malloc(sizeof *s);
     shl_err e;
-    ck_assert_msg(grp_run(f.m, f.p, f.vm, &f.ap, &d, s, &e) == SHL_OK, "%s: %s", e.field, e.msg);
-    ck_assert_int_eq(s->objects_placed, 3);
-    ck_assert(s->contacts_detected >= 2);
+    int detected = 0;
+    for (uint64_t seed = 1; seed <= 8; seed++) {
+        run_log l;
+        grp_def d = def_with_log(seed, &f, &l);
+        ck_assert_msg(grp_run(f.m, f.p, f.vm, &f.ap, &d, s, &e) == SHL_OK, "%s: %s", e.field, e.msg);
+        ck_assert_int_eq(s->objects_placed, 3);
+        detected += s->contacts_detected;
+    }
+    fprintf(stderr, "group ground truth: %d of 24 placed objects detected over 8 seeds\n", detected);
+    ck_assert_msg(detected >= 18, "%d of 24 detected", detected);
     free(s);
     drop(&f);
 }
@@ -533,18 +542,24 @@ START_TEST(teleop_turns_circles_then_auto)
     ck_assert_int_eq(grp_command_args(g, &c, &e), SHL_OK);
     until_acted(g, l, 1, 120);
     int avoided = 0, back = 0;
+    double lowest = INFINITY;
     for (int i = 0; i < 300; i++) {
         ck_assert_int_eq(grp_advance(g, grp_time(g) + 0.5, &e), 1);
         grp_frame_now(g, &fr);
         avoided += fr.v[1].mode == GRP_MODE_AVOID;
         back += avoided && fr.v[1].mode == GRP_MODE_TELEOP;
+        lowest = fmin(lowest, fr.v[1].altitude_m);
     }
     grp_summary s;
     grp_summarize(g, &s);
-    fprintf(stderr, "panel: nose-down teleop: %d frames avoiding, %d back to the operator, %d floor contacts\n", avoided,
-            back, s.floor_contacts);
+    fprintf(stderr, "panel: nose-down teleop: %d frames avoiding, %d back to the operator, %d floor contacts, lowest %.2f m\n",
+            avoided, back, s.floor_contacts, lowest);
     ck_assert(avoided > 0 && back > 0);
     ck_assert_int_eq(s.floor_contacts, 0);
+    /* with the fins' servo lag and rate (the reversal the emergency's lead allows for)
+     * the hull keeps clear by a margin, not a whisker (0.67 m at the 0.5 s frames; it
+     * was 0.16 m with instant fins before the lead, and a contact with the servo) */
+    ck_assert_msg(lowest - p.f.vm->radius_m > 0.3, "lowest altitude %.2f m", lowest);
     pair_end(&p);
 }
 END_TEST
