@@ -25,6 +25,12 @@ export function drawMission(layer, mission) {
   }
 }
 
+const legStyle = (kind, c, faint) => ({
+  lane: { color: c, weight: 3, opacity: faint ? 0.35 : 0.9 },
+  transit: { color: c, weight: 2, dashArray: '8 6', opacity: faint ? 0.3 : 0.8 },
+  turn: { color: c, weight: 1.2, opacity: faint ? 0.25 : 0.6 },
+  document: { color: '#111', weight: 2, dashArray: '2 4', opacity: 0.9 },
+}[kind] || { color: c, weight: 1 });
 // The legs of a plan as map layers, one group per vehicle (so each can be hidden).
 export function drawLegs(plan, opts = {}) {
   const groups = [];
@@ -32,18 +38,24 @@ export function drawLegs(plan, opts = {}) {
     const c = vehicleColour(v.id);
     const g = L.featureGroup();
     let lane = 0;
+    if (opts.faint) {
+      // no tooltips: one multi-line per kind, not a layer per leg (a large plan has
+      // thousands of legs, each a layer to project and draw)
+      const byKind = new Map();
+      for (const leg of v.legs) {
+        if (!byKind.has(leg.kind)) byKind.set(leg.kind, []);
+        byKind.get(leg.kind).push(leg.path.map((p) => [p[1], p[0]]));
+      }
+      for (const [kind, lines] of byKind) g.addLayer(L.polyline(lines, { ...legStyle(kind, c, true), interactive: false, renderer: opts.renderer }));
+      groups.push(g);
+      continue;
+    }
     for (const leg of v.legs) {
       const ll = leg.path.map((p) => [p[1], p[0]]);
-      const style = {
-        lane: { color: c, weight: 3, opacity: opts.faint ? 0.35 : 0.9 },
-        transit: { color: c, weight: 2, dashArray: '8 6', opacity: opts.faint ? 0.3 : 0.8 },
-        turn: { color: c, weight: 1.2, opacity: opts.faint ? 0.25 : 0.6 },
-        document: { color: '#111', weight: 2, dashArray: '2 4', opacity: 0.9 },
-      }[leg.kind] || { color: c, weight: 1 };
-      const line = L.polyline(ll, { ...style, interactive: !opts.faint, renderer: opts.renderer });
-      if (!opts.faint) line.bindTooltip(`vehicle ${v.id + 1} · ${leg.kind}${leg.area ? ` in ${leg.area}` : ''} · ${fmt(leg.length_m, 0)} m · ${fmtDuration(leg.t_start_s)}–${fmtDuration(leg.t_end_s)}`, { sticky: true });
+      const line = L.polyline(ll, { ...legStyle(leg.kind, c, false), interactive: true, renderer: opts.renderer });
+      line.bindTooltip(`vehicle ${v.id + 1} · ${leg.kind}${leg.area ? ` in ${leg.area}` : ''} · ${fmt(leg.length_m, 0)} m · ${fmtDuration(leg.t_start_s)}–${fmtDuration(leg.t_end_s)}`, { sticky: true });
       g.addLayer(line);
-      if (leg.kind === 'lane' && !opts.faint && leg.path.length >= 2 && lane++ % 2 === 0) {
+      if (leg.kind === 'lane' && leg.path.length >= 2 && lane++ % 2 === 0) {
         const a = leg.path[0], b = leg.path[leg.path.length - 1];
         const mid = [(a[1] + b[1]) / 2, (a[0] + b[0]) / 2];
         g.addLayer(L.marker(mid, { interactive: false, keyboard: false, icon: arrowIcon(c, bearingDeg(a, b)) }));
