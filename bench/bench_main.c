@@ -24,9 +24,19 @@ static double now_s(void)
     return ts.tv_sec + ts.tv_nsec * 1e-9;
 }
 
+/* CPU time of this thread: on a machine shared with other jobs (and without hardware
+ * counters, as in a VM) it barely depends on the load, where wall time does. Both are
+ * printed; the targets are judged on the best wall figure of a round. */
+static double cpu_s(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+    return ts.tv_sec + ts.tv_nsec * 1e-9;
+}
+
 static veh_model model;
 
-static int bench_vehicle(const char *dir, const char *file, double *rate)
+static int bench_vehicle(const char *dir, const char *file, double *rate, double *cpu_rate)
 {
     char path[1024];
     snprintf(path, sizeof path, "%s/%s", dir, file);
@@ -62,21 +72,22 @@ static int bench_vehicle(const char *dir, const char *file, double *rate)
     for (int k = 0; k < 5000; k++)
         veh_step(&model, &en, &c, 0.02, &start);
     const long steps = 200000;
-    double best = 0, sink = 0;
+    double best = 0, best_cpu = 0, sink = 0;
     for (int round = 0; round < 5; round++) {
         veh_state s = start;
-        double t0 = now_s();
+        double t0 = now_s(), c0 = cpu_s();
         for (long k = 0; k < steps; k++) {
             if (k % 10000 == 0)
                 s = start;
             veh_step(&model, &en, &c, 0.02, &s);
         }
-        double r = steps / (now_s() - t0);
+        double r = steps / (now_s() - t0), rc = steps / (cpu_s() - c0);
         sink += s.nu[0];
-        if (r > best)
-            best = r;
+        best = r > best ? r : best;
+        best_cpu = rc > best_cpu ? rc : best_cpu;
     }
     *rate = best;
+    *cpu_rate = best_cpu;
     return sink != sink; /* keeps the loop from being optimised away */
 }
 
@@ -211,7 +222,8 @@ static int bench_group(const char *vtext, size_t vlen)
     }
     printf("\ngroup execution (6-DOF, autopilot, guidance on the estimate, acoustic net + buoy + radio, threat\n"
            "identifier, side-scan, documentation replans; seed 1; one core)\n");
-    printf("%-16s %8s %12s %10s %12s  %s\n", "mission", "vehicles", "simulated", "wall", "x real time", "messages");
+    printf("%-16s %8s %12s %10s %12s %10s %10s  %s\n", "mission", "vehicles", "simulated", "wall", "x real time",
+           "cpu", "x per cpu", "messages");
     for (int i = 0; i < 4; i++) {
         char path[128];
         snprintf(path, sizeof path, "examples/missions/%s.json", names[i]);
@@ -230,16 +242,22 @@ static int bench_group(const char *vtext, size_t vlen)
         grp_def d = grp_def_default(1);
         d.threat_rules = &threat_rules;
         grp_summary s;
-        double t0 = now_s();
+        double t0 = now_s(), c0 = cpu_s();
         if (grp_run(m, p, &model, &ap, &d, &s, &e) != SHL_OK) {
             fprintf(stderr, "bench: run %s: %s\n", names[i], e.msg);
             goto out;
         }
-        double wall = now_s() - t0;
-        printf("%-16s %8d %10.1f h %8.2f s %12.0f  %ld sent, %ld lost%s\n", names[i], p->n_vehicles, s.duration_s / 3600,
-               wall, s.duration_s / wall, s.messages_sent, s.messages_lost,
-               p->n_vehicles == 6 ? (s.duration_s / wall >= 2000 ? "  met (target 2000x)" : "  MISSED (target 2000x)")
-                                  : "");
+        double wall = now_s() - t0, cpu = cpu_s() - c0;
+        /* issue 24's targets: six vehicles at ≥ 5,000x real time on one core, twelve at
+         * ≥ 2,500x (issue 5 asked 2,000x of six) */
+        double target = p->n_vehicles == 6 ? 5000 : p->n_vehicles == 12 ? 2500 : 0;
+        char verdict[48] = "";
+        if (target > 0)
+            snprintf(verdict, sizeof verdict, "  %s (target %.0fx)", s.duration_s / wall >= target ? "met" : "MISSED",
+                     target);
+        printf("%-16s %8d %10.1f h %8.2f s %12.0f %8.2f s %10.0f  %ld sent, %ld lost%s\n", names[i], p->n_vehicles,
+               s.duration_s / 3600, wall, s.duration_s / wall, cpu, s.duration_s / cpu, s.messages_sent,
+               s.messages_lost, verdict);
     }
     rc = 0;
 out:
@@ -248,43 +266,60 @@ out:
     return rc;
 }
 
-int main(void)
+/* Which parts to run: none named = all; else any of "vehicles", "fuzzy", "plan",
+ * "group" (for profiling one part: perf record -g build/bench_shoal vehicles). */
+static int wanted(int argc, char **argv, const char *part)
+{
+    if (argc < 2)
+        return 1;
+    for (int i = 1; i < argc; i++)
+        if (!strcmp(argv[i], part))
+            return 1;
+    return 0;
+}
+
+int main(int argc, char **argv)
 {
     const char *dir = getenv("SHOAL_VEHICLE_DIR");
     if (!dir)
         dir = "engine/vehicles";
-    DIR *dp = opendir(dir);
-    if (!dp) {
-        fprintf(stderr, "bench: cannot open %s\n", dir);
-        return 1;
-    }
-    char *names[64];
-    int n = 0;
-    struct dirent *de;
-    while ((de = readdir(dp)) && n < 64) {
-        size_t l = strlen(de->d_name);
-        if (l > 5 && !strcmp(de->d_name + l - 5, ".json"))
-            names[n++] = strdup(de->d_name);
-    }
-    closedir(dp);
-    qsort(names, n, sizeof names[0], cmp);
-    printf("vehicle-steps per second (RK4, dt 0.02 s, rudder 8.6 deg, current 0.5 m/s, one core, best of 5 x 200k)\n");
-    printf("%-16s %14s %10s  %s\n", "vehicle", "steps/s", "ns/step", "target 1e6/s");
     int fails = 0;
-    for (int i = 0; i < n; i++) {
-        double rate = 0;
-        if (bench_vehicle(dir, names[i], &rate) < 0) {
-            fails++;
-            continue;
+    if (wanted(argc, argv, "vehicles")) {
+        DIR *dp = opendir(dir);
+        if (!dp) {
+            fprintf(stderr, "bench: cannot open %s\n", dir);
+            return 1;
         }
-        names[i][strlen(names[i]) - 5] = '\0';
-        printf("%-16s %14.0f %10.1f  %s\n", names[i], rate, 1e9 / rate, rate >= 1e6 ? "met" : "MISSED");
-        free(names[i]);
+        char *names[64];
+        int n = 0;
+        struct dirent *de;
+        while ((de = readdir(dp)) && n < 64) {
+            size_t l = strlen(de->d_name);
+            if (l > 5 && !strcmp(de->d_name + l - 5, ".json"))
+                names[n++] = strdup(de->d_name);
+        }
+        closedir(dp);
+        qsort(names, n, sizeof names[0], cmp);
+        printf("vehicle-steps per second (RK4, dt 0.02 s, rudder 8.6 deg, current 0.5 m/s, one core, best of 5 x 200k;\n"
+               "wall, and per second of this thread's CPU time)\n");
+        printf("%-16s %14s %10s %14s %10s  %s\n", "vehicle", "steps/s", "ns/step", "steps/cpu-s", "cpu ns", "target 2e6/s");
+        for (int i = 0; i < n; i++) {
+            double rate = 0, cpu_rate = 0;
+            if (bench_vehicle(dir, names[i], &rate, &cpu_rate) < 0) {
+                fails++;
+                free(names[i]);
+                continue;
+            }
+            names[i][strlen(names[i]) - 5] = '\0';
+            printf("%-16s %14.0f %10.1f %14.0f %10.1f  %s\n", names[i], rate, 1e9 / rate, cpu_rate, 1e9 / cpu_rate,
+                   rate >= 2e6 ? "met" : "MISSED");
+            free(names[i]);
+        }
     }
-    if (bench_fuzzy() < 0)
+    if (wanted(argc, argv, "fuzzy") && bench_fuzzy() < 0)
         fails++;
     /* the plan needs the remus100 model in `model` */
-    {
+    if (wanted(argc, argv, "plan") || wanted(argc, argv, "group")) {
         FILE *f = fopen("engine/vehicles/remus100.json", "rb");
         char *buf = malloc(VFILE_MAX_BYTES + 1);
         size_t len = f ? fread(buf, 1, VFILE_MAX_BYTES, f) : 0;
@@ -292,8 +327,8 @@ int main(void)
             fclose(f);
         veh_def def;
         shl_err e;
-        if (!f || vfile_parse(buf, len, &def, NULL, &e) || veh_model_init(&model, &def, &e) || bench_plan() < 0 ||
-            bench_group(buf, len) < 0)
+        if (!f || vfile_parse(buf, len, &def, NULL, &e) || veh_model_init(&model, &def, &e) ||
+            (wanted(argc, argv, "plan") && bench_plan() < 0) || (wanted(argc, argv, "group") && bench_group(buf, len) < 0))
             fails++;
         free(buf);
     }
