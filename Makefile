@@ -95,6 +95,10 @@ $(BUILD)/san/%.o: %.c
 
 $(BUILD)/obj/cli/mcmpi.o: ALL_CFLAGS += $(MPI_CFLAGS)
 $(BUILD)/san/cli/mcmpi.o: SAN_CFLAGS += $(MPI_CFLAGS)
+# the vehicle step is the engine's inner loop (issue 24): -O3 unrolls and vectorises
+# it, -fno-math-errno lets sqrt be one instruction; neither changes a result (no
+# fast-math, no contraction: the same IEEE operations in the same order)
+$(BUILD)/obj/engine/vehicle.o: ALL_CFLAGS += -O3 -fno-math-errno
 
 $(BUILD)/libshoal_engine.a: $(ENGINE_OBJ)
 	$(AR) rcs $@ $^

@@ -387,6 +387,7 @@ shl_code veh_model_init(veh_model *m, const veh_def *d, shl_err *e)
     }
     if (d->hull_lift) {
         double ar = d->hull_lift_span_m * d->hull_lift_span_m / d->hull_lift_area_m2;
+        m->hull_lift_ind = M_PI * d->hull_lift_oswald * ar;
         m->cl_alpha_hull = d->hull_lift_cl_alpha > 0
                                ? d->hull_lift_cl_alpha
                                : M_PI * ar / (1 + sqrt(1 + (ar / 2) * (ar / 2)));
@@ -489,27 +490,20 @@ static void coriolis(const double M[36], const double nu[6], double out[6])
 }
 
 /* C_A ν_r without the Munk terms (MSS remus100 zeroes entries (5,1),(1,5),(5,3),(3,5),
- * (6,1),(1,6),(6,2),(2,6), 1-based, of the matrix): built explicitly. */
+ * (6,1),(1,6),(6,2),(2,6), 1-based, of the matrix). With a = M ν the matrix is
+ * C = [0, −S(a1); −S(a1), −S(a2)] (S the cross-product matrix); what is left of C ν after
+ * the zeroed entries is written out term by term, in the order a row-by-row product
+ * would add them, so the sums round as the dense product did (without building C). */
 static void coriolis_no_munk(const double M[36], const double nu[6], double out[6])
 {
     double a[6];
     lin_mat6_vec(M, nu, a);
-    double C[36] = {0};
-    /* C = [0, −S(a1); −S(a1), −S(a2)] with S(x) the cross-product matrix */
-    const double *a1 = a, *a2 = a + 3;
-    double S1[9] = {0, -a1[2], a1[1], a1[2], 0, -a1[0], -a1[1], a1[0], 0};
-    double S2[9] = {0, -a2[2], a2[1], a2[2], 0, -a2[0], -a2[1], a2[0], 0};
-    for (int i = 0; i < 3; i++)
-        for (int j = 0; j < 3; j++) {
-            C[6 * i + 3 + j] = -S1[3 * i + j];
-            C[6 * (3 + i) + j] = -S1[3 * i + j];
-            C[6 * (3 + i) + 3 + j] = -S2[3 * i + j];
-        }
-    C[6 * 4 + 0] = C[6 * 0 + 4] = 0;
-    C[6 * 4 + 2] = C[6 * 2 + 4] = 0;
-    C[6 * 5 + 0] = C[6 * 0 + 5] = 0;
-    C[6 * 5 + 1] = C[6 * 1 + 5] = 0;
-    lin_mat6_vec(C, nu, out);
+    out[0] = 0;                     /* row 1: −S(a1) row 1 is (0, a1z, −a1y), both zeroed */
+    out[1] = -a[2] * nu[3];         /* row 2: (−a1z, 0, a1x); (2,6) zeroed */
+    out[2] = a[1] * nu[3];          /* row 3: (a1y, −a1x, 0); (3,5) zeroed */
+    out[3] = a[2] * nu[1] - a[1] * nu[2] + a[5] * nu[4] - a[4] * nu[5];
+    out[4] = -a[5] * nu[3] + a[3] * nu[5]; /* (5,1), (5,3) zeroed */
+    out[5] = a[4] * nu[3] - a[3] * nu[4];  /* (6,1), (6,2) zeroed */
 }
 
 static void add6(double *acc, const double *v)
@@ -539,13 +533,16 @@ static void deriv(const veh_model *m, const env *en, double t_off, const held *h
      * Rᵀ e_z = [−sθ, cθ sφ, cθ cφ]: no trigonometry in the step loop */
     double st = -R[6], ctsf = R[7], ctcf = R[8];
 
-    /* water velocity in body axes and its rate */
-    double vn[3], an[3];
-    env_water_velocity(en, t_off, pos, dy, vn, an);
-    double vc[3], ac[3];
-    for (int i = 0; i < 3; i++) {
-        vc[i] = R[i] * vn[0] + R[3 + i] * vn[1] + R[6 + i] * vn[2];
-        ac[i] = R[i] * an[0] + R[3 + i] * an[1] + R[6 + i] * an[2];
+    /* water velocity in body axes and its rate; in still water (no current layer, no
+     * waves) both are zero and the rotations are skipped */
+    double vc[3] = {0, 0, 0}, ac[3] = {0, 0, 0};
+    if (en->def.n_layers > 0 || en->n_waves > 0) {
+        double vn[3], an[3];
+        env_water_velocity(en, t_off, pos, dy, vn, an);
+        for (int i = 0; i < 3; i++) {
+            vc[i] = R[i] * vn[0] + R[3 + i] * vn[1] + R[6 + i] * vn[2];
+            ac[i] = R[i] * an[0] + R[3 + i] * an[1] + R[6 + i] * an[2];
+        }
     }
     double nr[6] = {nu[0] - vc[0], nu[1] - vc[1], nu[2] - vc[2], nu[3], nu[4], nu[5]};
     double rho = en->def.rho_kgm3;
@@ -639,19 +636,22 @@ static void deriv(const veh_model *m, const env *en, double t_off, const held *h
     if (d->crossflow_planes) {
         double k = -0.5 * rho * d->crossflow_cd;
         double Y = 0, N = 0, Z = 0, Mp = 0;
+        /* the two planes in separate loops: each is a straight run the compiler keeps
+         * in registers (the sums add in the same order as one loop would) */
+        const double *sx = m->strip_x, *sw = m->strip_w;
         for (int i = 0; i < m->n_strips; i++) {
-            double x = m->strip_x[i], w = m->strip_w[i];
-            double vl = nr[1] + x * nr[5];
-            double fy = k * w * fabs(vl) * vl;
+            double vl = nr[1] + sx[i] * nr[5];
+            double fy = k * sw[i] * fabs(vl) * vl;
             Y += fy;
-            N += x * fy;
-            if (d->crossflow_planes == 2) {
-                double wl = nr[2] - x * nr[4];
-                double fz = k * w * fabs(wl) * wl;
-                Z += fz;
-                Mp -= x * fz;
-            }
+            N += sx[i] * fy;
         }
+        if (d->crossflow_planes == 2)
+            for (int i = 0; i < m->n_strips; i++) {
+                double wl = nr[2] - sx[i] * nr[4];
+                double fz = k * sw[i] * fabs(wl) * wl;
+                Z += fz;
+                Mp -= sx[i] * fz;
+            }
         t_hull[1] += Y;
         t_hull[5] += N;
         t_hull[2] += Z;
@@ -659,11 +659,17 @@ static void deriv(const veh_model *m, const env *en, double t_off, const held *h
     }
     if (d->hull_lift && Ur > 1e-9) {
         double al = atan2(nr[2], nr[0]);
-        double ar = d->hull_lift_span_m * d->hull_lift_span_m / d->hull_lift_area_m2;
         double cl = m->cl_alpha_hull * al;
-        double cd = d->hull_lift_cd0 + cl * cl / (M_PI * d->hull_lift_oswald * ar);
+        double cd = d->hull_lift_cd0 + cl * cl / m->hull_lift_ind;
         double q = 0.5 * rho * Ur2 * d->hull_lift_area_m2;
-        double ca = cos(al), sa = sin(al);
+        /* cos α and sin α of α = atan2(w, u) are u/|(u, w)| and w/|(u, w)|: no sincos
+         * in the step loop (they agree with cos(atan2) to rounding) */
+        double hx = sqrt(nr[0] * nr[0] + nr[2] * nr[2]);
+        double ca = 1, sa = 0;
+        if (hx > 0) {
+            ca = nr[0] / hx;
+            sa = nr[2] / hx;
+        }
         t_hull[0] += -ca * q * cd + sa * q * cl;
         t_hull[2] += -sa * q * cd - ca * q * cl;
     }
@@ -830,10 +836,20 @@ void veh_step_loads(const veh_model *m, const env *en, const veh_cmd *cmd, doubl
     deriv(m, en, dt, &h, y, k4, NULL);
     for (int i = 0; i < NSTATE; i++)
         y[i] = y0[i] + dt / 6.0 * (k1[i] + 2 * k2[i] + 2 * k3[i] + k4[i]);
-    /* renormalise the quaternion (RK4 drifts off the unit sphere by O(dt⁵)) */
-    double qn = sqrt(y[3] * y[3] + y[4] * y[4] + y[5] * y[5] + y[6] * y[6]);
-    for (int i = 3; i < 7; i++)
-        y[i] /= qn;
+    /* renormalise the quaternion (RK4 drifts off the unit sphere by O(dt⁵)). Near the
+     * sphere, |q|² = 1 + ε, one Newton step of 1/√ gives 1/|q| = (3 − |q|²)/2 + O(ε²):
+     * with |ε| < 1e-7 the O(ε²) term is below rounding, and there is no sqrt or divide.
+     * Further off (a state set by hand) the exact division. */
+    double qn2 = y[3] * y[3] + y[4] * y[4] + y[5] * y[5] + y[6] * y[6];
+    if (fabs(qn2 - 1) < 1e-7) {
+        double f = 0.5 * (3 - qn2);
+        for (int i = 3; i < 7; i++)
+            y[i] *= f;
+    } else {
+        double qn = sqrt(qn2);
+        for (int i = 3; i < 7; i++)
+            y[i] /= qn;
+    }
     s->events = 0;
     double floor = en->def.floor_m;
     if (floor > 0 && y[2] + m->radius_m > floor) {

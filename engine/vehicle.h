@@ -168,6 +168,7 @@ typedef struct veh_model {
     double strip_x[VEH_MAX_STRIPS], strip_w[VEH_MAX_STRIPS];
     int n_strips;
     double cl_alpha_hull;
+    double hull_lift_ind; /* π e AR of the hull wing: C_D = C_D0 + C_L² / hull_lift_ind */
     double kp, ki; /* speed loop gains in use */
 } veh_model;
 
