@@ -345,6 +345,10 @@ shl_code veh_model_init(veh_model *m, const veh_def *d, shl_err *e)
         /* m2c is linear in M, so C_RB + C_A is one evaluation with M_RB + M_A */
         m->MC[i] = m->MRB[i] + (d->coriolis_added && d->munk ? m->MA[i] : 0);
     }
+    m->MA_diagonal = 1;
+    for (int i = 0; i < 36; i++)
+        if (i % 7 && m->MA[i] != 0)
+            m->MA_diagonal = 0;
     if (lin_mat6_asymmetry(m->M) > 1e-9 || lin_mat6_spd_inverse(m->M, m->Minv) != 0)
         return shl_fail(e, SHL_EINVAL, "added_mass",
                         "M = M_RB + M_A is not symmetric positive definite; check inertia and added mass");
@@ -387,7 +391,7 @@ shl_code veh_model_init(veh_model *m, const veh_def *d, shl_err *e)
     }
     if (d->hull_lift) {
         double ar = d->hull_lift_span_m * d->hull_lift_span_m / d->hull_lift_area_m2;
-        m->hull_lift_ind = M_PI * d->hull_lift_oswald * ar;
+        m->hull_lift_ind = 1 / (M_PI * d->hull_lift_oswald * ar);
         m->cl_alpha_hull = d->hull_lift_cl_alpha > 0
                                ? d->hull_lift_cl_alpha
                                : M_PI * ar / (1 + sqrt(1 + (ar / 2) * (ar / 2)));
@@ -419,12 +423,16 @@ static double poly(const double c[VEH_POLY_N], double x)
 }
 
 /* Thrust T and shaft torque Q of the propeller at shaft speed ω (rad/s) and advance
- * speed v_p (m/s). */
+ * speed v_p (m/s); the advance ratio in *Jout when Jout is not NULL (only the loads
+ * report it, so the step does not pay its divide). */
 static void propeller(const veh_prop_def *p, double rho, double omega, double vp, double *T,
                       double *Q, double *Jout)
 {
     double D = p->diameter_m, n = omega / (2 * M_PI);
     double D2 = D * D, D4 = D2 * D2;
+    double Jsink;
+    if (!Jout)
+        Jout = &Jsink;
     *Jout = 0;
     switch (p->model) {
     case VEH_PROP_NONE:
@@ -440,7 +448,8 @@ static void propeller(const veh_prop_def *p, double rho, double omega, double vp
         if (n > 0) {
             *T = rho * D4 * (p->kt0 * n * n + (p->kt_max - p->kt0) / p->j_max * (vp / D) * n);
             *Q = rho * D4 * D * (p->kq0 * n * n + (p->kq_max - p->kq0) / p->j_max * (vp / D) * n);
-            *Jout = vp / (n * D);
+            if (Jout != &Jsink)
+                *Jout = vp / (n * D);
         } else {
             *T = rho * D4 * p->kt0 * fabs(n) * n;
             *Q = rho * D4 * D * p->kq0 * fabs(n) * n;
@@ -494,10 +503,14 @@ static void coriolis(const double M[36], const double nu[6], double out[6])
  * C = [0, −S(a1); −S(a1), −S(a2)] (S the cross-product matrix); what is left of C ν after
  * the zeroed entries is written out term by term, in the order a row-by-row product
  * would add them, so the sums round as the dense product did (without building C). */
-static void coriolis_no_munk(const double M[36], const double nu[6], double out[6])
+static void coriolis_no_munk(const double M[36], int diagonal, const double nu[6], double out[6])
 {
     double a[6];
-    lin_mat6_vec(M, nu, a);
+    if (diagonal) /* the spheroid's M_A: the off-diagonal terms are zeros, exactly */
+        for (int i = 0; i < 6; i++)
+            a[i] = M[7 * i] * nu[i];
+    else
+        lin_mat6_vec(M, nu, a);
     out[0] = 0;                     /* row 1: −S(a1) row 1 is (0, a1z, −a1y), both zeroed */
     out[1] = -a[2] * nu[3];         /* row 2: (−a1z, 0, a1x); (2,6) zeroed */
     out[2] = a[1] * nu[3];          /* row 3: (a1y, −a1x, 0); (3,5) zeroed */
@@ -559,7 +572,7 @@ static void deriv(const veh_model *m, const env *en, double t_off, const held *h
                         ? sqrt(nu[0] * nu[0] + nu[1] * nu[1] + nu[2] * nu[2])
                         : nr[0];
         vp *= (1 - pr->wake_fraction);
-        propeller(pr, rho, omega, vp, &T, &Q, &J);
+        propeller(pr, rho, omega, vp, &T, &Q, L ? &J : NULL);
         double Fx = (1 - pr->thrust_deduction) * T;
         t_prop[0] = Fx;
         t_prop[3] = pr->roll_factor * Q;
@@ -660,15 +673,16 @@ static void deriv(const veh_model *m, const env *en, double t_off, const held *h
     if (d->hull_lift && Ur > 1e-9) {
         double al = atan2(nr[2], nr[0]);
         double cl = m->cl_alpha_hull * al;
-        double cd = d->hull_lift_cd0 + cl * cl / m->hull_lift_ind;
+        double cd = d->hull_lift_cd0 + cl * cl * m->hull_lift_ind;
         double q = 0.5 * rho * Ur2 * d->hull_lift_area_m2;
         /* cos α and sin α of α = atan2(w, u) are u/|(u, w)| and w/|(u, w)|: no sincos
          * in the step loop (they agree with cos(atan2) to rounding) */
         double hx = sqrt(nr[0] * nr[0] + nr[2] * nr[2]);
         double ca = 1, sa = 0;
         if (hx > 0) {
-            ca = nr[0] / hx;
-            sa = nr[2] / hx;
+            double ih = 1 / hx;
+            ca = nr[0] * ih;
+            sa = nr[2] * ih;
         }
         t_hull[0] += -ca * q * cd + sa * q * cl;
         t_hull[2] += -sa * q * cd - ca * q * cl;
@@ -694,7 +708,7 @@ static void deriv(const veh_model *m, const env *en, double t_off, const held *h
     double cor[6], tmp[6];
     coriolis(m->MC, nr, cor);
     if (d->coriolis_added && !d->munk) {
-        coriolis_no_munk(m->MA, nr, tmp);
+        coriolis_no_munk(m->MA, m->MA_diagonal, nr, tmp);
         add6(cor, tmp);
     }
 

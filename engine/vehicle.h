@@ -168,7 +168,8 @@ typedef struct veh_model {
     double strip_x[VEH_MAX_STRIPS], strip_w[VEH_MAX_STRIPS];
     int n_strips;
     double cl_alpha_hull;
-    double hull_lift_ind; /* π e AR of the hull wing: C_D = C_D0 + C_L² / hull_lift_ind */
+    int MA_diagonal;      /* M_A has no off-diagonal terms (the Lamb spheroid) */
+    double hull_lift_ind; /* 1/(π e AR) of the hull wing: C_D = C_D0 + C_L² · hull_lift_ind */
     double kp, ki; /* speed loop gains in use */
 } veh_model;
 
