@@ -301,6 +301,16 @@ static shl_code check_def(const veh_def *d, shl_err *e)
             if (!(f->table_alpha_rad[k] > f->table_alpha_rad[k - 1]))
                 return shl_fail(e, SHL_EINVAL, "fins", "fin %d (%s): table angles must increase", i, f->name);
     }
+    if (d->n_coefs < 0 || d->n_coefs > VEH_MAX_COEFS)
+        return shl_fail(e, SHL_EINVAL, "coefficients", "0..%d coefficients", VEH_MAX_COEFS);
+    for (int i = 0; i < d->n_coefs; i++) {
+        const veh_coef_def *c = &d->coefs[i];
+        int ok = c->axis >= 0 && c->axis < 6 && c->n_factors >= 0 && c->n_factors <= 4 && isfinite(c->value);
+        for (int k = 0; ok && k < c->n_factors; k++)
+            ok = c->factor[k] >= 0 && c->factor[k] < 14;
+        if (!ok)
+            return shl_fail(e, SHL_EINVAL, "coefficients", "coefficient %d (%s): axis 0..5, up to 4 factors 0..13, a finite value", i, c->name);
+    }
     for (int c = 0; c < VEH_N_CHANNELS; c++) {
         const veh_drive_def *dr = &d->drive[c];
         if (!(dr->max_rad > 0) || dr->max_rad > M_PI / 2 || dr->rate_radps < 0 || dr->tau_s < 0)
@@ -344,6 +354,19 @@ shl_code veh_model_init(veh_model *m, const veh_def *d, shl_err *e)
         m->M[i] = m->MRB[i] + m->MA[i];
         /* m2c is linear in M, so C_RB + C_A is one evaluation with M_RB + M_A */
         m->MC[i] = m->MRB[i] + (d->coriolis_added && d->munk ? m->MA[i] : 0);
+    }
+    for (int a = 0, n = 0; a < 6; a++) {
+        m->coef_start[a] = n;
+        for (int i = 0; i < d->n_coefs; i++) {
+            const veh_coef_def *c = &d->coefs[i];
+            if (c->axis != a)
+                continue;
+            veh_coef_term *t = &m->coef_terms[n++];
+            t->value = c->value;
+            t->n_factors = c->n_factors;
+            memcpy(t->f, c->factor, sizeof t->f);
+        }
+        m->coef_start[a + 1] = n;
     }
     m->MA_diagonal = 1;
     for (int i = 0; i < 36; i++)
@@ -695,12 +718,32 @@ static void deriv(const veh_model *m, const env *en, double t_off, const held *h
         }
         v[12] = h->delta[VEH_RUDDER];
         v[13] = h->delta[VEH_STERN];
-        for (int i = 0; i < d->n_coefs; i++) {
-            const veh_coef_def *c = &d->coefs[i];
-            double t = c->value;
-            for (int k = 0; k < c->n_factors; k++)
-                t *= v[c->factor[k]];
-            t_hull[c->axis] += t;
+        /* axis by axis into a register (the same additions in the same order as
+         * adding each term to its axis in file order) */
+        for (int a = 0; a < 6; a++) {
+            double acc = t_hull[a];
+            for (int i = m->coef_start[a]; i < m->coef_start[a + 1]; i++) {
+                const veh_coef_term *c = &m->coef_terms[i];
+                double t = c->value;
+                switch (c->n_factors) {
+                case 4:
+                    t = t * v[c->f[0]] * v[c->f[1]] * v[c->f[2]] * v[c->f[3]];
+                    break;
+                case 3:
+                    t = t * v[c->f[0]] * v[c->f[1]] * v[c->f[2]];
+                    break;
+                case 2:
+                    t = t * v[c->f[0]] * v[c->f[1]];
+                    break;
+                case 1:
+                    t = t * v[c->f[0]];
+                    break;
+                default:
+                    break;
+                }
+                acc += t;
+            }
+            t_hull[a] = acc;
         }
     }
 

@@ -157,6 +157,13 @@ typedef struct veh_def {
     veh_drive_def drive[VEH_N_CHANNELS];
 } veh_def;
 
+/** A coefficient as the step uses it: value · Π v[f[k]] (v as in veh_coef_def's factors). */
+typedef struct veh_coef_term {
+    double value;
+    int n_factors;
+    int f[4];
+} veh_coef_term;
+
 typedef struct veh_model {
     veh_def def;
     double MRB[36], MA[36], M[36], Minv[36];
@@ -168,6 +175,11 @@ typedef struct veh_model {
     double strip_x[VEH_MAX_STRIPS], strip_w[VEH_MAX_STRIPS];
     int n_strips;
     double cl_alpha_hull;
+    /* the coefficients grouped by axis, in file order within an axis (so each axis
+     * sums in the order the file gives): axis a's are coef_terms[coef_start[a] ..
+     * coef_start[a + 1] − 1] */
+    veh_coef_term coef_terms[VEH_MAX_COEFS];
+    int coef_start[7];
     int MA_diagonal;      /* M_A has no off-diagonal terms (the Lamb spheroid) */
     double hull_lift_ind; /* 1/(π e AR) of the hull wing: C_D = C_D0 + C_L² · hull_lift_ind */
     double kp, ki; /* speed loop gains in use */
