@@ -572,7 +572,13 @@ static void deriv(const veh_model *m, const env *en, double t_off, const held *h
     /* water velocity in body axes and its rate; in still water (no current layer, no
      * waves) both are zero and the rotations are skipped */
     double vc[3] = {0, 0, 0}, ac[3] = {0, 0, 0};
-    if (en->def.n_layers > 0 || en->n_waves > 0) {
+    if (en->n_waves == 0 && en->def.n_layers == 1) {
+        /* a uniform current (env_water_velocity's one-layer case): constant in NED,
+         * no rate, horizontal; the terms dropped are products with zero */
+        double vn0 = en->layer_n[0], vn1 = en->layer_e[0];
+        for (int i = 0; i < 3; i++)
+            vc[i] = R[i] * vn0 + R[3 + i] * vn1;
+    } else if (en->def.n_layers > 0 || en->n_waves > 0) {
         double vn[3], an[3];
         env_water_velocity(en, t_off, pos, dy, vn, an);
         for (int i = 0; i < 3; i++) {

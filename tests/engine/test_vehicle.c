@@ -528,36 +528,50 @@ START_TEST(positively_buoyant_vehicle_floats_at_surface)
 }
 END_TEST
 
-/* The still-water path of the step (no current layer, no waves: the water velocity is
- * not evaluated) against the general one on a current layer of zero speed: the same
- * state to 1e-12 relative after a minute of turning dive, for each vehicle file. */
-START_TEST(still_water_fast_path_equals_general_path)
+/* The step's shortcuts for still water (no current, no waves) and for a uniform
+ * current (one layer) against the general path, env_water_velocity on two layers of
+ * the same current at 10 and 50 m: the same state to 1e-12 relative after a minute
+ * of turning dive, for each vehicle file. */
+static env layered(double rho, int n_layers, double speed)
+{
+    env_def d = env_def_default();
+    d.rho_kgm3 = rho;
+    d.n_layers = n_layers;
+    for (int i = 0; i < n_layers; i++) {
+        d.layers[i].depth_m = 10 + 40 * i;
+        d.layers[i].speed_mps = speed;
+        d.layers[i].toward_rad = 1.0;
+    }
+    env e;
+    ck_assert_int_eq(env_init(&e, &d, 0.02, NULL), SHL_OK);
+    return e;
+}
+
+START_TEST(water_shortcuts_equal_general_path)
 {
     veh_model *m = tu_load_model(vehicles[_i]);
-    env fast = still_water(m->def.rho_kgm3, 0.02);
-    env_def d = env_def_default();
-    d.rho_kgm3 = m->def.rho_kgm3;
-    d.n_layers = 1;
-    d.layers[0].speed_mps = 0;
-    env general;
-    ck_assert_int_eq(env_init(&general, &d, 0.02, NULL), SHL_OK);
-    veh_state a = veh_state_at_rest(30, 0.4), b = a;
-    veh_cmd c;
-    memset(&c, 0, sizeof c);
-    c.mode = VEH_CMD_RPM;
-    c.rpm = 1200;
-    c.delta_rad[VEH_RUDDER] = 0.15;
-    c.delta_rad[VEH_STERN] = 0.05;
-    for (int k = 0; k < 3000; k++) {
-        veh_step(m, &fast, &c, 0.02, &a);
-        veh_step(m, &general, &c, 0.02, &b);
+    for (int uniform = 0; uniform < 2; uniform++) {
+        double speed = uniform ? 0.5 : 0;
+        env fast = uniform ? layered(m->def.rho_kgm3, 1, speed) : still_water(m->def.rho_kgm3, 0.02);
+        env general = layered(m->def.rho_kgm3, 2, speed);
+        veh_state a = veh_state_at_rest(30, 0.4), b = a;
+        veh_cmd c;
+        memset(&c, 0, sizeof c);
+        c.mode = VEH_CMD_RPM;
+        c.rpm = 1200;
+        c.delta_rad[VEH_RUDDER] = 0.15;
+        c.delta_rad[VEH_STERN] = 0.05;
+        for (int k = 0; k < 3000; k++) {
+            veh_step(m, &fast, &c, 0.02, &a);
+            veh_step(m, &general, &c, 0.02, &b);
+        }
+        for (int i = 0; i < 6; i++) {
+            ck_assert(fabs(a.eta[i] - b.eta[i]) <= 1e-12 * fmax(1, fabs(b.eta[i])));
+            ck_assert(fabs(a.nu[i] - b.nu[i]) <= 1e-12 * fmax(1, fabs(b.nu[i])));
+        }
+        ck_assert(fabs(a.omega_radps - b.omega_radps) <= 1e-12 * fabs(b.omega_radps));
+        ck_assert(fabs(a.nu[5]) > 0.01); /* it turned */
     }
-    for (int i = 0; i < 6; i++) {
-        ck_assert(fabs(a.eta[i] - b.eta[i]) <= 1e-12 * fmax(1, fabs(b.eta[i])));
-        ck_assert(fabs(a.nu[i] - b.nu[i]) <= 1e-12 * fmax(1, fabs(b.nu[i])));
-    }
-    ck_assert(fabs(a.omega_radps - b.omega_radps) <= 1e-12 * fabs(b.omega_radps));
-    ck_assert(fabs(a.nu[5]) > 0.01); /* it turned */
     free(m);
 }
 END_TEST
@@ -604,7 +618,7 @@ Suite *suite_vehicle(void)
     tcase_add_test(tc, drive_gain_follows_seed_000);
     tcase_add_test(tc, sea_floor_contact_is_an_event);
     tcase_add_test(tc, positively_buoyant_vehicle_floats_at_surface);
-    tcase_add_loop_test(tc, still_water_fast_path_equals_general_path, 0, 3);
+    tcase_add_loop_test(tc, water_shortcuts_equal_general_path, 0, 3);
     tcase_add_test(tc, coefficient_off_its_axis_is_refused);
     suite_add_tcase(s, tc);
     return s;
