@@ -1,7 +1,8 @@
 /* SPDX-License-Identifier: MIT
  * bench_main.c — `make bench`: vehicle-steps per second of each shipped vehicle file,
- * RK4 at dt 0.02 s with the rudder over and a current on (the issue's target is
- * ≥ 1,000,000 per second on one core). Timing lives here, never in the tests. */
+ * RK4 at dt 0.02 s with the rudder over and a current on (issue 24's target is
+ * ≥ 2,000,000 per second on one core, issue 1's was 1,000,000), then the fuzzy
+ * regulator, planning and group runs. Timing lives here, never in the tests. */
 #include <dirent.h>
 #include <math.h>
 #include <stdio.h>
