@@ -307,6 +307,16 @@ static shl_code check_def(const veh_def *d, shl_err *e)
             if (!(f->table_alpha_rad[k] > f->table_alpha_rad[k - 1]))
                 return shl_fail(e, SHL_EINVAL, "fins", "fin %d (%s): table angles must increase", i, f->name);
     }
+    if (d->n_coefs < 0 || d->n_coefs > VEH_MAX_COEFS)
+        return shl_fail(e, SHL_EINVAL, "coefficients", "0..%d coefficients", VEH_MAX_COEFS);
+    for (int i = 0; i < d->n_coefs; i++) {
+        const veh_coef_def *c = &d->coefs[i];
+        int ok = c->axis >= 0 && c->axis < 6 && c->n_factors >= 0 && c->n_factors <= 4 && isfinite(c->value);
+        for (int k = 0; ok && k < c->n_factors; k++)
+            ok = c->factor[k] >= 0 && c->factor[k] < 14;
+        if (!ok)
+            return shl_fail(e, SHL_EINVAL, "coefficients", "coefficient %d (%s): axis 0..5, up to 4 factors 0..13, a finite value", i, c->name);
+    }
     for (int c = 0; c < VEH_N_CHANNELS; c++) {
         const veh_drive_def *dr = &d->drive[c];
         if (!(dr->max_rad > 0) || dr->max_rad > M_PI / 2 || dr->rate_radps < 0 || dr->tau_s < 0)
@@ -351,6 +361,23 @@ shl_code veh_model_init(veh_model *m, const veh_def *d, shl_err *e)
         /* m2c is linear in M, so C_RB + C_A is one evaluation with M_RB + M_A */
         m->MC[i] = m->MRB[i] + (d->coriolis_added && d->munk ? m->MA[i] : 0);
     }
+    for (int a = 0, n = 0; a < 6; a++) {
+        m->coef_start[a] = n;
+        for (int i = 0; i < d->n_coefs; i++) {
+            const veh_coef_def *c = &d->coefs[i];
+            if (c->axis != a)
+                continue;
+            veh_coef_term *t = &m->coef_terms[n++];
+            t->value = c->value;
+            t->n_factors = c->n_factors;
+            memcpy(t->f, c->factor, sizeof t->f);
+        }
+        m->coef_start[a + 1] = n;
+    }
+    m->MA_diagonal = 1;
+    for (int i = 0; i < 36; i++)
+        if (i % 7 && m->MA[i] != 0)
+            m->MA_diagonal = 0;
     if (lin_mat6_asymmetry(m->M) > 1e-9 || lin_mat6_spd_inverse(m->M, m->Minv) != 0)
         return shl_fail(e, SHL_EINVAL, "added_mass",
                         "M = M_RB + M_A is not symmetric positive definite; check inertia and added mass");
@@ -393,6 +420,7 @@ shl_code veh_model_init(veh_model *m, const veh_def *d, shl_err *e)
     }
     if (d->hull_lift) {
         double ar = d->hull_lift_span_m * d->hull_lift_span_m / d->hull_lift_area_m2;
+        m->hull_lift_ind = 1 / (M_PI * d->hull_lift_oswald * ar);
         m->cl_alpha_hull = d->hull_lift_cl_alpha > 0
                                ? d->hull_lift_cl_alpha
                                : M_PI * ar / (1 + sqrt(1 + (ar / 2) * (ar / 2)));
@@ -424,12 +452,16 @@ static double poly(const double c[VEH_POLY_N], double x)
 }
 
 /* Thrust T and shaft torque Q of the propeller at shaft speed ω (rad/s) and advance
- * speed v_p (m/s). */
+ * speed v_p (m/s); the advance ratio in *Jout when Jout is not NULL (only the loads
+ * report it, so the step does not pay its divide). */
 static void propeller(const veh_prop_def *p, double rho, double omega, double vp, double *T,
                       double *Q, double *Jout)
 {
     double D = p->diameter_m, n = omega / (2 * M_PI);
     double D2 = D * D, D4 = D2 * D2;
+    double Jsink;
+    if (!Jout)
+        Jout = &Jsink;
     *Jout = 0;
     switch (p->model) {
     case VEH_PROP_NONE:
@@ -445,7 +477,8 @@ static void propeller(const veh_prop_def *p, double rho, double omega, double vp
         if (n > 0) {
             *T = rho * D4 * (p->kt0 * n * n + (p->kt_max - p->kt0) / p->j_max * (vp / D) * n);
             *Q = rho * D4 * D * (p->kq0 * n * n + (p->kq_max - p->kq0) / p->j_max * (vp / D) * n);
-            *Jout = vp / (n * D);
+            if (Jout != &Jsink)
+                *Jout = vp / (n * D);
         } else {
             *T = rho * D4 * p->kt0 * fabs(n) * n;
             *Q = rho * D4 * D * p->kq0 * fabs(n) * n;
@@ -495,27 +528,24 @@ static void coriolis(const double M[36], const double nu[6], double out[6])
 }
 
 /* C_A ν_r without the Munk terms (MSS remus100 zeroes entries (5,1),(1,5),(5,3),(3,5),
- * (6,1),(1,6),(6,2),(2,6), 1-based, of the matrix): built explicitly. */
-static void coriolis_no_munk(const double M[36], const double nu[6], double out[6])
+ * (6,1),(1,6),(6,2),(2,6), 1-based, of the matrix). With a = M ν the matrix is
+ * C = [0, −S(a1); −S(a1), −S(a2)] (S the cross-product matrix); what is left of C ν after
+ * the zeroed entries is written out term by term, in the order a row-by-row product
+ * would add them, so the sums round as the dense product did (without building C). */
+static void coriolis_no_munk(const double M[36], int diagonal, const double nu[6], double out[6])
 {
     double a[6];
-    lin_mat6_vec(M, nu, a);
-    double C[36] = {0};
-    /* C = [0, −S(a1); −S(a1), −S(a2)] with S(x) the cross-product matrix */
-    const double *a1 = a, *a2 = a + 3;
-    double S1[9] = {0, -a1[2], a1[1], a1[2], 0, -a1[0], -a1[1], a1[0], 0};
-    double S2[9] = {0, -a2[2], a2[1], a2[2], 0, -a2[0], -a2[1], a2[0], 0};
-    for (int i = 0; i < 3; i++)
-        for (int j = 0; j < 3; j++) {
-            C[6 * i + 3 + j] = -S1[3 * i + j];
-            C[6 * (3 + i) + j] = -S1[3 * i + j];
-            C[6 * (3 + i) + 3 + j] = -S2[3 * i + j];
-        }
-    C[6 * 4 + 0] = C[6 * 0 + 4] = 0;
-    C[6 * 4 + 2] = C[6 * 2 + 4] = 0;
-    C[6 * 5 + 0] = C[6 * 0 + 5] = 0;
-    C[6 * 5 + 1] = C[6 * 1 + 5] = 0;
-    lin_mat6_vec(C, nu, out);
+    if (diagonal) /* the spheroid's M_A: the off-diagonal terms are zeros, exactly */
+        for (int i = 0; i < 6; i++)
+            a[i] = M[7 * i] * nu[i];
+    else
+        lin_mat6_vec(M, nu, a);
+    out[0] = 0;                     /* row 1: −S(a1) row 1 is (0, a1z, −a1y), both zeroed */
+    out[1] = -a[2] * nu[3];         /* row 2: (−a1z, 0, a1x); (2,6) zeroed */
+    out[2] = a[1] * nu[3];          /* row 3: (a1y, −a1x, 0); (3,5) zeroed */
+    out[3] = a[2] * nu[1] - a[1] * nu[2] + a[5] * nu[4] - a[4] * nu[5];
+    out[4] = -a[5] * nu[3] + a[3] * nu[5]; /* (5,1), (5,3) zeroed */
+    out[5] = a[4] * nu[3] - a[3] * nu[4];  /* (6,1), (6,2) zeroed */
 }
 
 static void add6(double *acc, const double *v)
@@ -545,13 +575,22 @@ static void deriv(const veh_model *m, const env *en, double t_off, const held *h
      * Rᵀ e_z = [−sθ, cθ sφ, cθ cφ]: no trigonometry in the step loop */
     double st = -R[6], ctsf = R[7], ctcf = R[8];
 
-    /* water velocity in body axes and its rate */
-    double vn[3], an[3];
-    env_water_velocity(en, t_off, pos, dy, vn, an);
-    double vc[3], ac[3];
-    for (int i = 0; i < 3; i++) {
-        vc[i] = R[i] * vn[0] + R[3 + i] * vn[1] + R[6 + i] * vn[2];
-        ac[i] = R[i] * an[0] + R[3 + i] * an[1] + R[6 + i] * an[2];
+    /* water velocity in body axes and its rate; in still water (no current layer, no
+     * waves) both are zero and the rotations are skipped */
+    double vc[3] = {0, 0, 0}, ac[3] = {0, 0, 0};
+    if (en->n_waves == 0 && en->def.n_layers == 1) {
+        /* a uniform current (env_water_velocity's one-layer case): constant in NED,
+         * no rate, horizontal; the terms dropped are products with zero */
+        double vn0 = en->layer_n[0], vn1 = en->layer_e[0];
+        for (int i = 0; i < 3; i++)
+            vc[i] = R[i] * vn0 + R[3 + i] * vn1;
+    } else if (en->def.n_layers > 0 || en->n_waves > 0) {
+        double vn[3], an[3];
+        env_water_velocity(en, t_off, pos, dy, vn, an);
+        for (int i = 0; i < 3; i++) {
+            vc[i] = R[i] * vn[0] + R[3 + i] * vn[1] + R[6 + i] * vn[2];
+            ac[i] = R[i] * an[0] + R[3 + i] * an[1] + R[6 + i] * an[2];
+        }
     }
     double nr[6] = {nu[0] - vc[0], nu[1] - vc[1], nu[2] - vc[2], nu[3], nu[4], nu[5]};
     double rho = en->def.rho_kgm3;
@@ -568,7 +607,7 @@ static void deriv(const veh_model *m, const env *en, double t_off, const held *h
                         ? sqrt(nu[0] * nu[0] + nu[1] * nu[1] + nu[2] * nu[2])
                         : nr[0];
         vp *= (1 - pr->wake_fraction);
-        propeller(pr, rho, omega, vp, &T, &Q, &J);
+        propeller(pr, rho, omega, vp, &T, &Q, L ? &J : NULL);
         double Fx = (1 - pr->thrust_deduction) * T;
         t_prop[0] = Fx;
         t_prop[3] = pr->roll_factor * Q;
@@ -645,19 +684,22 @@ static void deriv(const veh_model *m, const env *en, double t_off, const held *h
     if (d->crossflow_planes) {
         double k = -0.5 * rho * d->crossflow_cd;
         double Y = 0, N = 0, Z = 0, Mp = 0;
+        /* the two planes in separate loops: each is a straight run the compiler keeps
+         * in registers (the sums add in the same order as one loop would) */
+        const double *sx = m->strip_x, *sw = m->strip_w;
         for (int i = 0; i < m->n_strips; i++) {
-            double x = m->strip_x[i], w = m->strip_w[i];
-            double vl = nr[1] + x * nr[5];
-            double fy = k * w * fabs(vl) * vl;
+            double vl = nr[1] + sx[i] * nr[5];
+            double fy = k * sw[i] * fabs(vl) * vl;
             Y += fy;
-            N += x * fy;
-            if (d->crossflow_planes == 2) {
-                double wl = nr[2] - x * nr[4];
-                double fz = k * w * fabs(wl) * wl;
-                Z += fz;
-                Mp -= x * fz;
-            }
+            N += sx[i] * fy;
         }
+        if (d->crossflow_planes == 2)
+            for (int i = 0; i < m->n_strips; i++) {
+                double wl = nr[2] - sx[i] * nr[4];
+                double fz = k * sw[i] * fabs(wl) * wl;
+                Z += fz;
+                Mp -= sx[i] * fz;
+            }
         t_hull[1] += Y;
         t_hull[5] += N;
         t_hull[2] += Z;
@@ -665,11 +707,18 @@ static void deriv(const veh_model *m, const env *en, double t_off, const held *h
     }
     if (d->hull_lift && Ur > 1e-9) {
         double al = atan2(nr[2], nr[0]);
-        double ar = d->hull_lift_span_m * d->hull_lift_span_m / d->hull_lift_area_m2;
         double cl = m->cl_alpha_hull * al;
-        double cd = d->hull_lift_cd0 + cl * cl / (M_PI * d->hull_lift_oswald * ar);
+        double cd = d->hull_lift_cd0 + cl * cl * m->hull_lift_ind;
         double q = 0.5 * rho * Ur2 * d->hull_lift_area_m2;
-        double ca = cos(al), sa = sin(al);
+        /* cos α and sin α of α = atan2(w, u) are u/|(u, w)| and w/|(u, w)|: no sincos
+         * in the step loop (they agree with cos(atan2) to rounding) */
+        double hx = sqrt(nr[0] * nr[0] + nr[2] * nr[2]);
+        double ca = 1, sa = 0;
+        if (hx > 0) {
+            double ih = 1 / hx;
+            ca = nr[0] * ih;
+            sa = nr[2] * ih;
+        }
         t_hull[0] += -ca * q * cd + sa * q * cl;
         t_hull[2] += -sa * q * cd - ca * q * cl;
     }
@@ -681,12 +730,32 @@ static void deriv(const veh_model *m, const env *en, double t_off, const held *h
         }
         v[12] = h->delta[VEH_RUDDER];
         v[13] = h->delta[VEH_STERN];
-        for (int i = 0; i < d->n_coefs; i++) {
-            const veh_coef_def *c = &d->coefs[i];
-            double t = c->value;
-            for (int k = 0; k < c->n_factors; k++)
-                t *= v[c->factor[k]];
-            t_hull[c->axis] += t;
+        /* axis by axis into a register (the same additions in the same order as
+         * adding each term to its axis in file order) */
+        for (int a = 0; a < 6; a++) {
+            double acc = t_hull[a];
+            for (int i = m->coef_start[a]; i < m->coef_start[a + 1]; i++) {
+                const veh_coef_term *c = &m->coef_terms[i];
+                double t = c->value;
+                switch (c->n_factors) {
+                case 4:
+                    t = t * v[c->f[0]] * v[c->f[1]] * v[c->f[2]] * v[c->f[3]];
+                    break;
+                case 3:
+                    t = t * v[c->f[0]] * v[c->f[1]] * v[c->f[2]];
+                    break;
+                case 2:
+                    t = t * v[c->f[0]] * v[c->f[1]];
+                    break;
+                case 1:
+                    t = t * v[c->f[0]];
+                    break;
+                default:
+                    break;
+                }
+                acc += t;
+            }
+            t_hull[a] = acc;
         }
     }
 
@@ -694,7 +763,7 @@ static void deriv(const veh_model *m, const env *en, double t_off, const held *h
     double cor[6], tmp[6];
     coriolis(m->MC, nr, cor);
     if (d->coriolis_added && !d->munk) {
-        coriolis_no_munk(m->MA, nr, tmp);
+        coriolis_no_munk(m->MA, m->MA_diagonal, nr, tmp);
         add6(cor, tmp);
     }
 
@@ -836,10 +905,20 @@ void veh_step_loads(const veh_model *m, const env *en, const veh_cmd *cmd, doubl
     deriv(m, en, dt, &h, y, k4, NULL);
     for (int i = 0; i < NSTATE; i++)
         y[i] = y0[i] + dt / 6.0 * (k1[i] + 2 * k2[i] + 2 * k3[i] + k4[i]);
-    /* renormalise the quaternion (RK4 drifts off the unit sphere by O(dt⁵)) */
-    double qn = sqrt(y[3] * y[3] + y[4] * y[4] + y[5] * y[5] + y[6] * y[6]);
-    for (int i = 3; i < 7; i++)
-        y[i] /= qn;
+    /* renormalise the quaternion (RK4 drifts off the unit sphere by O(dt⁵)). Near the
+     * sphere, |q|² = 1 + ε, one Newton step of 1/√ gives 1/|q| = (3 − |q|²)/2 + O(ε²):
+     * with |ε| < 1e-7 the O(ε²) term is below rounding, and there is no sqrt or divide.
+     * Further off (a state set by hand) the exact division. */
+    double qn2 = y[3] * y[3] + y[4] * y[4] + y[5] * y[5] + y[6] * y[6];
+    if (fabs(qn2 - 1) < 1e-7) {
+        double f = 0.5 * (3 - qn2);
+        for (int i = 3; i < 7; i++)
+            y[i] *= f;
+    } else {
+        double qn = sqrt(qn2);
+        for (int i = 3; i < 7; i++)
+            y[i] /= qn;
+    }
     s->events = 0;
     double floor = en->def.floor_m;
     if (floor > 0 && y[2] + m->radius_m > floor) {
