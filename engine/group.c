@@ -23,7 +23,7 @@
 static const char *const EVENT_NAMES[GRP_EV_COUNT] = {
     "detection", "documented", "comm_loss", "comm_restore", "threat", "surface", "dive", "lane_done",
     "area_done", "fault", "replan", "collision", "floor_contact", "command", "recovered", "finished",
-    "keepout", "keepout_exit", "thrust_short"};
+    "keepout", "keepout_exit", "thrust_short", "gnss_fix"};
 static const char *const MODE_NAMES[] = {"survey", "hold", "return", "adrift", "avoid", "done", "deck", "teleop"};
 static const char *const FAULT_NAMES[] = {"thruster", "comms", "nav", "battery"};
 static const char *const CMD_NAMES[] = {"abort", "hold", "resume", "return", "gains", "teleop", "auto", "waypoints"};
@@ -262,6 +262,8 @@ static shl_code init_vehicle(grp_sim *g, int k, shl_err *e)
         return rc;
     if (v->n_wp < 2)
         return shl_fail(e, SHL_EINVAL, "plan", "vehicle %d has fewer than two waypoints", k + 1);
+    for (int i = 0; i < v->n_wp; i++)
+        g->sum.gnss_surfacings_planned += v->wp[i].surface;
     const rwp *w0 = &v->wp[0], *w1 = &v->wp[1];
     double psi = atan2(w1->y - w0->y, w1->x - w0->x);
     /* launched one after the other from the launch point, as from one boat */
@@ -393,7 +395,8 @@ grp_sim *grp_create(const msn_mission *m, const pln_plan *p, const veh_model *vm
     g->rhab_y = m->launch_y;
     for (int k = 0; k < nv; k++)
         g->fix_sent[k] = -INFINITY;
-    g->t_max = d->max_time_factor * p->duration_s + 600;
+    /* the fix schedule's surfacings are not in the plan's duration (plan.h) */
+    g->t_max = d->max_time_factor * (p->duration_s + p->nav.surfacing_s) + 600;
     g->sum.min_separation_m = INFINITY;
     g->sum.objects_placed = n_obj;
     g->sum.n_vehicles = nv;

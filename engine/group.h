@@ -99,6 +99,11 @@
  * and the depth loop's ripple hover around one threshold). */
 #define GRP_SURFACE_M 1.0
 #define GRP_DIVE_M 1.5
+/* A scheduled GNSS surfacing (navplan.h) holds the hull's centre this deep: within
+ * GDN_SURFACE_DEPTH_M, where a vehicle counts as surfaced and takes its fixes, but
+ * with room for the depth loop's overshoot at the end of the climb — a remus100 whose
+ * hull breaks the surface pitches up and cannot dive again (guidance.h) */
+#define GRP_FIX_DEPTH_M 0.45
 
 typedef enum grp_fault_kind { GRP_FAULT_THRUSTER = 0, GRP_FAULT_COMMS, GRP_FAULT_NAV, GRP_FAULT_BATTERY } grp_fault_kind;
 
@@ -116,6 +121,8 @@ typedef enum grp_event_kind {
     GRP_EV_THRUST_SHORT, /* the shaft cannot give the rpm asked (veh_thrust_short) for 10 s;
                           * other: 1 on entry, 0 once it has followed again for 10 s;
                           * value: the shaft's rpm */
+    GRP_EV_GNSS_FIX,     /* a scheduled GNSS surfacing (navplan.h) done: once per surfacing,
+                          * as the vehicle leaves the surface; value: its filter's 1σ, m */
     GRP_EV_COUNT
 } grp_event_kind;
 
@@ -295,6 +302,10 @@ typedef struct grp_summary {
      * delivered + lost; transmitted counts each time a modem talked */
     long messages_sent, messages_delivered, messages_lost, messages_transmitted;
     long fixes;               /* USBL fixes applied */
+    /* the plan's GNSS surfacings flown (GRP_EV_GNSS_FIX), and the time they took from
+     * arriving under the point to leaving the surface (the climb and the hold) */
+    int gnss_surfacings, gnss_surfacings_planned;
+    double gnss_surfacing_s;
     int faults, replans, lanes_orphaned, lanes_recovered;
     int lanes_total, lanes_done;
     long steps;

@@ -82,6 +82,7 @@ typedef struct rwp {
     double x, y, z, t;
     int lg;       /* index into the vehicle's leg table */
     int lane_end; /* reaching it completes a lane */
+    int surface;  /* a GNSS surfacing of the plan's fix schedule (navplan.h) */
 } rwp;
 
 /* The vehicle's legs, kept to align a changed plan with the one being flown. */

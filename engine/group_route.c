@@ -5,6 +5,7 @@
  * way home and the operator's waypoints; and the leader's plan changes: documenting a
  * contact, handing a lost vehicle's lanes to the others. */
 #include "group_int.h"
+#include "navplan.h"
 
 #include <math.h>
 #include <string.h>
@@ -15,8 +16,93 @@
 #define RUN_IN_CLEARANCE_M 6         /* above the transit's sea floor while descending to a lane */
 #define SHELF_M 150                  /* an area's edge slopes to the transit depth over this */
 #define SAME_CONTACT_M 25            /* reports closer than this are one contact */
+#define FIX_CIRCLE_M 40              /* a GNSS surfacing's circle: gentler than the 12 m default */
 
 /* ---- routes ------------------------------------------------------------------ */
+
+/* Makes room for `count` points before route index i, in the leg of wp[i] (the leg
+ * into wp[i] is that leg's: a leg's first point repeating the last one's is dropped);
+ * the leg table follows. 0 when the route is full. */
+static int open_route(rwp *wp, int cap_wp, int *n_wp, rleg *lg, int n_lg, int i, int count)
+{
+    if (*n_wp + count > cap_wp)
+        return 0;
+    int L = wp[i].lg;
+    memmove(&wp[i + count], &wp[i], sizeof *wp * (size_t)(*n_wp - i));
+    *n_wp += count;
+    for (int j = L + 1; j < n_lg; j++)
+        lg[j].first_wp += count;
+    lg[L].n_wp += count;
+    return 1;
+}
+
+/* The plan's GNSS surfacings for vehicle k (p->nav, navplan.h) put into its route at
+ * their plan times: a GDN_SURFACE point where the plan has the vehicle then (guidance
+ * climbs circling it, holds at the surface, then goes on diving). On a lane the dive
+ * would leave the stretch after the point unseen (the sonar is out of its altitude
+ * band), so the route backs up npl_backup_m along the lane, diving, and passes the
+ * point again at survey depth. Points inserted carry the plan time of the surfacing,
+ * so plan progress stands still while the vehicle is away. */
+static shl_code insert_surfacings(const pln_plan *p, int k, rwp *wp, int cap_wp, int *n_wp, rleg *lg, int n_lg,
+                                  shl_err *e)
+{
+    int nf = p->nav.n_surfacings < PLN_MAX_SURFACINGS ? p->nav.n_surfacings : PLN_MAX_SURFACINGS;
+    for (int f = 0; f < nf; f++) {
+        const pln_surfacing *s = &p->nav.surfacing[f];
+        if (s->vehicle != k)
+            continue;
+        int i = 1;
+        while (i < *n_wp && wp[i].t <= s->t_s)
+            i++;
+        if (i >= *n_wp - 1)
+            continue; /* at the end of the route: the recovery is at the surface */
+        rwp *a = &wp[i - 1], *b = &wp[i];
+        double len = hypot(b->x - a->x, b->y - a->y);
+        double u = b->t > a->t ? (s->t_s - a->t) / (b->t - a->t) : 0;
+        u = fmin(fmax(u, 0), 1);
+        int j = i; /* where the surfacing point is */
+        if (len < 2 || u * len < 1 || (1 - u) * len < 1) {
+            /* at a waypoint: surface there */
+            j = u * len < 1 ? i - 1 : i;
+            if (j == 0 || wp[j].surface)
+                continue;
+            wp[j].surface = 1;
+        } else {
+            if (!open_route(wp, cap_wp, n_wp, lg, n_lg, i, 1))
+                goto full;
+            rwp at = wp[i + 1];
+            at.x = wp[i - 1].x + u * (at.x - wp[i - 1].x);
+            at.y = wp[i - 1].y + u * (at.y - wp[i - 1].y);
+            at.t = s->t_s;
+            at.lane_end = 0;
+            at.surface = 1;
+            wp[i] = at;
+        }
+        /* on a lane that goes on past the point, back up along it and come through the
+         * point again at depth */
+        if (j + 1 >= *n_wp || wp[j].lane_end || lg[wp[j + 1].lg].kind != PLN_LANE)
+            continue;
+        double fx = wp[j + 1].x - wp[j].x, fy = wp[j + 1].y - wp[j].y, fl = hypot(fx, fy);
+        if (fl < 1)
+            continue;
+        if (!open_route(wp, cap_wp, n_wp, lg, n_lg, j + 1, 2))
+            goto full;
+        double back = npl_backup_m(wp[j + 3].z);
+        rwp bk = wp[j + 3];
+        bk.x = wp[j].x - back * fx / fl;
+        bk.y = wp[j].y - back * fy / fl;
+        bk.t = wp[j].t;
+        bk.lane_end = bk.surface = 0;
+        wp[j + 1] = bk;
+        bk.x = wp[j].x;
+        bk.y = wp[j].y;
+        wp[j + 2] = bk;
+    }
+    return SHL_OK;
+full:
+    return shl_fail(e, SHL_ERANGE, "plan", "vehicle %d's route has more than %d points with its surfacings", k + 1,
+                    cap_wp);
+}
 
 /* Vehicle k's legs of plan p as a route and a leg table, dropping a leg's first point
  * where it repeats the previous leg's last; plan time is spread along each leg by
@@ -83,7 +169,7 @@ shl_code grpi_flatten(const pln_plan *p, int k, double transit_floor_m, rwp *wp,
                 z = fmin(z, transit_floor_m - RUN_IN_CLEARANCE_M);
             wp[n] = (rwp){p->px[q], p->py[q], z,
                           l->t_start_s + (total > 0 ? len / total : 1) * (l->t_end_s - l->t_start_s), nl,
-                          l->kind == PLN_LANE && j == l->n - 1};
+                          l->kind == PLN_LANE && j == l->n - 1, 0};
             n++;
         }
         r->n_wp = n - r->first_wp;
@@ -91,7 +177,7 @@ shl_code grpi_flatten(const pln_plan *p, int k, double transit_floor_m, rwp *wp,
     }
     *n_wp = n;
     *n_lg = nl;
-    return SHL_OK;
+    return insert_surfacings(p, k, wp, cap_wp, n_wp, lg, nl, e);
 }
 
 /* The sea floor under (x, y): an area's depth inside it; outside, the transit water's,
@@ -156,7 +242,9 @@ void grpi_load_window(grp_sim *g, gveh *v, int b)
         w->vert = GDN_DEPTH;
         w->depth_m = r->z;
         w->speed_mps = g->m->fleet.cruise_speed_mps;
-        w->action = r->lane_end ? GDN_LANE : GDN_PASS;
+        w->action = r->surface ? GDN_SURFACE : r->lane_end ? GDN_LANE : GDN_PASS;
+        w->hold_s = r->surface ? NPL_SURFACE_S : 0;
+        w->loiter_radius_m = r->surface ? FIX_CIRCLE_M : 0;
     }
     gdn_init(&v->gs);
     v->gs.leg = 1;
@@ -237,7 +325,7 @@ void grpi_route_home(grp_sim *g, int k)
     l->x1 = home.x;
     l->y1 = home.y;
     l->n_wp = 2;
-    v->wp[0] = (rwp){v->ns.x, v->ns.y, g->m->transit.depth_m > 0 ? fmin(home.z, v->s.eta[2]) : home.z, g->t, 0, 0};
+    v->wp[0] = (rwp){v->ns.x, v->ns.y, g->m->transit.depth_m > 0 ? fmin(home.z, v->s.eta[2]) : home.z, g->t, 0, 0, 0};
     home.lg = 0;
     home.lane_end = 0;
     v->wp[1] = home;
@@ -265,12 +353,12 @@ void grpi_fly_waypoints(grp_sim *g, int k, const grp_command_arg *a)
     const rwp home = v->wp[v->n_wp - 1];
     int n = a->n_waypoints;
     double t = g->t;
-    v->wp[0] = (rwp){v->ns.x, v->ns.y, v->s.eta[2], t, 0, 0};
+    v->wp[0] = (rwp){v->ns.x, v->ns.y, v->s.eta[2], t, 0, 0, 0};
     for (int i = 0; i <= n; i++) {
         const grp_waypoint *w = i < n ? &a->waypoints[i] : NULL;
         rwp *r = &v->wp[i + 1];
         const rwp *p = &v->wp[i];
-        *r = w ? (rwp){w->x_m, w->y_m, w->depth_m, 0, 0, 0} : home;
+        *r = w ? (rwp){w->x_m, w->y_m, w->depth_m, 0, 0, 0, 0} : home;
         t += hypot(r->x - p->x, r->y - p->y) / g->m->fleet.cruise_speed_mps;
         r->t = t;
         r->lg = i;
@@ -327,7 +415,7 @@ shl_code grpi_lose_vehicle(grp_sim *g, int j, const char *why, shl_err *e)
         if (k != j && !g->handled[k])
             g->rev_for[k] = g->plan_rev;
     /* the others now have more to fly: the run's limit follows the new plan */
-    g->t_max = fmax(g->t_max, g->d.max_time_factor * g->plan->duration_s + 600);
+    g->t_max = fmax(g->t_max, g->d.max_time_factor * (g->plan->duration_s + g->plan->nav.surfacing_s) + 600);
     if (g->plan->feasible)
         grpi_emit(g, GRP_EV_REPLAN, j, g->plan_rev, orphaned, "vehicle %d %s: %d lanes replanned onto %d vehicles", j + 1,
                   why, orphaned, alive);

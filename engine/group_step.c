@@ -270,19 +270,40 @@ static void floor_guard(const gveh *v, ctl_setpoint *sp)
         sp->depth_m = deepest;
 }
 
+/* A scheduled GNSS surfacing (a GDN_SURFACE point of the route: group_route.c): its
+ * time counted while guidance works it, and one gnss_fix event as the vehicle leaves
+ * it — the fixes themselves are the ones any vehicle at the surface takes, one a
+ * second (grpi_step_vehicle). */
+static void watch_surfacing(grp_sim *g, int k, int phase_before)
+{
+    gveh *v = &g->v[k];
+    if (v->gs.phase == GDN_SURFACING)
+        g->sum.gnss_surfacing_s += g->d.dt_s;
+    if (phase_before != GDN_SURFACING || v->gs.phase == GDN_SURFACING)
+        return;
+    g->sum.gnss_surfacings++;
+    double sigma = sqrt(v->ns.P);
+    grpi_emit(g, GRP_EV_GNSS_FIX, k, 0, sigma, "vehicle %d: GNSS fix at the surface, position to %.1f m (1σ)", k + 1,
+              sigma);
+}
+
 /* Guidance along the route: the set point, or 0 when the vehicle has just finished. */
 static int guide(grp_sim *g, int k, ctl_setpoint *sp)
 {
     gveh *v = &g->v[k];
-    int before = grpi_route_at(v), done_before = v->gs.legs_done;
+    int before = grpi_route_at(v), done_before = v->gs.legs_done, phase_before = v->gs.phase;
     gdn_step(&v->gd, &v->gs, v->ns.x, v->ns.y, v->s.eta[5] + v->ns.psi_err, v->ns.z, g->d.dt_s, sp);
     if (v->mode != GRP_MODE_HOLD && v->gs.legs_done > done_before)
         reached(g, k, before);
+    watch_surfacing(g, k, phase_before);
+    if (v->gs.phase == GDN_SURFACING && sp->vertical == CTL_DEPTH)
+        sp->depth_m = fmax(sp->depth_m, GRP_FIX_DEPTH_M);
     if (v->mode != GRP_MODE_HOLD && v->gs.phase == GDN_DONE && v->base + v->gd.n == v->n_wp) {
         vehicle_done(g, k);
         return 0;
     }
-    if (v->mode != GRP_MODE_HOLD && v->gs.leg >= SLIDE_AT && v->base + v->gd.n < v->n_wp)
+    if (v->mode != GRP_MODE_HOLD && v->gs.leg >= SLIDE_AT && v->base + v->gd.n < v->n_wp &&
+        v->gs.phase != GDN_SURFACING) /* a reload would start the surfacing over */
         grpi_load_window(g, v, grpi_route_at(v));
     if (v->mode != GRP_MODE_HOLD)
         grpi_set_water(g, v, grpi_water_of(g, v, grpi_route_at(v)));

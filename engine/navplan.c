@@ -9,18 +9,37 @@
  * range (comms.h: loss rising with the square of range), and takes σ to the filter's
  * σ σ_f / √(σ² + σ_f²) with σ_f = acoustic σ + 0.5 % of the slant range (as the buoy
  * reports it, group_link.c). Out of the buoy's reach, when 2σ would pass the budget, a
- * GNSS surfacing is scheduled there: climb and dive at NPL_CLIMB_PITCH at cruise speed
- * and NPL_SURFACE_S at the surface, at cruise power. */
+ * GNSS surfacing is scheduled there, costed as the run flies it (npl_surfacing_s, at
+ * cruise power); its NPL_SURFACE_S · NPL_GNSS_RATE_HZ independent fixes of σ_g each
+ * (nav_fix at the surface, one a second) fuse as one of σ_g / √N. */
 #include "navplan.h"
+
+#include "guidance.h"
 
 #include <math.h>
 #include <string.h>
 
-/* Vehicle k's planned position at time t (its first point before, its last after). */
-static void pos_at(const pln_plan *p, int k, double t, double *x, double *y, double *z, int *area)
+double npl_backup_m(double depth_m)
+{
+    return fmin(fmax(NPL_BACK_PER_M * depth_m, NPL_BACK_MIN_M), NPL_BACK_MAX_M);
+}
+
+double npl_surfacing_s(double depth_m, double U, int on_lane)
+{
+    double climb = fmax(0, depth_m) / GDN_ASCENT_RATE_MPS;
+    /* back and on again, and the two turns of the route's 12 m circle (group.c's
+     * 3 m acceptance × 4) */
+    double back = on_lane ? (2 * npl_backup_m(depth_m) + 2 * M_PI * 12) / U : 0;
+    return climb + NPL_SURFACE_S + back;
+}
+
+/* Vehicle k's planned position at time t (its first point before, its last after), the
+ * area and the kind of the leg it is on. */
+static void pos_at(const pln_plan *p, int k, double t, double *x, double *y, double *z, int *area, int *kind)
 {
     const pln_vehicle *v = &p->vehicles[k];
     *area = -1;
+    *kind = PLN_TRANSIT;
     for (int i = 0; i < v->n_legs; i++) {
         const pln_leg *l = &p->legs[v->first_leg + i];
         int last = i == v->n_legs - 1;
@@ -49,6 +68,7 @@ static void pos_at(const pln_plan *p, int k, double t, double *x, double *y, dou
             *x = p->px[b], *y = p->py[b], *z = p->pz[b];
         }
         *area = l->area;
+        *kind = l->kind;
         return;
     }
     *x = *y = *z = 0;
@@ -85,9 +105,9 @@ void npl_predict(const msn_mission *m, pln_plan *p, const nav_def *nd, const com
         double credit = 0, worst = 2 * sigma;
         for (double t = 0; t < v->duration_s; t += NPL_STEP_S) {
             double x, y, z, lx, ly, lz;
-            int area, la;
-            pos_at(p, k, t, &x, &y, &z, &area);
-            pos_at(p, 0, t, &lx, &ly, &lz, &la);
+            int area, la, kind, lkind;
+            pos_at(p, k, t, &x, &y, &z, &area, &kind);
+            pos_at(p, 0, t, &lx, &ly, &lz, &la, &lkind);
             double water = area >= 0 ? m->areas[area].hydrology.depth_m : m->transit.depth_m;
             int lock = water - z <= nd->dvl_range_m;
             double grow = (lock ? sv_lock : sv_free) * NPL_STEP_S;
@@ -108,14 +128,13 @@ void npl_predict(const msn_mission *m, pln_plan *p, const nav_def *nd, const com
                     sigma = fused(sigma, nd->acoustic_sigma_m + 0.005 * slant);
                 }
             } else if (surface) {
-                double climb = z / (U * sin(NPL_CLIMB_PITCH));
-                double cost = 2 * climb + NPL_SURFACE_S;
+                double cost = npl_surfacing_s(z, U, kind == PLN_LANE);
                 if (n->n_surfacings < PLN_MAX_SURFACINGS)
                     n->surfacing[n->n_surfacings] = (pln_surfacing){k, t, x, y, z, cost, p->cruise_power_w * cost / 3600};
                 n->n_surfacings++;
                 n->surfacing_s += cost;
                 n->surfacing_wh += p->cruise_power_w * cost / 3600;
-                sigma = fused(sigma, nd->gnss_sigma_m);
+                sigma = fused(sigma, nd->gnss_sigma_m / sqrt(fmax(1, NPL_SURFACE_S * NPL_GNSS_RATE_HZ)));
             }
             worst = fmax(worst, 2 * sigma);
             sum_var += sigma * sigma * NPL_STEP_S;

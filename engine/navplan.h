@@ -11,8 +11,12 @@
  * The budget is requirements.max_position_error_m, by default the error at which the
  * swaths of neighbouring lanes stop overlapping ((W − S)/2 for sweep width W and lane
  * spacing S, in the tightest area; at least NPL_BUDGET_SHARE of S); the prediction is
- * compared with it at 2σ (95 %). The simulated runs do
- * not fly the scheduled surfacings yet: the schedule is advice, and says so.
+ * compared with it at 2σ (95 %). The group run flies the schedule (group_route.c):
+ * at the surfacing's plan time the route has a GDN_SURFACE point where the vehicle
+ * climbs circling, holds NPL_SURFACE_S at the surface taking a GNSS fix a second, and
+ * on a lane backs up npl_backup_m along it while diving, so that it passes the point
+ * again at survey depth and the lane has no unseen stretch. npl_surfacing_s is that
+ * manoeuvre's time, which the schedule's cost is (not in the plan's duration_s).
  *
  * No I/O; the result lives in the caller's storage. */
 #ifndef SHOAL_ENGINE_NAVPLAN_H
@@ -24,8 +28,19 @@
 
 #define NPL_BUDGET_SHARE 0.25   /* the default budget is never below this share of the spacing */
 #define NPL_SURFACE_S 60.0      /* at the surface for a GNSS fix */
-#define NPL_CLIMB_PITCH 0.26    /* rad (15°): the climb and dive to and from it */
+#define NPL_GNSS_RATE_HZ 1.0    /* fixes a second while at the surface (group_step.c) */
+#define NPL_BACK_PER_M 8.0      /* backing up a lane: 8 m along per m of dive (7°, as a run-in) */
+#define NPL_BACK_MIN_M 60.0     /* … at least (two turning circles of the route's 12 m) */
+#define NPL_BACK_MAX_M 300.0
 #define NPL_STEP_S 10.0         /* prediction step along the legs */
+
+/** How far back along a lane a vehicle surfaced at depth_m goes to dive again, m. */
+double npl_backup_m(double depth_m);
+
+/** The time a GNSS surfacing from depth_m costs at speed U (m/s): the climb at the
+ *  guidance's GDN_ASCENT_RATE_MPS, the hold, and on a lane (on_lane) the way back
+ *  npl_backup_m and on again to the point with the two turns. */
+double npl_surfacing_s(double depth_m, double U, int on_lane);
 
 /** Predicts the navigation error of plan p (of mission m) and schedules the GNSS
  *  surfacings its budget needs into p->nav (see plan.h). fix_interval_s: the buoy's

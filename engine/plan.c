@@ -1108,11 +1108,10 @@ shl_code pln_plan_mission(const msn_mission *m, const veh_model *vm, pln_plan *o
     nav_def nd = nav_def_default();
     com_def ac = com_def_acoustic();
     npl_predict(m, out, &nd, &ac, NAV_USBL_FIX_S);
-    if (out->nav.n_surfacings > 0) {
+    if (out->nav.n_surfacings > PLN_MAX_SURFACINGS) {
         char w[160];
-        snprintf(w, sizeof w, "navigation: %d GNSS surfacings keep the error within %.1f m where the buoy cannot reach "
-                              "(%.0f s, %.0f Wh; the simulated runs do not fly them yet)",
-                 out->nav.n_surfacings, out->nav.budget_m, out->nav.surfacing_s, out->nav.surfacing_wh);
+        snprintf(w, sizeof w, "navigation: %d GNSS surfacings needed; the runs fly the first %d", out->nav.n_surfacings,
+                 PLN_MAX_SURFACINGS);
         warn(out, w);
     }
     return SHL_OK;

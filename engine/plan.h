@@ -111,7 +111,7 @@ typedef struct pln_area_summary {
     double range_planned_m;  /* the range the spacing and pod were planned with */
 } pln_area_summary;
 
-#define PLN_MAX_SURFACINGS 64
+#define PLN_MAX_SURFACINGS 256 /* holes-20km2 needs 89; beyond, counted but not listed or flown */
 
 /* A GNSS surfacing the navigation budget needs (navplan.h): where and when, and what
  * it costs in time and energy. */

@@ -19,9 +19,11 @@ typedef struct field {
     const char *key;
     size_t off;
     char type; /* 'i' int, 'l' long, 'd' double */
+    int optional; /* absent from records written before it (issue 22's surfacings): 0 */
 } field;
 
-#define F(k, t) {#k, offsetof(grp_summary, k), t}
+#define F(k, t) {#k, offsetof(grp_summary, k), t, 0}
+#define FO(k, t) {#k, offsetof(grp_summary, k), t, 1}
 static const field FIELDS[] = {
     F(finished, 'i'),           F(duration_s, 'd'),         F(coverage_fraction, 'd'),
     F(pod_achieved, 'd'),       F(pod_expected, 'd'),       F(nav_error_planned_m, 'd'),
@@ -34,8 +36,10 @@ static const field FIELDS[] = {
     F(lanes_total, 'i'),        F(lanes_done, 'i'),         F(vehicle_hours, 'd'),
     F(min_separation_t_s, 'd'), F(coverage_believed, 'd'),  F(coverage_margin_m, 'd'),
     F(nav_beyond_margin, 'i'),  F(gaps, 'i'),               F(gap_m2, 'd'),
+    FO(gnss_surfacings, 'i'),   FO(gnss_surfacings_planned, 'i'), FO(gnss_surfacing_s, 'd'),
 };
 #undef F
+#undef FO
 #define N_FIELDS (sizeof FIELDS / sizeof FIELDS[0])
 
 json_t *reh_seed_json(uint64_t seed, const grp_summary *s)
@@ -96,6 +100,8 @@ shl_code reh_seed_parse(const json_t *j, uint64_t *seed, grp_summary *out, shl_e
     for (size_t i = 0; i < N_FIELDS; i++) {
         json_t *v = json_object_get(j, FIELDS[i].key);
         void *p = base + FIELDS[i].off;
+        if (!v && FIELDS[i].optional)
+            continue;
         if (FIELDS[i].type == 'd') {
             if (!json_is_number(v) && !json_is_null(v))
                 return shl_fail(e, SHL_EINVAL, FIELDS[i].key, "must be a number or null");

@@ -63,6 +63,9 @@ json_t *rep_summary_json(const msn_mission *m, const pln_plan *p, const grp_summ
     json_object_set_new(j, "messages_lost", json_integer(s->messages_lost));
     json_object_set_new(j, "messages_transmitted", json_integer(s->messages_transmitted));
     json_object_set_new(j, "usbl_fixes", json_integer(s->fixes));
+    json_object_set_new(j, "gnss_surfacings", json_integer(s->gnss_surfacings));
+    json_object_set_new(j, "gnss_surfacings_planned", json_integer(s->gnss_surfacings_planned));
+    json_object_set_new(j, "gnss_surfacing_s", num_or_null(s->gnss_surfacing_s));
     json_object_set_new(j, "faults", json_integer(s->faults));
     json_object_set_new(j, "replans", json_integer(s->replans));
     json_object_set_new(j, "lanes_total", json_integer(s->lanes_total));

@@ -318,6 +318,7 @@ static const struct {
     {"surface", 6},    {"dive", 6},        {"lane_done", 40}, {"area_done", 4},  {"fault", 2},
     {"replan", 10},    {"collision", 0},   {"floor_contact", 0}, {"command", 10}, {"recovered", 2},
     {"finished", 1},   {"keepout", 10},    {"keepout_exit", 10},
+    {"gnss_fix", 6}, /* issue 22's surfacings: holes-20km2's busiest vehicle needs one every 44 min */
 };
 
 /* `shoal montecarlo` of an example mission: every run finished, no collision, no floor

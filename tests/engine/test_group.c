@@ -13,6 +13,7 @@
 #include <string.h>
 
 #include "../../engine/group.h"
+#include "../../engine/navplan.h"
 #include "../test_util.h"
 
 typedef struct flown {
@@ -677,6 +678,57 @@ START_TEST(bad_panel_commands_refused)
 }
 END_TEST
 
+/* Issue 22: the plan's GNSS surfacings flown. The box without the buoy's USBL fixes (in
+ * the plan's prediction and in the run) and a 10 m budget: the estimate drifts by dead
+ * reckoning alone, so the plan schedules surfacings, and the run flies each — one
+ * gnss_fix event per surfacing — and keeps its navigation error under the budget
+ * while the lanes stay covered (the route backs up and passes the point again at
+ * depth). */
+START_TEST(gnss_surfacings_flown_as_scheduled)
+{
+    flown f = box(1);
+    f.m->req.max_position_error_m = 7;
+    shl_err e;
+    ck_assert_msg(pln_plan_mission(f.m, f.vm, f.p, &e) == SHL_OK, "%s: %s", e.field, e.msg);
+    nav_def nd = nav_def_default();
+    com_def ac = com_def_acoustic();
+    npl_predict(f.m, f.p, &nd, &ac, 0);
+    const pln_nav *n = &f.p->nav;
+    ck_assert(n->within_budget);
+    ck_assert_msg(n->n_surfacings >= 2, "%d surfacings", n->n_surfacings);
+    run_log l;
+    grp_def d = def_with_log(3, &f, &l);
+    d.acoustic_fix_s = 0;
+    grp_summary *s = malloc(sizeof *s);
+    ck_assert_msg(grp_run(f.m, f.p, f.vm, &f.ap, &d, s, &e) == SHL_OK, "%s: %s", e.field, e.msg);
+    report("box without USBL", &f, s);
+    fprintf(stderr, "group box without USBL: %d surfacings planned (%.0f s), %d in the route, %d flown (%.0f s at "
+            "them), nav error rms %.2f max %.2f m against the budget %.1f m (predicted rms %.2f, max 2σ %.2f)\n",
+            n->n_surfacings, n->surfacing_s, s->gnss_surfacings_planned, s->gnss_surfacings, s->gnss_surfacing_s,
+            s->nav_error_rms_m, s->nav_error_max_m, n->budget_m, n->predicted_rms_m, n->predicted_max_m);
+    ck_assert(s->finished);
+    ck_assert_int_eq(s->fixes, 0);
+    /* every scheduled surfacing in the route (two falling on one waypoint are one) and
+     * each flown once, one event each */
+    ck_assert(s->gnss_surfacings_planned >= n->n_surfacings - 1 && s->gnss_surfacings_planned <= n->n_surfacings);
+    ck_assert_int_eq(s->gnss_surfacings, s->gnss_surfacings_planned);
+    ck_assert_int_eq(l.n[GRP_EV_GNSS_FIX], s->gnss_surfacings);
+    ck_assert(l.n[GRP_EV_SURFACE] >= s->gnss_surfacings);
+    /* the budget holds on the truth */
+    ck_assert_msg(s->nav_error_max_m <= n->budget_m, "nav error max %.1f m against %.1f m", s->nav_error_max_m,
+                  n->budget_m);
+    /* surfacing mid-lane, the route backs up and comes through again at depth: no
+     * stretch of lane unseen */
+    ck_assert_msg(s->coverage_fraction > 0.99, "coverage %.4f", s->coverage_fraction);
+    /* the schedule's cost is what the run took beyond the plan (the cost is not in the
+     * plan's duration) */
+    ck_assert_msg(fabs(s->duration_s - f.p->duration_s - n->surfacing_s) < 0.15 * (f.p->duration_s + n->surfacing_s),
+                  "%.0f s against %.0f + %.0f s", s->duration_s, f.p->duration_s, n->surfacing_s);
+    free(s);
+    drop(&f);
+}
+END_TEST
+
 Suite *suite_group(void)
 {
     Suite *s = suite_create("group");
@@ -691,6 +743,10 @@ Suite *suite_group(void)
     tcase_add_test(tc, operator_commands_arrive_late);
     tcase_add_test(tc, ground_truth_objects_placed);
     suite_add_tcase(s, tc);
+    TCase *fixes = tcase_create("navigation fixes");
+    tcase_set_timeout(fixes, 300);
+    tcase_add_test(fixes, gnss_surfacings_flown_as_scheduled);
+    suite_add_tcase(s, fixes);
     TCase *panel = tcase_create("vehicle panel");
     tcase_set_timeout(panel, 300);
     tcase_add_test(panel, gains_change_behaviour_after_the_link);
