@@ -31,6 +31,7 @@
 #define COM_IN_FLIGHT 256
 #define COM_INBOX 32     /* per node, delivered and not yet read */
 #define COM_BROADCAST (-1)
+#define COM_SLOT_S 4.0   /* the group's acoustic TDMA slot (grp_def_default; commsplan.h) */
 
 typedef enum com_kind { COM_ACOUSTIC = 0, COM_RADIO, COM_RHAB } com_kind;
 

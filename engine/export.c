@@ -63,6 +63,36 @@ static json_t *num(double v)
 {
     return isfinite(v) ? json_real(round(v * 1000) / 1000) : json_null();
 }
+/* The comms-aware group plan (commsplan.h). */
+static json_t *comms_json(const msn_mission *m, const pln_plan *p)
+{
+    const pln_comms *c = &p->comms;
+    json_t *slots = json_array(), *win = json_array(), *ph = json_array();
+    for (int i = 0; i < c->n_slots; i++)
+        json_array_append_new(slots, json_pack("{s:s,s:i,s:o}", "node", i < p->n_vehicles ? "vehicle" : "buoy",
+                                               "number", i < p->n_vehicles ? i + 1 : 0, "start_s", num(i * c->slot_s)));
+    for (int i = 0; i < c->n_windows; i++)
+        json_array_append_new(win, json_pack("{s:o,s:o}", "from_s", num(c->window[i][0]), "to_s", num(c->window[i][1])));
+    for (int i = 0; i < c->n_phases; i++) {
+        const pln_phase *f = &c->phase[i];
+        if (!(f->vehicle_s > 0))
+            continue;
+        const char *name = f->area >= 0 ? m->areas[f->area].name : f->is_return ? "return" : "transit";
+        json_array_append_new(ph, json_pack("{s:s,s:s,s:o,s:o}", "phase", f->area >= 0 ? "survey" : name, "name", name,
+                                            "vehicle_h", num(f->vehicle_s / 3600), "picture_age_s", num(f->picture_age_s)));
+    }
+    return json_pack("{s:o,s:o,s:o,s:o,s:o,s:b,s:o,s:i,s:o,s:o,s:o,s:o,s:o,s:o,s:[i,i],s:b,s:o,s:o,s:o,s:o,s:o}",
+                     "bitrate_bps", num(c->bitrate_bps), "sound_speed_mps", num(c->sound_speed_mps), "modem_range_m",
+                     num(c->modem_range_m), "water_range_m", num(c->water_range_m), "range_m", num(c->range_m),
+                     "water_limits", c->water_limits, "processing_s", num(c->processing_s), "max_message_bytes",
+                     c->max_bytes, "slot_min_s", num(c->slot_min_s), "slot_s", num(c->slot_s), "cycle_s",
+                     num(c->cycle_s), "slots", slots, "worst_range_m", num(c->worst_range_m), "worst_t_s",
+                     num(c->worst_t_s), "worst_pair", c->worst_pair[0] + 1, c->worst_pair[1] + 1, "beyond_range",
+                     c->beyond_range, "post_windows", win, "post_window_share", num(c->window_share),
+                     "picture_age_s", num(c->picture_age_s), "picture_age_by_phase", ph, "loss_expected",
+                     num(c->loss_expected));
+}
+
 
 json_t *exp_plan_json(const msn_mission *m, const pln_plan *p)
 {
@@ -147,6 +177,7 @@ json_t *exp_plan_json(const msn_mission *m, const pln_plan *p)
     json_object_set_new(nav, "vehicle_max_m", vmax);
     json_object_set_new(nav, "fix_schedule", sched);
     json_object_set_new(s, "navigation", nav);
+    json_object_set_new(s, "comms", comms_json(m, p));
     json_t *as = json_array();
     for (int i = 0; i < p->n_areas; i++) {
         const pln_area_summary *a = &p->areas[i];

@@ -63,7 +63,7 @@ grp_def grp_def_default(uint64_t seed)
     d.nav.seed = seed;
     d.acoustic_fix_s = NAV_USBL_FIX_S;
     d.acoustic = com_def_acoustic();
-    d.acoustic.slot_s = 4;
+    d.acoustic.slot_s = COM_SLOT_S;
     d.radio = com_def_radio();
     d.comm_timeout_s = 120;
     d.threat = thr_def_default();
@@ -568,6 +568,18 @@ static void move_buoy(grp_sim *g)
     }
 }
 
+/* The age of the post's picture of each vehicle in the water that it has heard from,
+ * once a second: what the plan's comms.picture_age_s predicts (commsplan.h). */
+static void watch_picture(grp_sim *g)
+{
+    for (int k = 0; k < g->nv; k++) {
+        if (!grpi_in_water(g->v[k].mode) || !isfinite(g->post_t[k]))
+            continue;
+        g->picture_age_sum += g->t - g->post_t[k];
+        g->picture_age_n++;
+    }
+}
+
 int grp_advance(grp_sim *g, double t_s, shl_err *e)
 {
     shl_code rc = SHL_OK;
@@ -593,6 +605,8 @@ int grp_advance(grp_sim *g, double t_s, shl_err *e)
         move_buoy(g);
         grpi_step_links(g, e, &rc);
         step_comm_state(g);
+        if (second)
+            watch_picture(g);
         check_separation(g);
         if (rc)
             return -1;
@@ -733,6 +747,9 @@ void grp_summarize(const grp_sim *g, grp_summary *out)
     out->pod_achieved = out->objects_placed ? (double)out->contacts_detected / out->objects_placed : NAN;
     out->lane_xte_rms_m = g->xte_n ? sqrt(g->xte_sq / g->xte_n) : NAN;
     out->nav_error_rms_m = g->nav_n ? sqrt(g->nav_sq / g->nav_n) : NAN;
+    out->picture_age_s = g->picture_age_n ? g->picture_age_sum / g->picture_age_n : NAN;
+    out->picture_age_planned_s = g->plan->comms.picture_age_s;
+    out->loss_planned = g->plan->comms.loss_expected;
     out->contact_error_rms_m = g->contact_n ? sqrt(g->contact_sq / g->contact_n) : NAN;
     const com_stats *a = &g->ac.stats, *r = &g->ra.stats;
     out->messages_transmitted = a->sent + r->sent;

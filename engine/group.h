@@ -306,6 +306,10 @@ typedef struct grp_summary {
      * arriving under the point to leaving the surface (the climb and the hold) */
     int gnss_surfacings, gnss_surfacings_planned;
     double gnss_surfacing_s;
+    /* the operator's picture: the mean age of the post's last status of each vehicle in
+     * the water (once heard), and the plan's prediction of it and of the message loss
+     * (commsplan.h) */
+    double picture_age_s, picture_age_planned_s, loss_planned;
     int faults, replans, lanes_orphaned, lanes_recovered;
     int lanes_total, lanes_done;
     long steps;

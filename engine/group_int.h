@@ -10,6 +10,7 @@
 #define SHOAL_GROUP_INT_H
 
 #include "group.h"
+#include "commsplan.h"
 #include "guidance.h"
 #include "keepout.h"
 
@@ -27,6 +28,7 @@ typedef struct st_msg {
     int16_t rev, cmd_seq;
     uint8_t fault, mode;
 } st_msg;
+_Static_assert(sizeof(st_msg) == CPL_STATUS_BYTES, "the plan's TDMA counts a status as it is sent");
 typedef struct plan_msg {
     int16_t rev;
 } plan_msg;
@@ -74,6 +76,7 @@ typedef struct relay_msg { /* a status as the buoy forwards it to the post */
     float t_tx;
     int8_t vehicle;
 } relay_msg;
+_Static_assert(sizeof(relay_msg) == CPL_RELAY_BYTES, "the plan counts a relay as it is sent");
 
 enum { FAULT_THRUSTER = 1, FAULT_BATTERY = 2, FAULT_NAV = 4, FAULT_COMMS = 8 };
 
@@ -184,6 +187,8 @@ struct grp_sim {
     int ended;
     char close[PLN_MAX_VEHICLES][PLN_MAX_VEHICLES];
     double xte_sq, nav_sq, contact_sq;
+    double picture_age_sum;     /* s, over picture_age_n vehicle-seconds (watch_picture) */
+    long picture_age_n;
     long xte_n, nav_n, contact_n;
     int area_lanes[MSN_MAX_AREAS], area_done[MSN_MAX_AREAS];
     ko_set *ko; /* the plan's keep-outs, watched on the true positions */

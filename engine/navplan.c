@@ -35,7 +35,7 @@ double npl_surfacing_s(double depth_m, double U, int on_lane)
 
 /* Vehicle k's planned position at time t (its first point before, its last after), the
  * area and the kind of the leg it is on. */
-static void pos_at(const pln_plan *p, int k, double t, double *x, double *y, double *z, int *area, int *kind)
+void npl_position_at(const pln_plan *p, int k, double t, double *x, double *y, double *z, int *area, int *kind)
 {
     const pln_vehicle *v = &p->vehicles[k];
     *area = -1;
@@ -106,8 +106,8 @@ void npl_predict(const msn_mission *m, pln_plan *p, const nav_def *nd, const com
         for (double t = 0; t < v->duration_s; t += NPL_STEP_S) {
             double x, y, z, lx, ly, lz;
             int area, la, kind, lkind;
-            pos_at(p, k, t, &x, &y, &z, &area, &kind);
-            pos_at(p, 0, t, &lx, &ly, &lz, &la, &lkind);
+            npl_position_at(p, k, t, &x, &y, &z, &area, &kind);
+            npl_position_at(p, 0, t, &lx, &ly, &lz, &la, &lkind);
             double water = area >= 0 ? m->areas[area].hydrology.depth_m : m->transit.depth_m;
             int lock = water - z <= nd->dvl_range_m;
             double grow = (lock ? sv_lock : sv_free) * NPL_STEP_S;

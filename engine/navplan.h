@@ -34,6 +34,10 @@
 #define NPL_BACK_MAX_M 300.0
 #define NPL_STEP_S 10.0         /* prediction step along the legs */
 
+/** Vehicle k's planned position at plan time t (its first point before, its last
+ *  after), the area (−1 off the areas) and the kind (pln_leg_kind) of the leg it is on. */
+void npl_position_at(const pln_plan *p, int k, double t, double *x, double *y, double *z, int *area, int *kind);
+
 /** How far back along a lane a vehicle surfaced at depth_m goes to dive again, m. */
 double npl_backup_m(double depth_m);
 

@@ -11,6 +11,7 @@
 #include "detect.h"
 #include "env.h"
 #include "sim.h"
+#include "commsplan.h"
 #include "navplan.h"
 #include "sonar.h"
 
@@ -1108,6 +1109,22 @@ shl_code pln_plan_mission(const msn_mission *m, const veh_model *vm, pln_plan *o
     nav_def nd = nav_def_default();
     com_def ac = com_def_acoustic();
     npl_predict(m, out, &nd, &ac, NAV_USBL_FIX_S);
+    /* the links along the same legs (commsplan.h) */
+    com_def ra = com_def_radio();
+    cpl_plan(m, out, &ac, &ra);
+    if (out->comms.beyond_range) {
+        char w[160];
+        snprintf(w, sizeof w, "comms: vehicles %d and %d get %.0f m apart at %.0f s, beyond the modem's %.0f m (%s)",
+                 out->comms.worst_pair[0] + 1, out->comms.worst_pair[1] + 1, out->comms.worst_range_m,
+                 out->comms.worst_t_s, out->comms.range_m, out->comms.water_limits ? "the water" : "its setting");
+        warn(out, w);
+    }
+    if (out->comms.slot_min_s > COM_SLOT_S) {
+        char w[160];
+        snprintf(w, sizeof w, "comms: a %.1f s TDMA slot is needed, longer than the group's %.1f s", out->comms.slot_min_s,
+                 COM_SLOT_S);
+        warn(out, w);
+    }
     if (out->nav.n_surfacings > PLN_MAX_SURFACINGS) {
         char w[160];
         snprintf(w, sizeof w, "navigation: %d GNSS surfacings needed; the runs fly the first %d", out->nav.n_surfacings,

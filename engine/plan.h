@@ -134,6 +134,41 @@ typedef struct pln_nav {
     double surfacing_s, surfacing_wh; /* their cost, all vehicles (not in duration_s) */
 } pln_nav;
 
+#define PLN_MAX_WINDOWS 32
+#define PLN_MAX_PHASES (MSN_MAX_AREAS + 2)
+
+/* The comms-aware group plan (commsplan.h): the acoustic TDMA schedule, the modem's
+ * reach against the group's spread, the leader's windows to the post, the operator's
+ * picture age by phase, and the message loss expected. */
+typedef struct pln_phase {
+    int area;                   /* −1: transit out (first) or return (last) */
+    int is_return;
+    double vehicle_s;           /* vehicle-seconds in it */
+    double picture_age_s;       /* expected age of the post's picture of a vehicle, mean */
+} pln_phase;
+
+typedef struct pln_comms {
+    double bitrate_bps, sound_speed_mps, processing_s;
+    double modem_range_m;       /* the modem's setting (com_def_acoustic) */
+    double water_range_m;       /* what the water allows: sonar equation, worst area */
+    int water_limits;           /* water_range_m < modem_range_m */
+    double range_m;             /* the smaller: what the plan counts on */
+    int max_bytes;              /* the largest message one slot carries */
+    double slot_min_s;          /* 8·bytes/bitrate + range/c + processing + guard (eq. 2.37's I and ΔT) */
+    double slot_s, cycle_s;     /* as flown: COM_SLOT_S unless the minimum is longer; × (vehicles + buoy) */
+    int n_slots;
+    double worst_range_m, worst_t_s; /* the widest any member gets from another, and when */
+    int worst_pair[2];
+    int beyond_range;           /* worst_range_m > range_m */
+    int n_windows;              /* the leader's buoy within radio range of the post */
+    double window[PLN_MAX_WINDOWS][2];
+    double window_share;        /* of the leader's time */
+    int n_phases;
+    pln_phase phase[PLN_MAX_PHASES];
+    double picture_age_s;       /* mean over all vehicles and the whole plan */
+    double loss_expected;       /* of messages per addressed receiver, both links */
+} pln_comms;
+
 typedef struct pln_plan {
     int n_vehicles;
     pln_vehicle vehicles[PLN_MAX_VEHICLES];
@@ -183,6 +218,7 @@ typedef struct pln_plan {
     int cross_infeasible; /* some leg's cross-current reaches the cruise speed */
     double spacing_m;
     pln_nav nav;
+    pln_comms comms;
     int lost[PLN_MAX_VEHICLES]; /* vehicles taken out by pln_replan_lost */
     int n_points;
     pln_leg legs[PLN_MAX_LEGS];

@@ -37,6 +37,7 @@ static const field FIELDS[] = {
     F(min_separation_t_s, 'd'), F(coverage_believed, 'd'),  F(coverage_margin_m, 'd'),
     F(nav_beyond_margin, 'i'),  F(gaps, 'i'),               F(gap_m2, 'd'),
     FO(gnss_surfacings, 'i'),   FO(gnss_surfacings_planned, 'i'), FO(gnss_surfacing_s, 'd'),
+    FO(picture_age_s, 'd'),     FO(picture_age_planned_s, 'd'), FO(loss_planned, 'd'),
 };
 #undef F
 #undef FO
@@ -161,6 +162,28 @@ shl_code reh_seed_parse(const json_t *j, uint64_t *seed, grp_summary *out, shl_e
         out->events[kind] = (long)json_integer_value(val);
     }
     return SHL_OK;
+}
+
+/* A plan's figure beside what n runs achieved (NaNs left out): the mean, spread and
+ * standard error, the relative difference, z and whether |z| ≤ 1.96. */
+static json_t *planned_vs_achieved(double planned, const double *v, int n, const char *unit)
+{
+    double sum = 0, sq = 0;
+    int k = 0;
+    for (int i = 0; i < n; i++)
+        if (isfinite(v[i])) {
+            sum += v[i];
+            sq += v[i] * v[i];
+            k++;
+        }
+    double mean = k ? sum / k : NAN, sd = k > 1 ? sqrt(fmax(0, (sq - k * mean * mean) / (k - 1))) : NAN;
+    double sem = k > 1 ? sd / sqrt(k) : NAN, z = sem > 0 ? (mean - planned) / sem : NAN;
+    json_t *j = json_pack("{s:o,s:o,s:o,s:o,s:o,s:o,s:s}", "planned", num_or_null(planned), "achieved_mean",
+                          num_or_null(mean), "achieved_sd", num_or_null(sd), "standard_error", num_or_null(sem),
+                          "relative_difference", num_or_null(planned > 0 ? mean / planned - 1 : NAN), "z",
+                          num_or_null(z), "unit", unit);
+    json_object_set_new(j, "within_statistical_error", isfinite(z) ? json_boolean(fabs(z) <= 1.96) : json_null());
+    return j;
 }
 
 static double max_energy(const grp_summary *s)
@@ -354,6 +377,23 @@ json_t *reh_summary_json(const char *mission, const pln_plan *p, int runs, uint6
         json_object_set_new(nav, "within_statistical_error",
                             isfinite(z) ? json_boolean(fabs(z) <= 1.96) : json_null());
         json_object_set_new(r, "nav_error_planned_vs_achieved", nav);
+    }
+    /* issue 22, part 4: the comms plan's message loss and picture age (commsplan.h) */
+    {
+        size_t nr = (size_t)(runs > 0 ? runs : 1);
+        double *lv = calloc(nr, sizeof *lv), *av = calloc(nr, sizeof *av);
+        for (int i = 0; lv && av && i < runs; i++) {
+            lv[i] = out[i].messages_sent ? (double)out[i].messages_lost / out[i].messages_sent : NAN;
+            av[i] = out[i].picture_age_s;
+        }
+        if (lv && av) {
+            json_object_set_new(r, "message_loss_planned_vs_achieved",
+                                planned_vs_achieved(runs > 0 ? out[0].loss_planned : NAN, lv, runs, "share"));
+            json_object_set_new(r, "picture_age_planned_vs_achieved",
+                                planned_vs_achieved(runs > 0 ? out[0].picture_age_planned_s : NAN, av, runs, "s"));
+        }
+        free(lv);
+        free(av);
     }
     json_object_set_new(r, "wall_s", json_real(wall));
     json_object_set_new(r, "real_time_factor", json_real(wall > 0 ? sim / wall : 0));

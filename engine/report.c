@@ -66,6 +66,9 @@ json_t *rep_summary_json(const msn_mission *m, const pln_plan *p, const grp_summ
     json_object_set_new(j, "gnss_surfacings", json_integer(s->gnss_surfacings));
     json_object_set_new(j, "gnss_surfacings_planned", json_integer(s->gnss_surfacings_planned));
     json_object_set_new(j, "gnss_surfacing_s", num_or_null(s->gnss_surfacing_s));
+    json_object_set_new(j, "picture_age_s", num_or_null(s->picture_age_s));
+    json_object_set_new(j, "picture_age_planned_s", num_or_null(s->picture_age_planned_s));
+    json_object_set_new(j, "loss_planned", num_or_null(s->loss_planned));
     json_object_set_new(j, "faults", json_integer(s->faults));
     json_object_set_new(j, "replans", json_integer(s->replans));
     json_object_set_new(j, "lanes_total", json_integer(s->lanes_total));

@@ -186,6 +186,8 @@ static double noise_spectrum_db(int ss, double f_khz)
     return 10 * log10(pow(10, wind / 10) + pow(10, thermal / 10));
 }
 
+double son_noise_spectrum_db(int sea_state, double f_khz) { return noise_spectrum_db(sea_state, f_khz); }
+
 /* Chapman–Harris surface backscattering strength at grazing θ, wind w knots, f Hz,
  * held within [−70, −20] dB: the fit is for 0.4–6.4 kHz and is extrapolated here. */
 static double surface_backscatter_db(double graze, double wind_kn, double f_hz)

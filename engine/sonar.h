@@ -58,6 +58,11 @@ double son_absorption_fg(double f_khz, double t_c, double s_psu, double d_m, dou
  *  independent check on son_absorption_fg (within 10 % of it from 100 Hz to 1 MHz). */
 double son_absorption_am(double f_khz, double t_c, double s_psu, double d_m, double ph);
 
+/** The ambient noise spectrum level, dB re 1 µPa²/Hz, at f kHz and Douglas sea state:
+ *  Knudsen's wind noise (Urick, 3rd ed., Fig. 7.5, −17 dB a decade above 1 kHz) and
+ *  Mellen's thermal noise. */
+double son_noise_spectrum_db(int sea_state, double f_khz);
+
 /** The ray launched from depth z_s at angle theta0 below the horizontal, traced through
  *  hydrology h's sound-speed profile (piecewise linear; constant speed without one;
  *  held constant beyond its ends) down to the bottom at h->depth_m: its horizontal

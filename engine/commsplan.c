@@ -1,0 +1,172 @@
+/* SPDX-License-Identifier: MIT
+ * commsplan.c — the comms-aware group plan (see commsplan.h): the TDMA slot from the
+ * message sizes, the bitrate and the worst propagation delay, the modem's range from
+ * the water, the group's spread against it, the leader's radio windows to the post,
+ * the picture age by phase and the loss expected, all along the legs as timed. */
+#include "commsplan.h"
+
+#include <math.h>
+#include <string.h>
+
+#include "navplan.h"
+#include "sonar.h"
+
+/* Transmission loss over r m in water h_m deep at a dB/km: spherical spreading to the
+ * depth, cylindrical beyond (Urick §5.8), and absorption. */
+static double transmission_loss_db(double r, double h_m, double a_db_km)
+{
+    double h = fmax(h_m, 1);
+    double spread = r <= h ? 20 * log10(fmax(r, 1)) : 20 * log10(h) + 10 * log10(r / h);
+    return spread + a_db_km * r / 1000;
+}
+
+double cpl_water_range_m(const msn_hydrology *h)
+{
+    double t = isfinite(h->temperature_c) ? h->temperature_c : 10;
+    double s = isfinite(h->salinity_psu) ? h->salinity_psu : 35;
+    double a = son_absorption_fg(CPL_MODEM_KHZ, t, s, 0.5 * h->depth_m, 8);
+    double nl = son_noise_spectrum_db(h->sea_state, CPL_MODEM_KHZ) + 10 * log10(CPL_MODEM_BAND_HZ);
+    double allowed = CPL_MODEM_SL_DB - nl - CPL_MODEM_DT_DB;
+    double lo = 1, hi = 100000;
+    if (transmission_loss_db(hi, h->depth_m, a) <= allowed)
+        return hi;
+    if (transmission_loss_db(lo, h->depth_m, a) > allowed)
+        return 0;
+    for (int i = 0; i < 60; i++) {
+        double mid = 0.5 * (lo + hi);
+        if (transmission_loss_db(mid, h->depth_m, a) <= allowed)
+            lo = mid;
+        else
+            hi = mid;
+    }
+    return lo;
+}
+
+static double loss_at(const pln_comms *c, const com_def *d, double r)
+{
+    return r > c->range_m ? 1 : com_loss_probability(d, r);
+}
+
+void cpl_plan(const msn_mission *m, pln_plan *p, const com_def *ac, const com_def *ra)
+{
+    pln_comms *c = &p->comms;
+    memset(c, 0, sizeof *c);
+    int nv = p->n_vehicles;
+    c->bitrate_bps = ac->bitrate_bps;
+    c->processing_s = ac->processing_s;
+    c->modem_range_m = ac->max_range_m;
+    /* the water: the slowest sound and the shortest reach over the areas and the transit */
+    c->sound_speed_mps = m->transit.sound_speed_mps;
+    c->water_range_m = cpl_water_range_m(&m->transit);
+    for (int a = 0; a < m->n_areas; a++) {
+        c->sound_speed_mps = fmin(c->sound_speed_mps, m->areas[a].hydrology.sound_speed_mps);
+        c->water_range_m = fmin(c->water_range_m, cpl_water_range_m(&m->areas[a].hydrology));
+    }
+    if (!(c->sound_speed_mps > 0))
+        c->sound_speed_mps = ac->sound_speed_mps;
+    c->water_limits = c->water_range_m < c->modem_range_m;
+    c->range_m = fmin(c->water_range_m, c->modem_range_m);
+    /* the slot: the largest message a node sends in it (a command fragment fills a
+     * modem packet) arriving at the modem's farthest reach before the next slot */
+    c->max_bytes = COM_MAX_PAYLOAD;
+    c->slot_min_s = 8.0 * c->max_bytes / c->bitrate_bps + c->range_m / c->sound_speed_mps + c->processing_s + CPL_GUARD_S;
+    c->slot_s = fmax(COM_SLOT_S, c->slot_min_s);
+    c->n_slots = nv + 1;
+    c->cycle_s = c->slot_s * c->n_slots;
+    /* along the legs */
+    double last_area[PLN_MAX_VEHICLES], age[PLN_MAX_VEHICLES];
+    double horizon = 0;
+    for (int k = 0; k < nv; k++) {
+        const pln_vehicle *v = &p->vehicles[k];
+        last_area[k] = -INFINITY;
+        for (int i = 0; i < v->n_legs; i++) {
+            const pln_leg *l = &p->legs[v->first_leg + i];
+            if (l->area >= 0) {
+                last_area[k] = fmax(last_area[k], l->t_end_s);
+            }
+        }
+        age[k] = NAN;
+        horizon = fmax(horizon, v->duration_s);
+    }
+    c->n_phases = m->n_areas + 2;
+    for (int i = 0; i < c->n_phases; i++) {
+        c->phase[i].area = i == 0 || i == c->n_phases - 1 ? -1 : i - 1;
+        c->phase[i].is_return = i == c->n_phases - 1;
+    }
+    double sent = 0, lost = 0, age_sum = 0, age_t = 0, lead_in = 0, lead_t = 0;
+    int in_window = 0;
+    double radio_delay = 8.0 * CPL_RELAY_BYTES / ra->bitrate_bps + ra->processing_s;
+    for (double t = 0; t < horizon; t += CPL_STEP_S) {
+        double pos[PLN_MAX_VEHICLES][3];
+        int area[PLN_MAX_VEHICLES], kind;
+        for (int k = 0; k < nv; k++)
+            npl_position_at(p, k, t, &pos[k][0], &pos[k][1], &pos[k][2], &area[k], &kind);
+        /* the group's spread */
+        for (int a = 0; a < nv; a++)
+            for (int b = a + 1; b < nv; b++) {
+                if (t > p->vehicles[a].duration_s || t > p->vehicles[b].duration_s)
+                    continue;
+                double r = sqrt(pow(pos[a][0] - pos[b][0], 2) + pow(pos[a][1] - pos[b][1], 2) + pow(pos[a][2] - pos[b][2], 2));
+                if (r > c->worst_range_m) {
+                    c->worst_range_m = r;
+                    c->worst_t_s = t;
+                    c->worst_pair[0] = a;
+                    c->worst_pair[1] = b;
+                }
+            }
+        /* the leader's buoy and the post */
+        double d_post = hypot(pos[0][0] - m->launch_x, pos[0][1] - m->launch_y);
+        int radio = t <= p->vehicles[0].duration_s && d_post <= ra->max_range_m;
+        double p_ra = radio ? com_loss_probability(ra, d_post) : 1;
+        if (t <= p->vehicles[0].duration_s) {
+            lead_t += CPL_STEP_S;
+            lead_in += radio * CPL_STEP_S;
+            if (radio && !in_window && c->n_windows < PLN_MAX_WINDOWS)
+                c->window[c->n_windows++][0] = t;
+            if (radio && c->n_windows > 0)
+                c->window[c->n_windows - 1][1] = fmin(t + CPL_STEP_S, p->vehicles[0].duration_s);
+            in_window = radio;
+        }
+        for (int k = 0; k < nv; k++) {
+            if (t > p->vehicles[k].duration_s)
+                continue;
+            /* statuses this step to the other vehicles and the buoy (over the leader) */
+            double n_st = CPL_STEP_S / c->cycle_s;
+            for (int j = 0; j < nv; j++) {
+                if (j == k || t > p->vehicles[j].duration_s)
+                    continue;
+                double r = sqrt(pow(pos[k][0] - pos[j][0], 2) + pow(pos[k][1] - pos[j][1], 2) + pow(pos[k][2] - pos[j][2], 2));
+                sent += n_st;
+                lost += n_st * loss_at(c, ac, r);
+            }
+            double slant = sqrt(pow(pos[k][0] - pos[0][0], 2) + pow(pos[k][1] - pos[0][1], 2) + pos[k][2] * pos[k][2]);
+            double p_ac = loss_at(c, ac, slant);
+            sent += n_st;
+            lost += n_st * p_ac;
+            /* the relays of those that reached the buoy */
+            sent += n_st * (1 - p_ac);
+            lost += n_st * (1 - p_ac) * p_ra;
+            /* the post's picture of vehicle k */
+            double q = (1 - p_ac) * (1 - p_ra);
+            double delay = 8.0 * CPL_STATUS_BYTES / c->bitrate_bps + slant / c->sound_speed_mps + c->processing_s + radio_delay;
+            if (q > 0.01)
+                age[k] = delay + 0.5 * c->cycle_s + c->cycle_s * (1 - q) / q;
+            else if (isfinite(age[k]))
+                age[k] += CPL_STEP_S;
+            if (!isfinite(age[k]))
+                continue;
+            int ph = area[k] >= 0 ? area[k] + 1 : t >= last_area[k] && isfinite(last_area[k]) ? c->n_phases - 1 : 0;
+            c->phase[ph].vehicle_s += CPL_STEP_S;
+            c->phase[ph].picture_age_s += age[k] * CPL_STEP_S;
+            age_sum += age[k] * CPL_STEP_S;
+            age_t += CPL_STEP_S;
+        }
+    }
+    for (int i = 0; i < c->n_phases; i++)
+        if (c->phase[i].vehicle_s > 0)
+            c->phase[i].picture_age_s /= c->phase[i].vehicle_s;
+    c->picture_age_s = age_t > 0 ? age_sum / age_t : NAN;
+    c->window_share = lead_t > 0 ? lead_in / lead_t : 0;
+    c->loss_expected = sent > 0 ? lost / sent : 0;
+    c->beyond_range = c->worst_range_m > c->range_m;
+}
