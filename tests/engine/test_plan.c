@@ -11,6 +11,7 @@
 
 #include "../../engine/detect.h"
 #include "../../engine/plan.h"
+#include "../../engine/commsplan.h"
 #include "../test_util.h"
 
 typedef struct planned {
@@ -385,12 +386,67 @@ START_TEST(cli_invalid_mission_lists_every_problem)
 }
 END_TEST
 
+/* Issue 22, part 3: the comms-aware group plan. The TDMA slot is the largest message's
+ * time on a 1 kbit/s modem, the modem's reach over the slowest water, the processing
+ * and the guard (seed 000 eqs. 2.37–2.38); each vehicle and the buoy have a slot; the
+ * coastal formation stays within the modem's range, the holes-20km2 partition does not
+ * and is warned of; the picture age is given by phase; the water's reach falls with
+ * the sea state (the noise rises). */
+START_TEST(comms_plan)
+{
+    planned r = plan_example("coastal");
+    const pln_comms *c = &r.p->comms;
+    double slot = 8.0 * 64 / 1000 + 3000 / c->sound_speed_mps + 0.3 + CPL_GUARD_S;
+    ck_assert_msg(fabs(c->slot_min_s - slot) < 1e-9, "slot %.3f s against %.3f s", c->slot_min_s, slot);
+    ck_assert(c->slot_s >= c->slot_min_s && c->slot_s == COM_SLOT_S);
+    ck_assert_int_eq(c->n_slots, r.p->n_vehicles + 1);
+    ck_assert(fabs(c->cycle_s - c->slot_s * c->n_slots) < 1e-9);
+    ck_assert(c->worst_range_m > 0 && !c->beyond_range);
+    ck_assert(c->n_windows >= 1 && c->window_share > 0.99);
+    int transit = 0, survey = 0, ret = 0;
+    for (int i = 0; i < c->n_phases; i++) {
+        if (!(c->phase[i].vehicle_s > 0))
+            continue;
+        transit += c->phase[i].area < 0 && !c->phase[i].is_return;
+        survey += c->phase[i].area >= 0;
+        ret += c->phase[i].is_return;
+        /* within reach, the picture is at least the half cycle and the delay old */
+        ck_assert(c->phase[i].picture_age_s >= 0.5 * c->cycle_s);
+    }
+    ck_assert(transit == 1 && survey == 1 && ret == 1);
+    ck_assert(c->loss_expected > 0 && c->loss_expected < 0.2);
+    fprintf(stderr, "comms coastal: slot %.2f s (min %.2f), cycle %.0f s, widest %.0f m of %.0f m, picture %.1f s, "
+            "loss %.3f\n", c->slot_s, c->slot_min_s, c->cycle_s, c->worst_range_m, c->range_m, c->picture_age_s,
+            c->loss_expected);
+    done(&r);
+    r = plan_example("holes-20km2");
+    ck_assert(r.p->comms.beyond_range);
+    int warned = 0;
+    for (int i = 0; i < r.p->n_warnings; i++)
+        warned += strstr(r.p->warnings[i], "comms: vehicles") != NULL;
+    ck_assert_int_eq(warned, 1);
+    done(&r);
+    msn_hydrology h;
+    memset(&h, 0, sizeof h);
+    h.depth_m = 30;
+    h.sound_speed_mps = 1500;
+    h.temperature_c = h.salinity_psu = NAN;
+    h.sea_state = 1;
+    double calm = cpl_water_range_m(&h);
+    h.sea_state = 6;
+    double rough = cpl_water_range_m(&h);
+    fprintf(stderr, "comms: the modem's reach over 30 m of water %.0f m at sea state 1, %.0f m at 6\n", calm, rough);
+    ck_assert(rough < 0.8 * calm && rough > 100);
+}
+END_TEST
+
 Suite *suite_plan(void)
 {
     Suite *s = suite_create("plan");
     TCase *tc = tcase_create("global planner");
     tcase_set_timeout(tc, 120);
     tcase_add_test(tc, convex_example);
+    tcase_add_test(tc, comms_plan);
     tcase_add_test(tc, three_areas_route_around_the_exclusion);
     tcase_add_test(tc, holes_example_reports_infeasible_with_fixes);
     tcase_add_test(tc, large_fleet_flies_as_sub_groups);
