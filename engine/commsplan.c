@@ -115,8 +115,9 @@ void cpl_plan(const msn_mission *m, pln_plan *p, const com_def *ac, const com_de
                 }
             }
         /* the leader's buoy and the post */
+        /* (the buoy stays where the leader ended, and relays on) */
         double d_post = hypot(pos[0][0] - m->launch_x, pos[0][1] - m->launch_y);
-        int radio = t <= p->vehicles[0].duration_s && d_post <= ra->max_range_m;
+        int radio = d_post <= ra->max_range_m;
         double p_ra = radio ? com_loss_probability(ra, d_post) : 1;
         if (t <= p->vehicles[0].duration_s) {
             lead_t += CPL_STEP_S;

@@ -98,10 +98,13 @@ void npl_predict(const msn_mission *m, pln_plan *p, const nav_def *nd, const com
     double U = m->fleet.cruise_speed_mps;
     double sv_lock = hypot(nd->dvl_bias_sigma_mps, U * nd->heading_bias_sigma_rad);
     double sv_free = hypot(sv_lock, nd->model_aided ? 0.05 : 0.3); /* as nav.c grows P */
+    /* along the track only the DVL's bias (and the current) drift: the heading bias
+     * moves the estimate across the track */
+    double sa_lock = nd->dvl_bias_sigma_mps, sa_free = hypot(sa_lock, nd->model_aided ? 0.05 : 0.3);
     double sum_var = 0, sum_t = 0, in_range_t = 0;
     for (int k = 0; k < p->n_vehicles; k++) {
         const pln_vehicle *v = &p->vehicles[k];
-        double sigma = nd->gnss_sigma_m; /* the launch fix */
+        double sigma = nd->gnss_sigma_m, sigma_a = sigma; /* the launch fix; across and along the track */
         double credit = 0, worst = 2 * sigma;
         for (double t = 0; t < v->duration_s; t += NPL_STEP_S) {
             double x, y, z, lx, ly, lz;
@@ -110,15 +113,17 @@ void npl_predict(const msn_mission *m, pln_plan *p, const nav_def *nd, const com
             npl_position_at(p, 0, t, &lx, &ly, &lz, &la, &lkind);
             double water = area >= 0 ? m->areas[area].hydrology.depth_m : m->transit.depth_m;
             int lock = water - z <= nd->dvl_range_m;
-            double grow = (lock ? sv_lock : sv_free) * NPL_STEP_S;
+            double grow = (lock ? sv_lock : sv_free) * NPL_STEP_S, grow_a = (lock ? sa_lock : sa_free) * NPL_STEP_S;
             /* the buoy over the leader (for the leader itself: straight above it) */
             double slant = sqrt((x - lx) * (x - lx) + (y - ly) * (y - ly) + z * z);
             int reach = fix_interval_s > 0 && slant < ac->max_range_m;
             /* in reach but starved of fixes (a long slant, lossy), or out of reach: a step
              * that would pass the budget is spent surfacing for a GNSS fix instead */
             int surface = 2 * (sigma + grow) > n->budget_m && z > 1;
-            if (!surface)
+            if (!surface) {
                 sigma += grow;
+                sigma_a += grow_a;
+            }
             if (reach && !surface) {
                 in_range_t += NPL_STEP_S;
                 double ok = 1 - com_loss_probability(ac, slant);
@@ -126,6 +131,7 @@ void npl_predict(const msn_mission *m, pln_plan *p, const nav_def *nd, const com
                 if (credit >= 1) {
                     credit -= 1;
                     sigma = fused(sigma, nd->acoustic_sigma_m + 0.005 * slant);
+                    sigma_a = fused(sigma_a, nd->acoustic_sigma_m + 0.005 * slant);
                 }
             } else if (surface) {
                 double cost = npl_surfacing_s(z, U, kind == PLN_LANE);
@@ -135,14 +141,17 @@ void npl_predict(const msn_mission *m, pln_plan *p, const nav_def *nd, const com
                 n->surfacing_s += cost;
                 n->surfacing_wh += p->cruise_power_w * cost / 3600;
                 sigma = fused(sigma, nd->gnss_sigma_m / sqrt(fmax(1, NPL_SURFACE_S * NPL_GNSS_RATE_HZ)));
+                sigma_a = fused(sigma_a, nd->gnss_sigma_m / sqrt(fmax(1, NPL_SURFACE_S * NPL_GNSS_RATE_HZ)));
             }
             worst = fmax(worst, 2 * sigma);
-            sum_var += sigma * sigma * NPL_STEP_S;
+            sum_var += (sigma * sigma + sigma_a * sigma_a) * NPL_STEP_S;
             sum_t += NPL_STEP_S;
         }
         n->vehicle_max_m[k] = worst;
         n->predicted_max_m = fmax(n->predicted_max_m, worst);
     }
+    /* the runs measure the horizontal error's magnitude: its mean square is the sum of
+     * the two axes' variances (the budget, a cross-track distance, is one axis) */
     n->predicted_rms_m = sum_t > 0 ? sqrt(sum_var / sum_t) : 0;
     n->usbl_share = sum_t > 0 ? in_range_t / sum_t : 0;
     n->within_budget = n->predicted_max_m <= n->budget_m;

@@ -11,7 +11,11 @@
  * The budget is requirements.max_position_error_m, by default the error at which the
  * swaths of neighbouring lanes stop overlapping ((W − S)/2 for sweep width W and lane
  * spacing S, in the tightest area; at least NPL_BUDGET_SHARE of S); the prediction is
- * compared with it at 2σ (95 %). The group run flies the schedule (group_route.c):
+ * compared with it at 2σ of the cross-track error (95 %: what opens gaps between
+ * lanes), which the heading bias drives as well as the DVL's; the rms compared with the
+ * runs' is the horizontal error's, √(σ_across² + σ_along²), the along-track σ growing
+ * by the DVL's bias alone (issue 22: the cross-track σ alone read 30 % under the runs'
+ * rms on coastal). The group run flies the schedule (group_route.c):
  * at the surfacing's plan time the route has a GDN_SURFACE point where the vehicle
  * climbs circling, holds NPL_SURFACE_S at the surface taking a GNSS fix a second, and
  * on a lane backs up npl_backup_m along it while diving, so that it passes the point

@@ -124,8 +124,8 @@ typedef struct pln_surfacing {
 /* The plan's navigation-error budget and its prediction (navplan.h); errors at 2σ. */
 typedef struct pln_nav {
     double budget_m;            /* requirements.max_position_error_m, or the default share of the spacing */
-    double predicted_rms_m;     /* 1σ, time-averaged over every vehicle */
-    double predicted_max_m;     /* 2σ: the largest along any vehicle's legs, surfacings included */
+    double predicted_rms_m;     /* rms of the horizontal error, time-averaged over every vehicle (√2 × the per-axis σ) */
+    double predicted_max_m;     /* 2σ of one axis (the cross-track error the budget bounds): the largest along any vehicle's legs */
     double vehicle_max_m[PLN_MAX_VEHICLES];
     double usbl_share;          /* of vehicle-time within the buoy's modem range */
     int within_budget;

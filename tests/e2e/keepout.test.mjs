@@ -45,6 +45,9 @@ test('keep-outs: the plan meets or misses the requirements apart from feasibilit
   // what the water lets the side-scan see there, and the navigation budget (issue 22)
   assert.match(await page.locator('#plan-areas tr:nth-child(2) td.sonar-range').innerText(), /^\d+\.\d m · (the range setting|noise|surface reverberation|refraction)/);
   assert.match(await page.locator('#plan-navigation td').innerText(), /m at worst \(2σ\), .* budget \d+\.\d m · USBL reach \d+ %/);
+  // the comms plan: the TDMA slot, the post's windows, the picture age per phase
+  assert.match(await page.locator('#plan-comms td').innerText(), /^TDMA slot 4\.0 s \(\d\.\d\d s needed\), cycle \d+ s · .* post reached \d+ % of the leader's time/);
+  assert.deepEqual(await page.locator('#plan-picture tr td:first-child').allInnerTexts(), ['transit', 'survey shelf-box', 'return']);
   await page.screenshot({ path: join(OUT, 'ko-01-plan.png') });
 
   // the run: flat out, the navigation fault at 20,500 s pushes vehicle 1 into the wreck

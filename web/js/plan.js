@@ -158,9 +158,17 @@ export async function enterPlan(ctx, params) {
       s.navigation ? h('tr', { id: 'plan-navigation' }, h('th', { title: 'The navigation error predicted along the legs (2σ) against the budget: the buoy\'s USBL fixes while in modem range, GNSS surfacings where it cannot reach' }, 'Navigation'),
         h('td', { class: s.navigation.within_budget ? '' : 'bad' }, `${fmt(s.navigation.predicted_max_m, 1)} m at worst (2σ), ${fmt(s.navigation.predicted_rms_m, 1)} m rms · budget ${fmt(s.navigation.budget_m, 1)} m · USBL reach ${fmt(100 * s.navigation.usbl_share, 0)} % of the time`
           + (s.navigation.surfacings ? ` · ${s.navigation.surfacings} GNSS surfacings (${fmtDuration(s.navigation.surfacing_s)}, ${fmt(s.navigation.surfacing_wh, 0)} Wh)` : ''))) : null,
+      s.comms ? h('tr', { id: 'plan-comms' }, h('th', { title: 'The acoustic TDMA slot from the largest message, the bitrate and the delay to the modem\'s reach; the group\'s widest spread against that reach (the modem\'s setting or what the water allows); the windows in which the buoy over the leader reaches the post by radio' }, 'Comms'),
+        h('td', { class: s.comms.beyond_range ? 'bad' : '' }, `TDMA slot ${fmt(s.comms.slot_s, 1)} s (${fmt(s.comms.slot_min_s, 2)} s needed), cycle ${fmt(s.comms.cycle_s, 0)} s · widest ${fmt(s.comms.worst_range_m, 0)} m of ${fmt(s.comms.range_m, 0)} m modem reach · post reached ${fmt(100 * s.comms.post_window_share, 0)} % of the leader's time`
+          + ((s.comms.post_windows || []).length ? ` (${s.comms.post_windows.slice(0, 4).map((w) => `${fmtDuration(w.from_s)}–${fmtDuration(w.to_s)}`).join(', ')}${s.comms.post_windows.length > 4 ? ', …' : ''})` : '')
+          + ` · ${fmt(100 * s.comms.loss_expected, 1)} % of messages lost`)) : null,
       s.documentation_m ? h('tr', {}, h('th', {}, 'Documentation'), h('td', {}, `${km(s.documentation_m)} km, ${fmtDuration(s.documentation_s)}`)) : null,
       h('tr', {}, h('th', {}, 'P(all found)'), h('td', {}, fmt(s.p_all_found, 3))),
       h('tr', {}, h('th', {}, 'Expected detections'), h('td', {}, fmt(s.expected_detections, 2)))),
+    s.comms?.picture_age_by_phase?.length ? h('h4', {}, 'Operator\'s picture') : null,
+    s.comms?.picture_age_by_phase?.length ? h('table', { class: 'list', id: 'plan-picture' }, h('tr', {}, h('th', {}, 'Phase'), h('th', {}, 'Vehicle-hours'), h('th', { title: 'How old the post\'s last status of a vehicle is, on average: half a TDMA cycle, the delay and the losses within reach; the clock out of it' }, 'Picture age')),
+      s.comms.picture_age_by_phase.map((f) => h('tr', {}, h('td', {}, f.phase === 'survey' ? `survey ${f.name}` : f.name), h('td', { class: 'num' }, fmt(f.vehicle_h, 1)),
+        h('td', { class: `num${f.picture_age_s > 10 * s.comms.cycle_s ? ' warn' : ''}` }, f.picture_age_s < 120 ? `${fmt(f.picture_age_s, 1)} s` : fmtDuration(f.picture_age_s))))) : null,
     h('h4', {}, `Energy per vehicle (budget ${fmt(budget, 0)} Wh after the reserve)`),
     h('table', { class: 'energy' }, energyRows),
     h('h4', {}, 'Areas'),
