@@ -5,13 +5,22 @@
  * navigation filter's does (nav.c: σ += sv dt, sv = hypot(DVL bias, speed × heading
  * bias), and the current's uncertainty when the bottom is beyond the DVL's lock); a
  * USBL fix from the buoy — over the leader's planned position — comes as often as the
- * fix interval allows and both the status ping and the fix get through at that slant
- * range (comms.h: loss rising with the square of range), and takes σ to the filter's
+ * fix interval allows, on the first status the buoy hears once it is up, as long as the
+ * fix gets through at that slant range (comms.h: loss rising with the square of range),
+ * and takes σ to the filter's
  * σ σ_f / √(σ² + σ_f²) with σ_f = acoustic σ + 0.5 % of the slant range (as the buoy
  * reports it, group_link.c). Out of the buoy's reach, when 2σ would pass the budget, a
  * GNSS surfacing is scheduled there, costed as the run flies it (npl_surfacing_s, at
  * cruise power); its NPL_SURFACE_S · NPL_GNSS_RATE_HZ independent fixes of σ_g each
- * (nav_fix at the surface, one a second) fuse as one of σ_g / √N. */
+ * (nav_fix at the surface, one a second) fuse as one of σ_g / √N.
+ *
+ * The filter's σ decides the fixes and the budget (it is what the vehicle acts on).
+ * The rms the runs are compared with is the error's own: per axis (across and along
+ * the track) its mean square E[e²] and E[e·b] for a drift rate b that holds between
+ * fixes — across, the DVL's bias and speed × the heading bias; along, the DVL's bias
+ * alone — each fix taking e to (1 − K) e + K n with the filter's gain K. The filter
+ * alone, which treats the drift as fresh each step, read 31 % under coastal's
+ * 50-seed rms and 12 % under convex's (issue 22). */
 #include "navplan.h"
 
 #include "guidance.h"
@@ -76,6 +85,17 @@ void npl_position_at(const pln_plan *p, int k, double t, double *x, double *y, d
 
 static double fused(double s, double sf) { return s * sf / sqrt(s * s + sf * sf); }
 
+/* A fix of noise sf with the filter's gain K = σ² / (σ² + sf²) (nav_fix) on the error's
+ * moments: e ← (1 − K) e + K n. */
+static void fix_moments(double ee[2], double eb[2], double sigma, double sf)
+{
+    double K = sigma * sigma / (sigma * sigma + sf * sf);
+    for (int a = 0; a < 2; a++) {
+        ee[a] = (1 - K) * (1 - K) * ee[a] + K * K * sf * sf;
+        eb[a] *= 1 - K;
+    }
+}
+
 void npl_predict(const msn_mission *m, pln_plan *p, const nav_def *nd, const com_def *ac, double fix_interval_s)
 {
     pln_nav *n = &p->nav;
@@ -101,10 +121,16 @@ void npl_predict(const msn_mission *m, pln_plan *p, const nav_def *nd, const com
     /* along the track only the DVL's bias (and the current) drift: the heading bias
      * moves the estimate across the track */
     double sa_lock = nd->dvl_bias_sigma_mps, sa_free = hypot(sa_lock, nd->model_aided ? 0.05 : 0.3);
+    double gnss_f = nd->gnss_sigma_m / sqrt(fmax(1, NPL_SURFACE_S * NPL_GNSS_RATE_HZ));
     double sum_var = 0, sum_t = 0, in_range_t = 0;
     for (int k = 0; k < p->n_vehicles; k++) {
         const pln_vehicle *v = &p->vehicles[k];
-        double sigma = nd->gnss_sigma_m, sigma_a = sigma; /* the launch fix; across and along the track */
+        double sigma = nd->gnss_sigma_m; /* the filter's σ from the launch fix (nav.c's P) */
+        /* the error's own second moments per axis (across, along): E[e²], E[e·b] with the
+         * drift rate b constant between fixes, so that a fix's gain — the filter's,
+         * K = P / (P + σ_f²) — acts on the error as it is (coherent drift), not as the
+         * filter believes it is */
+        double ee[2] = {sigma * sigma, sigma * sigma}, eb[2] = {0, 0};
         double credit = 0, worst = 2 * sigma;
         for (double t = 0; t < v->duration_s; t += NPL_STEP_S) {
             double x, y, z, lx, ly, lz;
@@ -113,7 +139,8 @@ void npl_predict(const msn_mission *m, pln_plan *p, const nav_def *nd, const com
             npl_position_at(p, 0, t, &lx, &ly, &lz, &la, &lkind);
             double water = area >= 0 ? m->areas[area].hydrology.depth_m : m->transit.depth_m;
             int lock = water - z <= nd->dvl_range_m;
-            double grow = (lock ? sv_lock : sv_free) * NPL_STEP_S, grow_a = (lock ? sa_lock : sa_free) * NPL_STEP_S;
+            double grow = (lock ? sv_lock : sv_free) * NPL_STEP_S;
+            double bb[2] = {lock ? sv_lock * sv_lock : sv_free * sv_free, lock ? sa_lock * sa_lock : sa_free * sa_free};
             /* the buoy over the leader (for the leader itself: straight above it) */
             double slant = sqrt((x - lx) * (x - lx) + (y - ly) * (y - ly) + z * z);
             int reach = fix_interval_s > 0 && slant < ac->max_range_m;
@@ -122,16 +149,24 @@ void npl_predict(const msn_mission *m, pln_plan *p, const nav_def *nd, const com
             int surface = 2 * (sigma + grow) > n->budget_m && z > 1;
             if (!surface) {
                 sigma += grow;
-                sigma_a += grow_a;
+                for (int a = 0; a < 2; a++) {
+                    ee[a] += 2 * eb[a] * NPL_STEP_S + bb[a] * NPL_STEP_S * NPL_STEP_S;
+                    eb[a] += bb[a] * NPL_STEP_S;
+                }
             }
             if (reach && !surface) {
                 in_range_t += NPL_STEP_S;
                 double ok = 1 - com_loss_probability(ac, slant);
-                credit += NPL_STEP_S * ok * ok / fix_interval_s;
+                /* as the buoy sends them (group_link.c): on the first status it hears
+                 * once the interval is up — a cycle later for each one lost — and the
+                 * fix itself then gets through or not */
+                double cycle = COM_SLOT_S * (p->n_vehicles + 1);
+                credit += NPL_STEP_S * ok / (fix_interval_s + cycle * (1 - ok) / fmax(ok, 1e-3));
                 if (credit >= 1) {
                     credit -= 1;
-                    sigma = fused(sigma, nd->acoustic_sigma_m + 0.005 * slant);
-                    sigma_a = fused(sigma_a, nd->acoustic_sigma_m + 0.005 * slant);
+                    double sf = nd->acoustic_sigma_m + 0.005 * slant;
+                    fix_moments(ee, eb, sigma, sf);
+                    sigma = fused(sigma, sf);
                 }
             } else if (surface) {
                 double cost = npl_surfacing_s(z, U, kind == PLN_LANE);
@@ -140,11 +175,11 @@ void npl_predict(const msn_mission *m, pln_plan *p, const nav_def *nd, const com
                 n->n_surfacings++;
                 n->surfacing_s += cost;
                 n->surfacing_wh += p->cruise_power_w * cost / 3600;
-                sigma = fused(sigma, nd->gnss_sigma_m / sqrt(fmax(1, NPL_SURFACE_S * NPL_GNSS_RATE_HZ)));
-                sigma_a = fused(sigma_a, nd->gnss_sigma_m / sqrt(fmax(1, NPL_SURFACE_S * NPL_GNSS_RATE_HZ)));
+                fix_moments(ee, eb, sigma, gnss_f);
+                sigma = fused(sigma, gnss_f);
             }
             worst = fmax(worst, 2 * sigma);
-            sum_var += (sigma * sigma + sigma_a * sigma_a) * NPL_STEP_S;
+            sum_var += (ee[0] + ee[1]) * NPL_STEP_S;
             sum_t += NPL_STEP_S;
         }
         n->vehicle_max_m[k] = worst;
