@@ -720,6 +720,7 @@ START_TEST(gnss_surfacings_flown_as_scheduled)
     /* surfacing mid-lane, the route backs up and comes through again at depth: no
      * stretch of lane unseen */
     ck_assert_msg(s->coverage_fraction > 0.99, "coverage %.4f", s->coverage_fraction);
+    ck_assert_int_eq(s->lanes_done, s->lanes_total);
     /* the schedule's cost is what the run took beyond the plan (the cost is not in the
      * plan's duration) */
     ck_assert_msg(fabs(s->duration_s - f.p->duration_s - n->surfacing_s) < 0.15 * (f.p->duration_s + n->surfacing_s),
