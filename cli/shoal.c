@@ -1390,6 +1390,10 @@ static void usage_montecarlo(FILE *f)
                "  the worst run), the closest approach (seed, vehicles, what each was doing) and\n"
                "  problem_runs: every seed that did not finish what the plan promised, collided or\n"
                "  touched the floor, with its one-line reason (replay it with shoal run --seed S).\n"
+               "  The plan's figures beside the runs' (planned, achieved mean and spread, standard\n"
+               "  error, z, within_statistical_error at |z| <= 1.96): nav_error_planned_vs_achieved,\n"
+               "  message_loss_planned_vs_achieved and picture_age_planned_vs_achieved (the post's\n"
+               "  picture of each vehicle, commsplan.h).\n"
                "  --json-runs FILE writes every seed's result (the records shoald stores for a\n"
                "  rehearsal; POST /api/plans/{id}/rehearsals/import takes the file back).\n");
 }
