@@ -83,6 +83,19 @@ void npl_position_at(const pln_plan *p, int k, double t, double *x, double *y, d
     *x = *y = *z = 0;
 }
 
+/* The water under (x, y): the leg's area's, else that of an area the point is over (a
+ * transit may cross one: three-areas' runs lost bottom lock at 10 m over south-ground's
+ * 47 m, which the transit's 35 m hid from the prediction), else the transit's. */
+static double water_at(const msn_mission *m, double x, double y, int area)
+{
+    if (area >= 0)
+        return m->areas[area].hydrology.depth_m;
+    for (int a = 0; a < m->n_areas; a++)
+        if (ply_contains(&m->areas[a].poly, x, y))
+            return m->areas[a].hydrology.depth_m;
+    return m->transit.depth_m;
+}
+
 static double fused(double s, double sf) { return s * sf / sqrt(s * s + sf * sf); }
 
 /* A fix of noise sf with the filter's gain K = σ² / (σ² + sf²) (nav_fix) on the error's
@@ -137,7 +150,7 @@ void npl_predict(const msn_mission *m, pln_plan *p, const nav_def *nd, const com
             int area, la, kind, lkind;
             npl_position_at(p, k, t, &x, &y, &z, &area, &kind);
             npl_position_at(p, 0, t, &lx, &ly, &lz, &la, &lkind);
-            double water = area >= 0 ? m->areas[area].hydrology.depth_m : m->transit.depth_m;
+            double water = water_at(m, x, y, area);
             int lock = water - z <= nd->dvl_range_m;
             double grow = (lock ? sv_lock : sv_free) * NPL_STEP_S;
             double bb[2] = {lock ? sv_lock * sv_lock : sv_free * sv_free, lock ? sa_lock * sa_lock : sa_free * sa_free};
