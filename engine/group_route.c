@@ -46,7 +46,11 @@ static int open_route(rwp *wp, int cap_wp, int *n_wp, rleg *lg, int n_lg, int i,
 static shl_code insert_surfacings(const pln_plan *p, int k, rwp *wp, int cap_wp, int *n_wp, rleg *lg, int n_lg,
                                   shl_err *e)
 {
-    int nf = p->nav.n_surfacings < PLN_MAX_SURFACINGS ? p->nav.n_surfacings : PLN_MAX_SURFACINGS;
+    /* an infeasible plan's vehicles cannot afford its schedule's energy: holes-20km2,
+     * 72 Wh over its budget, sent a vehicle home short of battery from where the
+     * straight way home crosses a keep-out hole, and it spent its charge at the hole's
+     * edge (group_route.c's way home does not route around keep-outs) */
+    int nf = !p->feasible ? 0 : p->nav.n_surfacings < PLN_MAX_SURFACINGS ? p->nav.n_surfacings : PLN_MAX_SURFACINGS;
     for (int f = 0; f < nf; f++) {
         const pln_surfacing *s = &p->nav.surfacing[f];
         if (s->vehicle != k)

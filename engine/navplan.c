@@ -150,16 +150,24 @@ void npl_predict(const msn_mission *m, pln_plan *p, const nav_def *nd, const com
             int area, la, kind, lkind;
             npl_position_at(p, k, t, &x, &y, &z, &area, &kind);
             npl_position_at(p, 0, t, &lx, &ly, &lz, &la, &lkind);
-            double water = water_at(m, x, y, area);
+            /* the water actually under the point (water_at) decides the lock; but no
+             * surfacing is scheduled where only that loses it (a transit over deeper
+             * water than its own): one there buys little while the lock stays lost after
+             * the dive, and three-areas' runs flew worse with them (5.6 m rms against
+             * 3.9 m; not yet traced) — the prediction counts the drift, and the budget
+             * says when it is passed */
+            double water = area >= 0 ? m->areas[area].hydrology.depth_m : m->transit.depth_m;
             int lock = water - z <= nd->dvl_range_m;
-            double grow = (lock ? sv_lock : sv_free) * NPL_STEP_S;
-            double bb[2] = {lock ? sv_lock * sv_lock : sv_free * sv_free, lock ? sa_lock * sa_lock : sa_free * sa_free};
+            int lock_true = water_at(m, x, y, area) - z <= nd->dvl_range_m;
+            double grow = (lock_true ? sv_lock : sv_free) * NPL_STEP_S;
+            double bb[2] = {lock_true ? sv_lock * sv_lock : sv_free * sv_free,
+                            lock_true ? sa_lock * sa_lock : sa_free * sa_free};
             /* the buoy over the leader (for the leader itself: straight above it) */
             double slant = sqrt((x - lx) * (x - lx) + (y - ly) * (y - ly) + z * z);
             int reach = fix_interval_s > 0 && slant < ac->max_range_m;
             /* in reach but starved of fixes (a long slant, lossy), or out of reach: a step
              * that would pass the budget is spent surfacing for a GNSS fix instead */
-            int surface = 2 * (sigma + grow) > n->budget_m && z > 1;
+            int surface = 2 * (sigma + grow) > n->budget_m && z > 1 && !(lock && !lock_true);
             if (!surface) {
                 sigma += grow;
                 for (int a = 0; a < 2; a++) {
