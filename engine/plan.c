@@ -1125,6 +1125,12 @@ shl_code pln_plan_mission(const msn_mission *m, const veh_model *vm, pln_plan *o
                  COM_SLOT_S);
         warn(out, w);
     }
+    if (!out->nav.within_budget) {
+        char w[160];
+        snprintf(w, sizeof w, "navigation: the predicted error reaches %.1f m (2σ) against the %.1f m budget where no fix "
+                              "is planned (bottom lock lost on a transit)", out->nav.predicted_max_m, out->nav.budget_m);
+        warn(out, w);
+    }
     if (out->nav.n_surfacings > PLN_MAX_SURFACINGS) {
         char w[160];
         snprintf(w, sizeof w, "navigation: %d GNSS surfacings needed; the runs fly the first %d", out->nav.n_surfacings,
