@@ -23,7 +23,7 @@
 static const char *const EVENT_NAMES[GRP_EV_COUNT] = {
     "detection", "documented", "comm_loss", "comm_restore", "threat", "surface", "dive", "lane_done",
     "area_done", "fault", "replan", "collision", "floor_contact", "command", "recovered", "finished",
-    "keepout", "keepout_exit", "thrust_short"};
+    "keepout", "keepout_exit", "thrust_short", "gnss_fix"};
 static const char *const MODE_NAMES[] = {"survey", "hold", "return", "adrift", "avoid", "done", "deck", "teleop"};
 static const char *const FAULT_NAMES[] = {"thruster", "comms", "nav", "battery"};
 static const char *const CMD_NAMES[] = {"abort", "hold", "resume", "return", "gains", "teleop", "auto", "waypoints"};
@@ -63,7 +63,7 @@ grp_def grp_def_default(uint64_t seed)
     d.nav.seed = seed;
     d.acoustic_fix_s = NAV_USBL_FIX_S;
     d.acoustic = com_def_acoustic();
-    d.acoustic.slot_s = 4;
+    d.acoustic.slot_s = COM_SLOT_S;
     d.radio = com_def_radio();
     d.comm_timeout_s = 120;
     d.threat = thr_def_default();
@@ -262,6 +262,8 @@ static shl_code init_vehicle(grp_sim *g, int k, shl_err *e)
         return rc;
     if (v->n_wp < 2)
         return shl_fail(e, SHL_EINVAL, "plan", "vehicle %d has fewer than two waypoints", k + 1);
+    for (int i = 0; i < v->n_wp; i++)
+        g->sum.gnss_surfacings_planned += v->wp[i].surface;
     const rwp *w0 = &v->wp[0], *w1 = &v->wp[1];
     double psi = atan2(w1->y - w0->y, w1->x - w0->x);
     /* launched one after the other from the launch point, as from one boat */
@@ -399,7 +401,8 @@ grp_sim *grp_create(const msn_mission *m, const pln_plan *p, const veh_model *vm
     g->rhab_y = m->launch_y;
     for (int k = 0; k < nv; k++)
         g->fix_sent[k] = -INFINITY;
-    g->t_max = d->max_time_factor * p->duration_s + 600;
+    /* the fix schedule's surfacings are not in the plan's duration (plan.h) */
+    g->t_max = d->max_time_factor * (p->duration_s + p->nav.surfacing_s) + 600;
     g->sum.min_separation_m = INFINITY;
     g->sum.objects_placed = n_obj;
     g->sum.n_vehicles = nv;
@@ -571,6 +574,18 @@ static void move_buoy(grp_sim *g)
     }
 }
 
+/* The age of the post's picture of each vehicle in the water that it has heard from,
+ * once a second: what the plan's comms.picture_age_s predicts (commsplan.h). */
+static void watch_picture(grp_sim *g)
+{
+    for (int k = 0; k < g->nv; k++) {
+        if (!grpi_in_water(g->v[k].mode) || !isfinite(g->post_t[k]))
+            continue;
+        g->picture_age_sum += g->t - g->post_t[k];
+        g->picture_age_n++;
+    }
+}
+
 int grp_advance(grp_sim *g, double t_s, shl_err *e)
 {
     shl_code rc = SHL_OK;
@@ -596,6 +611,8 @@ int grp_advance(grp_sim *g, double t_s, shl_err *e)
         move_buoy(g);
         grpi_step_links(g, e, &rc);
         step_comm_state(g);
+        if (second)
+            watch_picture(g);
         check_separation(g);
         if (rc)
             return -1;
@@ -736,6 +753,9 @@ void grp_summarize(const grp_sim *g, grp_summary *out)
     out->pod_achieved = out->objects_placed ? (double)out->contacts_detected / out->objects_placed : NAN;
     out->lane_xte_rms_m = g->xte_n ? sqrt(g->xte_sq / g->xte_n) : NAN;
     out->nav_error_rms_m = g->nav_n ? sqrt(g->nav_sq / g->nav_n) : NAN;
+    out->picture_age_s = g->picture_age_n ? g->picture_age_sum / g->picture_age_n : NAN;
+    out->picture_age_planned_s = g->plan->comms.picture_age_s;
+    out->loss_planned = g->plan->comms.loss_expected;
     out->contact_error_rms_m = g->contact_n ? sqrt(g->contact_sq / g->contact_n) : NAN;
     const com_stats *a = &g->ac.stats, *r = &g->ra.stats;
     out->messages_transmitted = a->sent + r->sent;
