@@ -25,24 +25,11 @@ export async function enterRun(ctx, params) {
   ctx.setMapMode('run');
   const id = Number(params.id);
   const base = L.layerGroup().addTo(map);
-  let run, plan, early = null, firstEvents = null;
-  // a replay's stored track asked for at once: it comes (off the page's thread) while
-  // the plan is fetched and the screen built, its parts kept until the screen takes them
-  const earlyParts = [];
-  let onPart = (frames, n) => earlyParts.push([frames, n]);
+  let run, plan;
   try {
     run = await get(`/api/runs/${id}`);
-    if (!['queued', 'running', 'paused'].includes(run.state)) {
-      early = loadTrack(id, run.summary?.duration_s || 0, run.summary?.energy_wh?.length || 1, (f, n) => onPart(f, n));
-      early.catch(() => {}); // its failure is the screen's, when it awaits it
-      firstEvents = get(`/api/runs/${id}/events?after=0&limit=1000`);
-      firstEvents.catch(() => {});
-    }
     plan = (await get(`/api/plans/${run.plan_id}`)).plan;
-  } catch (e) {
-    if (early) early.cancel();
-    fill(panel, h('h2', {}, `Run ${id}`), h('p', { class: 'error' }, e.message)); return () => base.remove();
-  }
+  } catch (e) { fill(panel, h('h2', {}, `Run ${id}`), h('p', { class: 'error' }, e.message)); return () => base.remove(); }
   const mission = plan.mission, nv = plan.vehicles.length;
   // the drives' limits bound the tele-operation sliders
   const limits = await get(`/api/vehicles/${encodeURIComponent(mission.fleet.vehicle)}`).then((vd) => vd.limits).catch(() => null);
@@ -575,9 +562,7 @@ export async function enterRun(ctx, params) {
   async function loadEvents() {
     let after = 0;
     for (let i = 0; i < 50; i++) {
-      const ask = i === 0 && firstEvents ? firstEvents : get(`/api/runs/${id}/events?after=${after}&limit=1000`);
-      firstEvents = null;
-      const page = await ask;
+      const page = await get(`/api/runs/${id}/events?after=${after}&limit=1000`);
       for (const r of page) addEvent({ ...r.body, vehicle: r.vehicle ?? r.body.vehicle }, false);
       if (page.length < 1000) break;
       after = page[page.length - 1].seq;
@@ -637,12 +622,10 @@ export async function enterRun(ctx, params) {
       player.loading = true;
       setState(run.state);
       showSummary(run.summary);
-      track = early;
-      onPart = (frames, n) => {
+      track = loadTrack(id, run.summary?.duration_s || 0, nv, (frames, n) => {
         const l = $('#loading', panel); if (l) l.textContent = ` · loading ${n} rows…`;
         queue(frames);
-      };
-      for (const [f, n] of earlyParts.splice(0)) onPart(f, n);
+      });
       const evs = loadEvents();
       await evs;
       setState(run.state); // the outcome reads the events (an abort)
