@@ -4,6 +4,7 @@
  * `shoal montecarlo` on one host, the same under mpirun, shoald's worker threads and an
  * imported batch all print the same figures for the same seeds. */
 #include "rehearse.h"
+#include "report.h"
 
 #include <stdio.h>
 
@@ -72,11 +73,7 @@ json_t *reh_seed_json(uint64_t seed, const grp_summary *s)
                         json_pack("[s,s]", grp_situation_name(s->min_separation_situation[0]),
                                   grp_situation_name(s->min_separation_situation[1])));
     json_object_set_new(j, "outcome", json_string(s->outcome));
-    json_t *ev = json_object();
-    for (int k = 0; k < GRP_EV_COUNT; k++)
-        if (s->events[k])
-            json_object_set_new(ev, grp_event_name((grp_event_kind)k), json_integer(s->events[k]));
-    json_object_set_new(j, "events", ev);
+    json_object_set_new(j, "events", rep_events_json(s->events));
     return j;
 }
 

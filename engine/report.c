@@ -21,6 +21,15 @@ static json_t *per_vehicle(const double *v, int n)
     return a;
 }
 
+json_t *rep_events_json(const long events[GRP_EV_COUNT])
+{
+    json_t *ev = json_object();
+    for (int k = 0; k < GRP_EV_COUNT; k++)
+        if (events[k])
+            json_object_set_new(ev, grp_event_name((grp_event_kind)k), json_integer(events[k]));
+    return ev;
+}
+
 json_t *rep_summary_json(const msn_mission *m, const pln_plan *p, const grp_summary *s, double wall_s, uint64_t seed)
 {
     json_t *j = json_object();
@@ -95,11 +104,7 @@ json_t *rep_summary_json(const msn_mission *m, const pln_plan *p, const grp_summ
     json_object_set_new(j, "gaps", json_integer(s->gaps));
     json_object_set_new(j, "gap_m2", json_real(s->gap_m2));
     json_object_set_new(j, "vehicle_hours", json_real(s->vehicle_hours));
-    json_t *ev = json_object();
-    for (int k = 0; k < GRP_EV_COUNT; k++)
-        if (s->events[k])
-            json_object_set_new(ev, grp_event_name((grp_event_kind)k), json_integer(s->events[k]));
-    json_object_set_new(j, "events", ev);
+    json_object_set_new(j, "events", rep_events_json(s->events));
     json_object_set_new(j, "real_time_factor", wall_s > 0 ? json_real(s->duration_s / wall_s) : json_null());
     return j;
 }

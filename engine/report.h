@@ -18,6 +18,10 @@
 /** The run's figures (wall_s ≤ 0: no real-time factor). */
 json_t *rep_summary_json(const msn_mission *m, const pln_plan *p, const grp_summary *s, double wall_s, uint64_t seed);
 
+/** The events by kind, only the kinds that happened ({"lane_done": 150, …}): the run
+ *  summary's and a rehearsal seed's record's "events". */
+json_t *rep_events_json(const long events[GRP_EV_COUNT]);
+
 /** Parses spec into d->faults (time order) for a plan of nv vehicles. SHL_EINVAL /
  *  SHL_ERANGE with field "faults" and a message naming the fault. */
 shl_code rep_parse_faults(const char *spec, int nv, grp_def *d, shl_err *e);
