@@ -243,6 +243,7 @@ void grp_destroy(grp_sim *g)
     if (!g)
         return;
     free(g->plan);
+    free(g->plan_spare);
     free(g->wp_pool);
     free(g->tmp_wp);
     free(g->lg_pool);
@@ -341,6 +342,11 @@ grp_sim *grp_create(const msn_mission *m, const pln_plan *p, const veh_model *vm
      * operator's stop to the other before it pulls up (the fin reversal) */
     if (!(g->d.threat.floor_lead_s > 0))
         g->d.threat.floor_lead_s = 2 * THREAT_PERIOD_S + veh_drive_reversal_s(vm, VEH_STERN);
+    /* a neighbour is rated on the same period from statuses and the sonar's view, and
+     * avoided by turning and by moving off its depth: the slower of rudder and stern */
+    if (!(g->d.threat.neighbour_lead_s > 0))
+        g->d.threat.neighbour_lead_s =
+            2 * THREAT_PERIOD_S + fmax(veh_drive_reversal_s(vm, VEH_RUDDER), veh_drive_reversal_s(vm, VEH_STERN));
     g->nv = nv;
     g->plan = malloc(sizeof *g->plan);
     /* a vehicle's route can grow by a lost vehicle's share or documentation patterns */
@@ -351,7 +357,9 @@ grp_sim *grp_create(const msn_mission *m, const pln_plan *p, const veh_model *vm
     g->lg_pool = malloc(sizeof(rleg) * (size_t)g->cap_lg * (size_t)nv);
     g->tmp_lg = malloc(sizeof(rleg) * (size_t)g->cap_lg);
     g->ko = malloc(sizeof *g->ko);
-    if (!g->plan || !g->wp_pool || !g->tmp_wp || !g->lg_pool || !g->tmp_lg || !g->ko) {
+    g->plan_spare = m->req.document_contacts ? malloc(sizeof *g->plan_spare) : NULL;
+    if (!g->plan || !g->wp_pool || !g->tmp_wp || !g->lg_pool || !g->tmp_lg || !g->ko ||
+        (m->req.document_contacts && !g->plan_spare)) {
         grp_destroy(g);
         shl_fail(e, SHL_ENOMEM, "group", "out of memory for the routes");
         return NULL;
@@ -403,6 +411,9 @@ grp_sim *grp_create(const msn_mission *m, const pln_plan *p, const veh_model *vm
         g->fix_sent[k] = -INFINITY;
     /* the fix schedule's surfacings are not in the plan's duration (plan.h) */
     g->t_max = d->max_time_factor * (p->duration_s + p->nav.surfacing_s) + 600;
+    g->doc_limit_s = (1 + GRP_DOC_SLACK) * p->duration_s;
+    if (m->req.max_duration_h > 0)
+        g->doc_limit_s = fmin(g->doc_limit_s, m->req.max_duration_h * 3600);
     g->sum.min_separation_m = INFINITY;
     g->sum.objects_placed = n_obj;
     g->sum.n_vehicles = nv;
@@ -737,6 +748,10 @@ void grp_summarize(const grp_sim *g, grp_summary *out)
         total += g->m->areas[a].area_m2;
     }
     out->coverage_fraction = total > 0 ? seen / total : 0;
+    out->documentation_planned_s = 0;
+    for (int i = 0; i < g->plan->n_legs; i++)
+        if (g->plan->legs[i].kind == PLN_DOCUMENT)
+            out->documentation_planned_s += g->plan->legs[i].t_end_s - g->plan->legs[i].t_start_s;
     double believed = 0;
     out->gaps = 0;
     out->gap_m2 = 0;

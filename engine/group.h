@@ -79,6 +79,15 @@
 
 #define GRP_MAX_FAULTS 32
 #define GRP_COLLISION_M 2.0      /* closer than this (centre to centre) is a collision */
+/* The leader documents a side-scan contact inside a search area (a contact on a transit
+ * is outside what the plan searches and budgets for) with the vehicle that saw it while
+ * that vehicle's legs, the documentation's with them, end within the plan's duration
+ * (which holds the unluckiest vehicle's expected share of contacts) and this share
+ * over it, and its energy within the budget; else with the vehicle that then finishes
+ * soonest within both, else not at all (a `replan` event says which contact and why,
+ * counted in contacts_declined). Issue 23: coastal seed 81's vehicle 3, given five
+ * documentations (one seen off the launch, 8.6 km there and back), ran out of time. */
+#define GRP_DOC_SLACK 0.10
 /* A vehicle is in a keep-out when its true position comes within the zone's clearance
  * less KO_GUIDANCE_M (the share of the clearance that is the guidance's allowance: for
  * the default clearance, the vehicle's length and any navigation margin beyond 5 m
@@ -284,6 +293,10 @@ typedef struct grp_summary {
     double coverage_fraction; /* seen share of the areas' surface, area-weighted */
     double area_coverage[MSN_MAX_AREAS];
     int objects_placed, contacts_detected, contacts_documented, false_alarms;
+    int contacts_declined;    /* within an area but past every vehicle's budget (GRP_DOC_SLACK) */
+    /* vehicle-seconds on documentation legs (out to a contact, the pattern, back), flown
+     * and as the plan timed the ones it inserted */
+    double documentation_s, documentation_planned_s;
     double pod_achieved;      /* detected / placed; NAN with nothing placed */
     double pod_expected;      /* the planner's Σ pod·count / Σ count */
     double nav_error_planned_m; /* the plan's predicted rms navigation error (navplan.h) */

@@ -171,6 +171,8 @@ struct grp_sim {
     int handled[PLN_MAX_VEHICLES];
     int n_contacts;
     double cx[MAX_CONTACTS], cy[MAX_CONTACTS];
+    pln_plan *plan_spare;  /* the plan before a documentation is tried (GRP_DOC_SLACK) */
+    double doc_limit_s;    /* the latest planned finish a documentation may give a vehicle */
     int lead_seq[PLN_MAX_VEHICLES + 1]; /* the latest command to each vehicle, and to the group */
     cmd_box lead_box;
     /* the buoy's relay */

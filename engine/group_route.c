@@ -388,6 +388,44 @@ void grpi_fly_waypoints(grp_sim *g, int k, const grp_command_arg *a)
 
 /* ---- the leader's plan changes --------------------------------------------------- */
 
+/* Vehicle j's progress in its plan as the leader knows it: the leader's own, a
+ * follower's as it last reported, aged to now. */
+static double progress_of(const grp_sim *g, int j)
+{
+    return j == 0 ? g->v[0].tau : g->rep_tau[j] + (isfinite(g->rep_t[j]) ? g->t - g->rep_t[j] : 0);
+}
+
+/* Whether vehicle j has a lane left after progress tau: one on its way home is not sent
+ * out again for another's contact. */
+static int surveying(const pln_plan *p, int j, double tau)
+{
+    const pln_vehicle *v = &p->vehicles[j];
+    for (int i = v->first_leg; i < v->first_leg + v->n_legs; i++)
+        if (p->legs[i].kind == PLN_LANE && p->legs[i].t_end_s > tau)
+            return 1;
+    return 0;
+}
+
+/* The documentation of (x, y) inserted into vehicle k's plan at progress tau, kept when
+ * k's planned finish and energy stay within GRP_DOC_SLACK's budget: 1 kept, 0 undone
+ * (the plan as it was), −1 the planner could not (its message in e2). */
+static int try_document(grp_sim *g, int k, double x, double y, double tau, double *finish, shl_err *e2)
+{
+    memcpy(g->plan_spare, g->plan, sizeof *g->plan);
+    if (pln_insert_document(g->m, g->plan, k, x, y, tau, e2) != SHL_OK) {
+        memcpy(g->plan, g->plan_spare, sizeof *g->plan);
+        return -1;
+    }
+    /* what the vehicle is now committed to: its legs, without the budget the plan still
+     * holds for contacts to come (plan.c), the energy with it */
+    const pln_vehicle *pv = &g->plan->vehicles[k];
+    *finish = g->plan->legs[pv->first_leg + pv->n_legs - 1].t_end_s;
+    if (*finish <= g->doc_limit_s && pv->energy_wh <= g->plan->energy_budget_wh)
+        return 1;
+    memcpy(g->plan, g->plan_spare, sizeof *g->plan);
+    return 0;
+}
+
 shl_code grpi_lose_vehicle(grp_sim *g, int j, const char *why, shl_err *e)
 {
     if (g->handled[j] || g->plan->lost[j])
@@ -408,9 +446,7 @@ shl_code grpi_lose_vehicle(grp_sim *g, int j, const char *why, shl_err *e)
                   orphaned);
         return SHL_OK;
     }
-    /* the vehicle's own progress, as it last reported, aged to now */
-    double tau = j == 0 ? g->v[0].tau : g->rep_tau[j] + (isfinite(g->rep_t[j]) ? g->t - g->rep_t[j] : 0);
-    shl_code rc = pln_replan_lost(g->m, g->plan, j, tau, e);
+    shl_code rc = pln_replan_lost(g->m, g->plan, j, progress_of(g, j), e);
     if (rc)
         return rc;
     g->plan_rev++;
@@ -438,6 +474,8 @@ shl_code grpi_lose_vehicle(grp_sim *g, int j, const char *why, shl_err *e)
 
 shl_code grpi_document_contact(grp_sim *g, int k, double x, double y, double tau, shl_err *e)
 {
+    if (area_at(g->m, x, y) < 0)
+        return SHL_OK; /* seen on a transit: not what the plan searches (GRP_DOC_SLACK) */
     for (int i = 0; i < g->n_contacts; i++)
         if (hypot(g->cx[i] - x, g->cy[i] - y) < SAME_CONTACT_M)
             return SHL_OK; /* seen before: one documentation is enough */
@@ -446,14 +484,48 @@ shl_code grpi_document_contact(grp_sim *g, int k, double x, double y, double tau
     g->cx[g->n_contacts] = x;
     g->cy[g->n_contacts++] = y;
     shl_err e2;
-    if (pln_insert_document(g->m, g->plan, k, x, y, tau, &e2) != SHL_OK) {
+    double finish = INFINITY, own = INFINITY;
+    int r = try_document(g, k, x, y, tau, &own, &e2);
+    if (r < 0) {
         grpi_emit(g, GRP_EV_REPLAN, k, -1, 0, "contact at (%.0f, %.0f) not documented: %s", x, y, e2.msg);
         return SHL_OK;
     }
+    int by = k;
+    if (!r) {
+        /* past the finder's budget: the vehicle that finishes soonest with it, within its
+         * own (each tried from where the leader knows it is; one plan change) */
+        int best = -1;
+        double best_finish = INFINITY;
+        for (int j = 0; j < g->nv; j++) {
+            if (j == k || g->handled[j] || g->plan->lost[j] || !surveying(g->plan, j, progress_of(g, j)))
+                continue;
+            if (try_document(g, j, x, y, progress_of(g, j), &finish, &e2) == 1) {
+                memcpy(g->plan, g->plan_spare, sizeof *g->plan);
+                if (finish < best_finish) {
+                    best_finish = finish;
+                    best = j;
+                }
+            }
+        }
+        if (best < 0 || try_document(g, best, x, y, progress_of(g, best), &finish, &e2) != 1) {
+            g->sum.contacts_declined++;
+            grpi_emit(g, GRP_EV_REPLAN, k, -1, 0,
+                      "contact at (%.0f, %.0f) not documented: vehicle %d would finish at %.0f s, past the %.0f s "
+                      "the plan allows, and no other has the time and energy",
+                      x, y, k + 1, own, g->doc_limit_s);
+            return SHL_OK;
+        }
+        by = best;
+    }
     g->plan_rev++;
-    g->rev_for[k] = g->plan_rev;
-    grpi_emit(g, GRP_EV_REPLAN, k, g->plan_rev, 0, "documentation of the contact at (%.0f, %.0f) added", x, y);
-    if (k == 0) {
+    g->rev_for[by] = g->plan_rev;
+    if (by == k)
+        grpi_emit(g, GRP_EV_REPLAN, k, g->plan_rev, 0, "documentation of the contact at (%.0f, %.0f) added", x, y);
+    else
+        grpi_emit(g, GRP_EV_REPLAN, by, g->plan_rev, 0,
+                  "documentation of the contact at (%.0f, %.0f) seen by vehicle %d added: it would finish past the "
+                  "plan's allowance", x, y, k + 1);
+    if (by == 0) {
         shl_code rc = grpi_adopt(g, 0, 0, e);
         g->v[0].plan_rev = g->plan_rev;
         return rc;

@@ -110,6 +110,8 @@ static void sense(grp_sim *g, int k, double ds, double alt)
             }
         }
     }
+    if (l->kind == PLN_DOCUMENT)
+        g->sum.documentation_s += g->d.dt_s;
     /* the camera over a documentation pattern */
     if (l->kind == PLN_DOCUMENT && alt > 0 && alt < CAMERA_MAX_ALT_M) {
         double ha = alt * tan(0.5 * g->m->req.camera_fov_deg[1] * M_PI / 180);

@@ -39,6 +39,7 @@ static const field FIELDS[] = {
     F(nav_beyond_margin, 'i'),  F(gaps, 'i'),               F(gap_m2, 'd'),
     FO(gnss_surfacings, 'i'),   FO(gnss_surfacings_planned, 'i'), FO(gnss_surfacing_s, 'd'),
     FO(picture_age_s, 'd'),     FO(picture_age_planned_s, 'd'), FO(loss_planned, 'd'),
+    FO(contacts_declined, 'i'),  FO(documentation_s, 'd'), FO(documentation_planned_s, 'd'),
 };
 #undef F
 #undef FO
@@ -280,6 +281,7 @@ json_t *reh_summary_json(const char *mission, const pln_plan *p, int runs, uint6
     DIST("pod_achieved", out[i].pod_achieved);
     DIST("contacts_detected", out[i].contacts_detected);
     DIST("contacts_documented", out[i].contacts_documented);
+    DIST("contacts_declined", out[i].contacts_declined);
     DIST("keepout_s", out[i].keepout_s);
     DIST("false_alarms", out[i].false_alarms);
     DIST("min_separation_m", out[i].min_separation_m);

@@ -47,6 +47,9 @@ json_t *rep_summary_json(const msn_mission *m, const pln_plan *p, const grp_summ
     json_object_set_new(j, "objects_placed", json_integer(s->objects_placed));
     json_object_set_new(j, "contacts_detected", json_integer(s->contacts_detected));
     json_object_set_new(j, "contacts_documented", json_integer(s->contacts_documented));
+    json_object_set_new(j, "contacts_declined", json_integer(s->contacts_declined));
+    json_object_set_new(j, "documentation_s", json_real(s->documentation_s));
+    json_object_set_new(j, "documentation_planned_s", json_real(s->documentation_planned_s));
     json_object_set_new(j, "false_alarms", json_integer(s->false_alarms));
     json_object_set_new(j, "pod_achieved", num_or_null(s->pod_achieved));
     json_object_set_new(j, "pod_expected", num_or_null(s->pod_expected));

@@ -94,8 +94,11 @@ void thr_update(const thr_def *d, thr_state *s, const fz_system *rules, const do
             double rv[3] = {nb_vel[i][0] - vel[0], nb_vel[i][1] - vel[1], nb_vel[i][2] - vel[2]};
             closing = -(r[0] * rv[0] + r[1] * rv[1] + r[2] * rv[2]) / dist;
         }
+        /* as for the floor below: what closes before the fins can act is lost (issue 23:
+         * with the fin servo two avoiding vehicles met 1.57 m apart) */
+        double left = dist - (closing > 0 ? closing * d->neighbour_lead_s : 0);
         add(s, THR_NEIGHBOUR, i, dist, closing, atan2(r[1], r[0]),
-            rate(rules, dist, d->safety_radius_m, closing, d->reaction_s));
+            rate(rules, left, d->safety_radius_m, closing, d->reaction_s));
         if (s->obj[s->n - 1].source == THR_NEIGHBOUR && s->obj[s->n - 1].index == i)
             s->obj[s->n - 1].dz_m = r[2];
     }

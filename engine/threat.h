@@ -41,6 +41,9 @@ typedef struct thr_def {
                                * this long: the time between a rating and the planes
                                * acting on it (rating period, fin reversal), which the
                                * pitch-up of t_react only starts after; 0 = none */
+    double neighbour_lead_s;  /* the same for a neighbour: the distance it closes in
+                               * this long before the rudder and planes can act is
+                               * rated as already lost; 0 = none */
 } thr_def;
 
 /** One object of the navigation situation (MM-4-15). */

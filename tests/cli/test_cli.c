@@ -393,6 +393,21 @@ START_TEST(rehearsal_seeds_5_to_7_of_three_areas)
 }
 END_TEST
 
+START_TEST(rehearsal_seeds_that_fell_short)
+{
+    /* the two targets the full rehearsals missed: three-areas seeds 38 and 41, where
+     * vehicles 1 and 2 met 1.57 and 1.86 m apart while both avoided (the neighbour
+     * rated without the fin servo's lag: thr_def.neighbour_lead_s), and coastal seed 81,
+     * out of time after vehicle 3 was given five documentations, one of a contact seen
+     * off the launch (GRP_DOC_SLACK) */
+    json_t *j = rehearse("three-areas", 38, 4);
+    /* clear of the threat identifier's 3 m safety radius (thr_def_default) */
+    ck_assert(json_real_value(json_object_get(json_object_get(j, "min_separation_m"), "min")) > 3.0);
+    json_decref(j);
+    json_decref(rehearse("coastal", 81, 1));
+}
+END_TEST
+
 START_TEST(rehearsals_of_every_example)
 {
     /* a short one here, within make test's budget (the full one, 100 seeds of each,
@@ -1119,6 +1134,7 @@ Suite *suite_cli(void)
     TCase *th = tcase_create("rehearsals");
     tcase_set_timeout(th, 600);
     tcase_add_test(th, rehearsal_seeds_5_to_7_of_three_areas);
+    tcase_add_test(th, rehearsal_seeds_that_fell_short);
     tcase_add_test(th, rehearsals_of_every_example);
     tcase_add_test(th, an_unfinished_run_says_why);
     suite_add_tcase(s, th);

@@ -81,6 +81,7 @@ typedef struct run_log {
     int held; /* frames with a vehicle holding */
     double min_age_ok; /* smallest leader age seen by a follower */
     double cmd_t[PLN_MAX_VEHICLES]; /* the latest command event of each vehicle */
+    int handed; /* documentations given to another vehicle than the finder */
 } run_log;
 
 static void on_event(void *ctx, const grp_event *ev)
@@ -93,6 +94,7 @@ static void on_event(void *ctx, const grp_event *ev)
     /* FNV-1a over what the event says */
     if (ev->kind == GRP_EV_COMMAND && ev->vehicle >= 0)
         l->cmd_t[ev->vehicle] = ev->t_s;
+    l->handed += ev->kind == GRP_EV_REPLAN && strstr(ev->text, "seen by vehicle") != NULL;
     const unsigned char *b = (const unsigned char *)ev;
     for (size_t i = 0; i < offsetof(grp_event, text); i++)
         l->hash = (l->hash ^ b[i]) * 0x100000001b3ULL;
@@ -248,6 +250,43 @@ START_TEST(thruster_fault_recovers_lanes)
     ck_assert(l.first[GRP_EV_REPLAN] > 300 && l.first[GRP_EV_REPLAN] < 300 + 4 * 4 * 4);
     ck_assert_msg(s->coverage_fraction > 0.97, "coverage %.4f", s->coverage_fraction);
     ck_assert_int_eq(s->collisions, 0);
+    free(s);
+    drop(&f);
+}
+END_TEST
+
+START_TEST(documentation_kept_within_the_plan)
+{
+    /* a storm of contacts (60 false alarms per km² swept, 120 times the plan's figure):
+     * the leader documents while each vehicle's planned finish stays within
+     * GRP_DOC_SLACK of the plan, hands the rest to a vehicle with time, and declines
+     * what none has, so the run still finishes (issue 23: coastal seed 81 ran out of
+     * time with five documentations on one vehicle) */
+    flown f = box(3);
+    f.m->req.document_contacts = 1;
+    f.m->fleet.formation = MSN_PARTITION;
+    shl_err e;
+    ck_assert_msg(pln_plan_mission(f.m, f.vm, f.p, &e) == SHL_OK, "%s: %s", e.field, e.msg);
+    run_log l;
+    grp_def d = def_with_log(5, &f, &l);
+    d.false_per_km2 = 300;
+    grp_summary *s = malloc(sizeof *s);
+    ck_assert_msg(grp_run(f.m, f.p, f.vm, &f.ap, &d, s, &e) == SHL_OK, "%s: %s", e.field, e.msg);
+    report("box, a storm of contacts", &f, s);
+    fprintf(stderr, "  %d false alarms, %d documentations (%d by another vehicle), %d declined, %.0f s against %.0f "
+            "planned; documentation %.0f s flown, %.0f s planned\n", s->false_alarms, l.n[GRP_EV_REPLAN] - s->contacts_declined,
+            l.handed, s->contacts_declined, s->duration_s, f.p->duration_s, s->documentation_s, s->documentation_planned_s);
+    ck_assert(s->finished);
+    ck_assert_int_eq(s->vehicles_recovered, 3);
+    ck_assert(s->contacts_declined > 0);
+    ck_assert(l.handed > 0);
+    ck_assert(l.n[GRP_EV_REPLAN] > s->contacts_declined + l.handed);
+    /* within the run's limit (grp_def.max_time_factor 1.5 and 600 s): the patterns fly
+     * a quarter longer than the plan times them (their reversals, 2.5 m apart, are loops
+     * of a 6.6 m turn radius), so the run ends past the allowance, not past that */
+    ck_assert_msg(s->duration_s < d.max_time_factor * f.p->duration_s + 600, "%.0f s", s->duration_s);
+    ck_assert(s->documentation_s > s->documentation_planned_s && s->documentation_s < 1.5 * s->documentation_planned_s);
+    ck_assert_msg(s->coverage_fraction > 0.97, "coverage %.4f", s->coverage_fraction);
     free(s);
     drop(&f);
 }
@@ -514,7 +553,8 @@ START_TEST(teleop_turns_circles_then_auto)
     ck_assert(isnan(fr.v[1].heading_sp) && isnan(fr.v[1].depth_sp) && isnan(fr.v[1].speed_sp));
     /* rudder hard over: round and round, in a circle of a few lengths */
     double turned = 0, last = fr.v[1].yaw, x0 = INFINITY, x1 = -INFINITY;
-    int teleop = 0;
+    int teleop = 0, avoid = 0, avoid_far = 0;
+    double nearest = INFINITY;
     for (int i = 0; i < 240; i++) {
         ck_assert_int_eq(grp_advance(g, grp_time(g) + 0.5, &e), 1);
         grp_frame_now(g, &fr);
@@ -522,13 +562,24 @@ START_TEST(teleop_turns_circles_then_auto)
         turned += atan2(sin(d), cos(d));
         last = fr.v[1].yaw;
         teleop += fr.v[1].mode == GRP_MODE_TELEOP;
+        avoid += fr.v[1].mode == GRP_MODE_AVOID;
+        avoid_far += fr.v[1].mode == GRP_MODE_AVOID && fr.v[1].neighbour_m[0] > 40 && fr.v[1].altitude_m > 3;
+        nearest = fmin(nearest, fr.v[1].neighbour_m[0]);
         x0 = fmin(x0, fr.v[1].x);
         x1 = fmax(x1, fr.v[1].x);
     }
-    fprintf(stderr, "panel: teleop turned %.0f° in 120 s, circle %.0f m across\n", turned * 180 / M_PI, x1 - x0);
+    fprintf(stderr, "panel: teleop turned %.0f° in 120 s, circle %.0f m across; %d of 240 frames teleop, %d avoiding "
+            "the leader, %.1f m at nearest\n", turned * 180 / M_PI, x1 - x0, teleop, avoid, nearest);
     ck_assert_msg(turned > 2 * 2 * M_PI, "turned %.0f°", turned * 180 / M_PI);
     ck_assert(x1 - x0 < 80);
-    ck_assert(teleop > 200);
+    /* the circle lies across the leader's lane, so the threat identifier takes the vehicle
+     * while the leader passes (the emergency, then back to the operator): nothing else
+     * does, never with the leader beyond the obstacle sonar's 40 m or the floor far, and
+     * the operator has it most of the time */
+    ck_assert_int_eq(teleop + avoid, 240);
+    ck_assert_int_eq(avoid_far, 0);
+    ck_assert_msg(teleop > 120, "%d frames teleop", teleop);
+    ck_assert_msg(nearest > 2 * GRP_COLLISION_M, "%.2f m", nearest);
     c.kind = GRP_CMD_AUTO;
     ck_assert_int_eq(grp_command_args(g, &c, &e), SHL_OK);
     until_acted(g, l, 1, 120);
@@ -759,6 +810,10 @@ Suite *suite_group(void)
     tcase_add_test(tc, operator_commands_arrive_late);
     tcase_add_test(tc, ground_truth_objects_placed);
     suite_add_tcase(s, tc);
+    TCase *docs = tcase_create("documentation budget");
+    tcase_set_timeout(docs, 600);
+    tcase_add_test(docs, documentation_kept_within_the_plan);
+    suite_add_tcase(s, docs);
     TCase *fixes = tcase_create("navigation fixes");
     tcase_set_timeout(fixes, 300);
     tcase_add_test(fixes, gnss_surfacings_flown_as_scheduled);
