@@ -339,7 +339,7 @@ static void start_teleop(gveh *v, const grp_command_arg *a)
 }
 
 /* Back to what it did before, from where the operator left it: the plan's leg it was
- * on (ILOS brings it back to the line), a hold here, or straight home. */
+ * on (ILOS brings it back to the line), a hold here, or home round the keep-outs. */
 static void end_teleop(grp_sim *g, int k)
 {
     gveh *v = &g->v[k];

@@ -48,8 +48,8 @@ static shl_code insert_surfacings(const pln_plan *p, int k, rwp *wp, int cap_wp,
 {
     /* an infeasible plan's vehicles cannot afford its schedule's energy: holes-20km2,
      * 72 Wh over its budget, sent a vehicle home short of battery from where the
-     * straight way home crosses a keep-out hole, and it spent its charge at the hole's
-     * edge (group_route.c's way home does not route around keep-outs) */
+     * straight way home then crossed a keep-out hole, and it spent its charge at the
+     * hole's edge (the way home now goes round keep-outs; the energy is still short) */
     int nf = !p->feasible ? 0 : p->nav.n_surfacings < PLN_MAX_SURFACINGS ? p->nav.n_surfacings : PLN_MAX_SURFACINGS;
     for (int f = 0; f < nf; f++) {
         const pln_surfacing *s = &p->nav.surfacing[f];
@@ -313,13 +313,17 @@ shl_code grpi_adopt(grp_sim *g, int k, int orphan_new_lanes, shl_err *e)
     return SHL_OK;
 }
 
-/* A straight route home: from where the vehicle believes it is to its recovery station
- * (exclusion zones are not avoided on this leg). */
+/* The way home: from where the vehicle believes it is to its recovery station, round
+ * the keep-outs as the planner routes its transits (pln_route), one leg. */
 void grpi_route_home(grp_sim *g, int k)
 {
     gveh *v = &g->v[k];
-    const rwp *end = &v->wp[v->n_wp - 1];
-    rwp home = *end;
+    rwp home = v->wp[v->n_wp - 1];
+    ply_pt pts[64];
+    double len;
+    int n = pln_route(g->plan, g->ko, (ply_pt){v->ns.x, v->ns.y}, (ply_pt){home.x, home.y}, pts, 64, &len);
+    if (n < 2)
+        n = 2; /* no way round: straight, as the planner's own transit would be */
     rleg *l = &v->lg[0];
     memset(l, 0, sizeof *l);
     l->kind = PLN_TRANSIT;
@@ -328,12 +332,17 @@ void grpi_route_home(grp_sim *g, int k)
     l->y0 = v->ns.y;
     l->x1 = home.x;
     l->y1 = home.y;
-    l->n_wp = 2;
-    v->wp[0] = (rwp){v->ns.x, v->ns.y, g->m->transit.depth_m > 0 ? fmin(home.z, v->s.eta[2]) : home.z, g->t, 0, 0, 0};
+    l->n_wp = n;
+    double z = g->m->transit.depth_m > 0 ? fmin(home.z, v->s.eta[2]) : home.z, t = g->t;
+    v->wp[0] = (rwp){v->ns.x, v->ns.y, z, t, 0, 0, 0};
+    for (int i = 1; i + 1 < n; i++) {
+        t += hypot(pts[i].x - pts[i - 1].x, pts[i].y - pts[i - 1].y) / g->m->fleet.cruise_speed_mps;
+        v->wp[i] = (rwp){pts[i].x, pts[i].y, z, t, 0, 0, 0};
+    }
     home.lg = 0;
     home.lane_end = 0;
-    v->wp[1] = home;
-    v->n_wp = 2;
+    v->wp[n - 1] = home;
+    v->n_wp = n;
     v->n_lg = 1;
     v->mode = GRP_MODE_RETURN;
     grpi_load_window(g, v, 1);

@@ -181,6 +181,11 @@ static int route(const ko_set *ko, double margin, ply_pt a, ply_pt b, ply_pt *pt
     return k;
 }
 
+int pln_route(const pln_plan *p, const ko_set *ko, ply_pt a, ply_pt b, ply_pt *pts, int max, double *len)
+{
+    return route(ko, p->turn_radius_m + ZONE_MARGIN_M, a, b, pts, max, len);
+}
+
 /* ---- documentation ------------------------------------------------------------------ */
 
 #define DOC_HALF_M 10.0 /* the contact position box is ±10 m (a ±2σ navigation error) */

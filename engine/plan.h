@@ -260,4 +260,11 @@ shl_code pln_replan_lost(const msn_mission *m, pln_plan *plan, int lost, double 
 shl_code pln_insert_document(const msn_mission *m, pln_plan *plan, int vehicle, double x, double y,
                              double t_now, shl_err *e);
 
+/** The shortest way from a to b clear of keep-outs ko (built as for plan p: ko_build with
+ *  p->clearance_m), as the planner routes its transits: round the zones' vertices
+ *  pushed out by their clearance, p's turning radius and a margin. Writes up to max
+ *  points (a … b; max ≥ 2) into the caller's pts, the length into *len, and returns the
+ *  count; −2 when there is no way round (pts then holds a and b). */
+int pln_route(const pln_plan *p, const ko_set *ko, ply_pt a, ply_pt b, ply_pt *pts, int max, double *len);
+
 #endif

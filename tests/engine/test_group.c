@@ -363,6 +363,48 @@ START_TEST(ground_truth_objects_placed)
 }
 END_TEST
 
+START_TEST(way_home_goes_round_keepouts)
+{
+    /* the operator aborts while the leader's straight line home crosses three-areas'
+     * exclusion zone: the group goes home round it, as the planner's transits do */
+    flown f = plan_of("three-areas");
+    run_log l;
+    grp_def d = def_with_log(3, &f, &l);
+    shl_err e;
+    grp_sim *g = grp_create(f.m, f.p, f.vm, &f.ap, &d, &e);
+    ck_assert_msg(g != NULL, "%s: %s", e.field, e.msg);
+    ko_set *ko = malloc(sizeof *ko);
+    ck_assert_int_eq(ko_build(f.m, f.p->clearance_m, f.vm->def.length_m, ko, &e), SHL_OK);
+    ply_pt home = {f.m->launch_x, f.m->launch_y};
+    grp_frame fr;
+    int blocked = 0;
+    while (!blocked && grp_time(g) < f.p->duration_s) {
+        ck_assert_int_eq(grp_advance(g, grp_time(g) + 120, &e), 1);
+        grp_frame_now(g, &fr);
+        blocked = fr.v[0].mode == GRP_MODE_SURVEY && !ko_segment_clear(ko, (ply_pt){fr.v[0].x, fr.v[0].y}, home, 0);
+    }
+    ck_assert_msg(blocked, "the straight way home never crossed the zone");
+    double t_abort = grp_time(g);
+    grp_summary s;
+    grp_summarize(g, &s);
+    int before = s.keepout_entries;
+    ck_assert_int_eq(grp_command(g, GRP_CMD_ABORT, 0, &e), SHL_OK);
+    int r;
+    while ((r = grp_advance(g, grp_time(g) + 600, &e)) == 1)
+        ;
+    ck_assert_int_eq(r, 0);
+    grp_summarize(g, &s);
+    fprintf(stderr, "group three-areas aborted at %.0f s across the zone: home at %.0f s, %d keep-out entries (%d before)\n",
+            t_abort, s.duration_s, s.keepout_entries, before);
+    ck_assert(s.finished);
+    ck_assert_int_eq(s.vehicles_recovered, f.m->fleet.count);
+    ck_assert_int_eq(s.keepout_entries, before);
+    free(ko);
+    grp_destroy(g);
+    drop(&f);
+}
+END_TEST
+
 START_TEST(operator_commands_arrive_late)
 {
     flown f = box(2);
@@ -810,9 +852,10 @@ Suite *suite_group(void)
     tcase_add_test(tc, operator_commands_arrive_late);
     tcase_add_test(tc, ground_truth_objects_placed);
     suite_add_tcase(s, tc);
-    TCase *docs = tcase_create("documentation budget");
+    TCase *docs = tcase_create("plan changes");
     tcase_set_timeout(docs, 600);
     tcase_add_test(docs, documentation_kept_within_the_plan);
+    tcase_add_test(docs, way_home_goes_round_keepouts);
     suite_add_tcase(s, docs);
     TCase *fixes = tcase_create("navigation fixes");
     tcase_set_timeout(fixes, 300);

@@ -9,7 +9,7 @@ import { get } from './api.js';
 import { loadTrack } from './track.js';
 import { vehicleColour } from './map.js';
 import { CHARTS } from './plots.js';
-import { h, fill, fmt, fmtDuration, fmtLatLon } from './ui.js';
+import { h, fill, fmt, fmtDuration, fmtLatLon, fmtObjects } from './ui.js';
 import { progressOf } from './runtools.js';
 import { fmtArea } from './units.js';
 
@@ -95,7 +95,7 @@ async function main() {
       ['State', run.state], ['Duration', `${fmtDuration(s.duration_s)} (planned ${fmtDuration(s.planned_duration_s)})`],
       ['Coverage', `${fmt(100 * s.coverage_fraction, 2)} %`], ['Lanes flown', s.lanes_total ? `${s.lanes_done} of ${s.lanes_total}` : '–'],
       ['Recovered / adrift', `${s.vehicles_recovered} / ${s.vehicles_adrift}`],
-      ['Objects found', `${s.contacts_detected} of ${s.objects_placed} (${s.contacts_documented} documented, ${s.false_alarms} false alarms)`],
+      ['Objects found', fmtObjects(s)],
       ['pod achieved / expected', `${fmt(s.pod_achieved, 3)} / ${fmt(s.pod_expected, 3)}`],
       ['Closest approach', `${fmt(s.min_separation_m, 1)} m · ${s.collisions} collisions · ${s.floor_contacts} floor contacts`],
       ['Keep-outs', s.keepout_entries ? `${s.keepout_entries} entries, ${fmt(s.keepout_s, 0)} s inside` : 'never entered'],

@@ -9,7 +9,7 @@
 /* global L */
 import { get, post, Telemetry } from './api.js';
 import { loadTrack } from './track.js';
-import { h, fill, $, $$, fmt, fmtDuration, fmtLatLon, notice, showFieldErrors } from './ui.js';
+import { h, fill, $, $$, fmt, fmtDuration, fmtLatLon, fmtObjects, notice, showFieldErrors } from './ui.js';
 import { Scene } from './scene.js';
 import { Plots } from './plots.js';
 import { EventLog } from './eventlog.js';
@@ -289,7 +289,7 @@ export async function enterRun(ctx, params) {
     fill($('#run-summary', panel), h('h4', {}, 'Summary'), h('table', { class: 'kv', id: 'summary-table' },
       [['Duration', `${fmtDuration(s.duration_s)} (planned ${fmtDuration(s.planned_duration_s)})`], ['Outcome', outcome().text],
         ['Recovered / adrift', `${s.vehicles_recovered} / ${s.vehicles_adrift}`], ['Coverage', `${fmt(100 * s.coverage_fraction, 2)} %`],
-        ['Objects found', `${s.contacts_detected} of ${s.objects_placed} (${s.contacts_documented} documented, ${s.false_alarms} false alarms)`],
+        ['Objects found', fmtObjects(s)],
         ['pod achieved / expected', `${fmt(s.pod_achieved, 3)} / ${fmt(s.pod_expected, 3)}`], ['Closest approach', `${fmt(s.min_separation_m, 1)} m · ${s.collisions} collisions · ${s.floor_contacts} floor contacts`],
         ['Keep-outs', s.keepout_entries === undefined ? '–' : s.keepout_entries ? `${s.keepout_entries} entries, ${fmt(s.keepout_s, 0)} s inside` : 'never entered'],
         ['Navigation error', `${fmt(s.nav_error_rms_m, 1)} m rms, ${fmt(s.nav_error_max_m, 1)} m max`],

@@ -34,6 +34,12 @@ export function fmtDuration(s) {
   const hh = Math.floor(s / 3600), mm = Math.floor((s % 3600) / 60), ss = Math.floor(s % 60);
   return `${neg ? '−' : ''}${hh}:${String(mm).padStart(2, '0')}:${String(ss).padStart(2, '0')}`;
 }
+// A run summary's objects: found of placed, documented, declined (issue 23: past every
+// vehicle's allowance; absent from summaries before it) and false alarms.
+export function fmtObjects(s) {
+  const declined = s.contacts_declined ? `, ${s.contacts_declined} declined` : '';
+  return `${s.contacts_detected} of ${s.objects_placed} (${s.contacts_documented} documented${declined}, ${s.false_alarms} false alarms)`;
+}
 export const fmt = (v, d = 1) => (v === null || v === undefined || (typeof v === 'number' && !isFinite(v)) ? '–' : Number(v).toFixed(d));
 export const km = (m) => fmt(m / 1000, 2);
 // a position as the operator reads it: 50.30818° N, 4.13693° W
