@@ -190,6 +190,16 @@ static int low(const gveh *v)
     return v->en.def.floor_m > 0 && alt < GRP_MIN_ALTITUDE_M;
 }
 
+/* The level below which the emergency hands the vehicle back: from the floor, below
+ * high; from a neighbour, below medium — the route it goes back to may lead through the
+ * neighbour again (a formation turn flown on estimates a few metres apart: issue 23,
+ * three-areas seed 23, two vehicles in and out of avoidance for 60 s until 1.80 m). */
+static thr_level exit_level(const gveh *v)
+{
+    const thr_object *w = v->ts.worst >= 0 ? &v->ts.obj[v->ts.worst] : NULL;
+    return w && w->source == THR_NEIGHBOUR ? THR_MEDIUM : THR_HIGH;
+}
+
 static void threat_step(grp_sim *g, gveh *v, int k, const ctl_measure *me, ctl_setpoint *sp)
 {
     if (!g->d.threat_rules)
@@ -236,7 +246,7 @@ static void threat_step(grp_sim *g, gveh *v, int k, const ctl_measure *me, ctl_s
             v->ts.level == THR_CRITICAL) {
             v->mode_before_avoid = v->mode;
             v->mode = GRP_MODE_AVOID;
-        } else if (v->mode == GRP_MODE_AVOID && v->ts.level < THR_HIGH && !(manual(v) && low(v))) {
+        } else if (v->mode == GRP_MODE_AVOID && v->ts.level < exit_level(v) && !(manual(v) && low(v))) {
             v->mode = v->mode_before_avoid;
             grpi_load_window(g, v, grpi_route_at(v));
         }
