@@ -65,7 +65,8 @@ static void reached(grp_sim *g, int k, int idx)
     }
 }
 
-static void sense(grp_sim *g, int k, double ds, double alt)
+/* cp, sp: cos and sin of the true heading s->eta[5], computed once for the step. */
+static void sense(grp_sim *g, int k, double ds, double alt, double cp, double sp)
 {
     gveh *v = &g->v[k];
     const veh_state *s = &v->s;
@@ -74,8 +75,8 @@ static void sense(grp_sim *g, int k, double ds, double alt)
     v->swath_m = 0;
     if (g->sidescan && alt >= g->sonar.alt_min_m && alt <= g->sonar.alt_max_m && v->mode != GRP_MODE_RETURN) {
         if (l->area >= 0 && l->kind != PLN_DOCUMENT) {
-            sns_map_mark(&g->map[l->area], s->eta[0], s->eta[1], s->eta[5], 0.5 * g->m->req.nadir_gap_m,
-                         g->m->req.range_m);
+            sns_map_mark_cs(&g->map[l->area], s->eta[0], s->eta[1], cp, sp, 0.5 * g->m->req.nadir_gap_m,
+                            g->m->req.range_m);
             /* where the operator believes it saw: the same swath at the estimate (every
              * BELIEF_EVERY steps: a few cm apart, far below a cell) */
             if (g->sum.steps % BELIEF_EVERY == 0)
@@ -84,8 +85,8 @@ static void sense(grp_sim *g, int k, double ds, double alt)
             v->swath_m = g->m->req.range_m;
         }
         sns_contact c[8];
-        int nc = sns_sonar_step(&g->sonar, k, s->eta[0], s->eta[1], s->eta[5], alt, ds, v->ns.x - s->eta[0],
-                                v->ns.y - s->eta[1], g->t, c, 8);
+        int nc = sns_sonar_step_cs(&g->sonar, k, s->eta[0], s->eta[1], cp, sp, alt, ds, v->ns.x - s->eta[0],
+                                   v->ns.y - s->eta[1], g->t, c, 8);
         for (int i = 0; i < nc; i++) {
             double err = 0;
             if (c[i].object >= 0) {
@@ -114,7 +115,6 @@ static void sense(grp_sim *g, int k, double ds, double alt)
     if (l->kind == PLN_DOCUMENT && alt > 0 && alt < CAMERA_MAX_ALT_M) {
         double ha = alt * tan(0.5 * g->m->req.camera_fov_deg[1] * M_PI / 180);
         double hc = alt * tan(0.5 * g->m->req.camera_fov_deg[0] * M_PI / 180);
-        double cp = cos(s->eta[5]), sp = sin(s->eta[5]);
         for (int i = 0; i < g->sonar.n_objects; i++) {
             if (!g->found[i] || g->documented[i])
                 continue;
@@ -441,10 +441,12 @@ void grpi_step_vehicle(grp_sim *g, int k)
         grpi_emit(g, GRP_EV_FAULT, k, GRP_FAULT_BATTERY, 0, "vehicle %d: battery empty, adrift", k + 1);
         grpi_trouble(g, "vehicle %d ran its battery flat at %.0f s", k + 1, g->t);
     }
-    double alt = v->en.def.floor_m - v->s.eta[2], psi = v->s.eta[5];
-    double wn = cos(psi) * nu_r[0] - sin(psi) * nu_r[1], we = sin(psi) * nu_r[0] + cos(psi) * nu_r[1];
-    nav_predict(&g->d.nav, &v->ns, (v->s.eta[0] - x0) / dt, (v->s.eta[1] - y0) / dt, wn, we, psi,
-                (v->faults & FAULT_NAV) ? INFINITY : alt, v->s.eta[2], dt);
+    /* the heading's cos and sin, once for the step: the water velocity over the ground,
+     * the DVL's body axes, the swath and the sonar's abeam test all take them */
+    double alt = v->en.def.floor_m - v->s.eta[2], psi = v->s.eta[5], cpsi = cos(psi), spsi = sin(psi);
+    double wn = cpsi * nu_r[0] - spsi * nu_r[1], we = spsi * nu_r[0] + cpsi * nu_r[1];
+    nav_predict_cs(&g->d.nav, &v->ns, (v->s.eta[0] - x0) / dt, (v->s.eta[1] - y0) / dt, wn, we, psi, cpsi, spsi,
+                   (v->faults & FAULT_NAV) ? INFINITY : alt, v->s.eta[2], dt);
     int at_surface = v->s.eta[2] < GDN_SURFACE_DEPTH_M;
     if (at_surface && v->ns.t - v->ns.last_fix_t >= 1)
         nav_fix(&g->d.nav, &v->ns, v->s.eta[0], v->s.eta[1], g->d.nav.gnss_sigma_m);
@@ -471,7 +473,7 @@ void grpi_step_vehicle(grp_sim *g, int k)
     watch_keepouts(g, v, k);
     watch_thrust(g, v, k);
     if (v->mode != GRP_MODE_ADRIFT)
-        sense(g, k, ds, alt);
+        sense(g, k, ds, alt, cpsi, spsi);
     if (v->mode == GRP_MODE_SURVEY && v->gd.wp[v->gs.leg].action == GDN_LANE && v->gs.phase == GDN_TRANSIT) {
         g->xte_sq += v->gs.cross_track_m * v->gs.cross_track_m;
         g->xte_n++;

@@ -115,23 +115,49 @@ const char *gdn_phase_name(int phase)
 }
 
 /* Geometry of the current leg: path angle, cross-track error, along-track distance
- * left and range to the waypoint. */
+ * left and the offset to the waypoint (rx, ry). */
 typedef struct leg_geom {
-    double pi_p, y_e, remaining, range, length;
+    double pi_p, y_e, remaining, rx, ry, length;
 } leg_geom;
 
-static leg_geom leg_geometry(const gdn_def *d, const gdn_state *s, double x, double y)
+/* Is the waypoint farther than r, hypot(rx, ry) > r? hypot is never below the larger
+ * of |rx| and |ry| (both are doubles at or under the true length, and hypot rounds
+ * faithfully), so when either passes r the answer is yes without the hypot, as it
+ * would have been with it. */
+static int farther_than(double rx, double ry, double r)
+{
+    return fabs(rx) > r || fabs(ry) > r || hypot(rx, ry) > r;
+}
+
+static leg_geom leg_geometry(const gdn_def *d, gdn_state *s, double x, double y)
 {
     const gdn_waypoint *w = &d->wp[s->leg];
-    double dx = w->x_m - s->origin_x_m, dy = w->y_m - s->origin_y_m;
+    /* the leg's own figures depend on its two ends alone: computed again only when
+     * either differs from the ones they were computed for (compared bit for bit, −0
+     * against 0 too, so the figures are always the ones these ends give) */
+    double ends[4] = {s->origin_x_m, s->origin_y_m, w->x_m, w->y_m};
+    if (!s->leg_known || memcmp(ends, s->leg_from, sizeof(double) * 2) ||
+        memcmp(ends + 2, s->leg_to, sizeof(double) * 2)) {
+        double dx = w->x_m - s->origin_x_m, dy = w->y_m - s->origin_y_m;
+        s->leg_length_m = hypot(dx, dy);
+        s->leg_angle = atan2(dy, dx);
+        s->leg_cos = cos(s->leg_angle);
+        s->leg_sin = sin(s->leg_angle);
+        s->leg_from[0] = s->origin_x_m;
+        s->leg_from[1] = s->origin_y_m;
+        s->leg_to[0] = w->x_m;
+        s->leg_to[1] = w->y_m;
+        s->leg_known = 1;
+    }
     leg_geom g;
-    g.length = hypot(dx, dy);
-    g.pi_p = atan2(dy, dx);
-    double c = cos(g.pi_p), sn = sin(g.pi_p);
+    g.length = s->leg_length_m;
+    g.pi_p = s->leg_angle;
+    double c = s->leg_cos, sn = s->leg_sin;
     double ex = x - s->origin_x_m, ey = y - s->origin_y_m;
     g.y_e = -ex * sn + ey * c;
     g.remaining = g.length - (ex * c + ey * sn);
-    g.range = hypot(w->x_m - x, w->y_m - y);
+    g.rx = w->x_m - x;
+    g.ry = w->y_m - y;
     return g;
 }
 
@@ -237,7 +263,8 @@ void gdn_step(const gdn_def *d, gdn_state *s, double x, double y, double psi, do
     leg_geom g = {0};
     for (int i = 0; i <= d->n && s->phase == GDN_TRANSIT; i++) {
         g = leg_geometry(d, s, x, y);
-        if (g.length >= GDN_MIN_LEG_M && g.remaining > d->accept_radius_m && g.range > d->accept_radius_m)
+        if (g.length >= GDN_MIN_LEG_M && g.remaining > d->accept_radius_m &&
+            farther_than(g.rx, g.ry, d->accept_radius_m))
             break;
         arrive(d, s, z);
     }

@@ -123,6 +123,12 @@ typedef struct gdn_state {
     int holding;              /* LOITERING: on the circle; SURFACING: at the surface */
     double origin_x_m, origin_y_m; /* start P_k of the current leg */
     double depth_ref_m;       /* SURFACING: the ramped depth set point, m */
+    /* the current leg's length, direction and its cos and sin, kept for the ends they
+     * were computed from (they change only with the leg: no hypot, atan2 or sincos per
+     * step); leg_known 0 until the first */
+    int leg_known;
+    double leg_from[2], leg_to[2];
+    double leg_length_m, leg_angle, leg_cos, leg_sin;
 } gdn_state;
 
 /** Validates d: n in 1..GDN_MAX_WP, every number finite, speeds in (0, 10] m/s, depths

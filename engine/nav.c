@@ -47,6 +47,12 @@ shl_code nav_init(nav_state *s, const nav_def *d, double x, double y, double z, 
 void nav_predict(const nav_def *d, nav_state *s, double vn, double ve, double wn, double we,
                  double psi, double alt, double z_true, double dt)
 {
+    nav_predict_cs(d, s, vn, ve, wn, we, psi, cos(psi), sin(psi), alt, z_true, dt);
+}
+
+void nav_predict_cs(const nav_def *d, nav_state *s, double vn, double ve, double wn, double we,
+                    double psi, double c, double sn, double alt, double z_true, double dt)
+{
     /* heading error: the bias plus a random walk */
     s->psi_err += d->heading_rw_rad_sqrt_s * sqrt(dt) * rng_normal(&s->rng);
     double psi_m = psi + s->psi_err + d->heading_noise_rad * rng_normal(&s->rng);
@@ -54,7 +60,6 @@ void nav_predict(const nav_def *d, nav_state *s, double vn, double ve, double wn
     /* the DVL measures in body axes: rotate truth in, add bias and noise, rotate out
      * with the measured heading */
     double gn = s->bottom_lock ? vn : wn, ge = s->bottom_lock ? ve : we;
-    double c = cos(psi), sn = sin(psi);
     double ub = c * gn + sn * ge, vb = -sn * gn + c * ge;
     ub += s->bias_u + d->dvl_noise_mps * rng_normal(&s->rng);
     vb += s->bias_v + d->dvl_noise_mps * rng_normal(&s->rng);

@@ -63,6 +63,12 @@ shl_code nav_init(nav_state *s, const nav_def *d, double x, double y, double z, 
 void nav_predict(const nav_def *d, nav_state *s, double vn, double ve, double wn, double we,
                  double psi, double altitude_m, double z_true, double dt);
 
+/** nav_predict with cos ψ and sin ψ given: a caller that has them for the step already
+ *  (the group loop shares one sincos of the heading between navigation and sensing)
+ *  passes them instead of having them computed again; the result is the same. */
+void nav_predict_cs(const nav_def *d, nav_state *s, double vn, double ve, double wn, double we,
+                    double psi, double cos_psi, double sin_psi, double altitude_m, double z_true, double dt);
+
 /** A position fix from truth (x, y) with noise sigma (m); updates the filter and, with
  *  the model aid, the learned current. */
 void nav_fix(const nav_def *d, nav_state *s, double x_true, double y_true, double sigma_m);

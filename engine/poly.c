@@ -274,14 +274,26 @@ static int contains_rings(const ply_polygon *p, int r0, int r1, double x, double
     return in;
 }
 
+/* The nearest edge's distance. An edge whose box lies farther than the best so far in
+ * x or in y cannot be nearer (its distance, a hypot, is never below either offset), so
+ * its hypot is skipped: fmin would have kept the best anyway. The margin tol covers
+ * the rounding of the nearest point a + t (b − a), which can land an ulp or so outside
+ * the box: 1e-12 of the coordinates is thousands of ulps. */
 static double boundary_distance_rings(const ply_polygon *p, int r0, int r1, double x, double y)
 {
     double best = INFINITY;
     for (int r = r0; r < r1; r++) {
         const ply_pt *q = ring(p, r);
         int n = ply_ring_size(p, r);
-        for (int i = 0, j = n - 1; i < n; j = i++)
+        for (int i = 0, j = n - 1; i < n; j = i++) {
+            double lo_x = fmin(q[i].x, q[j].x), hi_x = fmax(q[i].x, q[j].x);
+            double lo_y = fmin(q[i].y, q[j].y), hi_y = fmax(q[i].y, q[j].y);
+            double tol = 1e-12 * (fabs(lo_x) + fabs(hi_x) + fabs(lo_y) + fabs(hi_y) + fabs(x) + fabs(y));
+            double far = best + tol;
+            if (lo_x - x > far || x - hi_x > far || lo_y - y > far || y - hi_y > far)
+                continue;
             best = fmin(best, point_segment(q[j], q[i], x, y));
+        }
     }
     return best;
 }

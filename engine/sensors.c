@@ -39,10 +39,15 @@ double sns_lateral_range(const sns_sonar *s, double x)
 int sns_sonar_step(sns_sonar *s, int v, double x, double y, double psi, double alt, double ds,
                    double ex, double ey, double t, sns_contact *out, int max)
 {
+    return sns_sonar_step_cs(s, v, x, y, cos(psi), sin(psi), alt, ds, ex, ey, t, out, max);
+}
+
+int sns_sonar_step_cs(sns_sonar *s, int v, double x, double y, double c, double sn, double alt, double ds,
+                      double ex, double ey, double t, sns_contact *out, int max)
+{
     if (v < 0 || v >= SNS_MAX_VEHICLES)
         return 0;
     int k = 0, usable = isfinite(alt) && alt >= s->alt_min_m && alt <= s->alt_max_m;
-    double c = cos(psi), sn = sin(psi);
     for (int i = 0; i < s->n_objects; i++) {
         const sns_object *o = &s->obj[i];
         double dx = o->x - x, dy = o->y - y;
@@ -126,20 +131,50 @@ void sns_map_init(sns_map *m, const ply_polygon *p, double cell, uint8_t *buf)
 
 void sns_map_mark(sns_map *m, double x, double y, double psi, double gap_half, double range)
 {
-    /* sample the cross-track line at half a cell: each cell the swath crosses is hit */
-    double c = cos(psi), sn = sin(psi), step = 0.5 * m->cell_m;
-    for (int side = -1; side <= 1; side += 2)
-        for (double r = gap_half; r <= range; r += step) {
-            double px = x - sn * side * r, py = y + c * side * r;
-            int i = (int)floor((px - m->x0) / m->cell_m), j = (int)floor((py - m->y0) / m->cell_m);
-            if (i < 0 || j < 0 || i >= m->nx || j >= m->ny)
-                continue;
-            uint8_t *cell = &m->cells[(long)i * m->ny + j];
-            if (*cell == 1) {
-                *cell = 2;
-                m->seen++;
-            }
-        }
+    sns_map_mark_cs(m, x, y, cos(psi), sin(psi), gap_half, range);
+}
+
+/* The cell floor(a / cell) along an axis of n cells (−1 off it), the quotient rounded
+ * as the division rounds it, but without the division where that cannot matter:
+ * a · (1/cell) is within 3.4e-16 q of the rounded quotient q (two roundings of 2⁻⁵³
+ * against one), so unless an integer lies within 1e-15 q of it both floor to the same
+ * cell; near a cell's edge (and off the grid) the division decides. */
+static int cell_index(double a, double cell, double inv, int n)
+{
+    double q = a * inv;
+    if (q >= 0 && q < n) {
+        int i = (int)q; /* q ≥ 0: truncation is the floor */
+        double fr = q - i, tol = 1e-15 * q;
+        if (fr > tol && 1 - fr > tol)
+            return i;
+    }
+    double f = floor(a / cell);
+    return f >= 0 && f < n ? (int)f : -1;
+}
+
+static void mark_cell(sns_map *m, int i, int j)
+{
+    if (i < 0 || j < 0)
+        return;
+    uint8_t *cl = &m->cells[(long)i * m->ny + j];
+    if (*cl == 1) {
+        *cl = 2;
+        m->seen++;
+    }
+}
+
+void sns_map_mark_cs(sns_map *m, double x, double y, double c, double sn, double gap_half, double range)
+{
+    /* sample the cross-track line at half a cell: each cell the swath crosses is hit.
+     * Both sides take the same radii r; with side = ±1, (sn·side)·r is ±(sn·r) exactly,
+     * so one product serves both sides (the cells marked do not depend on the order). */
+    double cell = m->cell_m, step = 0.5 * cell, inv = 1 / cell;
+    for (double r = gap_half; r <= range; r += step) {
+        double sr = sn * r, cr = c * r;
+        /* side −1: x − (−sn)·r, y + (−c)·r */
+        mark_cell(m, cell_index((x + sr) - m->x0, cell, inv, m->nx), cell_index((y - cr) - m->y0, cell, inv, m->ny));
+        mark_cell(m, cell_index((x - sr) - m->x0, cell, inv, m->nx), cell_index((y + cr) - m->y0, cell, inv, m->ny));
+    }
 }
 
 double sns_map_fraction(const sns_map *m)

@@ -71,6 +71,10 @@ shl_code sns_sonar_init(sns_sonar *s, const msn_requirements *rq, const sns_obje
 int sns_sonar_step(sns_sonar *s, int v, double x, double y, double psi, double alt, double ds,
                    double ex, double ey, double t, sns_contact *out, int max);
 
+/** sns_sonar_step with cos ψ and sin ψ given (the caller's for the step); the same result. */
+int sns_sonar_step_cs(sns_sonar *s, int v, double x, double y, double cos_psi, double sin_psi, double alt,
+                      double ds, double ex, double ey, double t, sns_contact *out, int max);
+
 /** Probability of detection on one pass at lateral range x (both signs). */
 double sns_lateral_range(const sns_sonar *s, double x);
 
@@ -91,6 +95,10 @@ void sns_map_init(sns_map *m, const ply_polygon *p, double cell_m, uint8_t *buf)
 
 /** Marks the swath of a vehicle at (x, y) with heading psi: both sides from g/2 to R. */
 void sns_map_mark(sns_map *m, double x, double y, double psi, double gap_half_m, double range_m);
+
+/** sns_map_mark with cos ψ and sin ψ given (the caller's for the step); the same cells. */
+void sns_map_mark_cs(sns_map *m, double x, double y, double cos_psi, double sin_psi, double gap_half_m,
+                     double range_m);
 
 /** Seen share of the area's cells. */
 double sns_map_fraction(const sns_map *m);

@@ -425,6 +425,9 @@ shl_code veh_model_init(veh_model *m, const veh_def *d, shl_err *e)
                                ? d->hull_lift_cl_alpha
                                : M_PI * ar / (1 + sqrt(1 + (ar / 2) * (ar / 2)));
     }
+    for (int c = 0; c < VEH_N_CHANNELS; c++)
+        if (d->drive[c].tau_s > 0)
+            m->servo_decay[c] = exp(-VEH_SERVO_DT_S / d->drive[c].tau_s);
     const veh_prop_def *p = &d->prop;
     m->kp = p->speed_kp;
     m->ki = p->speed_ki;
@@ -831,7 +834,8 @@ static void update_inputs(const veh_model *m, const veh_cmd *cmd, double dt, veh
         double target = clampd(cmd->delta_rad[c], -dr->max_rad, dr->max_rad);
         double next = target;
         if (dr->tau_s > 0)
-            next = target + (s->delta[c] - target) * exp(-dt / dr->tau_s);
+            next = target + (s->delta[c] - target) *
+                                (dt == VEH_SERVO_DT_S ? m->servo_decay[c] : exp(-dt / dr->tau_s));
         if (dr->rate_radps > 0) {
             double step = dr->rate_radps * dt;
             next = clampd(next, s->delta[c] - step, s->delta[c] + step);

@@ -183,7 +183,12 @@ typedef struct veh_model {
     int MA_diagonal;      /* M_A has no off-diagonal terms (the Lamb spheroid) */
     double hull_lift_ind; /* 1/(π e AR) of the hull wing: C_D = C_D0 + C_L² · hull_lift_ind */
     double kp, ki; /* speed loop gains in use */
+    /* the fin servos' decay exp(−dt/τ) over one step of VEH_SERVO_DT_S, the step the
+     * runs use, computed at init (another dt computes its own each step) */
+    double servo_decay[VEH_N_CHANNELS];
 } veh_model;
+
+#define VEH_SERVO_DT_S 0.02
 
 /** Vehicle state: η, ν, shaft speed, the drives' actual angles and the speed-loop
  *  integrator. Plain data: copy it to snapshot. */
