@@ -100,6 +100,11 @@ typedef struct rleg {
 
 typedef struct gveh {
     veh_state s;
+    sns_mark_memo swath_memo, belief_memo; /* its last full markings of map and bmap */
+    /* the route segment progress() last measured, its ends and length (prog_known 0:
+     * none yet) */
+    int prog_known;
+    double prog_ends[4], prog_len_m;
     ctl_autopilot a;
     gdn_state gs;
     gdn_def gd;

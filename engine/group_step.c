@@ -24,14 +24,22 @@ static int manual(const gveh *v)
     return v->mode == GRP_MODE_TELEOP || (v->mode == GRP_MODE_AVOID && v->mode_before_avoid == GRP_MODE_TELEOP);
 }
 
-/* Plan progress: plan time at the vehicle's place between the waypoints it flies. */
-static double progress(const gveh *v)
+/* Plan progress: plan time at the vehicle's place between the waypoints it flies. The
+ * segment's length is kept while its ends are the same, bit for bit (one hypot per
+ * segment, not per step). */
+static double progress(gveh *v)
 {
     int i = grpi_route_at(v);
     if (i <= 0 || i >= v->n_wp)
         return v->wp[i <= 0 ? 0 : v->n_wp - 1].t;
     const rwp *a = &v->wp[i - 1], *b = &v->wp[i];
-    double len = hypot(b->x - a->x, b->y - a->y);
+    double ends[4] = {a->x, a->y, b->x, b->y};
+    if (!v->prog_known || memcmp(ends, v->prog_ends, sizeof ends)) {
+        v->prog_len_m = hypot(b->x - a->x, b->y - a->y);
+        memcpy(v->prog_ends, ends, sizeof ends);
+        v->prog_known = 1;
+    }
+    double len = v->prog_len_m;
     double f = len > 0 ? 1 - v->gs.along_remaining_m / len : 1;
     f = f < 0 ? 0 : f > 1 ? 1 : f;
     return a->t + f * (b->t - a->t);
@@ -75,13 +83,15 @@ static void sense(grp_sim *g, int k, double ds, double alt, double cp, double sp
     v->swath_m = 0;
     if (g->sidescan && alt >= g->sonar.alt_min_m && alt <= g->sonar.alt_max_m && v->mode != GRP_MODE_RETURN) {
         if (l->area >= 0 && l->kind != PLN_DOCUMENT) {
-            sns_map_mark_cs(&g->map[l->area], s->eta[0], s->eta[1], cp, sp, 0.5 * g->m->req.nadir_gap_m,
-                            g->m->req.range_m);
+            sns_map_mark_memo(&g->map[l->area], &v->swath_memo, s->eta[0], s->eta[1], cp, sp,
+                              0.5 * g->m->req.nadir_gap_m, g->m->req.range_m);
             /* where the operator believes it saw: the same swath at the estimate (every
              * BELIEF_EVERY steps: a few cm apart, far below a cell) */
-            if (g->sum.steps % BELIEF_EVERY == 0)
-                sns_map_mark(&g->bmap[l->area], v->ns.x, v->ns.y, s->eta[5] + v->ns.psi_err,
-                             0.5 * g->m->req.nadir_gap_m, g->m->req.range_m);
+            if (g->sum.steps % BELIEF_EVERY == 0) {
+                double pb = s->eta[5] + v->ns.psi_err;
+                sns_map_mark_memo(&g->bmap[l->area], &v->belief_memo, v->ns.x, v->ns.y, cos(pb), sin(pb),
+                                  0.5 * g->m->req.nadir_gap_m, g->m->req.range_m);
+            }
             v->swath_m = g->m->req.range_m;
         }
         sns_contact c[8];

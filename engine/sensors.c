@@ -138,16 +138,22 @@ void sns_map_mark(sns_map *m, double x, double y, double psi, double gap_half, d
  * as the division rounds it, but without the division where that cannot matter:
  * a · (1/cell) is within 3.4e-16 q of the rounded quotient q (two roundings of 2⁻⁵³
  * against one), so unless an integer lies within 1e-15 q of it both floor to the same
- * cell; near a cell's edge (and off the grid) the division decides. */
-static int cell_index(double a, double cell, double inv, int n)
+ * cell; near a cell's edge (and off the grid) the division decides. *near takes the
+ * smaller of itself and this sample's distance to the nearest edge in cells (0 when
+ * the division decided). */
+static int cell_index(double a, double cell, double inv, int n, double *near)
 {
     double q = a * inv;
     if (q >= 0 && q < n) {
         int i = (int)q; /* q ≥ 0: truncation is the floor */
         double fr = q - i, tol = 1e-15 * q;
-        if (fr > tol && 1 - fr > tol)
+        if (fr > tol && 1 - fr > tol) {
+            double d = fr < 1 - fr ? fr : 1 - fr;
+            *near = d < *near ? d : *near;
             return i;
+        }
     }
+    *near = 0;
     double f = floor(a / cell);
     return f >= 0 && f < n ? (int)f : -1;
 }
@@ -163,18 +169,81 @@ static void mark_cell(sns_map *m, int i, int j)
     }
 }
 
-void sns_map_mark_cs(sns_map *m, double x, double y, double c, double sn, double gap_half, double range)
+/* Marks the swath; with a memo, records each sample point's distance to the nearest
+ * cell edge (memo->n points, 0 when there are more than it keeps). */
+static void mark_swath(sns_map *m, double x, double y, double c, double sn, double gap_half, double range,
+                       sns_mark_memo *memo)
 {
     /* sample the cross-track line at half a cell: each cell the swath crosses is hit.
      * Both sides take the same radii r; with side = ±1, (sn·side)·r is ±(sn·r) exactly,
      * so one product serves both sides (the cells marked do not depend on the order). */
     double cell = m->cell_m, step = 0.5 * cell, inv = 1 / cell;
-    for (double r = gap_half; r <= range; r += step) {
-        double sr = sn * r, cr = c * r;
+    int k = 0;
+    for (double r = gap_half; r <= range; r += step, k += 2) {
+        double sr = sn * r, cr = c * r, n0 = 0.5, n1 = 0.5;
         /* side −1: x − (−sn)·r, y + (−c)·r */
-        mark_cell(m, cell_index((x + sr) - m->x0, cell, inv, m->nx), cell_index((y - cr) - m->y0, cell, inv, m->ny));
-        mark_cell(m, cell_index((x - sr) - m->x0, cell, inv, m->nx), cell_index((y + cr) - m->y0, cell, inv, m->ny));
+        int i0 = cell_index((x + sr) - m->x0, cell, inv, m->nx, &n0);
+        int j0 = cell_index((y - cr) - m->y0, cell, inv, m->ny, &n0);
+        mark_cell(m, i0, j0);
+        int i1 = cell_index((x - sr) - m->x0, cell, inv, m->nx, &n1);
+        int j1 = cell_index((y + cr) - m->y0, cell, inv, m->ny, &n1);
+        mark_cell(m, i1, j1);
+        if (memo && k + 2 <= SNS_MEMO_POINTS) {
+            memo->margin[k] = n0;
+            memo->margin[k + 1] = n1;
+        }
     }
+    if (memo)
+        memo->n = k <= SNS_MEMO_POINTS ? k : 0;
+}
+
+void sns_map_mark_cs(sns_map *m, double x, double y, double c, double sn, double gap_half, double range)
+{
+    mark_swath(m, x, y, c, sn, gap_half, range, NULL);
+}
+
+void sns_map_mark_memo(sns_map *m, sns_mark_memo *memo, double x, double y, double c, double sn, double gap_half,
+                       double range)
+{
+    if (memo->map == m && memo->gap_half_m == gap_half && memo->range_m == range && memo->n > 0) {
+        /* every sample p = (x, y) ± r (sn, −c) with r ≤ R has moved, from the memo's
+         * pose, by at most |Δx| + |Δsn| R along x and |Δy| + |Δc| R along y; E bounds
+         * the rounding of both samples' quotients (1e-12 of the magnitudes involved:
+         * thousands of times the few ulps they carry) */
+        double cell = m->cell_m, step = 0.5 * cell, inv = 1 / cell;
+        double R = fmax(fabs(gap_half), fabs(range));
+        double moved = (fmax(fabs(x - memo->x), fabs(y - memo->y)) + fmax(fabs(c - memo->c), fabs(sn - memo->s)) * R) *
+                       inv * (1 + 1e-9);
+        double E = 1e-12 * ((1 + fabs(x) + fabs(y) + fabs(m->x0) + fabs(m->y0) + R) * inv + m->nx + m->ny);
+        double lim = moved + 3 * E;
+        int hot = 0;
+        for (int k = 0; k < memo->n; k++)
+            hot += !(lim < memo->margin[k]);
+        if (hot == 0)
+            return;
+        if (4 * hot <= memo->n) {
+            /* the same radii as the memo's marking, point by point */
+            int k = 0;
+            for (double r = gap_half; r <= range && k < memo->n; r += step, k += 2) {
+                double sr = sn * r, cr = c * r, unused = 0.5;
+                if (!(lim < memo->margin[k]))
+                    mark_cell(m, cell_index((x + sr) - m->x0, cell, inv, m->nx, &unused),
+                              cell_index((y - cr) - m->y0, cell, inv, m->ny, &unused));
+                if (!(lim < memo->margin[k + 1]))
+                    mark_cell(m, cell_index((x - sr) - m->x0, cell, inv, m->nx, &unused),
+                              cell_index((y + cr) - m->y0, cell, inv, m->ny, &unused));
+            }
+            return;
+        }
+    }
+    mark_swath(m, x, y, c, sn, gap_half, range, memo);
+    memo->map = m;
+    memo->x = x;
+    memo->y = y;
+    memo->c = c;
+    memo->s = sn;
+    memo->gap_half_m = gap_half;
+    memo->range_m = range;
 }
 
 double sns_map_fraction(const sns_map *m)

@@ -100,6 +100,29 @@ void sns_map_mark(sns_map *m, double x, double y, double psi, double gap_half_m,
 void sns_map_mark_cs(sns_map *m, double x, double y, double cos_psi, double sin_psi, double gap_half_m,
                      double range_m);
 
+#define SNS_MEMO_POINTS 64 /* swath samples a memo keeps (both sides): 32 radii */
+
+/** A vehicle's last full marking of a map: its map, pose and swath, and how near to a
+ *  cell's edge each sample point came (margin, in cells; n points, 0 when the swath had
+ *  more than SNS_MEMO_POINTS). Plain data; zero it to start (a memo of no map marks in
+ *  full). */
+typedef struct sns_mark_memo {
+    const sns_map *map;
+    double x, y, c, s, gap_half_m, range_m;
+    int n;
+    double margin[SNS_MEMO_POINTS];
+} sns_mark_memo;
+
+/** sns_map_mark_cs without the sample points that cannot mark anything: a cell, once
+ *  seen, stays seen, so a point that cannot have left the cell it was in at the memo's
+ *  marking (the pose has moved by less than its margin allows) would mark an already
+ *  seen cell again. The others are marked as sns_map_mark_cs marks them; when more than
+ *  a quarter of them have to be, the whole swath is marked and the memo renewed. The
+ *  cells marked and the count seen are those of marking every call in full. One memo
+ *  per vehicle and per map it marks in turn. */
+void sns_map_mark_memo(sns_map *m, sns_mark_memo *memo, double x, double y, double cos_psi, double sin_psi,
+                       double gap_half_m, double range_m);
+
 /** Seen share of the area's cells. */
 double sns_map_fraction(const sns_map *m);
 

@@ -146,6 +146,50 @@ START_TEST(coverage_map_shows_a_missed_lane)
 }
 END_TEST
 
+/* The memo's shortcut marks what marking every step in full marks, cell for cell: a
+ * vehicle weaving along lanes over an odd-sized grid (cells of 9.31 m, a swath of 20
+ * sample points), turning, crossing the grid's edges, the other map marked every step
+ * in full. */
+START_TEST(memo_marks_the_cells_full_marking_does)
+{
+    ply_polygon *p = malloc(sizeof *p);
+    ply_clear(p);
+    const ply_pt shape[5] = {{0, 0}, {900, 40}, {870, 700}, {300, 620}, {-20, 380}};
+    ply_add_ring(p, shape, 5, NULL);
+    ply_normalise(p);
+    const double cell = 9.31;
+    long bytes = sns_map_bytes(p, cell);
+    uint8_t *a = malloc((size_t)bytes), *b = malloc((size_t)bytes);
+    sns_map ma, mb;
+    sns_map_init(&ma, p, cell, a);
+    sns_map_init(&mb, p, cell, b);
+    sns_mark_memo memo;
+    memset(&memo, 0, sizeof memo);
+    long skipped_steps = 0;
+    /* lanes 90 m apart, each from beyond one edge to beyond the other, the heading
+     * wobbling ±3° about the lane's */
+    for (int lane = 0; lane < 8; lane++) {
+        double dir = lane % 2 ? -1 : 1, x = lane % 2 ? 960 : -60, y = 20 + 90 * lane;
+        for (int k = 0; k < 34000; k++) {
+            double psi = (lane % 2 ? M_PI : 0) + 0.05 * sin(k * 0.003);
+            x += 0.03 * dir * fabs(cos(psi));
+            y += 0.03 * sin(psi);
+            long before = ma.seen;
+            sns_map_mark_memo(&ma, &memo, x, y, cos(psi), sin(psi), 2.5, 50);
+            sns_map_mark(&mb, x, y, psi, 2.5, 50);
+            skipped_steps += ma.seen == before;
+            ck_assert_int_eq(ma.seen, mb.seen);
+        }
+    }
+    ck_assert(memcmp(a, b, (size_t)bytes) == 0);
+    ck_assert_msg(mb.seen > mb.inside / 2 && skipped_steps > 0, "seen %ld of %ld, %ld steps marked nothing", mb.seen,
+                  mb.inside, skipped_steps);
+    free(a);
+    free(b);
+    free(p);
+}
+END_TEST
+
 Suite *suite_sensors(void)
 {
     Suite *s = suite_create("sensors");
@@ -155,6 +199,7 @@ Suite *suite_sensors(void)
     tcase_add_loop_test(tc, measured_pod_matches_planned, 0, 3);
     tcase_add_test(tc, false_alarm_rate);
     tcase_add_test(tc, coverage_map_shows_a_missed_lane);
+    tcase_add_test(tc, memo_marks_the_cells_full_marking_does);
     suite_add_tcase(s, tc);
     return s;
 }
