@@ -141,7 +141,7 @@ void sns_map_mark(sns_map *m, double x, double y, double psi, double gap_half, d
  * cell; near a cell's edge (and off the grid) the division decides. *near takes the
  * smaller of itself and this sample's distance to the nearest edge in cells (0 when
  * the division decided). */
-static int cell_index(double a, double cell, double inv, int n, double *near)
+static inline int cell_index(double a, double cell, double inv, int n, double *near)
 {
     double q = a * inv;
     if (q >= 0 && q < n) {
@@ -193,8 +193,12 @@ static void mark_swath(sns_map *m, double x, double y, double c, double sn, doub
             memo->margin[k + 1] = n1;
         }
     }
-    if (memo)
+    if (memo) {
         memo->n = k <= SNS_MEMO_POINTS ? k : 0;
+        memo->least = 0.5;
+        for (int i = 0; i < memo->n; i++)
+            memo->least = fmin(memo->least, memo->margin[i]);
+    }
 }
 
 void sns_map_mark_cs(sns_map *m, double x, double y, double c, double sn, double gap_half, double range)
@@ -216,6 +220,8 @@ void sns_map_mark_memo(sns_map *m, sns_mark_memo *memo, double x, double y, doub
                        inv * (1 + 1e-9);
         double E = 1e-12 * ((1 + fabs(x) + fabs(y) + fabs(m->x0) + fabs(m->y0) + R) * inv + m->nx + m->ny);
         double lim = moved + 3 * E;
+        if (lim < memo->least)
+            return; /* no point can have left its cell */
         int hot = 0;
         for (int k = 0; k < memo->n; k++)
             hot += !(lim < memo->margin[k]);

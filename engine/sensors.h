@@ -111,6 +111,7 @@ typedef struct sns_mark_memo {
     double x, y, c, s, gap_half_m, range_m;
     int n;
     double margin[SNS_MEMO_POINTS];
+    double least; /* the smallest of them */
 } sns_mark_memo;
 
 /** sns_map_mark_cs without the sample points that cannot mark anything: a cell, once

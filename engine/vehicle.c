@@ -426,8 +426,10 @@ shl_code veh_model_init(veh_model *m, const veh_def *d, shl_err *e)
                                : M_PI * ar / (1 + sqrt(1 + (ar / 2) * (ar / 2)));
     }
     for (int c = 0; c < VEH_N_CHANNELS; c++)
-        if (d->drive[c].tau_s > 0)
+        if (d->drive[c].tau_s > 0) {
+            m->servo_tau[c] = d->drive[c].tau_s;
             m->servo_decay[c] = exp(-VEH_SERVO_DT_S / d->drive[c].tau_s);
+        }
     const veh_prop_def *p = &d->prop;
     m->kp = p->speed_kp;
     m->ki = p->speed_ki;
@@ -772,17 +774,24 @@ static void deriv(const veh_model *m, const env *en, double t_off, const held *h
 
     /* restoring forces (seed 000 §2.3.4, Fossen eq. 4.6); buoyancy shrinks as the hull
      * leaves the water so a positively buoyant vehicle floats instead of flying. */
-    double sub = (pos[2] + m->radius_m) / (2 * m->radius_m);
-    sub = sub < 0 ? 0 : (sub > 1 ? 1 : sub);
+    /* under water ((z + r)/2r ≥ 1 exactly when z ≥ r) the share is 1 without the divide */
+    double sub = 1;
+    if (!(pos[2] >= m->radius_m)) {
+        sub = (pos[2] + m->radius_m) / (2 * m->radius_m);
+        sub = sub < 0 ? 0 : (sub > 1 ? 1 : sub);
+    }
     double W = m->W, B = m->B * sub;
     const double *rg = d->r_g_m, *rb = d->r_b_m;
+    double wb = W - B, mw[3]; /* W − B and r_g W − r_b B */
+    for (int i = 0; i < 3; i++)
+        mw[i] = rg[i] * W - rb[i] * B;
     double gv[6];
-    gv[0] = (W - B) * st;
-    gv[1] = -(W - B) * ctsf;
-    gv[2] = -(W - B) * ctcf;
-    gv[3] = -(rg[1] * W - rb[1] * B) * ctcf + (rg[2] * W - rb[2] * B) * ctsf;
-    gv[4] = (rg[2] * W - rb[2] * B) * st + (rg[0] * W - rb[0] * B) * ctcf;
-    gv[5] = -(rg[0] * W - rb[0] * B) * ctsf - (rg[1] * W - rb[1] * B) * st;
+    gv[0] = wb * st;
+    gv[1] = -wb * ctsf;
+    gv[2] = -wb * ctcf;
+    gv[3] = -mw[1] * ctcf + mw[2] * ctsf;
+    gv[4] = mw[2] * st + mw[0] * ctcf;
+    gv[5] = -mw[0] * ctsf - mw[1] * st;
 
     for (int i = 0; i < 6; i++)
         tau[i] = t_prop[i] + t_fin[i] + t_hull[i] - cor[i] - gv[i];
@@ -835,7 +844,8 @@ static void update_inputs(const veh_model *m, const veh_cmd *cmd, double dt, veh
         double next = target;
         if (dr->tau_s > 0)
             next = target + (s->delta[c] - target) *
-                                (dt == VEH_SERVO_DT_S ? m->servo_decay[c] : exp(-dt / dr->tau_s));
+                                (dt == VEH_SERVO_DT_S && dr->tau_s == m->servo_tau[c] ? m->servo_decay[c]
+                                                                                       : exp(-dt / dr->tau_s));
         if (dr->rate_radps > 0) {
             double step = dr->rate_radps * dt;
             next = clampd(next, s->delta[c] - step, s->delta[c] + step);

@@ -184,8 +184,9 @@ typedef struct veh_model {
     double hull_lift_ind; /* 1/(π e AR) of the hull wing: C_D = C_D0 + C_L² · hull_lift_ind */
     double kp, ki; /* speed loop gains in use */
     /* the fin servos' decay exp(−dt/τ) over one step of VEH_SERVO_DT_S, the step the
-     * runs use, computed at init (another dt computes its own each step) */
-    double servo_decay[VEH_N_CHANNELS];
+     * runs use, computed at init for the τ in servo_tau (another dt, or a τ changed
+     * since, computes its own each step) */
+    double servo_tau[VEH_N_CHANNELS], servo_decay[VEH_N_CHANNELS];
 } veh_model;
 
 #define VEH_SERVO_DT_S 0.02
