@@ -47,6 +47,79 @@ static double loss_at(const pln_comms *c, const com_def *d, double r)
     return r > c->range_m ? 1 : com_loss_probability(d, r);
 }
 
+static double dist3(const double *a, const double *b)
+{
+    return sqrt(pow(a[0] - b[0], 2) + pow(a[1] - b[1], 2) + pow(a[2] - b[2], 2));
+}
+
+/* Whether vehicle k is in the water at plan time t (before its recovery). */
+static int afloat(const pln_plan *p, int k, double t) { return t <= p->vehicles[k].duration_s; }
+
+/* The leader's reach along the legs: the widest member-to-leader distance, and for each
+ * member beyond it at times the member that most often is within range of both (its
+ * relay: statuses go up and plan changes down through it), then the time each member
+ * is beyond the leader and beyond its relay too. */
+static void plan_relays(pln_plan *p, double horizon)
+{
+    pln_comms *c = &p->comms;
+    int nv = p->n_vehicles;
+    double cover[PLN_MAX_VEHICLES][PLN_MAX_VEHICLES];
+    memset(cover, 0, sizeof cover);
+    for (int k = 0; k < nv; k++)
+        c->relay[k] = -1;
+    for (int pass = 0; pass < 2; pass++) {
+        for (double t = 0; t < horizon; t += CPL_STEP_S) {
+            double pos[PLN_MAX_VEHICLES][3];
+            int area, kind;
+            if (!afloat(p, 0, t))
+                continue;
+            for (int k = 0; k < nv; k++)
+                npl_position_at(p, k, t, &pos[k][0], &pos[k][1], &pos[k][2], &area, &kind);
+            for (int k = 1; k < nv; k++) {
+                if (!afloat(p, k, t))
+                    continue;
+                double d0 = dist3(pos[k], pos[0]);
+                if (pass == 0 && d0 > c->lead_spread_m) {
+                    c->lead_spread_m = d0;
+                    c->lead_spread_t_s = t;
+                    c->lead_spread_vehicle = k;
+                }
+                if (d0 <= c->range_m)
+                    continue;
+                if (pass == 0) {
+                    c->beyond_s[k] += CPL_STEP_S;
+                    for (int i = 1; i < nv; i++)
+                        if (i != k && afloat(p, i, t) && dist3(pos[k], pos[i]) <= c->range_m &&
+                            dist3(pos[i], pos[0]) <= c->range_m)
+                            cover[k][i] += CPL_STEP_S;
+                    continue;
+                }
+                int i = c->relay[k];
+                int via = i >= 0 && afloat(p, i, t);
+                if (via)
+                    c->relay_spread_m[k] = fmax(c->relay_spread_m[k], dist3(pos[k], pos[i]));
+                if (!via || dist3(pos[k], pos[i]) > c->range_m || dist3(pos[i], pos[0]) > c->range_m)
+                    c->unreached_s[k] += CPL_STEP_S;
+            }
+        }
+        if (pass > 0)
+            break;
+        /* one relay per member, the one that covers most of its time out of reach (a
+         * relay does not itself need one: it is within the leader's range when it helps) */
+        for (int k = 1; k < nv; k++) {
+            double best = 0;
+            for (int i = 1; i < nv; i++)
+                if (cover[k][i] > best) {
+                    best = cover[k][i];
+                    c->relay[k] = i;
+                }
+            c->n_relayed += c->relay[k] >= 0;
+        }
+    }
+    for (int k = 1; k < nv; k++)
+        c->unreached_total_s += c->unreached_s[k];
+}
+
 void cpl_plan(const msn_mission *m, pln_plan *p, const com_def *ac, const com_def *ra)
 {
     pln_comms *c = &p->comms;
@@ -88,6 +161,7 @@ void cpl_plan(const msn_mission *m, pln_plan *p, const com_def *ac, const com_de
         age[k] = NAN;
         horizon = fmax(horizon, v->duration_s);
     }
+    plan_relays(p, horizon);
     c->n_phases = m->n_areas + 2;
     for (int i = 0; i < c->n_phases; i++) {
         c->phase[i].area = i == 0 || i == c->n_phases - 1 ? -1 : i - 1;
@@ -150,6 +224,30 @@ void cpl_plan(const msn_mission *m, pln_plan *p, const com_def *ac, const com_de
             /* the post's picture of vehicle k */
             double q = (1 - p_ac) * (1 - p_ra);
             double delay = 8.0 * CPL_STATUS_BYTES / c->bitrate_bps + slant / c->sound_speed_mps + c->processing_s + radio_delay;
+            int i = c->relay[k];
+            if (k > 0 && i >= 0 && afloat(p, i, t) && dist3(pos[k], pos[0]) > c->range_m) {
+                /* beyond the leader: its relay hears the status and broadcasts it on in
+                 * its own slot (half a cycle later on average), to the leader, the
+                 * others and the buoy, which sends it to the post */
+                double p1 = loss_at(c, ac, dist3(pos[k], pos[i]));
+                double n_rel = n_st * (1 - p1);
+                for (int j = 0; j < nv; j++)
+                    if (j != i && afloat(p, j, t)) {
+                        sent += n_rel;
+                        lost += n_rel * loss_at(c, ac, dist3(pos[i], pos[j]));
+                    }
+                double slant_i = sqrt(pow(pos[i][0] - pos[0][0], 2) + pow(pos[i][1] - pos[0][1], 2) + pos[i][2] * pos[i][2]);
+                double p2 = loss_at(c, ac, slant_i);
+                sent += n_rel + n_rel * (1 - p2);
+                lost += n_rel * p2 + n_rel * (1 - p2) * p_ra;
+                double q_via = (1 - p1) * (1 - p2) * (1 - p_ra);
+                if (q_via > q) {
+                    delay = 8.0 * (CPL_STATUS_BYTES + CPL_RELAY_BYTES) / c->bitrate_bps +
+                            (dist3(pos[k], pos[i]) + slant_i) / c->sound_speed_mps + 2 * c->processing_s + radio_delay +
+                            0.5 * c->cycle_s;
+                    q = 1 - (1 - q) * (1 - q_via);
+                }
+            }
             if (q > 0.01)
                 age[k] = delay + 0.5 * c->cycle_s + c->cycle_s * (1 - q) / q;
             else if (isfinite(age[k]))
@@ -169,5 +267,5 @@ void cpl_plan(const msn_mission *m, pln_plan *p, const com_def *ac, const com_de
     c->picture_age_s = age_t > 0 ? age_sum / age_t : NAN;
     c->window_share = lead_t > 0 ? lead_in / lead_t : 0;
     c->loss_expected = sent > 0 ? lost / sent : 0;
-    c->beyond_range = c->worst_range_m > c->range_m;
+    c->beyond_range = c->unreached_total_s > 0;
 }

@@ -12,15 +12,22 @@
  *    Principles of Underwater Sound, 3rd ed., §5.8), Francois–Garrison absorption at
  *    the modem's frequency (sonar.h) and the ambient noise by sea state in the
  *    modem's band (sonar.h: Knudsen, Mellen). The worst area counts; the smaller of
- *    that and the modem's setting is the range the plan counts on, and a group whose
- *    members get farther apart than it is warned of.
+ *    that and the modem's setting is the range the plan counts on.
+ *  - The leader's reach: the widest any member gets from the leader (its picture, its
+ *    plan changes and the buoy over it all need the member within range), and for each
+ *    member beyond it at times a relay — the member most often within range of both —
+ *    through which its statuses go up and the leader's plan changes come down (the
+ *    group run does so, group_link.c). What is beyond the leader and the relay both is
+ *    counted (unreached_s) and warned of; a partition that leaves some is re-formed by
+ *    plan.c where that fits the limits.
  *  - The leader's windows to the post: the buoy keeps station over the leader and
  *    relays by radio while it is within the radio's range of the post at the launch.
  *  - The expected age of the operator's picture of each vehicle, by phase (transit
  *    out, survey of each area, return): within the buoy's acoustic reach and the
  *    leader within the post's radio reach, one status a cycle, lost with the links'
  *    probability p at the ranges planned, so the mean age is the delay + C/2 +
- *    C·p/(1 − p); out of reach the picture ages by the clock.
+ *    C·p/(1 − p); through a relay, its hop and half a cycle's wait for its slot more;
+ *    out of reach the picture ages by the clock.
  *  - The loss expected per addressed receiver, as the run counts it: each vehicle's
  *    status to every other node, and the buoy's relay of it to the post.
  *

@@ -81,7 +81,27 @@ static json_t *comms_json(const msn_mission *m, const pln_plan *p)
         json_array_append_new(ph, json_pack("{s:s,s:s,s:o,s:o}", "phase", f->area >= 0 ? "survey" : name, "name", name,
                                             "vehicle_h", num(f->vehicle_s / 3600), "picture_age_s", num(f->picture_age_s)));
     }
-    return json_pack("{s:o,s:o,s:o,s:o,s:o,s:b,s:o,s:i,s:o,s:o,s:o,s:o,s:o,s:o,s:[i,i],s:b,s:o,s:o,s:o,s:o,s:o}",
+    /* the leader's reach: members beyond it at times, and the member relaying for each */
+    json_t *sub = json_array();
+    for (int k = 1; k < p->n_vehicles; k++)
+        if (c->beyond_s[k] > 0)
+            json_array_append_new(sub, json_pack("{s:i,s:o,s:o,s:o,s:o}", "vehicle", k + 1, "relay",
+                                                 c->relay[k] >= 0 ? json_integer(c->relay[k] + 1) : json_null(),
+                                                 "beyond_leader_s", num(c->beyond_s[k]), "widest_from_relay_m",
+                                                 c->relay[k] >= 0 ? num(c->relay_spread_m[k]) : json_null(), "unreached_s",
+                                                 num(c->unreached_s[k])));
+    json_t *reform = c->reform_tile_m > 0
+                         ? json_pack("{s:b,s:o,s:o,s:o,s:o,s:o,s:o,s:o,s:o}", "taken", c->reformed, "tile_m",
+                                     num(c->reform_tile_m), "before_lead_spread_m", num(c->before_spread_m),
+                                     "before_unreached_s", num(c->before_unreached_s), "before_duration_s",
+                                     num(c->before_duration_s), "tiled_lead_spread_m", num(c->offer_spread_m),
+                                     "tiled_unreached_s", num(c->offer_unreached_s), "tiled_duration_s",
+                                     num(c->offer_duration_s), "tiled_energy_wh", num(c->offer_energy_wh))
+                         : json_null();
+    json_t *o = json_pack("{s:o,s:o,s:i,s:o,s:o,s:o}", "lead_spread_m", num(c->lead_spread_m), "lead_spread_t_s",
+                          num(c->lead_spread_t_s), "lead_spread_vehicle", c->lead_spread_m > 0 ? c->lead_spread_vehicle + 1 : 0,
+                          "sub_groups", sub, "unreached_s", num(c->unreached_total_s), "reform", reform);
+    json_t *j = json_pack("{s:o,s:o,s:o,s:o,s:o,s:b,s:o,s:i,s:o,s:o,s:o,s:o,s:o,s:o,s:[i,i],s:b,s:o,s:o,s:o,s:o,s:o}",
                      "bitrate_bps", num(c->bitrate_bps), "sound_speed_mps", num(c->sound_speed_mps), "modem_range_m",
                      num(c->modem_range_m), "water_range_m", num(c->water_range_m), "range_m", num(c->range_m),
                      "water_limits", c->water_limits, "processing_s", num(c->processing_s), "max_message_bytes",
@@ -91,6 +111,9 @@ static json_t *comms_json(const msn_mission *m, const pln_plan *p)
                      c->beyond_range, "post_windows", win, "post_window_share", num(c->window_share),
                      "picture_age_s", num(c->picture_age_s), "picture_age_by_phase", ph, "loss_expected",
                      num(c->loss_expected));
+    json_object_update(j, o);
+    json_decref(o);
+    return j;
 }
 
 

@@ -396,6 +396,8 @@ grp_sim *grp_create(const msn_mission *m, const pln_plan *p, const veh_model *vm
             }
         g->post_t[k] = -INFINITY;
         g->rep_t[k] = -INFINITY;
+        g->hop_t[k] = -INFINITY;
+        g->ph_lg[k] = -1;
     }
     g->rhab_x = m->launch_x;
     g->rhab_y = m->launch_y;
@@ -576,13 +578,49 @@ static void move_buoy(grp_sim *g)
 
 /* The age of the post's picture of each vehicle in the water that it has heard from,
  * once a second: what the plan's comms.picture_age_s predicts (commsplan.h). */
+/* The phase of the mission vehicle k is in, numbered as the plan's comms.phase: the
+ * area of the leg it flies, else the return once no area's leg is left ahead of it,
+ * else the transit (out, or between areas). */
+static int phase_of(grp_sim *g, int k)
+{
+    const gveh *v = &g->v[k];
+    int n_ph = g->plan->comms.n_phases, at = grpi_route_at(v);
+    if (n_ph < 2)
+        return -1;
+    if (at >= v->n_wp)
+        return n_ph - 1;
+    int lg = v->wp[at].lg;
+    if (lg < 0 || lg >= v->n_lg)
+        return -1;
+    if (v->lg[lg].area >= 0)
+        return v->lg[lg].area + 1 < n_ph - 1 ? v->lg[lg].area + 1 : -1;
+    if (lg != g->ph_lg[k]) { /* once a leg: whether an area's leg lies ahead */
+        g->ph_lg[k] = lg;
+        g->ph_ret[k] = 1;
+        for (int i = lg + 1; i < v->n_lg && g->ph_ret[k]; i++)
+            g->ph_ret[k] = v->lg[i].area < 0;
+    }
+    return g->ph_ret[k] ? n_ph - 1 : 0;
+}
+
 static void watch_picture(grp_sim *g)
 {
     for (int k = 0; k < g->nv; k++) {
-        if (!grpi_in_water(g->v[k].mode) || !isfinite(g->post_t[k]))
+        if (!grpi_in_water(g->v[k].mode))
+            continue;
+        if (k > 0 && grpi_in_water(g->v[0].mode) && isfinite(g->rep_t[k])) {
+            g->lead_age_sum += g->t - g->rep_t[k];
+            g->lead_age_n++;
+        }
+        if (!isfinite(g->post_t[k]))
             continue;
         g->picture_age_sum += g->t - g->post_t[k];
         g->picture_age_n++;
+        int ph = phase_of(g, k);
+        if (ph >= 0 && ph < PLN_MAX_PHASES) {
+            g->phase_age_sum[ph] += g->t - g->post_t[k];
+            g->phase_age_n[ph]++;
+        }
     }
 }
 
@@ -755,6 +793,13 @@ void grp_summarize(const grp_sim *g, grp_summary *out)
     out->nav_error_rms_m = g->nav_n ? sqrt(g->nav_sq / g->nav_n) : NAN;
     out->picture_age_s = g->picture_age_n ? g->picture_age_sum / g->picture_age_n : NAN;
     out->picture_age_planned_s = g->plan->comms.picture_age_s;
+    out->lead_picture_age_s = g->lead_age_n ? g->lead_age_sum / g->lead_age_n : NAN;
+    out->n_phases = g->plan->comms.n_phases;
+    for (int i = 0; i < out->n_phases && i < PLN_MAX_PHASES; i++) {
+        out->phase_picture_age_s[i] = g->phase_age_n[i] ? g->phase_age_sum[i] / g->phase_age_n[i] : NAN;
+        out->phase_picture_age_planned_s[i] =
+            g->plan->comms.phase[i].vehicle_s > 0 ? g->plan->comms.phase[i].picture_age_s : NAN;
+    }
     out->loss_planned = g->plan->comms.loss_expected;
     out->contact_error_rms_m = g->contact_n ? sqrt(g->contact_sq / g->contact_n) : NAN;
     const com_stats *a = &g->ac.stats, *r = &g->ra.stats;

@@ -305,6 +305,7 @@ typedef struct grp_summary {
      * delivered + lost; transmitted counts each time a modem talked */
     long messages_sent, messages_delivered, messages_lost, messages_transmitted;
     long fixes;               /* USBL fixes applied */
+    long relayed;             /* statuses a member sent on for the member it relays for (the plan's comms.relay) */
     /* the plan's GNSS surfacings flown (GRP_EV_GNSS_FIX), and the time they took from
      * arriving under the point to leaving the surface (the climb and the hold) */
     int gnss_surfacings, gnss_surfacings_planned;
@@ -313,6 +314,12 @@ typedef struct grp_summary {
      * the water (once heard), and the plan's prediction of it and of the message loss
      * (commsplan.h) */
     double picture_age_s, picture_age_planned_s, loss_planned;
+    /* the same by phase of the mission, as the plan's comms.phase (transit out, each
+     * area's survey, return; NAN where no vehicle was in it), and the leader's picture
+     * of the members (the age of its last status of each, directly or relayed) */
+    int n_phases;
+    double phase_picture_age_s[PLN_MAX_PHASES], phase_picture_age_planned_s[PLN_MAX_PHASES];
+    double lead_picture_age_s;
     int faults, replans, lanes_orphaned, lanes_recovered;
     int lanes_total, lanes_done;
     long steps;

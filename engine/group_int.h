@@ -19,7 +19,7 @@
 #define RELAY_ROUNDS 2               /* the post and the buoy send each command twice */
 #define CMD_BOX 8                    /* commands an outbox holds */
 
-enum { MSG_STATUS = 1, MSG_PLAN, MSG_CONTACT, MSG_CMD, MSG_FIX, MSG_RELAY };
+enum { MSG_STATUS = 1, MSG_PLAN, MSG_CONTACT, MSG_CMD, MSG_FIX, MSG_RELAY, MSG_HOP };
 
 /* Wire formats: floats, because a 1 kbit/s modem is the bottleneck (seed 000 eq. 2.38
  * charges every byte). */
@@ -31,6 +31,7 @@ typedef struct st_msg {
 _Static_assert(sizeof(st_msg) == CPL_STATUS_BYTES, "the plan's TDMA counts a status as it is sent");
 typedef struct plan_msg {
     int16_t rev;
+    int8_t vehicle; /* for whom: the addressee itself, or the member it relays for */
 } plan_msg;
 typedef struct contact_msg {
     float x, y, tau;
@@ -71,7 +72,7 @@ typedef struct cmd_box {
 typedef struct fix_msg {
     float sigma;
 } fix_msg;
-typedef struct relay_msg { /* a status as the buoy forwards it to the post */
+typedef struct relay_msg { /* a status as the buoy forwards it to the post, or a member relays it (MSG_HOP) */
     st_msg st;
     float t_tx;
     int8_t vehicle;
@@ -165,6 +166,9 @@ struct grp_sim {
     char found[SNS_MAX_OBJECTS], documented[SNS_MAX_OBJECTS];
     com_net ac, ra;
     double rhab_x, rhab_y, fix_sent[PLN_MAX_VEHICLES];
+    /* the relays (the plan's comms.relay): the latest status of each member its relay
+     * has sent on */
+    double hop_t[PLN_MAX_VEHICLES];
     /* the leader's picture */
     int rep_rev[PLN_MAX_VEHICLES], rep_cmd[PLN_MAX_VEHICLES];
     double rep_tau[PLN_MAX_VEHICLES], rep_t[PLN_MAX_VEHICLES], heard_any;
@@ -189,6 +193,11 @@ struct grp_sim {
     double xte_sq, nav_sq, contact_sq;
     double picture_age_sum;     /* s, over picture_age_n vehicle-seconds (watch_picture) */
     long picture_age_n;
+    double phase_age_sum[PLN_MAX_PHASES]; /* the same by phase of the mission (pln_comms.phase) */
+    long phase_age_n[PLN_MAX_PHASES];
+    double lead_age_sum;        /* the leader's picture of the members, likewise */
+    long lead_age_n;
+    int ph_lg[PLN_MAX_VEHICLES], ph_ret[PLN_MAX_VEHICLES]; /* the leg each one's phase was found on, and if past its last area */
     long xte_n, nav_n, contact_n;
     int area_lanes[MSN_MAX_AREAS], area_done[MSN_MAX_AREAS];
     ko_set *ko; /* the plan's keep-outs, watched on the true positions */

@@ -35,6 +35,16 @@ static st_msg status_of(const gveh *v)
     return s;
 }
 
+/* Whether the leader's last word of member j puts it beyond the modem's range of the
+ * leader's own estimate (what the leader knows; the plan's range). */
+static int beyond_leader(const grp_sim *g, int j)
+{
+    const gveh *l = &g->v[0];
+    const double *p = l->nb_pos[j];
+    return isfinite(l->nb_t[j]) &&
+           sqrt(pow(p[0] - l->ns.x, 2) + pow(p[1] - l->ns.y, 2) + pow(p[2] - l->ns.z, 2)) > g->plan->comms.range_m;
+}
+
 static void queue_traffic(grp_sim *g)
 {
     int nv = g->nv;
@@ -52,16 +62,67 @@ static void queue_traffic(grp_sim *g)
         grpi_queue_msg(g, &g->ac, k, COM_BROADCAST, MSG_STATUS, &s, sizeof s);
         if (k != 0 || g->handled[0])
             continue;
-        /* the leader repeats plan changes until each vehicle's status shows them */
+        /* the leader repeats plan changes until each vehicle's status shows them; to a
+         * member it last heard of beyond the modem's range, through its relay too */
         for (int j = 1; j < nv; j++)
             if (g->rev_for[j] > g->rep_rev[j] && !g->handled[j] && g->ac.q_len[0] < COM_QUEUE - 2) {
-                plan_msg pm = {(int16_t)g->rev_for[j]};
+                plan_msg pm = {(int16_t)g->rev_for[j], (int8_t)j};
                 grpi_queue_msg(g, &g->ac, 0, j, MSG_PLAN, &pm, sizeof pm);
+                int i = g->plan->comms.relay[j];
+                if (i > 0 && i < nv && !g->handled[i] && beyond_leader(g, j) && g->ac.q_len[0] < COM_QUEUE - 2)
+                    grpi_queue_msg(g, &g->ac, 0, i, MSG_PLAN, &pm, sizeof pm);
             }
     }
 }
 
 static int nv_rhab(const grp_sim *g) { return g->nv; }
+
+/* What node k makes of member j's status s, sent at t_tx: directly (hop 0) or through
+ * j's relay. A relayed status older than what k holds is news to no one. */
+static void take_status(grp_sim *g, int k, int j, const st_msg *sp, double t_tx, int hop, shl_err *e, shl_code *rc)
+{
+    st_msg s = *sp;
+    if (k == nv_rhab(g)) {
+        relay_msg r = {s, (float)t_tx, (int8_t)j};
+        grpi_queue_msg(g, &g->ra, 0, 1, MSG_RELAY, &r, sizeof r);
+        return;
+    }
+    gveh *v = &g->v[k];
+    if (hop && !(t_tx > v->nb_t[j]))
+        return;
+    v->nb_t[j] = t_tx;
+    v->nb_pos[j][0] = s.x;
+    v->nb_pos[j][1] = s.y;
+    v->nb_pos[j][2] = s.z;
+    v->nb_vel[j][0] = s.vn;
+    v->nb_vel[j][1] = s.ve;
+    v->nb_vel[j][2] = 0;
+    if (j == 0) {
+        v->lead_tau = s.tau;
+        v->lead_t = t_tx;
+        v->lead_heard = g->t;
+        v->lead_fault = s.fault & (FAULT_THRUSTER | FAULT_BATTERY);
+    }
+    if (k == 0) {
+        g->heard_any = g->t;
+        g->rep_rev[j] = s.rev;
+        g->rep_cmd[j] = s.cmd_seq;
+        g->rep_tau[j] = s.tau;
+        g->rep_t[j] = t_tx;
+        if ((s.fault & (FAULT_THRUSTER | FAULT_BATTERY)) && !g->handled[j] && !*rc)
+            *rc = grpi_lose_vehicle(g, j, s.fault & FAULT_THRUSTER ? "lost its thruster" : "is short of battery", e);
+    }
+    /* a relay sends on, in its own slot, the status of the member it relays for while
+     * that member is, by the positions it holds, beyond the leader's modem range */
+    if (!hop && k > 0 && j > 0 && g->plan->comms.relay[j] == k && t_tx > g->hop_t[j] && isfinite(v->nb_t[0]) &&
+        sqrt(pow(s.x - v->nb_pos[0][0], 2) + pow(s.y - v->nb_pos[0][1], 2) + pow(s.z - v->nb_pos[0][2], 2)) >
+            g->plan->comms.range_m) {
+        relay_msg r = {s, (float)t_tx, (int8_t)j};
+        grpi_queue_msg(g, &g->ac, k, COM_BROADCAST, MSG_HOP, &r, sizeof r);
+        g->hop_t[j] = t_tx;
+        g->sum.relayed++;
+    }
+}
 
 static void on_status(grp_sim *g, int k, const com_msg *msg, shl_err *e, shl_code *rc)
 {
@@ -77,33 +138,8 @@ static void on_status(grp_sim *g, int k, const com_msg *msg, shl_err *e, shl_cod
             grpi_queue_msg(g, &g->ac, k, j, MSG_FIX, &f, sizeof f);
             g->fix_sent[j] = g->t;
         }
-        relay_msg r = {s, (float)msg->t_tx, (int8_t)j};
-        grpi_queue_msg(g, &g->ra, 0, 1, MSG_RELAY, &r, sizeof r);
-        return;
     }
-    gveh *v = &g->v[k];
-    v->nb_t[j] = msg->t_tx;
-    v->nb_pos[j][0] = s.x;
-    v->nb_pos[j][1] = s.y;
-    v->nb_pos[j][2] = s.z;
-    v->nb_vel[j][0] = s.vn;
-    v->nb_vel[j][1] = s.ve;
-    v->nb_vel[j][2] = 0;
-    if (j == 0) {
-        v->lead_tau = s.tau;
-        v->lead_t = msg->t_tx;
-        v->lead_heard = g->t;
-        v->lead_fault = s.fault & (FAULT_THRUSTER | FAULT_BATTERY);
-    }
-    if (k == 0) {
-        g->heard_any = g->t;
-        g->rep_rev[j] = s.rev;
-        g->rep_cmd[j] = s.cmd_seq;
-        g->rep_tau[j] = s.tau;
-        g->rep_t[j] = msg->t_tx;
-        if ((s.fault & (FAULT_THRUSTER | FAULT_BATTERY)) && !g->handled[j] && !*rc)
-            *rc = grpi_lose_vehicle(g, j, s.fault & FAULT_THRUSTER ? "lost its thruster" : "is short of battery", e);
-    }
+    take_status(g, k, j, &s, msg->t_tx, 0, e, rc);
 }
 
 static void deliver(grp_sim *g, shl_err *e, shl_code *rc)
@@ -116,9 +152,22 @@ static void deliver(grp_sim *g, shl_err *e, shl_code *rc)
             case MSG_STATUS:
                 on_status(g, k, &msg, e, rc);
                 break;
+            case MSG_HOP: {
+                relay_msg r;
+                memcpy(&r, msg.payload, sizeof r);
+                if (r.vehicle >= 0 && r.vehicle < g->nv && r.vehicle != k)
+                    take_status(g, k, r.vehicle, &r.st, r.t_tx, 1, e, rc);
+                break;
+            }
             case MSG_PLAN: {
                 plan_msg pm;
                 memcpy(&pm, msg.payload, sizeof pm);
+                if (v && pm.vehicle != k) {
+                    /* for the member this one relays for: sent on in its slot */
+                    if (pm.vehicle > 0 && pm.vehicle < g->nv)
+                        grpi_queue_msg(g, &g->ac, k, pm.vehicle, MSG_PLAN, &pm, sizeof pm);
+                    break;
+                }
                 if (v && !v->own_route && pm.rev > v->plan_rev && !*rc) {
                     *rc = grpi_adopt(g, k, 1, e);
                     v->plan_rev = g->plan_rev;

@@ -737,7 +737,201 @@ static double keepout_area(const msn_mission *m, const pln_plan *pl, const ko_se
     return in_shell ? shell_m2 * kept / in_shell : 0;
 }
 
-shl_code pln_plan_mission(const msn_mission *m, const veh_model *vm, pln_plan *out, shl_err *e)
+/* ---- re-forming a partition within the modem's range (issue 22) -------------------- */
+
+/* Which block of a tile's partition vehicle k flies: the leader takes the middle one,
+ * so that the farthest block is half the tile away from it, not all of it. */
+static int tile_block(int k, int nv)
+{
+    int mid = nv / 2;
+    return k == 0 ? mid : k - 1 < mid ? k - 1 : k;
+}
+
+/* Lane li of cp clipped to the along-track window [u0, u1] (u along heading θ), kept
+ * in its own direction; 0 when less than a metre of it is inside. */
+static int clip_lane(const cov_lane *l, double ux, double uy, double u0, double u1, cov_lane *out)
+{
+    double ua = l->a.x * ux + l->a.y * uy, ub = l->b.x * ux + l->b.y * uy;
+    double lo = fmax(fmin(ua, ub), u0), hi = fmin(fmax(ua, ub), u1);
+    if (hi - lo < 1.0 || fabs(ub - ua) < 1e-9)
+        return 0;
+    double fa = ((ua < ub ? lo : hi) - ua) / (ub - ua), fb = ((ua < ub ? hi : lo) - ua) / (ub - ua);
+    *out = *l;
+    out->a = (ply_pt){l->a.x + fa * (l->b.x - l->a.x), l->a.y + fa * (l->b.y - l->a.y)};
+    out->b = (ply_pt){l->a.x + fb * (l->b.x - l->a.x), l->a.y + fb * (l->b.y - l->a.y)};
+    return 1;
+}
+
+/* A lane's place across (v) and along (u) the lanes, for sorting into bands. */
+typedef struct lane_key {
+    double v, u;
+    int i;
+} lane_key;
+
+static int lane_key_cmp(const void *pa, const void *pb)
+{
+    const lane_key *a = pa, *b = pb;
+    if (a->v != b->v)
+        return a->v < b->v ? -1 : 1;
+    return (a->u > b->u) - (a->u < b->u);
+}
+
+/* One piece of vehicle k's work: lane L, joined to where it is by a turn, a transit or
+ * nothing (running on). */
+static void fly_piece(builder *b, int k, int ai, cov_lane L, double depth, double depth_transit, double spacing,
+                      double r, ply_pt *pos, double *hdg, int *started, double *work)
+{
+    double gap = hypot(L.a.x - pos[k].x, L.a.y - pos[k].y);
+    work[k] += gap + hypot(L.b.x - L.a.x, L.b.y - L.a.y);
+    if (started[k] && gap < 1e-6) {
+        /* running on from the last window, or along a contour: no connector */
+    } else if (!started[k] || gap > 3 * spacing + 4 * r) {
+        add_transit(b, pos[k], L.a, started[k] ? depth : depth_transit);
+        b->p->legs[b->p->n_legs - 1].vehicle = k;
+        b->p->legs[b->p->n_legs - 1].area = started[k] ? ai : -1;
+    } else {
+        add_turn(b, ai, pos[k], hdg[k], L.a, lane_heading(L.a, L.b), r, depth, 0);
+        b->p->legs[b->p->n_legs - 1].vehicle = k;
+    }
+    ply_pt seg[2] = {L.a, L.b};
+    if (add_leg(b, PLN_LANE, ai, seg, 2, depth, hypot(L.b.x - L.a.x, L.b.y - L.a.y)) >= 0)
+        b->p->legs[b->p->n_legs - 1].vehicle = k;
+    pos[k] = L.b;
+    hdg[k] = lane_heading(L.a, L.b);
+    started[k] = 1;
+}
+
+/* A partition re-formed into tiles: the area's scan lanes, whatever their cell, are
+ * sorted across the sweep into bands at most tile_m wide, and each band is cut into
+ * windows at most tile_m along the lanes. A band's lanes are shared once among all
+ * the vehicles, in contiguous runs of the least makespan (cov_split_costs), the
+ * leader's in the middle, each run made odd where it can be; then the group works the
+ * band one window after another from the end nearer the leader, every vehicle flying
+ * its run across the window and back in alternate directions, the first and the last
+ * lane in the band's direction of travel, so that (with an odd run) it leaves each
+ * window where its next begins and runs on into it. A hole's contour pass is flown
+ * whole, in the window holding its middle, by the vehicle whose run lies nearest it.
+ * The group works one window at a time, its members within about a window of the
+ * leader instead of an area's lanes apart, at the price of a turn at every cut and a
+ * transit between bands (both in the plan's time and energy). tp is the caller's work
+ * buffer; 0 when the sort's memory cannot be had (the caller plans without tiles). */
+static int fly_tiles(builder *b, const cov_plan *cp, cov_plan *tp, double tile_m, int ai, double depth,
+                     double depth_transit, double spacing, double r, ply_pt *pos, double *hdg)
+{
+    int nv = b->p->n_vehicles, nl = cp->n_lanes;
+    double ux = cos(cp->theta), uy = sin(cp->theta);
+    lane_key *key = malloc((size_t)(nl > 0 ? nl : 1) * sizeof *key);
+    lane_key *ring = malloc((size_t)(nl > 0 ? nl : 1) * sizeof *ring); /* contours: i first lane, count in u's place */
+    int *ring_n = malloc((size_t)(nl > 0 ? nl : 1) * sizeof *ring_n);
+    if (!key || !ring || !ring_n) {
+        free(key);
+        free(ring);
+        free(ring_n);
+        return 0;
+    }
+    int ns = 0, nr = 0;
+    for (int i = 0; i < nl; i++) {
+        const cov_lane *l = &cp->lanes[i];
+        double mx = 0.5 * (l->a.x + l->b.x), my = 0.5 * (l->a.y + l->b.y);
+        if (l->line >= 0) {
+            key[ns++] = (lane_key){-mx * uy + my * ux, mx * ux + my * uy, i};
+        } else if (nr > 0 && ring[nr - 1].i + ring_n[nr - 1] == i && cp->lanes[ring[nr - 1].i].cell == l->cell) {
+            int n = ++ring_n[nr - 1];
+            ring[nr - 1].v += (-mx * uy + my * ux - ring[nr - 1].v) / n;
+            ring[nr - 1].u += (mx * ux + my * uy - ring[nr - 1].u) / n;
+        } else {
+            ring[nr] = (lane_key){-mx * uy + my * ux, mx * ux + my * uy, i};
+            ring_n[nr++] = 1;
+        }
+    }
+    qsort(key, (size_t)ns, sizeof *key, lane_key_cmp);
+    int started[PLN_MAX_VEHICLES] = {0};
+    double work[PLN_MAX_VEHICLES] = {0}; /* m flown and joined so far in this area */
+    for (int s0 = 0; s0 < ns && !b->failed;) {
+        int s1 = s0;
+        double umin = INFINITY, umax = -INFINITY;
+        for (; s1 < ns && key[s1].v - key[s0].v <= tile_m; s1++) {
+            const cov_lane *l = &cp->lanes[key[s1].i];
+            double ua = l->a.x * ux + l->a.y * uy, ub = l->b.x * ux + l->b.y * uy;
+            umin = fmin(umin, fmin(ua, ub));
+            umax = fmax(umax, fmax(ua, ub));
+        }
+        double vlo = s0 > 0 ? 0.5 * (key[s0 - 1].v + key[s0].v) : -INFINITY;
+        double vhi = s1 < ns ? 0.5 * (key[s1 - 1].v + key[s1].v) : INFINITY;
+        int nw = (int)ceil((umax - umin) / tile_m);
+        if (nw < 1)
+            nw = 1;
+        double wl = (umax - umin) / nw;
+        /* the band's direction of travel along u: from the end nearer the leader */
+        double ul = pos[0].x * ux + pos[0].y * uy;
+        double dir = fabs(ul - umin) <= fabs(ul - umax) ? 1 : -1;
+        for (int w = 0; w < nw && !b->failed; w++) {
+            int ww = dir > 0 ? w : nw - 1 - w;
+            double u0 = umin + ww * wl, u1 = umin + (ww + 1) * wl;
+            /* the window's pieces, across the band in order, shared in runs */
+            memcpy(tp, cp, offsetof(cov_plan, lanes));
+            tp->n_lanes = 0;
+            for (int j = s0; j < s1; j++)
+                tp->n_lanes += clip_lane(&cp->lanes[key[j].i], ux, uy, u0, u1, &tp->lanes[tp->n_lanes]);
+            cov_split fo, pa;
+            cov_split_costs(tp, nv, tp->spacing_m, r, NULL, &fo, &pa);
+            for (int k = 0; k + 1 < nv; k++)
+                if (pa.n_lanes[k] > 0 && pa.n_lanes[k] % 2 == 0 && pa.n_lanes[k + 1] > 1) {
+                    pa.n_lanes[k]++;
+                    pa.n_lanes[k + 1]--;
+                    pa.first_lane[k + 1]++;
+                }
+            for (int k = 0; k < nv && !b->failed; k++) {
+                int bk = tile_block(k, nv), n = pa.n_lanes[bk];
+                if (n == 0)
+                    continue;
+                const cov_lane *fa = &tp->lanes[pa.first_lane[bk]], *la = fa + n - 1;
+                /* from the run's end lane nearer */
+                int forward = fabs((fa->a.x - pos[k].x) * uy - (fa->a.y - pos[k].y) * ux) <=
+                              fabs((la->a.x - pos[k].x) * uy - (la->a.y - pos[k].y) * ux);
+                for (int j = 0; j < n && !b->failed; j++) {
+                    cov_lane L = forward ? fa[j] : la[-j];
+                    double want = j % 2 ? -dir : dir;
+                    if (((L.b.x - L.a.x) * ux + (L.b.y - L.a.y) * uy) * want < 0) {
+                        ply_pt t = L.a;
+                        L.a = L.b;
+                        L.b = t;
+                    }
+                    fly_piece(b, k, ai, L, depth, depth_transit, spacing, r, pos, hdg, started, work);
+                }
+            }
+            /* the contours whose middle is in this window */
+            for (int q = 0; q < nr && !b->failed; q++) {
+                int wq = (int)floor((ring[q].u - umin) / wl);
+                wq = wq < 0 ? 0 : wq >= nw ? nw - 1 : wq;
+                if (ring[q].v < vlo || ring[q].v >= vhi || wq != ww)
+                    continue;
+                /* to the vehicle that would be done with it soonest: the least work so
+                 * far plus the way there (the rings are long; the runs are balanced) */
+                int who = 0;
+                double best = INFINITY;
+                ply_pt ra = cp->lanes[ring[q].i].a;
+                for (int k = 0; k < nv; k++) {
+                    double c = work[k] + hypot(ra.x - pos[k].x, ra.y - pos[k].y);
+                    if (c < best) {
+                        best = c;
+                        who = k;
+                    }
+                }
+                for (int j = 0; j < ring_n[q] && !b->failed; j++)
+                    fly_piece(b, who, ai, cp->lanes[ring[q].i + j], depth, depth_transit, spacing, r, pos, hdg, started, work);
+            }
+        }
+        s0 = s1;
+    }
+    free(key);
+    free(ring);
+    free(ring_n);
+    return 1;
+}
+
+/* The plan, with the partition's lanes worked in tiles of tile_m (0: as one). */
+static shl_code plan_with(const msn_mission *m, const veh_model *vm, pln_plan *out, double tile_m, shl_err *e)
 {
     memset(out, 0, offsetof(pln_plan, legs));
     const msn_requirements *rq = &m->req;
@@ -801,15 +995,18 @@ shl_code pln_plan_mission(const msn_mission *m, const veh_model *vm, pln_plan *o
         out->vehicles[k].leader = k == 0;
     }
     cov_plan *cp = malloc(sizeof *cp);
+    cov_plan *tp = tile_m > 0 ? malloc(sizeof *tp) : NULL;
     ko_set *ko = malloc(sizeof *ko);
-    if (!cp || !ko) {
+    if (!cp || !ko || (tile_m > 0 && !tp)) {
         free(cp);
+        free(tp);
         free(ko);
         return shl_fail(e, SHL_ENOMEM, "plan", "out of memory for the coverage plan");
     }
     shl_code krc = ko_build(m, NAN, vm->def.length_m, ko, e);
     if (krc) {
         free(cp);
+        free(tp);
         free(ko);
         return krc;
     }
@@ -862,6 +1059,7 @@ shl_code pln_plan_mission(const msn_mission *m, const veh_model *vm, pln_plan *o
             snprintf(f, sizeof f, "areas.features[%d]", ai);
             snprintf(e->field, sizeof e->field, "%s", f);
             free(cp);
+            free(tp);
             free(ko);
             return rc;
         }
@@ -916,6 +1114,9 @@ shl_code pln_plan_mission(const msn_mission *m, const veh_model *vm, pln_plan *o
             as->object[as->n_objects] = o;
             as->object_pod_interior[as->n_objects++] = pod;
         }
+        if (tp && fl->formation == MSN_PARTITION && nv > 1 &&
+            fly_tiles(&b, cp, tp, tile_m, ai, depth, depth_transit, spacing, r, pos, hdg))
+            continue;
         int formation = fl->formation != MSN_PARTITION && !column && nv > 1;
         /* a fleet larger than one formation flies as sub-groups of at most
          * PLN_FORMATION_MAX: the lanes are first partitioned among the sub-groups,
@@ -1008,6 +1209,7 @@ shl_code pln_plan_mission(const msn_mission *m, const veh_model *vm, pln_plan *o
         }
     }
     free(cp);
+    free(tp);
     if (b.failed) {
         free(ko);
         return SHL_ERANGE;
@@ -1113,10 +1315,12 @@ shl_code pln_plan_mission(const msn_mission *m, const veh_model *vm, pln_plan *o
     com_def ra = com_def_radio();
     cpl_plan(m, out, &ac, &ra);
     if (out->comms.beyond_range) {
+        const pln_comms *c = &out->comms;
         char w[160];
-        snprintf(w, sizeof w, "comms: vehicles %d and %d get %.0f m apart at %.0f s, beyond the modem's %.0f m (%s)",
-                 out->comms.worst_pair[0] + 1, out->comms.worst_pair[1] + 1, out->comms.worst_range_m,
-                 out->comms.worst_t_s, out->comms.range_m, out->comms.water_limits ? "the water" : "its setting");
+        snprintf(w, sizeof w, "comms: vehicle %d gets %.0f m from the leader at %.0f s, beyond the modem's %.0f m (%s), "
+                              "%.0f s out of reach with the relays",
+                 c->lead_spread_vehicle + 1, c->lead_spread_m, c->lead_spread_t_s, c->range_m,
+                 c->water_limits ? "the water" : "its setting", c->unreached_total_s);
         warn(out, w);
     }
     if (out->comms.slot_min_s > COM_SLOT_S) {
@@ -1137,6 +1341,86 @@ shl_code pln_plan_mission(const msn_mission *m, const veh_model *vm, pln_plan *o
                  PLN_MAX_SURFACINGS);
         warn(out, w);
     }
+    return SHL_OK;
+}
+
+/* How much of the leader's reach a plan misses: member-seconds beyond the leader and
+ * its relay, then the widest member-to-leader distance. */
+static int reaches_better(const pln_comms *a, const pln_comms *b)
+{
+    if (a->unreached_total_s != b->unreached_total_s)
+        return a->unreached_total_s < b->unreached_total_s;
+    return a->lead_spread_m < b->lead_spread_m;
+}
+
+static double energy_max(const pln_plan *p)
+{
+    double e = 0;
+    for (int k = 0; k < p->n_vehicles; k++)
+        e = fmax(e, p->vehicles[k].energy_wh);
+    return e;
+}
+
+shl_code pln_plan_mission(const msn_mission *m, const veh_model *vm, pln_plan *out, shl_err *e)
+{
+    shl_code rc = plan_with(m, vm, out, 0, e);
+    if (rc || m->fleet.formation != MSN_PARTITION || out->n_vehicles < 2 || !out->comms.beyond_range)
+        return rc;
+    /* a partition whose members get out of the leader's reach, even through a relay:
+     * re-formed to work in tiles, the largest (fewest cuts) that brings every member
+     * within reach, else the one that leaves the least out of it */
+    pln_plan *trial = malloc(sizeof *trial), *best = malloc(sizeof *best);
+    if (!trial || !best) {
+        free(trial);
+        free(best);
+        return SHL_OK; /* the plan as first laid stands, with its warning */
+    }
+    double range = out->comms.range_m, best_tile = 0;
+    static const double share[] = {2.0, 1.5, 1.0, 0.75, 0.5};
+    for (size_t i = 0; i < sizeof share / sizeof share[0]; i++) {
+        shl_err te = {0};
+        if (plan_with(m, vm, trial, share[i] * range, &te) != SHL_OK)
+            continue;
+        if (!reaches_better(&trial->comms, best_tile > 0 ? &best->comms : &out->comms))
+            continue;
+        memcpy(best, trial, sizeof *best);
+        best_tile = share[i] * range;
+        if (!best->comms.beyond_range)
+            break;
+    }
+    free(trial);
+    if (best_tile > 0) {
+        /* taken only if it keeps within the limits, or within what the plan as first
+         * laid already needed: the reach is not bought with a plan that cannot be flown */
+        double e0 = energy_max(out), e1 = energy_max(best);
+        double t_lim = m->req.max_duration_h * 3600;
+        int fits = e1 <= fmax(out->energy_budget_wh, e0) && (!(t_lim > 0) || best->duration_s <= fmax(t_lim, out->duration_s));
+        pln_comms before = out->comms;
+        double before_s = out->duration_s;
+        char w[160];
+        if (fits) {
+            memcpy(out, best, sizeof *out);
+            snprintf(w, sizeof w, "comms: re-formed to work in %.0f m tiles: widest %.0f m from the leader (was %.0f m), "
+                                  "%d relayed, %+.0f s", best_tile, out->comms.lead_spread_m, before.lead_spread_m,
+                     out->comms.n_relayed, out->duration_s - before_s);
+        } else {
+            snprintf(w, sizeof w, "comms: working in %.0f m tiles would bring it to %.0f m and %.0f s out of reach, but "
+                                  "needs %.0f Wh and %.1f h: not re-formed", best_tile, best->comms.lead_spread_m,
+                     best->comms.unreached_total_s, e1, best->duration_s / 3600);
+        }
+        pln_comms *c = &out->comms;
+        c->reformed = fits;
+        c->reform_tile_m = best_tile;
+        c->before_spread_m = before.lead_spread_m;
+        c->before_unreached_s = before.unreached_total_s;
+        c->before_duration_s = before_s;
+        c->offer_spread_m = best->comms.lead_spread_m;
+        c->offer_unreached_s = best->comms.unreached_total_s;
+        c->offer_duration_s = best->duration_s;
+        c->offer_energy_wh = e1;
+        warn(out, w);
+    }
+    free(best);
     return SHL_OK;
 }
 

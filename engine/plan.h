@@ -20,6 +20,13 @@
  *     column flies every lane with every vehicle, in line astern: n independent looks,
  *     so the spacing is set for the per-look pod 1 − (1 − pod)^(1/n). Echelon is swept
  *     as line abreast; its along-track stagger is the formation keeper's business.
+ *     A partition whose members get beyond the modem's range of the leader and of
+ *     their relay (commsplan.h) is re-formed: planned again in tiles (bands across
+ *     the lanes and windows along them, the group working one tile at a time, the
+ *     leader's run in the middle), the largest tile that brings everyone within reach
+ *     taken if its energy and time stay within the limits or within what the first
+ *     plan needed; otherwise the first plan stands, warned, with the tiled one's
+ *     figures in comms.offer_*.
  *  5. Time from lengths and the speed over ground (crabbing into the area's current),
  *     energy from the vehicle model: propulsion power T·U/η at the cruise speed through
  *     the water (T the drag there, η = PLN_PROP_EFFICIENCY) plus hotel and payload.
@@ -159,7 +166,24 @@ typedef struct pln_comms {
     int n_slots;
     double worst_range_m, worst_t_s; /* the widest any member gets from another, and when */
     int worst_pair[2];
-    int beyond_range;           /* worst_range_m > range_m */
+    int beyond_range;           /* some member beyond the range of the leader and of its relay */
+    /* the leader's reach: the widest any member gets from the leader (that is what the
+     * leader's picture, its plan changes and the buoy over it need), and for a member
+     * beyond it at times the one member that relays for it (a sub-group of two hops) */
+    double lead_spread_m, lead_spread_t_s;
+    int lead_spread_vehicle;
+    int relay[PLN_MAX_VEHICLES];           /* −1: none needed, or none that helps */
+    double beyond_s[PLN_MAX_VEHICLES];     /* its time beyond the leader's range */
+    double unreached_s[PLN_MAX_VEHICLES];  /* of that, beyond its relay's too, or the relay beyond the leader's */
+    double relay_spread_m[PLN_MAX_VEHICLES]; /* the widest it gets from its relay while beyond the leader */
+    int n_relayed;                         /* members with a relay */
+    double unreached_total_s;              /* Σ unreached_s: 0 when everything fits */
+    /* re-forming (plan.c, a partition spread beyond the range): the tile size tried
+     * (0: none), whether it was taken (only within the limits, or within what the plan
+     * as first laid needed), the figures of the plan as first laid and of the tiled one */
+    int reformed;
+    double reform_tile_m, before_spread_m, before_unreached_s, before_duration_s;
+    double offer_spread_m, offer_unreached_s, offer_duration_s, offer_energy_wh;
     int n_windows;              /* the leader's buoy within radio range of the post */
     double window[PLN_MAX_WINDOWS][2];
     double window_share;        /* of the leader's time */

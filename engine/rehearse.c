@@ -39,6 +39,7 @@ static const field FIELDS[] = {
     F(nav_beyond_margin, 'i'),  F(gaps, 'i'),               F(gap_m2, 'd'),
     FO(gnss_surfacings, 'i'),   FO(gnss_surfacings_planned, 'i'), FO(gnss_surfacing_s, 'd'),
     FO(picture_age_s, 'd'),     FO(picture_age_planned_s, 'd'), FO(loss_planned, 'd'),
+    FO(lead_picture_age_s, 'd'), FO(relayed, 'l'),
 };
 #undef F
 #undef FO

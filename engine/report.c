@@ -78,6 +78,20 @@ json_t *rep_summary_json(const msn_mission *m, const pln_plan *p, const grp_summ
     json_object_set_new(j, "picture_age_s", num_or_null(s->picture_age_s));
     json_object_set_new(j, "picture_age_planned_s", num_or_null(s->picture_age_planned_s));
     json_object_set_new(j, "loss_planned", num_or_null(s->loss_planned));
+    json_object_set_new(j, "lead_picture_age_s", num_or_null(s->lead_picture_age_s));
+    json_object_set_new(j, "statuses_relayed", json_integer(s->relayed));
+    /* the post's picture by phase, named as the plan's comms.picture_age_by_phase */
+    json_t *ph = json_array();
+    for (int i = 0; i < s->n_phases && i < PLN_MAX_PHASES; i++) {
+        if (!isfinite(s->phase_picture_age_s[i]) && !isfinite(s->phase_picture_age_planned_s[i]))
+            continue;
+        int a = p->comms.phase[i].area;
+        const char *name = a >= 0 && a < m->n_areas ? m->areas[a].name : p->comms.phase[i].is_return ? "return" : "transit";
+        json_array_append_new(ph, json_pack("{s:s,s:s,s:o,s:o}", "phase", a >= 0 ? "survey" : name, "name", name,
+                                            "picture_age_s", num_or_null(s->phase_picture_age_s[i]),
+                                            "planned_s", num_or_null(s->phase_picture_age_planned_s[i])));
+    }
+    json_object_set_new(j, "picture_age_by_phase", ph);
     json_object_set_new(j, "faults", json_integer(s->faults));
     json_object_set_new(j, "replans", json_integer(s->replans));
     json_object_set_new(j, "lanes_total", json_integer(s->lanes_total));

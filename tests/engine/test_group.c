@@ -222,6 +222,39 @@ START_TEST(six_vehicles_no_collision)
 }
 END_TEST
 
+/* Issue 22: the plan's relays flown. On tests/data/comms-strip.json the re-formed
+ * partition still takes vehicle 2 beyond the leader's modem range at times, with
+ * vehicle 3 as its relay (test_plan.c); the run sends its statuses on through vehicle
+ * 3 and the leader's picture of it stays fresh, against the same plan flown with the
+ * relays struck out. */
+START_TEST(relay_keeps_the_leaders_picture)
+{
+    flown f = plan_file("tests/data/comms-strip.json", 0);
+    ck_assert(f.p->comms.n_relayed > 0);
+    grp_summary *s = malloc(sizeof *s), *s0 = malloc(sizeof *s0);
+    shl_err e;
+    grp_def d = grp_def_default(1);
+    ck_assert_msg(grp_run(f.m, f.p, f.vm, &f.ap, &d, s, &e) == SHL_OK, "%s: %s", e.field, e.msg);
+    report("comms-strip", &f, s);
+    for (int k = 0; k < f.p->n_vehicles; k++)
+        f.p->comms.relay[k] = -1;
+    ck_assert_msg(grp_run(f.m, f.p, f.vm, &f.ap, &d, s0, &e) == SHL_OK, "%s: %s", e.field, e.msg);
+    fprintf(stderr, "comms-strip: %ld statuses relayed; the leader's picture %.1f s (%.1f s without the relays), the "
+                    "post's %.1f s (%.1f s; planned %.1f s)\n",
+            s->relayed, s->lead_picture_age_s, s0->lead_picture_age_s, s->picture_age_s, s0->picture_age_s,
+            s->picture_age_planned_s);
+    ck_assert(s->finished && s->coverage_fraction > 0.99 && s->collisions == 0);
+    ck_assert(s->relayed > 0 && s0->relayed == 0);
+    ck_assert(s->lead_picture_age_s < 0.75 * s0->lead_picture_age_s);
+    ck_assert(s->picture_age_s < 0.75 * s0->picture_age_s);
+    /* and the plan's figure, which counts the relays, is what the run gets */
+    ck_assert(fabs(s->picture_age_s - s->picture_age_planned_s) < 0.25 * s->picture_age_planned_s);
+    free(s);
+    free(s0);
+    drop(&f);
+}
+END_TEST
+
 /* The small Monte Carlo box with three vehicles: quick runs for the fault cases. */
 static flown box(int count) { return plan_file("tests/data/mc-box.json", count); }
 
@@ -754,6 +787,7 @@ Suite *suite_group(void)
     tcase_add_test(tc, unreachable_rpm_is_one_event);
     tcase_add_test(tc, two_vehicles_keep_apart);
     tcase_add_test(tc, six_vehicles_no_collision);
+    tcase_add_test(tc, relay_keeps_the_leaders_picture);
     tcase_add_test(tc, thruster_fault_recovers_lanes);
     tcase_add_test(tc, comms_lost_followers_fall_back);
     tcase_add_test(tc, operator_commands_arrive_late);

@@ -12,6 +12,7 @@
 #include "../../engine/detect.h"
 #include "../../engine/plan.h"
 #include "../../engine/commsplan.h"
+#include "../../engine/navplan.h"
 #include "../test_util.h"
 
 typedef struct planned {
@@ -25,7 +26,7 @@ typedef struct planned {
 static planned plan_example_with(const char *name, const char *formation, int count)
 {
     char path[256];
-    snprintf(path, sizeof path, "examples/missions/%s.json", name);
+    snprintf(path, sizeof path, strchr(name, '/') ? "%s" : "examples/missions/%s.json", name);
     size_t len;
     char *text = tu_read_file(path, &len);
     ck_assert_msg(text != NULL, "cannot read %s", path);
@@ -420,11 +421,17 @@ START_TEST(comms_plan)
             c->loss_expected);
     done(&r);
     r = plan_example("holes-20km2");
-    ck_assert(r.p->comms.beyond_range);
-    int warned = 0;
-    for (int i = 0; i < r.p->n_warnings; i++)
-        warned += strstr(r.p->warnings[i], "comms: vehicles") != NULL;
+    /* beyond the leader's reach even through the relays, and re-forming it would need
+     * more energy and time than the plan as first laid: said, not done */
+    ck_assert(r.p->comms.beyond_range && !r.p->comms.reformed && r.p->comms.reform_tile_m > 0);
+    ck_assert(r.p->comms.offer_unreached_s < r.p->comms.unreached_total_s);
+    int warned = 0, offered = 0;
+    for (int i = 0; i < r.p->n_warnings; i++) {
+        warned += strstr(r.p->warnings[i], "from the leader at") != NULL;
+        offered += strstr(r.p->warnings[i], "not re-formed") != NULL;
+    }
     ck_assert_int_eq(warned, 1);
+    ck_assert_int_eq(offered, 1);
     done(&r);
     msn_hydrology h;
     memset(&h, 0, sizeof h);
@@ -440,6 +447,69 @@ START_TEST(comms_plan)
 }
 END_TEST
 
+/* Issue 22: a group spread beyond the modem's range is re-formed or sub-grouped. The
+ * partition of tests/data/comms-strip.json (three vehicles on 7 km lanes) takes its
+ * members 6 km from the leader; worked in tiles with the leader's run in the middle it
+ * keeps every member within range of the leader or of its relay, which is itself
+ * within range of the leader, at every 10 s of the plan (checked here on the legs, not
+ * on commsplan's own count), for a few percent more time. The other examples' plans
+ * are within reach and unchanged. */
+START_TEST(comms_spread_re_formed_or_relayed)
+{
+    planned r = plan_example("tests/data/comms-strip.json");
+    const pln_plan *p = r.p;
+    const pln_comms *c = &p->comms;
+    ck_assert(c->reformed && c->reform_tile_m > 0);
+    ck_assert_msg(c->before_spread_m > c->range_m && c->before_unreached_s > 0, "before: %.0f m, %.0f s out of reach",
+                  c->before_spread_m, c->before_unreached_s);
+    ck_assert(!c->beyond_range && c->unreached_total_s == 0);
+    double horizon = 0, worst = 0;
+    for (int k = 0; k < p->n_vehicles; k++)
+        horizon = fmax(horizon, p->vehicles[k].duration_s);
+    int out = 0, relayed = 0;
+    for (double t = 0; t < horizon; t += 10) {
+        double x[PLN_MAX_VEHICLES][3];
+        int area, kind;
+        for (int k = 0; k < p->n_vehicles; k++)
+            npl_position_at(p, k, t, &x[k][0], &x[k][1], &x[k][2], &area, &kind);
+        if (t > p->vehicles[0].duration_s)
+            continue;
+        for (int k = 1; k < p->n_vehicles; k++) {
+            if (t > p->vehicles[k].duration_s)
+                continue;
+            double d0 = sqrt(pow(x[k][0] - x[0][0], 2) + pow(x[k][1] - x[0][1], 2) + pow(x[k][2] - x[0][2], 2));
+            worst = fmax(worst, d0);
+            if (d0 <= c->range_m)
+                continue;
+            int i = c->relay[k];
+            ck_assert_msg(i > 0 && i < p->n_vehicles && i != k, "vehicle %d beyond the leader with no relay", k + 1);
+            double di = sqrt(pow(x[k][0] - x[i][0], 2) + pow(x[k][1] - x[i][1], 2) + pow(x[k][2] - x[i][2], 2));
+            double dl = sqrt(pow(x[i][0] - x[0][0], 2) + pow(x[i][1] - x[0][1], 2) + pow(x[i][2] - x[0][2], 2));
+            out += di > c->range_m || dl > c->range_m;
+            relayed++;
+        }
+    }
+    fprintf(stderr, "comms strip: widest from the leader %.0f m (as first laid %.0f m, %.0f s out of reach), %d relayed "
+                    "samples, %d out of reach; %.0f s against %.0f s\n",
+            worst, c->before_spread_m, c->before_unreached_s, relayed, out, p->duration_s, c->before_duration_s);
+    ck_assert_int_eq(out, 0);
+    ck_assert(fabs(worst - c->lead_spread_m) < 50);
+    /* the tiles cover the area as the plan as first laid did, within its limits */
+    ck_assert(p->feasible && p->keepout_legs == 0 && !p->areas[0].unreached_short);
+    ck_assert(p->areas[0].pod_expected > r.m->req.pod - 0.01);
+    ck_assert(p->duration_s < 1.1 * c->before_duration_s);
+    done(&r);
+    /* within reach: no relays, no re-forming */
+    static const char *const within[] = {"coastal", "three-areas"};
+    for (int i = 0; i < 2; i++) {
+        r = plan_example(within[i]);
+        ck_assert(r.p->comms.lead_spread_m < r.p->comms.range_m && r.p->comms.n_relayed == 0);
+        ck_assert(!r.p->comms.reformed && r.p->comms.reform_tile_m == 0);
+        done(&r);
+    }
+}
+END_TEST
+
 Suite *suite_plan(void)
 {
     Suite *s = suite_create("plan");
@@ -447,6 +517,7 @@ Suite *suite_plan(void)
     tcase_set_timeout(tc, 120);
     tcase_add_test(tc, convex_example);
     tcase_add_test(tc, comms_plan);
+    tcase_add_test(tc, comms_spread_re_formed_or_relayed);
     tcase_add_test(tc, three_areas_route_around_the_exclusion);
     tcase_add_test(tc, holes_example_reports_infeasible_with_fixes);
     tcase_add_test(tc, large_fleet_flies_as_sub_groups);
