@@ -389,6 +389,26 @@ json_t *reh_summary_json(const char *mission, const pln_plan *p, int runs, uint6
                                 planned_vs_achieved(runs > 0 ? out[0].loss_planned : NAN, lv, runs, "share"));
             json_object_set_new(r, "picture_age_planned_vs_achieved",
                                 planned_vs_achieved(runs > 0 ? out[0].picture_age_planned_s : NAN, av, runs, "s"));
+            /* the same by phase: the transit out, each area's survey in the order
+             * flown, the return (the plan's comms.phase; area is the mission's, from 1) */
+            json_t *ph = json_array();
+            for (int q = 0; runs > 0 && q < out[0].n_phases && q < PLN_MAX_PHASES; q++) {
+                int seen = 0;
+                for (int i = 0; i < runs; i++) {
+                    av[i] = out[i].phase_picture_age_s[q];
+                    seen |= isfinite(av[i]);
+                }
+                double planned = out[0].phase_picture_age_planned_s[q];
+                if (!seen && !isfinite(planned))
+                    continue;
+                json_t *e = planned_vs_achieved(planned, av, runs, "s");
+                int a = p && q < p->comms.n_phases ? p->comms.phase[q].area : -1;
+                int ret = p && q < p->comms.n_phases && p->comms.phase[q].is_return;
+                json_object_set_new(e, "phase", json_string(a >= 0 ? "survey" : ret ? "return" : "transit"));
+                json_object_set_new(e, "area", a >= 0 ? json_integer(a + 1) : json_null());
+                json_array_append_new(ph, e);
+            }
+            json_object_set_new(r, "picture_age_by_phase_planned_vs_achieved", ph);
         }
         free(lv);
         free(av);

@@ -303,6 +303,36 @@ START_TEST(montecarlo_pod_agrees_with_plan)
 }
 END_TEST
 
+/* Issue 22: the picture age planned against achieved by phase — the transit out, the
+ * box's survey by name, the return — each with the runs' mean and the plan's figure,
+ * within a quarter of each other (the plan's model: the delay, half a cycle and the
+ * losses; the runs' age is sampled each second), and the survey's close to the whole. */
+START_TEST(montecarlo_picture_age_by_phase)
+{
+    json_t *j = summary_of("montecarlo tests/data/mc-box.json --runs 4 --seed 1 --threads 2");
+    json_t *ph = json_object_get(j, "picture_age_by_phase_planned_vs_achieved");
+    ck_assert_int_eq(json_array_size(ph), 3);
+    static const char *const want[][2] = {{"transit", "transit"}, {"survey", "box"}, {"return", "return"}};
+    for (size_t i = 0; i < 3; i++) {
+        json_t *e = json_array_get(ph, i);
+        double planned = json_real_value(json_object_get(e, "planned"));
+        double achieved = json_real_value(json_object_get(e, "achieved_mean"));
+        fprintf(stderr, "montecarlo box: picture age, %s: %.2f s planned, %.2f s achieved\n",
+                json_string_value(json_object_get(e, "name")), planned, achieved);
+        ck_assert_str_eq(json_string_value(json_object_get(e, "phase")), want[i][0]);
+        ck_assert_str_eq(json_string_value(json_object_get(e, "name")), want[i][1]);
+        ck_assert(planned > 0 && achieved > 0);
+        ck_assert_msg(fabs(achieved / planned - 1) < 0.25, "%s: %.2f s against %.2f s", want[i][1], achieved, planned);
+        ck_assert(json_is_boolean(json_object_get(e, "within_statistical_error")));
+    }
+    ck_assert(json_is_integer(json_object_get(json_array_get(ph, 1), "area")));
+    double whole = json_real_value(json_object_get(json_object_get(j, "picture_age_planned_vs_achieved"), "achieved_mean"));
+    double survey = json_real_value(json_object_get(json_array_get(ph, 1), "achieved_mean"));
+    ck_assert(fabs(survey - whole) < 0.1 * whole);
+    json_decref(j);
+}
+END_TEST
+
 /* ---- rehearsals that hold up over seeds (issue 23) ---------------------------------- */
 
 /* Events per vehicle-hour no run may exceed, per kind: every kind is a state change
@@ -1114,6 +1144,7 @@ Suite *suite_cli(void)
     tcase_add_test(tr, run_summary_events_csv);
     tcase_add_test(tr, run_faults_and_bad_input);
     tcase_add_test(tr, montecarlo_pod_agrees_with_plan);
+    tcase_add_test(tr, montecarlo_picture_age_by_phase);
     tcase_add_test(tr, gaps_are_a_new_area_set);
     suite_add_tcase(s, tr);
     TCase *th = tcase_create("rehearsals");
