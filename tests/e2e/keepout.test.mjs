@@ -5,6 +5,8 @@
 // mission is tests/data/wreck-current.json (a wreck inside the area, a 1.1 m/s current
 // across the lanes); the drift comes from a navigation fault over the API. Beside it, a
 // fault injected from the live run screen reaches the run (POST /api/runs/{id}/faults).
+// The plan screen's comms windows (issue 22): the buoy's radio windows to the post, the
+// TDMA slots, and for a partition spread beyond the modem range its sub-groups and relays.
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
 import { mkdtempSync, readFileSync, rmSync } from 'node:fs';
@@ -48,6 +50,13 @@ test('keep-outs: the plan meets or misses the requirements apart from feasibilit
   // the comms plan: the TDMA slot, the post's windows, the picture age per phase
   assert.match(await page.locator('#plan-comms td').innerText(), /^TDMA slot 4\.0 s \(\d\.\d\d s needed\), cycle \d+ s · .* post reached \d+ % of the leader's time/);
   assert.deepEqual(await page.locator('#plan-picture tr td:first-child').allInnerTexts(), ['transit', 'survey shelf-box', 'return']);
+  // the comms windows: the buoy's radio windows to the post as planned, the slots, one group
+  const windows = plan.summary.comms.post_windows;
+  assert.equal(await page.locator('#plan-radio-windows tr').count(), 1 + windows.length);
+  assert.match(await page.locator('#plan-radio-windows tr:nth-child(2)').innerText(), /^0:00:00\s+\d+:\d\d:\d\d\s+\d+:\d\d:\d\d$/);
+  assert.match(await page.locator('#plan-slots').innerText(), /^TDMA cycle 8 s: vehicle 1 at 0 s, buoy at 4 s$/);
+  assert.match(await page.locator('#plan-subgroups-none').innerText(), /^every member within 3000 m of the leader: one group, no relay$/);
+  assert.equal(await page.locator('#plan-reform').count(), 0);
   await page.screenshot({ path: join(OUT, 'ko-01-plan.png') });
 
   // the run: flat out, the navigation fault at 20,500 s pushes vehicle 1 into the wreck
@@ -69,6 +78,29 @@ test('keep-outs: the plan meets or misses the requirements apart from feasibilit
   // the log has the entries (a kind of its own, in the alarm colour)
   await page.waitForFunction(() => document.querySelector('#ev-chips')?.textContent.includes('keepout'));
   await page.screenshot({ path: join(OUT, 'ko-02-run.png') });
+  assert.deepEqual(problems, []);
+});
+
+test('comms windows: a partition spread beyond the modem range shows its re-forming and its relay', async () => {
+  // tests/data/comms-strip.json: three vehicles on 7 km lanes, re-formed in tiles, vehicle
+  // 2 beyond the leader at times and relayed by vehicle 3 (issue 22)
+  const doc = JSON.parse(readFileSync(join(ROOT, 'tests', 'data', 'comms-strip.json'), 'utf8'));
+  const m = await api('POST', '/api/missions', doc);
+  const plan = await api('POST', `/api/missions/${m.id}/plans`);
+  const c = plan.summary.comms;
+  assert.ok(c.reform?.taken && c.sub_groups.length >= 1, JSON.stringify(c.reform));
+  await page.goto(`${srv.base}/#/plans/${plan.id}`);
+  await screenReady(`#/plans/${plan.id}`);
+  assert.match(await page.locator('#plan-comms td').innerText(), /m modem reach \(\d+ m from the leader, 1 relayed\)/);
+  assert.match(await page.locator('#plan-slots').innerText(), /^TDMA cycle 16 s: vehicle 1 at 0 s, vehicle 2 at 4 s, vehicle 3 at 8 s, buoy at 12 s$/);
+  const rows = await page.locator('#plan-subgroups tr').allInnerTexts();
+  assert.equal(rows.length, 1 + c.sub_groups.length);
+  const g = c.sub_groups.find((x) => x.relay);
+  assert.match(await page.locator(`#plan-subgroups tr:has(td:first-child:text-is("${g.vehicle}")) td:nth-child(2)`).innerText(), new RegExp(`^${g.relay}$`));
+  assert.equal(await page.locator(`#plan-subgroups tr:has(td:first-child:text-is("${g.vehicle}")) td:last-child`).innerText(), 'none');
+  assert.match(await page.locator('#plan-reform').innerText(), /^Re-formed to work in \d+ m tiles: \d+ → \d+ m from the leader, \d+:\d\d:\d\d → 0:00:00 out of reach, /);
+  assert.ok(await page.locator('#plan-radio-windows tr').count() >= 2);
+  await page.screenshot({ path: join(OUT, 'ko-03-comms.png') });
   assert.deepEqual(problems, []);
 });
 

@@ -66,6 +66,34 @@ export function drawLegs(plan, opts = {}) {
   return groups;
 }
 
+// The comms windows of a plan (issue 22): when the buoy over the leader reaches the
+// post by radio, each node's TDMA slot, and the sub-groups — a member beyond the
+// leader's modem range at times and the member relaying for it — with the re-forming
+// the planner did or offered.
+function commsWindows(c, duration) {
+  const windows = c.post_windows || [];
+  const subs = c.sub_groups || [];
+  const rf = c.reform;
+  return h('div', { id: 'plan-comms-windows' },
+    h('h4', {}, 'Comms windows'),
+    h('table', { class: 'list', id: 'plan-radio-windows' },
+      h('tr', {}, h('th', { title: 'The buoy keeps station over the leader and relays to the post by radio while within its range' }, 'Buoy to post, from'), h('th', {}, 'to'), h('th', {}, 'length')),
+      windows.length ? windows.map((w) => h('tr', {}, h('td', { class: 'num' }, fmtDuration(w.from_s)), h('td', { class: 'num' }, fmtDuration(w.to_s)), h('td', { class: 'num' }, fmtDuration(w.to_s - w.from_s))))
+        : h('tr', {}, h('td', { colspan: 3, class: 'bad' }, `no window: the post hears nothing for ${fmtDuration(duration)}`))),
+    h('p', { class: 'muted', id: 'plan-slots' }, `TDMA cycle ${fmt(c.cycle_s, 0)} s: `
+      + (c.slots || []).map((sl) => `${sl.node === 'buoy' ? 'buoy' : `vehicle ${sl.number}`} at ${fmt(sl.start_s, 0)} s`).join(', ')),
+    subs.length ? h('table', { class: 'list', id: 'plan-subgroups' },
+      h('tr', {}, h('th', {}, 'Vehicle'), h('th', { title: 'The member that sends its statuses on to the leader and the leader\'s plan changes on to it' }, 'Relay'),
+        h('th', {}, 'Beyond the leader'), h('th', {}, 'Widest from the relay'), h('th', { title: 'Beyond the leader and the relay both' }, 'Out of reach')),
+      subs.map((g) => h('tr', {}, h('td', { class: 'num' }, g.vehicle), h('td', { class: 'num' }, g.relay ?? '–'), h('td', { class: 'num' }, fmtDuration(g.beyond_leader_s)),
+        h('td', { class: 'num' }, g.widest_from_relay_m === null ? '–' : `${fmt(g.widest_from_relay_m, 0)} m`),
+        h('td', { class: `num${g.unreached_s > 0 ? ' bad' : ''}` }, g.unreached_s > 0 ? fmtDuration(g.unreached_s) : 'none'))))
+      : h('p', { class: 'muted', id: 'plan-subgroups-none' }, `every member within ${fmt(c.range_m, 0)} m of the leader: one group, no relay`),
+    rf ? h('p', { id: 'plan-reform', class: rf.taken ? '' : 'warn' }, rf.taken
+      ? `Re-formed to work in ${fmt(rf.tile_m, 0)} m tiles: ${fmt(rf.before_lead_spread_m, 0)} → ${fmt(c.lead_spread_m, 0)} m from the leader, ${fmtDuration(rf.before_unreached_s)} → ${fmtDuration(c.unreached_s)} out of reach, ${fmtDuration(rf.before_duration_s)} → ${fmtDuration(rf.tiled_duration_s)}`
+      : `Not re-formed: ${fmt(rf.tile_m, 0)} m tiles would bring it to ${fmt(rf.tiled_lead_spread_m, 0)} m and ${fmtDuration(rf.tiled_unreached_s)} out of reach but need ${fmt(rf.tiled_energy_wh, 0)} Wh and ${fmtDuration(rf.tiled_duration_s)}`) : null);
+}
+
 // The QGroundControl export: one vehicle's .plan (vehicles 1..N, 1 the leader, as the
 // server numbers them) or every vehicle's in a zip; one link, its target chosen beside it.
 function qgcExport(id, n) {
@@ -171,12 +199,15 @@ export async function enterPlan(ctx, params) {
         h('td', { class: s.navigation.within_budget ? '' : 'bad' }, `${fmt(s.navigation.predicted_max_m, 1)} m at worst (2σ), ${fmt(s.navigation.predicted_rms_m, 1)} m rms · budget ${fmt(s.navigation.budget_m, 1)} m · USBL reach ${fmt(100 * s.navigation.usbl_share, 0)} % of the time`
           + (s.navigation.surfacings ? ` · ${s.navigation.surfacings} GNSS surfacings (${fmtDuration(s.navigation.surfacing_s)}, ${fmt(s.navigation.surfacing_wh, 0)} Wh)` : ''))) : null,
       s.comms ? h('tr', { id: 'plan-comms' }, h('th', { title: 'The acoustic TDMA slot from the largest message, the bitrate and the delay to the modem\'s reach; the group\'s widest spread against that reach (the modem\'s setting or what the water allows); the windows in which the buoy over the leader reaches the post by radio' }, 'Comms'),
-        h('td', { class: s.comms.beyond_range ? 'bad' : '' }, `TDMA slot ${fmt(s.comms.slot_s, 1)} s (${fmt(s.comms.slot_min_s, 2)} s needed), cycle ${fmt(s.comms.cycle_s, 0)} s · widest ${fmt(s.comms.worst_range_m, 0)} m of ${fmt(s.comms.range_m, 0)} m modem reach · post reached ${fmt(100 * s.comms.post_window_share, 0)} % of the leader's time`
+        h('td', { class: s.comms.beyond_range ? 'bad' : '' }, `TDMA slot ${fmt(s.comms.slot_s, 1)} s (${fmt(s.comms.slot_min_s, 2)} s needed), cycle ${fmt(s.comms.cycle_s, 0)} s · widest ${fmt(s.comms.worst_range_m, 0)} m of ${fmt(s.comms.range_m, 0)} m modem reach`
+          + (s.comms.lead_spread_m === undefined ? '' : ` (${fmt(s.comms.lead_spread_m, 0)} m from the leader${(s.comms.sub_groups || []).some((g) => g.relay) ? `, ${s.comms.sub_groups.filter((g) => g.relay).length} relayed` : ''})`)
+          + ` · post reached ${fmt(100 * s.comms.post_window_share, 0)} % of the leader's time`
           + ((s.comms.post_windows || []).length ? ` (${s.comms.post_windows.slice(0, 4).map((w) => `${fmtDuration(w.from_s)}–${fmtDuration(w.to_s)}`).join(', ')}${s.comms.post_windows.length > 4 ? ', …' : ''})` : '')
           + ` · ${fmt(100 * s.comms.loss_expected, 1)} % of messages lost`)) : null,
       s.documentation_m ? h('tr', {}, h('th', {}, 'Documentation'), h('td', {}, `${km(s.documentation_m)} km, ${fmtDuration(s.documentation_s)}`)) : null,
       h('tr', {}, h('th', {}, 'P(all found)'), h('td', {}, fmt(s.p_all_found, 3))),
       h('tr', {}, h('th', {}, 'Expected detections'), h('td', {}, fmt(s.expected_detections, 2)))),
+    s.comms ? commsWindows(s.comms, s.duration_s) : null,
     s.comms?.picture_age_by_phase?.length ? h('h4', {}, 'Operator\'s picture') : null,
     s.comms?.picture_age_by_phase?.length ? h('table', { class: 'list', id: 'plan-picture' }, h('tr', {}, h('th', {}, 'Phase'), h('th', {}, 'Vehicle-hours'), h('th', { title: 'How old the post\'s last status of a vehicle is, on average: half a TDMA cycle, the delay and the losses within reach; the clock out of it' }, 'Picture age')),
       s.comms.picture_age_by_phase.map((f) => h('tr', {}, h('td', {}, f.phase === 'survey' ? `survey ${f.name}` : f.name), h('td', { class: 'num' }, fmt(f.vehicle_h, 1)),
