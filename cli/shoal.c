@@ -1396,7 +1396,7 @@ static void usage_montecarlo(FILE *f)
                "  error, z, within_statistical_error at |z| <= 1.96): nav_error_planned_vs_achieved,\n"
                "  message_loss_planned_vs_achieved and picture_age_planned_vs_achieved (the post's\n"
                "  picture of each vehicle, commsplan.h), and picture_age_by_phase_planned_vs_achieved\n"
-               "  (the transit out, each area's survey, the return).\n"
+               "  (the transit out, each area's survey with its number in the mission, the return).\n"
                "  --json-runs FILE writes every seed's result (the records shoald stores for a\n"
                "  rehearsal; POST /api/plans/{id}/rehearsals/import takes the file back).\n");
 }
@@ -1527,14 +1527,6 @@ static int mc_batch(const mcm_world *w, const mc_opts *o)
         json_t *sum = reh_summary_json(m->name, p, o->runs, o->seed, out, w->size, threads, wall);
         if (!sum)
             fprintf(stderr, "shoal: montecarlo: out of memory\n");
-        /* the phases by name, as the plan's picture_age_by_phase */
-        json_t *ph = sum ? json_object_get(sum, "picture_age_by_phase_planned_vs_achieved") : NULL;
-        for (size_t i = 0; i < json_array_size(ph); i++) {
-            json_t *pe = json_array_get(ph, i), *a = json_object_get(pe, "area");
-            int ai = json_is_integer(a) ? (int)json_integer_value(a) - 1 : -1;
-            json_object_set_new(pe, "name", json_string(ai >= 0 && ai < m->n_areas ? m->areas[ai].name
-                                                                                  : json_string_value(json_object_get(pe, "phase"))));
-        }
         rc = sum ? write_json("-", sum) : 1;
     }
 done:

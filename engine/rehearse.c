@@ -75,6 +75,12 @@ json_t *reh_seed_json(uint64_t seed, const grp_summary *s)
                                   grp_situation_name(s->min_separation_situation[1])));
     json_object_set_new(j, "outcome", json_string(s->outcome));
     json_object_set_new(j, "events", rep_events_json(s->events));
+    /* the post's picture age by phase, achieved and planned (null where none) */
+    json_t *ph = json_array();
+    for (int q = 0; q < s->n_phases && q < PLN_MAX_PHASES; q++)
+        json_array_append_new(ph, json_pack("[o,o]", num_or_null(s->phase_picture_age_s[q]),
+                                            num_or_null(s->phase_picture_age_planned_s[q])));
+    json_object_set_new(j, "picture_age_by_phase", ph);
     return j;
 }
 
@@ -144,6 +150,19 @@ shl_code reh_seed_parse(const json_t *j, uint64_t *seed, grp_summary *out, shl_e
     if (!oc || strlen(oc) >= sizeof out->outcome)
         return shl_fail(e, SHL_EINVAL, "outcome", "must be a line of at most %d characters", GRP_OUTCOME_LEN - 1);
     snprintf(out->outcome, sizeof out->outcome, "%s", oc);
+    json_t *ph = json_object_get(j, "picture_age_by_phase"); /* absent before issue 22's phases */
+    if (ph && (!json_is_array(ph) || json_array_size(ph) > PLN_MAX_PHASES))
+        return shl_fail(e, SHL_EINVAL, "picture_age_by_phase", "must be a list of at most %d [achieved, planned] pairs",
+                        PLN_MAX_PHASES);
+    out->n_phases = (int)json_array_size(ph);
+    for (int q = 0; q < out->n_phases; q++) {
+        json_t *pr = json_array_get(ph, (size_t)q), *a = json_array_get(pr, 0), *b = json_array_get(pr, 1);
+        if (json_array_size(pr) != 2 || !(json_is_number(a) || json_is_null(a)) || !(json_is_number(b) || json_is_null(b)))
+            return shl_fail(e, SHL_EINVAL, "picture_age_by_phase", "item %d must be [achieved, planned], numbers or null",
+                            q + 1);
+        out->phase_picture_age_s[q] = json_is_null(a) ? NAN : json_number_value(a);
+        out->phase_picture_age_planned_s[q] = json_is_null(b) ? NAN : json_number_value(b);
+    }
     json_t *ev = json_object_get(j, "events");
     if (!json_is_object(ev))
         return shl_fail(e, SHL_EINVAL, "events", "must be an object of counts by kind");

@@ -304,7 +304,7 @@ START_TEST(montecarlo_pod_agrees_with_plan)
 END_TEST
 
 /* Issue 22: the picture age planned against achieved by phase — the transit out, the
- * box's survey by name, the return — each with the runs' mean and the plan's figure,
+ * box's survey (area 1), the return — each with the runs' mean and the plan's figure,
  * within a quarter of each other (the plan's model: the delay, half a cycle and the
  * losses; the runs' age is sampled each second), and the survey's close to the whole. */
 START_TEST(montecarlo_picture_age_by_phase)
@@ -312,20 +312,19 @@ START_TEST(montecarlo_picture_age_by_phase)
     json_t *j = summary_of("montecarlo tests/data/mc-box.json --runs 4 --seed 1 --threads 2");
     json_t *ph = json_object_get(j, "picture_age_by_phase_planned_vs_achieved");
     ck_assert_int_eq(json_array_size(ph), 3);
-    static const char *const want[][2] = {{"transit", "transit"}, {"survey", "box"}, {"return", "return"}};
+    static const char *const want[] = {"transit", "survey", "return"};
     for (size_t i = 0; i < 3; i++) {
         json_t *e = json_array_get(ph, i);
         double planned = json_real_value(json_object_get(e, "planned"));
         double achieved = json_real_value(json_object_get(e, "achieved_mean"));
-        fprintf(stderr, "montecarlo box: picture age, %s: %.2f s planned, %.2f s achieved\n",
-                json_string_value(json_object_get(e, "name")), planned, achieved);
-        ck_assert_str_eq(json_string_value(json_object_get(e, "phase")), want[i][0]);
-        ck_assert_str_eq(json_string_value(json_object_get(e, "name")), want[i][1]);
+        fprintf(stderr, "montecarlo box: picture age, %s: %.2f s planned, %.2f s achieved\n", want[i], planned, achieved);
+        ck_assert_str_eq(json_string_value(json_object_get(e, "phase")), want[i]);
         ck_assert(planned > 0 && achieved > 0);
-        ck_assert_msg(fabs(achieved / planned - 1) < 0.25, "%s: %.2f s against %.2f s", want[i][1], achieved, planned);
+        ck_assert_msg(fabs(achieved / planned - 1) < 0.25, "%s: %.2f s against %.2f s", want[i], achieved, planned);
         ck_assert(json_is_boolean(json_object_get(e, "within_statistical_error")));
     }
-    ck_assert(json_is_integer(json_object_get(json_array_get(ph, 1), "area")));
+    ck_assert_int_eq(json_integer_value(json_object_get(json_array_get(ph, 1), "area")), 1);
+    ck_assert(json_is_null(json_object_get(json_array_get(ph, 0), "area")));
     double whole = json_real_value(json_object_get(json_object_get(j, "picture_age_planned_vs_achieved"), "achieved_mean"));
     double survey = json_real_value(json_object_get(json_array_get(ph, 1), "achieved_mean"));
     ck_assert(fabs(survey - whole) < 0.1 * whole);
