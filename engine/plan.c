@@ -747,7 +747,7 @@ static int tile_block(int k, int nv)
     return k == 0 ? mid : k - 1 < mid ? k - 1 : k;
 }
 
-/* Lane li of cp clipped to the along-track window [u0, u1] (u along heading θ), kept
+/* Lane l clipped to the along-track window [u0, u1] (u along heading θ), kept
  * in its own direction; 0 when less than a metre of it is inside. */
 static int clip_lane(const cov_lane *l, double ux, double uy, double u0, double u1, cov_lane *out)
 {
