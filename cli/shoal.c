@@ -1395,7 +1395,8 @@ static void usage_montecarlo(FILE *f)
                "  The plan's figures beside the runs' (planned, achieved mean and spread, standard\n"
                "  error, z, within_statistical_error at |z| <= 1.96): nav_error_planned_vs_achieved,\n"
                "  message_loss_planned_vs_achieved and picture_age_planned_vs_achieved (the post's\n"
-               "  picture of each vehicle, commsplan.h).\n"
+               "  picture of each vehicle, commsplan.h), and picture_age_by_phase_planned_vs_achieved\n"
+               "  (the transit out, each area's survey with its number in the mission, the return).\n"
                "  --json-runs FILE writes every seed's result (the records shoald stores for a\n"
                "  rehearsal; POST /api/plans/{id}/rehearsals/import takes the file back).\n");
 }

@@ -40,6 +40,7 @@ static const field FIELDS[] = {
     FO(gnss_surfacings, 'i'),   FO(gnss_surfacings_planned, 'i'), FO(gnss_surfacing_s, 'd'),
     FO(picture_age_s, 'd'),     FO(picture_age_planned_s, 'd'), FO(loss_planned, 'd'),
     FO(contacts_declined, 'i'),  FO(documentation_s, 'd'), FO(documentation_planned_s, 'd'),
+    FO(lead_picture_age_s, 'd'), FO(relayed, 'l'),
 };
 #undef F
 #undef FO
@@ -75,6 +76,12 @@ json_t *reh_seed_json(uint64_t seed, const grp_summary *s)
                                   grp_situation_name(s->min_separation_situation[1])));
     json_object_set_new(j, "outcome", json_string(s->outcome));
     json_object_set_new(j, "events", rep_events_json(s->events));
+    /* the post's picture age by phase, achieved and planned (null where none) */
+    json_t *ph = json_array();
+    for (int q = 0; q < s->n_phases && q < PLN_MAX_PHASES; q++)
+        json_array_append_new(ph, json_pack("[o,o]", num_or_null(s->phase_picture_age_s[q]),
+                                            num_or_null(s->phase_picture_age_planned_s[q])));
+    json_object_set_new(j, "picture_age_by_phase", ph);
     return j;
 }
 
@@ -144,6 +151,19 @@ shl_code reh_seed_parse(const json_t *j, uint64_t *seed, grp_summary *out, shl_e
     if (!oc || strlen(oc) >= sizeof out->outcome)
         return shl_fail(e, SHL_EINVAL, "outcome", "must be a line of at most %d characters", GRP_OUTCOME_LEN - 1);
     snprintf(out->outcome, sizeof out->outcome, "%s", oc);
+    json_t *ph = json_object_get(j, "picture_age_by_phase"); /* absent before issue 22's phases */
+    if (ph && (!json_is_array(ph) || json_array_size(ph) > PLN_MAX_PHASES))
+        return shl_fail(e, SHL_EINVAL, "picture_age_by_phase", "must be a list of at most %d [achieved, planned] pairs",
+                        PLN_MAX_PHASES);
+    out->n_phases = (int)json_array_size(ph);
+    for (int q = 0; q < out->n_phases; q++) {
+        json_t *pr = json_array_get(ph, (size_t)q), *a = json_array_get(pr, 0), *b = json_array_get(pr, 1);
+        if (json_array_size(pr) != 2 || !(json_is_number(a) || json_is_null(a)) || !(json_is_number(b) || json_is_null(b)))
+            return shl_fail(e, SHL_EINVAL, "picture_age_by_phase", "item %d must be [achieved, planned], numbers or null",
+                            q + 1);
+        out->phase_picture_age_s[q] = json_is_null(a) ? NAN : json_number_value(a);
+        out->phase_picture_age_planned_s[q] = json_is_null(b) ? NAN : json_number_value(b);
+    }
     json_t *ev = json_object_get(j, "events");
     if (!json_is_object(ev))
         return shl_fail(e, SHL_EINVAL, "events", "must be an object of counts by kind");
@@ -390,6 +410,26 @@ json_t *reh_summary_json(const char *mission, const pln_plan *p, int runs, uint6
                                 planned_vs_achieved(runs > 0 ? out[0].loss_planned : NAN, lv, runs, "share"));
             json_object_set_new(r, "picture_age_planned_vs_achieved",
                                 planned_vs_achieved(runs > 0 ? out[0].picture_age_planned_s : NAN, av, runs, "s"));
+            /* the same by phase: the transit out, each area's survey in the order
+             * flown, the return (the plan's comms.phase; area is the mission's, from 1) */
+            json_t *ph = json_array();
+            for (int q = 0; runs > 0 && q < out[0].n_phases && q < PLN_MAX_PHASES; q++) {
+                int seen = 0;
+                for (int i = 0; i < runs; i++) {
+                    av[i] = out[i].phase_picture_age_s[q];
+                    seen |= isfinite(av[i]);
+                }
+                double planned = out[0].phase_picture_age_planned_s[q];
+                if (!seen && !isfinite(planned))
+                    continue;
+                json_t *e = planned_vs_achieved(planned, av, runs, "s");
+                int a = p && q < p->comms.n_phases ? p->comms.phase[q].area : -1;
+                int ret = p && q < p->comms.n_phases && p->comms.phase[q].is_return;
+                json_object_set_new(e, "phase", json_string(a >= 0 ? "survey" : ret ? "return" : "transit"));
+                json_object_set_new(e, "area", a >= 0 ? json_integer(a + 1) : json_null());
+                json_array_append_new(ph, e);
+            }
+            json_object_set_new(r, "picture_age_by_phase_planned_vs_achieved", ph);
         }
         free(lv);
         free(av);
