@@ -376,6 +376,41 @@ static int add_leg(builder *b, pln_leg_kind kind, int area, const ply_pt *pts, i
 
 /* A leg of kind from one point to another, routed round the keep-outs; the index of
  * the leg added, or −1. A documentation link is one too (kind PLN_DOCUMENT). */
+/* The water under (x, y) as the plan knows it: the area's it lies in, else the
+ * transit's. */
+static double water_under(const msn_mission *m, double x, double y)
+{
+    for (int a = 0; a < m->n_areas; a++)
+        if (ply_contains(&m->areas[a].poly, x, y))
+            return m->areas[a].hydrology.depth_m;
+    return m->transit.depth_m;
+}
+
+/* A transit's depth over water deeper than the DVL reaches from the transit depth: deep
+ * enough to keep bottom lock over the deepest water the path crosses (the DVL's range
+ * less LOCK_MARGIN_M above it), where the shallowest water on it leaves
+ * TRANSIT_FLOOR_M under that; else the depth it had. Issue 22: three-areas' transit
+ * crossed south-ground's 47 m at 10 m, dead-reckoning without the DVL, and its
+ * navigation error passed the budget where no fix is planned. */
+#define LOCK_MARGIN_M 3.0
+#define TRANSIT_FLOOR_M 10.0
+static double transit_depth_for_lock(const msn_mission *m, const ply_pt *pts, int n, double depth)
+{
+    double deep = 0, shallow = INFINITY;
+    for (int i = 0; i + 1 < n; i++) {
+        double L = hypot(pts[i + 1].x - pts[i].x, pts[i + 1].y - pts[i].y);
+        int steps = (int)ceil(L / 20) + 1;
+        for (int j = 0; j <= steps; j++) {
+            double f = (double)j / steps;
+            double w = water_under(m, pts[i].x + f * (pts[i + 1].x - pts[i].x), pts[i].y + f * (pts[i + 1].y - pts[i].y));
+            deep = fmax(deep, w);
+            shallow = fmin(shallow, w);
+        }
+    }
+    double need = deep - nav_def_default().dvl_range_m + LOCK_MARGIN_M;
+    return need > depth && need <= shallow - TRANSIT_FLOOR_M ? need : depth;
+}
+
 static int add_routed(builder *b, pln_leg_kind kind, int area, ply_pt from, ply_pt to, double depth)
 {
     ply_pt pts[64];
@@ -385,6 +420,8 @@ static int add_routed(builder *b, pln_leg_kind kind, int area, ply_pt from, ply_
         warn(b->p, "a leg could not be routed around the keep-outs and crosses one (the self-check names it)");
         n = 2;
     }
+    if (kind == PLN_TRANSIT)
+        depth = transit_depth_for_lock(b->m, pts, n, depth);
     return add_leg(b, kind, area, pts, n, depth, len);
 }
 

@@ -290,7 +290,7 @@ END_TEST
 
 START_TEST(documentation_kept_within_the_plan)
 {
-    /* a storm of contacts (60 false alarms per km² swept, 120 times the plan's figure):
+    /* a storm of contacts (300 false alarms per km² swept, 600 times the plan's figure):
      * the leader documents while each vehicle's planned finish stays within
      * GRP_DOC_SLACK of the plan, hands the rest to a vehicle with time, and declines
      * what none has, so the run still finishes (issue 23: coastal seed 81 ran out of

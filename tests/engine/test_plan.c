@@ -259,6 +259,45 @@ START_TEST(column_gives_repeated_looks)
 }
 END_TEST
 
+START_TEST(three_areas_transit_keeps_bottom_lock)
+{
+    /* a transit over south-ground's 47 m at the usual 10 m is 37 m up, past the DVL's
+     * 30 m: the legs over it go deep enough to keep the lock (47 − 30 + 3 = 20 m in the
+     * transit's 35 m of water), so the predicted error stays within the budget without
+     * a fix (it read 78.8 m at 2σ against 37.6 m) */
+    planned r = plan_example("three-areas");
+    const pln_plan *p = r.p;
+    double dvl = nav_def_default().dvl_range_m;
+    int deepened = 0;
+    for (int i = 0; i < p->n_legs; i++) {
+        const pln_leg *l = &p->legs[i];
+        if (l->kind != PLN_TRANSIT)
+            continue;
+        double z = p->pz[l->first];
+        /* the transits between areas (the links within one fly at its survey depth) */
+        double lock_z = 47 - dvl + 3;
+        int between = fabs(z - 10) < 1e-9 || fabs(z - lock_z) < 1e-9;
+        deepened += fabs(z - lock_z) < 1e-9;
+        for (int q = l->first; q + 1 < l->first + l->n; q++)
+            for (int j = 0; j <= 50; j++) {
+                double x = p->px[q] + j / 50.0 * (p->px[q + 1] - p->px[q]), y = p->py[q] + j / 50.0 * (p->py[q + 1] - p->py[q]);
+                double w = r.m->transit.depth_m;
+                for (int a = 0; a < r.m->n_areas; a++)
+                    if (ply_contains(&r.m->areas[a].poly, x, y))
+                        w = r.m->areas[a].hydrology.depth_m;
+                ck_assert_msg(w - z <= dvl, "leg %d at %.0f m over %.0f m of water", i, z, w);
+                ck_assert_msg(!between || w - z >= 10, "leg %d at %.0f m over %.0f m of water", i, z, w);
+            }
+    }
+    fprintf(stderr, "plan three-areas: %d transit legs deepened for the DVL, predicted error %.2f m rms, %.1f m at 2σ "
+            "(budget %.1f m)\n", deepened, p->nav.predicted_rms_m, p->nav.predicted_max_m, p->nav.budget_m);
+    ck_assert(deepened > 0);
+    ck_assert(p->nav.within_budget);
+    ck_assert_int_eq(p->nav.n_surfacings, 0);
+    done(&r);
+}
+END_TEST
+
 START_TEST(replan_after_losing_a_vehicle)
 {
     planned r = plan_example("three-areas");
@@ -519,6 +558,7 @@ Suite *suite_plan(void)
     tcase_add_test(tc, comms_plan);
     tcase_add_test(tc, comms_spread_re_formed_or_relayed);
     tcase_add_test(tc, three_areas_route_around_the_exclusion);
+    tcase_add_test(tc, three_areas_transit_keeps_bottom_lock);
     tcase_add_test(tc, holes_example_reports_infeasible_with_fixes);
     tcase_add_test(tc, large_fleet_flies_as_sub_groups);
     tcase_add_test(tc, column_gives_repeated_looks);
