@@ -88,12 +88,7 @@ void npl_position_at(const pln_plan *p, int k, double t, double *x, double *y, d
  * 47 m, which the transit's 35 m hid from the prediction), else the transit's. */
 static double water_at(const msn_mission *m, double x, double y, int area)
 {
-    if (area >= 0)
-        return m->areas[area].hydrology.depth_m;
-    for (int a = 0; a < m->n_areas; a++)
-        if (ply_contains(&m->areas[a].poly, x, y))
-            return m->areas[a].hydrology.depth_m;
-    return m->transit.depth_m;
+    return area >= 0 ? m->areas[area].hydrology.depth_m : pln_water_at(m, x, y);
 }
 
 static double fused(double s, double sf) { return s * sf / sqrt(s * s + sf * sf); }

@@ -374,11 +374,7 @@ static int add_leg(builder *b, pln_leg_kind kind, int area, const ply_pt *pts, i
     return p->n_legs - 1;
 }
 
-/* A leg of kind from one point to another, routed round the keep-outs; the index of
- * the leg added, or −1. A documentation link is one too (kind PLN_DOCUMENT). */
-/* The water under (x, y) as the plan knows it: the area's it lies in, else the
- * transit's. */
-static double water_under(const msn_mission *m, double x, double y)
+double pln_water_at(const msn_mission *m, double x, double y)
 {
     for (int a = 0; a < m->n_areas; a++)
         if (ply_contains(&m->areas[a].poly, x, y))
@@ -402,7 +398,7 @@ static double transit_depth_for_lock(const msn_mission *m, const ply_pt *pts, in
         int steps = (int)ceil(L / 20) + 1;
         for (int j = 0; j <= steps; j++) {
             double f = (double)j / steps;
-            double w = water_under(m, pts[i].x + f * (pts[i + 1].x - pts[i].x), pts[i].y + f * (pts[i + 1].y - pts[i].y));
+            double w = pln_water_at(m, pts[i].x + f * (pts[i + 1].x - pts[i].x), pts[i].y + f * (pts[i + 1].y - pts[i].y));
             deep = fmax(deep, w);
             shallow = fmin(shallow, w);
         }
@@ -411,6 +407,8 @@ static double transit_depth_for_lock(const msn_mission *m, const ply_pt *pts, in
     return need > depth && need <= shallow - TRANSIT_FLOOR_M ? need : depth;
 }
 
+/* A leg of kind from one point to another, routed round the keep-outs; the index of
+ * the leg added, or −1. A documentation link is one too (kind PLN_DOCUMENT). */
 static int add_routed(builder *b, pln_leg_kind kind, int area, ply_pt from, ply_pt to, double depth)
 {
     ply_pt pts[64];

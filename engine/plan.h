@@ -284,6 +284,10 @@ shl_code pln_replan_lost(const msn_mission *m, pln_plan *plan, int lost, double 
 shl_code pln_insert_document(const msn_mission *m, pln_plan *plan, int vehicle, double x, double y,
                              double t_now, shl_err *e);
 
+/** The water's depth under (x, y) as the plan knows it, m: the first area of m it lies
+ *  in, else the transit water's. */
+double pln_water_at(const msn_mission *m, double x, double y);
+
 /** The shortest way from a to b clear of keep-outs ko (built as for plan p: ko_build with
  *  p->clearance_m), as the planner routes its transits: round the zones' vertices
  *  pushed out by their clearance, p's turning radius and a margin. Writes up to max

@@ -281,10 +281,7 @@ START_TEST(three_areas_transit_keeps_bottom_lock)
         for (int q = l->first; q + 1 < l->first + l->n; q++)
             for (int j = 0; j <= 50; j++) {
                 double x = p->px[q] + j / 50.0 * (p->px[q + 1] - p->px[q]), y = p->py[q] + j / 50.0 * (p->py[q + 1] - p->py[q]);
-                double w = r.m->transit.depth_m;
-                for (int a = 0; a < r.m->n_areas; a++)
-                    if (ply_contains(&r.m->areas[a].poly, x, y))
-                        w = r.m->areas[a].hydrology.depth_m;
+                double w = pln_water_at(r.m, x, y);
                 ck_assert_msg(w - z <= dvl, "leg %d at %.0f m over %.0f m of water", i, z, w);
                 ck_assert_msg(!between || w - z >= 10, "leg %d at %.0f m over %.0f m of water", i, z, w);
             }
