@@ -35,14 +35,19 @@ static st_msg status_of(const gveh *v)
     return s;
 }
 
+/* Whether two positions are farther apart than the modem's range the plan counts on. */
+static int beyond_range(const grp_sim *g, double ax, double ay, double az, double bx, double by, double bz)
+{
+    return sqrt(pow(ax - bx, 2) + pow(ay - by, 2) + pow(az - bz, 2)) > g->plan->comms.range_m;
+}
+
 /* Whether the leader's last word of member j puts it beyond the modem's range of the
- * leader's own estimate (what the leader knows; the plan's range). */
+ * leader's own estimate (what the leader knows). */
 static int beyond_leader(const grp_sim *g, int j)
 {
     const gveh *l = &g->v[0];
     const double *p = l->nb_pos[j];
-    return isfinite(l->nb_t[j]) &&
-           sqrt(pow(p[0] - l->ns.x, 2) + pow(p[1] - l->ns.y, 2) + pow(p[2] - l->ns.z, 2)) > g->plan->comms.range_m;
+    return isfinite(l->nb_t[j]) && beyond_range(g, p[0], p[1], p[2], l->ns.x, l->ns.y, l->ns.z);
 }
 
 static void queue_traffic(grp_sim *g)
@@ -115,8 +120,7 @@ static void take_status(grp_sim *g, int k, int j, const st_msg *sp, double t_tx,
     /* a relay sends on, in its own slot, the status of the member it relays for while
      * that member is, by the positions it holds, beyond the leader's modem range */
     if (!hop && k > 0 && j > 0 && g->plan->comms.relay[j] == k && t_tx > g->hop_t[j] && isfinite(v->nb_t[0]) &&
-        sqrt(pow(s.x - v->nb_pos[0][0], 2) + pow(s.y - v->nb_pos[0][1], 2) + pow(s.z - v->nb_pos[0][2], 2)) >
-            g->plan->comms.range_m) {
+        beyond_range(g, s.x, s.y, s.z, v->nb_pos[0][0], v->nb_pos[0][1], v->nb_pos[0][2])) {
         relay_msg r = {s, (float)t_tx, (int8_t)j};
         grpi_queue_msg(g, &g->ac, k, COM_BROADCAST, MSG_HOP, &r, sizeof r);
         g->hop_t[j] = t_tx;
