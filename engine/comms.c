@@ -118,7 +118,7 @@ void com_step(com_net *c, double t, const double (*pos)[3], const int *at_surfac
     for (int i = 0; i < c->n; i++) {
         if (c->q_len[i] == 0 || !may_talk(c, i, t))
             continue;
-        if (c->blackout[i] || (d->surface_only && !(at_surface && at_surface[i]))) {
+        if (c->blackout[i] || c->absent[i] || (d->surface_only && !(at_surface && at_surface[i]))) {
             /* a silent node keeps its queue until it can talk again */
             continue;
         }
@@ -133,6 +133,10 @@ void com_step(com_net *c, double t, const double (*pos)[3], const int *at_surfac
         for (int j = 0; j < c->n; j++) {
             if (j == i || (m.dst != COM_BROADCAST && m.dst != j))
                 continue;
+            if (c->absent[j] && m.dst == COM_BROADCAST) {
+                c->stats.unaddressed++;
+                continue;
+            }
             double r = dist(pos[i], pos[j]);
             double prop = d->kind == COM_ACOUSTIC ? r / d->sound_speed_mps : 0;
             com_msg w = m;
@@ -142,7 +146,7 @@ void com_step(com_net *c, double t, const double (*pos)[3], const int *at_surfac
                 c->stats.lost_range++;
                 continue;
             }
-            if (c->blackout[j] || (d->surface_only && !(at_surface && at_surface[j]))) {
+            if (c->blackout[j] || c->absent[j] || (d->surface_only && !(at_surface && at_surface[j]))) {
                 c->stats.lost_blackout++;
                 continue;
             }
@@ -199,4 +203,10 @@ void com_set_blackout(com_net *c, int i, int on)
 {
     if (i >= 0 && i < c->n)
         c->blackout[i] = on != 0;
+}
+
+void com_set_absent(com_net *c, int i, int on)
+{
+    if (i >= 0 && i < c->n)
+        c->absent[i] = on != 0;
 }

@@ -57,8 +57,13 @@ typedef struct com_msg {
     uint8_t payload[COM_MAX_PAYLOAD];
 } com_msg;
 
+/* Per addressed receiver (a broadcast heard by five is five paths). A broadcast does not
+ * address an absent node (com_set_absent: a vehicle on deck or recovered), so it is
+ * counted in unaddressed and not as lost; a message addressed to an absent or blacked-out
+ * node is lost_blackout. */
 typedef struct com_stats {
     long queued, sent, delivered, lost_range, lost_noise, lost_duplex, lost_blackout, dropped_queue;
+    long unaddressed;
 } com_stats;
 
 typedef struct com_net {
@@ -70,6 +75,7 @@ typedef struct com_net {
     double tx_start[COM_MAX_NODES];   /* start of the node's latest transmission */
     double busy_until[COM_MAX_NODES]; /* and its end */
     int blackout[COM_MAX_NODES];
+    int absent[COM_MAX_NODES];        /* out of the net: neither talks nor is broadcast to */
     com_msg flight[COM_IN_FLIGHT];    /* one entry per receiver */
     int n_flight;
     com_msg inbox[COM_MAX_NODES][COM_INBOX];
@@ -102,6 +108,11 @@ int com_receive(com_net *c, int i, com_msg *out);
 
 /** Cuts node i off (fault injection) or restores it. */
 void com_set_blackout(com_net *c, int i, int on);
+
+/** Takes node i out of the net (on: a vehicle not yet launched or already recovered) or
+ *  back in: an absent node keeps its queue silent and is not among a broadcast's
+ *  receivers. */
+void com_set_absent(com_net *c, int i, int on);
 
 /** The probability that a message over range r is lost to noise (0..1, 1 past range). */
 double com_loss_probability(const com_def *d, double range_m);

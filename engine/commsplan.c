@@ -120,6 +120,140 @@ static void plan_relays(pln_plan *p, double horizon)
         c->unreached_total_s += c->unreached_s[k];
 }
 
+/* ---- the group along the legs ------------------------------------------------------ */
+
+typedef struct tally {
+    double sent, lost, age_sum, age_t;
+    double ph_s[PLN_MAX_PHASES], ph_age[PLN_MAX_PHASES];
+} tally;
+
+static void tally_add(tally *acc, const tally *t, double w)
+{
+    acc->sent += w * t->sent;
+    acc->lost += w * t->lost;
+    acc->age_sum += w * t->age_sum;
+    acc->age_t += w * t->age_t;
+    for (int i = 0; i < PLN_MAX_PHASES; i++) {
+        acc->ph_s[i] += w * t->ph_s[i];
+        acc->ph_age[i] += w * t->ph_age[i];
+    }
+}
+
+/* The group flown on schedule s up to the horizon: the messages sent and lost and the
+ * picture's age into *out; the nominal schedule (the plan's timing) also sets the
+ * group's spread and the leader's windows to the post. */
+static void fly(const msn_mission *m, pln_plan *p, const com_def *ac, const com_def *ra, const npl_docs *s,
+                const double *last_area, double horizon, int nominal, tally *out)
+{
+    pln_comms *c = &p->comms;
+    int nv = p->n_vehicles;
+    memset(out, 0, sizeof *out);
+    double age[PLN_MAX_VEHICLES];
+    int cursor[PLN_MAX_VEHICLES];
+    for (int k = 0; k < nv; k++) {
+        age[k] = NAN;
+        cursor[k] = 0;
+    }
+    double lead_in = 0, lead_t = 0;
+    int in_window = 0;
+    double radio_delay = 8.0 * CPL_RELAY_BYTES / ra->bitrate_bps + ra->processing_s;
+    for (double t = 0; t < horizon; t += CPL_STEP_S) {
+        double pos[PLN_MAX_VEHICLES][3], tau[PLN_MAX_VEHICLES];
+        int area[PLN_MAX_VEHICLES], afl[PLN_MAX_VEHICLES], kind;
+        for (int k = 0; k < nv; k++) {
+            tau[k] = npl_docs_plan_time(s, k, t);
+            afl[k] = t <= s->end[k];
+            npl_position_from(p, k, tau[k], &cursor[k], &pos[k][0], &pos[k][1], &pos[k][2], &area[k], &kind);
+        }
+        /* the group's spread */
+        for (int a = 0; a < nv && nominal; a++)
+            for (int b = a + 1; b < nv; b++) {
+                if (!afl[a] || !afl[b])
+                    continue;
+                double r = dist3(pos[a], pos[b]);
+                if (r > c->worst_range_m) {
+                    c->worst_range_m = r;
+                    c->worst_t_s = t;
+                    c->worst_pair[0] = a;
+                    c->worst_pair[1] = b;
+                }
+            }
+        /* the leader's buoy and the post */
+        /* (the buoy stays where the leader ended, and relays on) */
+        double d_post = hypot(pos[0][0] - m->launch_x, pos[0][1] - m->launch_y);
+        int radio = d_post <= ra->max_range_m;
+        double p_ra = radio ? com_loss_probability(ra, d_post) : 1;
+        if (nominal && afl[0]) {
+            lead_t += CPL_STEP_S;
+            lead_in += radio * CPL_STEP_S;
+            if (radio && !in_window && c->n_windows < PLN_MAX_WINDOWS)
+                c->window[c->n_windows++][0] = t;
+            if (radio && c->n_windows > 0)
+                c->window[c->n_windows - 1][1] = fmin(t + CPL_STEP_S, s->end[0]);
+            in_window = radio;
+        }
+        for (int k = 0; k < nv; k++) {
+            if (!afl[k])
+                continue;
+            /* statuses this step to the other vehicles and the buoy (over the leader) */
+            double n_st = CPL_STEP_S / c->cycle_s;
+            for (int j = 0; j < nv; j++) {
+                if (j == k || !afl[j])
+                    continue;
+                out->sent += n_st;
+                out->lost += n_st * loss_at(c, ac, dist3(pos[k], pos[j]));
+            }
+            double slant = sqrt(pow(pos[k][0] - pos[0][0], 2) + pow(pos[k][1] - pos[0][1], 2) + pos[k][2] * pos[k][2]);
+            double p_ac = loss_at(c, ac, slant);
+            out->sent += n_st;
+            out->lost += n_st * p_ac;
+            /* the relays of those that reached the buoy */
+            out->sent += n_st * (1 - p_ac);
+            out->lost += n_st * (1 - p_ac) * p_ra;
+            /* the post's picture of vehicle k */
+            double q = (1 - p_ac) * (1 - p_ra);
+            double delay = 8.0 * CPL_STATUS_BYTES / c->bitrate_bps + slant / c->sound_speed_mps + c->processing_s + radio_delay;
+            int i = c->relay[k];
+            if (k > 0 && i >= 0 && afl[i] && dist3(pos[k], pos[0]) > c->range_m) {
+                /* beyond the leader: its relay hears the status and broadcasts it on in
+                 * its own slot (half a cycle later on average), to the leader, the
+                 * others and the buoy, which sends it to the post */
+                double p1 = loss_at(c, ac, dist3(pos[k], pos[i]));
+                double n_rel = n_st * (1 - p1);
+                for (int j = 0; j < nv; j++)
+                    if (j != i && afl[j]) {
+                        out->sent += n_rel;
+                        out->lost += n_rel * loss_at(c, ac, dist3(pos[i], pos[j]));
+                    }
+                double slant_i = sqrt(pow(pos[i][0] - pos[0][0], 2) + pow(pos[i][1] - pos[0][1], 2) + pos[i][2] * pos[i][2]);
+                double p2 = loss_at(c, ac, slant_i);
+                out->sent += n_rel + n_rel * (1 - p2);
+                out->lost += n_rel * p2 + n_rel * (1 - p2) * p_ra;
+                double q_via = (1 - p1) * (1 - p2) * (1 - p_ra);
+                if (q_via > q) {
+                    delay = 8.0 * (CPL_STATUS_BYTES + CPL_RELAY_BYTES) / c->bitrate_bps +
+                            (dist3(pos[k], pos[i]) + slant_i) / c->sound_speed_mps + 2 * c->processing_s + radio_delay +
+                            0.5 * c->cycle_s;
+                    q = 1 - (1 - q) * (1 - q_via);
+                }
+            }
+            if (q > 0.01)
+                age[k] = delay + 0.5 * c->cycle_s + c->cycle_s * (1 - q) / q;
+            else if (isfinite(age[k]))
+                age[k] += CPL_STEP_S;
+            if (!isfinite(age[k]))
+                continue;
+            int ph = area[k] >= 0 ? area[k] + 1 : tau[k] >= last_area[k] && isfinite(last_area[k]) ? c->n_phases - 1 : 0;
+            out->ph_s[ph] += CPL_STEP_S;
+            out->ph_age[ph] += age[k] * CPL_STEP_S;
+            out->age_sum += age[k] * CPL_STEP_S;
+            out->age_t += CPL_STEP_S;
+        }
+    }
+    if (nominal)
+        c->window_share = lead_t > 0 ? lead_in / lead_t : 0;
+}
+
 void cpl_plan(const msn_mission *m, pln_plan *p, const com_def *ac, const com_def *ra)
 {
     pln_comms *c = &p->comms;
@@ -147,7 +281,7 @@ void cpl_plan(const msn_mission *m, pln_plan *p, const com_def *ac, const com_de
     c->n_slots = nv + 1;
     c->cycle_s = c->slot_s * c->n_slots;
     /* along the legs */
-    double last_area[PLN_MAX_VEHICLES], age[PLN_MAX_VEHICLES];
+    double last_area[PLN_MAX_VEHICLES];
     double horizon = 0;
     for (int k = 0; k < nv; k++) {
         const pln_vehicle *v = &p->vehicles[k];
@@ -158,7 +292,6 @@ void cpl_plan(const msn_mission *m, pln_plan *p, const com_def *ac, const com_de
                 last_area[k] = fmax(last_area[k], l->t_end_s);
             }
         }
-        age[k] = NAN;
         horizon = fmax(horizon, v->duration_s);
     }
     plan_relays(p, horizon);
@@ -167,105 +300,31 @@ void cpl_plan(const msn_mission *m, pln_plan *p, const com_def *ac, const com_de
         c->phase[i].area = i == 0 || i == c->n_phases - 1 ? -1 : i - 1;
         c->phase[i].is_return = i == c->n_phases - 1;
     }
-    double sent = 0, lost = 0, age_sum = 0, age_t = 0, lead_in = 0, lead_t = 0;
-    int in_window = 0;
-    double radio_delay = 8.0 * CPL_RELAY_BYTES / ra->bitrate_bps + ra->processing_s;
-    for (double t = 0; t < horizon; t += CPL_STEP_S) {
-        double pos[PLN_MAX_VEHICLES][3];
-        int area[PLN_MAX_VEHICLES], kind;
-        for (int k = 0; k < nv; k++)
-            npl_position_at(p, k, t, &pos[k][0], &pos[k][1], &pos[k][2], &area[k], &kind);
-        /* the group's spread */
-        for (int a = 0; a < nv; a++)
-            for (int b = a + 1; b < nv; b++) {
-                if (t > p->vehicles[a].duration_s || t > p->vehicles[b].duration_s)
-                    continue;
-                double r = sqrt(pow(pos[a][0] - pos[b][0], 2) + pow(pos[a][1] - pos[b][1], 2) + pow(pos[a][2] - pos[b][2], 2));
-                if (r > c->worst_range_m) {
-                    c->worst_range_m = r;
-                    c->worst_t_s = t;
-                    c->worst_pair[0] = a;
-                    c->worst_pair[1] = b;
-                }
-            }
-        /* the leader's buoy and the post */
-        /* (the buoy stays where the leader ended, and relays on) */
-        double d_post = hypot(pos[0][0] - m->launch_x, pos[0][1] - m->launch_y);
-        int radio = d_post <= ra->max_range_m;
-        double p_ra = radio ? com_loss_probability(ra, d_post) : 1;
-        if (t <= p->vehicles[0].duration_s) {
-            lead_t += CPL_STEP_S;
-            lead_in += radio * CPL_STEP_S;
-            if (radio && !in_window && c->n_windows < PLN_MAX_WINDOWS)
-                c->window[c->n_windows++][0] = t;
-            if (radio && c->n_windows > 0)
-                c->window[c->n_windows - 1][1] = fmin(t + CPL_STEP_S, p->vehicles[0].duration_s);
-            in_window = radio;
-        }
-        for (int k = 0; k < nv; k++) {
-            if (t > p->vehicles[k].duration_s)
-                continue;
-            /* statuses this step to the other vehicles and the buoy (over the leader) */
-            double n_st = CPL_STEP_S / c->cycle_s;
-            for (int j = 0; j < nv; j++) {
-                if (j == k || t > p->vehicles[j].duration_s)
-                    continue;
-                double r = sqrt(pow(pos[k][0] - pos[j][0], 2) + pow(pos[k][1] - pos[j][1], 2) + pow(pos[k][2] - pos[j][2], 2));
-                sent += n_st;
-                lost += n_st * loss_at(c, ac, r);
-            }
-            double slant = sqrt(pow(pos[k][0] - pos[0][0], 2) + pow(pos[k][1] - pos[0][1], 2) + pos[k][2] * pos[k][2]);
-            double p_ac = loss_at(c, ac, slant);
-            sent += n_st;
-            lost += n_st * p_ac;
-            /* the relays of those that reached the buoy */
-            sent += n_st * (1 - p_ac);
-            lost += n_st * (1 - p_ac) * p_ra;
-            /* the post's picture of vehicle k */
-            double q = (1 - p_ac) * (1 - p_ra);
-            double delay = 8.0 * CPL_STATUS_BYTES / c->bitrate_bps + slant / c->sound_speed_mps + c->processing_s + radio_delay;
-            int i = c->relay[k];
-            if (k > 0 && i >= 0 && afloat(p, i, t) && dist3(pos[k], pos[0]) > c->range_m) {
-                /* beyond the leader: its relay hears the status and broadcasts it on in
-                 * its own slot (half a cycle later on average), to the leader, the
-                 * others and the buoy, which sends it to the post */
-                double p1 = loss_at(c, ac, dist3(pos[k], pos[i]));
-                double n_rel = n_st * (1 - p1);
-                for (int j = 0; j < nv; j++)
-                    if (j != i && afloat(p, j, t)) {
-                        sent += n_rel;
-                        lost += n_rel * loss_at(c, ac, dist3(pos[i], pos[j]));
-                    }
-                double slant_i = sqrt(pow(pos[i][0] - pos[0][0], 2) + pow(pos[i][1] - pos[0][1], 2) + pos[i][2] * pos[i][2]);
-                double p2 = loss_at(c, ac, slant_i);
-                sent += n_rel + n_rel * (1 - p2);
-                lost += n_rel * p2 + n_rel * (1 - p2) * p_ra;
-                double q_via = (1 - p1) * (1 - p2) * (1 - p_ra);
-                if (q_via > q) {
-                    delay = 8.0 * (CPL_STATUS_BYTES + CPL_RELAY_BYTES) / c->bitrate_bps +
-                            (dist3(pos[k], pos[i]) + slant_i) / c->sound_speed_mps + 2 * c->processing_s + radio_delay +
-                            0.5 * c->cycle_s;
-                    q = 1 - (1 - q) * (1 - q_via);
-                }
-            }
-            if (q > 0.01)
-                age[k] = delay + 0.5 * c->cycle_s + c->cycle_s * (1 - q) / q;
-            else if (isfinite(age[k]))
-                age[k] += CPL_STEP_S;
-            if (!isfinite(age[k]))
-                continue;
-            int ph = area[k] >= 0 ? area[k] + 1 : t >= last_area[k] && isfinite(last_area[k]) ? c->n_phases - 1 : 0;
-            c->phase[ph].vehicle_s += CPL_STEP_S;
-            c->phase[ph].picture_age_s += age[k] * CPL_STEP_S;
-            age_sum += age[k] * CPL_STEP_S;
-            age_t += CPL_STEP_S;
+    /* the windows, the spread and the picture as timed; with contacts to document, the
+     * loss and the picture are the mean over NPL_DOC_RUNS draws of where they fall
+     * (navplan.h): coastal's runs lost 5.4 % in seed 1 against the 3.5 % the plan's
+     * timing gave */
+    npl_docs sc;
+    npl_docs_none(p, &sc);
+    tally nom;
+    fly(m, p, ac, ra, &sc, last_area, horizon, 1, &nom);
+    tally mean = nom;
+    if (p->documentation_n > 0 && p->documentation_s > 0) {
+        memset(&mean, 0, sizeof mean);
+        rng r;
+        rng_seed(&r, NPL_DOC_SEED, 0);
+        for (int run = 0; run < NPL_DOC_RUNS; run++) {
+            double h = npl_docs_draw(p, &r, &sc);
+            tally one;
+            fly(m, p, ac, ra, &sc, last_area, h, 0, &one);
+            tally_add(&mean, &one, 1.0 / NPL_DOC_RUNS);
         }
     }
-    for (int i = 0; i < c->n_phases; i++)
-        if (c->phase[i].vehicle_s > 0)
-            c->phase[i].picture_age_s /= c->phase[i].vehicle_s;
-    c->picture_age_s = age_t > 0 ? age_sum / age_t : NAN;
-    c->window_share = lead_t > 0 ? lead_in / lead_t : 0;
-    c->loss_expected = sent > 0 ? lost / sent : 0;
+    for (int i = 0; i < c->n_phases; i++) {
+        c->phase[i].vehicle_s = mean.ph_s[i];
+        c->phase[i].picture_age_s = mean.ph_s[i] > 0 ? mean.ph_age[i] / mean.ph_s[i] : 0;
+    }
+    c->picture_age_s = mean.age_t > 0 ? mean.age_sum / mean.age_t : NAN;
+    c->loss_expected = mean.sent > 0 ? mean.lost / mean.sent : 0;
     c->beyond_range = c->unreached_total_s > 0;
 }

@@ -29,7 +29,11 @@
  *    C·p/(1 − p); through a relay, its hop and half a cycle's wait for its slot more;
  *    out of reach the picture ages by the clock.
  *  - The loss expected per addressed receiver, as the run counts it: each vehicle's
- *    status to every other node, and the buoy's relay of it to the post.
+ *    status to every other node in the water, and the buoy's relay of it to the post.
+ *  - With contacts to document, the loss and the picture age are averaged over draws of
+ *    where the documentations fall (navplan.h's npl_docs): they put the vehicles out of
+ *    step with the plan's timing and farther apart. The spread, the relays and the
+ *    windows are the plan's own timing's.
  *
  * The modem's source level, frequency, band and detection threshold are Shoal's
  * choices for a small-AUV acoustic modem (CPL_* below), not a data sheet's. No I/O. */

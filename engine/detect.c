@@ -15,13 +15,6 @@
 
 #define D2R (M_PI / 180.0)
 
-/* Narrowest lane spacing det_spacing returns. A requirement that cannot be met (pod → 1
- * under the exponential or erf law needs C → ∞, or the margin eats the whole swath)
- * would otherwise give S ≤ 0 and an unbounded number of lanes; 1 m keeps the lane
- * generator finite and is far below any real AUV swath, so a caller can recognise it
- * as "requirement not achievable" (S ≤ DET_MIN_SPACING_M). */
-#define DET_MIN_SPACING_M 1.0
-
 /* √π / 2: the inverse-cube law is POD = erf(a C) (Koopman; PLANNING-NOTES §2). */
 #define ERF_A 0.88622692545275801365
 

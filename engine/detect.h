@@ -26,6 +26,13 @@ double det_cumulative(const double *pods, int n);
  *  magnetometer W = 2 × range; times the object's detectability. */
 double det_sweep_width(const msn_requirements *r, const msn_object *o);
 
+/* Narrowest lane spacing det_spacing returns. A requirement that cannot be met (pod → 1
+ * under the exponential or erf law needs C → ∞, or the margin eats the whole swath)
+ * would otherwise give S ≤ 0 and an unbounded number of lanes; 1 m keeps the lane
+ * generator finite and is far below any real AUV swath, so a caller can recognise it
+ * as "requirement not achievable" (S ≤ DET_MIN_SPACING_M). */
+#define DET_MIN_SPACING_M 1.0
+
 /** Lane spacing for the requirement: S = W / C(pod), no wider than the geometric swath
  *  less overlap (W_geom (1 − overlap)) and less twice the navigation margin. */
 double det_spacing(const msn_requirements *r, double W);

@@ -218,6 +218,12 @@ json_t *exp_plan_json(const msn_mission *m, const pln_plan *p)
                                                        son_limit_name((son_limit)a->sonar_limit), "planned_with_m",
                                                        num(a->range_planned_m)));
         }
+        /* the navigation error here against what the lanes' overlap absorbs, and the
+         * widening where no surfacing is allowed (plan.h step 9) */
+        json_object_set_new(ja, "navigation",
+                            json_pack("{s:o,s:o,s:o}", "predicted_max_m", num(p->nav.area_max_m[a->area]),
+                                      "overlap_absorbs_m", num(0.5 * (pln_area_swath_m(m, p, i) - a->line_spacing_m)),
+                                      "widened_by_m", num(a->nav_margin_m)));
         json_object_set_new(ja, "lanes", json_integer(a->lanes));
         json_object_set_new(ja, "cells", json_integer(a->cells));
         json_object_set_new(ja, "coverage_factor", num(a->coverage_factor));

@@ -820,8 +820,13 @@ void grp_summarize(const grp_sim *g, grp_summary *out)
     const com_stats *a = &g->ac.stats, *r = &g->ra.stats;
     out->messages_transmitted = a->sent + r->sent;
     out->messages_delivered = a->delivered + r->delivered;
-    out->messages_lost = a->lost_range + a->lost_noise + a->lost_duplex + a->lost_blackout + r->lost_range +
-                         r->lost_noise + r->lost_duplex + r->lost_blackout;
+    out->messages_lost_range = a->lost_range + r->lost_range;
+    out->messages_lost_noise = a->lost_noise + r->lost_noise;
+    out->messages_lost_collision = a->lost_duplex + r->lost_duplex;
+    out->messages_lost_not_listening = a->lost_blackout + r->lost_blackout;
+    out->messages_unaddressed = a->unaddressed + r->unaddressed;
+    out->messages_lost = out->messages_lost_range + out->messages_lost_noise + out->messages_lost_collision +
+                         out->messages_lost_not_listening;
     out->messages_sent = out->messages_delivered + out->messages_lost;
     outcome_line(g, out);
 }

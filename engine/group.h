@@ -317,6 +317,12 @@ typedef struct grp_summary {
     /* both links, counted per addressed receiver (a broadcast to five is five): sent =
      * delivered + lost; transmitted counts each time a modem talked */
     long messages_sent, messages_delivered, messages_lost, messages_transmitted;
+    /* messages_lost by cause: past the modem's range, to noise (com_loss_probability),
+     * heard while the receiver talked (half duplex), to a receiver blacked out or out
+     * of the water; and broadcasts not counted because a vehicle was out of the water
+     * (on deck or recovered: not a receiver, so not sent to it) */
+    long messages_lost_range, messages_lost_noise, messages_lost_collision, messages_lost_not_listening;
+    long messages_unaddressed;
     long fixes;               /* USBL fixes applied */
     long relayed;             /* statuses a member sent on for the member it relays for (the plan's comms.relay) */
     /* the plan's GNSS surfacings flown (GRP_EV_GNSS_FIX), and the time they took from

@@ -241,9 +241,11 @@ void grpi_step_links(grp_sim *g, shl_err *e, shl_code *rc)
         gveh *v = &g->v[k];
         memcpy(pos[k], v->s.eta, sizeof pos[k]);
         surf[k] = v->s.eta[2] < 1;
-        int silent = g->t < v->comms_until || !grpi_in_water(v->mode);
+        int silent = g->t < v->comms_until, absent = !grpi_in_water(v->mode);
         if (silent != g->ac.blackout[k])
             com_set_blackout(&g->ac, k, silent);
+        if (absent != g->ac.absent[k])
+            com_set_absent(&g->ac, k, absent);
     }
     pos[nv][0] = g->rhab_x;
     pos[nv][1] = g->rhab_y;

@@ -39,7 +39,8 @@
  *     side-scan, else 0; below 2·range], margin_m [0; below range], camera_fov_deg
  *     [[60, 45]], clearance_m [derived from the vehicle: plan.h] 0..2000,
  *     range_from_water [false] (side-scan: plan with the range the water allows, sonar.h),
- *     max_position_error_m [where neighbouring swaths stop overlapping] (0, 10000] (navplan.h)
+ *     max_position_error_m [where neighbouring swaths stop overlapping] (0, 10000] (navplan.h),
+ *     surfacing [true] (GNSS surfacings for fixes allowed; navplan.h)
  *   fleet R: vehicle R (a file name), count R 1..16, formation R, cruise_speed_mps R
  *     (0, 10], endurance_wh R, hotel_w [15], payload_w [20] */
 #include "mission.h"
@@ -869,13 +870,14 @@ static void parse_requirements(ctx *c, json_t *root)
     r->camera_fov_deg[1] = 45;
     r->clearance_m = NAN;
     r->max_position_error_m = NAN;
+    r->surfacing = 1;
     json_t *o = get_object(c, root, "", b, REQ);
     if (!o)
         return;
     static const char *const keys[] = {"sensor", "range_m", "altitude_m", "pod", "overlap",
                                        "document_contacts", "max_duration_h", "energy_reserve", "pod_law",
                                        "nadir_gap_m", "margin_m", "camera_fov_deg", "clearance_m",
-                                       "range_from_water", "max_position_error_m", NULL};
+                                       "range_from_water", "max_position_error_m", "surfacing", NULL};
     check_keys(c, o, b, keys);
     static const char *const sensors[] = {"sidescan", "camera", "magnetometer", NULL};
     int sensor = 0;
@@ -887,6 +889,7 @@ static void parse_requirements(ctx *c, json_t *root)
     get_num(c, o, b, "overlap", &r->overlap, 0, 1, REQ | HI_OPEN);
     get_bool(c, o, b, "document_contacts", &r->document_contacts, REQ);
     get_bool(c, o, b, "range_from_water", &r->range_from_water, 0);
+    get_bool(c, o, b, "surfacing", &r->surfacing, 0);
     get_num(c, o, b, "max_position_error_m", &r->max_position_error_m, 0, 10000, LO_OPEN);
     get_num(c, o, b, "max_duration_h", &r->max_duration_h, 0, 10000, 0);
     get_num(c, o, b, "energy_reserve", &r->energy_reserve, 0, 1, REQ | HI_OPEN);

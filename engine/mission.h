@@ -97,6 +97,11 @@ typedef struct msn_requirements {
     /* the navigation error (2σ) the plan keeps each vehicle's estimate within (navplan.h);
      * NAN when not given: where neighbouring swaths stop overlapping (navplan.h) */
     double max_position_error_m;
+    /* whether the vehicles may surface mid-mission for a GNSS fix (navplan.h); false under
+     * ice, in a shipping lane or for a covert survey: then where the buoy's fixes are
+     * scarce the lanes' overlap widens by the predicted error instead (plan.h). Default
+     * true */
+    int surfacing;
 } msn_requirements;
 
 /* An exclusion zone's properties: a wreck, a cable, a no-go box — or land (reason

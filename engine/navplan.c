@@ -26,6 +26,7 @@
 #include "guidance.h"
 
 #include <math.h>
+#include <stdlib.h>
 #include <string.h>
 
 double npl_backup_m(double depth_m)
@@ -46,14 +47,22 @@ double npl_surfacing_s(double depth_m, double U, int on_lane)
  * area and the kind of the leg it is on. */
 void npl_position_at(const pln_plan *p, int k, double t, double *x, double *y, double *z, int *area, int *kind)
 {
+    int cursor = 0;
+    npl_position_from(p, k, t, &cursor, x, y, z, area, kind);
+}
+
+void npl_position_from(const pln_plan *p, int k, double t, int *cursor, double *x, double *y, double *z, int *area,
+                       int *kind)
+{
     const pln_vehicle *v = &p->vehicles[k];
     *area = -1;
     *kind = PLN_TRANSIT;
-    for (int i = 0; i < v->n_legs; i++) {
+    for (int i = *cursor > 0 && *cursor < v->n_legs ? *cursor : 0; i < v->n_legs; i++) {
         const pln_leg *l = &p->legs[v->first_leg + i];
         int last = i == v->n_legs - 1;
         if (t > l->t_end_s && !last)
             continue;
+        *cursor = i;
         double f = l->t_end_s > l->t_start_s ? (t - l->t_start_s) / (l->t_end_s - l->t_start_s) : 1;
         f = fmin(1, fmax(0, f));
         /* along the path by length */
@@ -104,6 +113,199 @@ static void fix_moments(double ee[2], double eb[2], double sigma, double sf)
     }
 }
 
+/* ---- documentations drawn ------------------------------------------------------------ */
+
+void npl_docs_none(const pln_plan *p, npl_docs *s)
+{
+    memset(s, 0, sizeof *s);
+    for (int k = 0; k < p->n_vehicles; k++)
+        s->end[k] = p->vehicles[k].duration_s;
+}
+
+static int draw_poisson(rng *r, double lam)
+{
+    /* Knuth's product of uniforms: λ is a few tens at most here */
+    double lim = exp(-lam), prod = rng_uniform(r);
+    int n = 0;
+    while (prod > lim && n < NPL_MAX_DOCS) {
+        prod *= rng_uniform(r);
+        n++;
+    }
+    return n;
+}
+
+static int cmp_double(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return (x > y) - (x < y);
+}
+
+double npl_docs_draw(const pln_plan *p, rng *r, npl_docs *s)
+{
+    memset(s, 0, sizeof *s);
+    s->dur = p->documentation_n > 0 ? p->documentation_s / p->documentation_n : 0;
+    int alive = 0;
+    for (int k = 0; k < p->n_vehicles; k++)
+        alive += !p->lost[k];
+    double horizon = 0;
+    for (int k = 0; k < p->n_vehicles; k++) {
+        const pln_vehicle *v = &p->vehicles[k];
+        double in_areas = 0, legs_end = 0;
+        for (int i = 0; i < v->n_legs; i++) {
+            const pln_leg *l = &p->legs[v->first_leg + i];
+            legs_end = fmax(legs_end, l->t_end_s);
+            if (l->area >= 0)
+                in_areas += l->t_end_s - l->t_start_s;
+        }
+        int n = s->dur > 0 && !p->lost[k] && alive > 0 && in_areas > 0 ? draw_poisson(r, p->documentation_n / alive) : 0;
+        for (int j = 0; j < n; j++) {
+            /* a uniform point of the time in the areas, found along the legs */
+            double want = rng_uniform(r) * in_areas, run = 0;
+            s->at[k][j] = legs_end;
+            for (int i = 0; i < v->n_legs; i++) {
+                const pln_leg *l = &p->legs[v->first_leg + i];
+                if (l->area < 0)
+                    continue;
+                double len = l->t_end_s - l->t_start_s;
+                if (run + len >= want) {
+                    s->at[k][j] = l->t_start_s + (want - run);
+                    break;
+                }
+                run += len;
+            }
+        }
+        qsort(s->at[k], (size_t)n, sizeof(double), cmp_double);
+        s->n[k] = n;
+        s->end[k] = legs_end + n * s->dur;
+        horizon = fmax(horizon, s->end[k]);
+    }
+    return horizon;
+}
+
+double npl_docs_plan_time(const npl_docs *s, int k, double t)
+{
+    double behind = 0;
+    for (int i = 0; i < s->n[k]; i++) {
+        double start = s->at[k][i] + behind;
+        if (t < start)
+            break;
+        if (t < start + s->dur)
+            return s->at[k][i];
+        behind += s->dur;
+    }
+    return t - behind;
+}
+
+/* ---- the prediction ---------------------------------------------------------------- */
+
+typedef struct npl_ctx {
+    const msn_mission *m;
+    pln_plan *p;
+    const nav_def *nd;
+    const com_def *ac;
+    double fix_interval_s, U;
+    double sv_lock, sv_free, sa_lock, sa_free, gnss_f;
+} npl_ctx;
+
+typedef struct npl_sums {
+    double var, t, in_range;
+} npl_sums;
+
+/* Vehicle k's error along its legs on the clocks of d. On the plan's own timing (replay
+ * 0) the GNSS surfacings the budget needs are scheduled into p->nav; a replay flies
+ * those, each when the vehicle reaches its plan time, as the run does, and adds to the
+ * sums only. */
+static void predict_vehicle(const npl_ctx *c, int k, const npl_docs *d, int replay, npl_sums *out)
+{
+    const msn_mission *m = c->m;
+    pln_plan *p = c->p;
+    const nav_def *nd = c->nd;
+    pln_nav *n = &p->nav;
+    double sigma = nd->gnss_sigma_m; /* the filter's σ from the launch fix (nav.c's P) */
+    /* the error's own second moments per axis (across, along): E[e²], E[e·b] with the
+     * drift rate b constant between fixes, so that a fix's gain — the filter's,
+     * K = P / (P + σ_f²) — acts on the error as it is (coherent drift), not as the
+     * filter believes it is */
+    double ee[2] = {sigma * sigma, sigma * sigma}, eb[2] = {0, 0};
+    double credit = 0, worst = 2 * sigma;
+    int cur = 0, lcur = 0, next_fix = 0;
+    for (double t = 0; t < d->end[k]; t += NPL_STEP_S) {
+        double x, y, z, lx, ly, lz;
+        int area, la, kind, lkind;
+        double tau = npl_docs_plan_time(d, k, t);
+        npl_position_from(p, k, tau, &cur, &x, &y, &z, &area, &kind);
+        npl_position_from(p, 0, npl_docs_plan_time(d, 0, t), &lcur, &lx, &ly, &lz, &la, &lkind);
+        /* the water actually under the point (water_at) decides the lock; but no
+         * surfacing is scheduled where only that loses it (a transit over deeper
+         * water than its own): one there buys little while the lock stays lost after
+         * the dive, and three-areas' runs flew worse with them (5.6 m rms against
+         * 3.9 m; not yet traced) — the prediction counts the drift, and the budget
+         * says when it is passed */
+        double water = area >= 0 ? m->areas[area].hydrology.depth_m : m->transit.depth_m;
+        int lock = water - z <= nd->dvl_range_m;
+        int lock_true = water_at(m, x, y, area) - z <= nd->dvl_range_m;
+        double grow = (lock_true ? c->sv_lock : c->sv_free) * NPL_STEP_S;
+        double bb[2] = {lock_true ? c->sv_lock * c->sv_lock : c->sv_free * c->sv_free,
+                        lock_true ? c->sa_lock * c->sa_lock : c->sa_free * c->sa_free};
+        /* the buoy over the leader (for the leader itself: straight above it) */
+        double slant = sqrt((x - lx) * (x - lx) + (y - ly) * (y - ly) + z * z);
+        int reach = c->fix_interval_s > 0 && slant < c->ac->max_range_m;
+        /* in reach but starved of fixes (a long slant, lossy), or out of reach: a step
+         * that would pass the budget is spent surfacing for a GNSS fix instead */
+        int surface;
+        if (replay) {
+            while (next_fix < n->n_surfacings && next_fix < PLN_MAX_SURFACINGS && n->surfacing[next_fix].vehicle != k)
+                next_fix++;
+            surface = next_fix < n->n_surfacings && next_fix < PLN_MAX_SURFACINGS && tau >= n->surfacing[next_fix].t_s;
+            next_fix += surface;
+        } else {
+            surface = m->req.surfacing && 2 * (sigma + grow) > n->budget_m && z > 1 && !(lock && !lock_true);
+        }
+        if (!surface) {
+            sigma += grow;
+            for (int a = 0; a < 2; a++) {
+                ee[a] += 2 * eb[a] * NPL_STEP_S + bb[a] * NPL_STEP_S * NPL_STEP_S;
+                eb[a] += bb[a] * NPL_STEP_S;
+            }
+        }
+        if (reach && !surface) {
+            out->in_range += NPL_STEP_S;
+            double ok = 1 - com_loss_probability(c->ac, slant);
+            /* as the buoy sends them (group_link.c): on the first status it hears
+             * once the interval is up — a cycle later for each one lost — and the
+             * fix itself then gets through or not */
+            double cycle = COM_SLOT_S * (p->n_vehicles + 1);
+            credit += NPL_STEP_S * ok / (c->fix_interval_s + cycle * (1 - ok) / fmax(ok, 1e-3));
+            if (credit >= 1) {
+                credit -= 1;
+                double sf = nd->acoustic_sigma_m + 0.005 * slant;
+                fix_moments(ee, eb, sigma, sf);
+                sigma = fused(sigma, sf);
+            }
+        } else if (surface) {
+            if (!replay) {
+                double cost = npl_surfacing_s(z, c->U, kind == PLN_LANE);
+                if (n->n_surfacings < PLN_MAX_SURFACINGS)
+                    n->surfacing[n->n_surfacings] = (pln_surfacing){k, t, x, y, z, cost, p->cruise_power_w * cost / 3600};
+                n->n_surfacings++;
+                n->surfacing_s += cost;
+                n->surfacing_wh += p->cruise_power_w * cost / 3600;
+            }
+            fix_moments(ee, eb, sigma, c->gnss_f);
+            sigma = fused(sigma, c->gnss_f);
+        }
+        worst = fmax(worst, 2 * sigma);
+        if (!replay && area >= 0 && area < MSN_MAX_AREAS)
+            n->area_max_m[area] = fmax(n->area_max_m[area], 2 * sigma);
+        out->var += (ee[0] + ee[1]) * NPL_STEP_S;
+        out->t += NPL_STEP_S;
+    }
+    if (!replay) {
+        n->vehicle_max_m[k] = worst;
+        n->predicted_max_m = fmax(n->predicted_max_m, worst);
+    }
+}
+
 void npl_predict(const msn_mission *m, pln_plan *p, const nav_def *nd, const com_def *ac, double fix_interval_s)
 {
     pln_nav *n = &p->nav;
@@ -116,94 +318,42 @@ void npl_predict(const msn_mission *m, pln_plan *p, const nav_def *nd, const com
         const pln_area_summary *a = &p->areas[i];
         if (!(a->line_spacing_m > 0))
             continue;
-        double R = a->range_planned_m > 0 ? a->range_planned_m : rq->range_m;
-        double W = rq->sensor == MSN_SIDESCAN ? 2 * R - rq->nadir_gap_m : p->sweep_width_m;
+        double W = pln_area_swath_m(m, p, i);
         budget = fmin(budget, fmax(NPL_BUDGET_SHARE * a->line_spacing_m, 0.5 * (W - a->line_spacing_m)));
     }
     if (!isfinite(budget))
         budget = NPL_BUDGET_SHARE * p->spacing_m;
     n->budget_m = isfinite(rq->max_position_error_m) ? rq->max_position_error_m : budget;
-    double U = m->fleet.cruise_speed_mps;
-    double sv_lock = hypot(nd->dvl_bias_sigma_mps, U * nd->heading_bias_sigma_rad);
-    double sv_free = hypot(sv_lock, nd->model_aided ? 0.05 : 0.3); /* as nav.c grows P */
+    npl_ctx c = {m, p, nd, ac, fix_interval_s, m->fleet.cruise_speed_mps, 0, 0, 0, 0, 0};
+    c.sv_lock = hypot(nd->dvl_bias_sigma_mps, c.U * nd->heading_bias_sigma_rad);
+    c.sv_free = hypot(c.sv_lock, nd->model_aided ? 0.05 : 0.3); /* as nav.c grows P */
     /* along the track only the DVL's bias (and the current) drift: the heading bias
      * moves the estimate across the track */
-    double sa_lock = nd->dvl_bias_sigma_mps, sa_free = hypot(sa_lock, nd->model_aided ? 0.05 : 0.3);
-    double gnss_f = nd->gnss_sigma_m / sqrt(fmax(1, NPL_SURFACE_S * NPL_GNSS_RATE_HZ));
-    double sum_var = 0, sum_t = 0, in_range_t = 0;
-    for (int k = 0; k < p->n_vehicles; k++) {
-        const pln_vehicle *v = &p->vehicles[k];
-        double sigma = nd->gnss_sigma_m; /* the filter's σ from the launch fix (nav.c's P) */
-        /* the error's own second moments per axis (across, along): E[e²], E[e·b] with the
-         * drift rate b constant between fixes, so that a fix's gain — the filter's,
-         * K = P / (P + σ_f²) — acts on the error as it is (coherent drift), not as the
-         * filter believes it is */
-        double ee[2] = {sigma * sigma, sigma * sigma}, eb[2] = {0, 0};
-        double credit = 0, worst = 2 * sigma;
-        for (double t = 0; t < v->duration_s; t += NPL_STEP_S) {
-            double x, y, z, lx, ly, lz;
-            int area, la, kind, lkind;
-            npl_position_at(p, k, t, &x, &y, &z, &area, &kind);
-            npl_position_at(p, 0, t, &lx, &ly, &lz, &la, &lkind);
-            /* the water actually under the point (water_at) decides the lock; but no
-             * surfacing is scheduled where only that loses it (a transit over deeper
-             * water than its own): one there buys little while the lock stays lost after
-             * the dive, and three-areas' runs flew worse with them (5.6 m rms against
-             * 3.9 m; not yet traced) — the prediction counts the drift, and the budget
-             * says when it is passed */
-            double water = area >= 0 ? m->areas[area].hydrology.depth_m : m->transit.depth_m;
-            int lock = water - z <= nd->dvl_range_m;
-            int lock_true = water_at(m, x, y, area) - z <= nd->dvl_range_m;
-            double grow = (lock_true ? sv_lock : sv_free) * NPL_STEP_S;
-            double bb[2] = {lock_true ? sv_lock * sv_lock : sv_free * sv_free,
-                            lock_true ? sa_lock * sa_lock : sa_free * sa_free};
-            /* the buoy over the leader (for the leader itself: straight above it) */
-            double slant = sqrt((x - lx) * (x - lx) + (y - ly) * (y - ly) + z * z);
-            int reach = fix_interval_s > 0 && slant < ac->max_range_m;
-            /* in reach but starved of fixes (a long slant, lossy), or out of reach: a step
-             * that would pass the budget is spent surfacing for a GNSS fix instead */
-            int surface = 2 * (sigma + grow) > n->budget_m && z > 1 && !(lock && !lock_true);
-            if (!surface) {
-                sigma += grow;
-                for (int a = 0; a < 2; a++) {
-                    ee[a] += 2 * eb[a] * NPL_STEP_S + bb[a] * NPL_STEP_S * NPL_STEP_S;
-                    eb[a] += bb[a] * NPL_STEP_S;
-                }
-            }
-            if (reach && !surface) {
-                in_range_t += NPL_STEP_S;
-                double ok = 1 - com_loss_probability(ac, slant);
-                /* as the buoy sends them (group_link.c): on the first status it hears
-                 * once the interval is up — a cycle later for each one lost — and the
-                 * fix itself then gets through or not */
-                double cycle = COM_SLOT_S * (p->n_vehicles + 1);
-                credit += NPL_STEP_S * ok / (fix_interval_s + cycle * (1 - ok) / fmax(ok, 1e-3));
-                if (credit >= 1) {
-                    credit -= 1;
-                    double sf = nd->acoustic_sigma_m + 0.005 * slant;
-                    fix_moments(ee, eb, sigma, sf);
-                    sigma = fused(sigma, sf);
-                }
-            } else if (surface) {
-                double cost = npl_surfacing_s(z, U, kind == PLN_LANE);
-                if (n->n_surfacings < PLN_MAX_SURFACINGS)
-                    n->surfacing[n->n_surfacings] = (pln_surfacing){k, t, x, y, z, cost, p->cruise_power_w * cost / 3600};
-                n->n_surfacings++;
-                n->surfacing_s += cost;
-                n->surfacing_wh += p->cruise_power_w * cost / 3600;
-                fix_moments(ee, eb, sigma, gnss_f);
-                sigma = fused(sigma, gnss_f);
-            }
-            worst = fmax(worst, 2 * sigma);
-            sum_var += (ee[0] + ee[1]) * NPL_STEP_S;
-            sum_t += NPL_STEP_S;
+    c.sa_lock = nd->dvl_bias_sigma_mps;
+    c.sa_free = hypot(c.sa_lock, nd->model_aided ? 0.05 : 0.3);
+    c.gnss_f = nd->gnss_sigma_m / sqrt(fmax(1, NPL_SURFACE_S * NPL_GNSS_RATE_HZ));
+    npl_docs d;
+    npl_docs_none(p, &d);
+    npl_sums nom = {0, 0, 0};
+    for (int k = 0; k < p->n_vehicles; k++)
+        predict_vehicle(&c, k, &d, 0, &nom);
+    /* the rms the runs measure: with contacts to document, over NPL_DOC_RUNS draws of
+     * where the documentations fall (the members' slant to the buoy over the leader
+     * grows as they fall out of step: coastal's runs read 12 % over the plan's timing) */
+    npl_sums sum = nom;
+    if (p->documentation_n > 0) {
+        memset(&sum, 0, sizeof sum);
+        rng r;
+        rng_seed(&r, NPL_DOC_SEED, 1);
+        for (int run = 0; run < NPL_DOC_RUNS; run++) {
+            npl_docs_draw(p, &r, &d);
+            for (int k = 0; k < p->n_vehicles; k++)
+                predict_vehicle(&c, k, &d, 1, &sum);
         }
-        n->vehicle_max_m[k] = worst;
-        n->predicted_max_m = fmax(n->predicted_max_m, worst);
     }
     /* the runs measure the horizontal error's magnitude: its mean square is the sum of
      * the two axes' variances (the budget, a cross-track distance, is one axis) */
-    n->predicted_rms_m = sum_t > 0 ? sqrt(sum_var / sum_t) : 0;
-    n->usbl_share = sum_t > 0 ? in_range_t / sum_t : 0;
+    n->predicted_rms_m = sum.t > 0 ? sqrt(sum.var / sum.t) : 0;
+    n->usbl_share = sum.t > 0 ? sum.in_range / sum.t : 0;
     n->within_budget = n->predicted_max_m <= n->budget_m;
 }

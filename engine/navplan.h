@@ -29,6 +29,7 @@
 #include "comms.h"
 #include "nav.h"
 #include "plan.h"
+#include "rng.h"
 
 #define NPL_BUDGET_SHARE 0.25   /* the default budget is never below this share of the spacing */
 #define NPL_SURFACE_S 60.0      /* at the surface for a GNSS fix */
@@ -38,9 +39,42 @@
 #define NPL_BACK_MAX_M 300.0
 #define NPL_STEP_S 10.0         /* prediction step along the legs */
 
+/* The vehicles' clocks behind the plan's when they document contacts (issue 22): the
+ * plan's own timing has none (its documentation budget is an allowance at the end), so
+ * the partitions fall out of step with it as each documents what it finds — coastal's
+ * lanes ran 400–1,250 s off the plan by mid-mission in seed 1, the vehicles farther
+ * apart than planned. A draw puts Poisson(documentation_n / vehicles) contacts on each
+ * vehicle (plan.c's budget), uniformly over the time of its legs in the areas, each
+ * holding it documentation_s / documentation_n off its legs. The navigation and the
+ * comms predictions average over NPL_DOC_RUNS draws of the plan's own stream. */
+#define NPL_MAX_DOCS 64         /* per vehicle and draw */
+#define NPL_DOC_RUNS 8
+#define NPL_DOC_SEED 0x22d0c5u
+
+typedef struct npl_docs {
+    int n[PLN_MAX_VEHICLES];
+    double at[PLN_MAX_VEHICLES][NPL_MAX_DOCS]; /* plan times of the contacts, ascending */
+    double dur;                                /* one documentation, s */
+    double end[PLN_MAX_VEHICLES];              /* in the water until */
+} npl_docs;
+
+/** The plan's own timing: no documentation, each vehicle out at its duration_s. */
+void npl_docs_none(const pln_plan *p, npl_docs *s);
+
+/** One draw from r; returns when the last vehicle is out of the water. */
+double npl_docs_draw(const pln_plan *p, rng *r, npl_docs *s);
+
+/** Vehicle k's plan time at time t under s (held at a contact while documenting it). */
+double npl_docs_plan_time(const npl_docs *s, int k, double t);
+
 /** Vehicle k's planned position at plan time t (its first point before, its last
  *  after), the area (−1 off the areas) and the kind (pln_leg_kind) of the leg it is on. */
 void npl_position_at(const pln_plan *p, int k, double t, double *x, double *y, double *z, int *area, int *kind);
+
+/** The same, searching from leg *cursor on (start it at 0) and leaving there the leg
+ *  found: for a walk along the plan with t never decreasing, without rescanning. */
+void npl_position_from(const pln_plan *p, int k, double t, int *cursor, double *x, double *y, double *z, int *area,
+                       int *kind);
 
 /** How far back along a lane a vehicle surfaced at depth_m goes to dive again, m. */
 double npl_backup_m(double depth_m);

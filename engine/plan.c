@@ -971,7 +971,8 @@ static int fly_tiles(builder *b, const cov_plan *cp, cov_plan *tp, double tile_m
 }
 
 /* The plan, with the partition's lanes worked in tiles of tile_m (0: as one). */
-static shl_code plan_with(const msn_mission *m, const veh_model *vm, pln_plan *out, double tile_m, shl_err *e)
+static shl_code plan_with(const msn_mission *m, const veh_model *vm, pln_plan *out, double tile_m, const double *nav_margin,
+                          shl_err *e)
 {
     memset(out, 0, offsetof(pln_plan, legs));
     const msn_requirements *rq = &m->req;
@@ -1085,6 +1086,10 @@ static shl_code plan_with(const msn_mission *m, const veh_model *vm, pln_plan *o
                 spacing_area = fmin(spacing_area, det_spacing_sidescan(&rl, m->objects[i].detectability));
             spacing_area = fmin(spacing_area, spacing);
         }
+        /* lanes 2e closer where the navigation error would open gaps (plan_nav) */
+        double widen = nav_margin ? nav_margin[ai] : 0;
+        if (widen > 0)
+            spacing_area = fmax(DET_MIN_SPACING_M, spacing_area - 2 * widen);
         cov_def cd;
         memset(&cd, 0, sizeof cd);
         cd.spacing_m = spacing_area;
@@ -1124,6 +1129,7 @@ static shl_code plan_with(const msn_mission *m, const veh_model *vm, pln_plan *o
         as->sonar_geometric_m = have_w ? sp_w.geometric_range_m : NAN;
         as->sonar_absorption_db_km = have_w ? sp_w.absorption_db_km : NAN;
         as->range_planned_m = rq_area.range_m;
+        as->nav_margin_m = widen;
         if (have_w && rq->range_from_water && sp_w.range_m < rq->range_m) {
             char w[160];
             snprintf(w, sizeof w, "%.40s: the water lets the side-scan see %.0f of its %.0f m (%s): planned with it",
@@ -1372,13 +1378,99 @@ static shl_code plan_with(const msn_mission *m, const veh_model *vm, pln_plan *o
     if (!out->nav.within_budget) {
         char w[160];
         snprintf(w, sizeof w, "navigation: the predicted error reaches %.1f m (2σ) against the %.1f m budget where no fix "
-                              "is planned (bottom lock lost on a transit)", out->nav.predicted_max_m, out->nav.budget_m);
+                              "is planned (%s)", out->nav.predicted_max_m, out->nav.budget_m,
+                 m->req.surfacing ? "bottom lock lost on a transit" : "no surfacing allowed");
         warn(out, w);
     }
     if (out->nav.n_surfacings > PLN_MAX_SURFACINGS) {
         char w[160];
         snprintf(w, sizeof w, "navigation: %d GNSS surfacings needed; the runs fly the first %d", out->nav.n_surfacings,
                  PLN_MAX_SURFACINGS);
+        warn(out, w);
+    }
+    return SHL_OK;
+}
+
+double pln_area_swath_m(const msn_mission *m, const pln_plan *p, int i)
+{
+    const pln_area_summary *a = &p->areas[i];
+    double R = a->range_planned_m > 0 ? a->range_planned_m : m->req.range_m;
+    return m->req.sensor == MSN_SIDESCAN ? 2 * R - m->req.nadir_gap_m : p->sweep_width_m;
+}
+
+/* plan_with, and where no surfacing is allowed (requirements.surfacing false) and the
+ * buoy's fixes leave an area's predicted error (2σ across the track, navplan.h) past
+ * the budget — where a surfacing would otherwise be scheduled — and past what its
+ * lanes' overlap absorbs, (W − S)/2, the lanes laid closer by the excess on each side
+ * (PLANNING-NOTES §3's 2e) and planned again: the longer survey drifts a little more,
+ * so until the overlap holds, PLN_WIDEN_ROUNDS at most. */
+static shl_code plan_nav(const msn_mission *m, const veh_model *vm, pln_plan *out, double tile_m, shl_err *e)
+{
+    shl_code rc = plan_with(m, vm, out, tile_m, NULL, e);
+    if (rc || m->req.surfacing)
+        return rc;
+    double margin[MSN_MAX_AREAS] = {0}, first_spacing[MSN_MAX_AREAS] = {0}, first_s = out->duration_s;
+    for (int i = 0; i < out->n_areas; i++)
+        first_spacing[out->areas[i].area] = out->areas[i].line_spacing_m;
+    /* scarce: the fixes the buoy gives leave the error past the budget, where a GNSS
+     * surfacing would have been scheduled */
+    int scarce[MSN_MAX_AREAS] = {0};
+    for (int i = 0; i < out->n_areas; i++)
+        scarce[out->areas[i].area] = out->nav.area_max_m[out->areas[i].area] > out->nav.budget_m;
+    pln_plan *trial = NULL;
+    int widened = 0, short_of = 0;
+    for (int round = 0; round < PLN_WIDEN_ROUNDS; round++) {
+        int more = 0;
+        for (int i = 0; i < out->n_areas; i++) {
+            const pln_area_summary *a = &out->areas[i];
+            if (!scarce[a->area])
+                continue;
+            double W = pln_area_swath_m(m, out, i);
+            double excess = out->nav.area_max_m[a->area] - 0.5 * (W - a->line_spacing_m);
+            /* at most down to PLN_WIDEN_MIN_SHARE of the spacing: an error nearer half the
+             * swath wants fixes, not lanes (the survey would double and still leave gaps),
+             * so an area the first round cannot hold is left as laid, with the warning */
+            double cap = 0.5 * (1 - PLN_WIDEN_MIN_SHARE) * first_spacing[a->area];
+            if (excess > PLN_WIDEN_TOL_M && margin[a->area] < cap - PLN_WIDEN_TOL_M &&
+                (round > 0 || excess <= cap)) {
+                margin[a->area] = fmin(cap, margin[a->area] + excess);
+                more = 1;
+            }
+        }
+        if (!more)
+            break;
+        if (!trial && !(trial = malloc(sizeof *trial)))
+            break; /* the plan as laid stands, with the budget's warning */
+        shl_err te = {0};
+        if (plan_with(m, vm, trial, tile_m, margin, &te) != SHL_OK)
+            break;
+        memcpy(out, trial, sizeof *out);
+        widened = 1;
+    }
+    free(trial);
+    for (int i = 0; i < out->n_areas; i++) {
+        const pln_area_summary *a = &out->areas[i];
+        if (!scarce[a->area])
+            continue;
+        double err = out->nav.area_max_m[a->area], absorbs = 0.5 * (pln_area_swath_m(m, out, i) - a->line_spacing_m);
+        int holds = err <= absorbs + PLN_WIDEN_TOL_M;
+        short_of += !holds;
+        char w[160];
+        if (a->nav_margin_m > 0)
+            snprintf(w, sizeof w, "%.40s: no surfacing and few fixes: lanes %.1f m apart (was %.1f) for a %.1f m error%s",
+                     m->areas[a->area].name, a->line_spacing_m, first_spacing[a->area], err,
+                     holds ? "" : ", still past the overlap");
+        else if (!holds)
+            snprintf(w, sizeof w, "%.40s: no surfacing and few fixes: a %.1f m error passes the %.1f m the overlap "
+                                  "absorbs, too far for closer lanes: gaps likely", m->areas[a->area].name, err, absorbs);
+        else
+            continue;
+        warn(out, w);
+    }
+    if (widened) {
+        char w[160];
+        snprintf(w, sizeof w, "navigation: the overlap widened for the predicted error: %+.0f s%s",
+                 out->duration_s - first_s, short_of ? "; the error still passes it somewhere" : "");
         warn(out, w);
     }
     return SHL_OK;
@@ -1403,7 +1495,7 @@ static double energy_max(const pln_plan *p)
 
 shl_code pln_plan_mission(const msn_mission *m, const veh_model *vm, pln_plan *out, shl_err *e)
 {
-    shl_code rc = plan_with(m, vm, out, 0, e);
+    shl_code rc = plan_nav(m, vm, out, 0, e);
     if (rc || m->fleet.formation != MSN_PARTITION || out->n_vehicles < 2 || !out->comms.beyond_range)
         return rc;
     /* a partition whose members get out of the leader's reach, even through a relay:
@@ -1419,7 +1511,7 @@ shl_code pln_plan_mission(const msn_mission *m, const veh_model *vm, pln_plan *o
     static const double share[] = {2.0, 1.5, 1.0, 0.75, 0.5};
     for (size_t i = 0; i < sizeof share / sizeof share[0]; i++) {
         shl_err te = {0};
-        if (plan_with(m, vm, trial, share[i] * range, &te) != SHL_OK)
+        if (plan_nav(m, vm, trial, share[i] * range, &te) != SHL_OK)
             continue;
         if (!reaches_better(&trial->comms, best_tile > 0 ? &best->comms : &out->comms))
             continue;

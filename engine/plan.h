@@ -43,9 +43,14 @@
  *     all, and a self-check measures every leg of every vehicle against every zone:
  *     anything left within a clearance makes the plan infeasible, with a warning
  *     naming vehicle, leg, zone and metres. The same check follows every replan.
+ *  9. The navigation budget (navplan.h) along the legs as timed. Where no surfacing is
+ *     allowed (requirements.surfacing false) and the buoy's fixes are too few to keep
+ *     an area's predicted error within its overlap, the lanes are laid closer by the
+ *     excess on each side and planned again (areas[].nav_margin_m, warned).
  *
  * Ownership: pln_plan is large; the caller allocates it (heap) and it points nowhere.
- * pln_plan_mission allocates one coverage work buffer for the length of the call. */
+ * pln_plan_mission allocates one coverage work buffer for the length of the call (and
+ * a second plan while it re-forms or widens). */
 #ifndef SHOAL_ENGINE_PLAN_H
 #define SHOAL_ENGINE_PLAN_H
 
@@ -64,6 +69,9 @@
 #define PLN_MAX_WARNINGS 16
 #define PLN_POD_SAMPLES 4096 /* points per area for the pod as laid */
 #define PLN_TURN_NEST_M 12    /* a formation's turns: each outer turn runs out this much farther */
+#define PLN_WIDEN_ROUNDS 4     /* plans laid again widening the overlap for the navigation error */
+#define PLN_WIDEN_TOL_M 0.25    /* an error within this of the overlap counts as absorbed */
+#define PLN_WIDEN_MIN_SHARE 0.5 /* lanes no closer than this share of the spacing first laid */
 #define PLN_UNREACHED_MAX 0.001 /* of an area outside its keep-outs, what no lane may leave unreached */
 
 typedef enum pln_leg_kind { PLN_TRANSIT = 0, PLN_LANE, PLN_TURN, PLN_DOCUMENT } pln_leg_kind;
@@ -116,6 +124,10 @@ typedef struct pln_area_summary {
     double sonar_range_m, sonar_acoustic_m, sonar_geometric_m, sonar_absorption_db_km;
     int sonar_limit;         /* son_limit; −1 for other sensors */
     double range_planned_m;  /* the range the spacing and pod were planned with */
+    /* where no surfacing is allowed and the buoy's fixes are scarce: the overlap widened
+     * by this on each side for the predicted navigation error (lanes 2× this closer;
+     * pln_plan_mission); 0 when not */
+    double nav_margin_m;
 } pln_area_summary;
 
 #define PLN_MAX_SURFACINGS 256 /* holes-20km2 needs 89; beyond, counted but not listed or flown */
@@ -134,6 +146,7 @@ typedef struct pln_nav {
     double predicted_rms_m;     /* rms of the horizontal error, time-averaged over every vehicle (√2 × the per-axis σ) */
     double predicted_max_m;     /* 2σ of one axis (the cross-track error the budget bounds): the largest along any vehicle's legs */
     double vehicle_max_m[PLN_MAX_VEHICLES];
+    double area_max_m[MSN_MAX_AREAS]; /* the same over the legs in each area (0: none flown) */
     double usbl_share;          /* of vehicle-time within the buoy's modem range */
     int within_budget;
     int n_surfacings;
@@ -252,6 +265,10 @@ typedef struct pln_plan {
 /** Plans mission m for vehicle model vm. SHL_EINVAL / SHL_ERANGE name the cause (e.g. a
  *  spacing that needs too many lanes). */
 shl_code pln_plan_mission(const msn_mission *m, const veh_model *vm, pln_plan *out, shl_err *e);
+
+/** The swath width W of plan p's area summary i, m: a side-scan's 2R − nadir gap at the
+ *  range it was planned with, else the sensor's sweep width. */
+double pln_area_swath_m(const msn_mission *m, const pln_plan *p, int i);
 
 /** Power at cruise through the water for the vehicle model, W (propulsion at
  *  PLN_PROP_EFFICIENCY plus hotel and payload). */

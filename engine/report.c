@@ -74,6 +74,12 @@ json_t *rep_summary_json(const msn_mission *m, const pln_plan *p, const grp_summ
     json_object_set_new(j, "messages_delivered", json_integer(s->messages_delivered));
     json_object_set_new(j, "messages_lost", json_integer(s->messages_lost));
     json_object_set_new(j, "messages_transmitted", json_integer(s->messages_transmitted));
+    json_object_set_new(j, "messages_lost_by_cause",
+                        json_pack("{s:I, s:I, s:I, s:I}", "range", (json_int_t)s->messages_lost_range, "noise",
+                                  (json_int_t)s->messages_lost_noise, "collision",
+                                  (json_int_t)s->messages_lost_collision, "not_listening",
+                                  (json_int_t)s->messages_lost_not_listening));
+    json_object_set_new(j, "messages_unaddressed", json_integer(s->messages_unaddressed));
     json_object_set_new(j, "usbl_fixes", json_integer(s->fixes));
     json_object_set_new(j, "gnss_surfacings", json_integer(s->gnss_surfacings));
     json_object_set_new(j, "gnss_surfacings_planned", json_integer(s->gnss_surfacings_planned));

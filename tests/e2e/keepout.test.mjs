@@ -43,10 +43,12 @@ test('keep-outs: the plan meets or misses the requirements apart from feasibilit
   const meets = await page.locator('#meets').innerText();
   assert.match(meets, plan.summary.meets_requirements ? /^meets the requirements$/ : /^short of the requirements in shelf-box$/);
   assert.match(await page.locator('#plan-keepouts td').innerText(), /clearance 6\.3 m · no leg within it/);
-  assert.match(await page.locator('#plan-areas tr:nth-child(2) td:nth-last-child(2)').innerText(), /m² \/ /);
+  assert.match(await page.locator('#plan-areas tr:nth-child(2) td:nth-last-child(3)').innerText(), /m² \/ /);
   // what the water lets the side-scan see there, and the navigation budget (issue 22)
   assert.match(await page.locator('#plan-areas tr:nth-child(2) td.sonar-range').innerText(), /^\d+\.\d m · (the range setting|noise|surface reverberation|refraction)/);
   assert.match(await page.locator('#plan-navigation td').innerText(), /m at worst \(2σ\), .* budget \d+\.\d m · USBL reach \d+ %/);
+  // the area's predicted error against what its overlap absorbs (within: no widening)
+  assert.match(await page.locator('#plan-areas tr:nth-child(2) td.nav-overlap').innerText(), /^\d+\.\d m \/ \d+\.\d m$/);
   // the comms plan: the TDMA slot, the post's windows, the picture age per phase
   assert.match(await page.locator('#plan-comms td').innerText(), /^TDMA slot 4\.0 s \(\d\.\d\d s needed\), cycle \d+ s · .* post reached \d+ % of the leader's time/);
   assert.deepEqual(await page.locator('#plan-picture tr td:first-child').allInnerTexts(), ['transit', 'survey shelf-box', 'return']);

@@ -123,6 +123,46 @@ START_TEST(half_duplex_loses_while_talking)
 }
 END_TEST
 
+/* A vehicle out of the water (on deck, recovered) is not among a broadcast's receivers:
+ * the run counted 306 such paths lost in coastal's seed 1, which the plan never sends.
+ * A message addressed to it is still lost. */
+START_TEST(absent_node_not_broadcast_to)
+{
+    com_def d = com_def_acoustic();
+    d.loss_near = d.loss_far = 0;
+    com_net *c = net_of(d, 3);
+    double pos[3][3] = {{0, 0, 10}, {300, 0, 10}, {600, 0, 10}};
+    com_set_absent(c, 2, 1);
+    com_send(c, 0, COM_BROADCAST, 1, "st", 2, 0.0, NULL);
+    com_send(c, 2, COM_BROADCAST, 1, "st", 2, 0.0, NULL); /* absent: stays queued */
+    com_msg m;
+    int got[3] = {0, 0, 0};
+    for (double t = 0; t < 3; t += 0.01) {
+        com_step(c, t, (const double(*)[3])pos, NULL);
+        for (int i = 0; i < 3; i++)
+            got[i] += com_receive(c, i, &m);
+    }
+    ck_assert_int_eq(got[1], 1);
+    ck_assert_int_eq(got[2], 0);
+    ck_assert_int_eq((int)c->stats.unaddressed, 1);
+    ck_assert_int_eq((int)c->stats.lost_blackout, 0);
+    ck_assert_int_eq((int)c->stats.sent, 1);
+    ck_assert_int_eq(c->q_len[2], 1);
+    com_send(c, 0, 2, 1, "cmd", 3, 3.0, NULL);
+    for (double t = 3; t < 6; t += 0.01)
+        com_step(c, t, (const double(*)[3])pos, NULL);
+    ck_assert_int_eq((int)c->stats.lost_blackout, 1);
+    /* back in the water: its queue goes out */
+    com_set_absent(c, 2, 0);
+    for (double t = 6; t < 9; t += 0.01) {
+        com_step(c, t, (const double(*)[3])pos, NULL);
+        got[0] += com_receive(c, 0, &m);
+    }
+    ck_assert_int_eq(got[0], 1);
+    free(c);
+}
+END_TEST
+
 START_TEST(blackout_and_surface_radio)
 {
     com_def d = com_def_acoustic();
@@ -214,6 +254,7 @@ Suite *suite_comms(void)
     tcase_add_test(tc, slot_schedule_respected);
     tcase_add_test(tc, half_duplex_loses_while_talking);
     tcase_add_test(tc, blackout_and_surface_radio);
+    tcase_add_test(tc, absent_node_not_broadcast_to);
     tcase_add_test(tc, deterministic_per_seed_and_bad_input);
     suite_add_tcase(s, tc);
     return s;

@@ -198,6 +198,13 @@ START_TEST(two_vehicles_keep_apart)
     /* the modem carried statuses both ways, and lost some */
     ck_assert(s->messages_sent > 1000 && s->messages_lost > 0 && s->messages_lost < s->messages_sent / 4);
     ck_assert_int_eq(s->messages_sent, s->messages_delivered + s->messages_lost);
+    /* by cause; the second vehicle launches one interval after the first, and a status
+     * broadcast while it is on deck is not addressed to it, so not lost (issue 22: the
+     * plan never counts them) */
+    ck_assert_int_eq(s->messages_lost, s->messages_lost_range + s->messages_lost_noise + s->messages_lost_collision +
+                                           s->messages_lost_not_listening);
+    ck_assert(s->messages_lost_noise > 0 && s->messages_unaddressed > 0);
+    ck_assert_int_eq(s->messages_lost_not_listening, 0);
     free(s);
     drop(&f);
 }

@@ -21,9 +21,8 @@ typedef struct planned {
     veh_model *vm;
 } planned;
 
-/* Plans an example mission; formation (when not NULL) and count (when > 0) replace the
- * fleet's before it is parsed. */
-static planned plan_example_with(const char *name, const char *formation, int count)
+/* An example mission's document (examples/missions/NAME.json, or a path). */
+static json_t *load_example(const char *name)
 {
     char path[256];
     snprintf(path, sizeof path, strchr(name, '/') ? "%s" : "examples/missions/%s.json", name);
@@ -34,10 +33,12 @@ static planned plan_example_with(const char *name, const char *formation, int co
     json_t *j = json_loads(text, 0, &je);
     free(text);
     ck_assert_msg(j != NULL, "%s: %s", path, je.text);
-    if (formation)
-        json_object_set_new(json_object_get(j, "fleet"), "formation", json_string(formation));
-    if (count > 0)
-        json_object_set_new(json_object_get(j, "fleet"), "count", json_integer(count));
+    return j;
+}
+
+/* Parses and plans document j (consumed). */
+static planned plan_json(json_t *j, const char *name)
+{
     char *doc = json_dumps(j, 0);
     json_decref(j);
     planned r = {malloc(sizeof(msn_mission)), malloc(sizeof(pln_plan)), NULL};
@@ -48,6 +49,18 @@ static planned plan_example_with(const char *name, const char *formation, int co
     shl_err e;
     ck_assert_msg(pln_plan_mission(r.m, r.vm, r.p, &e) == SHL_OK, "%s: %s: %s", name, e.field, e.msg);
     return r;
+}
+
+/* Plans an example mission; formation (when not NULL) and count (when > 0) replace the
+ * fleet's before it is parsed. */
+static planned plan_example_with(const char *name, const char *formation, int count)
+{
+    json_t *j = load_example(name);
+    if (formation)
+        json_object_set_new(json_object_get(j, "fleet"), "formation", json_string(formation));
+    if (count > 0)
+        json_object_set_new(json_object_get(j, "fleet"), "count", json_integer(count));
+    return plan_json(j, name);
 }
 
 static planned plan_example(const char *name)
@@ -546,6 +559,78 @@ START_TEST(comms_spread_re_formed_or_relayed)
 }
 END_TEST
 
+/* Issue 22: where the fixes are scarce the lane overlap widens by the predicted error.
+ * A magnetometer survey of convex (definite range 20 m: a 40 m swath laid 35 m apart,
+ * so the overlap absorbs 2.4 m) asked to keep within 3 m: with surfacing allowed the
+ * budget is kept by GNSS surfacings; with none allowed (under ice, a shipping lane) the
+ * buoy's fixes leave 4.9 m at 2σ in the area, so the lanes close in until the overlap
+ * absorbs it, and the plan says so. Within the default budget nothing changes. */
+START_TEST(no_surfacing_widens_the_overlap)
+{
+    json_t *base = load_example("convex");
+    json_t *rq = json_object_get(base, "requirements");
+    json_object_set_new(rq, "sensor", json_string("magnetometer"));
+    json_object_set_new(rq, "range_m", json_real(20));
+    json_object_set_new(rq, "pod_law", json_string("definite-range"));
+    json_object_set_new(rq, "document_contacts", json_false());
+    json_object_set_new(rq, "max_position_error_m", json_real(3));
+    json_object_del(rq, "nadir_gap_m");
+    planned a = plan_json(json_deep_copy(base), "surfacing");
+    json_object_set_new(rq, "surfacing", json_false());
+    planned b = plan_json(json_deep_copy(base), "no surfacing");
+    json_object_del(rq, "max_position_error_m");
+    planned c = plan_json(base, "no surfacing, default budget");
+    const pln_area_summary *sa = &a.p->areas[0], *sb = &b.p->areas[0], *sc = &c.p->areas[0];
+    double W = pln_area_swath_m(b.m, b.p, 0), err = b.p->nav.area_max_m[sb->area];
+    fprintf(stderr, "plan magnetometer convex: surfacing %d surfacings, lanes %.1f m; none allowed: lanes %.1f m "
+            "(%d lanes, was %d) for %.2f m at 2σ, the overlap absorbs %.2f m, %+.0f s; default budget %.1f m: lanes %.1f m\n",
+            a.p->nav.n_surfacings, sa->line_spacing_m, sb->line_spacing_m, sb->lanes, sa->lanes, err,
+            0.5 * (W - sb->line_spacing_m), b.p->duration_s - a.p->duration_s, c.p->nav.budget_m, sc->line_spacing_m);
+    ck_assert(a.p->nav.n_surfacings > 0 && sa->nav_margin_m == 0);
+    ck_assert_int_eq(b.p->nav.n_surfacings, 0);
+    ck_assert(sb->nav_margin_m > 0 && sb->line_spacing_m < sa->line_spacing_m - 1 && sb->lanes > sa->lanes);
+    ck_assert(err > b.p->nav.budget_m && err <= 0.5 * (W - sb->line_spacing_m) + PLN_WIDEN_TOL_M);
+    ck_assert(err > 0.5 * (W - sa->line_spacing_m)); /* as first laid it would open gaps */
+    ck_assert(sb->line_spacing_m >= PLN_WIDEN_MIN_SHARE * sa->line_spacing_m);
+    int said = 0;
+    for (int i = 0; i < b.p->n_warnings; i++)
+        said += strstr(b.p->warnings[i], "no surfacing and few fixes: lanes") != NULL;
+    ck_assert_int_eq(said, 1);
+    check_consistent(&b);
+    ck_assert(c.p->nav.area_max_m[sc->area] <= c.p->nav.budget_m);
+    ck_assert(sc->nav_margin_m == 0 && fabs(sc->line_spacing_m - sa->line_spacing_m) < 1e-9);
+    done(&a);
+    done(&b);
+    done(&c);
+}
+END_TEST
+
+/* Issue 22: the loss the plan expects counts where the documentations put the vehicles.
+ * Coastal's partitions drift out of step with the plan's timing as each documents its
+ * contacts (400–1,250 s by mid-mission in seed 1), farther apart than planned: the loss
+ * over the draws of where they fall is above the loss on the plan's own timing, which is
+ * what the plan gives with no contacts to document. (The runs: 5.13 ± 0.53 % over 50
+ * seeds against 5.17 % planned; 3.47 % on the plan's timing.) */
+START_TEST(comms_loss_counts_documentation)
+{
+    json_t *j = load_example("coastal");
+    json_object_set_new(json_object_get(j, "requirements"), "document_contacts", json_false());
+    planned quiet = plan_json(j, "coastal without documentation");
+    planned r = plan_example("coastal");
+    fprintf(stderr, "comms coastal: loss %.4f with the documentations drawn, %.4f without contacts; picture %.2f s, %.2f s\n",
+            r.p->comms.loss_expected, quiet.p->comms.loss_expected, r.p->comms.picture_age_s,
+            quiet.p->comms.picture_age_s);
+    ck_assert(r.p->documentation_n > 0 && quiet.p->documentation_n == 0);
+    ck_assert(r.p->comms.loss_expected > quiet.p->comms.loss_expected + 0.01);
+    /* the same plan twice: the draws are the plan's own, not the clock's */
+    planned again = plan_example("coastal");
+    ck_assert(again.p->comms.loss_expected == r.p->comms.loss_expected);
+    done(&quiet);
+    done(&r);
+    done(&again);
+}
+END_TEST
+
 Suite *suite_plan(void)
 {
     Suite *s = suite_create("plan");
@@ -554,6 +639,8 @@ Suite *suite_plan(void)
     tcase_add_test(tc, convex_example);
     tcase_add_test(tc, comms_plan);
     tcase_add_test(tc, comms_spread_re_formed_or_relayed);
+    tcase_add_test(tc, comms_loss_counts_documentation);
+    tcase_add_test(tc, no_surfacing_widens_the_overlap);
     tcase_add_test(tc, three_areas_route_around_the_exclusion);
     tcase_add_test(tc, three_areas_transit_keeps_bottom_lock);
     tcase_add_test(tc, holes_example_reports_infeasible_with_fixes);
