@@ -55,26 +55,47 @@ static double dist3(const double *a, const double *b)
 /* Whether vehicle k is in the water at plan time t (before its recovery). */
 static int afloat(const pln_plan *p, int k, double t) { return t <= p->vehicles[k].duration_s; }
 
-/* The leader's reach along the legs: the widest member-to-leader distance, and for each
- * member beyond it at times the member that most often is within range of both (its
- * relay: statuses go up and plan changes down through it), then the time each member
- * is beyond the leader and beyond its relay too. */
+/* The leader's reach along the legs: the widest member-to-leader distance; for each
+ * member beyond it at times its relay, the member most often within range of both
+ * (statuses go up and plan changes down through it), and for each CPL_RELAY_BIN_S of
+ * the plan the member that covers most of that stretch, kept to the main relay on a tie
+ * (holes-20km2's members are beyond the leader 111,130 s: one relay each covers 49,140 s
+ * of it, the relay of each stretch 70,730 s); then the time each member is beyond the
+ * leader and beyond its relay of the time too. */
 static void plan_relays(pln_plan *p, double horizon)
 {
     pln_comms *c = &p->comms;
     int nv = p->n_vehicles;
-    double cover[PLN_MAX_VEHICLES][PLN_MAX_VEHICLES];
+    double cover[PLN_MAX_VEHICLES][PLN_MAX_VEHICLES], bin_cover[PLN_MAX_VEHICLES][PLN_MAX_VEHICLES];
     memset(cover, 0, sizeof cover);
+    memset(bin_cover, 0, sizeof bin_cover);
+    memset(c->relay_at, -1, sizeof c->relay_at);
     for (int k = 0; k < nv; k++)
         c->relay[k] = -1;
-    for (int pass = 0; pass < 2; pass++) {
+    int bin = 0;
+    for (int pass = 0; pass < 3; pass++) {
+        int cursor[PLN_MAX_VEHICLES] = {0};
         for (double t = 0; t < horizon; t += CPL_STEP_S) {
             double pos[PLN_MAX_VEHICLES][3];
             int area, kind;
             if (!afloat(p, 0, t))
                 continue;
             for (int k = 0; k < nv; k++)
-                npl_position_at(p, k, t, &pos[k][0], &pos[k][1], &pos[k][2], &area, &kind);
+                npl_position_from(p, k, t, &cursor[k], &pos[k][0], &pos[k][1], &pos[k][2], &area, &kind);
+            int tb = (int)(t / CPL_RELAY_BIN_S);
+            if (pass == 1 && tb != bin) {
+                /* a stretch ended: the relay of each member beyond the leader in it */
+                if (bin < CPL_RELAY_BINS)
+                    for (int k = 1; k < nv; k++) {
+                        int best = c->relay[k];
+                        for (int i = 1; i < nv; i++)
+                            if (bin_cover[k][i] > (best >= 0 ? bin_cover[k][best] : 0))
+                                best = i;
+                        c->relay_at[k][bin] = (int8_t)(best >= 0 && bin_cover[k][best] > 0 ? best : c->relay[k]);
+                    }
+                memset(bin_cover, 0, sizeof bin_cover);
+                bin = tb;
+            }
             for (int k = 1; k < nv; k++) {
                 if (!afloat(p, k, t))
                     continue;
@@ -86,15 +107,16 @@ static void plan_relays(pln_plan *p, double horizon)
                 }
                 if (d0 <= c->range_m)
                     continue;
-                if (pass == 0) {
-                    c->beyond_s[k] += CPL_STEP_S;
+                if (pass < 2) {
+                    if (pass == 0)
+                        c->beyond_s[k] += CPL_STEP_S;
                     for (int i = 1; i < nv; i++)
                         if (i != k && afloat(p, i, t) && dist3(pos[k], pos[i]) <= c->range_m &&
                             dist3(pos[i], pos[0]) <= c->range_m)
-                            cover[k][i] += CPL_STEP_S;
+                            *(pass == 0 ? &cover[k][i] : &bin_cover[k][i]) += CPL_STEP_S;
                     continue;
                 }
-                int i = c->relay[k];
+                int i = cpl_relay_at(c, k, t);
                 int via = i >= 0 && afloat(p, i, t);
                 if (via)
                     c->relay_spread_m[k] = fmax(c->relay_spread_m[k], dist3(pos[k], pos[i]));
@@ -102,10 +124,19 @@ static void plan_relays(pln_plan *p, double horizon)
                     c->unreached_s[k] += CPL_STEP_S;
             }
         }
+        if (pass == 1 && bin < CPL_RELAY_BINS)
+            for (int k = 1; k < nv; k++) {
+                int best = c->relay[k];
+                for (int i = 1; i < nv; i++)
+                    if (bin_cover[k][i] > (best >= 0 ? bin_cover[k][best] : 0))
+                        best = i;
+                c->relay_at[k][bin] = (int8_t)(best >= 0 && bin_cover[k][best] > 0 ? best : c->relay[k]);
+            }
         if (pass > 0)
-            break;
-        /* one relay per member, the one that covers most of its time out of reach (a
-         * relay does not itself need one: it is within the leader's range when it helps) */
+            continue;
+        /* the main relay of each member, the one that covers most of its time out of
+         * reach (a relay does not itself need one: it is within the leader's range when
+         * it helps) */
         for (int k = 1; k < nv; k++) {
             double best = 0;
             for (int i = 1; i < nv; i++)
@@ -118,6 +149,14 @@ static void plan_relays(pln_plan *p, double horizon)
     }
     for (int k = 1; k < nv; k++)
         c->unreached_total_s += c->unreached_s[k];
+}
+
+int cpl_relay_at(const pln_comms *c, int k, double t)
+{
+    if (k < 1 || k >= PLN_MAX_VEHICLES || c->relay[k] < 0)
+        return -1; /* none, or struck out */
+    int b = t >= 0 ? (int)(t / CPL_RELAY_BIN_S) : 0;
+    return b < CPL_RELAY_BINS && c->relay_at[k][b] >= 0 ? c->relay_at[k][b] : c->relay[k];
 }
 
 /* ---- the group along the legs ------------------------------------------------------ */
@@ -213,7 +252,7 @@ static void fly(const msn_mission *m, pln_plan *p, const com_def *ac, const com_
             /* the post's picture of vehicle k */
             double q = (1 - p_ac) * (1 - p_ra);
             double delay = 8.0 * CPL_STATUS_BYTES / c->bitrate_bps + slant / c->sound_speed_mps + c->processing_s + radio_delay;
-            int i = c->relay[k];
+            int i = cpl_relay_at(c, k, t);
             if (k > 0 && i >= 0 && afl[i] && dist3(pos[k], pos[0]) > c->range_m) {
                 /* beyond the leader: its relay hears the status and broadcasts it on in
                  * its own slot (half a cycle later on average), to the leader, the

@@ -51,10 +51,16 @@
 #define CPL_MODEM_SL_DB 185.0  /* source level, dB re 1 µPa at 1 m */
 #define CPL_MODEM_DT_DB 15.0   /* detection threshold over the noise in band */
 #define CPL_STEP_S 10.0
+#define CPL_RELAY_BIN_S 60.0  /* stretches of the relay schedule (PLN_RELAY_BINS of them) */
+#define CPL_RELAY_BINS PLN_RELAY_BINS
 
 /** The modem's range over water h, m: the sonar equation above, solved by bisection
  *  up to 100 km. */
 double cpl_water_range_m(const msn_hydrology *h);
+
+/** The member relaying for member k at time t: the relay of that CPL_RELAY_BIN_S
+ *  stretch of the plan, else k's main relay; −1 with none (comms.relay[k] < 0). */
+int cpl_relay_at(const pln_comms *c, int k, double t);
 
 /** Fills p->comms for plan p of mission m with acoustic modem ac and radio ra. Warnings
  *  are the caller's to add (comms.beyond_range, comms.slot_min_s > COM_SLOT_S). */

@@ -83,13 +83,24 @@ static json_t *comms_json(const msn_mission *m, const pln_plan *p)
     }
     /* the leader's reach: members beyond it at times, and the member relaying for each */
     json_t *sub = json_array();
-    for (int k = 1; k < p->n_vehicles; k++)
-        if (c->beyond_s[k] > 0)
-            json_array_append_new(sub, json_pack("{s:i,s:o,s:o,s:o,s:o}", "vehicle", k + 1, "relay",
-                                                 c->relay[k] >= 0 ? json_integer(c->relay[k] + 1) : json_null(),
-                                                 "beyond_leader_s", num(c->beyond_s[k]), "widest_from_relay_m",
-                                                 c->relay[k] >= 0 ? num(c->relay_spread_m[k]) : json_null(), "unreached_s",
-                                                 num(c->unreached_s[k])));
+    for (int k = 1; k < p->n_vehicles; k++) {
+        if (!(c->beyond_s[k] > 0))
+            continue;
+        /* the main relay, and every member that relays for it in some stretch */
+        json_t *all = json_array();
+        int used[PLN_MAX_VEHICLES] = {0};
+        for (int b = 0; b < PLN_RELAY_BINS && c->relay[k] >= 0; b++)
+            if (c->relay_at[k][b] >= 0 && c->relay_at[k][b] < PLN_MAX_VEHICLES)
+                used[c->relay_at[k][b]] = 1;
+        for (int i = 0; i < p->n_vehicles; i++)
+            if (used[i])
+                json_array_append_new(all, json_integer(i + 1));
+        json_array_append_new(sub, json_pack("{s:i,s:o,s:o,s:o,s:o,s:o}", "vehicle", k + 1, "relay",
+                                             c->relay[k] >= 0 ? json_integer(c->relay[k] + 1) : json_null(), "relays", all,
+                                             "beyond_leader_s", num(c->beyond_s[k]), "widest_from_relay_m",
+                                             c->relay[k] >= 0 ? num(c->relay_spread_m[k]) : json_null(), "unreached_s",
+                                             num(c->unreached_s[k])));
+    }
     json_t *reform = c->reform_tile_m > 0
                          ? json_pack("{s:b,s:o,s:o,s:o,s:o,s:o,s:o,s:o,s:o}", "taken", c->reformed, "tile_m",
                                      num(c->reform_tile_m), "before_lead_spread_m", num(c->before_spread_m),

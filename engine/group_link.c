@@ -5,6 +5,8 @@
  * battery's bingo, and the injected faults. */
 #include "group_int.h"
 
+#include "commsplan.h"
+
 #include <math.h>
 #include <string.h>
 
@@ -73,7 +75,7 @@ static void queue_traffic(grp_sim *g)
             if (g->rev_for[j] > g->rep_rev[j] && !g->handled[j] && g->ac.q_len[0] < COM_QUEUE - 2) {
                 plan_msg pm = {(int16_t)g->rev_for[j], (int8_t)j};
                 grpi_queue_msg(g, &g->ac, 0, j, MSG_PLAN, &pm, sizeof pm);
-                int i = g->plan->comms.relay[j];
+                int i = cpl_relay_at(&g->plan->comms, j, g->t);
                 if (i > 0 && i < nv && !g->handled[i] && beyond_leader(g, j) && g->ac.q_len[0] < COM_QUEUE - 2)
                     grpi_queue_msg(g, &g->ac, 0, i, MSG_PLAN, &pm, sizeof pm);
             }
@@ -119,7 +121,7 @@ static void take_status(grp_sim *g, int k, int j, const st_msg *sp, double t_tx,
     }
     /* a relay sends on, in its own slot, the status of the member it relays for while
      * that member is, by the positions it holds, beyond the leader's modem range */
-    if (!hop && k > 0 && j > 0 && g->plan->comms.relay[j] == k && t_tx > g->hop_t[j] && isfinite(v->nb_t[0]) &&
+    if (!hop && k > 0 && j > 0 && cpl_relay_at(&g->plan->comms, j, g->t) == k && t_tx > g->hop_t[j] && isfinite(v->nb_t[0]) &&
         beyond_range(g, s.x, s.y, s.z, v->nb_pos[0][0], v->nb_pos[0][1], v->nb_pos[0][2])) {
         relay_msg r = {s, (float)t_tx, (int8_t)j};
         grpi_queue_msg(g, &g->ac, k, COM_BROADCAST, MSG_HOP, &r, sizeof r);

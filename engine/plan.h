@@ -54,6 +54,8 @@
 #ifndef SHOAL_ENGINE_PLAN_H
 #define SHOAL_ENGINE_PLAN_H
 
+#include <stdint.h>
+
 #include "coverage.h"
 #include "keepout.h"
 #include "mission.h"
@@ -155,6 +157,7 @@ typedef struct pln_nav {
 } pln_nav;
 
 #define PLN_MAX_WINDOWS 32
+#define PLN_RELAY_BINS 2048     /* 60 s stretches: 34 h of relays by the stretch (commsplan.h) */
 #define PLN_MAX_PHASES (MSN_MAX_AREAS + 2)
 
 /* The comms-aware group plan (commsplan.h): the acoustic TDMA schedule, the modem's
@@ -185,7 +188,10 @@ typedef struct pln_comms {
      * beyond it at times the one member that relays for it (a sub-group of two hops) */
     double lead_spread_m, lead_spread_t_s;
     int lead_spread_vehicle;
-    int relay[PLN_MAX_VEHICLES];           /* −1: none needed, or none that helps */
+    int relay[PLN_MAX_VEHICLES];           /* the main relay; −1: none needed, or none that helps */
+    /* the relay of each CPL_RELAY_BIN_S stretch of the plan while the member is beyond
+     * the leader (−1: the main one; cpl_relay_at) */
+    int8_t relay_at[PLN_MAX_VEHICLES][PLN_RELAY_BINS];
     double beyond_s[PLN_MAX_VEHICLES];     /* its time beyond the leader's range */
     double unreached_s[PLN_MAX_VEHICLES];  /* of that, beyond its relay's too, or the relay beyond the leader's */
     double relay_spread_m[PLN_MAX_VEHICLES]; /* the widest it gets from its relay while beyond the leader */

@@ -481,6 +481,36 @@ START_TEST(comms_plan)
     }
     ck_assert_int_eq(warned, 1);
     ck_assert_int_eq(offered, 1);
+    /* the relay of each stretch reaches more of the members' time beyond the leader than
+     * one relay each for the whole mission (counted here on the legs every 10 s) */
+    const pln_plan *hp = r.p;
+    const pln_comms *hc = &hp->comms;
+    double beyond = 0, out_sched = 0, out_main = 0;
+    int cur[PLN_MAX_VEHICLES] = {0};
+    for (double t = 0; t < hp->vehicles[0].duration_s; t += CPL_STEP_S) {
+        double x[PLN_MAX_VEHICLES][3];
+        int area, kind;
+        for (int k = 0; k < hp->n_vehicles; k++)
+            npl_position_from(hp, k, t, &cur[k], &x[k][0], &x[k][1], &x[k][2], &area, &kind);
+        for (int k = 1; k < hp->n_vehicles; k++) {
+            if (t > hp->vehicles[k].duration_s ||
+                sqrt(pow(x[k][0] - x[0][0], 2) + pow(x[k][1] - x[0][1], 2) + pow(x[k][2] - x[0][2], 2)) <= hc->range_m)
+                continue;
+            beyond += CPL_STEP_S;
+            int via[2] = {cpl_relay_at(hc, k, t), hc->relay[k]};
+            for (int q = 0; q < 2; q++) {
+                int i = via[q];
+                int ok = i > 0 && t <= hp->vehicles[i].duration_s &&
+                         sqrt(pow(x[k][0] - x[i][0], 2) + pow(x[k][1] - x[i][1], 2) + pow(x[k][2] - x[i][2], 2)) <= hc->range_m &&
+                         sqrt(pow(x[i][0] - x[0][0], 2) + pow(x[i][1] - x[0][1], 2) + pow(x[i][2] - x[0][2], 2)) <= hc->range_m;
+                *(q ? &out_main : &out_sched) += ok ? 0 : CPL_STEP_S;
+            }
+        }
+    }
+    fprintf(stderr, "comms holes-20km2: members beyond the leader %.0f s; out of reach %.0f s with the relay of each "
+            "stretch, %.0f s with one relay each (plan: %.0f s)\n", beyond, out_sched, out_main, hc->unreached_total_s);
+    ck_assert(out_sched < 0.8 * out_main);
+    ck_assert(fabs(out_sched - hc->unreached_total_s) <= 0.01 * beyond);
     done(&r);
     msn_hydrology h;
     memset(&h, 0, sizeof h);
@@ -530,7 +560,7 @@ START_TEST(comms_spread_re_formed_or_relayed)
             worst = fmax(worst, d0);
             if (d0 <= c->range_m)
                 continue;
-            int i = c->relay[k];
+            int i = cpl_relay_at(c, k, t);
             ck_assert_msg(i > 0 && i < p->n_vehicles && i != k, "vehicle %d beyond the leader with no relay", k + 1);
             double di = sqrt(pow(x[k][0] - x[i][0], 2) + pow(x[k][1] - x[i][1], 2) + pow(x[k][2] - x[i][2], 2));
             double dl = sqrt(pow(x[i][0] - x[0][0], 2) + pow(x[i][1] - x[0][1], 2) + pow(x[i][2] - x[0][2], 2));

@@ -85,7 +85,7 @@ function commsWindows(c, duration) {
     subs.length ? h('table', { class: 'list', id: 'plan-subgroups' },
       h('tr', {}, h('th', {}, 'Vehicle'), h('th', { title: 'The member that sends its statuses on to the leader and the leader\'s plan changes on to it' }, 'Relay'),
         h('th', {}, 'Beyond the leader'), h('th', {}, 'Widest from the relay'), h('th', { title: 'Beyond the leader and the relay both' }, 'Out of reach')),
-      subs.map((g) => h('tr', {}, h('td', { class: 'num' }, g.vehicle), h('td', { class: 'num' }, g.relay ?? '–'), h('td', { class: 'num' }, fmtDuration(g.beyond_leader_s)),
+      subs.map((g) => h('tr', {}, h('td', { class: 'num' }, g.vehicle), h('td', { class: 'num', title: (g.relays || []).length > 1 ? `relays by the stretch of the plan: vehicles ${g.relays.join(', ')}` : '' }, g.relay === null ? '–' : `${g.relay}${(g.relays || []).length > 1 ? ` (+${g.relays.length - 1} by stretch)` : ''}`), h('td', { class: 'num' }, fmtDuration(g.beyond_leader_s)),
         h('td', { class: 'num' }, g.widest_from_relay_m === null ? '–' : `${fmt(g.widest_from_relay_m, 0)} m`),
         h('td', { class: `num${g.unreached_s > 0 ? ' bad' : ''}` }, g.unreached_s > 0 ? fmtDuration(g.unreached_s) : 'none'))))
       : h('p', { class: 'muted', id: 'plan-subgroups-none' }, `every member within ${fmt(c.range_m, 0)} m of the leader: one group, no relay`),
