@@ -55,6 +55,21 @@ static double dist3(const double *a, const double *b)
 /* Whether vehicle k is in the water at plan time t (before its recovery). */
 static int afloat(const pln_plan *p, int k, double t) { return t <= p->vehicles[k].duration_s; }
 
+/* A stretch of the plan ended: the relay of each member in it, the one that covered
+ * most of its time beyond the leader there (the main relay on a tie or with none). */
+static void close_stretch(pln_comms *c, int nv, double (*bin_cover)[PLN_MAX_VEHICLES], int bin)
+{
+    if (bin < 0 || bin >= CPL_RELAY_BINS)
+        return;
+    for (int k = 1; k < nv; k++) {
+        int best = c->relay[k];
+        for (int i = 1; i < nv; i++)
+            if (bin_cover[k][i] > (best >= 0 ? bin_cover[k][best] : 0))
+                best = i;
+        c->relay_at[k][bin] = (int8_t)(best >= 0 && bin_cover[k][best] > 0 ? best : c->relay[k]);
+    }
+}
+
 /* The leader's reach along the legs: the widest member-to-leader distance; for each
  * member beyond it at times its relay, the member most often within range of both
  * (statuses go up and plan changes down through it), and for each CPL_RELAY_BIN_S of
@@ -84,15 +99,7 @@ static void plan_relays(pln_plan *p, double horizon)
                 npl_position_from(p, k, t, &cursor[k], &pos[k][0], &pos[k][1], &pos[k][2], &area, &kind);
             int tb = (int)(t / CPL_RELAY_BIN_S);
             if (pass == 1 && tb != bin) {
-                /* a stretch ended: the relay of each member beyond the leader in it */
-                if (bin < CPL_RELAY_BINS)
-                    for (int k = 1; k < nv; k++) {
-                        int best = c->relay[k];
-                        for (int i = 1; i < nv; i++)
-                            if (bin_cover[k][i] > (best >= 0 ? bin_cover[k][best] : 0))
-                                best = i;
-                        c->relay_at[k][bin] = (int8_t)(best >= 0 && bin_cover[k][best] > 0 ? best : c->relay[k]);
-                    }
+                close_stretch(c, nv, bin_cover, bin);
                 memset(bin_cover, 0, sizeof bin_cover);
                 bin = tb;
             }
@@ -124,14 +131,8 @@ static void plan_relays(pln_plan *p, double horizon)
                     c->unreached_s[k] += CPL_STEP_S;
             }
         }
-        if (pass == 1 && bin < CPL_RELAY_BINS)
-            for (int k = 1; k < nv; k++) {
-                int best = c->relay[k];
-                for (int i = 1; i < nv; i++)
-                    if (bin_cover[k][i] > (best >= 0 ? bin_cover[k][best] : 0))
-                        best = i;
-                c->relay_at[k][bin] = (int8_t)(best >= 0 && bin_cover[k][best] > 0 ? best : c->relay[k]);
-            }
+        if (pass == 1)
+            close_stretch(c, nv, bin_cover, bin);
         if (pass > 0)
             continue;
         /* the main relay of each member, the one that covers most of its time out of
