@@ -339,7 +339,9 @@ typedef struct builder {
     double margin;    /* routes keep this far beyond a clearance (obstacle_nodes) */
 } builder;
 
-/* Between areas the vehicles cross the transit water at 10 m, or half its depth. */
+/* Between areas the vehicles cross the transit water at 10 m, or half its depth; a
+ * transit over water deeper than the DVL reaches from there goes deeper where it can
+ * (transit_depth_for_lock). */
 #define PLN_TRANSIT_DEPTH(m) fmin(10.0, 0.5 * (m)->transit.depth_m)
 
 static void warn(pln_plan *p, const char *msg)
