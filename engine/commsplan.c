@@ -180,10 +180,10 @@ static void tally_add(tally *acc, const tally *t, double w)
 }
 
 /* The group flown on schedule s up to the horizon: the messages sent and lost and the
- * picture's age into *out; the nominal schedule (the plan's timing) also sets the
- * group's spread and the leader's windows to the post. */
+ * picture's age into *out. CPL_SPREAD also sets the group's widest spread, CPL_WINDOWS
+ * the leader's windows to the post. */
 static void fly(const msn_mission *m, pln_plan *p, const com_def *ac, const com_def *ra, const npl_docs *s,
-                const double *last_area, double horizon, int nominal, tally *out)
+                const double *last_area, double horizon, int sets, tally *out)
 {
     pln_comms *c = &p->comms;
     int nv = p->n_vehicles;
@@ -197,6 +197,12 @@ static void fly(const msn_mission *m, pln_plan *p, const com_def *ac, const com_
     double lead_in = 0, lead_t = 0;
     int in_window = 0;
     double radio_delay = 8.0 * CPL_RELAY_BYTES / ra->bitrate_bps + ra->processing_s;
+    /* without the buoy: the post hears the group at the leader's surfacings (its report,
+     * navplan.h), each vehicle as the leader last heard it; post_t is when that was */
+    int buoy = m->fleet.buoy, next_up = 0;
+    double post_t[PLN_MAX_VEHICLES], up_until = -INFINITY;
+    for (int k = 0; k < nv; k++)
+        post_t[k] = NAN;
     for (double t = 0; t < horizon; t += CPL_STEP_S) {
         double pos[PLN_MAX_VEHICLES][3], tau[PLN_MAX_VEHICLES];
         int area[PLN_MAX_VEHICLES], afl[PLN_MAX_VEHICLES], kind;
@@ -206,7 +212,7 @@ static void fly(const msn_mission *m, pln_plan *p, const com_def *ac, const com_
             npl_position_from(p, k, tau[k], &cursor[k], &pos[k][0], &pos[k][1], &pos[k][2], &area[k], &kind);
         }
         /* the group's spread */
-        for (int a = 0; a < nv && nominal; a++)
+        for (int a = 0; a < nv && (sets & CPL_SPREAD); a++)
             for (int b = a + 1; b < nv; b++) {
                 if (!afl[a] || !afl[b])
                     continue;
@@ -221,9 +227,21 @@ static void fly(const msn_mission *m, pln_plan *p, const com_def *ac, const com_
         /* the leader's buoy and the post */
         /* (the buoy stays where the leader ended, and relays on) */
         double d_post = hypot(pos[0][0] - m->launch_x, pos[0][1] - m->launch_y);
-        int radio = d_post <= ra->max_range_m;
+        int radio = d_post <= ra->max_range_m, report = 0;
+        if (!buoy) {
+            /* the leader's next surfacing, met at its plan time */
+            const pln_nav *n = &p->nav;
+            while (next_up < n->n_surfacings && next_up < PLN_MAX_SURFACINGS && n->surfacing[next_up].vehicle != 0)
+                next_up++;
+            if (p->feasible && next_up < n->n_surfacings && next_up < PLN_MAX_SURFACINGS && tau[0] >= n->surfacing[next_up].t_s) {
+                up_until = t + NPL_SURFACE_S;
+                report = radio;
+                next_up++;
+            }
+            radio = radio && t < up_until;
+        }
         double p_ra = radio ? com_loss_probability(ra, d_post) : 1;
-        if (nominal && afl[0]) {
+        if ((sets & CPL_WINDOWS) && afl[0]) {
             lead_t += CPL_STEP_S;
             lead_in += radio * CPL_STEP_S;
             if (radio && !in_window && c->n_windows < PLN_MAX_WINDOWS)
@@ -245,14 +263,22 @@ static void fly(const msn_mission *m, pln_plan *p, const com_def *ac, const com_
             }
             double slant = sqrt(pow(pos[k][0] - pos[0][0], 2) + pow(pos[k][1] - pos[0][1], 2) + pos[k][2] * pos[k][2]);
             double p_ac = loss_at(c, ac, slant);
-            out->sent += n_st;
-            out->lost += n_st * p_ac;
-            /* the relays of those that reached the buoy */
-            out->sent += n_st * (1 - p_ac);
-            out->lost += n_st * (1 - p_ac) * p_ra;
-            /* the post's picture of vehicle k */
-            double q = (1 - p_ac) * (1 - p_ra);
-            double delay = 8.0 * CPL_STATUS_BYTES / c->bitrate_bps + slant / c->sound_speed_mps + c->processing_s + radio_delay;
+            if (buoy) {
+                out->sent += n_st;
+                out->lost += n_st * p_ac;
+                /* the relays of those that reached the buoy */
+                out->sent += n_st * (1 - p_ac);
+                out->lost += n_st * (1 - p_ac) * p_ra;
+            } else if (report) {
+                /* the leader's report: one relay of each vehicle by radio */
+                out->sent += 1;
+                out->lost += p_ra;
+            }
+            /* the post's picture of vehicle k (without the buoy: the leader's, from the
+             * leader's statuses, q counting the acoustic hop alone) */
+            double q = buoy ? (1 - p_ac) * (1 - p_ra) : k == 0 ? 1 : 1 - p_ac;
+            double delay = 8.0 * CPL_STATUS_BYTES / c->bitrate_bps + slant / c->sound_speed_mps + c->processing_s +
+                           (buoy ? radio_delay : 0);
             int i = cpl_relay_at(c, k, t);
             if (k > 0 && i >= 0 && afl[i] && dist3(pos[k], pos[0]) > c->range_m) {
                 /* beyond the leader: its relay hears the status and broadcasts it on in
@@ -267,30 +293,41 @@ static void fly(const msn_mission *m, pln_plan *p, const com_def *ac, const com_
                     }
                 double slant_i = sqrt(pow(pos[i][0] - pos[0][0], 2) + pow(pos[i][1] - pos[0][1], 2) + pos[i][2] * pos[i][2]);
                 double p2 = loss_at(c, ac, slant_i);
-                out->sent += n_rel + n_rel * (1 - p2);
-                out->lost += n_rel * p2 + n_rel * (1 - p2) * p_ra;
-                double q_via = (1 - p1) * (1 - p2) * (1 - p_ra);
+                if (buoy) {
+                    out->sent += n_rel + n_rel * (1 - p2);
+                    out->lost += n_rel * p2 + n_rel * (1 - p2) * p_ra;
+                }
+                /* to the post through the buoy; without it, to the leader (heard above) */
+                double q_via = (1 - p1) * (1 - p2) * (buoy ? 1 - p_ra : 1);
                 if (q_via > q) {
                     delay = 8.0 * (CPL_STATUS_BYTES + CPL_RELAY_BYTES) / c->bitrate_bps +
-                            (dist3(pos[k], pos[i]) + slant_i) / c->sound_speed_mps + 2 * c->processing_s + radio_delay +
-                            0.5 * c->cycle_s;
+                            (dist3(pos[k], pos[i]) + slant_i) / c->sound_speed_mps + 2 * c->processing_s +
+                            (buoy ? radio_delay : 0) + 0.5 * c->cycle_s;
                     q = 1 - (1 - q) * (1 - q_via);
                 }
             }
             if (q > 0.01)
-                age[k] = delay + 0.5 * c->cycle_s + c->cycle_s * (1 - q) / q;
+                age[k] = k == 0 && !buoy ? 0 : delay + 0.5 * c->cycle_s + c->cycle_s * (1 - q) / q;
             else if (isfinite(age[k]))
                 age[k] += CPL_STEP_S;
-            if (!isfinite(age[k]))
+            /* the age the post's picture of k has now: without the buoy, what the leader
+             * knew of k at its last report (its own status then fresh), aged since */
+            double seen = age[k];
+            if (!buoy) {
+                if (report && isfinite(age[k]))
+                    post_t[k] = t - age[k] - radio_delay;
+                seen = t - post_t[k];
+            }
+            if (!isfinite(seen))
                 continue;
             int ph = area[k] >= 0 ? area[k] + 1 : tau[k] >= last_area[k] && isfinite(last_area[k]) ? c->n_phases - 1 : 0;
             out->ph_s[ph] += CPL_STEP_S;
-            out->ph_age[ph] += age[k] * CPL_STEP_S;
-            out->age_sum += age[k] * CPL_STEP_S;
+            out->ph_age[ph] += seen * CPL_STEP_S;
+            out->age_sum += seen * CPL_STEP_S;
             out->age_t += CPL_STEP_S;
         }
     }
-    if (nominal)
+    if (sets & CPL_WINDOWS)
         c->window_share = lead_t > 0 ? lead_in / lead_t : 0;
 }
 
@@ -347,16 +384,27 @@ void cpl_plan(const msn_mission *m, pln_plan *p, const com_def *ac, const com_de
     npl_docs sc;
     npl_docs_none(p, &sc);
     tally nom;
-    fly(m, p, ac, ra, &sc, last_area, horizon, 1, &nom);
+    /* without the buoy the surfacings, with the time they take (not in the legs'
+     * timing), are the post's windows; with it the legs' timing stands (a surfacing's
+     * hold put comms-strip's homing member out of reach for 25 min, 14.8 → 93.7 s of
+     * picture age on the return, where the run read 10.1 s over the whole) */
+    int buoy = m->fleet.buoy, timed = !buoy && p->nav.n_surfacings > 0 && p->feasible;
+    fly(m, p, ac, ra, &sc, last_area, horizon, CPL_SPREAD | (buoy || !timed ? CPL_WINDOWS : 0), &nom);
     tally mean = nom;
+    if (timed) {
+        npl_docs_add_surfacings(p, &sc);
+        fly(m, p, ac, ra, &sc, last_area, npl_docs_horizon(p, &sc), buoy ? 0 : CPL_WINDOWS, &mean);
+    }
     if (p->documentation_n > 0 && p->documentation_s > 0) {
         memset(&mean, 0, sizeof mean);
         rng r;
         rng_seed(&r, NPL_DOC_SEED, 0);
         for (int run = 0; run < NPL_DOC_RUNS; run++) {
-            double h = npl_docs_draw(p, &r, &sc);
+            npl_docs_draw(p, &r, &sc);
+            if (timed)
+                npl_docs_add_surfacings(p, &sc);
             tally one;
-            fly(m, p, ac, ra, &sc, last_area, h, 0, &one);
+            fly(m, p, ac, ra, &sc, last_area, npl_docs_horizon(p, &sc), 0, &one);
             tally_add(&mean, &one, 1.0 / NPL_DOC_RUNS);
         }
     }

@@ -124,6 +124,9 @@ static json_t *comms_json(const msn_mission *m, const pln_plan *p)
                      num(c->loss_expected));
     json_object_update(j, o);
     json_decref(o);
+    /* whether the buoy relays (fleet.buoy); without it the windows are the leader's
+     * surfacings */
+    json_object_set_new(j, "buoy", json_boolean(m->fleet.buoy));
     return j;
 }
 
@@ -204,9 +207,10 @@ json_t *exp_plan_json(const msn_mission *m, const pln_plan *p)
         const pln_surfacing *f = &p->nav.surfacing[i];
         double lon, lat;
         exp_lonlat(m, f->x, f->y, &lon, &lat);
-        json_array_append_new(sched, json_pack("{s:i,s:o,s:o,s:o,s:o,s:o,s:o}", "vehicle", f->vehicle + 1, "t_s",
+        json_array_append_new(sched, json_pack("{s:i,s:o,s:o,s:o,s:o,s:o,s:o,s:s}", "vehicle", f->vehicle + 1, "t_s",
                                                num(f->t_s), "lon", json_real(lon), "lat", json_real(lat), "depth_m",
-                                               num(f->depth_m), "cost_s", num(f->cost_s), "cost_wh", num(f->cost_wh)));
+                                               num(f->depth_m), "cost_s", num(f->cost_s), "cost_wh", num(f->cost_wh),
+                                               "reason", f->reason == PLN_SURFACE_RADIO ? "radio" : "gnss"));
     }
     json_object_set_new(nav, "vehicle_max_m", vmax);
     json_object_set_new(nav, "fix_schedule", sched);

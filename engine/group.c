@@ -386,6 +386,9 @@ grp_sim *grp_create(const msn_mission *m, const pln_plan *p, const veh_model *vm
         grp_destroy(g);
         return NULL;
     }
+    g->no_buoy = !m->fleet.buoy;
+    if (g->no_buoy)
+        com_set_absent(&g->ac, nv, 1); /* no buoy: its node is out of the acoustic net */
     for (int k = 0; k < nv; k++) {
         gveh *v = &g->v[k];
         v->wp = g->wp_pool + (size_t)g->cap_wp * (size_t)k;
@@ -657,7 +660,8 @@ int grp_advance(grp_sim *g, double t_s, shl_err *e)
                 g->sum.vehicle_hours += g->d.dt_s / 3600;
             }
         }
-        move_buoy(g);
+        if (!g->no_buoy)
+            move_buoy(g);
         grpi_step_links(g, e, &rc);
         step_comm_state(g);
         if (second)

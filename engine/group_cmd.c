@@ -433,7 +433,8 @@ shl_code grp_command_args(grp_sim *g, const grp_command_arg *a, shl_err *e)
     if (!grpi_box_put(&g->post_box, &c, 0, RELAY_ROUNDS, g->t))
         return shl_fail(e, SHL_ERANGE, "command", "the post's outbox is full (%d commands still going out)", CMD_BOX);
     g->post_cmd_seq++;
-    grpi_box_pump(g, &g->post_box, &g->ra, 1, 0, 0);
+    if (grpi_post_reaches(g))
+        grpi_box_pump(g, &g->post_box, &g->ra, 1, 0, 0);
     return SHL_OK;
 }
 

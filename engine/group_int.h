@@ -171,6 +171,9 @@ struct grp_sim {
     char found[SNS_MAX_OBJECTS], documented[SNS_MAX_OBJECTS];
     com_net ac, ra;
     double rhab_x, rhab_y, fix_sent[PLN_MAX_VEHICLES];
+    /* without the buoy (fleet.buoy false): the leader's radio is the radio's node 0, up
+     * only at the surface, and it reports the group once a surfacing */
+    int no_buoy, reported;
     /* the relays (the plan's comms.relay): the latest status of each member its relay
      * has sent on */
     double hop_t[PLN_MAX_VEHICLES];
@@ -245,6 +248,9 @@ int grpi_addressee(const grp_sim *g, const cmd_msg *m);
 const cmd_entry *grpi_receive_cmd(cmd_entry *rx, cmd_entry *one, const com_msg *msg);
 int grpi_box_put(cmd_box *b, const cmd_entry *c, int dst, int rounds, double t);
 void grpi_box_pump(grp_sim *g, cmd_box *b, com_net *net, int src, double spacing, int acks);
+/* Whether the post's radio reaches the group's end now: the buoy always; without it the
+ * leader's radio at the surface. */
+int grpi_post_reaches(const grp_sim *g);
 void grpi_leader_command(grp_sim *g, const cmd_entry *c, shl_err *e, shl_code *rc);
 void grpi_vehicle_command(grp_sim *g, int k, const cmd_entry *c, shl_err *e, shl_code *rc);
 

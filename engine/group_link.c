@@ -215,7 +215,12 @@ static void deliver(grp_sim *g, shl_err *e, shl_code *rc)
         int *last = c ? &g->buoy_seq[grpi_addressee(g, &c->frag[0])] : NULL;
         if (c && c->seq > *last) {
             *last = c->seq;
-            (void)grpi_box_put(&g->buoy_box, c, 0, RELAY_ROUNDS, g->t);
+            if (g->no_buoy) { /* the leader's own radio heard it: the leader takes it */
+                if (!g->handled[0] && !*rc)
+                    grpi_leader_command(g, c, e, rc);
+            } else {
+                (void)grpi_box_put(&g->buoy_box, c, 0, RELAY_ROUNDS, g->t);
+            }
         }
     }
     while (com_receive(&g->ra, 1, &msg)) /* the post hears the buoy */
@@ -230,6 +235,45 @@ static void deliver(grp_sim *g, shl_err *e, shl_code *rc)
                 g->post_t[j] = r.t_tx;
             }
         }
+}
+
+int grpi_post_reaches(const grp_sim *g)
+{
+    const gveh *l = &g->v[0];
+    return !g->no_buoy || (grpi_in_water(l->mode) && l->s.eta[2] < 1);
+}
+
+/* Without the buoy: once each time the leader is up, its report to the post by radio,
+ * every vehicle as the leader last heard it (itself as it is). */
+static void report_by_radio(grp_sim *g)
+{
+    gveh *l = &g->v[0];
+    if (!grpi_post_reaches(g)) {
+        if (l->s.eta[2] > 2)
+            g->reported = 0; /* dived: the next time up is a new report */
+        return;
+    }
+    if (g->reported || g->handled[0])
+        return;
+    g->reported = 1;
+    for (int j = 0; j < g->nv; j++) {
+        st_msg s = status_of(l);
+        double t_tx = g->t;
+        if (j > 0) {
+            if (!isfinite(l->nb_t[j]))
+                continue;
+            /* what the leader holds of it, not the vehicle's own state */
+            memset(&s, 0, sizeof s);
+            s.x = (float)l->nb_pos[j][0];
+            s.y = (float)l->nb_pos[j][1];
+            s.z = (float)l->nb_pos[j][2];
+            s.vn = (float)l->nb_vel[j][0];
+            s.ve = (float)l->nb_vel[j][1];
+            t_tx = l->nb_t[j];
+        }
+        relay_msg r = {s, (float)t_tx, (int8_t)j};
+        grpi_queue_msg(g, &g->ra, 0, 1, MSG_RELAY, &r, sizeof r);
+    }
 }
 
 void grpi_step_links(grp_sim *g, shl_err *e, shl_code *rc)
@@ -257,12 +301,20 @@ void grpi_step_links(grp_sim *g, shl_err *e, shl_code *rc)
     /* commands: the post's on the radio at once, the buoy's and the leader's in their
      * slots — the leader's once a cycle, so that the addressee's acknowledgement can
      * come back before it repeats one */
-    grpi_box_pump(g, &g->post_box, &g->ra, 1, 0, 0);
+    /* without the buoy the post holds its commands until the leader is up */
+    if (grpi_post_reaches(g))
+        grpi_box_pump(g, &g->post_box, &g->ra, 1, 0, 0);
     grpi_box_pump(g, &g->buoy_box, &g->ac, nv, 0, 0);
     grpi_box_pump(g, &g->lead_box, &g->ac, 0, g->ac.def.slot_s * g->ac.def.n_slots, 1);
     com_step(&g->ac, g->t, (const double(*)[3])pos, surf);
+    if (g->no_buoy)
+        report_by_radio(g);
     double rpos[2][3] = {{g->rhab_x, g->rhab_y, 0}, {g->m->launch_x, g->m->launch_y, 0}};
     int rsurf[2] = {1, 1};
+    if (g->no_buoy) {
+        memcpy(rpos[0], g->v[0].s.eta, sizeof rpos[0]);
+        rsurf[0] = grpi_post_reaches(g);
+    }
     com_step(&g->ra, g->t, (const double(*)[3])rpos, rsurf);
     deliver(g, e, rc);
 }

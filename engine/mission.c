@@ -42,7 +42,9 @@
  *     max_position_error_m [where neighbouring swaths stop overlapping] (0, 10000] (navplan.h),
  *     surfacing [true] (GNSS surfacings for fixes allowed; navplan.h)
  *   fleet R: vehicle R (a file name), count R 1..16, formation R, cruise_speed_mps R
- *     (0, 10], endurance_wh R, hotel_w [15], payload_w [20] */
+ *     (0, 10], endurance_wh R, hotel_w [15], payload_w [20], buoy [true] (the RHAB relay
+ *     buoy), report_interval_s [1800] 120..86400 (without the buoy: the leader's radio
+ *     surfacings) */
 #include "mission.h"
 
 #include <jansson.h>
@@ -942,11 +944,13 @@ static void parse_fleet(ctx *c, json_t *root)
     const char *b = "fleet";
     f->hotel_w = 15;
     f->payload_w = 20;
+    f->buoy = 1;
+    f->report_interval_s = 1800;
     json_t *o = get_object(c, root, "", b, REQ);
     if (!o)
         return;
     static const char *const keys[] = {"vehicle", "count", "formation", "cruise_speed_mps", "endurance_wh",
-                                       "hotel_w", "payload_w", NULL};
+                                       "hotel_w", "payload_w", "buoy", "report_interval_s", NULL};
     check_keys(c, o, b, keys);
     if (get_string(c, o, b, "vehicle", f->vehicle, sizeof f->vehicle, REQ) > 0 && !vehicle_name_ok(f->vehicle))
         problem(c, "fleet.vehicle", "must be a vehicle file name (letters, digits, '.', '_', '-'), got \"%s\"",
@@ -960,6 +964,8 @@ static void parse_fleet(ctx *c, json_t *root)
     get_num(c, o, b, "endurance_wh", &f->endurance_wh, 0, 1e5, REQ | LO_OPEN);
     get_num(c, o, b, "hotel_w", &f->hotel_w, 0, 1e5, 0);
     get_num(c, o, b, "payload_w", &f->payload_w, 0, 1e5, 0);
+    get_bool(c, o, b, "buoy", &f->buoy, 0);
+    get_num(c, o, b, "report_interval_s", &f->report_interval_s, 120, 86400, 0);
 }
 
 static void parse_root(ctx *c, json_t *root)

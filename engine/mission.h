@@ -124,6 +124,12 @@ typedef struct msn_fleet {
     double endurance_wh;     /* battery energy per vehicle */
     double hotel_w;          /* hotel load, default 15 W */
     double payload_w;        /* sensor load, default 20 W */
+    /* the RHAB relay buoy over the leader (default true); without it there are no USBL
+     * fixes and the leader reaches the post only at the surface, by radio: it surfaces
+     * every report_interval_s within the radio's range of the post to report the group
+     * and take the post's commands (navplan.h, commsplan.h) */
+    int buoy;
+    double report_interval_s; /* default 1800 s, 120..86400 */
 } msn_fleet;
 
 typedef struct msn_mission {

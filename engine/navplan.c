@@ -175,11 +175,44 @@ double npl_docs_draw(const pln_plan *p, rng *r, npl_docs *s)
             }
         }
         qsort(s->at[k], (size_t)n, sizeof(double), cmp_double);
+        for (int j = 0; j < n; j++)
+            s->hold[k][j] = s->dur;
         s->n[k] = n;
         s->end[k] = legs_end + n * s->dur;
         horizon = fmax(horizon, s->end[k]);
     }
     return horizon;
+}
+
+void npl_docs_add_surfacings(const pln_plan *p, npl_docs *s)
+{
+    /* as the run flies them: an infeasible plan's vehicles cannot afford the schedule's
+     * energy, and fly none (group_route.c) */
+    for (int i = 0; i < p->nav.n_surfacings && i < PLN_MAX_SURFACINGS && p->feasible; i++) {
+        const pln_surfacing *f = &p->nav.surfacing[i];
+        int k = f->vehicle, n = s->n[k];
+        if (k < 0 || k >= p->n_vehicles || n == NPL_MAX_DOCS)
+            continue;
+        /* into the vehicle's events in plan-time order */
+        int j = n;
+        while (j > 0 && s->at[k][j - 1] > f->t_s) {
+            s->at[k][j] = s->at[k][j - 1];
+            s->hold[k][j] = s->hold[k][j - 1];
+            j--;
+        }
+        s->at[k][j] = f->t_s;
+        s->hold[k][j] = f->cost_s;
+        s->n[k] = n + 1;
+        s->end[k] += f->cost_s;
+    }
+}
+
+double npl_docs_horizon(const pln_plan *p, const npl_docs *s)
+{
+    double h = 0;
+    for (int k = 0; k < p->n_vehicles; k++)
+        h = fmax(h, s->end[k]);
+    return h;
 }
 
 double npl_docs_plan_time(const npl_docs *s, int k, double t)
@@ -189,9 +222,9 @@ double npl_docs_plan_time(const npl_docs *s, int k, double t)
         double start = s->at[k][i] + behind;
         if (t < start)
             break;
-        if (t < start + s->dur)
+        if (t < start + s->hold[k][i])
             return s->at[k][i];
-        behind += s->dur;
+        behind += s->hold[k][i];
     }
     return t - behind;
 }
@@ -202,7 +235,7 @@ typedef struct npl_ctx {
     const msn_mission *m;
     pln_plan *p;
     const nav_def *nd;
-    const com_def *ac;
+    const com_def *ac, *ra;
     double fix_interval_s, U;
     double sv_lock, sv_free, sa_lock, sa_free, gnss_f;
 } npl_ctx;
@@ -227,7 +260,7 @@ static void predict_vehicle(const npl_ctx *c, int k, const npl_docs *d, int repl
      * K = P / (P + σ_f²) — acts on the error as it is (coherent drift), not as the
      * filter believes it is */
     double ee[2] = {sigma * sigma, sigma * sigma}, eb[2] = {0, 0};
-    double credit = 0, worst = 2 * sigma;
+    double credit = 0, worst = 2 * sigma, reported = 0;
     int cur = 0, lcur = 0, next_fix = 0;
     for (double t = 0; t < d->end[k]; t += NPL_STEP_S) {
         double x, y, z, lx, ly, lz;
@@ -249,17 +282,25 @@ static void predict_vehicle(const npl_ctx *c, int k, const npl_docs *d, int repl
                         lock_true ? c->sa_lock * c->sa_lock : c->sa_free * c->sa_free};
         /* the buoy over the leader (for the leader itself: straight above it) */
         double slant = sqrt((x - lx) * (x - lx) + (y - ly) * (y - ly) + z * z);
-        int reach = c->fix_interval_s > 0 && slant < c->ac->max_range_m;
+        int reach = m->fleet.buoy && c->fix_interval_s > 0 && slant < c->ac->max_range_m;
         /* in reach but starved of fixes (a long slant, lossy), or out of reach: a step
          * that would pass the budget is spent surfacing for a GNSS fix instead */
-        int surface;
+        int surface, reason = PLN_SURFACE_FIX;
         if (replay) {
             while (next_fix < n->n_surfacings && next_fix < PLN_MAX_SURFACINGS && n->surfacing[next_fix].vehicle != k)
                 next_fix++;
-            surface = next_fix < n->n_surfacings && next_fix < PLN_MAX_SURFACINGS && tau >= n->surfacing[next_fix].t_s;
+            surface = p->feasible && next_fix < n->n_surfacings && next_fix < PLN_MAX_SURFACINGS &&
+                      tau >= n->surfacing[next_fix].t_s;
             next_fix += surface;
         } else {
             surface = m->req.surfacing && 2 * (sigma + grow) > n->budget_m && z > 1 && !(lock && !lock_true);
+            /* without the buoy the leader reports to the post from the surface, by radio,
+             * every report interval while within the radio's reach of it */
+            if (!surface && k == 0 && !m->fleet.buoy && m->req.surfacing && t - reported >= m->fleet.report_interval_s && z > 1 &&
+                hypot(x - m->launch_x, y - m->launch_y) <= c->ra->max_range_m) {
+                surface = 1;
+                reason = PLN_SURFACE_RADIO;
+            }
         }
         if (!surface) {
             sigma += grow;
@@ -283,10 +324,12 @@ static void predict_vehicle(const npl_ctx *c, int k, const npl_docs *d, int repl
                 sigma = fused(sigma, sf);
             }
         } else if (surface) {
+            reported = t;
             if (!replay) {
                 double cost = npl_surfacing_s(z, c->U, kind == PLN_LANE);
                 if (n->n_surfacings < PLN_MAX_SURFACINGS)
-                    n->surfacing[n->n_surfacings] = (pln_surfacing){k, t, x, y, z, cost, p->cruise_power_w * cost / 3600};
+                    n->surfacing[n->n_surfacings] =
+                        (pln_surfacing){k, t, x, y, z, cost, p->cruise_power_w * cost / 3600, reason};
                 n->n_surfacings++;
                 n->surfacing_s += cost;
                 n->surfacing_wh += p->cruise_power_w * cost / 3600;
@@ -306,7 +349,8 @@ static void predict_vehicle(const npl_ctx *c, int k, const npl_docs *d, int repl
     }
 }
 
-void npl_predict(const msn_mission *m, pln_plan *p, const nav_def *nd, const com_def *ac, double fix_interval_s)
+void npl_predict(const msn_mission *m, pln_plan *p, const nav_def *nd, const com_def *ac, const com_def *ra,
+                 double fix_interval_s)
 {
     pln_nav *n = &p->nav;
     memset(n, 0, sizeof *n);
@@ -324,7 +368,7 @@ void npl_predict(const msn_mission *m, pln_plan *p, const nav_def *nd, const com
     if (!isfinite(budget))
         budget = NPL_BUDGET_SHARE * p->spacing_m;
     n->budget_m = isfinite(rq->max_position_error_m) ? rq->max_position_error_m : budget;
-    npl_ctx c = {m, p, nd, ac, fix_interval_s, m->fleet.cruise_speed_mps, 0, 0, 0, 0, 0};
+    npl_ctx c = {m, p, nd, ac, ra, fix_interval_s, m->fleet.cruise_speed_mps, 0, 0, 0, 0, 0};
     c.sv_lock = hypot(nd->dvl_bias_sigma_mps, c.U * nd->heading_bias_sigma_rad);
     c.sv_free = hypot(c.sv_lock, nd->model_aided ? 0.05 : 0.3); /* as nav.c grows P */
     /* along the track only the DVL's bias (and the current) drift: the heading bias
@@ -347,6 +391,7 @@ void npl_predict(const msn_mission *m, pln_plan *p, const nav_def *nd, const com
         rng_seed(&r, NPL_DOC_SEED, 1);
         for (int run = 0; run < NPL_DOC_RUNS; run++) {
             npl_docs_draw(p, &r, &d);
+            npl_docs_add_surfacings(p, &d);
             for (int k = 0; k < p->n_vehicles; k++)
                 predict_vehicle(&c, k, &d, 1, &sum);
         }

@@ -47,15 +47,16 @@
  * vehicle (plan.c's budget), uniformly over the time of its legs in the areas, each
  * holding it documentation_s / documentation_n off its legs. The navigation and the
  * comms predictions average over NPL_DOC_RUNS draws of the plan's own stream. */
-#define NPL_MAX_DOCS 64         /* per vehicle and draw */
+#define NPL_MAX_DOCS 128        /* holds per vehicle and draw */
 #define NPL_DOC_RUNS 8
 #define NPL_DOC_SEED 0x22d0c5u
 
 typedef struct npl_docs {
     int n[PLN_MAX_VEHICLES];
-    double at[PLN_MAX_VEHICLES][NPL_MAX_DOCS]; /* plan times of the contacts, ascending */
-    double dur;                                /* one documentation, s */
-    double end[PLN_MAX_VEHICLES];              /* in the water until */
+    double at[PLN_MAX_VEHICLES][NPL_MAX_DOCS];   /* plan times of the holds, ascending */
+    double hold[PLN_MAX_VEHICLES][NPL_MAX_DOCS]; /* how long each holds the vehicle, s */
+    double dur;                                  /* one documentation, s */
+    double end[PLN_MAX_VEHICLES];                /* in the water until */
 } npl_docs;
 
 /** The plan's own timing: no documentation, each vehicle out at its duration_s. */
@@ -64,7 +65,15 @@ void npl_docs_none(const pln_plan *p, npl_docs *s);
 /** One draw from r; returns when the last vehicle is out of the water. */
 double npl_docs_draw(const pln_plan *p, rng *r, npl_docs *s);
 
-/** Vehicle k's plan time at time t under s (held at a contact while documenting it). */
+/** Adds p->nav's listed surfacings to s as holds of their cost (the run flies each at
+ *  its plan time: the climb, the time at the surface, the dive and the back-up). */
+void npl_docs_add_surfacings(const pln_plan *p, npl_docs *s);
+
+/** When the last vehicle is out of the water under s. */
+double npl_docs_horizon(const pln_plan *p, const npl_docs *s);
+
+/** Vehicle k's plan time at time t under s (held at a contact while documenting it, at
+ *  a surfacing while surfacing). */
 double npl_docs_plan_time(const npl_docs *s, int k, double t);
 
 /** Vehicle k's planned position at plan time t (its first point before, its last
@@ -85,8 +94,11 @@ double npl_backup_m(double depth_m);
 double npl_surfacing_s(double depth_m, double U, int on_lane);
 
 /** Predicts the navigation error of plan p (of mission m) and schedules the GNSS
- *  surfacings its budget needs into p->nav (see plan.h). fix_interval_s: the buoy's
- *  USBL fix interval (grp_def.acoustic_fix_s; 0: no buoy fixes). */
-void npl_predict(const msn_mission *m, pln_plan *p, const nav_def *nd, const com_def *ac, double fix_interval_s);
+ *  surfacings its budget needs into p->nav (see plan.h), and without the buoy
+ *  (fleet.buoy false) the leader's report surfacings within radio ra's reach of the
+ *  post. fix_interval_s: the buoy's USBL fix interval (grp_def.acoustic_fix_s; 0: no
+ *  buoy fixes). */
+void npl_predict(const msn_mission *m, pln_plan *p, const nav_def *nd, const com_def *ac, const com_def *ra,
+                 double fix_interval_s);
 
 #endif

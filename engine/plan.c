@@ -1357,10 +1357,9 @@ static shl_code plan_with(const msn_mission *m, const veh_model *vm, pln_plan *o
     assess(m, out);
     /* the navigation budget along the legs as timed (navplan.h) */
     nav_def nd = nav_def_default();
-    com_def ac = com_def_acoustic();
-    npl_predict(m, out, &nd, &ac, NAV_USBL_FIX_S);
+    com_def ac = com_def_acoustic(), ra = com_def_radio();
+    npl_predict(m, out, &nd, &ac, &ra, NAV_USBL_FIX_S);
     /* the links along the same legs (commsplan.h) */
-    com_def ra = com_def_radio();
     cpl_plan(m, out, &ac, &ra);
     if (out->comms.beyond_range) {
         const pln_comms *c = &out->comms;

@@ -136,10 +136,13 @@ typedef struct pln_area_summary {
 
 /* A GNSS surfacing the navigation budget needs (navplan.h): where and when, and what
  * it costs in time and energy. */
+typedef enum pln_surface_reason { PLN_SURFACE_FIX = 0, PLN_SURFACE_RADIO } pln_surface_reason;
+
 typedef struct pln_surfacing {
     int vehicle;
     double t_s, x, y, depth_m;
     double cost_s, cost_wh;
+    int reason; /* pln_surface_reason: the budget's GNSS fix, or (no buoy) the leader's report by radio */
 } pln_surfacing;
 
 /* The plan's navigation-error budget and its prediction (navplan.h); errors at 2σ. */

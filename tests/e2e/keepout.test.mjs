@@ -6,7 +6,8 @@
 // across the lanes); the drift comes from a navigation fault over the API. Beside it, a
 // fault injected from the live run screen reaches the run (POST /api/runs/{id}/faults).
 // The plan screen's comms windows (issue 22): the buoy's radio windows to the post, the
-// TDMA slots, and for a partition spread beyond the modem range its sub-groups and relays.
+// TDMA slots, and for a partition spread beyond the modem range its sub-groups and relays;
+// without the buoy, the leader's surfacings to report.
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
 import { mkdtempSync, readFileSync, rmSync } from 'node:fs';
@@ -103,6 +104,27 @@ test('comms windows: a partition spread beyond the modem range shows its re-form
   assert.match(await page.locator('#plan-reform').innerText(), /^Re-formed to work in \d+ m tiles: \d+ → \d+ m from the leader, \d+:\d\d:\d\d → 0:00:00 out of reach, /);
   assert.ok(await page.locator('#plan-radio-windows tr').count() >= 2);
   await page.screenshot({ path: join(OUT, 'ko-03-comms.png') });
+  assert.deepEqual(problems, []);
+});
+
+test('comms windows without the buoy: the leader\'s surfacings to report are the windows', async () => {
+  // examples/missions/convex.json with fleet.buoy false: no relay buoy, so the leader
+  // surfaces every report interval to reach the post by radio (issue 22)
+  const doc = JSON.parse(readFileSync(join(ROOT, 'examples', 'missions', 'convex.json'), 'utf8'));
+  doc.fleet.buoy = false;
+  const m = await api('POST', '/api/missions', doc);
+  const plan = await api('POST', `/api/missions/${m.id}/plans`);
+  const c = plan.summary.comms;
+  const radio = plan.summary.navigation.fix_schedule.filter((f) => f.reason === 'radio');
+  assert.equal(c.buoy, false);
+  assert.ok(radio.length >= 5 && c.post_windows.length >= radio.length, JSON.stringify(c.post_windows));
+  await page.goto(`${srv.base}/#/plans/${plan.id}`);
+  await screenReady(`#/plans/${plan.id}`);
+  assert.match(await page.locator('#plan-radio-windows tr:first-child').innerText(), /^Leader up to report, from/);
+  assert.equal(await page.locator('#plan-radio-windows tr').count(), 1 + c.post_windows.length);
+  assert.equal(await page.locator('path.radio-surfacing').count(), radio.length);
+  assert.match(await page.locator('#plan-slots').innerText(), /buoy \(none: unused\) at 4 s$/);
+  await page.screenshot({ path: join(OUT, 'ko-04-no-buoy.png') });
   assert.deepEqual(problems, []);
 });
 

@@ -826,6 +826,86 @@ START_TEST(bad_panel_commands_refused)
 }
 END_TEST
 
+/* Issue 22: the leader's windows to the post by surfacing for radio. Without the buoy
+ * (fleet.buoy false) there are no USBL fixes and no relay: the plan has the leader
+ * surface every report interval within the radio's reach of the post, and the run flies
+ * it. The post hears the group only then — each vehicle as the leader last heard it —
+ * and its commands wait for the leader at the surface: an abort sent while the leader
+ * is down arrives at its next surfacing, not before. */
+START_TEST(no_buoy_reports_at_the_surface)
+{
+    flown f = plan_of("convex");
+    f.m->fleet.buoy = 0;
+    shl_err e;
+    ck_assert_msg(pln_plan_mission(f.m, f.vm, f.p, &e) == SHL_OK, "%s: %s", e.field, e.msg);
+    const pln_plan *p = f.p;
+    int radio = 0;
+    double last = -INFINITY;
+    for (int i = 0; i < p->nav.n_surfacings; i++) {
+        const pln_surfacing *u = &p->nav.surfacing[i];
+        if (u->vehicle != 0)
+            continue;
+        ck_assert(u->t_s - last >= f.m->fleet.report_interval_s - NPL_STEP_S || u->reason == PLN_SURFACE_FIX);
+        radio += u->reason == PLN_SURFACE_RADIO;
+        last = u->t_s;
+    }
+    ck_assert(radio >= 5 && p->nav.usbl_share == 0);
+    ck_assert(p->comms.n_windows >= radio && p->comms.window_share < 0.1);
+    /* the picture is about half an interval old on average, more than a minute at best */
+    ck_assert(p->comms.picture_age_s > 0.4 * f.m->fleet.report_interval_s &&
+              p->comms.picture_age_s < 1.5 * f.m->fleet.report_interval_s);
+    run_log l;
+    grp_def d = def_with_log(1, &f, &l);
+    grp_summary *s = malloc(sizeof *s);
+    ck_assert_msg(grp_run(f.m, f.p, f.vm, &f.ap, &d, s, &e) == SHL_OK, "%s: %s", e.field, e.msg);
+    report("convex without the buoy", &f, s);
+    fprintf(stderr, "group convex without the buoy: %d radio surfacings planned of %d, %d flown; the post's picture "
+            "%.0f s old (planned %.0f s), %ld messages; nav error rms %.2f m (predicted %.2f m)\n",
+            radio, p->nav.n_surfacings, s->gnss_surfacings, s->picture_age_s, s->picture_age_planned_s,
+            s->messages_sent, s->nav_error_rms_m, p->nav.predicted_rms_m);
+    ck_assert(s->finished);
+    ck_assert_int_eq(s->fixes, 0);
+    ck_assert(s->gnss_surfacings >= radio);
+    ck_assert_msg(fabs(s->picture_age_s - s->picture_age_planned_s) < 0.25 * s->picture_age_planned_s,
+                  "picture %.0f s against %.0f s planned", s->picture_age_s, s->picture_age_planned_s);
+    /* an abort while the leader is down: held by the post until it is up */
+    d = def_with_log(1, &f, &l);
+    grp_sim *g = grp_create(f.m, f.p, f.vm, &f.ap, &d, &e);
+    ck_assert_msg(g != NULL, "%s: %s", e.field, e.msg);
+    double up = -1;
+    for (double t = 60; t < p->duration_s && up < 0; t += 30) {
+        ck_assert_int_eq(grp_advance(g, t, &e), 1);
+        grp_frame fr;
+        grp_frame_now(g, &fr);
+        if (l.n[GRP_EV_GNSS_FIX] > 0 && fr.v[0].z > 5)
+            up = t; /* down again after its first surfacing */
+    }
+    ck_assert(up > 0);
+    ck_assert_int_eq(grp_command(g, GRP_CMD_ABORT, 0, &e), SHL_OK);
+    double leader_z = INFINITY;
+    while (l.n[GRP_EV_COMMAND] == 0 && grp_time(g) < 2 * p->duration_s) {
+        ck_assert_int_eq(grp_advance(g, grp_time(g) + 5, &e), 1);
+        grp_frame fr;
+        grp_frame_now(g, &fr);
+        leader_z = fr.v[0].z;
+    }
+    int r;
+    while ((r = grp_advance(g, grp_time(g) + 600, &e)) == 1)
+        ;
+    ck_assert_int_eq(r, 0);
+    fprintf(stderr, "group convex without the buoy: abort sent at %.0f s, taken at %.0f s at the leader's next surfacing\n",
+            up, l.first[GRP_EV_COMMAND]);
+    ck_assert_int_eq(l.n[GRP_EV_COMMAND], 1);
+    ck_assert(l.first[GRP_EV_COMMAND] > up + 600);
+    ck_assert_msg(leader_z < 2, "the leader at %.1f m when it took the abort", leader_z);
+    grp_summarize(g, s);
+    ck_assert(s->finished && s->vehicles_recovered == 1);
+    grp_destroy(g);
+    free(s);
+    drop(&f);
+}
+END_TEST
+
 /* Issue 22: the plan's GNSS surfacings flown. The box without the buoy's USBL fixes (in
  * the plan's prediction and in the run) and a 10 m budget: the estimate drifts by dead
  * reckoning alone, so the plan schedules surfacings, and the run flies each — one
@@ -839,8 +919,8 @@ START_TEST(gnss_surfacings_flown_as_scheduled)
     shl_err e;
     ck_assert_msg(pln_plan_mission(f.m, f.vm, f.p, &e) == SHL_OK, "%s: %s", e.field, e.msg);
     nav_def nd = nav_def_default();
-    com_def ac = com_def_acoustic();
-    npl_predict(f.m, f.p, &nd, &ac, 0);
+    com_def ac = com_def_acoustic(), ra = com_def_radio();
+    npl_predict(f.m, f.p, &nd, &ac, &ra, 0);
     const pln_nav *n = &f.p->nav;
     ck_assert(n->within_budget);
     ck_assert_msg(n->n_surfacings >= 2, "%d surfacings", n->n_surfacings);
@@ -888,6 +968,7 @@ Suite *suite_group(void)
     tcase_add_test(tc, two_vehicles_keep_apart);
     tcase_add_test(tc, six_vehicles_no_collision);
     tcase_add_test(tc, relay_keeps_the_leaders_picture);
+    tcase_add_test(tc, no_buoy_reports_at_the_surface);
     tcase_add_test(tc, thruster_fault_recovers_lanes);
     tcase_add_test(tc, comms_lost_followers_fall_back);
     tcase_add_test(tc, operator_commands_arrive_late);

@@ -345,6 +345,9 @@ START_TEST(base_document_and_defaults)
     ck_assert_int_eq(m->req.document_contacts, 1);
     ck_assert_double_eq(m->fleet.hotel_w, 15);
     ck_assert_double_eq(m->fleet.payload_w, 20);
+    ck_assert_int_eq(m->fleet.buoy, 1);
+    ck_assert_double_eq(m->fleet.report_interval_s, 1800);
+    ck_assert_int_eq(m->req.surfacing, 1);
     ck_assert_int_eq(msn_find_area(m, "box"), 0);
     ck_assert_int_eq(msn_find_area(m, "boxx"), -1);
     ck_assert_int_eq(msn_find_area(m, NULL), -1);
@@ -368,6 +371,9 @@ START_TEST(optional_fields_are_read)
     set(d, "objects[0].areas", jv("[\"box\"]"));
     set(d, "objects[0].truth", jv("[[-122.006, 36.943], [-122.005, 36.942, 0]]"));
     set(d, "fleet.hotel_w", json_real(8));
+    set(d, "fleet.buoy", json_false());
+    set(d, "fleet.report_interval_s", json_real(900));
+    set(d, "requirements.surfacing", json_false());
     msn_errors e;
     shl_code rc;
     msn_mission *m = parse_doc(d, &e, &rc);
@@ -395,6 +401,9 @@ START_TEST(optional_fields_are_read)
     ck_assert(ply_contains(&m->areas[0].poly, m->objects[0].truth_x[1], m->objects[0].truth_y[1]));
     ck_assert_double_eq_tol(m->objects[0].truth_x[0], (36.943 - 36.94) * 110950, 50);
     ck_assert_double_eq(m->fleet.hotel_w, 8);
+    ck_assert_int_eq(m->fleet.buoy, 0);
+    ck_assert_double_eq(m->fleet.report_interval_s, 900);
+    ck_assert_int_eq(m->req.surfacing, 0);
     free(m);
 }
 END_TEST
@@ -588,6 +597,15 @@ START_TEST(bad_values_name_the_field)
     d = base_doc();
     set(d, "requirements.document_contacts", json_integer(1));
     expect_one(d, "requirements.document_contacts", "true or false");
+    d = base_doc();
+    set(d, "requirements.surfacing", json_string("no"));
+    expect_one(d, "requirements.surfacing", "true or false");
+    d = base_doc();
+    set(d, "fleet.buoy", json_integer(0));
+    expect_one(d, "fleet.buoy", "true or false");
+    d = base_doc();
+    set(d, "fleet.report_interval_s", json_real(30));
+    expect_one(d, "fleet.report_interval_s", NULL);
     d = base_doc();
     set(d, "requirements.nadir_gap_m", json_integer(100));
     expect_one(d, "requirements.nadir_gap_m", NULL);

@@ -77,11 +77,13 @@ function commsWindows(c, duration) {
   return h('div', { id: 'plan-comms-windows' },
     h('h4', {}, 'Comms windows'),
     h('table', { class: 'list', id: 'plan-radio-windows' },
-      h('tr', {}, h('th', { title: 'The buoy keeps station over the leader and relays to the post by radio while within its range' }, 'Buoy to post, from'), h('th', {}, 'to'), h('th', {}, 'length')),
+      c.buoy === false
+        ? h('tr', {}, h('th', { title: 'No relay buoy: the leader surfaces every report interval within the radio\'s range of the post, reports the group as it last heard it and takes the post\'s commands' }, 'Leader up to report, from'), h('th', {}, 'to'), h('th', {}, 'length'))
+        : h('tr', {}, h('th', { title: 'The buoy keeps station over the leader and relays to the post by radio while within its range' }, 'Buoy to post, from'), h('th', {}, 'to'), h('th', {}, 'length')),
       windows.length ? windows.map((w) => h('tr', {}, h('td', { class: 'num' }, fmtDuration(w.from_s)), h('td', { class: 'num' }, fmtDuration(w.to_s)), h('td', { class: 'num' }, fmtDuration(w.to_s - w.from_s))))
         : h('tr', {}, h('td', { colspan: 3, class: 'bad' }, `no window: the post hears nothing for ${fmtDuration(duration)}`))),
     h('p', { class: 'muted', id: 'plan-slots' }, `TDMA cycle ${fmt(c.cycle_s, 0)} s: `
-      + (c.slots || []).map((sl) => `${sl.node === 'buoy' ? 'buoy' : `vehicle ${sl.number}`} at ${fmt(sl.start_s, 0)} s`).join(', ')),
+      + (c.slots || []).map((sl) => `${sl.node === 'buoy' ? (c.buoy === false ? 'buoy (none: unused)' : 'buoy') : `vehicle ${sl.number}`} at ${fmt(sl.start_s, 0)} s`).join(', ')),
     subs.length ? h('table', { class: 'list', id: 'plan-subgroups' },
       h('tr', {}, h('th', {}, 'Vehicle'), h('th', { title: 'The member that sends its statuses on to the leader and the leader\'s plan changes on to it' }, 'Relay'),
         h('th', {}, 'Beyond the leader'), h('th', {}, 'Widest from the relay'), h('th', { title: 'Beyond the leader and the relay both' }, 'Out of reach')),
@@ -159,10 +161,12 @@ export async function enterPlan(ctx, params) {
   drawMission(layer, m);
   const groups = drawLegs(plan);
   groups.forEach((g) => g.addTo(layer));
-  // the GNSS surfacings the navigation budget asks for, where and when
+  // the GNSS surfacings the navigation budget asks for, and without the buoy the
+  // leader's surfacings to report to the post by radio: where and when
   for (const f of s.navigation?.fix_schedule || []) {
-    L.circleMarker([f.lat, f.lon], { radius: 4, color: '#6a1b9a', weight: 2, fillOpacity: 0.6, className: 'fix-surfacing' })
-      .bindTooltip(`vehicle ${f.vehicle}: surface for a GNSS fix at ${fmtDuration(f.t_s)} (from ${fmt(f.depth_m, 0)} m; ${fmt(f.cost_s, 0)} s, ${fmt(f.cost_wh, 1)} Wh)`).addTo(layer);
+    const radio = f.reason === 'radio';
+    L.circleMarker([f.lat, f.lon], { radius: 4, color: radio ? '#00838f' : '#6a1b9a', weight: 2, fillOpacity: 0.6, className: radio ? 'fix-surfacing radio-surfacing' : 'fix-surfacing' })
+      .bindTooltip(`vehicle ${f.vehicle}: surface ${radio ? 'to report to the post by radio (and a GNSS fix)' : 'for a GNSS fix'} at ${fmtDuration(f.t_s)} (from ${fmt(f.depth_m, 0)} m; ${fmt(f.cost_s, 0)} s, ${fmt(f.cost_wh, 1)} Wh)`).addTo(layer);
   }
   if (layer.getBounds().isValid()) map.fitBounds(layer.getBounds().pad(0.08));
 

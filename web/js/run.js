@@ -319,6 +319,8 @@ export async function enterRun(ctx, params) {
     gc.classList.toggle('write', st.live);
     if (st.live) {
       const flying = st.state === 'running', paused = st.state === 'paused';
+      // a re-render (each state report) keeps the operator's choice of fault and vehicle
+      const kept = { kind: $('#fault-kind', panel)?.value, vehicle: $('#fault-vehicle', panel)?.value };
       fill(tr,
         h('button', { id: 'pause', disabled: !flying, onclick: () => runAction('pause') }, '❚❚ Pause'),
         h('button', { id: 'resume', disabled: !paused, onclick: () => runAction('resume') }, '▶ Resume'),
@@ -332,6 +334,8 @@ export async function enterRun(ctx, params) {
         h('select', { id: 'fault-kind', disabled: !flying }, ['thruster', 'comms', 'nav', 'battery'].map((k) => h('option', { value: k }, k))),
         h('select', { id: 'fault-vehicle', disabled: !flying }, plan.vehicles.map((v) => h('option', { value: v.id + 1 }, `vehicle ${v.id + 1}`))),
         h('button', { id: 'inject-fault', disabled: !flying, class: 'danger', title: 'The fault happens now, to that vehicle, as a scheduled one would', onclick: injectFault }, 'Inject'));
+      if (kept.kind) $('#fault-kind', panel).value = kept.kind;
+      if (kept.vehicle) $('#fault-vehicle', panel).value = kept.vehicle;
     } else {
       gc.replaceChildren();
       fill(tr,

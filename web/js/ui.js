@@ -83,7 +83,8 @@ export function setPath(obj, path, value) {
 }
 
 // A form field bound to doc at `path` (relative to `base`). spec: {path, label, unit,
-// type: number|int|text|select|bool, options, min, max, step, optional, help}.
+// type: number|int|text|select|bool, options, min, max, step, optional, help, default (a
+// bool's value when the document leaves it out)}.
 // Blank optional numbers are removed from the document (the server's default applies).
 export function field(doc, base, spec, onChange) {
   const full = base ? `${base}.${spec.path}` : spec.path;
@@ -93,7 +94,7 @@ export function field(doc, base, spec, onChange) {
     input = h('select', {}, (spec.options || []).map((o) => h('option', { value: o, selected: cur === o }, o)));
     if (spec.optional) input.prepend(h('option', { value: '', selected: cur === undefined }, '(default)'));
   } else if (spec.type === 'bool') {
-    input = h('input', { type: 'checkbox', checked: !!cur });
+    input = h('input', { type: 'checkbox', checked: cur === undefined ? !!spec.default : !!cur });
   } else {
     input = h('input', {
       type: spec.type === 'text' ? 'text' : 'number', value: cur ?? '', step: spec.step ?? (spec.type === 'int' ? 1 : 'any'),
