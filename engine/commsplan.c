@@ -1,8 +1,10 @@
 /* SPDX-License-Identifier: MIT
  * commsplan.c — the comms-aware group plan (see commsplan.h): the TDMA slot from the
  * message sizes, the bitrate and the worst propagation delay, the modem's range from
- * the water, the group's spread against it, the leader's radio windows to the post,
- * the picture age by phase and the loss expected, all along the legs as timed. */
+ * the water, the group's spread against it and the relays by the stretch, the leader's
+ * radio windows to the post (the buoy's, or without it the leader's surfacings), the
+ * picture age by phase and the loss expected, all along the legs as timed and, with
+ * contacts to document, over draws of where the documentations fall (navplan.h). */
 #include "commsplan.h"
 
 #include <math.h>

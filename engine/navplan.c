@@ -20,7 +20,13 @@
  * fixes — across, the DVL's bias and speed × the heading bias; along, the DVL's bias
  * alone — each fix taking e to (1 − K) e + K n with the filter's gain K. The filter
  * alone, which treats the drift as fresh each step, read 31 % under coastal's
- * 50-seed rms and 12 % under convex's (issue 22). */
+ * 50-seed rms and 12 % under convex's (issue 22). The schedule is laid on the plan's own
+ * timing; the rms is then the mean over draws of where the documentations fall
+ * (npl_docs), the schedule flown in each at its plan times. Without the buoy there are
+ * no USBL fixes, and the leader also surfaces every report interval to reach the post.
+ * The drift is held fixed in the track's axes between fixes; a body-fixed bias on
+ * reciprocal lanes mostly cancels, so without any USBL the prediction reads about three
+ * times the runs' error (convex without the buoy: 11.9 m against 3.6 m). */
 #include "navplan.h"
 
 #include "guidance.h"
