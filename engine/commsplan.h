@@ -22,6 +22,9 @@
  *    plan.c where that fits the limits.
  *  - The leader's windows to the post: the buoy keeps station over the leader and
  *    relays by radio while it is within the radio's range of the post at the launch.
+ *    Without the buoy (fleet.buoy false) the windows are the leader's surfacings
+ *    (navplan.h), with the time they take: the post then holds what the leader knew of
+ *    each vehicle at its last report, aging until the next.
  *  - The expected age of the operator's picture of each vehicle, by phase (transit
  *    out, survey of each area, return): within the buoy's acoustic reach and the
  *    leader within the post's radio reach, one status a cycle, lost with the links'
