@@ -374,6 +374,15 @@ shl_code veh_model_init(veh_model *m, const veh_def *d, shl_err *e)
         }
         m->coef_start[a + 1] = n;
     }
+    for (int a = 0, r = 0; a < 6; a++) {
+        m->coef_run_start[a] = r;
+        for (int i = m->coef_start[a]; i < m->coef_start[a + 1]; i++) {
+            if (i == m->coef_start[a] || m->coef_terms[i].n_factors != m->coef_runs[r - 1].n_factors)
+                m->coef_runs[r++].n_factors = m->coef_terms[i].n_factors;
+            m->coef_runs[r - 1].end = i + 1;
+        }
+        m->coef_run_start[a + 1] = r;
+    }
     m->MA_diagonal = 1;
     for (int i = 0; i < 36; i++)
         if (i % 7 && m->MA[i] != 0)
@@ -736,29 +745,36 @@ static void deriv(const veh_model *m, const env *en, double t_off, const held *h
         v[12] = h->delta[VEH_RUDDER];
         v[13] = h->delta[VEH_STERN];
         /* axis by axis into a register (the same additions in the same order as
-         * adding each term to its axis in file order) */
+         * adding each term to its axis in file order), run by run of one factor count
+         * (each term's product left to right as before, with no branch per term) */
+        const veh_coef_term *ct = m->coef_terms;
         for (int a = 0; a < 6; a++) {
             double acc = t_hull[a];
-            for (int i = m->coef_start[a]; i < m->coef_start[a + 1]; i++) {
-                const veh_coef_term *c = &m->coef_terms[i];
-                double t = c->value;
-                switch (c->n_factors) {
+            int i = m->coef_start[a];
+            for (int r = m->coef_run_start[a]; r < m->coef_run_start[a + 1]; r++) {
+                int end = m->coef_runs[r].end;
+                switch (m->coef_runs[r].n_factors) {
                 case 4:
-                    t = t * v[c->f[0]] * v[c->f[1]] * v[c->f[2]] * v[c->f[3]];
+                    for (; i < end; i++)
+                        acc += ct[i].value * v[ct[i].f[0]] * v[ct[i].f[1]] * v[ct[i].f[2]] * v[ct[i].f[3]];
                     break;
                 case 3:
-                    t = t * v[c->f[0]] * v[c->f[1]] * v[c->f[2]];
+                    for (; i < end; i++)
+                        acc += ct[i].value * v[ct[i].f[0]] * v[ct[i].f[1]] * v[ct[i].f[2]];
                     break;
                 case 2:
-                    t = t * v[c->f[0]] * v[c->f[1]];
+                    for (; i < end; i++)
+                        acc += ct[i].value * v[ct[i].f[0]] * v[ct[i].f[1]];
                     break;
                 case 1:
-                    t = t * v[c->f[0]];
+                    for (; i < end; i++)
+                        acc += ct[i].value * v[ct[i].f[0]];
                     break;
                 default:
+                    for (; i < end; i++)
+                        acc += ct[i].value;
                     break;
                 }
-                acc += t;
             }
             t_hull[a] = acc;
         }

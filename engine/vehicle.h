@@ -164,6 +164,13 @@ typedef struct veh_coef_term {
     int f[4];
 } veh_coef_term;
 
+/** A run of consecutive terms of one axis with the same number of factors: the step
+ *  multiplies each run's terms in a loop of its own, without a branch per term. */
+typedef struct veh_coef_run {
+    int end;       /* one past the run's last term in coef_terms */
+    int n_factors; /* of every term in the run */
+} veh_coef_run;
+
 typedef struct veh_model {
     veh_def def;
     double MRB[36], MA[36], M[36], Minv[36];
@@ -180,6 +187,10 @@ typedef struct veh_model {
      * coef_start[a + 1] − 1] */
     veh_coef_term coef_terms[VEH_MAX_COEFS];
     int coef_start[7];
+    /* the terms cut into runs of one factor count (veh_coef_run), in order: axis a's
+     * runs are coef_runs[coef_run_start[a] .. coef_run_start[a + 1] − 1] */
+    veh_coef_run coef_runs[VEH_MAX_COEFS];
+    int coef_run_start[7];
     int MA_diagonal;      /* M_A has no off-diagonal terms (the Lamb spheroid) */
     double hull_lift_ind; /* 1/(π e AR) of the hull wing: C_D = C_D0 + C_L² · hull_lift_ind */
     double kp, ki; /* speed loop gains in use */
