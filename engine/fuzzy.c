@@ -78,21 +78,30 @@ void fz_eval(const fz_system *s, const double *in, double *out)
         if (w > fire[ru->out][ru->out_term])
             fire[ru->out][ru->out_term] = w;
     }
+    /* Aggregation and centroid over the samples where a fired term's membership is
+     * not zero. Elsewhere agg is ±0 and adds nothing: num and den start at +0, and a
+     * sum that starts at +0 is never −0 (x + (−x) is +0), so adding ±0 · x[k] (x[k]
+     * finite) or ±0 leaves them as they are — the same sums, bit for bit, as over
+     * every sample. */
     for (int o = 0; o < s->n_outputs; o++) {
         double agg[FZ_SAMPLES] = {0};
+        int lo = FZ_SAMPLES, hi = 0;
         for (int t = 0; t < s->out[o].n_terms; t++) {
             double f = fire[o][t];
             if (f <= 0)
                 continue;
             const double *m = s->mu[o][t];
-            for (int k = 0; k < FZ_SAMPLES; k++) {
+            int k0 = s->k0[o][t], k1 = s->k1[o][t];
+            lo = k0 < lo ? k0 : lo;
+            hi = k1 > hi ? k1 : hi;
+            for (int k = k0; k < k1; k++) {
                 double c = m[k] < f ? m[k] : f;
                 agg[k] = agg[k] > c ? agg[k] : c;
             }
         }
         double num = 0, den = 0;
         const double *x = s->x[o];
-        for (int k = 0; k < FZ_SAMPLES; k++) {
+        for (int k = lo; k < hi; k++) {
             num += agg[k] * x[k];
             den += agg[k];
         }
@@ -485,6 +494,16 @@ shl_code fz_parse(const char *text, size_t len, fz_system *s, shl_err *e)
             s->x[o][k] = x;
             for (int t = 0; t < v->n_terms; t++)
                 s->mu[o][t][k] = fz_membership(&v->terms[t], x);
+        }
+        for (int t = 0; t < v->n_terms; t++) {
+            int k0 = FZ_SAMPLES, k1 = 0;
+            for (int k = 0; k < FZ_SAMPLES; k++)
+                if (s->mu[o][t][k] != 0) {
+                    k0 = k < k0 ? k : k0;
+                    k1 = k + 1;
+                }
+            s->k0[o][t] = k0 < k1 ? k0 : 0;
+            s->k1[o][t] = k1;
         }
     }
     return SHL_OK;

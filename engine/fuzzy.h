@@ -60,6 +60,8 @@ typedef struct fz_system {
     /* precomputed: output universe samples and each output term's membership there */
     double x[FZ_MAX_OUTPUTS][FZ_SAMPLES];
     double mu[FZ_MAX_OUTPUTS][FZ_MAX_TERMS][FZ_SAMPLES];
+    /* the samples where each output term's membership is not zero: k0 ≤ k < k1 */
+    int k0[FZ_MAX_OUTPUTS][FZ_MAX_TERMS], k1[FZ_MAX_OUTPUTS][FZ_MAX_TERMS];
 } fz_system;
 
 /** Parses a rule file of len bytes into *s. On error returns SHL_EINVAL with e->field

@@ -99,6 +99,13 @@ typedef struct rleg {
     int done;
 } rleg;
 
+/* A place's floor as grpi_floor_at gave it, and how far from there the answer cannot
+ * change (grpi_floor_memo_at); zeroed: none. */
+typedef struct floor_memo {
+    const msn_mission *m;
+    double x, y, floor_m, safe_m;
+} floor_memo;
+
 typedef struct gveh {
     veh_state s;
     sns_mark_memo swath_memo, belief_memo; /* its last full markings of map and bmap */
@@ -143,6 +150,7 @@ typedef struct gveh {
     double thrust_flip_t;      /* since when the raw state has differed from it; < 0 none */
     double floor_min_m;     /* shallowest floor under it and ahead (GRP_FLOOR_LOOKAHEAD_S),
                              * refreshed each second with en.def.floor_m; ≤ 0: none */
+    floor_memo floor_memo[4]; /* grpi_update_floor's places: under it, then ahead */
     int bingo;              /* gone home short of battery: said once */
     int keepout; /* the keep-out zone it is in, −1 */
     int hold_idx;
@@ -231,6 +239,7 @@ void grpi_trouble(grp_sim *g, const char *fmt, ...) __attribute__((format(printf
 shl_code grpi_flatten(const pln_plan *p, int k, double transit_floor_m, rwp *wp, int cap_wp, int *n_wp, rleg *lg,
                       int cap_lg, int *n_lg, shl_err *e);
 double grpi_floor_at(const msn_mission *m, double x, double y);
+double grpi_floor_memo_at(const msn_mission *m, floor_memo *fm, double x, double y);
 void grpi_set_water(grp_sim *g, gveh *v, const msn_hydrology *h);
 const msn_hydrology *grpi_water_of(const grp_sim *g, const gveh *v, int idx);
 void grpi_load_window(grp_sim *g, gveh *v, int b);

@@ -203,6 +203,49 @@ double grpi_floor_at(const msn_mission *m, double x, double y)
     return floor;
 }
 
+/* grpi_floor_at, remembering the answer with the distance fm->safe_m the place can move
+ * before the answer can change; within it (less FLOOR_MEMO_TOL_M) the remembered floor
+ * is returned. Inside an area the answer is that area's depth while the place stays
+ * inside it and outside the areas before it: safe is the least of their boundary
+ * distances. Outside all of them it is the transit depth while no area comes within
+ * SHELF_M: safe is the least boundary distance less SHELF_M, or 0 when one is within
+ * SHELF_M (then the distance itself sets the floor and is computed every time). The
+ * tolerance covers the rounding of the distances and of the point-in-ring test, both
+ * of the order of 1e-12 of the coordinates (micrometres at 1e4 m), so within it no
+ * test that decides the answer can come out otherwise. */
+#define FLOOR_MEMO_TOL_M 1e-3
+
+double grpi_floor_memo_at(const msn_mission *m, floor_memo *fm, double x, double y)
+{
+    if (fm->m == m) {
+        double dx = x - fm->x, dy = y - fm->y;
+        if (sqrt(dx * dx + dy * dy) * (1 + 1e-9) + FLOOR_MEMO_TOL_M < fm->safe_m)
+            return fm->floor_m;
+    }
+    double best_d = SHELF_M, floor = m->transit.depth_m, safe = INFINITY;
+    int inside = 0;
+    for (int a = 0; a < m->n_areas && !inside; a++) {
+        const ply_polygon *p = &m->areas[a].poly;
+        double d = fabs(ply_boundary_distance(p, x, y));
+        if (ply_contains(p, x, y)) {
+            floor = m->areas[a].hydrology.depth_m;
+            inside = 1;
+        } else if (d < best_d) {
+            best_d = d;
+            floor = m->transit.depth_m + (1 - d / SHELF_M) * (m->areas[a].hydrology.depth_m - m->transit.depth_m);
+        }
+        safe = fmin(safe, inside ? d : d - SHELF_M);
+    }
+    if (!inside && best_d < SHELF_M)
+        safe = 0;
+    fm->m = m;
+    fm->x = x;
+    fm->y = y;
+    fm->floor_m = floor;
+    fm->safe_m = safe;
+    return floor;
+}
+
 void grpi_set_water(grp_sim *g, gveh *v, const msn_hydrology *h)
 {
     if (v->water == h)

@@ -271,13 +271,13 @@ static void threat_step(grp_sim *g, gveh *v, int k, const ctl_measure *me, ctl_s
  * them bounds its depth set point (floor_guard). */
 void grpi_update_floor(grp_sim *g, gveh *v)
 {
-    double here = grpi_floor_at(g->m, v->s.eta[0], v->s.eta[1]);
+    double here = grpi_floor_memo_at(g->m, &v->floor_memo[0], v->s.eta[0], v->s.eta[1]);
     v->en.def.floor_m = here;
     double shallowest = here;
     double psi = v->s.eta[5] + v->ns.psi_err, reach = g->m->fleet.cruise_speed_mps * GRP_FLOOR_LOOKAHEAD_S;
     for (int i = 1; i <= 3; i++) {
         double d = reach * i / 3;
-        double f = grpi_floor_at(g->m, v->ns.x + d * cos(psi), v->ns.y + d * sin(psi));
+        double f = grpi_floor_memo_at(g->m, &v->floor_memo[i], v->ns.x + d * cos(psi), v->ns.y + d * sin(psi));
         if (f > 0 && (shallowest <= 0 || f < shallowest))
             shallowest = f;
     }
