@@ -95,10 +95,13 @@ $(BUILD)/san/%.o: %.c
 
 $(BUILD)/obj/cli/mcmpi.o: ALL_CFLAGS += $(MPI_CFLAGS)
 $(BUILD)/san/cli/mcmpi.o: SAN_CFLAGS += $(MPI_CFLAGS)
-# the vehicle step is the engine's inner loop (issue 24): -O3 unrolls and vectorises
-# it, -fno-math-errno lets sqrt be one instruction; neither changes a result (no
-# fast-math, no contraction: the same IEEE operations in the same order)
-$(BUILD)/obj/engine/vehicle.o: ALL_CFLAGS += -O3 -fno-math-errno
+# the vehicle step is the engine's inner loop (issue 24): -O3 unrolls and inlines it,
+# -fno-math-errno lets sqrt be one instruction; none of it changes a result (no
+# fast-math, no contraction: the same IEEE operations in the same order). Not
+# vectorised: the right-hand side writes its derivatives one double at a time and the
+# RK4 sums read them two at a time, a load the store buffer cannot forward (a stall of
+# tens of cycles each; remus100 383 -> 333 ns per step without it)
+$(BUILD)/obj/engine/vehicle.o: ALL_CFLAGS += -O3 -fno-math-errno -fno-tree-vectorize
 
 $(BUILD)/libshoal_engine.a: $(ENGINE_OBJ)
 	$(AR) rcs $@ $^
