@@ -102,6 +102,11 @@ $(BUILD)/san/cli/mcmpi.o: SAN_CFLAGS += $(MPI_CFLAGS)
 # RK4 sums read them two at a time, a load the store buffer cannot forward (a stall of
 # tens of cycles each; remus100 383 -> 333 ns per step without it)
 $(BUILD)/obj/engine/vehicle.o: ALL_CFLAGS += -O3 -fno-math-errno -fno-tree-vectorize
+# the rest of a group step (guidance, control, navigation, sensing, the threat
+# identifier, the keep-outs and the links) likewise: the same operations, about 2 %
+# less CPU for holes-20km2 (tlog.c, which reads errno, is not among them)
+GROUP_HOT := group group_step group_link sensors sonar nav rng guidance control fuzzy threat poly keepout env
+$(patsubst %,$(BUILD)/obj/engine/%.o,$(GROUP_HOT)): ALL_CFLAGS += -O3 -fno-math-errno -fno-tree-vectorize
 
 $(BUILD)/libshoal_engine.a: $(ENGINE_OBJ)
 	$(AR) rcs $@ $^
