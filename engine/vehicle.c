@@ -892,19 +892,41 @@ static void update_inputs(const veh_model *m, const veh_cmd *cmd, double dt, veh
     h->motor_u = s->motor_u;
 }
 
+/* pack and unpack copy one double at a time: the state and y are written that way,
+ * and a 16-byte copy of two doubles just stored one by one stalls the store buffer */
 static void pack(const veh_state *s, double *y)
 {
-    memcpy(y, s->eta, 3 * sizeof(double));
-    memcpy(y + 3, s->q, 4 * sizeof(double));
-    memcpy(y + 7, s->nu, 6 * sizeof(double));
+    y[0] = s->eta[0];
+    y[1] = s->eta[1];
+    y[2] = s->eta[2];
+    y[3] = s->q[0];
+    y[4] = s->q[1];
+    y[5] = s->q[2];
+    y[6] = s->q[3];
+    y[7] = s->nu[0];
+    y[8] = s->nu[1];
+    y[9] = s->nu[2];
+    y[10] = s->nu[3];
+    y[11] = s->nu[4];
+    y[12] = s->nu[5];
     y[13] = s->omega_radps;
 }
 
 static void unpack(const double *y, veh_state *s)
 {
-    memcpy(s->eta, y, 3 * sizeof(double));
-    memcpy(s->q, y + 3, 4 * sizeof(double));
-    memcpy(s->nu, y + 7, 6 * sizeof(double));
+    s->eta[0] = y[0];
+    s->eta[1] = y[1];
+    s->eta[2] = y[2];
+    s->q[0] = y[3];
+    s->q[1] = y[4];
+    s->q[2] = y[5];
+    s->q[3] = y[6];
+    s->nu[0] = y[7];
+    s->nu[1] = y[8];
+    s->nu[2] = y[9];
+    s->nu[3] = y[10];
+    s->nu[4] = y[11];
+    s->nu[5] = y[12];
     s->omega_radps = y[13];
     double R[9];
     veh_rotation_q(s->q, R);
