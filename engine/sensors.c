@@ -191,6 +191,7 @@ static void mark_swath(sns_map *m, double x, double y, double c, double sn, doub
         if (memo && k + 2 <= SNS_MEMO_POINTS) {
             memo->margin[k] = n0;
             memo->margin[k + 1] = n1;
+            memo->r[k / 2] = r;
         }
     }
     if (memo) {
@@ -214,7 +215,7 @@ void sns_map_mark_memo(sns_map *m, sns_mark_memo *memo, double x, double y, doub
          * pose, by at most |Δx| + |Δsn| R along x and |Δy| + |Δc| R along y; E bounds
          * the rounding of both samples' quotients (1e-12 of the magnitudes involved:
          * thousands of times the few ulps they carry) */
-        double cell = m->cell_m, step = 0.5 * cell, inv = 1 / cell;
+        double cell = m->cell_m, inv = 1 / cell;
         double R = fmax(fabs(gap_half), fabs(range));
         double moved = (fmax(fabs(x - memo->x), fabs(y - memo->y)) + fmax(fabs(c - memo->c), fabs(sn - memo->s)) * R) *
                        inv * (1 + 1e-9);
@@ -222,22 +223,25 @@ void sns_map_mark_memo(sns_map *m, sns_mark_memo *memo, double x, double y, doub
         double lim = moved + 3 * E;
         if (lim < memo->least)
             return; /* no point can have left its cell */
-        int hot = 0;
-        for (int k = 0; k < memo->n; k++)
+        int hot = 0, at[SNS_MEMO_POINTS];
+        for (int k = 0; k < memo->n; k++) {
+            at[hot] = k;
             hot += !(lim < memo->margin[k]);
+        }
         if (hot == 0)
             return;
         if (4 * hot <= memo->n) {
-            /* the same radii as the memo's marking, point by point */
-            int k = 0;
-            for (double r = gap_half; r <= range && k < memo->n; r += step, k += 2) {
-                double sr = sn * r, cr = c * r, unused = 0.5;
-                if (!(lim < memo->margin[k]))
-                    mark_cell(m, cell_index((x + sr) - m->x0, cell, inv, m->nx, &unused),
-                              cell_index((y - cr) - m->y0, cell, inv, m->ny, &unused));
-                if (!(lim < memo->margin[k + 1]))
-                    mark_cell(m, cell_index((x - sr) - m->x0, cell, inv, m->nx, &unused),
-                              cell_index((y + cr) - m->y0, cell, inv, m->ny, &unused));
+            /* the same radii as the memo's marking (kept as it summed them), point by
+             * point in the same order */
+            for (int h = 0; h < hot; h++) {
+                int k = at[h];
+                double r = memo->r[k / 2], unused = 0.5;
+                if (k % 2 == 0)
+                    mark_cell(m, cell_index((x + sn * r) - m->x0, cell, inv, m->nx, &unused),
+                              cell_index((y - c * r) - m->y0, cell, inv, m->ny, &unused));
+                else
+                    mark_cell(m, cell_index((x - sn * r) - m->x0, cell, inv, m->nx, &unused),
+                              cell_index((y + c * r) - m->y0, cell, inv, m->ny, &unused));
             }
             return;
         }

@@ -111,6 +111,7 @@ typedef struct sns_mark_memo {
     double x, y, c, s, gap_half_m, range_m;
     int n;
     double margin[SNS_MEMO_POINTS];
+    double r[SNS_MEMO_POINTS / 2]; /* the radius of points 2i and 2i + 1, as the marking summed it */
     double least; /* the smallest of them */
 } sns_mark_memo;
 
