@@ -555,7 +555,13 @@ static void check_separation(grp_sim *g)
                 continue;
             const double *a = g->v[i].s.eta, *b = g->v[j].s.eta;
             double dx = a[0] - b[0], dy = a[1] - b[1], dz = a[2] - b[2];
-            double dd = sqrt(dx * dx + dy * dy + dz * dz);
+            double d2 = dx * dx + dy * dy + dz * dz;
+            /* both tests below ask dd < T: a d2 above T² by 1e-9 (a million times the
+             * rounding of the squares and of sqrt) has dd ≥ T, and its sqrt is skipped */
+            double T = fmax(g->sum.min_separation_m, GRP_COLLISION_M);
+            if (d2 >= T * T * (1 + 1e-9))
+                continue;
+            double dd = sqrt(d2);
             if (dd < g->sum.min_separation_m) {
                 g->sum.min_separation_m = dd;
                 g->sum.min_separation_t_s = g->t;
