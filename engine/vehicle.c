@@ -79,7 +79,9 @@ veh_state veh_state_at_rest(double z_m, double psi_rad)
     return s;
 }
 
-void veh_rotation_q(const double q[4], double R[9])
+/* veh_rotation_q's body, for the step to inline (four calls a step, and R then stays
+ * in registers); the same operations */
+static inline void rotation_q(const double q[4], double R[9])
 {
     double w = q[0], x = q[1], y = q[2], z = q[3];
     R[0] = 1 - 2 * (y * y + z * z);
@@ -91,6 +93,11 @@ void veh_rotation_q(const double q[4], double R[9])
     R[6] = 2 * (x * z - w * y);
     R[7] = 2 * (y * z + w * x);
     R[8] = 1 - 2 * (x * x + y * y);
+}
+
+void veh_rotation_q(const double q[4], double R[9])
+{
+    rotation_q(q, R);
 }
 
 void veh_euler_rates(double phi, double theta, const double w[3], double out[3])
@@ -576,7 +583,7 @@ static void deriv(const veh_model *m, const env *en, double t_off, const held *h
     const double *pos = y, *qa = y + 3, *nu = y + 7;
     double omega = y[13];
     double R[9];
-    veh_rotation_q(qa, R);
+    rotation_q(qa, R);
     /* kinematics: ṗ = R ν1, q̇ = ½ q ⊗ (0, ω) (the quaternion form of η̇ = J(η) ν) */
     for (int i = 0; i < 3; i++)
         dy[i] = R[3 * i] * nu[0] + R[3 * i + 1] * nu[1] + R[3 * i + 2] * nu[2];
@@ -929,7 +936,7 @@ static void unpack(const double *y, veh_state *s)
     s->nu[5] = y[12];
     s->omega_radps = y[13];
     double R[9];
-    veh_rotation_q(s->q, R);
+    rotation_q(s->q, R);
     euler_from_R(R, &s->eta[3], &s->eta[4], &s->eta[5]);
 }
 
@@ -979,7 +986,7 @@ void veh_step_loads(const veh_model *m, const env *en, const veh_cmd *cmd, doubl
         s->events |= VEH_EV_BOTTOM;
         y[2] = floor - m->radius_m;
         double R[9];
-        veh_rotation_q(y + 3, R);
+        rotation_q(y + 3, R);
         double vnd[3];
         for (int i = 0; i < 3; i++)
             vnd[i] = R[3 * i] * y[7] + R[3 * i + 1] * y[8] + R[3 * i + 2] * y[9];
