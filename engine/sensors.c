@@ -217,16 +217,19 @@ void sns_map_mark_memo(sns_map *m, sns_mark_memo *memo, double x, double y, doub
          * thousands of times the few ulps they carry) */
         double cell = m->cell_m, inv = 1 / cell;
         double R = fmax(fabs(gap_half), fabs(range));
-        double moved = (fmax(fabs(x - memo->x), fabs(y - memo->y)) + fmax(fabs(c - memo->c), fabs(sn - memo->s)) * R) *
-                       inv * (1 + 1e-9);
+        double shift = fmax(fabs(x - memo->x), fabs(y - memo->y)), turn = fmax(fabs(c - memo->c), fabs(sn - memo->s));
+        double moved = (shift + turn * R) * inv * (1 + 1e-9);
         double E = 1e-12 * ((1 + fabs(x) + fabs(y) + fabs(m->x0) + fabs(m->y0) + R) * inv + m->nx + m->ny);
         double lim = moved + 3 * E;
         if (lim < memo->least)
             return; /* no point can have left its cell */
+        /* point by point the bound with its own radius |r| ≤ R: a turn moves the near
+         * points less than the far ones */
         int hot = 0, at[SNS_MEMO_POINTS];
         for (int k = 0; k < memo->n; k++) {
+            double lk = (shift + turn * fabs(memo->r[k / 2])) * inv * (1 + 1e-9) + 3 * E;
             at[hot] = k;
-            hot += !(lim < memo->margin[k]);
+            hot += !(lk < memo->margin[k]);
         }
         if (hot == 0)
             return;
