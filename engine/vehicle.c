@@ -79,7 +79,9 @@ veh_state veh_state_at_rest(double z_m, double psi_rad)
     return s;
 }
 
-void veh_rotation_q(const double q[4], double R[9])
+/* veh_rotation_q's body, for the step to inline (four calls a step, and R then stays
+ * in registers); the same operations */
+static inline void rotation_q(const double q[4], double R[9])
 {
     double w = q[0], x = q[1], y = q[2], z = q[3];
     R[0] = 1 - 2 * (y * y + z * z);
@@ -91,6 +93,11 @@ void veh_rotation_q(const double q[4], double R[9])
     R[6] = 2 * (x * z - w * y);
     R[7] = 2 * (y * z + w * x);
     R[8] = 1 - 2 * (x * x + y * y);
+}
+
+void veh_rotation_q(const double q[4], double R[9])
+{
+    rotation_q(q, R);
 }
 
 void veh_euler_rates(double phi, double theta, const double w[3], double out[3])
@@ -374,6 +381,15 @@ shl_code veh_model_init(veh_model *m, const veh_def *d, shl_err *e)
         }
         m->coef_start[a + 1] = n;
     }
+    for (int a = 0, r = 0; a < 6; a++) {
+        m->coef_run_start[a] = r;
+        for (int i = m->coef_start[a]; i < m->coef_start[a + 1]; i++) {
+            if (i == m->coef_start[a] || m->coef_terms[i].n_factors != m->coef_runs[r - 1].n_factors)
+                m->coef_runs[r++].n_factors = m->coef_terms[i].n_factors;
+            m->coef_runs[r - 1].end = i + 1;
+        }
+        m->coef_run_start[a + 1] = r;
+    }
     m->MA_diagonal = 1;
     for (int i = 0; i < 36; i++)
         if (i % 7 && m->MA[i] != 0)
@@ -567,7 +583,7 @@ static void deriv(const veh_model *m, const env *en, double t_off, const held *h
     const double *pos = y, *qa = y + 3, *nu = y + 7;
     double omega = y[13];
     double R[9];
-    veh_rotation_q(qa, R);
+    rotation_q(qa, R);
     /* kinematics: ṗ = R ν1, q̇ = ½ q ⊗ (0, ω) (the quaternion form of η̇ = J(η) ν) */
     for (int i = 0; i < 3; i++)
         dy[i] = R[3 * i] * nu[0] + R[3 * i + 1] * nu[1] + R[3 * i + 2] * nu[2];
@@ -736,29 +752,36 @@ static void deriv(const veh_model *m, const env *en, double t_off, const held *h
         v[12] = h->delta[VEH_RUDDER];
         v[13] = h->delta[VEH_STERN];
         /* axis by axis into a register (the same additions in the same order as
-         * adding each term to its axis in file order) */
+         * adding each term to its axis in file order), run by run of one factor count
+         * (each term's product left to right as before, with no branch per term) */
+        const veh_coef_term *ct = m->coef_terms;
         for (int a = 0; a < 6; a++) {
             double acc = t_hull[a];
-            for (int i = m->coef_start[a]; i < m->coef_start[a + 1]; i++) {
-                const veh_coef_term *c = &m->coef_terms[i];
-                double t = c->value;
-                switch (c->n_factors) {
+            int i = m->coef_start[a];
+            for (int r = m->coef_run_start[a]; r < m->coef_run_start[a + 1]; r++) {
+                int end = m->coef_runs[r].end;
+                switch (m->coef_runs[r].n_factors) {
                 case 4:
-                    t = t * v[c->f[0]] * v[c->f[1]] * v[c->f[2]] * v[c->f[3]];
+                    for (; i < end; i++)
+                        acc += ct[i].value * v[ct[i].f[0]] * v[ct[i].f[1]] * v[ct[i].f[2]] * v[ct[i].f[3]];
                     break;
                 case 3:
-                    t = t * v[c->f[0]] * v[c->f[1]] * v[c->f[2]];
+                    for (; i < end; i++)
+                        acc += ct[i].value * v[ct[i].f[0]] * v[ct[i].f[1]] * v[ct[i].f[2]];
                     break;
                 case 2:
-                    t = t * v[c->f[0]] * v[c->f[1]];
+                    for (; i < end; i++)
+                        acc += ct[i].value * v[ct[i].f[0]] * v[ct[i].f[1]];
                     break;
                 case 1:
-                    t = t * v[c->f[0]];
+                    for (; i < end; i++)
+                        acc += ct[i].value * v[ct[i].f[0]];
                     break;
                 default:
+                    for (; i < end; i++)
+                        acc += ct[i].value;
                     break;
                 }
-                acc += t;
             }
             t_hull[a] = acc;
         }
@@ -876,22 +899,44 @@ static void update_inputs(const veh_model *m, const veh_cmd *cmd, double dt, veh
     h->motor_u = s->motor_u;
 }
 
+/* pack and unpack copy one double at a time: the state and y are written that way,
+ * and a 16-byte copy of two doubles just stored one by one stalls the store buffer */
 static void pack(const veh_state *s, double *y)
 {
-    memcpy(y, s->eta, 3 * sizeof(double));
-    memcpy(y + 3, s->q, 4 * sizeof(double));
-    memcpy(y + 7, s->nu, 6 * sizeof(double));
+    y[0] = s->eta[0];
+    y[1] = s->eta[1];
+    y[2] = s->eta[2];
+    y[3] = s->q[0];
+    y[4] = s->q[1];
+    y[5] = s->q[2];
+    y[6] = s->q[3];
+    y[7] = s->nu[0];
+    y[8] = s->nu[1];
+    y[9] = s->nu[2];
+    y[10] = s->nu[3];
+    y[11] = s->nu[4];
+    y[12] = s->nu[5];
     y[13] = s->omega_radps;
 }
 
 static void unpack(const double *y, veh_state *s)
 {
-    memcpy(s->eta, y, 3 * sizeof(double));
-    memcpy(s->q, y + 3, 4 * sizeof(double));
-    memcpy(s->nu, y + 7, 6 * sizeof(double));
+    s->eta[0] = y[0];
+    s->eta[1] = y[1];
+    s->eta[2] = y[2];
+    s->q[0] = y[3];
+    s->q[1] = y[4];
+    s->q[2] = y[5];
+    s->q[3] = y[6];
+    s->nu[0] = y[7];
+    s->nu[1] = y[8];
+    s->nu[2] = y[9];
+    s->nu[3] = y[10];
+    s->nu[4] = y[11];
+    s->nu[5] = y[12];
     s->omega_radps = y[13];
     double R[9];
-    veh_rotation_q(s->q, R);
+    rotation_q(s->q, R);
     euler_from_R(R, &s->eta[3], &s->eta[4], &s->eta[5]);
 }
 
@@ -941,7 +986,7 @@ void veh_step_loads(const veh_model *m, const env *en, const veh_cmd *cmd, doubl
         s->events |= VEH_EV_BOTTOM;
         y[2] = floor - m->radius_m;
         double R[9];
-        veh_rotation_q(y + 3, R);
+        rotation_q(y + 3, R);
         double vnd[3];
         for (int i = 0; i < 3; i++)
             vnd[i] = R[3 * i] * y[7] + R[3 * i + 1] * y[8] + R[3 * i + 2] * y[9];
