@@ -587,6 +587,8 @@ export async function enterEditor(ctx, params) {
       h('div', { class: 'row' }, F({ path: 'energy_reserve', label: 'Energy reserve', unit: '0–1 of endurance', min: 0, max: 1, step: 0.05 }, b), F({ path: 'max_duration_h', label: 'Time limit', unit: 'h (blank: none)', min: 0, optional: true }, b)),
       h('div', { class: 'row' }, F({ path: 'nadir_gap_m', label: 'Nadir gap', unit: 'm', min: 0, optional: true, help: 'blank: twice the altitude for side-scan' }, b), F({ path: 'margin_m', label: 'Margin', unit: 'm', min: 0, optional: true }, b)),
       F({ path: 'document_contacts', label: 'Document contacts with the camera', type: 'bool' }, b),
+      h('div', { class: 'row' }, F({ path: 'max_position_error_m', label: 'Navigation budget', unit: 'm at 2σ', min: 0, optional: true, help: 'blank: the error at which neighbouring swaths stop overlapping' }, b),
+        F({ path: 'range_from_water', label: 'Plan with the range the water allows', type: 'bool', help: 'side-scan: each area\'s spacing from the range its sound-speed profile, bottom and sea state allow' }, b)),
       F({ path: 'surfacing', label: 'Surface for GNSS fixes', type: 'bool', default: true, help: 'off under ice, in a shipping lane or for a covert survey: where the buoy\'s fixes are too few the lanes are laid closer instead' }, b),
     ];
   }
@@ -759,7 +761,7 @@ const KEY_WORDS = {
   depth_m: 'water depth', speed_mps: 'speed', toward_deg: 'direction', sound_speed_mps: 'sound speed', sea_state: 'sea state',
   range_m: 'range', altitude_m: 'altitude', pod: 'probability of detection', overlap: 'overlap', energy_reserve: 'energy reserve',
   max_duration_h: 'time limit', nadir_gap_m: 'nadir gap', margin_m: 'margin', cruise_speed_mps: 'cruise speed', endurance_wh: 'endurance',
-  hotel_w: 'hotel load', payload_w: 'payload', buoy: 'relay buoy', report_interval_s: 'report interval', surfacing: 'surfacing for fixes', count: 'number of vehicles', expected_count: 'expected count', size_m: 'size',
+  hotel_w: 'hotel load', payload_w: 'payload', buoy: 'relay buoy', report_interval_s: 'report interval', surfacing: 'surfacing for fixes', max_position_error_m: 'navigation budget', range_from_water: 'range from the water', count: 'number of vehicles', expected_count: 'expected count', size_m: 'size',
   current_profile: 'current profile', sound_speed_profile: 'sound-speed profile', transit_hydrology: 'transit hydrology',
   requirements: 'survey', fleet: 'fleet', objects: 'object', origin: 'origin', launch: 'launch point', lat: 'latitude', lon: 'longitude',
   geometry: 'outline', name: 'name', priority: 'priority', hydrology: 'hydrology', current: 'current', bottom: 'bottom', reason: 'reason',
