@@ -250,8 +250,13 @@ void gdn_step(const gdn_def *d, gdn_state *s, double x, double y, double psi, do
         } else {
             s->holding = z <= GDN_SURFACE_DEPTH_M;
         }
-        if (s->phase == GDN_SURFACING)
-            s->depth_ref_m = fmax(d->surface_depth_m, s->depth_ref_m - GDN_ASCENT_RATE_MPS * dt);
+        if (s->phase == GDN_SURFACING) {
+            /* the last metres slower (GDN_FLARE_M): arriving at the ramp's full rate the
+             * hull overshot the hold depth and broke the surface (surface_depth_m) */
+            double left = s->depth_ref_m - d->surface_depth_m;
+            double rate = fmin(GDN_ASCENT_RATE_MPS, GDN_ASCENT_RATE_MPS * fmax(left, 0.05) / GDN_FLARE_M);
+            s->depth_ref_m = fmax(d->surface_depth_m, s->depth_ref_m - rate * dt);
+        }
         if (s->holding && s->timer_s >= w->hold_s)
             next_leg(d, s);
     } else if (s->phase == GDN_DONE) {

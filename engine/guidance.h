@@ -50,6 +50,11 @@
  *  autopilot climb at its pitch limit and overshoot through the surface. */
 #define GDN_ASCENT_RATE_MPS 0.2
 
+/** Within this of the hold depth (gdn_def.surface_depth_m) the ascent slows in
+ *  proportion to what is left, m: at the full rate the hull overshot the hold and broke
+ *  the surface, and a remus100 that breaks it cannot dive again (three-areas' runs). */
+#define GDN_FLARE_M 3.0
+
 /** Consecutive waypoints closer than this have no defined path angle, m. */
 #define GDN_MIN_LEG_M 1e-3
 

@@ -26,7 +26,7 @@
  * no USBL fixes, and the leader also surfaces every report interval to reach the post.
  * The drift is held fixed in the track's axes between fixes; a body-fixed bias on
  * reciprocal lanes mostly cancels, so without any USBL the prediction reads about three
- * times the runs' error (convex without the buoy: 11.9 m against 3.6 m). */
+ * times the runs' error (convex without the buoy: 11.9 m against 3.9 m). */
 #include "navplan.h"
 
 #include "guidance.h"
