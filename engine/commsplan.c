@@ -61,7 +61,7 @@ static int afloat(const pln_plan *p, int k, double t) { return t <= p->vehicles[
  * most of its time beyond the leader there (the main relay on a tie or with none). */
 static void close_stretch(pln_comms *c, int nv, double (*bin_cover)[PLN_MAX_VEHICLES], int bin)
 {
-    if (bin < 0 || bin >= CPL_RELAY_BINS)
+    if (bin < 0 || bin >= PLN_RELAY_BINS)
         return;
     for (int k = 1; k < nv; k++) {
         int best = c->relay[k];
@@ -159,7 +159,7 @@ int cpl_relay_at(const pln_comms *c, int k, double t)
     if (k < 1 || k >= PLN_MAX_VEHICLES || c->relay[k] < 0)
         return -1; /* none, or struck out */
     int b = t >= 0 ? (int)(t / CPL_RELAY_BIN_S) : 0;
-    return b < CPL_RELAY_BINS && c->relay_at[k][b] >= 0 ? c->relay_at[k][b] : c->relay[k];
+    return b < PLN_RELAY_BINS && c->relay_at[k][b] >= 0 ? c->relay_at[k][b] : c->relay[k];
 }
 
 /* ---- the group along the legs ------------------------------------------------------ */

@@ -256,22 +256,21 @@ static void report_by_radio(grp_sim *g)
     if (g->reported || g->handled[0])
         return;
     g->reported = 1;
-    for (int j = 0; j < g->nv; j++) {
-        st_msg s = status_of(l);
-        double t_tx = g->t;
-        if (j > 0) {
-            if (!isfinite(l->nb_t[j]))
-                continue;
-            /* what the leader holds of it, not the vehicle's own state */
-            memset(&s, 0, sizeof s);
-            s.x = (float)l->nb_pos[j][0];
-            s.y = (float)l->nb_pos[j][1];
-            s.z = (float)l->nb_pos[j][2];
-            s.vn = (float)l->nb_vel[j][0];
-            s.ve = (float)l->nb_vel[j][1];
-            t_tx = l->nb_t[j];
-        }
-        relay_msg r = {s, (float)t_tx, (int8_t)j};
+    relay_msg own = {status_of(l), (float)g->t, 0};
+    grpi_queue_msg(g, &g->ra, 0, 1, MSG_RELAY, &own, sizeof own);
+    for (int j = 1; j < g->nv; j++) {
+        if (!isfinite(l->nb_t[j]))
+            continue;
+        /* what the leader holds of it, not the vehicle's own state */
+        relay_msg r;
+        memset(&r, 0, sizeof r);
+        r.st.x = (float)l->nb_pos[j][0];
+        r.st.y = (float)l->nb_pos[j][1];
+        r.st.z = (float)l->nb_pos[j][2];
+        r.st.vn = (float)l->nb_vel[j][0];
+        r.st.ve = (float)l->nb_vel[j][1];
+        r.t_tx = (float)l->nb_t[j];
+        r.vehicle = (int8_t)j;
         grpi_queue_msg(g, &g->ra, 0, 1, MSG_RELAY, &r, sizeof r);
     }
 }

@@ -40,12 +40,6 @@ static shl_code check_finite(const double *x, size_t n, const char *field, shl_e
     return SHL_OK;
 }
 
-static int cmp_double(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return (x > y) - (x < y);
-}
-
 /* Sorted time, and no step longer than 5× the median: a longer gap means the logger
  * dropped data, and a fit across it would invent the missing response. */
 static shl_code check_time(const double *t, size_t n, shl_err *e)
@@ -66,7 +60,7 @@ static shl_code check_time(const double *t, size_t n, shl_err *e)
         return shl_fail(e, SHL_ENOMEM, "t", "no memory for %zu time steps", n - 1);
     for (size_t k = 1; k < n; k++)
         dt[k - 1] = t[k] - t[k - 1];
-    qsort(dt, n - 1, sizeof *dt, cmp_double);
+    qsort(dt, n - 1, sizeof *dt, shl_cmp_double);
     double med = dt[(n - 1) / 2];
     free(dt);
     for (size_t k = 1; k < n; k++)
@@ -624,7 +618,7 @@ shl_code idn_fit_surge(const double *u, const double *F, size_t n, idn_surge_fit
     if (!us)
         return shl_fail(e, SHL_ENOMEM, "u", "no memory for %zu speeds", n);
     memcpy(us, u, n * sizeof *us);
-    qsort(us, n, sizeof *us, cmp_double);
+    qsort(us, n, sizeof *us, shl_cmp_double);
     double umax = fmax(fabs(us[0]), fabs(us[n - 1]));
     double tol = fmax(0.01 * umax, 1e-6);
     int n_speeds = 1;

@@ -140,12 +140,6 @@ static int draw_poisson(rng *r, double lam)
     return n;
 }
 
-static int cmp_double(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return (x > y) - (x < y);
-}
-
 double npl_docs_draw(const pln_plan *p, rng *r, npl_docs *s)
 {
     memset(s, 0, sizeof *s);
@@ -180,7 +174,7 @@ double npl_docs_draw(const pln_plan *p, rng *r, npl_docs *s)
                 run += len;
             }
         }
-        qsort(s->at[k], (size_t)n, sizeof(double), cmp_double);
+        qsort(s->at[k], (size_t)n, sizeof(double), shl_cmp_double);
         for (int j = 0; j < n; j++)
             s->hold[k][j] = s->dur;
         s->n[k] = n;

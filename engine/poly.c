@@ -218,12 +218,6 @@ double ply_width(const ply_polygon *p, double theta, double *cmin, double *cmax)
     return hi - lo;
 }
 
-static int cmp_double(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return (x > y) - (x < y);
-}
-
 int ply_scanline(const ply_polygon *p, double theta, double offset, double *out, int max)
 {
     double sn = sin(theta), cs = cos(theta);
@@ -246,7 +240,7 @@ int ply_scanline(const ply_polygon *p, double theta, double offset, double *out,
     }
     if (k > max)
         k = max - (max % 2);
-    qsort(out, (size_t)k, sizeof *out, cmp_double);
+    qsort(out, (size_t)k, sizeof *out, shl_cmp_double);
     return k;
 }
 
@@ -347,7 +341,7 @@ static int segment_clear_rings(const ply_polygon *p, int r0, int r1, ply_pt a, p
             }
         }
     }
-    qsort(ts, (size_t)k, sizeof ts[0], cmp_double);
+    qsort(ts, (size_t)k, sizeof ts[0], shl_cmp_double);
     for (int i = 0; i + 1 < k; i++) {
         if (ts[i + 1] - ts[i] < 1e-12)
             continue;

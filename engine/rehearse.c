@@ -212,12 +212,6 @@ static double max_energy(const grp_summary *s)
     return mx;
 }
 
-static int cmp_double(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return x < y ? -1 : x > y;
-}
-
 /* mean, p5, p95, min, max of n values (NaNs left out; v is reordered) */
 static json_t *distribution(double *v, int n)
 {
@@ -230,7 +224,7 @@ static json_t *distribution(double *v, int n)
         }
     if (!k)
         return json_null();
-    qsort(v, (size_t)k, sizeof *v, cmp_double);
+    qsort(v, (size_t)k, sizeof *v, shl_cmp_double);
     int i5 = (int)floor(0.05 * (k - 1) + 0.5), i95 = (int)floor(0.95 * (k - 1) + 0.5);
     return json_pack("{s:f,s:f,s:f,s:f,s:f}", "mean", sum / k, "p5", v[i5], "p95", v[i95], "min", v[0], "max", v[k - 1]);
 }

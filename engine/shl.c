@@ -1,5 +1,6 @@
 /* SPDX-License-Identifier: MIT
- * shl.c — error reporting helpers of the project base (see shl.h). */
+ * shl.c — error reporting helpers of the project base, and the one qsort comparison the
+ * modules share (see shl.h). */
 #include "shl.h"
 
 #include <stdarg.h>
@@ -39,4 +40,10 @@ const char *shl_code_name(shl_code code)
     case SHL_ENOMEM: return "ENOMEM";
     }
     return "EUNKNOWN";
+}
+
+int shl_cmp_double(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return (x > y) - (x < y);
 }

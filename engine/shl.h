@@ -37,4 +37,7 @@ void shl_err_clear(shl_err *e);
 /** Stable upper-case name of a code ("EINVAL"), for JSON error bodies and logs. */
 const char *shl_code_name(shl_code code);
 
+/** qsort's comparison of two doubles, ascending (NaN compares equal to everything). */
+int shl_cmp_double(const void *a, const void *b);
+
 #endif
