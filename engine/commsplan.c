@@ -164,6 +164,9 @@ int cpl_relay_at(const pln_comms *c, int k, double t)
 
 /* ---- the group along the legs ------------------------------------------------------ */
 
+/* what a pass along the legs sets besides its tally */
+enum { CPL_SPREAD = 1, CPL_WINDOWS = 2 };
+
 typedef struct tally {
     double sent, lost, age_sum, age_t;
     double ph_s[PLN_MAX_PHASES], ph_age[PLN_MAX_PHASES];

@@ -55,8 +55,6 @@
 #define CPL_MODEM_DT_DB 15.0   /* detection threshold over the noise in band */
 #define CPL_STEP_S 10.0
 #define CPL_RELAY_BIN_S 60.0  /* stretches of the relay schedule (PLN_RELAY_BINS of them) */
-#define CPL_SPREAD 1           /* what a pass along the legs sets besides its tally */
-#define CPL_WINDOWS 2
 
 /** The modem's range over water h, m: the sonar equation above, solved by bisection
  *  up to 100 km. */
