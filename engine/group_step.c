@@ -448,7 +448,7 @@ void grpi_step_vehicle(grp_sim *g, int k)
     double x0 = v->s.eta[0], y0 = v->s.eta[1];
     veh_step_loads(g->vm, &v->en, &v->cmd, dt, &v->s, &L);
     env_step(&v->en);
-    double ds = hypot(v->s.eta[0] - x0, v->s.eta[1] - y0);
+    double dx = v->s.eta[0] - x0, dy = v->s.eta[1] - y0, ds = sqrt(dx * dx + dy * dy); /* a step's metres */
     g->sum.distance_m[k] += ds;
     /* propulsive power T·u_r over the planner's efficiency, so the run and the plan
      * count energy alike (the model's shaft torque carries the roll-fitted K_prop and

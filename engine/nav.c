@@ -8,6 +8,16 @@
 #include <math.h>
 #include <string.h>
 
+/* The stream's next normal (every draw of the filter comes through here, in order). */
+static double normal(nav_state *s)
+{
+    if (s->normals_used == NAV_NORMALS) {
+        rng_normals(&s->rng, s->normals, NAV_NORMALS);
+        s->normals_used = 0;
+    }
+    return s->normals[s->normals_used++];
+}
+
 nav_def nav_def_default(void)
 {
     nav_def d;
@@ -33,13 +43,14 @@ shl_code nav_init(nav_state *s, const nav_def *d, double x, double y, double z, 
         !(d->gnss_sigma_m > 0) || !(d->acoustic_sigma_m > 0) || !(d->depth_noise_m >= 0))
         return shl_fail(e, SHL_EINVAL, "navigation", "sensor errors must be ≥ 0 and fix errors > 0");
     rng_seed(&s->rng, d->seed, 0x9a7);
+    s->normals_used = NAV_NORMALS;
     s->x = x;
     s->y = y;
     s->z = z;
     s->P = d->gnss_sigma_m * d->gnss_sigma_m;
-    s->bias_u = d->dvl_bias_sigma_mps * rng_normal(&s->rng);
-    s->bias_v = d->dvl_bias_sigma_mps * rng_normal(&s->rng);
-    s->bias_psi = d->heading_bias_sigma_rad * rng_normal(&s->rng);
+    s->bias_u = d->dvl_bias_sigma_mps * normal(s);
+    s->bias_v = d->dvl_bias_sigma_mps * normal(s);
+    s->bias_psi = d->heading_bias_sigma_rad * normal(s);
     s->psi_err = s->bias_psi;
     return SHL_OK;
 }
@@ -54,15 +65,15 @@ void nav_predict_cs(const nav_def *d, nav_state *s, double vn, double ve, double
                     double psi, double c, double sn, double alt, double z_true, double dt)
 {
     /* heading error: the bias plus a random walk */
-    s->psi_err += d->heading_rw_rad_sqrt_s * sqrt(dt) * rng_normal(&s->rng);
-    double psi_m = psi + s->psi_err + d->heading_noise_rad * rng_normal(&s->rng);
+    s->psi_err += d->heading_rw_rad_sqrt_s * sqrt(dt) * normal(s);
+    double psi_m = psi + s->psi_err + d->heading_noise_rad * normal(s);
     s->bottom_lock = isfinite(alt) && alt <= d->dvl_range_m;
     /* the DVL measures in body axes: rotate truth in, add bias and noise, rotate out
      * with the measured heading */
     double gn = s->bottom_lock ? vn : wn, ge = s->bottom_lock ? ve : we;
     double ub = c * gn + sn * ge, vb = -sn * gn + c * ge;
-    ub += s->bias_u + d->dvl_noise_mps * rng_normal(&s->rng);
-    vb += s->bias_v + d->dvl_noise_mps * rng_normal(&s->rng);
+    ub += s->bias_u + d->dvl_noise_mps * normal(s);
+    vb += s->bias_v + d->dvl_noise_mps * normal(s);
     double cm = cos(psi_m), sm = sin(psi_m);
     double en = cm * ub - sm * vb, ee = sm * ub + cm * vb;
     if (!s->bottom_lock && d->model_aided) {
@@ -72,20 +83,23 @@ void nav_predict_cs(const nav_def *d, nav_state *s, double vn, double ve, double
     }
     s->x += en * dt;
     s->y += ee * dt;
-    s->z = z_true + d->depth_noise_m * rng_normal(&s->rng);
+    s->z = z_true + d->depth_noise_m * normal(s);
     /* variance growth: velocity error (bias and heading) integrated, and the unknown
-     * current when water-tracking without the aid */
-    double speed = hypot(en, ee);
-    double sv = hypot(d->dvl_bias_sigma_mps, speed * d->heading_bias_sigma_rad);
-    if (!s->bottom_lock)
-        sv = hypot(sv, d->model_aided ? 0.05 : 0.3);
+     * current when water-tracking without the aid. √(a² + b²) rather than hypot: these
+     * are speeds, far from overflow, and the library's call was 5 % of a group run */
+    double speed = sqrt(en * en + ee * ee), sh = speed * d->heading_bias_sigma_rad;
+    double sv = sqrt(d->dvl_bias_sigma_mps * d->dvl_bias_sigma_mps + sh * sh);
+    if (!s->bottom_lock) {
+        double sc = d->model_aided ? 0.05 : 0.3;
+        sv = sqrt(sv * sv + sc * sc);
+    }
     s->P += sv * sv * dt * dt + 2 * sqrt(s->P) * sv * dt;
     s->t += dt;
 }
 
 void nav_fix(const nav_def *d, nav_state *s, double x_true, double y_true, double sigma)
 {
-    double mx = x_true + sigma * rng_normal(&s->rng), my = y_true + sigma * rng_normal(&s->rng);
+    double mx = x_true + sigma * normal(s), my = y_true + sigma * normal(s);
     double K = s->P / (s->P + sigma * sigma);
     double dx = mx - s->x, dy = my - s->y;
     if (d->model_aided && s->fixes > 0 && s->t > s->last_fix_t + 30) {
@@ -104,5 +118,6 @@ void nav_fix(const nav_def *d, nav_state *s, double x_true, double y_true, doubl
 
 double nav_error(const nav_state *s, double x_true, double y_true)
 {
-    return hypot(s->x - x_true, s->y - y_true);
+    double dx = s->x - x_true, dy = s->y - y_true; /* metres: √ is safe, and cheaper than hypot */
+    return sqrt(dx * dx + dy * dy);
 }

@@ -22,6 +22,7 @@
 /* the RHAB buoy's USBL fixes: at most one per vehicle this often (group runs, and the
  * plan's prediction of them: navplan.h) */
 #define NAV_USBL_FIX_S 120.0
+#define NAV_NORMALS 8 /* a multiple of RNG_NORMALS_LANES */
 
 typedef struct nav_def {
     double dvl_bias_sigma_mps;  /* per-axis constant bias, drawn per run */
@@ -48,6 +49,11 @@ typedef struct nav_state {
     double t;
     long fixes;
     rng rng;
+    /* the stream's next normals, drawn NAV_NORMALS at a time (rng_normals); the
+     * filter takes them in the stream's order, so the values do not depend on when
+     * the block was drawn */
+    double normals[NAV_NORMALS];
+    int normals_used;
 } nav_state;
 
 /** A REMUS-class suite with a DVL-aided heading reference: DVL bias 0.3 % of 1.5 m/s,

@@ -397,6 +397,11 @@ shl_code veh_model_init(veh_model *m, const veh_def *d, shl_err *e)
     if (lin_mat6_asymmetry(m->M) > 1e-9 || lin_mat6_spd_inverse(m->M, m->Minv) != 0)
         return shl_fail(e, SHL_EINVAL, "added_mass",
                         "M = M_RB + M_A is not symmetric positive definite; check inertia and added mass");
+    for (int i = 0; i < 6; i++)
+        for (int j = 0; j < 6; j++) {
+            m->MC_cols[6 * j + i] = m->MC[6 * i + j];
+            m->Minv_cols[6 * j + i] = m->Minv[6 * i + j];
+        }
     for (int i = 0; i < d->n_fins; i++) {
         const veh_fin_def *f = &d->fins[i];
         for (int k = 0; k < VEH_FOIL_N; k++) {
@@ -532,10 +537,31 @@ static void propeller(const veh_prop_def *p, double rho, double omega, double vp
 
 /* m2c (Fossen eq. 3.63): C(ν)ν for a symmetric M, written without forming C:
  * a1 = M11 ν1 + M12 ν2, a2 = M21 ν1 + M22 ν2,  C ν = [ν2 × a1 ; ν1 × a1 + ν2 × a2]. */
-static void coriolis(const double M[36], const double nu[6], double out[6])
+/* y = A x from A's columns (Ac[6j + i] = A[i][j]), two rows to a register: each row
+ * adds its products left to right, as lin_mat6_vec's A_i0 x0 + … + A_i5 x5 does, so
+ * the result is lin_mat6_vec's bit for bit, in 6 × 3 two-lane multiplies and adds
+ * instead of 36 and 30 scalar ones. */
+typedef double v2d __attribute__((vector_size(16)));
+
+static inline void mat6_vec_cols(const double Ac[36], const double x[6], double y[6])
+{
+    v2d acc[3];
+    for (int j = 0; j < 6; j++) {
+        v2d xj = {x[j], x[j]};
+        for (int p = 0; p < 3; p++) {
+            v2d c;
+            memcpy(&c, Ac + 6 * j + 2 * p, sizeof c);
+            acc[p] = j ? acc[p] + c * xj : c * xj;
+        }
+    }
+    memcpy(y, acc, sizeof acc);
+}
+
+/* C(ν)ν for the mass M (its columns Mc) */
+static void coriolis(const double Mc[36], const double nu[6], double out[6])
 {
     double a[6];
-    lin_mat6_vec(M, nu, a);
+    mat6_vec_cols(Mc, nu, a);
     double c1[3], c2[3], c3[3];
     lin_cross(nu + 3, a, c1);
     lin_cross(nu, a, c2);
@@ -789,7 +815,7 @@ static void deriv(const veh_model *m, const env *en, double t_off, const held *h
 
     /* Coriolis and centripetal terms, C(ν_r) ν_r */
     double cor[6], tmp[6];
-    coriolis(m->MC, nr, cor);
+    coriolis(m->MC_cols, nr, cor);
     if (d->coriolis_added && !d->munk) {
         coriolis_no_munk(m->MA, m->MA_diagonal, nr, tmp);
         add6(cor, tmp);
@@ -819,7 +845,7 @@ static void deriv(const veh_model *m, const env *en, double t_off, const held *h
     for (int i = 0; i < 6; i++)
         tau[i] = t_prop[i] + t_fin[i] + t_hull[i] - cor[i] - gv[i];
     double acc[6];
-    lin_mat6_vec(m->Minv, tau, acc);
+    mat6_vec_cols(m->Minv_cols, tau, acc);
     /* ν̇ = ν̇_r + ν̇_c with ν̇_c = −ω × v_c + Rᵀ a_c */
     double wxv[3];
     lin_cross(nu + 3, vc, wxv);

@@ -175,6 +175,7 @@ typedef struct veh_model {
     veh_def def;
     double MRB[36], MA[36], M[36], Minv[36];
     double MC[36]; /* the mass whose m2c gives C(ν_r)ν_r in one pass: M_RB (+ M_A with Munk) */
+    double MC_cols[36], Minv_cols[36]; /* MC and Minv column by column, for the step */
     double W, B;
     double radius_m; /* for partial emergence at the surface */
     double cl_tab[VEH_MAX_FINS][VEH_FOIL_N], cd_tab[VEH_MAX_FINS][VEH_FOIL_N];

@@ -2,6 +2,7 @@
  * test_nav.c — the navigation estimate: dead-reckoning drift, consistency of its
  * variance, GNSS and acoustic fixes, water-track drift in a current and the model aid. */
 #include <math.h>
+#include <stdio.h>
 #include <stdlib.h>
 
 #include "../../engine/nav.h"
@@ -92,6 +93,43 @@ START_TEST(deterministic_and_checked)
 }
 END_TEST
 
+/* |a − b| in units of the last place of b */
+static double ulps(double a, double b)
+{
+    if (a == b)
+        return 0;
+    return fabs(a - b) / (nextafter(fabs(b), INFINITY) - fabs(b));
+}
+
+/* The filter's normals come four lanes at a time with the engine's own log and cos:
+ * the same Box–Muller on the same uniforms, so equal to rng_normal's to rounding, and
+ * the stream is left where rng_normal would leave it. */
+START_TEST(vector_normals_are_box_muller_to_rounding)
+{
+    rng a, b;
+    rng_seed(&a, 11, 0x9a7);
+    rng_seed(&b, 11, 0x9a7);
+    int n = 0, same = 0;
+    double worst = 0, sum = 0, sq = 0;
+    for (int blk = 0; blk < 25000; blk++) {
+        double v[8];
+        rng_normals(&a, v, 8);
+        for (int i = 0; i < 8; i++, n++) {
+            double w = rng_normal(&b), u = ulps(v[i], w);
+            worst = fmax(worst, u);
+            same += u == 0;
+            sum += v[i];
+            sq += v[i] * v[i];
+        }
+    }
+    ck_assert_msg(worst <= 3, "a vector normal is %.1f ulp from rng_normal's", worst);
+    ck_assert_msg(same > 0.85 * n, "only %d of %d normals bit for bit", same, n);
+    ck_assert(rng_next(&a) == rng_next(&b));
+    ck_assert(fabs(sum / n) < 0.01 && fabs(sq / n - 1) < 0.01);
+    printf("rng_normals: %d of %d bit for bit with rng_normal, the rest within %.0f ulp\n", same, n, worst);
+}
+END_TEST
+
 Suite *suite_nav(void)
 {
     Suite *s = suite_create("nav");
@@ -101,6 +139,7 @@ Suite *suite_nav(void)
     tcase_add_test(tc, fixes_bound_the_error);
     tcase_add_test(tc, water_track_drifts_with_current_unless_model_aided);
     tcase_add_test(tc, deterministic_and_checked);
+    tcase_add_test(tc, vector_normals_are_box_muller_to_rounding);
     suite_add_tcase(s, tc);
     return s;
 }
