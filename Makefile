@@ -95,18 +95,29 @@ $(BUILD)/san/%.o: %.c
 
 $(BUILD)/obj/cli/mcmpi.o: ALL_CFLAGS += $(MPI_CFLAGS)
 $(BUILD)/san/cli/mcmpi.o: SAN_CFLAGS += $(MPI_CFLAGS)
+# The engine's hot modules below are built for the x86-64-v3 level (AVX2, FMA, BMI2)
+# where the build machine has it (the loader lists the levels it supports): VEX
+# three-operand code, about 5 % less CPU for holes-20km2 with six vehicles. The results
+# are the same: ISO C mode contracts no a·b + c into a fused multiply-add and these
+# modules are not vectorised (objdump shows no vfmadd in them; GCC 12's SLP vectorizer
+# does fuse in -O2 code, coverage.c's rotations, which is why the rest of the tree
+# keeps the baseline). The binaries then need such a CPU: `make HOT_ARCH=` builds for
+# any x86-64.
+ifeq ($(origin HOT_ARCH),undefined)
+HOT_ARCH := $(shell /lib64/ld-linux-x86-64.so.2 --help 2>/dev/null | grep -q 'x86-64-v3 .supported' && echo -march=x86-64-v3)
+endif
 # the vehicle step is the engine's inner loop (issue 24): -O3 unrolls and inlines it,
 # -fno-math-errno lets sqrt be one instruction; none of it changes a result (no
 # fast-math, no contraction: the same IEEE operations in the same order). Not
 # vectorised: the right-hand side writes its derivatives one double at a time and the
 # RK4 sums read them two at a time, a load the store buffer cannot forward (a stall of
 # tens of cycles each; remus100 383 -> 333 ns per step without it)
-$(BUILD)/obj/engine/vehicle.o: ALL_CFLAGS += -O3 -fno-math-errno -fno-tree-vectorize
+$(BUILD)/obj/engine/vehicle.o: ALL_CFLAGS += -O3 -fno-math-errno -fno-tree-vectorize $(HOT_ARCH)
 # the rest of a group step (guidance, control, navigation, sensing, the threat
 # identifier, the keep-outs and the links) likewise: the same operations, about 2 %
 # less CPU for holes-20km2 (tlog.c, which reads errno, is not among them)
 GROUP_HOT := group group_step group_link sensors sonar nav rng guidance control fuzzy threat poly keepout env
-$(patsubst %,$(BUILD)/obj/engine/%.o,$(GROUP_HOT)): ALL_CFLAGS += -O3 -fno-math-errno -fno-tree-vectorize
+$(patsubst %,$(BUILD)/obj/engine/%.o,$(GROUP_HOT)): ALL_CFLAGS += -O3 -fno-math-errno -fno-tree-vectorize $(HOT_ARCH)
 
 $(BUILD)/libshoal_engine.a: $(ENGINE_OBJ)
 	$(AR) rcs $@ $^
