@@ -65,9 +65,8 @@ double rng_normal(rng *r)
  * so a seed gives the same numbers on any machine and with any libm. Everything is
  * always inlined: no vector crosses a call, and the function built for AVX2
  * (target_clones) gets AVX2 code. One value at a time they are no faster than the
- * library's (a scalar sincos for the heading and a two-lane atan2 for the Euler
- * angles were tried: the group run got 1 % and 7 % slower), so they serve blocks of
- * normals only. GCC warns that a 32-byte vector argument changes the ABI without AVX,
+ * library's (a scalar sincos for the heading made the group run 1 % slower, and with
+ * a two-lane atan2 for the Euler angles 7 %), so they serve blocks of normals only. GCC warns that a 32-byte vector argument changes the ABI without AVX,
  * at each definition and use; none is ever passed in a real call (all are inlined). */
 #pragma GCC diagnostic ignored "-Wpsabi"
 

@@ -535,8 +535,6 @@ static void propeller(const veh_prop_def *p, double rho, double omega, double vp
     *T = *Q = 0;
 }
 
-/* m2c (Fossen eq. 3.63): C(ν)ν for a symmetric M, written without forming C:
- * a1 = M11 ν1 + M12 ν2, a2 = M21 ν1 + M22 ν2,  C ν = [ν2 × a1 ; ν1 × a1 + ν2 × a2]. */
 /* y = A x from A's columns (Ac[6j + i] = A[i][j]), two rows to a register: each row
  * adds its products left to right, as lin_mat6_vec's A_i0 x0 + … + A_i5 x5 does, so
  * the result is lin_mat6_vec's bit for bit, in 6 × 3 two-lane multiplies and adds
@@ -557,7 +555,9 @@ static inline void mat6_vec_cols(const double Ac[36], const double x[6], double 
     memcpy(y, acc, sizeof acc);
 }
 
-/* C(ν)ν for the mass M (its columns Mc) */
+/* m2c (Fossen eq. 3.63): C(ν)ν for a symmetric M, written without forming C:
+ * a1 = M11 ν1 + M12 ν2, a2 = M21 ν1 + M22 ν2,  C ν = [ν2 × a1 ; ν1 × a1 + ν2 × a2].
+ * M comes as its columns Mc (mat6_vec_cols). */
 static void coriolis(const double Mc[36], const double nu[6], double out[6])
 {
     double a[6];

@@ -122,7 +122,9 @@ START_TEST(vector_normals_are_box_muller_to_rounding)
             sq += v[i] * v[i];
         }
     }
-    ck_assert_msg(worst <= 3, "a vector normal is %.1f ulp from rng_normal's", worst);
+    /* 3 ulp at most against glibc 2.36's FMA build; a libm built otherwise may round
+     * its own last bit the other way */
+    ck_assert_msg(worst <= 4, "a vector normal is %.1f ulp from rng_normal's", worst);
     ck_assert_msg(same > 0.85 * n, "only %d of %d normals bit for bit", same, n);
     ck_assert(rng_next(&a) == rng_next(&b));
     ck_assert(fabs(sum / n) < 0.01 && fabs(sq / n - 1) < 0.01);
