@@ -188,6 +188,9 @@ test: deps
 	@bash tests/layout.sh
 	@$(MAKE) --no-print-directory all web $(BUILD)/test_shoal_san $(BUILD)/shoald_san
 	@SHOAL_BIN=$(BUILD)/shoal SHOALD_BIN=$(BUILD)/shoald_san SHOAL_VEHICLE_DIR=engine/vehicles $(BUILD)/test_shoal_san
+	@# a fused multiply-add anywhere in shoal or shoald would round differently (HOT_ARCH)
+	@! objdump -d $(BUILD)/shoal $(BUILD)/shoald | grep -qE 'vf(n?)m(add|sub)' || \
+	  { echo "make test: fused multiply-adds in build/shoal or build/shoald: their results would differ"; exit 1; }
 	@$(MAKE) --no-print-directory e2e-run
 
 # screenshots land in build/test-output/e2e/
