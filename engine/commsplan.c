@@ -393,12 +393,12 @@ void cpl_plan(const msn_mission *m, pln_plan *p, const com_def *ac, const com_de
      * timing), are the post's windows; with it the legs' timing stands (a surfacing's
      * hold put comms-strip's homing member out of reach for 25 min, 14.8 → 93.7 s of
      * picture age on the return, where the run read 10.1 s over the whole) */
-    int buoy = m->fleet.buoy, timed = !buoy && p->nav.n_surfacings > 0 && p->feasible;
-    fly(m, p, ac, ra, &sc, last_area, horizon, CPL_SPREAD | (buoy || !timed ? CPL_WINDOWS : 0), &nom);
+    int timed = !m->fleet.buoy && p->nav.n_surfacings > 0 && p->feasible;
+    fly(m, p, ac, ra, &sc, last_area, horizon, CPL_SPREAD | (timed ? 0 : CPL_WINDOWS), &nom);
     tally mean = nom;
     if (timed) {
         npl_docs_add_surfacings(p, &sc);
-        fly(m, p, ac, ra, &sc, last_area, npl_docs_horizon(p, &sc), buoy ? 0 : CPL_WINDOWS, &mean);
+        fly(m, p, ac, ra, &sc, last_area, npl_docs_horizon(p, &sc), CPL_WINDOWS, &mean);
     }
     if (p->documentation_n > 0 && p->documentation_s > 0) {
         memset(&mean, 0, sizeof mean);

@@ -140,14 +140,13 @@ static int draw_poisson(rng *r, double lam)
     return n;
 }
 
-double npl_docs_draw(const pln_plan *p, rng *r, npl_docs *s)
+void npl_docs_draw(const pln_plan *p, rng *r, npl_docs *s)
 {
     memset(s, 0, sizeof *s);
     s->dur = p->documentation_n > 0 ? p->documentation_s / p->documentation_n : 0;
     int alive = 0;
     for (int k = 0; k < p->n_vehicles; k++)
         alive += !p->lost[k];
-    double horizon = 0;
     for (int k = 0; k < p->n_vehicles; k++) {
         const pln_vehicle *v = &p->vehicles[k];
         double in_areas = 0, legs_end = 0;
@@ -179,9 +178,7 @@ double npl_docs_draw(const pln_plan *p, rng *r, npl_docs *s)
             s->hold[k][j] = s->dur;
         s->n[k] = n;
         s->end[k] = legs_end + n * s->dur;
-        horizon = fmax(horizon, s->end[k]);
     }
-    return horizon;
 }
 
 void npl_docs_add_surfacings(const pln_plan *p, npl_docs *s)

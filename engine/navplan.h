@@ -62,8 +62,8 @@ typedef struct npl_docs {
 /** The plan's own timing: no documentation, each vehicle out at its duration_s. */
 void npl_docs_none(const pln_plan *p, npl_docs *s);
 
-/** One draw from r; returns when the last vehicle is out of the water. */
-double npl_docs_draw(const pln_plan *p, rng *r, npl_docs *s);
+/** One draw from r (npl_docs_horizon: when the last vehicle is out of the water). */
+void npl_docs_draw(const pln_plan *p, rng *r, npl_docs *s);
 
 /** Adds p->nav's listed surfacings to s as holds of their cost (the run flies each at
  *  its plan time: the climb, the time at the surface, the dive and the back-up). */
